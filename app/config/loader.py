@@ -1,0 +1,133 @@
+"""Loading a run config: a preset or a JSON/YAML file, then dotted overrides (``pmpc.Np=20``).
+
+Every failure is a :class:`ConfigError` naming the field, the value and the reason.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+from pydantic import TypeAdapter, ValidationError
+
+from app.config.presets import PRESETS
+from app.config.schema import RunConfig
+
+_ADAPTER = TypeAdapter(RunConfig)
+_DEGREES = re.compile(r"^\s*(-?[0-9.eE+-]+)\s*deg\s*$")
+
+
+class ConfigError(ValueError):
+    """An invalid configuration; ``errors`` lists ``(field, message)`` pairs."""
+
+    def __init__(self, errors: list[tuple[str, str]]) -> None:
+        self.errors = errors
+        super().__init__("; ".join(f"{field}: {message}" for field, message in errors))
+
+
+def config_to_dict(cfg: RunConfig) -> dict[str, Any]:
+    """Plain JSON-ready dict of ``cfg`` (tuples become lists)."""
+    return json.loads(json.dumps(asdict(cfg)))
+
+
+def validate(data: Mapping[str, Any]) -> RunConfig:
+    """Build a :class:`RunConfig` from a plain mapping, or raise :class:`ConfigError`."""
+    try:
+        return _ADAPTER.validate_python(dict(data))
+    except ValidationError as exc:
+        raise ConfigError([_describe(err) for err in exc.errors()]) from None
+
+
+def _describe(err: Mapping[str, Any]) -> tuple[str, str]:
+    loc = re.sub(r"\.(\d+)", r"[\1]", ".".join(str(part) for part in err["loc"])) or "config"
+    message = err["msg"]
+    if err.get("type") not in ("missing", "extra_forbidden", "value_error") and "input" in err:
+        message = f"{message} (got {err['input']!r})"
+    if err.get("type") == "extra_forbidden":
+        message = "unknown field"
+    return loc, message
+
+
+def parse_value(text: str) -> Any:
+    """A command-line value: JSON (numbers, lists, null, true) or ``<number>deg``, else a string."""
+    match = _DEGREES.match(text)
+    if match:
+        return math.radians(float(match.group(1)))
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def apply_overrides(cfg: RunConfig, overrides: Mapping[str, Any]) -> RunConfig:
+    """``cfg`` with dotted keys replaced (``{"pmpc.Np": 20, "allocator.k_T1": 1300}``), validated."""
+    data = config_to_dict(cfg)
+    errors = []
+    for key, value in overrides.items():
+        parts = key.split(".")
+        node = data
+        for depth, part in enumerate(parts[:-1]):
+            if not isinstance(node.get(part), dict):
+                errors.append((key, f"unknown field {'.'.join(parts[: depth + 1])!r}"))
+                break
+            node = node[part]
+        else:
+            if parts[-1] not in node:
+                errors.append((key, "unknown field"))
+            else:
+                node[parts[-1]] = value
+    if errors:
+        raise ConfigError(errors)
+    return validate(data)
+
+
+def load_file(path: Path) -> RunConfig:
+    """A full or partial config from a ``.json``, ``.yaml`` or ``.yml`` file (missing fields take defaults;
+    a ``preset`` key starts from that preset)."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError([(str(path), f"cannot read: {exc.strerror}")]) from None
+    try:
+        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+    except (json.JSONDecodeError, yaml.YAMLError) as exc:
+        raise ConfigError([(str(path), f"not valid {path.suffix.lstrip('.').upper()}: {exc}")]) from None
+    if not isinstance(data, dict):
+        raise ConfigError([(str(path), "must hold a mapping of config fields")])
+    preset = data.pop("preset", None)
+    if preset is None:
+        return validate(data)
+    return apply_overrides(get_preset(preset), _flatten(data))
+
+
+def _flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, dict):
+            flat.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
+def get_preset(name: str) -> RunConfig:
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ConfigError([("preset", f"unknown preset {name!r}; choose one of {sorted(PRESETS)}")]) from None
+
+
+def load_config(source: str, overrides: Mapping[str, Any] | None = None) -> RunConfig:
+    """A preset name or a config file path, with dotted overrides applied."""
+    cfg = get_preset(source) if source in PRESETS else None
+    if cfg is None:
+        path = Path(source)
+        if not path.suffix or not path.exists():
+            raise ConfigError([("source", f"{source!r} is neither a preset ({', '.join(sorted(PRESETS))}) nor a config file")])
+        cfg = load_file(path)
+    return apply_overrides(cfg, overrides) if overrides else cfg

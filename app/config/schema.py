@@ -1,0 +1,246 @@
+"""The one typed configuration tree of a run.
+
+Every field carries its unit, its allowed range and a description (in its JSON schema, so a UI can
+build forms from it). The tree is made of frozen pydantic dataclasses: they validate on
+construction, so an invalid value never reaches the simulator. SI units and radians throughout.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import BeforeValidator, ConfigDict, Field, model_validator
+from pydantic.dataclasses import dataclass
+
+STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+MAX_DURATION_S = 600.0
+MAX_HORIZON = 200
+
+
+def param(default: Any, unit: str, description: str, **bounds: Any) -> Any:
+    """A config field with its unit, description and bounds (``ge``, ``gt``, ``le``, ``lt``)."""
+    return Field(default=default, description=description, json_schema_extra={"unit": unit}, **bounds)
+
+
+def _broadcast(n: int):
+    def to_tuple(value: Any) -> Any:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return (float(value),) * n
+        return value
+
+    return to_tuple
+
+
+def vec(n: int, **bounds: Any) -> Any:
+    """An ``n``-vector of floats, each within ``bounds``; a scalar is broadcast to all entries."""
+    element = Annotated[float, Field(**bounds)]
+    return Annotated[tuple[element, ...], Field(min_length=n, max_length=n), BeforeValidator(_broadcast(n))]
+
+
+Vec3Nonneg = vec(3, ge=0.0)
+Vec6 = vec(6)
+Vec6Pos = vec(6, gt=0.0)
+Vec6Nonneg = vec(6, ge=0.0)
+Vec6Neg = vec(6, lt=0.0)
+Vec6Fraction = vec(6, gt=0.0, lt=1.0)
+
+
+@dataclass(frozen=True, config=STRICT)
+class VehicleConfig:
+    params: Literal["paper", "prestero"] = param(
+        "paper", "-", "REMUS parameter set: the paper's Table 1 or Prestero's report (SPEC section 1)"
+    )
+    substeps: int = param(16, "-", "RK4 sub-steps per control sample (the plant is stiff in sway)", ge=1, le=64)
+
+
+@dataclass(frozen=True, config=STRICT)
+class InitialConfig:
+    eta0: Vec6 = param((0.0,) * 6, "m, rad", "Initial pose [x, y, z, phi, theta, psi]")
+    nu0: Vec6 = param((0.0,) * 6, "m/s, rad/s", "Initial body velocity [u, v, w, p, q, r]")
+
+
+@dataclass(frozen=True, config=STRICT)
+class TrajectoryConfig:
+    kind: Literal["spiral", "search-dock", "search-dock-literal"] = param(
+        "spiral",
+        "-",
+        "spiral: Eq. 55; search-dock: Eqs. 56-57 with the docking line starting where the search "
+        "path ends; search-dock-literal: Eq. 57 as printed (x jumps to 14 m at t_dock)",
+    )
+    amplitude: float = param(10.0, "m", "Spiral radius / search sinusoid amplitude", gt=0.0, le=1000.0)
+    angular_rate: float = param(1.0, "rad/s", "Angular rate of the spiral / search sinusoid", gt=0.0, le=100.0)
+    decay: float = param(0.1, "1/s", "Decay rate of the search sinusoid (Eq. 56)", ge=0.0, le=10.0)
+    descent_rate: float = param(1.0, "m/s", "Dive rate: z_d = -descent_rate * t", ge=0.0, le=100.0)
+    forward_speed: float = param(1.0, "m/s", "Search/docking speed along y (Eqs. 56-57)", ge=0.0, le=100.0)
+    t_dock: float = param(14.0, "s", "Time at which the docking line starts (Eq. 57)", gt=0.0, le=MAX_DURATION_S)
+
+
+@dataclass(frozen=True, config=STRICT)
+class DisturbanceConfig:
+    kind: Literal["sinusoidal", "none"] = param("sinusoidal", "-", "Eq. 54 sinusoids, or no disturbance")
+    amplitude: Vec6Nonneg = param((10.0,) * 6, "N, N m", "Amplitude per axis (Eq. 54: 10; doubled: 20)")
+    frequency: float = param(1.0, "rad/s", "Angular frequency (Eq. 54: x = t)", ge=0.0, le=1000.0)
+    phases: Vec6 = param(
+        (0.0, math.pi / 2, math.pi / 3, math.pi / 3 + math.pi / 2, math.pi / 6, math.pi / 6 + math.pi / 2),
+        "rad",
+        "Phase per axis of tau_d = A sin(w t + phase); Eq. 54's cosines are phases + pi/2",
+    )
+
+
+@dataclass(frozen=True, config=STRICT)
+class AttitudeBounds:
+    roll_min: float = param(-math.pi / 36, "rad", "Lower roll bound", ge=-math.pi / 2, le=math.pi / 2)
+    roll_max: float = param(math.pi / 36, "rad", "Upper roll bound", ge=-math.pi / 2, le=math.pi / 2)
+    pitch_min: float = param(-math.pi / 9, "rad", "Lower pitch bound", gt=-math.pi / 2, lt=math.pi / 2)
+    pitch_max: float = param(math.pi / 9, "rad", "Upper pitch bound", gt=-math.pi / 2, lt=math.pi / 2)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "AttitudeBounds":
+        if self.roll_min >= self.roll_max:
+            raise ValueError(f"roll_min ({self.roll_min}) must be below roll_max ({self.roll_max})")
+        if self.pitch_min >= self.pitch_max:
+            raise ValueError(f"pitch_min ({self.pitch_min}) must be below pitch_max ({self.pitch_max})")
+        return self
+
+
+@dataclass(frozen=True, config=STRICT)
+class ConstraintsConfig:
+    search: AttitudeBounds = param(AttitudeBounds(), "rad", "Soft attitude bounds of the search phase (SMPC)")
+    docking: AttitudeBounds = param(
+        AttitudeBounds(-math.pi / 60, math.pi / 60, -math.pi / 36, math.pi / 36),
+        "rad",
+        "Hard attitude bounds of the docking phase (HMPC)",
+    )
+    z_max: float | None = param(
+        0.0, "m", "Upper bound on z over the horizon (0: stay below the surface; null: none)", ge=-1e4, le=1e4
+    )
+
+
+@dataclass(frozen=True, config=STRICT)
+class PMPCConfig:
+    Np: int = param(35, "samples", "Prediction horizon", ge=1, le=MAX_HORIZON)
+    Nc: int = param(3, "samples", "Control horizon (inputs beyond it are zero)", ge=1, le=MAX_HORIZON)
+    Q: Vec3Nonneg = param((1.0, 1.0, 1.0), "1/m^2", "Position tracking weight, diagonal of Q (Eq. 27)")
+    R: Vec6Pos = param((1.0,) * 6, "s^2/m^2, s^2/rad^2", "Input weight, diagonal of R (Eq. 27)")
+    P1: float = param(100.0, "-", "SMPC path-following priority (Eq. 28)", gt=0.0, le=1e8)
+    P2: float = param(0.001, "-", "SMPC input-cost priority (Eq. 28)", gt=0.0, le=1e8)
+    P3: float = param(1.0, "1/rad", "SMPC roll-violation priority (Eq. 28)", ge=0.0, le=1e8)
+    P4: float = param(1.0, "1/rad", "SMPC pitch-violation priority (Eq. 28)", ge=0.0, le=1e8)
+    u_max: Vec6Pos = param(
+        (0.8, 0.2, 0.2, 0.2, 0.2, 0.2), "m/s, rad/s", "Upper bound of the velocity increment per sample"
+    )
+    u_min: Vec6Neg = param(
+        (-0.8, -0.2, -0.2, -0.2, -0.2, -0.2), "m/s, rad/s", "Lower bound of the velocity increment per sample"
+    )
+    infeasible_penalty: float = param(
+        1e4, "1/rad", "Slack weight of the exact-penalty fallback when HMPC is infeasible", gt=0.0, le=1e10
+    )
+
+    @model_validator(mode="after")
+    def _horizons(self) -> "PMPCConfig":
+        if self.Nc > self.Np:
+            raise ValueError(f"Nc ({self.Nc}) must not exceed Np ({self.Np})")
+        return self
+
+
+@dataclass(frozen=True, config=STRICT)
+class AllocatorConfig:
+    k_T1: int = param(1400, "samples", "Sample at which the transition from SMPC to HMPC starts (Eq. 29)", ge=0)
+    k_T2: int = param(1600, "samples", "Sample at which HMPC has fully taken over (Eq. 29)", ge=0)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "AllocatorConfig":
+        if self.k_T2 < self.k_T1:
+            raise ValueError(f"k_T2 ({self.k_T2}) must not be before k_T1 ({self.k_T1})")
+        return self
+
+
+@dataclass(frozen=True, config=STRICT)
+class FTTSMCConfig:
+    C1: Vec6Pos = param((35.0, 26.0, 14.0, 23.0, 35.0, 35.0), "1/s", "Linear integral gain of the surface (Eq. 38)")
+    C2: Vec6Pos = param((35.0, 26.0, 14.0, 23.0, 35.0, 35.0), "-", "Fractional integral gain (Eq. 38)")
+    k1: Vec6Pos = param((0.3,) * 6, "1/s", "Linear reaching gain (Eq. 42)")
+    k2: Vec6Pos = param((0.1,) * 6, "-", "Fractional reaching gain (Eq. 42)")
+    r_e: Vec6Fraction = param((0.5,) * 6, "-", "Exponent of sig^r_e in the surface, 0 < r_e < 1 (Eq. 38)")
+    r_s: Vec6Fraction = param((0.5,) * 6, "-", "Exponent of sig^r_s in the reaching law, 0 < r_s < 1 (Eq. 42)")
+
+
+@dataclass(frozen=True, config=STRICT)
+class ObserverConfig:
+    kind: Literal["finite-time", "asymptotic", "none"] = param(
+        "finite-time",
+        "-",
+        "finite-time: FTRBFDO of Eqs. 32-34; asymptotic: the same RBF network without the "
+        "finite-time terms (Fig. 20); none: no disturbance estimate",
+    )
+    a: float = param(0.5, "-", "Gain of sig^m(nu - z) in Eq. 32", gt=0.0, le=1e4)
+    b: float = param(0.5, "-", "Gain of sig^n(nu - z) in Eq. 32", gt=0.0, le=1e4)
+    m: float = param(0.7, "-", "Exponent 0 < m < 1 of Eq. 32", gt=0.0, lt=1.0)
+    n: float = param(1.1, "-", "Exponent n > 1 of Eq. 32", gt=1.0, le=5.0)
+    mu1: Vec6Pos = param((500.0, 1100.0, 1100.0, 4.0, 140.0, 90.0), "-", "Learning rate of Proposition 1, per axis")
+    mu2: float = param(1e-3, "1/s", "Leakage of Proposition 1", ge=0.0, le=1e3)
+    neurons: int = param(7, "-", "Gaussian neurons per axis (r in Eq. 33)", ge=1, le=64)
+    tau_span: Vec6Pos = param(
+        (5e3, 2e5, 5e4, 50.0, 2e3, 5e3), "N, N m", "Neuron centres spread over +-tau_span in the tau input"
+    )
+    nu_span: Vec6Pos = param((10.0,) * 6, "m/s, rad/s", "Neuron centres spread over +-nu_span in the nu input")
+    width_tau: Vec6Pos = param(
+        (1e4, 4e5, 1e5, 100.0, 4e3, 1e4), "N, N m", "Gaussian width in the tau input (sigma in Eq. 33)"
+    )
+    width_nu: Vec6Pos = param((20.0,) * 6, "m/s, rad/s", "Gaussian width in the nu input (sigma in Eq. 33)")
+
+
+@dataclass(frozen=True, config=STRICT)
+class SolverConfig:
+    name: Literal["daqp", "qpoases", "osqp", "ipopt"] = param(
+        "daqp", "-", "MPC solver: a QP solver through CasADi (fast path) or ipopt (paper-faithful iterations)"
+    )
+    max_iter: int = param(1000, "-", "Iteration limit per solve", ge=1, le=100000)
+    tol: float = param(1e-8, "-", "Convergence tolerance (ipopt and osqp)", gt=0.0, le=1e-2)
+
+
+@dataclass(frozen=True, config=STRICT)
+class MetricsConfig:
+    settle_fraction: float = param(0.02, "-", "Settling band as a fraction of the initial error", gt=0.0, lt=1.0)
+    settle_floor: float = param(0.05, "m", "Smallest settling band", gt=0.0, le=100.0)
+    observer_after: float = param(2.0, "s", "Observer RMS error is taken after this time", ge=0.0)
+
+
+@dataclass(frozen=True, config=STRICT)
+class RunConfig:
+    name: str = param("custom", "-", "Scenario name", min_length=1, max_length=100)
+    description: str = param("", "-", "What this scenario shows", max_length=2000)
+    duration: float = param(20.0, "s", "Simulated time", gt=0.0, le=MAX_DURATION_S)
+    T: float = param(0.01, "s", "Control sample time (zero-order hold)", ge=1e-4, le=0.1)
+    controller: Literal["pmpc-fttsmc", "mpc", "mpc-smc"] = param(
+        "pmpc-fttsmc", "-", "pmpc-fttsmc: the paper's method; mpc and mpc-smc: the paper's baselines"
+    )
+    solver: SolverConfig = param(SolverConfig(), "-", "MPC solver")
+    vehicle: VehicleConfig = param(VehicleConfig(), "-", "Vehicle model")
+    initial: InitialConfig = param(InitialConfig(), "-", "Initial state")
+    trajectory: TrajectoryConfig = param(TrajectoryConfig(), "-", "Desired trajectory")
+    disturbance: DisturbanceConfig = param(DisturbanceConfig(), "-", "Ocean disturbance tau_d")
+    constraints: ConstraintsConfig = param(ConstraintsConfig(), "-", "State bounds per phase")
+    pmpc: PMPCConfig = param(PMPCConfig(), "-", "Parallel MPC (kinematics loop)")
+    allocator: AllocatorConfig = param(AllocatorConfig(), "-", "Weight allocator (Eqs. 29-31)")
+    fttsmc: FTTSMCConfig = param(FTTSMCConfig(), "-", "Finite-time terminal sliding mode (dynamics loop)")
+    observer: ObserverConfig = param(ObserverConfig(), "-", "RBF disturbance observer")
+    metrics: MetricsConfig = param(MetricsConfig(), "-", "Measures")
+
+    @property
+    def steps(self) -> int:
+        """Number of control samples in the run."""
+        return int(round(self.duration / self.T))
+
+    @property
+    def prescribed_transition_s(self) -> float:
+        """Prescribed transition time ``T~ = T k_T2 - T k_T1`` (Eq. 31)."""
+        return self.T * (self.allocator.k_T2 - self.allocator.k_T1)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "RunConfig":
+        if self.steps < 1:
+            raise ValueError(f"duration ({self.duration} s) must cover at least one sample of T ({self.T} s)")
+        return self

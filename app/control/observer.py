@@ -1,0 +1,99 @@
+"""RBF-network disturbance observers (Eqs. 32-34, Proposition 1).
+
+The finite-time observer (FTRBFDO) is Eq. 32 with the sign-preserving powers ``sig^m``, ``sig^n``
+(SPEC section 4); the asymptotic one of Fig. 20 is the same network with ``a = b = 0``.
+
+Discretisation: the model part of Eq. 32, ``M^-1 [tau + tau_d_hat - C(nu) nu - D(nu) nu]``, is
+integrated over the sample with the vehicle model's own RK4 step (the inputs are held, as in the
+plant), the correction terms ``a sig^m + b sig^n`` and the weight law by forward Euler (their gains
+are far below ``1/T``). Integrating the stiff sway damping by Euler instead would leave a
+discretisation residual of hundreds of newtons at 10 m/s that the network would have to learn.
+
+The paper gives no centres, widths, neuron count or learning rates; our defaults (config schema)
+place the centres on the diagonal of the (tau, nu) input box and use wide Gaussians, so the network
+acts as a smooth, adaptive function of its inputs, and set ``mu1`` per axis in proportion to the
+axis inertia so that every axis adapts at a similar rate.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from app.config.schema import ObserverConfig
+from app.control.sig import sig
+from app.sim.buffered import BufferedFunction
+from app.sim.model import VehicleModel
+from app.sim.plant import velocity_step_function
+
+
+def rbf_centres(cfg: ObserverConfig) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Centres ``c_ij`` in the tau and nu inputs, each (6, r): evenly spaced on the box diagonal."""
+    spread = np.linspace(-1.0, 1.0, cfg.neurons) if cfg.neurons > 1 else np.zeros(1)
+    return np.outer(cfg.tau_span, spread), np.outer(cfg.nu_span, spread)
+
+
+def observer_function(model: VehicleModel, T: float, neurons: int, substeps: int) -> ca.Function:
+    """One observer sample: ``(nu, nu_prev, tau_prev, tau_d_hat_prev, z, W, ...) -> (tau_d_hat, z, W, omega)``."""
+    r = neurons
+    nu, nu_prev, tau_prev, tau_d_hat_prev, z = (ca.SX.sym(n, 6) for n in ("nu", "nu_prev", "tau_prev", "tau_d_hat_prev", "z"))
+    W = ca.SX.sym("W", 6, r)
+    c_tau, c_nu = ca.SX.sym("c_tau", 6, r), ca.SX.sym("c_nu", 6, r)
+    w_tau, w_nu = ca.SX.sym("w_tau", 6), ca.SX.sym("w_nu", 6)
+    a, b, m, n, mu2 = (ca.SX.sym(s) for s in ("a", "b", "m", "n", "mu2"))
+    mu1 = ca.SX.sym("mu1", 6)
+    nominal = velocity_step_function(model, T, substeps)
+    omega_prev = nu_prev - z  # Eq. 34 at k-1
+    correction = a * sig(omega_prev, m) + b * sig(omega_prev, n)  # Eq. 32
+    model_increment = nominal(nu_prev, tau_prev + tau_d_hat_prev) - nu_prev  # integral of M^-1 [...] over T
+    z_next = z + model_increment + T * correction
+    omega = nu - z_next  # Eq. 34
+    ones = ca.DM.ones(1, r)
+    d_tau = (ca.mtimes(tau_prev, ones) - c_tau) / ca.mtimes(w_tau, ones)
+    d_nu = (ca.mtimes(nu_prev, ones) - c_nu) / ca.mtimes(w_nu, ones)
+    zeta = ca.exp(-(d_tau**2 + d_nu**2) / 2)  # Gaussian kernels of Eq. 33, input x_i = [tau_i, nu_i](k-1)
+    W_next = W + T * ca.mtimes(ca.diag(mu1), zeta * ca.mtimes(omega, ones) - mu2 * W)  # Proposition 1
+    tau_d_hat = ca.sum2(W_next * zeta)  # Eq. 33
+    inputs = [nu, nu_prev, tau_prev, tau_d_hat_prev, z, W, c_tau, c_nu, w_tau, w_nu, a, b, m, n, mu1, mu2]
+    names = ["nu", "nu_prev", "tau_prev", "tau_d_hat_prev", "z", "W", "c_tau", "c_nu", "w_tau", "w_nu",
+             "a", "b", "m", "n", "mu1", "mu2"]
+    return ca.Function("observer", inputs, [tau_d_hat, z_next, W_next, omega], names,
+                       ["tau_d_hat", "z_next", "W_next", "omega"])
+
+
+class RBFObserver:
+    """Estimates the lumped disturbance ``tau_d_hat`` (6,) from the measured velocities and controls.
+
+    ``finite_time=False`` gives the asymptotic observer of Fig. 20 (``a = b = 0``).
+    """
+
+    def __init__(
+        self, model: VehicleModel, T: float, substeps: int, cfg: ObserverConfig, nu0: NDArray[np.float64]
+    ) -> None:
+        self._step = BufferedFunction(observer_function(model, T, cfg.neurons, substeps))
+        self.set_gains(cfg)
+        self._step.inputs["z"][:] = nu0
+        self._step.inputs["nu"][:] = nu0
+        self.tau_d_hat = self._step.inputs["tau_d_hat_prev"]
+
+    def set_gains(self, cfg: ObserverConfig) -> None:
+        finite_time = cfg.kind == "finite-time"
+        c_tau, c_nu = rbf_centres(cfg)
+        for name, value in (("c_tau", c_tau.T.ravel()), ("c_nu", c_nu.T.ravel()), ("w_tau", cfg.width_tau),
+                            ("w_nu", cfg.width_nu), ("a", cfg.a if finite_time else 0.0),
+                            ("b", cfg.b if finite_time else 0.0), ("m", cfg.m), ("n", cfg.n),
+                            ("mu1", cfg.mu1), ("mu2", cfg.mu2)):
+            self._step.inputs[name][:] = value
+
+    def step(self, nu: NDArray[np.float64], tau_prev: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Estimate for sample k from ``nu(k)`` and the control ``tau(k-1)`` that acted before it."""
+        inputs = self._step.inputs
+        inputs["nu_prev"][:] = inputs["nu"]
+        inputs["nu"][:] = nu
+        inputs["tau_prev"][:] = tau_prev
+        out = self._step()
+        inputs["z"][:] = out["z_next"]
+        inputs["W"][:] = out["W_next"]
+        inputs["tau_d_hat_prev"][:] = out["tau_d_hat"]
+        return out["tau_d_hat"]

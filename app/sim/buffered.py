@@ -1,0 +1,45 @@
+"""Calling a compiled CasADi function through preallocated numpy buffers.
+
+A plain ``Function`` call from numpy converts every argument (about 25 us per call); the buffer
+interface reads and writes our own arrays in place, which is what keeps a closed-loop step fast.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+
+class BufferedFunction:
+    """Owns one float64 array per input and output of ``fn``; ``__call__`` evaluates in place.
+
+    Write inputs into ``self.inputs[name]`` (or pass them to :meth:`__call__`), then read
+    ``self.outputs[name]``. Matrices are stored column-major (CasADi's layout), flattened.
+    """
+
+    def __init__(self, fn: ca.Function) -> None:
+        self.fn = fn
+        self.inputs: dict[str, NDArray[np.float64]] = {
+            fn.name_in(i): np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())
+        }
+        self.outputs: dict[str, NDArray[np.float64]] = {
+            fn.name_out(i): np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())
+        }
+        self._buffer, self._eval = fn.buffer()
+        for i in range(fn.n_in()):
+            self._buffer.set_arg(i, memoryview(self.inputs[fn.name_in(i)]))
+        for i in range(fn.n_out()):
+            self._buffer.set_res(i, memoryview(self.outputs[fn.name_out(i)]))
+
+    def __call__(self, **inputs: Any) -> dict[str, NDArray[np.float64]]:
+        for name, value in inputs.items():
+            self.inputs[name][:] = value
+        self._eval()
+        return self.outputs
+
+    def stats(self) -> dict[str, Any]:
+        """Solver statistics of the last evaluation (for solver functions)."""
+        return self._buffer.stats()

@@ -1,0 +1,124 @@
+"""The measures every run reports (SPEC section 7)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from app.config.schema import AttitudeBounds, RunConfig
+from app.sim.phases import Phase
+from app.sim.runner import Event, RunLog
+
+VIOLATION_TOLERANCE = 1e-6  # rad: excess below this is solver tolerance, not a violation
+OBSERVER_BAND = 0.1  # observer has converged once its error stays within 10 % of the amplitude
+
+
+def position_error(log: RunLog) -> NDArray[np.float64]:
+    """Overall tracking error ``||p - p_d||`` per sample (m)."""
+    return np.linalg.norm(log.x[: log.n, :3] - log.p_d[: log.n], axis=1)
+
+
+def settle_index(error: NDArray[np.float64], band: float) -> int | None:
+    """First sample after which ``error`` stays within ``band``; None if it never does."""
+    outside = np.flatnonzero(error > band)
+    if outside.size == 0:
+        return 0
+    first_inside = outside[-1] + 1
+    return int(first_inside) if first_inside < error.size else None
+
+
+def _summary(values: NDArray[np.float64]) -> dict[str, float | None]:
+    v = values[np.isfinite(values)]
+    if v.size == 0:
+        return {"count": 0, "mean": None, "p50": None, "p99": None, "max": None, "total": None}
+    return {
+        "count": int(v.size),
+        "mean": float(v.mean()),
+        "p50": float(np.percentile(v, 50)),
+        "p99": float(np.percentile(v, 99)),
+        "max": float(v.max()),
+        "total": float(v.sum()),
+    }
+
+
+def _excess(angle: NDArray[np.float64], lo: float, hi: float) -> NDArray[np.float64]:
+    return np.maximum(0.0, np.maximum(angle - hi, lo - angle))
+
+
+def phase_violations(log: RunLog, cfg: RunConfig) -> dict[str, dict[str, float]]:
+    """Attitude bound excess per phase. Search is measured against the search bounds; transition
+    and docking against the docking bounds (those HMPC takes over with)."""
+    bounds: dict[Phase, AttitudeBounds] = {
+        Phase.SEARCH: cfg.constraints.search,
+        Phase.TRANSITION: cfg.constraints.docking,
+        Phase.DOCKING: cfg.constraints.docking,
+    }
+    out = {}
+    roll, pitch, phase = log.x[: log.n, 3], log.x[: log.n, 4], log.phase[: log.n]
+    for ph, b in bounds.items():
+        mask = phase == ph
+        roll_x = _excess(roll[mask], b.roll_min, b.roll_max)
+        pitch_x = _excess(pitch[mask], b.pitch_min, b.pitch_max)
+        violating = (roll_x > VIOLATION_TOLERANCE) | (pitch_x > VIOLATION_TOLERANCE)
+        out[ph.name.lower()] = {
+            "samples": int(mask.sum()),
+            "max_roll_excess_rad": float(roll_x.max()) if roll_x.size else 0.0,
+            "max_pitch_excess_rad": float(pitch_x.max()) if pitch_x.size else 0.0,
+            "time_in_violation_s": float(violating.sum() * cfg.T),
+        }
+    return out
+
+
+def observer_measures(log: RunLog, cfg: RunConfig) -> dict[str, Any]:
+    """RMS estimation error per axis after ``metrics.observer_after`` and time to converge."""
+    n = log.n
+    err = log.tau_d_hat[:n] - log.tau_d[:n]
+    if not np.all(np.isfinite(err)):
+        return {"observer_rms_error": None, "observer_convergence_time_s": None}
+    after = log.t[:n] >= cfg.metrics.observer_after
+    rms = np.sqrt(np.mean(err[after] ** 2, axis=0)) if after.any() else np.full(6, np.nan)
+    bands = np.maximum(OBSERVER_BAND * np.asarray(cfg.disturbance.amplitude), 1e-3)
+    conv = []
+    for i in range(6):
+        idx = settle_index(np.abs(err[:, i]), bands[i])
+        conv.append(float(log.t[idx]) if idx is not None else None)
+    return {"observer_rms_error": [float(v) for v in rms], "observer_convergence_time_s": conv}
+
+
+def achieved_transition(log: RunLog) -> float | None:
+    """Seconds from the first sample with ``w_H > 0`` to the first with ``w_H = 1``."""
+    w = log.scalars["w_H"][: log.n]
+    started = np.flatnonzero(w > 0.0)
+    done = np.flatnonzero(w >= 1.0)
+    if started.size == 0 or done.size == 0:
+        return None
+    return float(log.t[done[0]] - log.t[started[0]])
+
+
+def compute_metrics(log: RunLog, cfg: RunConfig, events: list[Event]) -> dict[str, Any]:
+    n = log.n
+    error = position_error(log)
+    band = max(cfg.metrics.settle_fraction * error[0], cfg.metrics.settle_floor) if n else math.nan
+    settled = settle_index(error, band) if n else None
+    after = error[settled:] if settled is not None else np.empty(0)
+    tau = log.tau[:n]
+    return {
+        "settling_band_m": float(band),
+        "settling_time_s": float(log.t[settled]) if settled is not None else None,
+        "rms_error_after_settling_m": float(np.sqrt(np.mean(after**2))) if after.size else None,
+        "max_error_after_settling_m": float(after.max()) if after.size else None,
+        "final_error_m": float(error[-1]) if n else None,
+        "phases": phase_violations(log, cfg),
+        "iterations": {"H": _summary(log.scalars["iter_H"][:n]), "S": _summary(log.scalars["iter_S"][:n])},
+        "solve_time_ms": {"H": _summary(log.scalars["solve_ms_H"][:n]), "S": _summary(log.scalars["solve_ms_S"][:n])},
+        **observer_measures(log, cfg),
+        "prescribed_transition_s": cfg.prescribed_transition_s,
+        "transition_duration_s": achieved_transition(log),
+        "infeasible_events": sum(e.kind == "hmpc_infeasible" for e in events),
+        "control_effort_Ns": float(np.sum(np.linalg.norm(tau, axis=1)) * cfg.T),
+        "chattering_N": float(np.abs(np.diff(tau, axis=0)).sum()) if n > 1 else 0.0,
+        "samples": int(n),
+    }

@@ -1,0 +1,141 @@
+"""The 6-DOF UUV model (Eqs. 1-9), written once in CasADi symbols.
+
+The same expressions serve the plant integrator, the kinematic prediction model, the sliding-mode
+controller, the observer and the nonlinear baseline; numeric evaluation goes through the compiled
+``casadi.Function`` objects of :class:`VehicleModel`.
+
+State convention: ``x = [eta, nu]`` with ``eta = [x, y, z, phi, theta, psi]`` (inertial frame) and
+``nu = [u, v, w, p, q, r]`` (body frame), SI units and radians.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from app.sim.params import VehicleParams
+
+
+def J1(eta: ca.SX) -> ca.SX:
+    """Translational velocity transformation, Eq. 4. ``eta`` (6,) -> (3, 3)."""
+    cphi, sphi = ca.cos(eta[3]), ca.sin(eta[3])
+    cth, sth = ca.cos(eta[4]), ca.sin(eta[4])
+    cpsi, spsi = ca.cos(eta[5]), ca.sin(eta[5])
+    return ca.vertcat(
+        ca.horzcat(cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * sth * cphi),
+        ca.horzcat(spsi * cth, cpsi * cphi + spsi * sth * sphi, -cpsi * sphi + spsi * sth * cphi),
+        ca.horzcat(-sth, cth * sphi, cth * cphi),
+    )
+
+
+def J2(eta: ca.SX) -> ca.SX:
+    """Rotational velocity transformation, Eq. 5. ``eta`` (6,) -> (3, 3)."""
+    cphi, sphi = ca.cos(eta[3]), ca.sin(eta[3])
+    cth, tth = ca.cos(eta[4]), ca.tan(eta[4])
+    return ca.vertcat(
+        ca.horzcat(1, sphi * tth, cphi * tth),
+        ca.horzcat(0, cphi, -sphi),
+        ca.horzcat(0, sphi / cth, cphi / cth),
+    )
+
+
+def J(eta: ca.SX) -> ca.SX:
+    """Block-diagonal transformation of Eq. 3. ``eta`` (6,) -> (6, 6)."""
+    return ca.diagcat(J1(eta), J2(eta))
+
+
+def mass_matrix(par: VehicleParams) -> NDArray[np.float64]:
+    """Diagonal inertia matrix M of Eq. 6 (rigid body plus added mass). (6, 6)."""
+    return np.diag(
+        [
+            par.m - par.X_udot,
+            par.m - par.Y_vdot,
+            par.m - par.Z_wdot,
+            par.I_xx - par.K_pdot,
+            par.I_yy - par.M_qdot,
+            par.I_zz - par.N_rdot,
+        ]
+    )
+
+
+def coriolis(par: VehicleParams, nu: ca.SX) -> ca.SX:
+    """C(nu) = C_RB + C_A, Eqs. 7-8 (added-mass derivatives inside C_A). (6, 6)."""
+    u, v, w, p, q, r = (nu[i] for i in range(6))
+    m = par.m
+    C_RB = ca.vertcat(
+        ca.horzcat(0, 0, 0, 0, m * w, -m * v),
+        ca.horzcat(0, 0, 0, -m * w, 0, m * u),
+        ca.horzcat(0, 0, 0, m * v, -m * u, 0),
+        ca.horzcat(0, m * w, -m * v, 0, par.I_zz * r, -par.I_yy * q),
+        ca.horzcat(-m * w, 0, m * u, -par.I_zz * r, 0, par.I_xx * p),
+        ca.horzcat(m * v, -m * u, 0, par.I_yy * q, -par.I_xx * p, 0),
+    )
+    Xu, Yv, Zw = par.X_udot * u, par.Y_vdot * v, par.Z_wdot * w
+    Kp, Mq, Nr = par.K_pdot * p, par.M_qdot * q, par.N_rdot * r
+    C_A = ca.vertcat(
+        ca.horzcat(0, 0, 0, 0, -Zw, Yv),
+        ca.horzcat(0, 0, 0, Zw, 0, -Xu),
+        ca.horzcat(0, 0, 0, -Yv, Xu, 0),
+        ca.horzcat(0, -Zw, Yv, 0, -Nr, Mq),
+        ca.horzcat(Zw, 0, -Xu, Nr, 0, -Kp),
+        ca.horzcat(-Yv, Xu, 0, -Mq, Kp, 0),
+    )
+    return C_RB + C_A
+
+
+def damping(par: VehicleParams, nu: ca.SX) -> ca.SX:
+    """Hydrodynamic damping D(nu) of Eq. 9 (positive definite for negative coefficients). (6, 6)."""
+    linear = [par.X_u, par.Y_v, par.Z_w, par.K_p, par.M_q, par.N_r]
+    quadratic = [par.X_uu, par.Y_vv, par.Z_ww, par.K_pp, par.M_qq, par.N_rr]
+    return -ca.diag(ca.vertcat(*[linear[i] + quadratic[i] * ca.fabs(nu[i]) for i in range(6)]))
+
+
+def internal_forces(par: VehicleParams, nu: ca.SX) -> ca.SX:
+    """``C(nu) nu + D(nu) nu``, the velocity-dependent terms of Eq. 2. (6,)."""
+    return ca.mtimes(coriolis(par, nu) + damping(par, nu), nu)
+
+
+def state_derivative(par: VehicleParams, x: ca.SX, tau: ca.SX, tau_d: ca.SX) -> ca.SX:
+    """Continuous dynamics Eqs. 1-2: ``x_dot = [J(eta) nu, M^-1 (tau + tau_d - C nu - D nu)]``."""
+    eta, nu = x[:6], x[6:]
+    M_inv = 1.0 / np.diag(mass_matrix(par))
+    nu_dot = M_inv * (tau + tau_d - internal_forces(par, nu))
+    return ca.vertcat(ca.mtimes(J(eta), nu), nu_dot)
+
+
+@dataclass(frozen=True)
+class VehicleModel:
+    """A parameter set with its compiled numeric functions."""
+
+    params: VehicleParams
+    M: NDArray[np.float64] = field(init=False)
+    J_fn: ca.Function = field(init=False)
+    C_fn: ca.Function = field(init=False)
+    D_fn: ca.Function = field(init=False)
+    f_fn: ca.Function = field(init=False)
+
+    def __post_init__(self) -> None:
+        eta, nu = ca.SX.sym("eta", 6), ca.SX.sym("nu", 6)
+        x, tau, tau_d = ca.SX.sym("x", 12), ca.SX.sym("tau", 6), ca.SX.sym("tau_d", 6)
+        par = self.params
+        object.__setattr__(self, "M", mass_matrix(par))
+        object.__setattr__(self, "J_fn", ca.Function("J", [eta], [J(eta)]))
+        object.__setattr__(self, "C_fn", ca.Function("C", [nu], [coriolis(par, nu)]))
+        object.__setattr__(self, "D_fn", ca.Function("D", [nu], [damping(par, nu)]))
+        f = state_derivative(par, x, tau, tau_d)
+        object.__setattr__(self, "f_fn", ca.Function("f", [x, tau, tau_d], [f]))
+
+    def J(self, eta: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(self.J_fn(eta))
+
+    def C(self, nu: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(self.C_fn(nu))
+
+    def D(self, nu: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(self.D_fn(nu))
+
+    def f(self, x: NDArray[np.float64], tau: NDArray[np.float64], tau_d: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(self.f_fn(x, tau, tau_d)).ravel()

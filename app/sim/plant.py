@@ -1,0 +1,70 @@
+"""The simulated vehicle: Eqs. 1-2 integrated over one control sample.
+
+``tau`` and ``tau_d`` are held constant over the sample (zero-order hold). The sway damping
+``Y_v|v|`` makes the plant stiff at the sway speeds the frozen-J MPC produces (SPEC section 1), so
+each sample is split into ``substeps`` classical RK4 steps; tests/sim/test_plant.py shows that
+halving the sub-step changes a closed-loop run by less than its stated tolerance.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from app.sim.buffered import BufferedFunction
+from app.sim.model import VehicleModel, state_derivative
+
+
+def rk4(f: Callable[[ca.SX], ca.SX], x0: ca.SX, T: float, substeps: int) -> ca.SX:
+    """``x(T)`` of ``x_dot = f(x)`` from ``x0`` by ``substeps`` classical RK4 steps."""
+    h = T / substeps
+    x = x0
+    for _ in range(substeps):
+        k1 = f(x)
+        k2 = f(x + h / 2 * k1)
+        k3 = f(x + h / 2 * k2)
+        k4 = f(x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
+def plant_step_function(model: VehicleModel, T: float, substeps: int) -> ca.Function:
+    """``x(t+T) = F(x(t), tau, tau_d)`` with both inputs held over the sample (Eqs. 1-2)."""
+    x0, tau, tau_d = ca.SX.sym("x", 12), ca.SX.sym("tau", 6), ca.SX.sym("tau_d", 6)
+    x = rk4(lambda x: state_derivative(model.params, x, tau, tau_d), x0, T, substeps)
+    return ca.Function("plant_step", [x0, tau, tau_d], [x], ["x", "tau", "tau_d"], ["x_next"])
+
+
+def velocity_step_function(model: VehicleModel, T: float, substeps: int) -> ca.Function:
+    """``nu(t+T) = F(nu(t), tau_total)``: Eq. 2 alone over one sample (it does not depend on eta)."""
+    nu0, tau = ca.SX.sym("nu", 6), ca.SX.sym("tau", 6)
+    zero = ca.SX.zeros(6)
+    nu = rk4(lambda nu: state_derivative(model.params, ca.vertcat(zero, nu), tau, zero)[6:], nu0, T, substeps)
+    return ca.Function("velocity_step", [nu0, tau], [nu], ["nu", "tau"], ["nu_next"])
+
+
+class Plant:
+    """Advances the vehicle state by one sample ``T``; the state lives in ``self.x`` (12,)."""
+
+    def __init__(self, model: VehicleModel, T: float, substeps: int, x0: NDArray[np.float64]) -> None:
+        self.model = model
+        self.T = T
+        self._step = BufferedFunction(plant_step_function(model, T, substeps))
+        self.x = np.array(x0, dtype=float)
+
+    @property
+    def eta(self) -> NDArray[np.float64]:
+        return self.x[:6]
+
+    @property
+    def nu(self) -> NDArray[np.float64]:
+        return self.x[6:]
+
+    def step(self, tau: NDArray[np.float64], tau_d: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Apply ``tau + tau_d`` over ``[t, t + T)`` and return the new state (a view on ``self.x``)."""
+        out = self._step(x=self.x, tau=tau, tau_d=tau_d)["x_next"]
+        self.x[:] = out
+        return self.x
