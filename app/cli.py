@@ -1,0 +1,111 @@
+"""The ``uuv`` command line: presets, run, bench (and the job service's serve)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+from app.config.loader import ConfigError, load_config, parse_value
+from app.config.presets import PRESETS
+
+
+def _parse_sets(pairs: Sequence[str]) -> dict[str, Any]:
+    overrides = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise ConfigError([(pair, "expected KEY=VALUE, for instance pmpc.Np=20")])
+        overrides[key.strip()] = parse_value(value)
+    return overrides
+
+
+def run_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The dotted overrides of ``--controller``, ``--solver`` and every ``--set``."""
+    overrides = _parse_sets(args.set)
+    if args.controller:
+        overrides["controller"] = args.controller
+    if args.solver:
+        overrides["solver.name"] = args.solver
+    return overrides
+
+
+def cmd_presets(args: argparse.Namespace) -> int:
+    for name, cfg in PRESETS.items():
+        print(f"{name}\n  {cfg.description}\n")
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from app.report.writer import write_run
+    from app.simulate import simulate
+
+    cfg = load_config(args.source, run_overrides(args))
+    out = Path(args.out or f"runs/{cfg.name}-{cfg.controller}")
+    with tqdm(total=cfg.steps, unit="step", desc=f"{cfg.name} {cfg.controller} ({cfg.solver.name})",
+              disable=args.quiet) as bar:
+
+        def progress(log) -> bool:
+            bar.update(log.n - bar.n)
+            return True
+
+        result = simulate(cfg, callback=progress, callback_every=25)
+    write_run(result, out, figures=not args.no_figures)
+    m = result.metrics
+    summary = {k: m.get(k) for k in ("status", "settling_time_s", "rms_error_after_settling_m",
+                                     "max_error_after_settling_m", "infeasible_events", "wall_time_s",
+                                     "real_time_factor")}
+    print(json.dumps(summary, indent=2))
+    print(f"results in {out}/", file=sys.stderr)
+    if result.status != "succeeded":
+        print(f"error: run {result.status}: {result.reason}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from app.bench import run_benchmarks
+
+    print(json.dumps(run_benchmarks(quick=args.quick), indent=2))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="uuv", description="UUV trajectory tracking and docking control (PMPC-FTTSMC)")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    sub.add_parser("presets", help="list the scenario presets").set_defaults(func=cmd_presets)
+
+    run = sub.add_parser("run", help="run one scenario and write its results")
+    run.add_argument("source", help="a preset name (see `uuv presets`) or a JSON/YAML config file")
+    run.add_argument("--controller", help="pmpc-fttsmc (default), mpc or mpc-smc")
+    run.add_argument("--solver", help="daqp (default), qpoases, osqp or ipopt")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a config field, e.g. --set pmpc.Np=20 --set constraints.docking.roll_max=3deg")
+    run.add_argument("--out", help="output folder (default runs/<scenario>-<controller>)")
+    run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=cmd_run)
+
+    bench = sub.add_parser("bench", help="print speed figures as JSON")
+    bench.add_argument("--quick", action="store_true", help="fewer repetitions")
+    bench.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        for field, message in exc.errors:
+            print(f"error: {field}: {message}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,124 @@
+"""Writing a run's results to a folder: config, metrics, events, time series and figures.
+
+Every file is written to a temporary name and renamed into place, so a reader never sees a
+half-written result.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+from numpy.typing import NDArray
+
+from app.config.loader import config_to_dict
+from app.sim.runner import RunLog
+from app.simulate import RunResult
+
+STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
+
+
+def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
+    """The columns of ``timeseries.csv`` in order: one row per sample, SI units and radians."""
+    n = log.n
+    cols: dict[str, NDArray[Any]] = {"t": log.t[:n]}
+    cols.update({name: log.x[:n, i] for i, name in enumerate(STATE_NAMES)})
+    cols.update({name: log.p_d[:n, i] for i, name in enumerate(("x_d", "y_d", "z_d"))})
+    for prefix, arr in (("tau", log.tau), ("tau_d", log.tau_d), ("tau_d_hat", log.tau_d_hat), ("nu_r", log.nu_r)):
+        cols.update({f"{prefix}_{i + 1}": arr[:n, i] for i in range(6)})
+    cols["w_H"] = log.scalars["w_H"][:n]
+    cols["phase"] = log.phase[:n].astype(np.int64)
+    for name in ("iter_H", "iter_S", "solve_ms_H", "solve_ms_S"):
+        cols[name] = log.scalars[name][:n]
+    return cols
+
+
+def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    """Run ``write(tmp)`` on a temporary file beside ``path``, then rename it into place."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_json(path: Path, data: Any) -> None:
+    atomic_write(path, lambda tmp: tmp.write_text(json.dumps(data, indent=2, allow_nan=False, default=_json_default)))
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def write_csv(path: Path, columns: dict[str, NDArray[Any]]) -> None:
+    names = list(columns)
+    table = np.column_stack([np.asarray(columns[c], dtype=float) for c in names])
+
+    def write(tmp: Path) -> None:
+        np.savetxt(tmp, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+
+    atomic_write(path, write)
+
+
+def write_parquet(path: Path, columns: dict[str, NDArray[Any]]) -> None:
+    table = pa.table({name: pa.array(values) for name, values in columns.items()})
+    atomic_write(path, lambda tmp: pq.write_table(table, tmp))
+
+
+def result_summary(result: RunResult) -> dict[str, Any]:
+    """metrics.json: the measures plus the run's status and provenance."""
+    return {
+        "scenario": result.config.name,
+        "controller": result.config.controller,
+        "solver": result.config.solver.name,
+        "status": result.status,
+        "reason": result.reason,
+        "version": result.version,
+        **_finite(result.metrics),
+    }
+
+
+def _finite(data: Any) -> Any:
+    """JSON has no NaN: non-finite numbers become null."""
+    if isinstance(data, dict):
+        return {k: _finite(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [_finite(v) for v in data]
+    if isinstance(data, float) and not np.isfinite(data):
+        return None
+    return data
+
+
+def write_run(result: RunResult, out_dir: Path, figures: bool = True) -> list[Path]:
+    """Write everything ``uuv run`` promises into ``out_dir``; returns the files written."""
+    out_dir = Path(out_dir)
+    columns = timeseries_columns(result.log)
+    files = {
+        "config.json": lambda p: write_json(p, {"version": result.version, "config": config_to_dict(result.config)}),
+        "metrics.json": lambda p: write_json(p, result_summary(result)),
+        "events.json": lambda p: write_json(p, [asdict(e) for e in result.events]),
+        "timeseries.csv": lambda p: write_csv(p, columns),
+        "timeseries.parquet": lambda p: write_parquet(p, columns),
+    }
+    written = []
+    for name, write in files.items():
+        write(out_dir / name)
+        written.append(out_dir / name)
+    if figures:
+        from app.report.figures import write_figures  # matplotlib only when figures are wanted
+
+        written += write_figures(result, out_dir / "figures")
+    return written
