@@ -152,7 +152,7 @@ def _solver_options(cfg: SolverConfig) -> dict:
     elif cfg.name == "qpoases":
         opts.update({"printLevel": "none", "nWSR": cfg.max_iter})
     elif cfg.name == "osqp":
-        opts.update({"osqp": {"verbose": False, "polish": True, "max_iter": max(cfg.max_iter, 4000)}})
+        opts.update({"osqp": {"verbose": False, "polish": True, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": max(cfg.max_iter, 20000)}})
     elif cfg.name == "daqp":
         opts.update({"daqp": {"iter_limit": cfg.max_iter}})
     else:

@@ -1,0 +1,80 @@
+"""Speed figures of the simulation core, measured in one run so they compare as ratios.
+
+Printed by ``uuv bench`` as JSON: the per-step wall time of each PMPC sub-problem per solver on
+states visited by a real case2 run, and whole-run wall time and real-time factor of case1 and case2
+on the fast path and with ipopt, with the largest position difference between the two paths.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from app.config.loader import load_config
+from app.control.mpc import QP_SOLVERS
+from app.control.pmpc import PMPC
+from app.sim.trajectory import desired_positions
+from app.simulate import simulate
+
+
+def _percentiles_us(samples: list[float]) -> dict[str, float]:
+    us = np.asarray(samples) * 1e6
+    return {"median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)), "n": int(us.size)}
+
+
+def step_times(states: int) -> dict[str, Any]:
+    """Per-solve wall time of HMPC and SMPC per solver, on ``states`` poses of a case2 run."""
+    cfg = load_config("case2")
+    run = simulate(cfg)
+    picks = np.linspace(1, run.log.n - 1, states).astype(int)
+    eta, nu_prev = run.log.x[picks, :6], run.log.x[picks - 1, 6:]
+    reference = desired_positions(cfg.trajectory, np.arange(cfg.steps + cfg.pmpc.Np + 1) * cfg.T)
+    out: dict[str, Any] = {}
+    for solver in (*QP_SOLVERS, "ipopt"):
+        pmpc = PMPC(load_config("case2", {"solver.name": solver}), events=[])
+        per_problem = {}
+        for label, mpc in (("hmpc", pmpc.hmpc), ("smpc", pmpc.smpc)):
+            times, iters = [], []
+            count = states if solver != "ipopt" else max(states // 5, 10)
+            for j in range(count):
+                k = picks[j]
+                start = time.perf_counter()
+                sol = mpc.solve(eta[j], nu_prev[j], reference[k + 1 : k + 1 + cfg.pmpc.Np])
+                times.append(time.perf_counter() - start)
+                iters.append(sol.iterations)
+            per_problem[label] = {**_percentiles_us(times), "mean_iterations": float(np.nanmean(iters)) if np.isfinite(iters).any() else None}
+        out[solver] = per_problem
+    return out
+
+
+def whole_runs() -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for preset in ("case1", "case2"):
+        results = {}
+        for solver in ("daqp", "ipopt"):
+            r = simulate(load_config(preset, {"solver.name": solver}))
+            results[solver] = r
+            out[f"{preset}/{solver}"] = {
+                "status": r.status,
+                "steps": r.log.n,
+                "wall_time_s": r.metrics["wall_time_s"],
+                "real_time_factor": r.metrics["real_time_factor"],
+                "build_time_s": r.metrics["build_time_s"],
+                "us_per_step": r.metrics["wall_time_s"] / r.log.n * 1e6,
+            }
+        diff = np.linalg.norm(results["daqp"].log.x[:, :3] - results["ipopt"].log.x[:, :3], axis=1)
+        out[f"{preset}/max_position_difference_daqp_vs_ipopt_m"] = float(diff.max())
+        out[f"{preset}/speedup_daqp_over_ipopt"] = results["ipopt"].metrics["wall_time_s"] / results["daqp"].metrics["wall_time_s"]
+    return out
+
+
+def run_benchmarks(quick: bool = False) -> dict[str, Any]:
+    steps = step_times(states=60 if quick else 300)
+    ratio = {
+        f"{p}_ipopt_over_{s}": steps["ipopt"][p]["median_us"] / steps[s][p]["median_us"]
+        for s in QP_SOLVERS
+        for p in ("hmpc", "smpc")
+    }
+    return {"pmpc_step": steps, "per_step_speed_ratio": ratio, "runs": whole_runs()}

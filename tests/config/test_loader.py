@@ -1,0 +1,59 @@
+import json
+import math
+
+import pytest
+
+from app.config.loader import ConfigError, apply_overrides, load_config, parse_value
+from app.config.presets import PRESETS
+
+
+def test_presets_are_valid_and_described():
+    assert set(PRESETS) == {"case1", "case2", "case2-literal", "case2-large-disturbance"}
+    for name, cfg in PRESETS.items():
+        assert cfg.name == name and len(cfg.description) > 40
+    assert PRESETS["case2-large-disturbance"].disturbance.amplitude == (20.0,) * 6
+    assert PRESETS["case1"].constraints.z_max == 0.0
+
+
+def test_dotted_overrides_and_units():
+    cfg = load_config("case2", {"pmpc.Np": 20, "allocator.k_T1": 1300, "fttsmc.k1": 0.5, "duration": 3,
+                                "constraints.docking.roll_max": parse_value("3deg")})
+    assert cfg.pmpc.Np == 20 and cfg.allocator.k_T1 == 1300 and cfg.duration == 3.0
+    assert cfg.fttsmc.k1 == (0.5,) * 6, "a scalar broadcasts to every axis"
+    assert math.isclose(cfg.constraints.docking.roll_max, math.radians(3))
+
+
+@pytest.mark.parametrize(
+    "overrides, field, words",
+    [
+        ({"pmpc.Np": 500}, "pmpc.Np", "less than or equal to 200"),
+        ({"pmpc.Nc": 40, "pmpc.Np": 20}, "pmpc", "Nc (40) must not exceed Np (20)"),
+        ({"T": -0.01}, "T", "greater than or equal"),
+        ({"duration": float("nan")}, "duration", "finite"),
+        ({"pmpc.foo": 1}, "pmpc.foo", "unknown field"),
+        ({"allocator.k_T1": 1700}, "allocator", "k_T2 (1600) must not be before k_T1 (1700)"),
+        ({"fttsmc.r_e": 1.5}, "fttsmc.r_e[0]", "less than 1"),
+        ({"solver.name": "cplex"}, "solver.name", "daqp"),
+        ({"pmpc.Np": "many"}, "pmpc.Np", "integer"),
+    ],
+)
+def test_bad_values_name_the_field_and_reason(overrides, field, words):
+    with pytest.raises(ConfigError) as err:
+        apply_overrides(PRESETS["case2"], overrides)
+    fields = dict(err.value.errors)
+    assert field in fields, err.value.errors
+    assert words in fields[field], fields[field]
+
+
+def test_json_and_yaml_files(tmp_path):
+    (tmp_path / "a.json").write_text(json.dumps({"preset": "case1", "pmpc": {"Np": 25}, "duration": 5}))
+    cfg = load_config(str(tmp_path / "a.json"))
+    assert cfg.name == "case1" and cfg.pmpc.Np == 25 and cfg.duration == 5
+    (tmp_path / "b.yaml").write_text("duration: 4\ntrajectory:\n  kind: search-dock\n")
+    cfg = load_config(str(tmp_path / "b.yaml"), {"pmpc.Nc": 2})
+    assert cfg.trajectory.kind == "search-dock" and cfg.pmpc.Nc == 2
+    (tmp_path / "c.yaml").write_text("duration: [oops\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_config(str(tmp_path / "c.yaml"))
+    with pytest.raises(ConfigError, match="neither a preset"):
+        load_config("case9")

@@ -1,0 +1,68 @@
+"""Closed-loop runs of the paper's scenarios, with tolerance bands on the measures (SPEC section 7)."""
+
+import numpy as np
+import pytest
+
+from app.config.loader import load_config
+from app.sim.metrics import position_error
+from app.sim.phases import Phase
+from app.simulate import simulate
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def case1():
+    return simulate(load_config("case1"))
+
+
+@pytest.fixture(scope="module")
+def case2():
+    return simulate(load_config("case2"))
+
+
+def test_case1_converges_then_tracks_within_band(case1):
+    """From 2.83 m off, the error falls below 0.3 m within 2 s and stays there.
+
+    It does not reach the 5 cm settling band: the frozen-J MPC crabs at up to 13 m/s and the
+    free yaw drifts, which leaves a 0.1-0.3 m lag on the 10 m/s spiral (docs/reproduction).
+    """
+    assert case1.status == "succeeded", case1.reason
+    e, t = position_error(case1.log), case1.log.t
+    assert e[0] > 2.8
+    assert e[t >= 2.0].max() < 0.3, f"max error after 2 s: {e[t >= 2.0].max():.3f} m"
+    rms = np.sqrt(np.mean(e[t >= 2.0] ** 2))
+    assert rms < 0.25, f"RMS error after 2 s: {rms:.3f} m"
+
+
+def test_case2_settles_and_keeps_the_docking_bounds(case2):
+    m = case2.metrics
+    assert case2.status == "succeeded", case2.reason
+    assert m["settling_time_s"] is not None and m["settling_time_s"] < 8.0, m["settling_time_s"]
+    assert m["rms_error_after_settling_m"] < 0.03, m["rms_error_after_settling_m"]
+    docking = m["phases"]["docking"]
+    assert docking["samples"] == 500
+    assert docking["time_in_violation_s"] == 0.0, docking
+    roll = case2.log.x[case2.log.phase == Phase.DOCKING, 3]
+    assert np.abs(roll).max() <= np.pi / 60 + 1e-6
+
+
+def test_case2_infeasibility_is_recorded_not_fatal(case2):
+    """At the switch the attitude is outside the docking bounds: HMPC is infeasible there, the
+    exact-penalty fallback steers back, and every such sample is an event with its time."""
+    infeasible = [e for e in case2.events if e.kind == "hmpc_infeasible"]
+    assert case2.metrics["infeasible_events"] == len(infeasible) > 0
+    assert all(14.0 <= e.t < 17.0 for e in infeasible), sorted({round(e.t, 2) for e in infeasible})[:10]
+    assert np.all(np.isfinite(case2.log.tau))
+
+
+def test_transition_takes_the_prescribed_time(case2):
+    assert case2.metrics["prescribed_transition_s"] == pytest.approx(2.0)
+    assert case2.metrics["transition_duration_s"] == pytest.approx(2.0, abs=0.011)
+
+
+def test_diverging_run_fails_with_a_reason():
+    run = simulate(load_config("case2", {"duration": 2.0, "fttsmc.C1": 1e4, "fttsmc.C2": 1e4}))
+    assert run.status == "failed"
+    assert "diverged" in run.reason
+    assert run.log.n < 200

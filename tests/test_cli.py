@@ -1,0 +1,47 @@
+import csv
+import json
+
+from app.cli import main
+
+COLUMNS = ("t,x,y,z,phi,theta,psi,u,v,w,p,q,r,x_d,y_d,z_d," + ",".join(f"tau_{i}" for i in range(1, 7)) + ","
+           + ",".join(f"tau_d_{i}" for i in range(1, 7)) + "," + ",".join(f"tau_d_hat_{i}" for i in range(1, 7)) + ","
+           + ",".join(f"nu_r_{i}" for i in range(1, 7)) + ",w_H,phase,iter_H,iter_S,solve_ms_H,solve_ms_S").split(",")
+
+
+def test_run_writes_every_promised_file(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["run", "case2", "--set", "duration=0.5", "--solver", "qpoases", "--out", str(out), "--quiet"])
+    assert code == 0, capsys.readouterr().err
+    with open(out / "timeseries.csv") as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == COLUMNS
+    assert len(rows) == 51, "one row per sample"
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in ("settling_time_s", "rms_error_after_settling_m", "max_error_after_settling_m", "phases",
+                "iterations", "solve_time_ms", "observer_rms_error", "transition_duration_s",
+                "infeasible_events", "build_time_s", "wall_time_s", "real_time_factor"):
+        assert key in metrics, key
+    assert set(metrics["phases"]) == {"search", "transition", "docking"}
+    assert metrics["iterations"]["S"]["count"] == 50, "qpoases reports iteration counts"
+    config = json.loads((out / "config.json").read_text())
+    assert config["config"]["duration"] == 0.5 and config["config"]["solver"]["name"] == "qpoases"
+    assert config["version"]
+    assert (out / "timeseries.parquet").stat().st_size > 0
+    figures = sorted(p.name for p in (out / "figures").iterdir())
+    assert len(figures) == 9 and all(name.endswith(".png") for name in figures)
+
+
+def test_bad_input_is_a_clear_error_and_nonzero_exit(tmp_path, capsys):
+    assert main(["run", "case2", "--set", "pmpc.Np=500", "--out", str(tmp_path)]) == 2
+    assert "pmpc.Np: Input should be less than or equal to 200" in capsys.readouterr().err
+    assert main(["run", "nowhere", "--out", str(tmp_path)]) == 2
+    assert "neither a preset" in capsys.readouterr().err
+    assert main(["run", "case2", "--set", "Np", "--out", str(tmp_path)]) == 2
+    assert "expected KEY=VALUE" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir()), "a refused run writes nothing"
+
+
+def test_presets_command(capsys):
+    assert main(["presets"]) == 0
+    out = capsys.readouterr().out
+    assert "case2-literal" in out and "Eq. 57" in out
