@@ -1,0 +1,49 @@
+"""Dependencies of the routes: the objects the app's lifespan built, as ``Annotated`` aliases."""
+
+from __future__ import annotations
+
+from typing import Annotated, Iterator
+
+from fastapi import Depends, Path, Request
+from sqlalchemy.orm import Session
+
+from app.api.db import Database, JobRow
+from app.api.errors import not_found
+from app.api.jobs import JobManager
+from app.api.settings import Settings
+from app.api.storage import JOB_ID, ResultStore
+
+
+def get_settings(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+def get_manager(request: Request) -> JobManager:
+    return request.app.state.manager
+
+
+def get_store(request: Request) -> ResultStore:
+    return request.app.state.store
+
+
+def get_session(request: Request) -> Iterator[Session]:
+    db: Database = request.app.state.db
+    with db.session() as session:
+        yield session
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+ManagerDep = Annotated[JobManager, Depends(get_manager)]
+StoreDep = Annotated[ResultStore, Depends(get_store)]
+SessionDep = Annotated[Session, Depends(get_session)]
+
+
+def get_job(session: SessionDep, job_id: Annotated[str, Path(description="Job id")]) -> JobRow:
+    """The job named in the path, or 404."""
+    row = session.get(JobRow, job_id) if JOB_ID.match(job_id) else None
+    if row is None:
+        raise not_found(f"no job {job_id!r}")
+    return row
+
+
+JobDep = Annotated[JobRow, Depends(get_job)]

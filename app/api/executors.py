@@ -1,0 +1,259 @@
+"""Where jobs run: a pool of local worker processes, or a Dask distributed cluster.
+
+Both report to the job manager through one thread-safe ``report(message)`` call, with the
+messages of :mod:`app.api.worker` plus ``{"kind": "finished", "job": id, "outcome": {...}}``.
+A local worker that dies (a crash, a kill) has its job finished as failed, and is replaced.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import multiprocessing as mp
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from multiprocessing.connection import Connection, wait
+from pathlib import Path
+from typing import Any, Callable, Protocol
+
+from app.api.settings import Settings
+from app.api.worker import JobSpec, failure, outcome_of, run_and_write, simulate_job
+
+Report = Callable[[dict[str, Any]], None]
+CANCEL_POLL_S = 0.25  # how often a Dask task asks the scheduler whether it was cancelled
+TOPIC = "uuv-jobs"
+
+
+class Executor(Protocol):
+    """Runs at most ``capacity`` jobs at once; the job manager queues the rest."""
+
+    name: str
+    capacity: int
+
+    async def start(self, report: Report) -> None: ...
+
+    def submit(self, spec: JobSpec) -> None: ...
+
+    def cancel(self, job_id: str) -> None: ...
+
+    async def stop(self) -> None: ...
+
+
+def _worker_main(conn: Connection, cancel_seq: Any) -> None:
+    """A local worker process: run job after job received on ``conn`` until it receives None."""
+    while (item := conn.recv()) is not None:
+        seq, spec = item
+        outcome = run_and_write(spec, conn.send, lambda: cancel_seq.value == seq)
+        conn.send({"kind": "finished", "job": spec.job_id, "outcome": outcome})
+
+
+class _Slot:
+    """One worker process, the pipe to it, and the job it runs.
+
+    A pipe per worker (not one shared queue) means a worker killed mid-message can only break
+    its own channel, never hold a lock the others need.
+    """
+
+    def __init__(self, ctx: Any) -> None:
+        self.conn, child = ctx.Pipe(duplex=True)
+        self.cancel_seq = ctx.RawValue("q", -1)  # lock-free: a killed worker cannot hold it
+        self.process = ctx.Process(target=_worker_main, args=(child, self.cancel_seq), daemon=True)
+        self.process.start()
+        child.close()
+        self.job: str | None = None
+        self.seq = -1
+
+
+class LocalExecutor:
+    """``workers`` spawned processes, each running one job at a time."""
+
+    name = "local"
+
+    def __init__(self, workers: int) -> None:
+        self.capacity = workers
+        self._ctx = mp.get_context("spawn")
+        self._slots: list[_Slot] = []
+        self._lock = threading.Lock()
+        self._seq = 0
+        self._stopping = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    async def start(self, report: Report) -> None:
+        self._report = report
+        self._slots = [_Slot(self._ctx) for _ in range(self.capacity)]
+        self._thread = threading.Thread(target=self._listen, daemon=True, name="uuv-workers")
+        self._thread.start()
+
+    def submit(self, spec: JobSpec) -> None:
+        with self._lock:
+            slot = next((s for s in self._slots if s.job is None), None)
+            if slot is None:
+                raise RuntimeError("no idle worker")
+            self._seq += 1
+            slot.job, slot.seq = spec.job_id, self._seq
+            try:
+                slot.conn.send((slot.seq, spec))
+            except OSError:
+                pass  # the worker just died: the listener replaces it and fails this job
+
+    def cancel(self, job_id: str) -> None:
+        with self._lock:
+            for slot in self._slots:
+                if slot.job == job_id:
+                    slot.cancel_seq.value = slot.seq
+
+    def _listen(self) -> None:
+        """Forward the workers' messages; replace a worker that died and fail its job."""
+        while not self._stopping.is_set():
+            with self._lock:
+                handles: dict[Any, _Slot] = {s.conn: s for s in self._slots}
+                handles.update({s.process.sentinel: s for s in self._slots})
+            for ready in wait(list(handles), timeout=0.2):
+                slot = handles[ready]
+                if ready is slot.conn:
+                    self._receive(slot)
+                elif not self._stopping.is_set():
+                    self._replace(slot)
+
+    def _receive(self, slot: _Slot) -> None:
+        try:
+            message = slot.conn.recv()
+        except (EOFError, OSError):
+            return  # the worker died; its sentinel reports it
+        if message["kind"] == "finished":
+            with self._lock:
+                if slot.job == message["job"]:
+                    slot.job = None
+        self._report(message)
+
+    def _replace(self, slot: _Slot) -> None:
+        with self._lock:
+            if slot not in self._slots:
+                return
+            job, code = slot.job, slot.process.exitcode
+            slot.conn.close()
+            self._slots[self._slots.index(slot)] = _Slot(self._ctx)
+        if job is not None:
+            reason = f"worker process died (exit code {code}) while running the job"
+            self._report({"kind": "finished", "job": job, "outcome": failure(reason)})
+
+    async def stop(self) -> None:
+        self._stopping.set()
+        if self._thread is not None:
+            await asyncio.to_thread(self._thread.join, 5.0)
+        await asyncio.to_thread(self._shut_down, list(self._slots))
+
+    @staticmethod
+    def _shut_down(slots: list[_Slot]) -> None:
+        for slot in slots:
+            try:
+                slot.conn.send(None) if slot.job is None else slot.process.terminate()
+            except OSError:
+                slot.process.terminate()
+        for slot in slots:
+            slot.process.join(5.0)
+            if slot.process.is_alive():
+                slot.process.kill()
+                slot.process.join(1.0)
+            slot.conn.close()
+
+
+def _cancel_event_name(job_id: str) -> str:
+    return f"uuv-cancel-{job_id}"
+
+
+def dask_task(spec: JobSpec) -> Any:
+    """The Dask task of one job: returns the full RunResult (or a failure outcome) to the server."""
+    from distributed import Event, get_worker
+
+    worker = get_worker()
+    cancel_event = Event(_cancel_event_name(spec.job_id))
+    last_poll, was_cancelled = 0.0, False
+
+    def cancelled() -> bool:
+        nonlocal last_poll, was_cancelled
+        now = time.monotonic()
+        if not was_cancelled and now - last_poll >= CANCEL_POLL_S:
+            last_poll, was_cancelled = now, cancel_event.is_set()
+        return was_cancelled
+
+    return simulate_job(spec, lambda message: worker.log_event(TOPIC, message), cancelled)
+
+
+class DaskExecutor:
+    """Jobs as tasks on a Dask cluster; progress and frames come back on a Dask event topic.
+
+    The task returns the run's result to the server, which writes the files: workers need no
+    access to the data dir.
+    """
+
+    name = "dask"
+
+    def __init__(self, address: str, capacity: int) -> None:
+        self.address = address
+        self.capacity = capacity
+        self._tasks: dict[str, asyncio.Task[None]] = {}
+        self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="uuv-write")
+
+    async def start(self, report: Report) -> None:
+        from distributed import Client
+
+        self._report = report
+        self._client = await Client(self.address, asynchronous=True)
+        self._client.subscribe_topic(TOPIC, lambda event: report(event[1]))
+
+    def submit(self, spec: JobSpec) -> None:
+        future = self._client.submit(dask_task, spec, key=f"uuv-job-{spec.job_id}-{time.time_ns()}",
+                                     pure=False, retries=0)
+        self._tasks[spec.job_id] = asyncio.create_task(self._finish(spec, future))
+
+    async def _finish(self, spec: JobSpec, future: Any) -> None:
+        try:
+            outcome = await self._outcome(spec, future)
+        finally:
+            self._tasks.pop(spec.job_id, None)
+        self._report({"kind": "finished", "job": spec.job_id, "outcome": outcome})
+
+    async def _outcome(self, spec: JobSpec, future: Any) -> dict[str, Any]:
+        try:
+            result = await future
+        except Exception as exc:  # noqa: BLE001 - a lost or failed task is that job's failure
+            return failure(f"dask task failed: {type(exc).__name__}: {exc}")
+        if isinstance(result, dict):
+            return result
+        try:
+            await asyncio.get_running_loop().run_in_executor(self._writer, _write, result, spec)
+        except Exception as exc:  # noqa: BLE001 - a run whose files cannot be written has failed
+            return failure(f"writing results failed: {type(exc).__name__}: {exc}")
+        return outcome_of(result)
+
+    def cancel(self, job_id: str) -> None:
+        from distributed import Event
+
+        if job_id in self._tasks:
+            asyncio.ensure_future(Event(_cancel_event_name(job_id), client=self._client).set())
+
+    async def stop(self) -> None:
+        from distributed import Event
+
+        running = dict(self._tasks)
+        await asyncio.gather(*(Event(_cancel_event_name(j), client=self._client).set() for j in running),
+                             return_exceptions=True)
+        for task in running.values():
+            task.cancel()
+        await asyncio.gather(*running.values(), return_exceptions=True)
+        await self._client.close()
+        self._writer.shutdown(wait=True)
+
+
+def _write(result: Any, spec: JobSpec) -> None:
+    from app.report.writer import write_run
+
+    write_run(result, Path(spec.out_dir), figures=spec.figures)
+
+
+def make_executor(settings: Settings) -> Executor:
+    """The executor the settings name."""
+    if settings.executor == "dask" and settings.scheduler:
+        return DaskExecutor(settings.scheduler, settings.workers)
+    return LocalExecutor(settings.workers)

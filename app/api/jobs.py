@@ -1,0 +1,249 @@
+"""The job manager: a bounded queue in front of an executor, the jobs' state in the database,
+and the live streams of running jobs.
+
+It lives on the server's event loop; executors report to it from any thread through
+:meth:`JobManager.report`. Only ``executor.capacity`` jobs are handed out at once, the rest wait
+here (in submission order), so a cancelled queued job never reaches a worker.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+import uuid
+from collections import deque
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+from sqlalchemy import select
+
+from app.api.db import ACTIVE, ComparisonRow, Database, EventRow, JobRow, SweepRow, utcnow
+from app.api.errors import ApiError, conflict, not_found
+from app.api.executors import Executor
+from app.api.settings import Settings
+from app.api.storage import ResultStore
+from app.api.streams import JobStream
+from app.api.worker import JobSpec
+from app.config.loader import config_to_dict
+from app.config.schema import RunConfig
+
+PROGRESS_SAVE_S = 1.0  # a running job's progress is written to the database at most this often
+INTERRUPTED = "the server stopped while the job was running; POST /api/jobs/{id}/rerun runs it again"
+
+
+@dataclass(frozen=True)
+class NewJob:
+    """A job to create: its validated config, the request that asked for it, and options."""
+
+    config: RunConfig
+    request: dict[str, Any]
+    figures: bool
+    point: dict[str, float] | None = None
+
+
+class JobManager:
+    """Queues, dispatches, cancels, re-runs and deletes jobs; records what the workers report."""
+
+    def __init__(self, settings: Settings, db: Database, store: ResultStore, executor: Executor) -> None:
+        self.settings = settings
+        self.db = db
+        self.store = store
+        self.executor = executor
+        self.pending: deque[str] = deque()
+        self.running: set[str] = set()
+        self.progress: dict[str, float] = {}
+        self.streams: dict[str, JobStream] = {}
+        self._saved_at: dict[str, float] = {}
+        self._loop: asyncio.AbstractEventLoop | None = None
+
+    # lifecycle
+
+    async def start(self) -> None:
+        """Recover from the last run of the server, start the executor, run what is queued."""
+        self._loop = asyncio.get_running_loop()
+        self._recover()
+        await self.executor.start(self.report)
+        self._dispatch()
+
+    async def stop(self) -> None:
+        """Stop the executor; jobs still running are marked interrupted, queued ones stay queued."""
+        await self.executor.stop()
+        with self.db.session() as session, session.begin():
+            for job_id in self.running:
+                row = session.get(JobRow, job_id)
+                if row is not None:
+                    self._interrupt(row)
+        for job_id in self.running:
+            self._close_stream(job_id, "interrupted", INTERRUPTED.format(id=job_id), None)
+        self.running.clear()
+        self._loop = None
+
+    def _recover(self) -> None:
+        with self.db.session() as session, session.begin():
+            for row in session.scalars(select(JobRow).where(JobRow.status == "running")):
+                self._interrupt(row)
+            queued = session.scalars(select(JobRow.id).where(JobRow.status == "queued").order_by(JobRow.created_at))
+            for job_id in queued:
+                self.pending.append(job_id)
+                self.streams[job_id] = JobStream(self.settings.history_frames)
+
+    @staticmethod
+    def _interrupt(row: JobRow) -> None:
+        row.status, row.reason, row.finished_at = "interrupted", INTERRUPTED.format(id=row.id), utcnow()
+
+    # requests
+
+    def create(self, jobs: Sequence[NewJob], group: ComparisonRow | SweepRow | None = None) -> list[JobRow]:
+        """Store and queue ``jobs`` (all or none), in one group if given; a 503 if the queue has no room."""
+        self._require_room(len(jobs))
+        now = utcnow()
+        rows = [
+            JobRow(
+                id=uuid.uuid4().hex, status="queued", created_at=now, progress=0.0, reason="",
+                request=job.request, config=config_to_dict(job.config), figures=job.figures, point=job.point,
+                comparison_id=group.id if isinstance(group, ComparisonRow) else None,
+                sweep_id=group.id if isinstance(group, SweepRow) else None, position=position,
+            )
+            for position, job in enumerate(jobs)
+        ]
+        with self.db.session() as session, session.begin():
+            if group is not None:
+                session.add(group)
+            session.add_all(rows)
+        for row in rows:
+            self._enqueue(row.id)
+        self._dispatch()
+        for row in rows:
+            if row.id in self.running:
+                row.status = "running"
+        return rows
+
+    def cancel(self, job_id: str) -> JobRow:
+        """Cancel a queued job at once, or ask a running one to stop (it ends as ``cancelled``)."""
+        with self.db.session() as session, session.begin():
+            row = self._get(session, job_id)
+            if row.status == "queued":
+                self.pending.remove(job_id)
+                row.status, row.reason, row.finished_at = "cancelled", "cancelled before it started", utcnow()
+                self._close_stream(job_id, row.status, row.reason, None)
+            elif row.status == "running":
+                self.executor.cancel(job_id)
+            else:
+                raise conflict(f"job {job_id} has already ended ({row.status})")
+        return row
+
+    def rerun(self, job_id: str) -> JobRow:
+        """Run an ended job again under the same id (its old results are removed)."""
+        self._require_room(1)
+        with self.db.session() as session, session.begin():
+            row = self._get(session, job_id)
+            if row.status in ACTIVE:
+                raise conflict(f"job {job_id} is {row.status}; only an ended job can be re-run")
+            self.store.remove(job_id)
+            row.events.clear()
+            row.status, row.progress, row.reason, row.metrics, row.version = "queued", 0.0, "", None, None
+            row.created_at, row.started_at, row.finished_at = utcnow(), None, None
+        self._enqueue(job_id)
+        self._dispatch()
+        return row
+
+    def delete(self, job_id: str) -> None:
+        """Remove an ended job, its events and its files."""
+        with self.db.session() as session, session.begin():
+            row = self._get(session, job_id)
+            if row.status in ACTIVE:
+                raise conflict(f"job {job_id} is {row.status}; cancel it before deleting it")
+            session.delete(row)
+        self.store.remove(job_id)
+
+    def live_progress(self, job_id: str) -> float | None:
+        return self.progress.get(job_id)
+
+    @staticmethod
+    def _get(session: Any, job_id: str) -> JobRow:
+        row = session.get(JobRow, job_id)
+        if row is None:
+            raise not_found(f"no job {job_id!r}")
+        return row
+
+    def _require_room(self, n: int) -> None:
+        if len(self.pending) + n > self.settings.max_queue:
+            raise ApiError(503, f"the job queue is full ({len(self.pending)} waiting, limit "
+                                f"{self.settings.max_queue}); try again later")
+
+    def _enqueue(self, job_id: str) -> None:
+        self.pending.append(job_id)
+        self.streams[job_id] = JobStream(self.settings.history_frames)
+
+    def _dispatch(self) -> None:
+        while self.pending and len(self.running) < self.executor.capacity:
+            job_id = self.pending.popleft()
+            with self.db.session() as session, session.begin():
+                row = session.get(JobRow, job_id)
+                if row is None or row.status != "queued":
+                    continue
+                row.status = "running"
+                spec = JobSpec(job_id, row.config, str(self.store.job_dir(job_id)), row.figures,
+                               self.settings.frame_hz)
+            self.running.add(job_id)
+            self.progress[job_id] = 0.0
+            self.executor.submit(spec)
+
+    # reports from the executor
+
+    def report(self, message: dict[str, Any]) -> None:
+        """Thread-safe entry for executor messages (see :mod:`app.api.worker`)."""
+        loop = self._loop
+        if loop is None:
+            return
+        try:
+            loop.call_soon_threadsafe(self._handle, message)
+        except RuntimeError:
+            pass  # the loop closed while shutting down; the job is marked interrupted
+
+    def _handle(self, message: dict[str, Any]) -> None:
+        job_id = message["job"]
+        if job_id not in self.running:
+            return  # a late message about a job that ended already
+        if message["kind"] == "started":
+            self._save(job_id, started_at=utcnow())
+        elif message["kind"] == "progress":
+            self.progress[job_id] = message["progress"]
+            self.streams[job_id].publish(message["frame"])
+            now = time.monotonic()
+            if now - self._saved_at.get(job_id, 0.0) >= PROGRESS_SAVE_S:
+                self._saved_at[job_id] = now
+                self._save(job_id, progress=message["progress"])
+        elif message["kind"] == "finished":
+            self._finish(job_id, message["outcome"])
+
+    def _save(self, job_id: str, **values: Any) -> None:
+        with self.db.session() as session, session.begin():
+            row = session.get(JobRow, job_id)
+            if row is not None:
+                for name, value in values.items():
+                    setattr(row, name, value)
+
+    def _finish(self, job_id: str, outcome: dict[str, Any]) -> None:
+        self.running.discard(job_id)
+        progress = 1.0 if outcome["status"] == "succeeded" else self.progress.get(job_id, 0.0)
+        with self.db.session() as session, session.begin():
+            row = session.get(JobRow, job_id)
+            if row is not None:
+                row.status, row.reason, row.metrics = outcome["status"], outcome["reason"], outcome["metrics"]
+                row.version, row.progress, row.finished_at = outcome["version"], progress, utcnow()
+                row.events = [EventRow(**event) for event in outcome["events"]]
+        self._close_stream(job_id, outcome["status"], outcome["reason"], outcome["metrics"])
+        self._dispatch()
+
+    def _close_stream(self, job_id: str, status: str, reason: str, metrics: dict[str, Any] | None) -> None:
+        self.progress.pop(job_id, None)
+        self._saved_at.pop(job_id, None)
+        stream = self.streams.pop(job_id, None)
+        if stream is not None:
+            stream.close(final_message(status, reason, metrics))
+
+
+def final_message(status: str, reason: str, metrics: dict[str, Any] | None) -> dict[str, Any]:
+    """The last websocket message of a job."""
+    return {"type": "final", "status": status, "reason": reason, "metrics": metrics}

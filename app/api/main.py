@@ -1,0 +1,48 @@
+"""The FastAPI app of the job service, built by :func:`create_app` (nothing is built at import time)."""
+
+from __future__ import annotations
+
+from contextlib import asynccontextmanager
+from typing import AsyncIterator
+
+from fastapi import FastAPI
+
+from app.api.db import Database
+from app.api.errors import ApiError, handle_api_error
+from app.api.executors import make_executor
+from app.api.jobs import JobManager
+from app.api.limits import BodySizeLimit
+from app.api.routes import api_router
+from app.api.settings import Settings
+from app.api.storage import ResultStore
+from app.version import code_version
+
+
+def create_app(settings: Settings) -> FastAPI:
+    """The service for ``settings``; its lifespan owns the database, the workers and the job manager."""
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        db = Database(settings.resolved_database_url)
+        db.create_all()
+        store = ResultStore(settings.jobs_dir)
+        manager = JobManager(settings, db, store, make_executor(settings))
+        app.state.settings, app.state.db, app.state.store, app.state.manager = settings, db, store, manager
+        await manager.start()
+        try:
+            yield
+        finally:
+            await manager.stop()
+            db.dispose()
+
+    app = FastAPI(
+        title="UUV docking simulator: job service",
+        version=code_version(),
+        description="Run PMPC-FTTSMC simulations as jobs, stream them live, compare controllers, sweep parameters.",
+        lifespan=lifespan,
+    )
+    app.add_exception_handler(ApiError, handle_api_error)
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    app.include_router(api_router)
+    return app

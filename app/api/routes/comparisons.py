@@ -1,0 +1,48 @@
+"""Comparisons: one scenario, several controllers, and their measures side by side."""
+
+from __future__ import annotations
+
+import uuid
+
+from fastapi import APIRouter, Response, status
+from sqlalchemy import select
+
+from app.api.db import ComparisonRow, JobRow, utcnow
+from app.api.deps import ManagerDep, SessionDep
+from app.api.errors import not_found
+from app.api.jobs import JobManager, NewJob
+from app.api.schemas import ComparisonCreate, ComparisonPublic, JobPublic
+from app.api.scenarios import resolve
+from app.api.tables import HEADLINE_METRICS, comparison_table, group_status
+
+router = APIRouter(prefix="/comparisons", tags=["comparisons"])
+
+
+def public(row: ComparisonRow, jobs: list[JobRow], manager: JobManager) -> ComparisonPublic:
+    state = group_status(job.status for job in jobs)
+    return ComparisonPublic(
+        id=row.id, created_at=row.created_at, status=state, controllers=row.controllers,
+        jobs=[JobPublic.from_row(job, manager.live_progress(job.id)) for job in jobs],
+        table=comparison_table(jobs, row.metrics) if state == "done" else None,
+    )
+
+
+@router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=ComparisonPublic)
+async def create_comparison(body: ComparisonCreate, manager: ManagerDep, response: Response) -> ComparisonPublic:
+    """One job per controller on the same scenario (same preset or config, same overrides)."""
+    request = body.model_dump(mode="json")
+    jobs = [NewJob(resolve(body, controller), request, body.figures) for controller in body.controllers]
+    row = ComparisonRow(id=uuid.uuid4().hex, created_at=utcnow(), request=request,
+                        controllers=body.controllers, metrics=body.metrics or list(HEADLINE_METRICS))
+    rows = manager.create(jobs, group=row)
+    response.headers["Location"] = f"/api/comparisons/{row.id}"
+    return public(row, rows, manager)
+
+
+@router.get("/{comparison_id}", response_model=ComparisonPublic)
+async def read_comparison(comparison_id: str, session: SessionDep, manager: ManagerDep) -> ComparisonPublic:
+    row = session.get(ComparisonRow, comparison_id)
+    if row is None:
+        raise not_found(f"no comparison {comparison_id!r}")
+    jobs = list(session.scalars(select(JobRow).where(JobRow.comparison_id == row.id).order_by(JobRow.position)))
+    return public(row, jobs, manager)

@@ -1,0 +1,17 @@
+"""GET /api/health: is the service up, and how busy."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from app.api.deps import ManagerDep
+from app.api.schemas import HealthPublic
+from app.version import code_version
+
+router = APIRouter(tags=["health"])
+
+
+@router.get("/health", response_model=HealthPublic)
+async def health(manager: ManagerDep) -> HealthPublic:
+    return HealthPublic(status="ok", version=code_version(), executor=manager.executor.name,
+                        workers=manager.executor.capacity, queued=len(manager.pending), running=len(manager.running))

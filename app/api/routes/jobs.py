@@ -1,0 +1,133 @@
+"""Jobs: submit, list, read, cancel, re-run, delete, and the result files of one job."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, Query, Response, status
+from fastapi.responses import FileResponse
+from sqlalchemy import func, select
+
+from app.api.db import JobRow
+from app.api.deps import JobDep, ManagerDep, SessionDep, StoreDep
+from app.api.errors import not_found
+from app.api.jobs import JobManager, NewJob
+from app.api.schemas import EventPublic, EventsPublic, FiguresPublic, JobCreate, JobPublic, JobsPublic, JobStatus
+from app.api.scenarios import resolve
+from app.api.storage import table_to_columns, table_to_csv, table_to_parquet
+
+router = APIRouter(prefix="/jobs", tags=["jobs"])
+
+
+def public(row: JobRow, manager: JobManager) -> JobPublic:
+    return JobPublic.from_row(row, manager.live_progress(row.id))
+
+
+@router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic)
+async def create_job(body: JobCreate, manager: ManagerDep, response: Response) -> JobPublic:
+    """Queue one run; the answer's ``id`` names the job everywhere after."""
+    cfg = resolve(body, body.controller)
+    (row,) = manager.create([NewJob(cfg, body.model_dump(mode="json"), body.figures)])
+    response.headers["Location"] = f"/api/jobs/{row.id}"
+    return public(row, manager)
+
+
+@router.get("", response_model=JobsPublic)
+async def list_jobs(
+    session: SessionDep,
+    manager: ManagerDep,
+    status_: Annotated[JobStatus | None, Query(alias="status", description="Only jobs in this state")] = None,
+    offset: Annotated[int, Query(ge=0)] = 0,
+    limit: Annotated[int, Query(ge=1, le=500)] = 50,
+) -> JobsPublic:
+    """Jobs, newest first, a page at a time."""
+    query = select(JobRow)
+    if status_ is not None:
+        query = query.where(JobRow.status == status_)
+    count = session.scalar(select(func.count()).select_from(query.subquery())) or 0
+    rows = session.scalars(query.order_by(JobRow.created_at.desc(), JobRow.id).offset(offset).limit(limit))
+    return JobsPublic(data=[public(row, manager) for row in rows], count=count)
+
+
+@router.get("/{job_id}", response_model=JobPublic)
+async def read_job(job: JobDep, manager: ManagerDep) -> JobPublic:
+    return public(job, manager)
+
+
+@router.post("/{job_id}/cancel", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic)
+async def cancel_job(job: JobDep, manager: ManagerDep) -> JobPublic:
+    """A queued job is cancelled at once; a running one stops within a few samples."""
+    return public(manager.cancel(job.id), manager)
+
+
+@router.post("/{job_id}/rerun", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic)
+async def rerun_job(job: JobDep, manager: ManagerDep) -> JobPublic:
+    """Run an ended job (interrupted, failed, cancelled or succeeded) again, same id and config."""
+    return public(manager.rerun(job.id), manager)
+
+
+@router.delete("/{job_id}", status_code=status.HTTP_204_NO_CONTENT, response_class=Response)
+async def delete_job(job: JobDep, manager: ManagerDep) -> Response:
+    """Remove an ended job and its files."""
+    manager.delete(job.id)
+    return Response(status_code=status.HTTP_204_NO_CONTENT)
+
+
+@router.get("/{job_id}/config", response_model=dict[str, Any])
+async def read_config(job: JobDep) -> dict[str, Any]:
+    """The full config the job runs with."""
+    return job.config
+
+
+@router.get("/{job_id}/metrics", response_model=dict[str, Any])
+async def read_metrics(job: JobDep) -> dict[str, Any]:
+    """The measures of an ended job (404 while it has none)."""
+    if job.metrics is None:
+        raise not_found(f"job {job.id} has no metrics ({job.status})")
+    return job.metrics
+
+
+@router.get("/{job_id}/events", response_model=EventsPublic)
+async def read_events(job: JobDep) -> EventsPublic:
+    data = [EventPublic(k=e.k, t=e.t, kind=e.kind, detail=e.detail) for e in job.events]
+    return EventsPublic(data=data, count=len(data))
+
+
+@router.get(
+    "/{job_id}/timeseries",
+    response_class=Response,
+    responses={200: {"content": {"application/json": {}, "text/csv": {}, "application/vnd.apache.parquet": {}}}},
+)
+async def read_timeseries(
+    job: JobDep,
+    store: StoreDep,
+    format: Annotated[Literal["json", "csv", "parquet"], Query(description="Encoding of the table")] = "json",
+    every: Annotated[int, Query(ge=1, le=100_000, description="Keep every N-th sample")] = 1,
+) -> Response:
+    """One row per sample (SI units, radians), the columns of timeseries.csv."""
+    table = await asyncio.to_thread(store.timeseries, job.id, every)
+    if table is None:
+        raise not_found(f"job {job.id} has no time series ({job.status})")
+    if format == "csv":
+        return Response(table_to_csv(table), media_type="text/csv")
+    if format == "parquet":
+        return Response(table_to_parquet(table), media_type="application/vnd.apache.parquet")
+    body = {"columns": table.column_names, "count": table.num_rows, "data": table_to_columns(table)}
+    return Response(json.dumps(body, allow_nan=False), media_type="application/json")
+
+
+@router.get("/{job_id}/figures", response_model=FiguresPublic)
+async def list_figures(job: JobDep, store: StoreDep) -> FiguresPublic:
+    names = store.figure_names(job.id)
+    return FiguresPublic(data=names, count=len(names))
+
+
+@router.get("/{job_id}/figures/{name}.png", response_class=FileResponse,
+            responses={200: {"content": {"image/png": {}}}})
+async def read_figure(job: JobDep, store: StoreDep, name: str) -> FileResponse:
+    path = store.figure(job.id, name)
+    if path is None:
+        raise not_found(f"job {job.id} has no figure {name!r}")
+    return FileResponse(path, media_type="image/png")

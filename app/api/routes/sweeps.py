@@ -1,0 +1,56 @@
+"""Sweeps: a grid or a seeded Monte Carlo over numeric config fields, and the aggregated measures."""
+
+from __future__ import annotations
+
+import uuid
+
+from fastapi import APIRouter, Response, status
+from sqlalchemy import select
+
+from app.api.db import JobRow, SweepRow, utcnow
+from app.api.deps import ManagerDep, SessionDep, SettingsDep
+from app.api.errors import not_found
+from app.api.jobs import NewJob
+from app.api.scenarios import resolve, with_overrides
+from app.api.schemas import SweepCreate, SweepPublic
+from app.api.sweeps import check_fields, point_overrides, sweep_points
+from app.api.tables import HEADLINE_METRICS, group_status, sweep_table
+
+router = APIRouter(prefix="/sweeps", tags=["sweeps"])
+
+
+def public(row: SweepRow, jobs: list[JobRow]) -> SweepPublic:
+    statuses = [job.status for job in jobs]
+    return SweepPublic(
+        id=row.id, created_at=row.created_at, status=group_status(statuses), mode=row.request["mode"],
+        fields=row.fields, count=len(jobs), done=sum(s not in ("queued", "running") for s in statuses),
+        table=sweep_table(jobs, row.fields, row.metrics),
+    )
+
+
+@router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=SweepPublic)
+async def create_sweep(body: SweepCreate, manager: ManagerDep, settings: SettingsDep, response: Response) -> SweepPublic:
+    """Every point is validated before any job is queued; a point outside a bound is a 422."""
+    base = resolve(body, body.controller)
+    integer = check_fields(body, base)
+    points = sweep_points(body, integer, settings.max_sweep_jobs)
+    request = body.model_dump(mode="json")
+    jobs = [
+        NewJob(with_overrides(base, point_overrides(base, point, integer), ("points", i)), request, body.figures,
+               point)
+        for i, point in enumerate(points)
+    ]
+    row = SweepRow(id=uuid.uuid4().hex, created_at=utcnow(), request=request,
+                   fields=[p.field for p in body.parameters], metrics=body.metrics or list(HEADLINE_METRICS))
+    rows = manager.create(jobs, group=row)
+    response.headers["Location"] = f"/api/sweeps/{row.id}"
+    return public(row, rows)
+
+
+@router.get("/{sweep_id}", response_model=SweepPublic)
+async def read_sweep(sweep_id: str, session: SessionDep) -> SweepPublic:
+    row = session.get(SweepRow, sweep_id)
+    if row is None:
+        raise not_found(f"no sweep {sweep_id!r}")
+    jobs = list(session.scalars(select(JobRow).where(JobRow.sweep_id == row.id).order_by(JobRow.position)))
+    return public(row, jobs)

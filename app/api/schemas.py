@@ -1,0 +1,234 @@
+"""Request and response bodies of the job service (pydantic models at the HTTP edge)."""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Annotated, Any, Literal
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+
+from app.api.db import JobRow
+
+JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled", "interrupted"]
+GroupStatus = Literal["queued", "running", "done"]
+REQUEST = ConfigDict(extra="forbid", allow_inf_nan=False)
+UtcTime = Annotated[datetime, AfterValidator(lambda t: t.replace(tzinfo=UTC) if t.tzinfo is None else t)]
+DOTTED = r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$"
+
+
+class ScenarioRequest(BaseModel):
+    """A scenario as the CLI takes it: a preset (or a full config), and dotted overrides (``--set``)."""
+
+    model_config = REQUEST
+
+    preset: str | None = Field(None, description="Preset name (GET /api/presets); or give `config`")
+    config: dict[str, Any] | None = Field(None, description="A full config tree (missing fields take defaults)")
+    solver: str | None = Field(None, description="Shorthand for overrides['solver.name']")
+    overrides: dict[str, Any] = Field(default_factory=dict, description='Dotted fields, e.g. {"pmpc.Np": 20}')
+
+    @model_validator(mode="after")
+    def _one_source(self) -> "ScenarioRequest":
+        if (self.preset is None) == (self.config is None):
+            raise ValueError("give exactly one of `preset` and `config`")
+        return self
+
+
+class JobCreate(ScenarioRequest):
+    controller: str | None = Field(None, description="Shorthand for overrides['controller']")
+    figures: bool = Field(True, description="Also render the PNG figures (a few seconds per job)")
+
+
+class JobPublic(BaseModel):
+    id: str
+    status: JobStatus
+    progress: float = Field(description="Fraction of the samples computed, 0..1")
+    scenario: str
+    controller: str
+    solver: str
+    created_at: UtcTime
+    started_at: UtcTime | None
+    finished_at: UtcTime | None
+    queued_s: float | None = Field(description="Time from submission to start (s)")
+    run_s: float | None = Field(description="Time from start to end (s)")
+    reason: str = Field(description="Why the job failed, was cancelled or interrupted")
+    metrics: dict[str, Any] | None
+    comparison_id: str | None
+    sweep_id: str | None
+    point: dict[str, float] | None
+
+    @classmethod
+    def from_row(cls, row: JobRow, progress: float | None = None) -> "JobPublic":
+        def span(a: datetime | None, b: datetime | None) -> float | None:
+            return (b - a).total_seconds() if a and b else None
+
+        cfg = row.config
+        return cls(
+            id=row.id, status=row.status, progress=row.progress if progress is None else progress,  # type: ignore[arg-type]
+            scenario=cfg["name"], controller=cfg["controller"], solver=cfg["solver"]["name"],
+            created_at=row.created_at, started_at=row.started_at, finished_at=row.finished_at,
+            queued_s=span(row.created_at, row.started_at), run_s=span(row.started_at, row.finished_at),
+            reason=row.reason, metrics=row.metrics, comparison_id=row.comparison_id, sweep_id=row.sweep_id,
+            point=row.point,
+        )
+
+
+class JobsPublic(BaseModel):
+    data: list[JobPublic]
+    count: int = Field(description="Jobs matching the filter (all pages)")
+
+
+class EventPublic(BaseModel):
+    k: int
+    t: float
+    kind: str
+    detail: str
+
+
+class EventsPublic(BaseModel):
+    data: list[EventPublic]
+    count: int
+
+
+class FiguresPublic(BaseModel):
+    data: list[str] = Field(description="Figure names; fetch /api/jobs/{id}/figures/{name}.png")
+    count: int
+
+
+class HealthPublic(BaseModel):
+    status: Literal["ok"]
+    version: str
+    executor: str
+    workers: int
+    queued: int
+    running: int
+
+
+class PresetSummary(BaseModel):
+    name: str
+    description: str
+
+
+class PresetsPublic(BaseModel):
+    data: list[PresetSummary]
+    count: int
+
+
+class FieldInfo(BaseModel):
+    """One leaf of the config tree, with what a form needs to edit it."""
+
+    field: str = Field(description="Dotted name, as in overrides")
+    value: Any
+    type: str
+    unit: str | None
+    description: str | None
+    minimum: float | None = None
+    maximum: float | None = None
+    exclusive_minimum: float | None = None
+    exclusive_maximum: float | None = None
+    choices: list[Any] | None = None
+    length: int | None = Field(None, description="Number of entries of a vector field")
+
+
+class PresetPublic(BaseModel):
+    name: str
+    description: str
+    config: dict[str, Any]
+    fields: list[FieldInfo]
+    json_schema: dict[str, Any] = Field(description="JSON schema of the whole config tree")
+
+
+class TableRow(BaseModel):
+    metric: str
+    values: dict[str, float | None] = Field(description="Column name to value (null: not available)")
+
+
+class MetricsTable(BaseModel):
+    columns: list[str]
+    rows: list[TableRow]
+
+
+class ComparisonCreate(ScenarioRequest):
+    controllers: list[str] = Field(min_length=1, max_length=8, description="One job per controller")
+    metrics: list[str] | None = Field(None, max_length=100, description="Rows of the table (dotted metric names)")
+    figures: bool = False
+
+    @model_validator(mode="after")
+    def _distinct(self) -> "ComparisonCreate":
+        if len(set(self.controllers)) != len(self.controllers):
+            raise ValueError("controllers must be distinct")
+        return self
+
+
+class ComparisonPublic(BaseModel):
+    id: str
+    created_at: UtcTime
+    status: GroupStatus
+    controllers: list[str]
+    jobs: list[JobPublic]
+    table: MetricsTable | None = Field(description="Controllers side by side, once every job is done")
+
+
+class SweepParameter(BaseModel):
+    model_config = REQUEST
+
+    field: str = Field(pattern=DOTTED[:-1] + r"(\[[0-9]+\])?$",
+                       description="Numeric config field, dotted; a vector entry as `disturbance.phases[2]`")
+    values: list[float] | None = Field(None, min_length=1, max_length=1000, description="Grid values")
+    low: float | None = Field(None, description="Monte Carlo: lower end of the uniform range")
+    high: float | None = Field(None, description="Monte Carlo: upper end of the uniform range")
+
+
+class SweepCreate(ScenarioRequest):
+    controller: str | None = None
+    mode: Literal["grid", "monte_carlo"]
+    parameters: list[SweepParameter] = Field(min_length=1, max_length=8)
+    samples: int | None = Field(None, ge=1, description="Monte Carlo: number of jobs")
+    seed: int = Field(0, ge=0, description="Monte Carlo: random seed (same seed, same points)")
+    metrics: list[str] | None = Field(None, max_length=100, description="Measures to aggregate (dotted names)")
+    figures: bool = False
+
+    @model_validator(mode="after")
+    def _mode_fields(self) -> "SweepCreate":
+        for i, p in enumerate(self.parameters):
+            if self.mode == "grid" and p.values is None:
+                raise ValueError(f"parameters[{i}] ({p.field}): a grid needs `values`")
+            if self.mode == "monte_carlo" and (p.low is None or p.high is None or p.low > p.high):
+                raise ValueError(f"parameters[{i}] ({p.field}): Monte Carlo needs `low` <= `high`")
+        if self.mode == "monte_carlo" and self.samples is None:
+            raise ValueError("Monte Carlo needs `samples`")
+        if len({p.field for p in self.parameters}) != len(self.parameters):
+            raise ValueError("parameters must name distinct fields")
+        return self
+
+
+class SweepSummary(BaseModel):
+    count: int
+    mean: float | None
+    std: float | None
+    min: float | None
+    max: float | None
+
+
+class SweepPoint(BaseModel):
+    job_id: str
+    status: JobStatus
+    values: dict[str, float]
+    metrics: dict[str, float | None]
+
+
+class SweepTable(BaseModel):
+    fields: list[str]
+    metrics: list[str]
+    rows: list[SweepPoint]
+    summary: dict[str, SweepSummary] = Field(description="Per measure, over the succeeded jobs")
+
+
+class SweepPublic(BaseModel):
+    id: str
+    created_at: UtcTime
+    status: GroupStatus
+    mode: str
+    fields: list[str]
+    count: int
+    done: int
+    table: SweepTable

@@ -1,0 +1,46 @@
+"""The job service's settings: one frozen object, built from the command line (or by a test)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+
+class Settings(BaseModel):
+    """Everything the service needs to start; nothing is read from the environment behind your back."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    host: str = Field("127.0.0.1", description="Interface the HTTP server binds to")
+    port: int = Field(8000, ge=0, le=65535, description="HTTP port")
+    scene_port: int = Field(8080, ge=0, le=65535, description="Port of the 3D scene server (later)")
+    data_dir: Path = Field(Path("data"), description="Database file (by default) and job result folders")
+    workers: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1, le=256,
+                         description="Local worker processes (local executor) or concurrent jobs (dask)")
+    executor: Literal["local", "dask"] = Field("local", description="Where jobs run")
+    scheduler: str | None = Field(None, description="Dask scheduler address, e.g. tcp://host:8786")
+    database_url: str | None = Field(None, description="SQLAlchemy URL; default sqlite:///<data_dir>/jobs.db")
+    max_body_bytes: int = Field(1 << 20, ge=1024, description="Largest request body accepted (bytes)")
+    max_queue: int = Field(1000, ge=1, description="Most jobs waiting to run at once")
+    max_sweep_jobs: int = Field(200, ge=1, description="Most jobs one sweep may create")
+    frame_hz: float = Field(100.0, gt=0, le=1000, description="Most frames per second a running job streams")
+    history_frames: int = Field(4000, ge=10, description="Frames kept per running job for late joiners")
+
+    @model_validator(mode="after")
+    def _scheduler_for_dask(self) -> "Settings":
+        if self.executor == "dask" and not self.scheduler:
+            raise ValueError("--executor dask needs --scheduler ADDR (e.g. tcp://127.0.0.1:8786)")
+        return self
+
+    @property
+    def resolved_database_url(self) -> str:
+        """The database URL, defaulting to a SQLite file in the data dir."""
+        return self.database_url or f"sqlite:///{(self.data_dir / 'jobs.db').resolve()}"
+
+    @property
+    def jobs_dir(self) -> Path:
+        """Folder holding one result folder per job."""
+        return self.data_dir / "jobs"

@@ -1,0 +1,75 @@
+"""Result files of jobs: one folder per job under ``<data_dir>/jobs/<id>/``.
+
+The files are written by :func:`app.report.writer.write_run` (atomically); this module only
+locates, reads and removes them, and never lets a request name a path outside a job's folder.
+"""
+
+from __future__ import annotations
+
+import io
+import re
+import shutil
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+
+FIGURE_NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+JOB_ID = re.compile(r"^[0-9a-f]{32}$")
+
+
+class ResultStore:
+    """The job result folders under ``root``."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        root.mkdir(parents=True, exist_ok=True)
+
+    def job_dir(self, job_id: str) -> Path:
+        if not JOB_ID.match(job_id):
+            raise ValueError(f"not a job id: {job_id!r}")
+        return self.root / job_id
+
+    def remove(self, job_id: str) -> None:
+        shutil.rmtree(self.job_dir(job_id), ignore_errors=True)
+
+    def figure(self, job_id: str, name: str) -> Path | None:
+        """The PNG ``name`` of a job, or None when there is none (or the name is not a plain name)."""
+        if not FIGURE_NAME.match(name):
+            return None
+        path = self.job_dir(job_id) / "figures" / f"{name}.png"
+        return path if path.is_file() else None
+
+    def figure_names(self, job_id: str) -> list[str]:
+        folder = self.job_dir(job_id) / "figures"
+        return sorted(p.stem for p in folder.glob("*.png")) if folder.is_dir() else []
+
+    def timeseries(self, job_id: str, every: int = 1) -> pa.Table | None:
+        """Every ``every``-th row of the job's time series, or None when it has none."""
+        path = self.job_dir(job_id) / "timeseries.parquet"
+        if not path.is_file():
+            return None
+        table = pq.read_table(path)
+        return table.take(pa.array(range(0, table.num_rows, every))) if every > 1 else table
+
+
+def table_to_csv(table: pa.Table) -> bytes:
+    buffer = io.BytesIO()
+    pacsv.write_csv(table, buffer)
+    return buffer.getvalue()
+
+
+def table_to_parquet(table: pa.Table) -> bytes:
+    buffer = io.BytesIO()
+    pq.write_table(table, buffer)
+    return buffer.getvalue()
+
+
+def table_to_columns(table: pa.Table) -> dict[str, list[Any]]:
+    """Column name to values, NaN as None (JSON has no NaN)."""
+    return {
+        name: [None if isinstance(v, float) and v != v else v for v in table.column(name).to_pylist()]
+        for name in table.column_names
+    }

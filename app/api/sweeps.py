@@ -1,0 +1,103 @@
+"""The points of a sweep: a grid (every combination) or a seeded Monte Carlo over numeric fields."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import re
+from typing import Any
+
+import numpy as np
+
+from app.api.errors import ApiError, field_errors
+from app.api.schemas import SweepCreate
+from app.config.loader import config_to_dict
+from app.config.schema import RunConfig
+
+_INDEXED = re.compile(r"^(?P<path>[^\[]+)(\[(?P<index>\d+)\])?$")
+
+
+def _split(field: str) -> tuple[str, int | None]:
+    """``"a.b[2]"`` to ``("a.b", 2)``; ``"a.b"`` to ``("a.b", None)``."""
+    match = _INDEXED.match(field)
+    if match is None:
+        raise KeyError(field)
+    return match["path"], None if match["index"] is None else int(match["index"])
+
+
+def _current(data: dict[str, Any], field: str) -> Any:
+    path, index = _split(field)
+    node: Any = data
+    for part in path.split("."):
+        if not isinstance(node, dict) or part not in node:
+            raise KeyError(field)
+        node = node[part]
+    if index is not None:
+        if not isinstance(node, list) or index >= len(node):
+            raise KeyError(field)
+        node = node[index]
+    return node
+
+
+def check_fields(request: SweepCreate, base: RunConfig) -> dict[str, bool]:
+    """For each swept field, whether it is an integer field; a 422 if one is not numeric."""
+    data = config_to_dict(base)
+    kinds, errors = {}, []
+    for i, p in enumerate(request.parameters):
+        try:
+            value = _current(data, p.field)
+        except KeyError:
+            errors.append((("parameters", i, "field"), f"unknown config field {p.field!r}"))
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            errors.append((("parameters", i, "field"), f"{p.field!r} is not a numeric field (it holds {value!r})"))
+            continue
+        kinds[p.field] = isinstance(value, int)
+        if kinds[p.field] and request.mode == "monte_carlo" and math.ceil(p.low or 0) > math.floor(p.high or 0):
+            errors.append((("parameters", i), f"{p.field!r} is an integer field: [low, high] holds no integer"))
+    if errors:
+        raise field_errors(422, errors, "sweep_error")
+    return kinds
+
+
+def sweep_points(request: SweepCreate, integer: dict[str, bool], limit: int) -> list[dict[str, float]]:
+    """Every point of the sweep (field to value), or a 422 when there are more than ``limit``."""
+    fields = [p.field for p in request.parameters]
+    if request.mode == "grid":
+        size = math.prod(len(p.values or ()) for p in request.parameters)
+        if size > limit:
+            raise _too_large("parameters", size, limit)
+        grids = [p.values or [] for p in request.parameters]
+        return [dict(zip(fields, combo)) for combo in itertools.product(*grids)]
+    size = request.samples or 0
+    if size > limit:
+        raise _too_large("samples", size, limit)
+    rng = np.random.default_rng(request.seed)
+    columns = []
+    for p in request.parameters:
+        low, high = float(p.low or 0.0), float(p.high or 0.0)
+        if integer[p.field]:
+            columns.append(rng.integers(math.ceil(low), math.floor(high), size=size, endpoint=True).tolist())
+        else:
+            columns.append(rng.uniform(low, high, size=size).tolist())
+    return [dict(zip(fields, values)) for values in zip(*columns)]
+
+
+def _too_large(field: str, size: int, limit: int) -> ApiError:
+    return field_errors(422, [((field,), f"the sweep would run {size} jobs; the limit is {limit}")], "sweep_error")
+
+
+def point_overrides(base: RunConfig, point: dict[str, float], integer: dict[str, bool]) -> dict[str, Any]:
+    """Dotted overrides that set a point's values (a vector entry replaces its whole vector)."""
+    data = config_to_dict(base)
+    overrides: dict[str, Any] = {}
+    for field, value in point.items():
+        path, index = _split(field)
+        number: float | int = int(round(value)) if integer[field] else value
+        if index is None:
+            overrides[field] = number
+        else:
+            vector = overrides.get(path) or list(_current(data, path))
+            vector[index] = number
+            overrides[path] = vector
+    return overrides

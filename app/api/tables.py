@@ -1,0 +1,77 @@
+"""Tables over finished jobs: controllers side by side (comparisons) and sweep aggregates."""
+
+from __future__ import annotations
+
+import math
+import statistics
+from typing import Any, Iterable, Sequence
+
+from app.api.db import ACTIVE, JobRow
+from app.api.schemas import GroupStatus, MetricsTable, SweepPoint, SweepSummary, SweepTable, TableRow
+
+HEADLINE_METRICS = (
+    "settling_time_s",
+    "rms_error_after_settling_m",
+    "max_error_after_settling_m",
+    "final_error_m",
+    "iterations.H.mean",
+    "iterations.S.mean",
+    "solve_time_ms.H.mean",
+    "solve_time_ms.S.mean",
+    "phases.docking.max_roll_excess_rad",
+    "phases.docking.max_pitch_excess_rad",
+    "transition_duration_s",
+    "infeasible_events",
+    "control_effort_Ns",
+    "chattering_N",
+    "wall_time_s",
+)
+
+
+def flatten_metrics(metrics: Any, prefix: str = "") -> dict[str, float | None]:
+    """Numeric leaves of a metrics tree by dotted name (list entries as ``name[i]``)."""
+    flat: dict[str, float | None] = {}
+    if isinstance(metrics, dict):
+        for key, value in metrics.items():
+            flat.update(flatten_metrics(value, f"{prefix}{key}."))
+    elif isinstance(metrics, list):
+        for i, value in enumerate(metrics):
+            flat.update(flatten_metrics(value, f"{prefix[:-1]}[{i}]."))
+    elif metrics is None or (isinstance(metrics, (int, float)) and not isinstance(metrics, bool)):
+        flat[prefix[:-1]] = None if metrics is None or not math.isfinite(metrics) else float(metrics)
+    return flat
+
+
+def group_status(statuses: Iterable[str]) -> GroupStatus:
+    statuses = list(statuses)
+    if statuses and all(s == "queued" for s in statuses):
+        return "queued"
+    return "running" if any(s in ACTIVE for s in statuses) else "done"
+
+
+def comparison_table(jobs: Sequence[JobRow], metrics: Sequence[str]) -> MetricsTable:
+    """One row per measure, one column per controller (null where that job has no value)."""
+    columns = [job.config["controller"] for job in jobs]
+    flat = [flatten_metrics(job.metrics) if job.status == "succeeded" else {} for job in jobs]
+    rows = [TableRow(metric=m, values={c: f.get(m) for c, f in zip(columns, flat)}) for m in metrics]
+    return MetricsTable(columns=columns, rows=rows)
+
+
+def sweep_table(jobs: Sequence[JobRow], fields: Sequence[str], metrics: Sequence[str]) -> SweepTable:
+    """One row per sweep point, and mean/std/min/max of each measure over the succeeded points."""
+    rows = []
+    for job in jobs:
+        flat = flatten_metrics(job.metrics) if job.status == "succeeded" else {}
+        rows.append(SweepPoint(job_id=job.id, status=job.status, values=job.point or {},  # type: ignore[arg-type]
+                               metrics={m: flat.get(m) for m in metrics}))
+    summary = {}
+    for m in metrics:
+        values = [r.metrics[m] for r in rows if r.status == "succeeded" and r.metrics[m] is not None]
+        summary[m] = SweepSummary(
+            count=len(values),
+            mean=statistics.fmean(values) if values else None,
+            std=statistics.pstdev(values) if values else None,
+            min=min(values, default=None),
+            max=max(values, default=None),
+        )
+    return SweepTable(fields=list(fields), metrics=list(metrics), rows=rows, summary=summary)

@@ -1,0 +1,88 @@
+"""What runs inside a worker (a local process or a Dask task): one job, start to end.
+
+The worker reports through ``send`` (plain dicts, so they cross a multiprocessing queue or a Dask
+event topic alike) and learns of a cancellation through ``cancelled``:
+
+- ``{"kind": "started", "job": id}``
+- ``{"kind": "progress", "job": id, "progress": 0..1, "frame": {...}}`` at most ``frame_hz`` per second
+- the return value, an outcome: ``{"status", "reason", "metrics", "events", "version"}``
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+from app.api.frames import frame_from_log
+from app.config.loader import validate
+from app.report.writer import result_summary, write_run
+from app.sim.runner import RunLog
+from app.simulate import RunResult, simulate
+
+Send = Callable[[dict[str, Any]], None]
+CALLBACK_EVERY = 10  # samples between progress callbacks
+
+
+@dataclass(frozen=True)
+class JobSpec:
+    """Everything a worker needs to run one job (picklable)."""
+
+    job_id: str
+    config: dict[str, Any]
+    out_dir: str
+    figures: bool
+    frame_hz: float
+
+
+def outcome_of(result: RunResult) -> dict[str, Any]:
+    """The small, JSON-ready summary of a finished run that goes back to the server."""
+    return {
+        "status": result.status,
+        "reason": result.reason,
+        "metrics": result_summary(result),
+        "events": [asdict(e) for e in result.events],
+        "version": result.version,
+    }
+
+
+def failure(reason: str) -> dict[str, Any]:
+    return {"status": "failed", "reason": reason, "metrics": None, "events": [], "version": None}
+
+
+def simulate_job(spec: JobSpec, send: Send, cancelled: Callable[[], bool]) -> RunResult | dict[str, Any]:
+    """Run the job's simulation with live progress; a failure outcome instead if it cannot start."""
+    send({"kind": "started", "job": spec.job_id})
+    min_gap = 1.0 / spec.frame_hz
+    last_sent = -1.0
+
+    def callback(log: RunLog) -> bool:
+        nonlocal last_sent
+        now = time.perf_counter()
+        done = log.n == log.t.size
+        if done or now - last_sent >= min_gap:
+            last_sent = now
+            send({"kind": "progress", "job": spec.job_id, "progress": log.n / log.t.size,
+                  "frame": frame_from_log(log, log.n - 1)})
+        return not cancelled()
+
+    try:
+        return simulate(validate(spec.config), callback=callback, callback_every=CALLBACK_EVERY)
+    except Exception as exc:  # noqa: BLE001 - any error of a run is reported as that job's failure
+        traceback.print_exc()
+        return failure(f"{type(exc).__name__}: {exc}")
+
+
+def run_and_write(spec: JobSpec, send: Send, cancelled: Callable[[], bool]) -> dict[str, Any]:
+    """Run the job and write its result files into ``spec.out_dir`` (the local executor)."""
+    result = simulate_job(spec, send, cancelled)
+    if isinstance(result, dict):
+        return result
+    try:
+        write_run(result, Path(spec.out_dir), figures=spec.figures)
+    except Exception as exc:  # noqa: BLE001 - a run whose files cannot be written has failed
+        traceback.print_exc()
+        return failure(f"writing results failed: {type(exc).__name__}: {exc}")
+    return outcome_of(result)
