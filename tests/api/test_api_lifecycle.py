@@ -1,0 +1,89 @@
+"""A job from submission to deletion, with every result endpoint, and several jobs at once."""
+
+from __future__ import annotations
+
+import io
+import math
+
+import pyarrow.parquet as pq
+import pytest
+from conftest import SHORT, submit, wait_ended
+
+pytestmark = pytest.mark.timeout(120)
+
+
+def test_health_and_presets(client):
+    health = client.get("/api/health").json()
+    assert health["status"] == "ok" and health["executor"] == "local" and health["workers"] == 2
+
+    presets = client.get("/api/presets").json()
+    assert presets["count"] == len(presets["data"]) >= 4
+    assert {"case1", "case2", "case2-literal", "case2-large-disturbance"} <= {p["name"] for p in presets["data"]}
+
+    case2 = client.get("/api/presets/case2").json()
+    fields = {f["field"]: f for f in case2["fields"]}
+    np_field = fields["pmpc.Np"]
+    assert (np_field["value"], np_field["unit"], np_field["minimum"], np_field["maximum"]) == (35, "samples", 1, 200)
+    assert fields["T"]["unit"] == "s" and fields["T"]["minimum"] > 0
+    assert fields["disturbance.amplitude"]["length"] == 6 and fields["disturbance.amplitude"]["minimum"] == 0
+    assert fields["constraints.docking.roll_max"]["description"]
+    assert set(fields["controller"]["choices"]) >= {"pmpc-fttsmc"}
+    assert all(f["unit"] is not None for f in case2["fields"]), "every config field should carry a unit"
+    assert case2["config"]["trajectory"]["kind"] == "search-dock"
+
+
+def test_job_lifecycle(client):
+    created = client.post("/api/jobs", json={**SHORT, "overrides": {"duration": 0.5, "pmpc.Np": 20}, "figures": True})
+    assert created.status_code == 202, created.text
+    job = created.json()
+    assert created.headers["location"] == f"/api/jobs/{job['id']}"
+    assert job["status"] in ("queued", "running") and job["controller"] == "pmpc-fttsmc"
+
+    done = wait_ended(client, job["id"], timeout=90)
+    assert done["status"] == "succeeded", done["reason"]
+    assert done["progress"] == 1.0
+    assert done["run_s"] > 0 and done["queued_s"] >= 0
+    assert done["metrics"]["status"] == "succeeded" and done["metrics"]["samples"] == 50
+
+    config = client.get(f"/api/jobs/{job['id']}/config").json()
+    assert config["pmpc"]["Np"] == 20 and config["duration"] == 0.5
+    metrics = client.get(f"/api/jobs/{job['id']}/metrics").json()
+    assert math.isfinite(metrics["final_error_m"])
+
+    series = client.get(f"/api/jobs/{job['id']}/timeseries", params={"every": 10}).json()
+    assert series["count"] == 5 and series["columns"][:2] == ["t", "x"]
+    assert series["data"]["t"] == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4])
+    csv = client.get(f"/api/jobs/{job['id']}/timeseries", params={"format": "csv"})
+    assert csv.headers["content-type"].startswith("text/csv") and len(csv.text.strip().splitlines()) == 51
+    parquet = client.get(f"/api/jobs/{job['id']}/timeseries", params={"format": "parquet", "every": 2})
+    assert pq.read_table(io.BytesIO(parquet.content)).num_rows == 25
+
+    figures = client.get(f"/api/jobs/{job['id']}/figures").json()
+    assert figures["count"] > 0
+    png = client.get(f"/api/jobs/{job['id']}/figures/{figures['data'][0]}.png")
+    assert png.status_code == 200 and png.content[:8] == b"\x89PNG\r\n\x1a\n"
+
+    listed = client.get("/api/jobs", params={"status": "succeeded"}).json()
+    assert job["id"] in [j["id"] for j in listed["data"]] and listed["count"] >= 1
+
+    job_dir = client.app.state.store.job_dir(job["id"])
+    assert (job_dir / "timeseries.parquet").is_file()
+    assert client.delete(f"/api/jobs/{job['id']}").status_code == 204
+    assert not job_dir.exists(), "deleting a job must remove its files"
+    assert client.get(f"/api/jobs/{job['id']}").status_code == 404
+
+
+def test_several_jobs_at_once(client):
+    jobs = [submit(client, {**SHORT, "overrides": {"duration": 0.3 + 0.1 * i}}) for i in range(4)]
+    done = [wait_ended(client, job["id"], timeout=90) for job in jobs]
+    assert [d["status"] for d in done] == ["succeeded"] * 4, [d["reason"] for d in done]
+    assert [d["metrics"]["samples"] for d in done] == [30, 40, 50, 60]
+    spans = sorted((d["started_at"], d["finished_at"]) for d in done)
+    assert any(spans[i + 1][0] < spans[i][1] for i in range(3)), f"two workers should overlap jobs: {spans}"
+
+
+def test_pagination(client):
+    first = client.get("/api/jobs", params={"limit": 2, "offset": 0}).json()
+    second = client.get("/api/jobs", params={"limit": 2, "offset": 2}).json()
+    assert first["count"] == second["count"] >= 4
+    assert len(first["data"]) == 2 and not {j["id"] for j in first["data"]} & {j["id"] for j in second["data"]}
