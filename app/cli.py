@@ -67,6 +67,28 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from app.control.registry import CONTROLLERS
+    from app.report.compare import run_comparison
+
+    controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    unknown = [c for c in controllers if c not in CONTROLLERS]
+    if unknown or not controllers:
+        raise ConfigError([("--controllers", f"unknown {unknown}; available: {sorted(CONTROLLERS)}")])
+    overrides = _parse_sets(args.set)
+    if args.solver:
+        overrides["solver.name"] = args.solver
+    cfg = load_config(args.source, overrides)
+    out = Path(args.out or f"runs/compare-{cfg.name}")
+    with tqdm(total=len(controllers), unit="controller", desc=f"compare on {cfg.name}", disable=args.quiet) as bar:
+        report = run_comparison(cfg, controllers, out, workers=args.workers, on_done=lambda name: bar.update(1))
+    print((out / "comparison.md").read_text())
+    print(f"results in {out}/", file=sys.stderr)
+    return 0 if all(row["status"] == "succeeded" for row in report["controllers"].values()) else 1
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from app.bench import run_benchmarks
 
@@ -90,6 +112,16 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
+
+    compare = sub.add_parser("compare", help="run several controllers on one scenario, side by side")
+    compare.add_argument("source", help="a preset name or a JSON/YAML config file")
+    compare.add_argument("--controllers", default="pmpc-fttsmc,mpc-smc,mpc", help="comma-separated controller names")
+    compare.add_argument("--solver", help="solver for every controller's MPC (ipopt: iterations comparable with the paper)")
+    compare.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config field")
+    compare.add_argument("--out", help="output folder (default runs/compare-<scenario>)")
+    compare.add_argument("--workers", type=int, default=2, help="parallel processes")
+    compare.add_argument("--quiet", action="store_true", help="no progress bar")
+    compare.set_defaults(func=cmd_compare)
 
     bench = sub.add_parser("bench", help="print speed figures as JSON")
     bench.add_argument("--quick", action="store_true", help="fewer repetitions")
