@@ -45,7 +45,10 @@ class JobStream:
     def publish(self, frame: Frame) -> None:
         self.history.append(frame)
         if len(self.history) > self.history_limit:
-            self.history = self.history[::2]  # thin out evenly; the span stays complete
+            thinned = self.history[::2]  # thin out evenly, keeping the first and the newest frame
+            if thinned[-1] is not frame:
+                thinned.append(frame)
+            self.history = thinned
         for subscriber in self.subscribers:
             subscriber.offer(frame)
 

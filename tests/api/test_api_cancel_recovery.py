@@ -1,0 +1,77 @@
+"""Cancelling, restart recovery (interrupted and queued jobs), re-running, and a worker that dies."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import pytest
+from conftest import LONG, SHORT, make_client, submit, wait_ended, wait_progress, wait_until
+from sqlalchemy import create_engine, update
+
+from app.api.db import JobRow
+
+pytestmark = pytest.mark.timeout(150)
+
+
+def test_cancel_running_and_queued(tmp_path):
+    with make_client(tmp_path, workers=1) as client:
+        running = submit(client, LONG)
+        queued = submit(client, SHORT)
+        wait_progress(client, running["id"])
+
+        answer = client.post(f"/api/jobs/{queued['id']}/cancel")
+        assert answer.status_code == 202 and answer.json()["status"] == "cancelled"
+        assert client.post(f"/api/jobs/{running['id']}/cancel").status_code == 202
+
+        stopped = wait_ended(client, running["id"], timeout=30)
+        assert stopped["status"] == "cancelled", stopped
+        assert 0 < stopped["progress"] < 1, f"cancelled mid-run, yet progress is {stopped['progress']}"
+        assert stopped["metrics"]["samples"] < 6000
+        partial = client.get(f"/api/jobs/{running['id']}/timeseries", params={"every": 100}).json()
+        assert 0 < partial["count"] < 60, "a cancelled run keeps what it computed"
+        assert client.get(f"/api/jobs/{queued['id']}").json()["started_at"] is None
+        assert client.post(f"/api/jobs/{running['id']}/cancel").status_code == 409
+
+        # the worker is free again: the next job runs
+        assert wait_ended(client, submit(client, SHORT)["id"])["status"] == "succeeded"
+
+
+def test_restart_recovery(tmp_path):
+    with make_client(tmp_path, workers=1) as client:
+        running = submit(client, LONG)
+        queued = submit(client, SHORT)
+        wait_progress(client, running["id"])
+    # a graceful stop marks the running job interrupted; leave it "running", as a killed server would
+    engine = create_engine(f"sqlite:///{tmp_path / 'jobs.db'}")
+    with engine.begin() as conn:
+        rows = {r.id: r for r in conn.execute(JobRow.__table__.select())}
+        assert rows[running["id"]].status == "interrupted" and rows[queued["id"]].status == "queued"
+        conn.execute(update(JobRow).where(JobRow.id == running["id"]).values(status="running", reason=""))
+    engine.dispose()
+
+    with make_client(tmp_path, workers=1) as client:
+        job = client.get(f"/api/jobs/{running['id']}").json()
+        assert job["status"] == "interrupted" and "rerun" in job["reason"], job
+        assert wait_ended(client, queued["id"])["status"] == "succeeded", "a queued job runs after a restart"
+
+        rerun = client.post(f"/api/jobs/{running['id']}/rerun")
+        assert rerun.status_code == 202, rerun.text
+        assert client.post(f"/api/jobs/{running['id']}/rerun").status_code == 409, "an active job cannot be re-run"
+        done = wait_ended(client, running["id"])
+        assert done["status"] == "succeeded" and done["progress"] == 1.0, done
+        assert done["metrics"]["samples"] == 6000
+
+
+def test_worker_crash_fails_only_its_job(tmp_path):
+    with make_client(tmp_path, workers=1) as client:
+        victim = submit(client, LONG)
+        wait_progress(client, victim["id"])
+        executor = client.app.state.manager.executor
+        (slot,) = executor._slots
+        os.kill(slot.process.pid, signal.SIGKILL)
+
+        failed = wait_ended(client, victim["id"], timeout=30)
+        assert failed["status"] == "failed" and "worker process died" in failed["reason"], failed
+        wait_until(lambda: executor._slots[0].process.is_alive(), 10, "a replacement worker")
+        assert wait_ended(client, submit(client, SHORT)["id"])["status"] == "succeeded"

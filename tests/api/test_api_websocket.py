@@ -1,0 +1,89 @@
+"""Websocket frames: live frames then the final message, a late joiner's replay, bounded fan-out."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from conftest import LONG, SHORT, submit, wait_ended, wait_progress
+
+from app.api.streams import JobStream
+
+pytestmark = pytest.mark.timeout(120)
+FRAME_KEYS = {"type", "t", "eta", "nu", "p_d", "tau", "tau_d_hat", "w_H", "phase", "iterations", "error"}
+
+
+def receive_all(ws, limit: int = 100_000) -> list[dict]:
+    messages = []
+    for _ in range(limit):
+        messages.append(ws.receive_json())
+        if messages[-1]["type"] == "final":
+            return messages
+    raise AssertionError(f"no final message after {limit} messages")
+
+
+def test_live_frames_then_final(client):
+    job = submit(client, {**LONG, "overrides": {"duration": 20.0}})
+    with client.websocket_connect(f"/ws/jobs/{job['id']}?rate=50") as ws:
+        started = time.monotonic()
+        messages = receive_all(ws)
+        elapsed = time.monotonic() - started
+    frames, final = messages[:-1], messages[-1]
+    assert final["status"] == "succeeded" and final["metrics"]["samples"] == 2000, final
+    assert frames, "expected frames before the final message"
+    assert all(set(f) == FRAME_KEYS for f in frames)
+    times = [f["t"] for f in frames]
+    assert times == sorted(times) and len(set(times)) == len(times), "frames must move forward in time"
+    assert times[-1] == pytest.approx(19.99), "the last sample must be streamed"
+    assert len(frames[-1]["eta"]) == 6 and len(frames[-1]["p_d"]) == 3 and frames[-1]["error"] >= 0
+    # at most about rate x wall time live frames (plus a replay of what ran before we connected)
+    assert len(frames) <= 50 * elapsed + 500 + 5, f"{len(frames)} frames in {elapsed:.2f} s at rate 50"
+
+
+def test_late_joiner_gets_replay_then_final(client):
+    job = submit(client, SHORT)
+    wait_ended(client, job["id"])
+    with client.websocket_connect(f"/ws/jobs/{job['id']}?replay=20") as ws:
+        messages = receive_all(ws)
+    frames = messages[:-1]
+    assert messages[-1]["type"] == "final" and messages[-1]["status"] == "succeeded"
+    assert 2 <= len(frames) <= 20, f"replay should be decimated to 20 frames, got {len(frames)}"
+    assert frames[0]["t"] == 0.0 and frames[-1]["t"] == pytest.approx(0.49)
+
+
+def test_joiner_mid_run_gets_replay_then_live(client):
+    job = submit(client, LONG)
+    wait_progress(client, job["id"])
+    time.sleep(0.5)
+    with client.websocket_connect(f"/ws/jobs/{job['id']}?rate=10&replay=1000") as ws:
+        first = ws.receive_json()
+        messages = [first, *receive_all(ws)]
+    frames = messages[:-1]
+    assert first["type"] == "frame" and first["t"] < 1.0, "a mid-run joiner starts with the replay from t = 0"
+    assert messages[-1]["status"] == "succeeded"
+    times = [f["t"] for f in frames]
+    assert times == sorted(times) and len(set(times)) == len(times)
+    assert times[-1] == pytest.approx(59.99)
+
+
+def test_unknown_job_closes_with_4404(client):
+    with client.websocket_connect("/ws/jobs/0123456789abcdef0123456789abcdef") as ws:
+        message = ws.receive()
+    assert message["type"] == "websocket.close" and message["code"] == 4404
+
+
+def test_slow_subscriber_holds_one_frame():
+    """A client that never reads keeps one slot: publishing never waits and memory stays bounded."""
+    stream = JobStream(history_limit=100)
+    slow, _ = stream.subscribe()
+    fast, _ = stream.subscribe()
+    started = time.perf_counter()
+    for k in range(10_000):
+        stream.publish({"type": "frame", "t": float(k)})
+        if k % 2 == 0:
+            fast.latest = None  # the fast client drains its slot
+    assert time.perf_counter() - started < 1.0
+    assert slow.latest == {"type": "frame", "t": 9999.0} and slow.dropped == 9_999
+    assert len(stream.history) <= 100 and stream.history[0]["t"] == 0.0 and stream.history[-1]["t"] == 9999.0
+    stream.close({"type": "final", "status": "succeeded"})
+    assert slow.final == fast.final == {"type": "final", "status": "succeeded"}
