@@ -109,6 +109,7 @@ class JobManager:
         with self.db.session() as session, session.begin():
             if group is not None:
                 session.add(group)
+                session.flush()  # the group's row first: the jobs refer to it
             session.add_all(rows)
         for row in rows:
             self._enqueue(row.id)

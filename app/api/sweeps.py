@@ -39,8 +39,14 @@ def _current(data: dict[str, Any], field: str) -> Any:
     return node
 
 
+def _numeric(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def check_fields(request: SweepCreate, base: RunConfig) -> dict[str, bool]:
-    """For each swept field, whether it is an integer field; a 422 if one is not numeric."""
+    """For each swept field, whether it is an integer field; a 422 if one is not numeric.
+
+    A whole vector field (``disturbance.amplitude``) takes one value for every entry."""
     data = config_to_dict(base)
     kinds, errors = {}, []
     for i, p in enumerate(request.parameters):
@@ -49,10 +55,10 @@ def check_fields(request: SweepCreate, base: RunConfig) -> dict[str, bool]:
         except KeyError:
             errors.append((("parameters", i, "field"), f"unknown config field {p.field!r}"))
             continue
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if not _numeric(value) and not (isinstance(value, list) and value and all(map(_numeric, value))):
             errors.append((("parameters", i, "field"), f"{p.field!r} is not a numeric field (it holds {value!r})"))
             continue
-        kinds[p.field] = isinstance(value, int)
+        kinds[p.field] = isinstance(value, int) and not isinstance(value, bool)
         if kinds[p.field] and request.mode == "monte_carlo" and math.ceil(p.low or 0) > math.floor(p.high or 0):
             errors.append((("parameters", i), f"{p.field!r} is an integer field: [low, high] holds no integer"))
     if errors:
@@ -97,7 +103,8 @@ def point_overrides(base: RunConfig, point: dict[str, float], integer: dict[str,
         if index is None:
             overrides[field] = number
         else:
-            vector = overrides.get(path) or list(_current(data, path))
+            vector = overrides.get(path, _current(data, path))
+            vector = [vector] * len(_current(data, path)) if _numeric(vector) else list(vector)
             vector[index] = number
             overrides[path] = vector
     return overrides
