@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from app.config.schema import FTTSMCConfig
 from app.control.sig import sig
 from app.sim.buffered import BufferedFunction
+from app.sim.compiled import compiled
 from app.sim.model import VehicleModel, internal_forces
 
 
@@ -39,7 +40,7 @@ class FTTSMC:
     """Drives the body velocity ``nu`` to the reference ``nu_r`` in finite time (Proposition 2)."""
 
     def __init__(self, model: VehicleModel, T: float, cfg: FTTSMCConfig) -> None:
-        self._step = BufferedFunction(fttsmc_function(model, T))
+        self._step = BufferedFunction(compiled(fttsmc_function(model, T)))
         self.set_gains(cfg)
         self.s = self._step.outputs["s"]
 

@@ -31,11 +31,14 @@ from numpy.typing import NDArray
 from app.config.schema import AttitudeBounds, SolverConfig
 from app.sim.model import J
 from app.sim.buffered import BufferedFunction
+from app.sim.compiled import compiled
 
 # A tiny quadratic weight on the slacks keeps the soft QP strictly convex (active-set QP solvers
 # need it); it is part of the problem for every solver, so all solver paths solve the same QP.
 SLACK_REGULARIZATION = 1e-6
 QP_SOLVERS = ("daqp", "qpoases", "osqp")
+COUNTING_SOLVERS = ("qpoases", "osqp", "ipopt")  # their statistics are read after every solve
+FEASIBILITY_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -161,12 +164,13 @@ def _solver_options(cfg: SolverConfig) -> dict:
 
 
 def solver_function(qp: CondensedQP, cfg: SolverConfig, label: str) -> ca.Function:
-    """One function ``(x0, p, lbx, ubx, lbg, ubg) -> x`` solving ``qp`` with the chosen solver."""
+    """One function ``(x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) -> x, ...`` solving ``qp`` with the
+    chosen solver; the QP path also returns the largest bound violation of its solution."""
     x = ca.SX.sym("x", qp.H.shape[0])
     if cfg.name == "ipopt":
         f = 0.5 * ca.bilin(qp.H, x, x) + ca.dot(qp.g, x)
         return ca.nlpsol(label, "ipopt", {"x": x, "p": qp.p, "f": f, "g": ca.mtimes(qp.A, x) + qp.b}, _solver_options(cfg))
-    data = ca.Function(f"{label}_data", [qp.p], [ca.densify(qp.H), qp.g, ca.densify(qp.A), qp.b])
+    data = compiled(ca.Function(f"{label}_data", [qp.p], [ca.densify(qp.H), qp.g, ca.densify(qp.A), qp.b]))
     conic = ca.conic(f"{label}_qp", cfg.name, {"h": ca.DM.ones(qp.H.shape).sparsity(), "a": ca.DM.ones(qp.A.shape).sparsity()}, _solver_options(cfg))
     p, x0 = ca.MX.sym("p", qp.p.numel()), ca.MX.sym("x0", x.numel())
     lbx, ubx = ca.MX.sym("lbx", x.numel()), ca.MX.sym("ubx", x.numel())
@@ -174,12 +178,14 @@ def solver_function(qp: CondensedQP, cfg: SolverConfig, label: str) -> ca.Functi
     H, g, A, b = data(p)
     lam_x0, lam_g0 = ca.MX.sym("lam_x0", x.numel()), ca.MX.sym("lam_g0", qp.b.numel())
     sol = conic(h=H, g=g, a=A, lba=lbg - b, uba=ubg - b, lbx=lbx, ubx=ubx, x0=x0, lam_x0=lam_x0, lam_a0=lam_g0)
+    g_opt = ca.mtimes(A, sol["x"]) + b
+    violation = ca.mmax(ca.vertcat(lbx - sol["x"], sol["x"] - ubx, lbg - g_opt, g_opt - ubg))
     return ca.Function(
         label,
         [x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0],
-        [sol["x"], sol["lam_x"], sol["lam_a"]],
+        [sol["x"], violation, sol["lam_x"], sol["lam_a"]],
         ["x0", "p", "lbx", "ubx", "lbg", "ubg", "lam_x0", "lam_g0"],
-        ["x", "lam_x", "lam_g"],
+        ["x", "violation", "lam_x", "lam_g"],
     )
 
 
@@ -200,6 +206,7 @@ class KinematicMPC:
         self._p = self._solve.inputs["p"]
         self._x0 = self._solve.inputs["x0"]
         self._x_opt = self._solve.outputs["x"]
+        self._violation = self._solve.outputs.get("violation", np.zeros(1))  # QP path only
         self._lbx, self._ubx = self._solve.inputs["lbx"], self._solve.inputs["ubx"]
         self._lbx[6 * Nc :] = 0.0  # slacks are nonnegative
         self._ubx[6 * Nc :] = math.inf
@@ -237,9 +244,12 @@ class KinematicMPC:
         start = time.perf_counter()
         self._solve()
         solve_ms = (time.perf_counter() - start) * 1e3
-        stats = self._solve.stats()
-        iterations = stats.get("iter_count", -1)
-        success = bool(stats.get("success", False)) and bool(np.all(np.isfinite(self._x_opt)))
+        if self.solver_name in COUNTING_SOLVERS or not self._primal_feasible():
+            stats = self._solve.stats()
+            success = bool(stats.get("success", False)) and bool(np.all(np.isfinite(self._x_opt)))
+            status, iterations = str(stats.get("return_status", "unknown")), stats.get("iter_count", -1)
+        else:
+            success, status, iterations = True, "solved", -1
         u0 = self._x_opt[:6].copy()
         if success:
             self._shift_warm_start()
@@ -250,10 +260,16 @@ class KinematicMPC:
         return MPCSolution(
             u0=u0,
             success=success,
-            status=str(stats.get("return_status", "unknown")),
+            status=status,
             iterations=float(iterations) if iterations >= 0 else math.nan,
             solve_ms=solve_ms,
         )
+
+    def _primal_feasible(self) -> bool:
+        """The returned point satisfies every bound (to ``FEASIBILITY_TOL``; NaN fails). For daqp, a
+        dual active-set method whose iterates are primal feasible only at the optimum, this is its
+        success test; it spares the solver-statistics call (about 15 us) on every solve."""
+        return bool(self._violation[0] <= FEASIBILITY_TOL)
 
     def _shift_warm_start(self) -> None:
         """Remark 6: the rest of the previous solution is the next initial guess."""

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from app.config.schema import ObserverConfig
 from app.control.sig import sig
 from app.sim.buffered import BufferedFunction
+from app.sim.compiled import compiled
 from app.sim.model import VehicleModel
 from app.sim.plant import velocity_step_function
 
@@ -71,7 +72,7 @@ class RBFObserver:
     def __init__(
         self, model: VehicleModel, T: float, substeps: int, cfg: ObserverConfig, nu0: NDArray[np.float64]
     ) -> None:
-        self._step = BufferedFunction(observer_function(model, T, cfg.neurons, substeps))
+        self._step = BufferedFunction(compiled(observer_function(model, T, cfg.neurons, substeps)))
         self.set_gains(cfg)
         self._step.inputs["z"][:] = nu0
         self._step.inputs["nu"][:] = nu0

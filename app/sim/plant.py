@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.sim.buffered import BufferedFunction
+from app.sim.compiled import compiled
 from app.sim.model import VehicleModel, state_derivative
 
 
@@ -52,7 +53,7 @@ class Plant:
     def __init__(self, model: VehicleModel, T: float, substeps: int, x0: NDArray[np.float64]) -> None:
         self.model = model
         self.T = T
-        self._step = BufferedFunction(plant_step_function(model, T, substeps))
+        self._step = BufferedFunction(compiled(plant_step_function(model, T, substeps)))
         self.x = np.array(x0, dtype=float)
 
     @property
