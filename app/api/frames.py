@@ -7,6 +7,7 @@ finished job's time series (the replay for a late joiner); both go through :func
 from __future__ import annotations
 
 import math
+import time
 from typing import Any, Sequence
 
 import pyarrow as pa
@@ -37,8 +38,12 @@ def make_frame(
     phase: int,
     iter_H: float,
     iter_S: float,
+    wall: float | None = None,
 ) -> Frame:
-    """The frame of one sample; ``error`` is the position error ``||p - p_d||`` (m), NaN as null."""
+    """The frame of one sample; ``error`` is the position error ``||p - p_d||`` (m), NaN as null.
+
+    ``wall`` is the Unix time at which a live frame was computed (null in a replay from files), so
+    a client can measure its lag."""
     error = math.dist([float(v) for v in eta[:3]], [float(v) for v in p_d])
     return {
         "type": "frame",
@@ -52,15 +57,16 @@ def make_frame(
         "phase": int(phase),
         "iterations": {"H": _num(iter_H), "S": _num(iter_S)},
         "error": _num(error),
+        "wall": wall,
     }
 
 
 def frame_from_log(log: RunLog, k: int) -> Frame:
-    """The frame of row ``k`` of a (growing) run log."""
+    """The live frame of row ``k`` of a (growing) run log."""
     s = log.scalars
     return make_frame(
         log.t[k], log.x[k, :6], log.x[k, 6:], log.p_d[k], log.tau[k], log.tau_d_hat[k],
-        s["w_H"][k], log.phase[k], s["iter_H"][k], s["iter_S"][k],
+        s["w_H"][k], log.phase[k], s["iter_H"][k], s["iter_S"][k], time.time(),
     )
 
 

@@ -10,7 +10,7 @@ from conftest import LONG, SHORT, submit, wait_ended, wait_progress
 from app.api.streams import JobStream
 
 pytestmark = pytest.mark.timeout(120)
-FRAME_KEYS = {"type", "t", "eta", "nu", "p_d", "tau", "tau_d_hat", "w_H", "phase", "iterations", "error"}
+FRAME_KEYS = {"type", "t", "eta", "nu", "p_d", "tau", "tau_d_hat", "w_H", "phase", "iterations", "error", "wall"}
 
 
 def receive_all(ws, limit: int = 100_000) -> list[dict]:
