@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from app.config.loader import ConfigError, apply_overrides
 from app.config.schema import RunConfig
+from app.control.live import classify_changes
 from app.control.registry import build_controller
 from app.sim.disturbance import disturbance_series
 from app.sim.metrics import compute_metrics
@@ -16,14 +19,17 @@ from app.sim.model import VehicleModel
 from app.sim.params import VEHICLES
 from app.sim.phases import phase_series
 from app.sim.plant import Plant
-from app.sim.runner import Callback, Event, RunLog, run_closed_loop
+from app.sim.runner import Callback, Controller, Event, RunLog, run_closed_loop
 from app.sim.trajectory import desired_positions
 from app.version import code_version
 
 
+UpdateSource = Callable[[], Mapping[str, Any] | None]  # polled during a run: dotted overrides, or None
+
+
 @dataclass
 class RunResult:
-    config: RunConfig
+    config: RunConfig  # the config in force at the end (live updates are events)
     log: RunLog
     metrics: dict[str, Any]
     events: list[Event]
@@ -32,8 +38,47 @@ class RunResult:
     version: str
 
 
-def simulate(cfg: RunConfig, callback: Callback | None = None, callback_every: int = 10) -> RunResult:
-    """Run ``cfg`` to the end (or until the callback stops it); never raises for a bad run."""
+class LiveConfig:
+    """Applies edits to a running simulation from the next sample, or records why it cannot."""
+
+    def __init__(self, cfg: RunConfig, controller: Controller, log: RunLog) -> None:
+        self.cfg, self.controller, self.log = cfg, controller, log
+        self.events: list[Event] = []
+
+    def apply(self, overrides: Mapping[str, Any]) -> None:
+        k = self.log.n  # the next sample to run
+        t = float(k * self.cfg.T)
+        try:
+            new = apply_overrides(self.cfg, overrides)
+        except ConfigError as exc:
+            self.events.append(Event(k, t, "update_rejected", str(exc)))
+            return
+        live, restart = classify_changes(self.cfg, new, k)
+        if not hasattr(self.controller, "update"):
+            restart, live = restart + live, []
+        if restart:
+            self.events.append(Event(k, t, "update_needs_restart", f"cannot change during a run: {', '.join(restart)}"))
+            return
+        self.controller.update(new)
+        later = slice(k, None)
+        self.log.phase[later] = phase_series(self.log.t.size, new.allocator.k_T1, new.allocator.k_T2)[later]
+        self.log.tau_d[later] = disturbance_series(new.disturbance, self.log.t[later])
+        self.events.append(Event(k, t, "config_updated", json.dumps({key: overrides[key] for key in overrides})))
+        self.cfg = new
+
+
+def simulate(
+    cfg: RunConfig,
+    callback: Callback | None = None,
+    callback_every: int = 10,
+    updates: UpdateSource | None = None,
+) -> RunResult:
+    """Run ``cfg`` to the end (or until the callback stops it); never raises for a bad run.
+
+    ``updates``, polled as often as ``callback``, may return dotted overrides to apply from the
+    next sample (app.control.live says which fields can change mid-run; the others are refused
+    with an ``update_needs_restart`` event, and the caller decides whether to restart).
+    """
     build_start = time.perf_counter()
     steps = cfg.steps
     horizon = cfg.pmpc.Np
@@ -51,9 +96,19 @@ def simulate(cfg: RunConfig, callback: Callback | None = None, callback_every: i
     plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0)
     controller = build_controller(cfg, model, reference)
     build_time = time.perf_counter() - build_start
-    outcome = run_closed_loop(controller, plant, log, callback=callback, callback_every=callback_every)
+    live = LiveConfig(cfg, controller, log)
+
+    def watch(current: RunLog) -> bool:
+        if updates is not None and (overrides := updates()):
+            live.apply(overrides)
+        return callback(current) if callback is not None else True
+
+    watched = watch if (callback is not None or updates is not None) else None
+    outcome = run_closed_loop(controller, plant, log, callback=watched, callback_every=callback_every)
     log = outcome.log if outcome.log.n == steps else outcome.log.truncated()
-    metrics = compute_metrics(log, cfg, outcome.events)
+    cfg = live.cfg
+    events = sorted(outcome.events + live.events, key=lambda e: e.k)
+    metrics = compute_metrics(log, cfg, events)
     metrics.update(
         {
             "status": outcome.status,
@@ -62,4 +117,4 @@ def simulate(cfg: RunConfig, callback: Callback | None = None, callback_every: i
             "real_time_factor": (log.n * cfg.T) / outcome.wall_time_s if outcome.wall_time_s > 0 else None,
         }
     )
-    return RunResult(cfg, log, metrics, outcome.events, outcome.status, outcome.reason, code_version())
+    return RunResult(cfg, log, metrics, events, outcome.status, outcome.reason, code_version())

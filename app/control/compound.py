@@ -33,6 +33,13 @@ class PMPCFTTSMC:
         self._tau_prev = np.zeros(6)
         self._no_estimate = np.zeros(6)
 
+    def update(self, cfg: RunConfig) -> None:
+        """Apply the live-editable fields of ``cfg`` (app.control.live) from the next sample on."""
+        self.pmpc.configure(cfg)
+        self.fttsmc.set_gains(cfg.fttsmc)
+        if self.observer:
+            self.observer.set_gains(cfg.observer)
+
     def step(self, k: int, x: NDArray[np.float64]) -> StepInfo:
         eta, nu = x[:6], x[6:]
         out = self.pmpc.step(k, eta, self._nu_prev, self.reference[k + 1 : k + 1 + self.Np])

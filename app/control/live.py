@@ -1,0 +1,53 @@
+"""Which config changes a running simulation can take, and which need a restart.
+
+Gains, weights, bounds and the disturbance can change between two samples; so can ``k_T1`` and
+``k_T2`` while neither the old nor the new value has been passed. Everything that shapes the
+problems or the run itself (horizons, solver, controller, vehicle, trajectory, sample time,
+duration, initial state, observer kind and size) needs a restart.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from app.config.loader import config_to_dict
+from app.config.schema import RunConfig
+
+LIVE_GROUPS = ("constraints.", "fttsmc.", "disturbance.", "metrics.")
+LIVE_FIELDS = frozenset(
+    {"name", "description"}
+    | {f"pmpc.{f}" for f in ("Q", "R", "P1", "P2", "P3", "P4", "u_min", "u_max", "infeasible_penalty")}
+    | {f"observer.{f}" for f in ("a", "b", "m", "n", "mu1", "mu2", "tau_span", "nu_span", "width_tau", "width_nu")}
+)
+SWITCHING = ("allocator.k_T1", "allocator.k_T2")
+
+
+def _flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, dict):
+            flat.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
+def changed_fields(old: RunConfig, new: RunConfig) -> list[str]:
+    a, b = _flatten(config_to_dict(old)), _flatten(config_to_dict(new))
+    return sorted(key for key in a if a[key] != b[key])
+
+
+def classify_changes(old: RunConfig, new: RunConfig, k_next: int) -> tuple[list[str], list[str]]:
+    """``(live, restart)``: the changed fields a run whose next sample is ``k_next`` can take from
+    that sample on, and those it cannot."""
+    live, restart = [], []
+    for key in changed_fields(old, new):
+        if key in SWITCHING:
+            field = key.split(".")[1]
+            passed = min(getattr(old.allocator, field), getattr(new.allocator, field)) < k_next
+            (restart if passed else live).append(key)
+        elif key in LIVE_FIELDS or key.startswith(LIVE_GROUPS):
+            live.append(key)
+        else:
+            restart.append(key)
+    return live, restart
