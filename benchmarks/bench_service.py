@@ -159,24 +159,46 @@ def cold_uuv_run(duration: float) -> float | None:
         return time.perf_counter() - start if done.returncode == 0 else None
 
 
+async def _latency(base: str, duration: float) -> float:
+    """Seconds from submitting a job to its final websocket message (no polling load on the server)."""
+    async with httpx.AsyncClient(base_url=base, timeout=30) as client:
+        start = time.perf_counter()
+        job = (await client.post("/api/jobs", json=scenario(duration))).json()
+        async with websockets.connect(f"{base.replace('http', 'ws')}/ws/jobs/{job['id']}?rate=1&replay=0") as ws:
+            async for raw in ws:
+                message = json.loads(raw)
+                if message["type"] == "final":
+                    if message["status"] != "succeeded":
+                        raise RuntimeError(message["reason"])
+                    return time.perf_counter() - start
+    raise RuntimeError("no final message")
+
+
 def overhead(duration: float, repeats: int) -> dict[str, Any]:
-    """Service latency against bare runs, alternated so both see the same machine load."""
+    """Service latency against bare runs, alternated so both see the same machine load.
+
+    On a shared machine the run time itself varies by tens of percent from run to run, so the
+    service's own share is also given directly: a job's latency minus the time its worker spent
+    in ``simulate`` (build and loop), which leaves queueing, messaging, files and HTTP.
+    """
     cold = cold_uuv_run(duration)
-    bare, service = [], []
+    bare, service, own = [], [], []
     with serve(1) as base, httpx.Client(base_url=base, timeout=30) as client, tempfile.TemporaryDirectory() as out:
         run_batch(client, 1, duration)
         bare_run(duration, Path(out))  # warm-up, as the service's worker is warm
         for _ in range(repeats):
             bare.append(bare_run(duration, Path(out)))
-            service.append(run_batch(client, 1, duration))
-        metrics = client.get("/api/jobs", params={"limit": 1}).json()["data"][0]["metrics"]
-    bare_s, service_s = statistics.median(bare), statistics.median(service)
+            service.append(asyncio.run(_latency(base, duration)))
+            metrics = client.get("/api/jobs", params={"limit": 1}).json()["data"][0]["metrics"]
+            own.append(service[-1] - metrics["build_time_s"] - metrics["wall_time_s"])
+    bare_s, service_s, own_s = statistics.median(bare), statistics.median(service), statistics.median(own)
     return {
         "duration_s": duration,
-        "bare_simulate_s": round(bare_s, 3),
+        "bare_simulate_and_write_s": round(bare_s, 3),
         "service_job_s": round(service_s, 3),
-        "service_job_in_worker_s": round(metrics["build_time_s"] + metrics["wall_time_s"], 3),
         "overhead_vs_bare": round(service_s / bare_s - 1, 3),
+        "service_own_time_s": round(own_s, 3),
+        "service_own_share_of_bare": round(own_s / bare_s, 3),
         "cold_uuv_run_s": None if cold is None else round(cold, 3),
         "overhead_vs_cold_uuv_run": None if cold is None else round(service_s / cold - 1, 3),
     }
@@ -186,7 +208,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer jobs and repetitions")
     args = parser.parse_args()
-    n, repeats = (4, 3) if args.quick else (10, 7)
+    n, repeats = (4, 5) if args.quick else (10, 9)
     report = {
         "jobs_per_minute": [jobs_per_minute(w, n, 0.5) for w in (1, 2)],
         "websocket_fan_out": fan_out(20, 25.0, 60.0),

@@ -3,6 +3,8 @@
 Both report to the job manager through one thread-safe ``report(message)`` call, with the
 messages of :mod:`app.api.worker` plus ``{"kind": "finished", "job": id, "outcome": {...}}``.
 A local worker that dies (a crash, a kill) has its job finished as failed, and is replaced.
+Live config edits of a running job reach a local worker through a one-way pipe of its own; the
+Dask executor does not take them.
 """
 
 from __future__ import annotations
@@ -36,14 +38,29 @@ class Executor(Protocol):
 
     def cancel(self, job_id: str) -> None: ...
 
+    def update(self, job_id: str, overrides: dict[str, Any]) -> bool:
+        """Hand dotted overrides to the running job; False if this executor cannot reach it."""
+        ...
+
     async def stop(self) -> None: ...
 
 
-def _worker_main(conn: Connection, cancel_seq: Any) -> None:
+def _pending_updates(edits: Connection, seq: int) -> dict[str, Any] | None:
+    """The live edits sent for job ``seq`` since the last call, merged (later ones win); stale ones dropped."""
+    merged: dict[str, Any] = {}
+    while edits.poll():
+        target, overrides = edits.recv()
+        if target == seq:
+            merged.update(overrides)
+    return merged or None
+
+
+def _worker_main(conn: Connection, cancel_seq: Any, edits: Connection) -> None:
     """A local worker process: run job after job received on ``conn`` until it receives None."""
     while (item := conn.recv()) is not None:
         seq, spec = item
-        outcome = run_and_write(spec, conn.send, lambda: cancel_seq.value == seq)
+        outcome = run_and_write(spec, conn.send, lambda: cancel_seq.value == seq,
+                                lambda: _pending_updates(edits, seq))
         conn.send({"kind": "finished", "job": spec.job_id, "outcome": outcome})
 
 
@@ -57,9 +74,11 @@ class _Slot:
     def __init__(self, ctx: Any) -> None:
         self.conn, child = ctx.Pipe(duplex=True)
         self.cancel_seq = ctx.RawValue("q", -1)  # lock-free: a killed worker cannot hold it
-        self.process = ctx.Process(target=_worker_main, args=(child, self.cancel_seq), daemon=True)
+        edits, self.edits = ctx.Pipe(duplex=False)  # live config edits, tagged with the job's seq
+        self.process = ctx.Process(target=_worker_main, args=(child, self.cancel_seq, edits), daemon=True)
         self.process.start()
         child.close()
+        edits.close()
         self.job: str | None = None
         self.seq = -1
 
@@ -102,6 +121,17 @@ class LocalExecutor:
                 if slot.job == job_id:
                     slot.cancel_seq.value = slot.seq
 
+    def update(self, job_id: str, overrides: dict[str, Any]) -> bool:
+        with self._lock:
+            slot = next((s for s in self._slots if s.job == job_id), None)
+            if slot is None:
+                return False
+            try:
+                slot.edits.send((slot.seq, overrides))
+            except OSError:
+                return False  # the worker just died: the listener fails its job
+            return True
+
     def _listen(self) -> None:
         """Forward the workers' messages; replace a worker that died and fail its job."""
         while not self._stopping.is_set():
@@ -132,6 +162,7 @@ class LocalExecutor:
                 return
             job, code = slot.job, slot.process.exitcode
             slot.conn.close()
+            slot.edits.close()
             self._slots[self._slots.index(slot)] = _Slot(self._ctx)
         if job is not None:
             reason = f"worker process died (exit code {code}) while running the job"
@@ -156,6 +187,7 @@ class LocalExecutor:
                 slot.process.kill()
                 slot.process.join(1.0)
             slot.conn.close()
+            slot.edits.close()
 
 
 def _cancel_event_name(job_id: str) -> str:
@@ -232,6 +264,9 @@ class DaskExecutor:
 
         if job_id in self._tasks:
             asyncio.ensure_future(Event(_cancel_event_name(job_id), client=self._client).set())
+
+    def update(self, job_id: str, overrides: dict[str, Any]) -> bool:
+        return False  # Dask tasks take no live edits: the caller restarts the job instead
 
     async def stop(self) -> None:
         from distributed import Event

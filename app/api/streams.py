@@ -20,7 +20,8 @@ class Subscriber:
         self.latest: Frame | None = None
         self.final: dict[str, Any] | None = None
         self.dropped = 0
-        self.wake = asyncio.Event()
+        self.wake = asyncio.Event()  # a frame or the final message is waiting
+        self.ended = asyncio.Event()  # the final message is waiting
 
     def offer(self, frame: Frame) -> None:
         if self.latest is not None:
@@ -31,6 +32,7 @@ class Subscriber:
     def close(self, final: dict[str, Any]) -> None:
         self.final = final
         self.wake.set()
+        self.ended.set()
 
 
 class JobStream:

@@ -1,7 +1,8 @@
 """What runs inside a worker (a local process or a Dask task): one job, start to end.
 
 The worker reports through ``send`` (plain dicts, so they cross a multiprocessing queue or a Dask
-event topic alike) and learns of a cancellation through ``cancelled``:
+event topic alike), learns of a cancellation through ``cancelled`` and of live config edits
+through ``updates`` (dotted overrides, or None; see :func:`app.simulate.simulate`):
 
 - ``{"kind": "started", "job": id}``
 - ``{"kind": "progress", "job": id, "progress": 0..1, "frame": {...}}`` at most ``frame_hz`` per second
@@ -20,7 +21,7 @@ from app.api.frames import frame_from_log
 from app.config.loader import validate
 from app.report.writer import result_summary, write_run
 from app.sim.runner import RunLog
-from app.simulate import RunResult, simulate
+from app.simulate import RunResult, UpdateSource, simulate
 
 Send = Callable[[dict[str, Any]], None]
 CALLBACK_EVERY = 10  # samples between progress callbacks
@@ -52,7 +53,9 @@ def failure(reason: str) -> dict[str, Any]:
     return {"status": "failed", "reason": reason, "metrics": None, "events": [], "version": None}
 
 
-def simulate_job(spec: JobSpec, send: Send, cancelled: Callable[[], bool]) -> RunResult | dict[str, Any]:
+def simulate_job(
+    spec: JobSpec, send: Send, cancelled: Callable[[], bool], updates: UpdateSource | None = None
+) -> RunResult | dict[str, Any]:
     """Run the job's simulation with live progress; a failure outcome instead if it cannot start."""
     send({"kind": "started", "job": spec.job_id})
     min_gap = 1.0 / spec.frame_hz
@@ -69,15 +72,17 @@ def simulate_job(spec: JobSpec, send: Send, cancelled: Callable[[], bool]) -> Ru
         return not cancelled()
 
     try:
-        return simulate(validate(spec.config), callback=callback, callback_every=CALLBACK_EVERY)
+        return simulate(validate(spec.config), callback=callback, callback_every=CALLBACK_EVERY, updates=updates)
     except Exception as exc:  # noqa: BLE001 - any error of a run is reported as that job's failure
         traceback.print_exc()
         return failure(f"{type(exc).__name__}: {exc}")
 
 
-def run_and_write(spec: JobSpec, send: Send, cancelled: Callable[[], bool]) -> dict[str, Any]:
+def run_and_write(
+    spec: JobSpec, send: Send, cancelled: Callable[[], bool], updates: UpdateSource | None = None
+) -> dict[str, Any]:
     """Run the job and write its result files into ``spec.out_dir`` (the local executor)."""
-    result = simulate_job(spec, send, cancelled)
+    result = simulate_job(spec, send, cancelled, updates)
     if isinstance(result, dict):
         return result
     try:

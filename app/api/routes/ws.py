@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import asyncio
-import time
+import contextlib
 from typing import Annotated
 
 from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
@@ -74,7 +74,8 @@ async def _send_all(websocket: WebSocket, frames: list[Frame]) -> None:
 async def _send_live(websocket: WebSocket, subscriber: Subscriber, rate: float, after_t: float | None) -> None:
     """Send the newest frame at most ``rate`` times a second until the job ends, then the final message.
 
-    Frames that arrive while this client waits out its interval replace each other in its one slot.
+    Frames that arrive while this client waits out its interval replace each other in its one slot;
+    the final message cuts the wait short.
     """
     interval = 1.0 / rate
 
@@ -91,4 +92,5 @@ async def _send_live(websocket: WebSocket, subscriber: Subscriber, rate: float, 
             await send(subscriber.latest)
             await websocket.send_json(subscriber.final)
             return
-        await asyncio.sleep(interval)
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(subscriber.ended.wait(), interval)
