@@ -89,6 +89,20 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0 if all(row["status"] == "succeeded" for row in report["controllers"].values()) else 1
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from app.report.reproduce import reproduce
+
+    overrides = _parse_sets(args.set)
+    out = Path(args.out)
+    with tqdm(total=4, unit="experiment", desc="reproducing section 4", disable=args.quiet) as bar:
+        reproduce(out, solver=args.solver, workers=args.workers, overrides=overrides,
+                  on_step=lambda name: (bar.set_postfix_str(name), bar.update(1)))
+    print(f"report in {out / 'report.md'} and {out / 'report.html'}", file=sys.stderr)
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from app.bench import run_benchmarks
 
@@ -122,6 +136,14 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--workers", type=int, default=2, help="parallel processes")
     compare.add_argument("--quiet", action="store_true", help="no progress bar")
     compare.set_defaults(func=cmd_compare)
+
+    repro = sub.add_parser("reproduce", help="the paper's section 4: every experiment, report.md and report.html")
+    repro.add_argument("--out", required=True, help="output folder")
+    repro.add_argument("--solver", default="ipopt", help="solver for every MPC (default ipopt, as the paper)")
+    repro.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override every scenario")
+    repro.add_argument("--workers", type=int, default=2, help="parallel processes for the comparison")
+    repro.add_argument("--quiet", action="store_true", help="no progress bar")
+    repro.set_defaults(func=cmd_reproduce)
 
     bench = sub.add_parser("bench", help="print speed figures as JSON")
     bench.add_argument("--quick", action="store_true", help="fewer repetitions")
