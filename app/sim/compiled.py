@@ -3,8 +3,8 @@
 CasADi evaluates an SX function in a virtual machine; the unrolled RK4 of the plant costs tens of
 microseconds there and a few as C. :func:`compiled` generates C for a function, builds a shared
 library with the system C compiler once (keyed by a hash of the function, so a changed model gets
-a new library), and loads it with ``casadi.external``. Without a C compiler, or with
-``UUV_NO_COMPILE=1``, the function is returned as it is: same results, slower.
+a new library), and loads it with ``casadi.external``. Without a C compiler, with ``UUV_NO_COMPILE=1``, or when the build fails (with
+a warning), the function is returned as it is: same results, slower.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import shutil
 import subprocess
 import tempfile
 import threading
+import warnings
 from pathlib import Path
 
 import casadi as ca
@@ -42,9 +43,13 @@ def compiled(fn: ca.Function) -> ca.Function:
     name = fn.name()
     library = cache_dir() / f"{name}_{digest}.so"
     with _LOCK:
-        if not library.exists():
-            _build(fn, name, library, compiler)
-    return ca.external(name, str(library))
+        try:
+            if not library.exists():
+                _build(fn, name, library, compiler)
+            return ca.external(name, str(library))
+        except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
+            warnings.warn(f"running {name} uncompiled (slower): {exc}", RuntimeWarning, stacklevel=2)
+            return fn
 
 
 def _build(fn: ca.Function, name: str, library: Path, compiler: str) -> None:

@@ -1,0 +1,32 @@
+"""Native compilation changes speed, never results, and falls back when it cannot build."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from app.sim.compiled import compiled
+from app.sim.model import VehicleModel
+from app.sim.params import PAPER_REMUS
+from app.sim.plant import plant_step_function
+
+
+def test_compiled_plant_step_matches_the_casadi_vm(tmp_path, monkeypatch):
+    monkeypatch.setenv("UUV_CACHE_DIR", str(tmp_path))
+    fn = plant_step_function(VehicleModel(PAPER_REMUS), 0.01, 4)
+    native = compiled(fn)
+    assert native.class_name() != fn.class_name(), "expected a loaded native library"
+    assert len(list(tmp_path.glob("plant_step_*.so"))) == 1
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        x, tau, tau_d = rng.normal(size=12), rng.normal(size=6) * 100, rng.normal(size=6)
+        assert np.array_equal(np.asarray(fn(x, tau, tau_d)), np.asarray(native(x, tau, tau_d)))
+
+
+def test_unbuildable_falls_back_with_a_warning(tmp_path, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    monkeypatch.setenv("UUV_CACHE_DIR", str(blocker / "cache"))
+    x = ca.SX.sym("x")
+    fn = ca.Function("square", [x], [x**2])
+    with pytest.warns(RuntimeWarning, match="uncompiled"):
+        assert compiled(fn) is fn
