@@ -33,7 +33,9 @@ def test_health_and_presets(client):
 
 
 def test_job_lifecycle(client):
-    created = client.post("/api/jobs", json={**SHORT, "overrides": {"duration": 0.5, "pmpc.Np": 20}, "figures": True})
+    body = {**SHORT, "controller": "pmpc-fttsmc", "solver": "qpoases", "overrides": {"duration": 0.5, "pmpc.Np": 20},
+            "figures": True}
+    created = client.post("/api/jobs", json=body)
     assert created.status_code == 202, created.text
     job = created.json()
     assert created.headers["location"] == f"/api/jobs/{job['id']}"
@@ -46,7 +48,8 @@ def test_job_lifecycle(client):
     assert done["metrics"]["status"] == "succeeded" and done["metrics"]["samples"] == 50
 
     config = client.get(f"/api/jobs/{job['id']}/config").json()
-    assert config["pmpc"]["Np"] == 20 and config["duration"] == 0.5
+    assert config["pmpc"]["Np"] == 20 and config["duration"] == 0.5 and config["solver"]["name"] == "qpoases"
+    assert done["solver"] == "qpoases" and done["controller"] == "pmpc-fttsmc"
     metrics = client.get(f"/api/jobs/{job['id']}/metrics").json()
     assert math.isfinite(metrics["final_error_m"])
 
