@@ -17,7 +17,7 @@ install-test: $(BIN)/python
 	$(BIN)/pip install --quiet -c constraints.txt -e '.[test]'
 
 run: install
-	$(BIN)/uuv run case2 --out runs/case2
+	$(BIN)/uuv serve
 
 test: install-test
 	$(BIN)/pytest -q

@@ -145,6 +145,12 @@ def build_parser() -> argparse.ArgumentParser:
     repro.add_argument("--quiet", action="store_true", help="no progress bar")
     repro.set_defaults(func=cmd_reproduce)
 
+    from app.api.cli import add_serve_arguments, serve_command
+
+    serve = sub.add_parser("serve", help="start the job service (REST API, websockets, dashboard, 3D scene)")
+    add_serve_arguments(serve)
+    serve.set_defaults(func=serve_command)
+
     bench = sub.add_parser("bench", help="print speed figures as JSON")
     bench.add_argument("--quick", action="store_true", help="fewer repetitions")
     bench.set_defaults(func=cmd_bench)
