@@ -16,6 +16,8 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--host", default="127.0.0.1", help="interface to bind (default 127.0.0.1)")
     parser.add_argument("--port", type=int, default=8000, help="HTTP port (default 8000)")
     parser.add_argument("--scene-port", type=int, default=8080, help="3D scene port (default 8080)")
+    parser.add_argument("--scene-host", default="127.0.0.1", help="interface the 3D scene binds to (default 127.0.0.1)")
+    parser.add_argument("--no-scene", action="store_true", help="do not start the 3D scene server")
     parser.add_argument("--data-dir", type=Path, default=Path("data"), help="database and results (default ./data)")
     parser.add_argument("--workers", type=int, help="worker processes / concurrent jobs (default: one per core)")
     parser.add_argument("--executor", choices=("local", "dask"), default="local", help="where jobs run")
@@ -28,6 +30,7 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
 def settings_from_args(args: argparse.Namespace) -> Settings:
     values = {
         "host": args.host, "port": args.port, "scene_port": args.scene_port, "data_dir": args.data_dir,
+        "scene": not args.no_scene, "scene_host": args.scene_host,
         "executor": args.executor, "scheduler": args.scheduler, "database_url": args.database_url,
         "max_body_bytes": args.max_body_bytes, "max_queue": args.max_queue,
     }

@@ -18,16 +18,18 @@ from typing import Any, Sequence
 from sqlalchemy import select
 
 from app.api.db import ACTIVE, ComparisonRow, Database, EventRow, JobRow, SweepRow, utcnow
-from app.api.errors import ApiError, conflict, not_found
+from app.api.errors import ApiError, config_errors, conflict, not_found
 from app.api.executors import Executor
 from app.api.settings import Settings
 from app.api.storage import ResultStore
 from app.api.streams import JobStream
 from app.api.worker import JobSpec
-from app.config.loader import config_to_dict
+from app.config.loader import ConfigError, apply_overrides, config_to_dict, validate
 from app.config.schema import RunConfig
+from app.control.live import classify_changes
 
 PROGRESS_SAVE_S = 1.0  # a running job's progress is written to the database at most this often
+UPDATE_LEAD = 50  # samples a live edit may take to reach the worker; k_T1/k_T2 closer than this need a restart
 INTERRUPTED = "the server stopped while the job was running; POST /api/jobs/{id}/rerun runs it again"
 
 
@@ -39,6 +41,16 @@ class NewJob:
     request: dict[str, Any]
     figures: bool
     point: dict[str, float] | None = None
+
+
+@dataclass(frozen=True)
+class LiveUpdate:
+    """What became of a live edit: sent to the running job (``restart`` empty), or refused as needing a restart."""
+
+    sent: bool
+    live: list[str]
+    restart: list[str]
+    k_next: int
 
 
 class JobManager:
@@ -54,6 +66,7 @@ class JobManager:
         self.progress: dict[str, float] = {}
         self.streams: dict[str, JobStream] = {}
         self._saved_at: dict[str, float] = {}
+        self.live_configs: dict[str, RunConfig] = {}  # a running job's config with the live edits sent so far
         self._loop: asyncio.AbstractEventLoop | None = None
 
     # lifecycle
@@ -157,6 +170,32 @@ class JobManager:
             session.delete(row)
         self.store.remove(job_id)
 
+    def update(self, job_id: str, overrides: dict[str, Any]) -> LiveUpdate:
+        """Send dotted overrides to a running job, if it can take them from its next samples.
+
+        422 naming the fields if they are invalid, 409 if the job is not running. Edits that need
+        a restart (see :func:`app.control.live.classify_changes`) are not sent; the answer lists them.
+        """
+        with self.db.session() as session:
+            row = self._get(session, job_id)
+            if job_id not in self.running:
+                raise conflict(f"job {job_id} is {row.status}; only a running job takes live edits")
+            current = self.live_configs.get(job_id) or validate(row.config)
+        try:
+            new = apply_overrides(current, overrides)
+        except ConfigError as exc:
+            raise config_errors(exc, ("overrides",)) from None
+        stream = self.streams.get(job_id)
+        last_t = stream.history[-1]["t"] if stream is not None and stream.history else 0.0
+        k_next = int(round(last_t / current.T)) + 1 + UPDATE_LEAD
+        live, restart = classify_changes(current, new, k_next)
+        if restart:
+            return LiveUpdate(False, live, restart, k_next)
+        if not self.executor.update(job_id, dict(overrides)):
+            raise conflict(f"job {job_id} cannot take live edits on the {self.executor.name} executor; restart it")
+        self.live_configs[job_id] = new
+        return LiveUpdate(True, live, restart, k_next)
+
     def live_progress(self, job_id: str) -> float | None:
         return self.progress.get(job_id)
 
@@ -240,6 +279,7 @@ class JobManager:
     def _close_stream(self, job_id: str, status: str, reason: str, metrics: dict[str, Any] | None) -> None:
         self.progress.pop(job_id, None)
         self._saved_at.pop(job_id, None)
+        self.live_configs.pop(job_id, None)
         stream = self.streams.pop(job_id, None)
         if stream is not None:
             stream.close(final_message(status, reason, metrics))

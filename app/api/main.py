@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import asyncio
 from contextlib import asynccontextmanager
-from typing import AsyncIterator
+from typing import Any, AsyncIterator
 
 from fastapi import FastAPI
 
@@ -15,6 +16,7 @@ from app.api.limits import BodySizeLimit
 from app.api.routes import api_router
 from app.api.settings import Settings
 from app.api.storage import ResultStore
+from app.api.web import mount_web
 from app.version import code_version
 
 
@@ -30,9 +32,12 @@ def create_app(settings: Settings) -> FastAPI:
         manager = JobManager(settings, db, store, make_executor(settings))
         app.state.settings, app.state.db, app.state.store, app.state.manager = settings, db, store, manager
         await manager.start()
+        app.state.scene = await asyncio.to_thread(start_scene, settings) if settings.scene else None
         try:
             yield
         finally:
+            if app.state.scene is not None:
+                await asyncio.to_thread(app.state.scene.stop)
             await manager.stop()
             db.dispose()
 
@@ -45,4 +50,14 @@ def create_app(settings: Settings) -> FastAPI:
     app.add_exception_handler(ApiError, handle_api_error)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.include_router(api_router)
+    mount_web(app)
     return app
+
+
+def start_scene(settings: Settings) -> Any:
+    """The 3D scene server (viser, its own thread and port), a client of this service on loopback."""
+    from app.scene.server import SceneServer  # viser is imported only when the scene is wanted
+
+    scene = SceneServer(settings.loopback_url, host=settings.scene_host, port=settings.scene_port)
+    scene.start()
+    return scene

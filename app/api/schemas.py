@@ -72,6 +72,21 @@ class JobPublic(BaseModel):
         )
 
 
+class LiveUpdateCreate(BaseModel):
+    model_config = REQUEST
+
+    overrides: dict[str, Any] = Field(min_length=1, description='Dotted fields, e.g. {"fttsmc.k1": 0.5}')
+
+
+class LiveUpdatePublic(BaseModel):
+    job_id: str
+    sent: bool = Field(description="The edit was handed to the running job; it applies from its next samples")
+    restart_needed: bool = Field(description="Some fields cannot change mid-run: cancel and resubmit to use them")
+    live: list[str] = Field(description="Changed fields a running job can take")
+    restart: list[str] = Field(description="Changed fields that need a restart (nothing was sent)")
+    k_next: int = Field(description="Earliest sample the edit was judged against")
+
+
 class JobsPublic(BaseModel):
     data: list[JobPublic]
     count: int = Field(description="Jobs matching the filter (all pages)")
@@ -101,6 +116,11 @@ class HealthPublic(BaseModel):
     workers: int
     queued: int
     running: int
+
+
+class ScenePublic(BaseModel):
+    enabled: bool = Field(description="The 3D scene server runs with this service")
+    port: int = Field(description="Its HTTP port on this host")
 
 
 class PresetSummary(BaseModel):

@@ -16,7 +16,9 @@ class Settings(BaseModel):
 
     host: str = Field("127.0.0.1", description="Interface the HTTP server binds to")
     port: int = Field(8000, ge=0, le=65535, description="HTTP port")
-    scene_port: int = Field(8080, ge=0, le=65535, description="Port of the 3D scene server (later)")
+    scene: bool = Field(False, description="Start the 3D scene server (viser) with the app (`uuv serve` does)")
+    scene_host: str = Field("127.0.0.1", description="Interface the 3D scene server binds to")
+    scene_port: int = Field(8080, ge=1, le=65535, description="Port of the 3D scene server")
     data_dir: Path = Field(Path("data"), description="Database file (by default) and job result folders")
     workers: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1, le=256,
                          description="Local worker processes (local executor) or concurrent jobs (dask)")
@@ -39,6 +41,12 @@ class Settings(BaseModel):
     def resolved_database_url(self) -> str:
         """The database URL, defaulting to a SQLite file in the data dir."""
         return self.database_url or f"sqlite:///{(self.data_dir / 'jobs.db').resolve()}"
+
+    @property
+    def loopback_url(self) -> str:
+        """Base URL of this service as seen from its own host (the 3D scene is its client)."""
+        host = "127.0.0.1" if self.host in ("0.0.0.0", "::", "localhost") else self.host
+        return f"http://{host}:{self.port}"
 
     @property
     def jobs_dir(self) -> Path:

@@ -33,7 +33,7 @@ def free_port() -> int:
 def test_serve_runs_a_job_and_stops_cleanly(tmp_path):
     port = free_port()
     server = subprocess.Popen([sys.executable, "-c", SERVE, "--port", str(port), "--data-dir", str(tmp_path),
-                               "--workers", "1"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                               "--workers", "1", "--scene-port", str(free_port())], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     base = f"http://127.0.0.1:{port}"
     try:
         def healthy() -> bool:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.api.routes import comparisons, health, jobs, presets, sweeps, ws
+from app.api.routes import comparisons, health, jobs, live, presets, sweeps, ws
 
 api_router = APIRouter()
-for module in (health, presets, jobs, comparisons, sweeps):
+for module in (health, presets, jobs, live, comparisons, sweeps):
     api_router.include_router(module.router, prefix="/api")
 api_router.include_router(ws.router)

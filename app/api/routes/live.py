@@ -1,0 +1,20 @@
+"""POST /api/jobs/{id}/updates: live config edits of a running job (recorded in its events)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from app.api.deps import JobDep, ManagerDep
+from app.api.schemas import LiveUpdateCreate, LiveUpdatePublic
+
+router = APIRouter(prefix="/jobs", tags=["jobs"])
+
+
+@router.post("/{job_id}/updates", response_model=LiveUpdatePublic)
+async def update_job(job: JobDep, body: LiveUpdateCreate, manager: ManagerDep) -> LiveUpdatePublic:
+    """Gains, weights, bounds, the disturbance and not-yet-passed k_T1/k_T2 apply from the job's next
+    samples (a ``config_updated`` event); if any field needs a restart, nothing is sent and the answer
+    says so (``restart_needed``). 409 if the job is not running, 422 naming invalid fields."""
+    result = manager.update(job.id, body.overrides)
+    return LiveUpdatePublic(job_id=job.id, sent=result.sent, restart_needed=bool(result.restart),
+                            live=result.live, restart=result.restart, k_next=result.k_next)

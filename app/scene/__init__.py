@@ -1,0 +1,1 @@
+"""The interactive 3D scene (viser): the only package that imports viser."""

@@ -1,0 +1,170 @@
+"""The GUI panel of one session: pickers, the folders of gains and constraints, k_T1/k_T2 with the
+prescribed transition time, Run/Stop/Reset, progress, camera follow, and replay controls."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from viser import ClientHandle, GuiInputHandle
+
+from app.scene.fields import AMPLITUDE, FOLDERS, SWITCHING, FieldSpec, from_panel, prescribed_transition_s, spec_of, to_panel
+
+Edit = Callable[[dict[str, Any]], None]  # called with the dotted overrides of one edit
+SPEEDS = ("0.25x", "0.5x", "1x", "2x", "5x", "10x")
+
+
+@dataclass
+class Actions:
+    """What the panel's buttons and edits do (the session provides them)."""
+
+    run: Callable[[], None]
+    stop: Callable[[], None]
+    reset: Callable[[], None]
+    edit: Edit
+    preset: Callable[[str], None]
+    switching: Callable[[int, int], None]
+    replay_load: Callable[[str], None]
+    replay_seek: Callable[[float], None]
+    replay_play: Callable[[], None]
+    follow: Callable[[bool], None] = field(default=lambda on: None)
+
+
+class Panel:
+    """Per-client GUI (``client.gui``): one tab's edits never reach another tab."""
+
+    def __init__(self, client: ClientHandle, presets: list[str], preset: dict[str, Any], actions: Actions) -> None:
+        self.gui = client.gui
+        self.actions = actions
+        self.loading = False  # True while values are set from a preset, so no edit is sent
+        self.specs: dict[str, FieldSpec] = {}
+        self.inputs: dict[str, GuiInputHandle[Any]] = {}
+        info = {f["field"]: f for f in preset["fields"]}
+        config = preset["config"]
+        gui = self.gui
+        gui.configure_theme(control_width="large", dark_mode=False, show_logo=False, show_share_button=False,
+                            brand_color=(31, 95, 191))
+        gui.add_markdown("**UUV docking: PMPC-FTTSMC**  \nsearch · transition · docking")
+        with gui.add_folder("Run", order=0):
+            self.preset = gui.add_dropdown("Preset", presets, initial_value=preset["name"])
+            self.controller = gui.add_dropdown("Controller", info["controller"]["choices"], initial_value=config["controller"])
+            self.solver = gui.add_dropdown("Solver", info["solver.name"]["choices"], initial_value=config["solver"]["name"])
+            steps = int(round(config["duration"] / config["T"]))
+            self.k_T1 = gui.add_slider("k_T1", 0, steps, 10, config["allocator"]["k_T1"], hint="Transition starts (sample)")
+            self.k_T2 = gui.add_slider("k_T2", 0, steps, 10, config["allocator"]["k_T2"], hint="HMPC fully in charge (sample)")
+            self.transition = gui.add_markdown("")
+            buttons = gui.add_button_group("", ("Run", "Stop", "Reset"))
+            self.progress = gui.add_progress_bar(0.0, animated=False)
+            self.status = gui.add_markdown("Ready.")
+            self.follow = gui.add_checkbox("Follow vehicle", False)
+        self._show_transition(config["T"])
+        for folder, names in FOLDERS.items():
+            with gui.add_folder(folder, expand_by_default=False):
+                for name in names:
+                    self._add_field(spec_of(info[name]), _get(config, name))
+        with gui.add_folder("Disturbance", expand_by_default=False):
+            amplitude = _get(config, AMPLITUDE)
+            self.amplitude = gui.add_slider("amplitude (N, N m)", 0.0, 60.0, 0.5, float(max(amplitude)),
+                                            hint="All six axes of Eq. 54 (paper: 10; large: 20)")
+        self.charts_folder = gui.add_folder("Live charts", expand_by_default=True)
+        with gui.add_folder("Replay", expand_by_default=False):
+            self.replay_id = gui.add_text("Job id", "")
+            load = gui.add_button("Load job")
+            self.replay_time = gui.add_slider("Time (s)", 0.0, 1.0, 0.01, 0.0, disabled=True)
+            self.replay_speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1x")
+            self.replay_button = gui.add_button("Play / pause", disabled=True)
+
+        self.T = float(config["T"])
+        buttons.on_click(lambda e: {"Run": actions.run, "Stop": actions.stop, "Reset": actions.reset}[e.target.value]())
+        self.preset.on_update(lambda _: actions.preset(self.preset.value))
+        self.controller.on_update(lambda _: self._edit({"controller": self.controller.value}))
+        self.solver.on_update(lambda _: self._edit({"solver.name": self.solver.value}))
+        self.k_T1.on_update(lambda _: self._switching())
+        self.k_T2.on_update(lambda _: self._switching())
+        self.amplitude.on_update(lambda _: self._edit({AMPLITUDE: float(self.amplitude.value)}))
+        self.follow.on_update(lambda _: actions.follow(self.follow.value))
+        load.on_click(lambda _: actions.replay_load(self.replay_id.value.strip()))
+        self.replay_time.on_update(lambda _: None if self.loading else actions.replay_seek(float(self.replay_time.value)))
+        self.replay_button.on_click(lambda _: actions.replay_play())
+
+    def _add_field(self, spec: FieldSpec, value: Any) -> None:
+        gui, shown = self.gui, to_panel(spec, value)
+        hint = f"{spec.description} ({spec.unit})" if spec.unit != "-" else spec.description
+        if spec.kind == "vector":
+            handle = gui.add_text(spec.label, shown, hint=hint)
+        else:
+            step = 1 if spec.kind == "int" else _step(shown)
+            handle = gui.add_number(spec.label, shown, min=spec.minimum, max=spec.maximum, step=step, hint=hint)
+        self.specs[spec.field], self.inputs[spec.field] = spec, handle
+        handle.on_update(lambda _, f=spec.field: self._field_changed(f))
+
+    def _field_changed(self, name: str) -> None:
+        try:
+            value = from_panel(self.specs[name], self.inputs[name].value)
+        except ValueError as exc:
+            self.status.content = f"**{exc}**"
+            return
+        self._edit({name: value})
+
+    def _edit(self, overrides: dict[str, Any]) -> None:
+        if not self.loading:
+            self.actions.edit(overrides)
+
+    def _switching(self) -> None:
+        k1, k2 = int(self.k_T1.value), int(self.k_T2.value)
+        self._show_transition(self.T)
+        if self.loading:
+            return
+        self.actions.switching(k1, k2)
+        if k2 >= k1:
+            self.actions.edit({SWITCHING[0]: k1, SWITCHING[1]: k2})
+
+    def _show_transition(self, T: float) -> None:
+        k1, k2 = int(self.k_T1.value), int(self.k_T2.value)
+        if k2 < k1:
+            self.transition.content = "**k_T2 must not be before k_T1**"
+            return
+        self.transition.content = (f"Prescribed transition T~ = T (k_T2 − k_T1) = **{prescribed_transition_s(T, k1, k2):.2f} s** "
+                                   f"(Eq. 31), from t = {k1 * T:.2f} s to {k2 * T:.2f} s")
+
+    def load(self, preset: dict[str, Any]) -> None:
+        """Show ``preset``'s values (no edits are sent while loading)."""
+        config = preset["config"]
+        self.loading = True
+        try:
+            self.T = float(config["T"])
+            steps = int(round(config["duration"] / config["T"]))
+            self.k_T1.max = self.k_T2.max = steps
+            self.k_T1.value, self.k_T2.value = config["allocator"]["k_T1"], config["allocator"]["k_T2"]
+            self.controller.value, self.solver.value = config["controller"], config["solver"]["name"]
+            self.amplitude.value = float(max(_get(config, AMPLITUDE)))
+            for name, handle in self.inputs.items():
+                handle.value = to_panel(self.specs[name], _get(config, name))
+            self._show_transition(self.T)
+        finally:
+            self.loading = False
+
+    def overrides(self) -> dict[str, Any]:
+        """Every value the panel edits, as dotted overrides of the preset (a ValueError if one is unreadable)."""
+        out: dict[str, Any] = {name: from_panel(self.specs[name], h.value) for name, h in self.inputs.items()}
+        out.update({"controller": self.controller.value, "solver.name": self.solver.value,
+                    SWITCHING[0]: int(self.k_T1.value), SWITCHING[1]: int(self.k_T2.value),
+                    AMPLITUDE: float(self.amplitude.value)})
+        return out
+
+    def speed(self) -> float:
+        return float(self.replay_speed.value.rstrip("x"))
+
+
+def _get(config: dict[str, Any], dotted: str) -> Any:
+    node: Any = config
+    for part in dotted.split("."):
+        node = node[part]
+    return node
+
+
+def _step(value: Any) -> float:
+    """An input step two decades below the value's magnitude."""
+    magnitude = abs(float(value))
+    return 10.0 ** (math.floor(math.log10(magnitude)) - 2) if magnitude > 0 else 0.001

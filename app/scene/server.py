@@ -1,0 +1,90 @@
+"""The 3D scene server: one viser server (its own thread and port), one :class:`Session` per tab.
+
+Owned by the job service's lifespan (``create_app``), which starts it after the workers and stops
+it before them. Open ``http://<host>:<port>/?job=<id>`` to replay a job at once.
+"""
+
+from __future__ import annotations
+
+import threading
+import traceback
+
+import viser
+from viser import _messages
+
+from app.scene.jobs import HttpJobService, JobService
+from app.scene.session import Session
+
+URL_JOB_KEY = "uuv-job"
+URL_JOB_TIMEOUT_S = 3.0
+# viser 1.1.1 keeps localStorage keys written through its API under this prefix (MessageHandler.tsx)
+VISER_STORAGE_PREFIX = "viser-user:"
+
+
+def requested_job(client: viser.ClientHandle) -> str | None:
+    """The ``?job=`` of the tab's URL, if any.
+
+    viser has no public call for the page URL: the tab copies it into its localStorage (a
+    one-line script) and the server reads it back through the public localStorage API.
+    """
+    script = (f"const j = new URLSearchParams(window.location.search).get('job') || '';"
+              f"localStorage.setItem('{VISER_STORAGE_PREFIX}{URL_JOB_KEY}', j);")
+    client._websock_connection.queue_message(_messages.RunJavascriptMessage(source=script))
+    try:
+        value = client.local_storage.get_item(URL_JOB_KEY, timeout=URL_JOB_TIMEOUT_S)
+    except (RuntimeError, TimeoutError):
+        return None
+    return value or None
+
+
+class SceneServer:
+    """Start and stop the viser server; build a session for each tab that connects."""
+
+    def __init__(self, api_url: str, host: str = "127.0.0.1", port: int = 8080, jobs: JobService | None = None) -> None:
+        self.api_url = api_url
+        self.host = host
+        self.port = port
+        self.jobs = jobs or HttpJobService(api_url)
+        self.sessions: dict[int, Session] = {}
+        self._lock = threading.Lock()
+        self._server: viser.ViserServer | None = None
+
+    def start(self) -> None:
+        server = viser.ViserServer(host=self.host, port=self.port, label="UUV docking: PMPC-FTTSMC", verbose=False)
+        server.on_client_connect(self._connect)
+        server.on_client_disconnect(self._disconnect)
+        self._server = server
+
+    @property
+    def bound_port(self) -> int:
+        """The port the server listens on (viser moves on if the asked one is taken)."""
+        return self._server.get_port() if self._server is not None else self.port
+
+    def stop(self) -> None:
+        with self._lock:
+            for session in self.sessions.values():
+                session.close()
+            self.sessions.clear()
+        if self._server is not None:
+            self._server.stop()
+            self._server = None
+        if isinstance(self.jobs, HttpJobService):
+            self.jobs.close()
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        try:
+            session = Session(client, self.jobs)
+        except Exception:  # noqa: BLE001 - one tab failing to build must not take the server down
+            traceback.print_exc()
+            return
+        with self._lock:
+            self.sessions[client.client_id] = session
+        job_id = requested_job(client)
+        if job_id:
+            session.load_replay(job_id)
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            session = self.sessions.pop(client.client_id, None)
+        if session is not None:
+            session.close()

@@ -1,0 +1,52 @@
+"""Live edits of a running job (POST /api/jobs/{id}/updates), the dashboard's static files and plotly.js."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from conftest import LONG, SHORT, make_client, submit, wait_ended, wait_progress
+
+pytestmark = pytest.mark.timeout(150)
+
+
+def test_live_edit_applies_and_is_recorded(tmp_path):
+    with make_client(tmp_path, workers=1) as client:
+        job = submit(client, {**LONG, "overrides": {"duration": 30.0, "allocator.k_T1": 2400, "allocator.k_T2": 2800}})
+        wait_progress(client, job["id"])
+        answer = client.post(f"/api/jobs/{job['id']}/updates",
+                             json={"overrides": {"fttsmc.k1": 0.5, "allocator.k_T1": 2500}})
+        assert answer.status_code == 200, answer.text
+        body = answer.json()
+        assert body["sent"] and not body["restart_needed"], body
+        assert sorted(body["live"]) == ["allocator.k_T1", "fttsmc.k1"], body
+
+        restart = client.post(f"/api/jobs/{job['id']}/updates", json={"overrides": {"pmpc.Np": 20}}).json()
+        assert restart["restart_needed"] and not restart["sent"] and restart["restart"] == ["pmpc.Np"], restart
+
+        for overrides, field in (({"fttsmc.k1": -1}, "fttsmc.k1"), ({"nope.x": 1}, "nope.x")):
+            bad = client.post(f"/api/jobs/{job['id']}/updates", json={"overrides": overrides})
+            assert bad.status_code == 422, bad.text
+            assert any(e["loc"][-1].startswith(field) for e in bad.json()["detail"]), bad.json()
+
+        client.post(f"/api/jobs/{job['id']}/cancel")
+        wait_ended(client, job["id"], timeout=60)
+        events = client.get(f"/api/jobs/{job['id']}/events").json()["data"]
+        updated = [e for e in events if e["kind"] == "config_updated"]
+        assert len(updated) == 1, f"expected one config_updated event, got {events}"
+        assert json.loads(updated[0]["detail"]) == {"fttsmc.k1": 0.5, "allocator.k_T1": 2500}
+        assert updated[0]["k"] > 0
+
+        ended = client.post(f"/api/jobs/{job['id']}/updates", json={"overrides": {"fttsmc.k1": 0.4}})
+        assert ended.status_code == 409, ended.text
+
+
+def test_dashboard_and_plotly_are_served(tmp_path):
+    with make_client(tmp_path, workers=1) as client:
+        page = client.get("/")
+        assert page.status_code == 200 and "<html" in page.text.lower(), page.text[:200]
+        plotly = client.get("/vendor/plotly.min.js")
+        assert plotly.status_code == 200 and len(plotly.content) > 1_000_000, len(plotly.content)
+        assert client.get("/api/scene").json() == {"enabled": False, "port": 8080}
+        assert client.get("/api/health").status_code == 200, "API routes keep precedence over the static mount"
+        wait_ended(client, submit(client, SHORT)["id"])

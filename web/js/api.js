@@ -1,0 +1,59 @@
+// Talking to the job service: JSON requests, field errors, and a job's websocket frames.
+
+export class ApiError extends Error {
+  /** @param {number} status @param {any} detail */
+  constructor(status, detail) {
+    super(typeof detail === "string" ? detail : JSON.stringify(detail));
+    this.status = status;
+    this.detail = detail;
+  }
+
+  /** Field errors as {dottedField: message}; the rest under "" (the form shows them on top). */
+  fieldErrors() {
+    const out = {};
+    const list = Array.isArray(this.detail) ? this.detail : [{ loc: [], msg: String(this.detail) }];
+    for (const e of list) {
+      const loc = (e.loc || []).filter((p) => p !== "body");
+      const field = loc[0] === "overrides" || loc[0] === "config" ? String(loc.slice(1).join(".")) : "";
+      const key = field.replace(/\[\d+\]$/, "");
+      out[key] = out[key] ? `${out[key]}; ${e.msg}` : e.msg;
+    }
+    return out;
+  }
+}
+
+/** @param {string} path @param {RequestInit & {json?: any}} [options] */
+export async function api(path, options = {}) {
+  const init = { ...options, headers: { Accept: "application/json", ...(options.headers || {}) } };
+  if (options.json !== undefined) {
+    init.body = JSON.stringify(options.json);
+    init.headers["Content-Type"] = "application/json";
+  }
+  const response = await fetch(path, init);
+  const text = await response.text();
+  const body = text ? JSON.parse(text) : null;
+  if (!response.ok) throw new ApiError(response.status, body ? body.detail : response.statusText);
+  return body;
+}
+
+/** Follow a job's frames: onFrame(frame) for each, onFinal(message) once; returns a closer. */
+export function streamJob(jobId, { onFrame, onFinal, rate = 20, replay = 800 }) {
+  const scheme = location.protocol === "https:" ? "wss" : "ws";
+  const ws = new WebSocket(`${scheme}://${location.host}/ws/jobs/${jobId}?rate=${rate}&replay=${replay}`);
+  ws.onmessage = (event) => {
+    const message = JSON.parse(event.data);
+    if (message.type === "frame") onFrame(message);
+    else if (message.type === "final") onFinal(message);
+  };
+  return () => ws.close();
+}
+
+export const ENDED = ["succeeded", "failed", "cancelled", "interrupted"];
+
+/** The URL of the 3D scene for a job (null if the scene is not running). */
+export async function sceneUrl(jobId) {
+  const scene = await api("/api/scene");
+  if (!scene.enabled) return null;
+  const base = `${location.protocol}//${location.hostname}:${scene.port}/`;
+  return jobId ? `${base}?job=${jobId}` : base;
+}

@@ -1,0 +1,77 @@
+// The home page: the job list (live status and progress) beside the new-run form.
+
+import { api, ApiError } from "../api.js";
+import { RunForm } from "../form.js";
+import { ago, badge, el, num, progressBar, shortId } from "../format.js";
+
+const POLL_MS = 1000;
+
+function jobRow(job) {
+  const m = job.metrics || {};
+  return el("tr", { class: "clickable", "data-job": job.id, onclick: () => { location.hash = `#/jobs/${job.id}`; } },
+    el("td", {}, el("a", { href: `#/jobs/${job.id}`, class: "mono" }, shortId(job.id))),
+    el("td", {}, job.scenario),
+    el("td", {}, job.controller, el("div", { class: "hint" }, job.solver)),
+    el("td", {}, badge(job.status)),
+    el("td", {}, progressBar(job.progress)),
+    el("td", { class: "num" }, num(m.settling_time_s)),
+    el("td", { class: "num" }, num(m.final_error_m)),
+    el("td", {}, ago(job.created_at)));
+}
+
+export async function jobsPage(view, signal) {
+  const tbody = el("tbody", {}, el("tr", {}, el("td", { colspan: 8, class: "empty" }, "Loading…")));
+  const count = el("span", { class: "hint" });
+  const list = el("section", { class: "card" },
+    el("div", { class: "row" }, el("h2", {}, "Jobs"), count),
+    el("table", { id: "jobs" },
+      el("thead", {}, el("tr", {}, ["Job", "Scenario", "Controller", "Status", "Progress"].map((h) => el("th", {}, h)),
+        el("th", { class: "num" }, "Settling (s)"), el("th", { class: "num" }, "Final error (m)"), el("th", {}, "Created"))),
+      tbody));
+  const formCard = el("section", { class: "card", id: "new-run" }, el("h2", {}, "New run"));
+  view.append(el("h1", {}, "Simulation jobs"),
+    el("p", { class: "sub" }, "Runs of the PMPC-FTTSMC controller and its baselines on the REMUS model. Click a job for live plots, figures and downloads."),
+    el("div", { class: "grid two" }, list, formCard));
+
+  const presets = (await api("/api/presets")).data;
+  const picker = el("select", { id: "preset" }, presets.map((p) => el("option", { value: p.name }, p.name)));
+  const description = el("p", { class: "hint" });
+  const holder = el("div");
+  const submit = el("button", { type: "submit", form: "run-form", id: "submit-run" }, "Run");
+  formCard.append(el("div", { class: "field" }, el("label", { for: "preset" }, "Preset"), picker), description, holder,
+    el("div", { class: "row" }, el("label", { class: "checks" }, el("input", { type: "checkbox", id: "figures", checked: true }), "render PNG figures"), el("div", { class: "spacer" }), submit));
+
+  let form = null;
+  async function loadPreset(name) {
+    const preset = await api(`/api/presets/${name}`);
+    description.textContent = preset.description;
+    form = new RunForm(preset, { onSubmit: send });
+    form.node.id = "run-form";
+    holder.replaceChildren(form.node);
+  }
+  async function send(f) {
+    f.clearErrors();
+    submit.disabled = true;
+    try {
+      const job = await api("/api/jobs", { method: "POST", json: { preset: picker.value, overrides: f.overrides(), figures: document.getElementById("figures").checked } });
+      location.hash = `#/jobs/${job.id}`;
+    } catch (err) {
+      if (err instanceof ApiError) f.showErrors(err.fieldErrors()); else throw err;
+    } finally {
+      submit.disabled = false;
+    }
+  }
+  picker.addEventListener("change", () => loadPreset(picker.value));
+  picker.value = presets.some((p) => p.name === "case2") ? "case2" : presets[0].name;
+  await loadPreset(picker.value);
+
+  async function refresh() {
+    const jobs = await api("/api/jobs?limit=100");
+    count.textContent = `${jobs.count} in all`;
+    tbody.replaceChildren(...(jobs.data.length ? jobs.data.map(jobRow)
+      : [el("tr", {}, el("td", { colspan: 8, class: "empty" }, "No jobs yet: start one with the form."))]));
+  }
+  await refresh();
+  const timer = setInterval(() => refresh().catch(() => {}), POLL_MS);
+  signal.addEventListener("abort", () => clearInterval(timer));
+}
