@@ -102,14 +102,15 @@ def load_file(path: Path) -> RunConfig:
     preset = data.pop("preset", None)
     if preset is None:
         return validate(data)
-    return apply_overrides(get_preset(preset), _flatten(data))
+    return apply_overrides(get_preset(preset), flatten(data))
 
 
-def _flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+def flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mapping -> dotted keys (``{"pmpc": {"Np": 20}}`` -> ``{"pmpc.Np": 20}``)."""
     flat: dict[str, Any] = {}
     for key, value in data.items():
         if isinstance(value, dict):
-            flat.update(_flatten(value, f"{prefix}{key}."))
+            flat.update(flatten(value, f"{prefix}{key}."))
         else:
             flat[f"{prefix}{key}"] = value
     return flat

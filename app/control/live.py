@@ -8,9 +8,7 @@ duration, initial state, observer kind and size) needs a restart.
 
 from __future__ import annotations
 
-from typing import Any
-
-from app.config.loader import config_to_dict
+from app.config.loader import config_to_dict, flatten
 from app.config.schema import RunConfig
 
 LIVE_GROUPS = ("constraints.", "fttsmc.", "disturbance.", "metrics.")
@@ -22,18 +20,8 @@ LIVE_FIELDS = frozenset(
 SWITCHING = ("allocator.k_T1", "allocator.k_T2")
 
 
-def _flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    flat: dict[str, Any] = {}
-    for key, value in data.items():
-        if isinstance(value, dict):
-            flat.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            flat[f"{prefix}{key}"] = value
-    return flat
-
-
 def changed_fields(old: RunConfig, new: RunConfig) -> list[str]:
-    a, b = _flatten(config_to_dict(old)), _flatten(config_to_dict(new))
+    a, b = flatten(config_to_dict(old)), flatten(config_to_dict(new))
     return sorted(key for key in a if a[key] != b[key])
 
 

@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import markdown
-import numpy as np
 
 from app.config.loader import load_config
 from app.report.compare import comparison_markdown, run_comparison
@@ -101,9 +100,7 @@ def reproduce(
     lines += ["## Observers: finite-time against asymptotic (Figs. 19-20)", "",
               "| observer | " + " | ".join(("surge", "sway", "heave", "roll", "pitch", "yaw")) + " |", "|---|" + "---|" * 6]
     for kind, r in observers.items():
-        after = r.log.t[: r.log.n] >= r.config.metrics.observer_after
-        err = r.log.tau_d_hat[: r.log.n][after] - r.log.tau_d[: r.log.n][after]
-        rms = np.sqrt(np.mean(err**2, axis=0)) if after.any() else np.full(6, np.nan)
+        rms = r.metrics["observer_rms_error"] or [float("nan")] * 6
         lines.append(f"| {kind} | " + " | ".join(f"{v:.3g}" for v in rms) + " |")
     lines += ["", "RMS estimation error after "
               f"{case2.config.metrics.observer_after:g} s (N, N m).", "",
