@@ -32,7 +32,13 @@ def get_session(request: Request) -> Iterator[Session]:
         yield session
 
 
+def get_client(request: Request) -> str:
+    """Who is asking, for the per-client job limit: the peer's IP address."""
+    return request.client.host if request.client is not None else "unknown"
+
+
 SettingsDep = Annotated[Settings, Depends(get_settings)]
+ClientDep = Annotated[str, Depends(get_client)]
 ManagerDep = Annotated[JobManager, Depends(get_manager)]
 StoreDep = Annotated[ResultStore, Depends(get_store)]
 SessionDep = Annotated[Session, Depends(get_session)]

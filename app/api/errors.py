@@ -13,10 +13,11 @@ from app.config.loader import ConfigError
 class ApiError(Exception):
     """An HTTP error with a JSON detail (a message, or a list of field errors)."""
 
-    def __init__(self, status: int, detail: Any) -> None:
+    def __init__(self, status: int, detail: Any, headers: dict[str, str] | None = None) -> None:
         super().__init__(detail)
         self.status = status
         self.detail = detail
+        self.headers = headers
 
 
 def not_found(what: str) -> ApiError:
@@ -25,6 +26,11 @@ def not_found(what: str) -> ApiError:
 
 def conflict(why: str) -> ApiError:
     return ApiError(409, why)
+
+
+def too_many(why: str, retry_after_s: int) -> ApiError:
+    """429 with a ``Retry-After`` header (seconds)."""
+    return ApiError(429, why, {"Retry-After": str(retry_after_s)})
 
 
 def field_errors(status: int, errors: Sequence[tuple[Sequence[str | int], str]], kind: str) -> ApiError:
@@ -39,4 +45,4 @@ def config_errors(exc: ConfigError, prefix: Sequence[str | int] = ("config",)) -
 
 async def handle_api_error(_request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, ApiError)
-    return JSONResponse({"detail": exc.detail}, status_code=exc.status)
+    return JSONResponse({"detail": exc.detail}, status_code=exc.status, headers=exc.headers)

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, Callable, Protocol
 
 from app.api.settings import Settings
-from app.api.worker import JobSpec, failure, outcome_of, run_and_write, simulate_job
+from app.api.worker import JobSpec, exit_with_parent, failure, outcome_of, run_and_write, simulate_job, write_results
 
 Report = Callable[[dict[str, Any]], None]
 CANCEL_POLL_S = 0.25  # how often a Dask task asks the scheduler whether it was cancelled
@@ -57,6 +57,7 @@ def _pending_updates(edits: Connection, seq: int) -> dict[str, Any] | None:
 
 def _worker_main(conn: Connection, cancel_seq: Any, edits: Connection) -> None:
     """A local worker process: run job after job received on ``conn`` until it receives None."""
+    exit_with_parent()
     while (item := conn.recv()) is not None:
         seq, spec = item
         outcome = run_and_write(spec, conn.send, lambda: cancel_seq.value == seq,
@@ -282,9 +283,7 @@ class DaskExecutor:
 
 
 def _write(result: Any, spec: JobSpec) -> None:
-    from app.report.writer import write_run
-
-    write_run(result, Path(spec.out_dir), figures=spec.figures)
+    write_results(result, Path(spec.out_dir), spec.figures)
 
 
 def make_executor(settings: Settings) -> Executor:

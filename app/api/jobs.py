@@ -18,7 +18,7 @@ from typing import Any, Sequence
 from sqlalchemy import select
 
 from app.api.db import ACTIVE, ComparisonRow, Database, EventRow, JobRow, SweepRow, utcnow
-from app.api.errors import ApiError, config_errors, conflict, not_found
+from app.api.errors import config_errors, conflict, not_found, too_many
 from app.api.executors import Executor
 from app.api.settings import Settings
 from app.api.storage import ResultStore
@@ -31,6 +31,7 @@ from app.control.live import classify_changes
 PROGRESS_SAVE_S = 1.0  # a running job's progress is written to the database at most this often
 UPDATE_LEAD = 50  # samples a live edit may take to reach the worker; k_T1/k_T2 closer than this need a restart
 INTERRUPTED = "the server stopped while the job was running; POST /api/jobs/{id}/rerun runs it again"
+RETRY_AFTER_S = 5  # what a 429 tells the client to wait before trying again (s)
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,7 @@ class JobManager:
         self.streams: dict[str, JobStream] = {}
         self._saved_at: dict[str, float] = {}
         self.live_configs: dict[str, RunConfig] = {}  # a running job's config with the live edits sent so far
+        self.owners: dict[str, str] = {}  # queued or running job -> the client that asked (for its limit)
         self._loop: asyncio.AbstractEventLoop | None = None
 
     # lifecycle
@@ -106,9 +108,11 @@ class JobManager:
 
     # requests
 
-    def create(self, jobs: Sequence[NewJob], group: ComparisonRow | SweepRow | None = None) -> list[JobRow]:
-        """Store and queue ``jobs`` (all or none), in one group if given; a 503 if the queue has no room."""
-        self._require_room(len(jobs))
+    def create(self, jobs: Sequence[NewJob], group: ComparisonRow | SweepRow | None = None,
+               client: str = "unknown") -> list[JobRow]:
+        """Store and queue ``jobs`` (all or none), in one group if given; a 429 if the queue, or the
+        client's share of it, has no room."""
+        self._require_room(len(jobs), client)
         now = utcnow()
         rows = [
             JobRow(
@@ -125,6 +129,7 @@ class JobManager:
                 session.flush()  # the group's row first: the jobs refer to it
             session.add_all(rows)
         for row in rows:
+            self.owners[row.id] = client
             self._enqueue(row.id)
         self._dispatch()
         for row in rows:
@@ -146,9 +151,9 @@ class JobManager:
                 raise conflict(f"job {job_id} has already ended ({row.status})")
         return row
 
-    def rerun(self, job_id: str) -> JobRow:
+    def rerun(self, job_id: str, client: str = "unknown") -> JobRow:
         """Run an ended job again under the same id (its old results are removed)."""
-        self._require_room(1)
+        self._require_room(1, client)
         with self.db.session() as session, session.begin():
             row = self._get(session, job_id)
             if row.status in ACTIVE:
@@ -157,6 +162,7 @@ class JobManager:
             row.events.clear()
             row.status, row.progress, row.reason, row.metrics, row.version = "queued", 0.0, "", None, None
             row.created_at, row.started_at, row.finished_at = utcnow(), None, None
+        self.owners[job_id] = client
         self._enqueue(job_id)
         self._dispatch()
         return row
@@ -206,10 +212,16 @@ class JobManager:
             raise not_found(f"no job {job_id!r}")
         return row
 
-    def _require_room(self, n: int) -> None:
+    def _require_room(self, n: int, client: str) -> None:
+        """429 when ``n`` more jobs would overfill the queue, or the client's queued plus running jobs."""
         if len(self.pending) + n > self.settings.max_queue:
-            raise ApiError(503, f"the job queue is full ({len(self.pending)} waiting, limit "
-                                f"{self.settings.max_queue}); try again later")
+            raise too_many(f"the job queue is full ({len(self.pending)} waiting, limit {self.settings.max_queue}, "
+                           f"{n} asked); try again in {RETRY_AFTER_S} s", RETRY_AFTER_S)
+        mine = sum(owner == client for owner in self.owners.values())
+        limit = self.settings.max_jobs_per_client
+        if mine + n > limit:
+            raise too_many(f"client {client} has {mine} jobs queued or running (limit {limit}, {n} asked); "
+                           f"try again in {RETRY_AFTER_S} s, when some have ended", RETRY_AFTER_S)
 
     def _enqueue(self, job_id: str) -> None:
         self.pending.append(job_id)
@@ -277,6 +289,7 @@ class JobManager:
         self._dispatch()
 
     def _close_stream(self, job_id: str, status: str, reason: str, metrics: dict[str, Any] | None) -> None:
+        self.owners.pop(job_id, None)
         self.progress.pop(job_id, None)
         self._saved_at.pop(job_id, None)
         self.live_configs.pop(job_id, None)

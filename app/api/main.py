@@ -7,6 +7,7 @@ from contextlib import asynccontextmanager
 from typing import Any, AsyncIterator
 
 from fastapi import FastAPI
+from fastapi.middleware.cors import CORSMiddleware
 
 from app.api.db import Database
 from app.api.errors import ApiError, handle_api_error
@@ -14,6 +15,7 @@ from app.api.executors import make_executor
 from app.api.jobs import JobManager
 from app.api.limits import BodySizeLimit
 from app.api.routes import api_router
+from app.api.security import AccessGuard
 from app.api.settings import Settings
 from app.api.storage import ResultStore
 from app.api.web import mount_web
@@ -49,6 +51,10 @@ def create_app(settings: Settings) -> FastAPI:
     )
     app.add_exception_handler(ApiError, handle_api_error)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(AccessGuard, token=settings.api_token, origins=settings.own_origins)
+    # outermost, so that preflights (which carry no token) are answered for the allowed origins only
+    app.add_middleware(CORSMiddleware, allow_origins=list(settings.own_origins), allow_credentials=False,
+                       allow_methods=["GET", "POST", "DELETE"], allow_headers=["Authorization", "Content-Type"])
     app.include_router(api_router)
     mount_web(app)
     return app

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ipaddress
 import os
 from pathlib import Path
 from typing import Literal
@@ -28,6 +29,11 @@ class Settings(BaseModel):
     max_body_bytes: int = Field(1 << 20, ge=1024, description="Largest request body accepted (bytes)")
     max_queue: int = Field(1000, ge=1, description="Most jobs waiting to run at once")
     max_sweep_jobs: int = Field(200, ge=1, description="Most jobs one sweep may create")
+    max_jobs_per_client: int = Field(500, ge=1, description="Most queued plus running jobs of one client (by IP)")
+    api_token: str | None = Field(None, min_length=12, repr=False,
+                                  description="Bearer token every /api and /ws route requires (health excepted)")
+    insecure: bool = Field(False, description="Allow a non-loopback bind without an API token")
+    cors_origins: tuple[str, ...] = Field((), description="Browser origins allowed besides the server's own")
     frame_hz: float = Field(100.0, gt=0, le=1000, description="Most frames per second a running job streams")
     history_frames: int = Field(4000, ge=10, description="Frames kept per running job for late joiners")
 
@@ -36,6 +42,27 @@ class Settings(BaseModel):
         if self.executor == "dask" and not self.scheduler:
             raise ValueError("--executor dask needs --scheduler ADDR (e.g. tcp://127.0.0.1:8786)")
         return self
+
+    @model_validator(mode="after")
+    def _token_off_loopback(self) -> "Settings":
+        if not self.loopback and self.api_token is None and not self.insecure:
+            raise ValueError(f"binding {self.host} (not loopback) needs an API token: --api-token TOKEN or "
+                             "UUV_API_TOKEN, or --insecure to serve without one")
+        if self.scene and not is_loopback(self.scene_host) and not self.insecure:
+            raise ValueError(f"the 3D scene server has no authentication: binding it to {self.scene_host} "
+                             "(not loopback) needs --insecure")
+        return self
+
+    @property
+    def loopback(self) -> bool:
+        """The HTTP server binds a loopback interface only (127.0.0.0/8, ::1 or localhost)."""
+        return is_loopback(self.host)
+
+    @property
+    def own_origins(self) -> tuple[str, ...]:
+        """Browser origins of this server on its own host, plus those allowed with ``--cors-origin``."""
+        hosts = {"127.0.0.1", "localhost"} if self.loopback else {self.host}
+        return tuple(sorted(f"http://{h}:{self.port}" for h in hosts)) + self.cors_origins
 
     @property
     def resolved_database_url(self) -> str:
@@ -52,3 +79,13 @@ class Settings(BaseModel):
     def jobs_dir(self) -> Path:
         """Folder holding one result folder per job."""
         return self.data_dir / "jobs"
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` names a loopback interface; a host name other than localhost does not count."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False

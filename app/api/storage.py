@@ -1,7 +1,8 @@
 """Result files of jobs: one folder per job under ``<data_dir>/jobs/<id>/``.
 
-The files are written by :func:`app.report.writer.write_run` (atomically); this module only
-locates, reads and removes them, and never lets a request name a path outside a job's folder.
+The files are written by :func:`app.api.worker.write_results`: into ``<id>.partial/`` first, renamed
+to ``<id>/`` once complete, so a job's folder is whole or absent. This module only locates, reads
+and removes them, and never serves a path outside the data dir (names are checked, paths resolved).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import pyarrow.parquet as pq
 
 FIGURE_NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 JOB_ID = re.compile(r"^[0-9a-f]{32}$")
+PARTIAL = ".partial"  # suffix of a job folder still being written
 
 
 class ResultStore:
@@ -26,6 +28,14 @@ class ResultStore:
     def __init__(self, root: Path) -> None:
         self.root = root
         root.mkdir(parents=True, exist_ok=True)
+        self._real_root = root.resolve()
+        for partial in root.glob(f"*{PARTIAL}"):  # left by a server or worker killed while writing
+            shutil.rmtree(partial, ignore_errors=True)
+
+    def _inside(self, path: Path) -> Path | None:
+        """``path`` if it is a regular file that resolves (symlinks followed) to inside the data dir."""
+        real = path.resolve()
+        return path if real.is_relative_to(self._real_root) and real.is_file() else None
 
     def job_dir(self, job_id: str) -> Path:
         if not JOB_ID.match(job_id):
@@ -39,8 +49,7 @@ class ResultStore:
         """The PNG ``name`` of a job, or None when there is none (or the name is not a plain name)."""
         if not FIGURE_NAME.match(name):
             return None
-        path = self.job_dir(job_id) / "figures" / f"{name}.png"
-        return path if path.is_file() else None
+        return self._inside(self.job_dir(job_id) / "figures" / f"{name}.png")
 
     def figure_names(self, job_id: str) -> list[str]:
         folder = self.job_dir(job_id) / "figures"
@@ -48,8 +57,8 @@ class ResultStore:
 
     def timeseries(self, job_id: str, every: int = 1) -> pa.Table | None:
         """Every ``every``-th row of the job's time series, or None when it has none."""
-        path = self.job_dir(job_id) / "timeseries.parquet"
-        if not path.is_file():
+        path = self._inside(self.job_dir(job_id) / "timeseries.parquet")
+        if path is None:
             return None
         table = pq.read_table(path)
         return table.take(pa.array(range(0, table.num_rows, every))) if every > 1 else table

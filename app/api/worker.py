@@ -11,6 +11,9 @@ through ``updates`` (dotted overrides, or None; see :func:`app.simulate.simulate
 
 from __future__ import annotations
 
+import os
+import shutil
+import threading
 import time
 import traceback
 from dataclasses import asdict, dataclass
@@ -25,6 +28,8 @@ from app.simulate import RunResult, UpdateSource, simulate
 
 Send = Callable[[dict[str, Any]], None]
 CALLBACK_EVERY = 10  # samples between progress callbacks
+PARTIAL = ".partial"  # a job folder being written (see app/api/storage.py); renamed when complete
+ORPHAN_POLL_S = 0.2  # how often a local worker checks that the server that started it is alive
 
 
 @dataclass(frozen=True)
@@ -78,6 +83,23 @@ def simulate_job(
         return failure(f"{type(exc).__name__}: {exc}")
 
 
+def write_results(result: RunResult, out_dir: Path, figures: bool) -> None:
+    """Write the run's files into ``out_dir`` whole or not at all.
+
+    They go to ``<out_dir>.partial`` first, which is renamed to ``out_dir`` once every file is
+    written; on any error the partial folder is removed and the error raised. So a reader of
+    ``out_dir`` (the API) never sees half a result, whatever fails or is killed mid-write.
+    """
+    partial = out_dir.with_name(out_dir.name + PARTIAL)
+    shutil.rmtree(partial, ignore_errors=True)
+    try:
+        write_run(result, partial, figures=figures)
+        os.replace(partial, out_dir)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+
+
 def run_and_write(
     spec: JobSpec, send: Send, cancelled: Callable[[], bool], updates: UpdateSource | None = None
 ) -> dict[str, Any]:
@@ -86,8 +108,24 @@ def run_and_write(
     if isinstance(result, dict):
         return result
     try:
-        write_run(result, Path(spec.out_dir), figures=spec.figures)
+        write_results(result, Path(spec.out_dir), spec.figures)
     except Exception as exc:  # noqa: BLE001 - a run whose files cannot be written has failed
         traceback.print_exc()
         return failure(f"writing results failed: {type(exc).__name__}: {exc}")
     return outcome_of(result)
+
+
+def exit_with_parent(poll_s: float = ORPHAN_POLL_S) -> None:
+    """End this process soon after the process that started it dies (a server killed with -9).
+
+    A daemon thread watches the parent id; an orphaned worker would otherwise finish its job and
+    write files for a job the restarted server has already marked interrupted.
+    """
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(poll_s)
+        os._exit(3)
+
+    threading.Thread(target=watch, daemon=True, name="uuv-orphan-watch").start()

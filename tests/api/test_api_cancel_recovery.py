@@ -77,15 +77,16 @@ def test_worker_crash_fails_only_its_job(tmp_path):
         assert wait_ended(client, submit(client, SHORT)["id"])["status"] == "succeeded"
 
 
-def test_full_queue_answers_503(tmp_path):
+def test_full_queue_answers_429(tmp_path):
     with make_client(tmp_path, workers=1, max_queue=1) as client:
         running = submit(client, LONG)
         queued = submit(client, SHORT)
         full = client.post("/api/jobs", json=SHORT)
-        assert full.status_code == 503 and "queue is full" in full.json()["detail"]
+        assert full.status_code == 429 and "queue is full" in full.json()["detail"], full.text
+        assert int(full.headers["retry-after"]) > 0
         too_many = client.post("/api/sweeps", json={"preset": "case2", "mode": "grid",
                                                     "parameters": [{"field": "pmpc.Np", "values": [10, 20]}]})
-        assert too_many.status_code == 503
+        assert too_many.status_code == 429
         for job in (queued, running):
             assert client.post(f"/api/jobs/{job['id']}/cancel").status_code == 202
         assert client.delete(f"/api/jobs/{running['id']}").status_code in (204, 409)

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Response, status
 from sqlalchemy import select
 
 from app.api.db import ComparisonRow, JobRow, utcnow
-from app.api.deps import ManagerDep, SessionDep
+from app.api.deps import ClientDep, ManagerDep, SessionDep
 from app.api.errors import not_found
 from app.api.jobs import JobManager, NewJob
 from app.api.schemas import ComparisonCreate, ComparisonPublic, JobPublic
@@ -28,13 +28,14 @@ def public(row: ComparisonRow, jobs: list[JobRow], manager: JobManager) -> Compa
 
 
 @router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=ComparisonPublic)
-async def create_comparison(body: ComparisonCreate, manager: ManagerDep, response: Response) -> ComparisonPublic:
+async def create_comparison(body: ComparisonCreate, manager: ManagerDep, client: ClientDep,
+                            response: Response) -> ComparisonPublic:
     """One job per controller on the same scenario (same preset or config, same overrides)."""
     request = body.model_dump(mode="json")
     jobs = [NewJob(resolve(body, controller), request, body.figures) for controller in body.controllers]
     row = ComparisonRow(id=uuid.uuid4().hex, created_at=utcnow(), request=request,
                         controllers=body.controllers, metrics=body.metrics or list(HEADLINE_METRICS))
-    rows = manager.create(jobs, group=row)
+    rows = manager.create(jobs, group=row, client=client)
     response.headers["Location"] = f"/api/comparisons/{row.id}"
     return public(row, rows, manager)
 

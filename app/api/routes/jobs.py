@@ -11,7 +11,7 @@ from fastapi.responses import FileResponse
 from sqlalchemy import func, select
 
 from app.api.db import JobRow
-from app.api.deps import JobDep, ManagerDep, SessionDep, StoreDep
+from app.api.deps import ClientDep, JobDep, ManagerDep, SessionDep, StoreDep
 from app.api.errors import not_found
 from app.api.jobs import JobManager, NewJob
 from app.api.schemas import EventPublic, EventsPublic, FiguresPublic, JobCreate, JobPublic, JobsPublic, JobStatus
@@ -26,10 +26,10 @@ def public(row: JobRow, manager: JobManager) -> JobPublic:
 
 
 @router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic)
-async def create_job(body: JobCreate, manager: ManagerDep, response: Response) -> JobPublic:
+async def create_job(body: JobCreate, manager: ManagerDep, client: ClientDep, response: Response) -> JobPublic:
     """Queue one run; the answer's ``id`` names the job everywhere after."""
     cfg = resolve(body, body.controller)
-    (row,) = manager.create([NewJob(cfg, body.model_dump(mode="json"), body.figures)])
+    (row,) = manager.create([NewJob(cfg, body.model_dump(mode="json"), body.figures)], client=client)
     response.headers["Location"] = f"/api/jobs/{row.id}"
     return public(row, manager)
 
@@ -63,9 +63,9 @@ async def cancel_job(job: JobDep, manager: ManagerDep) -> JobPublic:
 
 
 @router.post("/{job_id}/rerun", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic)
-async def rerun_job(job: JobDep, manager: ManagerDep) -> JobPublic:
+async def rerun_job(job: JobDep, manager: ManagerDep, client: ClientDep) -> JobPublic:
     """Run an ended job (interrupted, failed, cancelled or succeeded) again, same id and config."""
-    return public(manager.rerun(job.id), manager)
+    return public(manager.rerun(job.id, client), manager)
 
 
 @router.delete("/{job_id}", status_code=status.HTTP_204_NO_CONTENT, response_class=Response)

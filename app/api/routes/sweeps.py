@@ -8,7 +8,7 @@ from fastapi import APIRouter, Response, status
 from sqlalchemy import select
 
 from app.api.db import JobRow, SweepRow, utcnow
-from app.api.deps import ManagerDep, SessionDep, SettingsDep
+from app.api.deps import ClientDep, ManagerDep, SessionDep, SettingsDep
 from app.api.errors import not_found
 from app.api.jobs import NewJob
 from app.api.scenarios import resolve, with_overrides
@@ -29,7 +29,8 @@ def public(row: SweepRow, jobs: list[JobRow]) -> SweepPublic:
 
 
 @router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=SweepPublic)
-async def create_sweep(body: SweepCreate, manager: ManagerDep, settings: SettingsDep, response: Response) -> SweepPublic:
+async def create_sweep(body: SweepCreate, manager: ManagerDep, settings: SettingsDep, client: ClientDep,
+                       response: Response) -> SweepPublic:
     """Every point is validated before any job is queued; a point outside a bound is a 422."""
     base = resolve(body, body.controller)
     integer = check_fields(body, base)
@@ -42,7 +43,7 @@ async def create_sweep(body: SweepCreate, manager: ManagerDep, settings: Setting
     ]
     row = SweepRow(id=uuid.uuid4().hex, created_at=utcnow(), request=request,
                    fields=[p.field for p in body.parameters], metrics=body.metrics or list(HEADLINE_METRICS))
-    rows = manager.create(jobs, group=row)
+    rows = manager.create(jobs, group=row, client=client)
     response.headers["Location"] = f"/api/sweeps/{row.id}"
     return public(row, rows)
 

@@ -1,9 +1,14 @@
-"""WS /ws/jobs/{id}: a replay of what was computed so far, live frames at the client's rate, then the final message."""
+"""WS /ws/jobs/{id}: a replay of what was computed so far, live frames at the client's rate, then the final message.
+
+The stream goes one way; the only message a client may send is ``{"type": "ping"}`` (answered with
+``{"type": "pong"}``). Anything else closes the socket with 1008 (1003 for binary data) and a reason.
+"""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import json
 from typing import Annotated
 
 from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
@@ -16,6 +21,9 @@ from app.api.streams import Subscriber
 
 router = APIRouter(tags=["ws"])
 UNKNOWN_JOB = 4404  # websocket close code for an unknown job id
+MALFORMED = 1008  # websocket close code for a client message that is not {"type": "ping"} (policy violation)
+BINARY = 1003  # websocket close code for binary data from the client (unsupported data)
+Close = tuple[int, str] | None  # how to close the socket: code and reason; None for a normal close
 
 
 @router.websocket("/ws/jobs/{job_id}")
@@ -25,28 +33,67 @@ async def job_frames(
     rate: Annotated[float, Query(gt=0, le=1000, description="Live frames per second of wall time")] = 25.0,
     replay: Annotated[int, Query(ge=0, le=100_000, description="Most frames in the replay")] = 500,
 ) -> None:
+    await websocket.accept()
+    sender = asyncio.create_task(_stream(websocket, job_id, rate, replay))
+    watcher = asyncio.create_task(_watch_client(websocket))
+    try:
+        await asyncio.wait({sender, watcher}, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for task in (sender, watcher):
+            task.cancel()
+        await asyncio.gather(sender, watcher, return_exceptions=True)
+    ended = watcher if watcher.done() and not watcher.cancelled() else sender
+    if ended.cancelled():
+        return
+    error = ended.exception()
+    if isinstance(error, (WebSocketDisconnect, OSError)):
+        return  # the client went away
+    if error is not None:
+        raise error
+    if ended is watcher and ended.result() is None:
+        return  # the client closed the socket
+    code, reason = ended.result() or (1000, "")
+    with contextlib.suppress(WebSocketDisconnect, OSError, RuntimeError):
+        await websocket.close(code=code, reason=reason)
+
+
+async def _stream(websocket: WebSocket, job_id: str, rate: float, replay: int) -> Close:
+    """Send the job's frames and final message; how to close the socket then."""
     app = websocket.app
     manager: JobManager = app.state.manager
-    await websocket.accept()
-    try:
-        stream = manager.streams.get(job_id)
-        if stream is not None:
-            subscriber, history = stream.subscribe()
-            try:
-                await _send_all(websocket, decimate(history, replay))
-                await _send_live(websocket, subscriber, rate, history[-1]["t"] if history else None)
-            finally:
-                stream.unsubscribe(subscriber)
-        else:
-            row = _ended_job(app.state.db, job_id)
-            if row is None:
-                await websocket.close(code=UNKNOWN_JOB, reason=f"no job {job_id!r}")
-                return
-            await _send_all(websocket, await asyncio.to_thread(_stored_frames, app.state.store, job_id, replay))
-            await websocket.send_json(final_message(row.status, row.reason, row.metrics))
-        await websocket.close()
-    except WebSocketDisconnect:
-        return
+    stream = manager.streams.get(job_id)
+    if stream is not None:
+        subscriber, history = stream.subscribe()
+        try:
+            await _send_all(websocket, decimate(history, replay))
+            await _send_live(websocket, subscriber, rate, history[-1]["t"] if history else None)
+        finally:
+            stream.unsubscribe(subscriber)
+        return None
+    row = _ended_job(app.state.db, job_id)
+    if row is None:
+        return UNKNOWN_JOB, f"no job {job_id[:40]!r}"
+    await _send_all(websocket, await asyncio.to_thread(_stored_frames, app.state.store, job_id, replay))
+    await websocket.send_json(final_message(row.status, row.reason, row.metrics))
+    return None
+
+
+async def _watch_client(websocket: WebSocket) -> Close:
+    """Read what the client sends: None once it disconnects, a close code and reason for a bad message."""
+    while True:
+        message = await websocket.receive()
+        if message["type"] == "websocket.disconnect":
+            return None
+        text = message.get("text")
+        if text is None:
+            return BINARY, 'binary data is not accepted; send {"type": "ping"} or nothing'
+        try:
+            data = json.loads(text)
+        except ValueError:
+            return MALFORMED, 'malformed message: not JSON; send {"type": "ping"} or nothing'
+        if not isinstance(data, dict) or data.get("type") != "ping":
+            return MALFORMED, 'malformed message: the only message accepted is {"type": "ping"}'
+        await websocket.send_json({"type": "pong"})
 
 
 def _ended_job(db: Database, job_id: str) -> JobRow | None:
