@@ -9,9 +9,9 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
-from typing import Annotated
+import math
 
-from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from app.api.db import Database, JobRow
 from app.api.frames import Frame, decimate, frames_from_table
@@ -27,13 +27,18 @@ Close = tuple[int, str] | None  # how to close the socket: code and reason; None
 
 
 @router.websocket("/ws/jobs/{job_id}")
-async def job_frames(
-    websocket: WebSocket,
-    job_id: str,
-    rate: Annotated[float, Query(gt=0, le=1000, description="Live frames per second of wall time")] = 25.0,
-    replay: Annotated[int, Query(ge=0, le=100_000, description="Most frames in the replay")] = 500,
-) -> None:
+async def job_frames(websocket: WebSocket, job_id: str) -> None:
+    """Query parameters: ``rate`` (live frames per second of wall time, 0 < rate <= 1000, default 25) and
+    ``replay`` (most frames in the replay, 0..100000, default 500); a bad one closes the socket with
+    1008 and a reason naming it (checked after the handshake, so that the client can read why)."""
     await websocket.accept()
+    try:
+        rate = _number(websocket, "rate", 25.0, float, 0.0, 1000.0, low_open=True)
+        replay = int(_number(websocket, "replay", 500, int, 0, 100_000))
+    except ValueError as exc:
+        with contextlib.suppress(WebSocketDisconnect, OSError, RuntimeError):
+            await websocket.close(code=MALFORMED, reason=str(exc))
+        return
     sender = asyncio.create_task(_stream(websocket, job_id, rate, replay))
     watcher = asyncio.create_task(_watch_client(websocket))
     try:
@@ -94,6 +99,23 @@ async def _watch_client(websocket: WebSocket) -> Close:
         if not isinstance(data, dict) or data.get("type") != "ping":
             return MALFORMED, 'malformed message: the only message accepted is {"type": "ping"}'
         await websocket.send_json({"type": "pong"})
+
+
+def _number(websocket: WebSocket, name: str, default: float, kind: type, low: float, high: float,
+            low_open: bool = False) -> float:
+    """The query parameter ``name`` as ``kind`` within its bounds; ValueError with a short reason."""
+    raw = websocket.query_params.get(name)
+    if raw is None:
+        return default
+    try:
+        value = kind(raw)
+    except ValueError:
+        value = math.nan
+    if not (value > low if low_open else value >= low) or not value <= high:
+        bound = f"{low} < {name} <= {high}" if low_open else f"{low} <= {name} <= {high}"
+        raise ValueError(f"query parameter {name}: need {'an integer' if kind is int else 'a number'} "
+                         f"with {bound} (got {raw[:20]!r})")
+    return value
 
 
 def _ended_job(db: Database, job_id: str) -> JobRow | None:
