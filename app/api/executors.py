@@ -161,6 +161,7 @@ class LocalExecutor:
         with self._lock:
             if slot not in self._slots:
                 return
+            slot.process.join(1.0)  # reap it, so that its exit code is known
             job, code = slot.job, slot.process.exitcode
             slot.conn.close()
             slot.edits.close()
