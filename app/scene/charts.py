@@ -11,6 +11,10 @@ import numpy as np
 from viser import GuiApi
 
 REDRAW_S = 0.25  # at most four redraws a second per chart
+# uPlot in viser 1.1.1 never draws a chart created with empty series, so an empty chart holds two
+# points at t = 0, 1 (NaN values for every series but t).
+PLACEHOLDER_T = np.array([0.0, 1.0])
+X_SECONDS = {"x": {"time": False, "auto": True}}  # t in seconds, not UNIX timestamps
 
 Frame = dict[str, Any]
 
@@ -30,19 +34,20 @@ class LiveCharts:
         self.bounds: dict[int, tuple[float, float, float, float]] = {}
         self.rows: list[tuple[float, ...]] = []
         self.drawn_at = 0.0
-        empty = np.zeros(0)
+        empty = PLACEHOLDER_T
         x = {"label": "t (s)"}
-        self.error = gui.add_uplot((empty, empty), (x, _series("‖p − p_d‖ (m)", "#1f5fbf")), title="Overall error (m)", aspect=2.0)
+        self.error = gui.add_uplot((empty, np.full(2, np.nan)), (x, _series("‖p − p_d‖ (m)", "#1f5fbf")), title="Overall error (m)", aspect=2.0,
+                                    scales=X_SECONDS)
         self.attitude = gui.add_uplot(
-            (empty,) * 7,
+            (empty, *(np.full(2, np.nan),) * 6),
             (x, _series("roll", "#1f5fbf"), _series("pitch", "#d1495b"),
              _series("roll min", "#1f5fbf", True), _series("roll max", "#1f5fbf", True),
              _series("pitch min", "#d1495b", True), _series("pitch max", "#d1495b", True)),
-            title="Roll and pitch vs bounds (deg)", aspect=1.6)
-        self.weight = gui.add_uplot((empty, empty), (x, _series("w_H", "#e8a317")), title="HMPC weight w_H",
-                                    scales={"y": {"auto": False, "range": (-0.05, 1.05)}}, aspect=2.4)
-        self.iterations = gui.add_uplot((empty,) * 3, (x, _series("HMPC", "#8d5ac9"), _series("SMPC", "#2e9e5b")),
-                                        title="Solver iterations", aspect=2.0)
+            title="Roll and pitch vs bounds (deg)", aspect=1.6, scales=X_SECONDS)
+        self.weight = gui.add_uplot((empty, np.full(2, np.nan)), (x, _series("w_H", "#e8a317")), title="HMPC weight w_H",
+                                    scales={**X_SECONDS, "y": {"auto": False, "range": (-0.05, 1.05)}}, aspect=2.4)
+        self.iterations = gui.add_uplot((empty, *(np.full(2, np.nan),) * 2), (x, _series("HMPC", "#8d5ac9"), _series("SMPC", "#2e9e5b")),
+                                        title="Solver iterations", aspect=2.0, scales=X_SECONDS)
 
     def set_bounds(self, search: dict[str, float], docking: dict[str, float]) -> None:
         """Attitude bounds (rad) of the search phase (0) and of the transition and docking (1, 2)."""
@@ -70,6 +75,9 @@ class LiveCharts:
     def draw(self) -> None:
         self.drawn_at = time.monotonic()
         data = np.asarray(self.rows, dtype=np.float64).reshape(-1, 11)
+        if len(data) < 2:
+            data = np.full((2, 11), np.nan)
+            data[:, 0] = PLACEHOLDER_T
         c = [np.ascontiguousarray(data[:, i]) for i in range(11)]
         self.error.data = (c[0], c[1])
         self.attitude.data = (c[0], c[2], c[3], c[4], c[5], c[6], c[7])

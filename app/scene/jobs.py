@@ -111,7 +111,7 @@ class HttpJobService:
 
     def frames(self, job_id: str) -> Iterator[Frame]:
         """The job's frames (a replay of what was computed, then live) until its final message."""
-        url = self.base_url.replace("http", "ws", 1) + f"/ws/jobs/{job_id}?rate=30&replay=300"
+        url = self.base_url.replace("http", "ws", 1) + f"/ws/jobs/{job_id}?rate=20&replay=300"
         with connect(url, open_timeout=10) as ws:
             for raw in ws:
                 message = json.loads(raw)

@@ -20,6 +20,7 @@ FINS = (40, 40, 48)
 SEA = (120, 180, 230)
 TUBE_RADIUS = 0.12  # m
 MOST_TRAIL = 4000  # trail points kept on screen
+VEHICLE_SCALE = 3.0  # the 1.6 m vehicle is drawn this much larger, to be seen beside a 20 m path
 
 
 def reference_path(cfg: RunConfig) -> NDArray[np.float64]:
@@ -39,13 +40,14 @@ class SceneNodes:
         self.scene.set_up_direction("+z")
         hull, fins = torpedo()
         self.vehicle = scene.add_frame(f"{root}/vehicle", show_axes=False)
-        scene.add_mesh_simple(f"{root}/vehicle/hull", *hull, color=HULL, flat_shading=False)
-        scene.add_mesh_simple(f"{root}/vehicle/fins", *fins, color=FINS, flat_shading=True)
+        scene.add_mesh_simple(f"{root}/vehicle/hull", *hull, color=HULL, scale=VEHICLE_SCALE)
+        scene.add_mesh_simple(f"{root}/vehicle/fins", *fins, color=FINS, flat_shading=True, scale=VEHICLE_SCALE)
         scene.add_frame(f"{root}/vehicle/body_frame", axes_length=0.6, axes_radius=0.015, origin_radius=0.03)
-        self.trail = scene.add_line_segments(f"{root}/trail", np.zeros((0, 2, 3), np.float32), ACTUAL, thickness=0.05)
+        self.trail = scene.add_line_segments(f"{root}/trail", np.zeros((0, 2, 3), np.float32), ACTUAL, thickness=0.09)
 
-    def draw_world(self, cfg: RunConfig) -> None:
-        """The reference path and the sea surface of ``cfg``; the vehicle at its initial pose."""
+    def draw_world(self, cfg: RunConfig) -> NDArray[np.float64]:
+        """The reference path and the sea surface of ``cfg``, the vehicle at its initial pose; returns
+        the centre of the path (3,), where a camera should look."""
         self.reference = reference_path(cfg)
         lo, hi = self.reference.min(axis=0), self.reference.max(axis=0)
         centre, size = (lo + hi) / 2, float(max(hi[0] - lo[0], hi[1] - lo[1])) + 12.0
@@ -58,25 +60,26 @@ class SceneNodes:
         self.set_switching(cfg.allocator.k_T1, cfg.allocator.k_T2)
         self.pose(np.asarray(cfg.initial.eta0))
         self.clear_trail()
+        return centre
 
     def set_switching(self, k_T1: int, k_T2: int) -> float:
         """Redraw the phases of the path for ``k_T1``, ``k_T2``; returns the signal-range radius (m)."""
         path = split_path(self.reference, k_T1, k_T2)
         r = self.root
-        self.scene.add_line_segments(f"{r}/path/search", polyline_segments(thin(path.search, 1500)), SEARCH, thickness=0.06)
+        self.scene.add_line_segments(f"{r}/path/search", polyline_segments(thin(path.search, 1500)), SEARCH, thickness=0.05)
         for name, part, color in (("transition", path.transition, TRANSITION), ("docking", path.docking, DOCKING)):
             verts, faces = tube(thin(part, 400), TUBE_RADIUS)
             visible = len(faces) > 0
             if not visible:  # a step switch (k_T1 = k_T2): nothing to draw, keep a hidden node
                 verts, faces = np.zeros((3, 3), np.float32), np.array([[0, 1, 2]], np.uint32)
-            self.scene.add_mesh_simple(f"{r}/path/{name}", verts, faces, color=color, opacity=0.85, visible=visible)
+            self.scene.add_mesh_simple(f"{r}/path/{name}", verts, faces, color=color, visible=visible)
         approach = path.docking[-1] - path.docking[0] if len(path.docking) > 1 else np.array([0.0, 1.0, 0.0])
         if np.linalg.norm(approach) < 1e-9:
             approach = np.array([0.0, 1.0, 0.0])
         self.scene.add_mesh_simple(f"{r}/station/mouth", *ring(path.station, approach, 0.45, 0.06), color=(60, 60, 70))
         self.scene.add_icosphere(f"{r}/station/core", radius=0.18, color=DOCKING, position=tuple(path.station))
         self.scene.add_icosphere(f"{r}/station/signal_range", radius=max(path.signal_radius, 0.05), color=DOCKING,
-                                 opacity=0.12, subdivisions=4, position=tuple(path.station), cast_shadow=False,
+                                 opacity=0.25, wireframe=True, subdivisions=3, position=tuple(path.station), cast_shadow=False,
                                  receive_shadow=False)
         self.scene.add_label(f"{r}/station/label", "docking station", position=tuple(path.station + [0.0, 0.0, 0.8]))
         return path.signal_radius

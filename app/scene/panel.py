@@ -45,11 +45,12 @@ class Panel:
         gui = self.gui
         gui.configure_theme(control_width="large", dark_mode=False, show_logo=False, show_share_button=False,
                             brand_color=(31, 95, 191))
-        gui.add_markdown("**UUV docking: PMPC-FTTSMC**  \nsearch · transition · docking")
-        with gui.add_folder("Run", order=0):
+        with gui.add_folder("Run"):
             self.preset = gui.add_dropdown("Preset", presets, initial_value=preset["name"])
             self.controller = gui.add_dropdown("Controller", info["controller"]["choices"], initial_value=config["controller"])
             self.solver = gui.add_dropdown("Solver", info["solver.name"]["choices"], initial_value=config["solver"]["name"])
+            self.duration = gui.add_number("Duration (s)", float(config["duration"]), min=0.1, max=600.0, step=0.1,
+                                           hint="Simulated time")
             steps = int(round(config["duration"] / config["T"]))
             self.k_T1 = gui.add_slider("k_T1", 0, steps, 10, config["allocator"]["k_T1"], hint="Transition starts (sample)")
             self.k_T2 = gui.add_slider("k_T2", 0, steps, 10, config["allocator"]["k_T2"], hint="HMPC fully in charge (sample)")
@@ -78,6 +79,7 @@ class Panel:
         self.T = float(config["T"])
         buttons.on_click(lambda e: {"Run": actions.run, "Stop": actions.stop, "Reset": actions.reset}[e.target.value]())
         self.preset.on_update(lambda _: actions.preset(self.preset.value))
+        self.duration.on_update(lambda _: self._duration())
         self.controller.on_update(lambda _: self._edit({"controller": self.controller.value}))
         self.solver.on_update(lambda _: self._edit({"solver.name": self.solver.value}))
         self.k_T1.on_update(lambda _: self._switching())
@@ -111,6 +113,11 @@ class Panel:
         if not self.loading:
             self.actions.edit(overrides)
 
+    def _duration(self) -> None:
+        steps = int(round(float(self.duration.value) / self.T))
+        self.k_T1.max = self.k_T2.max = max(steps, 1)
+        self._edit({"duration": float(self.duration.value)})
+
     def _switching(self) -> None:
         k1, k2 = int(self.k_T1.value), int(self.k_T2.value)
         self._show_transition(self.T)
@@ -135,6 +142,7 @@ class Panel:
         try:
             self.T = float(config["T"])
             steps = int(round(config["duration"] / config["T"]))
+            self.duration.value = float(config["duration"])
             self.k_T1.max = self.k_T2.max = steps
             self.k_T1.value, self.k_T2.value = config["allocator"]["k_T1"], config["allocator"]["k_T2"]
             self.controller.value, self.solver.value = config["controller"], config["solver"]["name"]
@@ -148,7 +156,7 @@ class Panel:
     def overrides(self) -> dict[str, Any]:
         """Every value the panel edits, as dotted overrides of the preset (a ValueError if one is unreadable)."""
         out: dict[str, Any] = {name: from_panel(self.specs[name], h.value) for name, h in self.inputs.items()}
-        out.update({"controller": self.controller.value, "solver.name": self.solver.value,
+        out.update({"duration": float(self.duration.value), "controller": self.controller.value, "solver.name": self.solver.value,
                     SWITCHING[0]: int(self.k_T1.value), SWITCHING[1]: int(self.k_T2.value),
                     AMPLITUDE: float(self.amplitude.value)})
         return out

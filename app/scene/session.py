@@ -24,10 +24,11 @@ from app.scene.nodes import SceneNodes
 from app.scene.panel import Actions, Panel
 
 DEFAULT_PRESET = "case2"
-TRAIL_EVERY = 5  # frames between trail redraws
+TRAIL_EVERY = 10  # frames between trail redraws (software-rendering browsers are slow)
 REPLAY_POINTS = 3000  # most samples loaded for a replay
 REPLAY_FPS = 30.0
-FOLLOW_OFFSET = np.array([-4.0, -4.0, 2.5])  # camera offset from the vehicle when following (m)
+FOLLOW_OFFSET = np.array([-4.0, -4.0, 2.5])
+OVERVIEW_OFFSET = np.array([26.0, -14.0, 16.0])  # camera offset from the path's centre in the overview (m)  # camera offset from the vehicle when following (m)
 
 
 class Session:
@@ -53,8 +54,6 @@ class Session:
             self.charts = LiveCharts(client.gui)
         self.nodes = SceneNodes(client)
         self.show_config(self.config())
-        self.client.camera.position = (-14.0, -10.0, 8.0)
-        self.client.camera.look_at = (0.0, 10.0, -7.0)
 
     # the config the panel describes
 
@@ -63,8 +62,13 @@ class Session:
         return apply_overrides(validate(self.preset["config"]), self.panel.overrides())
 
     def show_config(self, cfg: RunConfig) -> None:
-        self.nodes.draw_world(cfg)
+        """Draw ``cfg``'s world and look at it from the side and above (unless following the vehicle)."""
+        centre = self.nodes.draw_world(cfg)
         self.charts.set_bounds(_bounds(cfg.constraints.search), _bounds(cfg.constraints.docking))
+        if not self.following:
+            with self.client.atomic():
+                self.client.camera.look_at = tuple(centre)
+                self.client.camera.position = tuple(centre + OVERVIEW_OFFSET)
 
     def notify(self, title: str, body: str, color: str = "blue") -> None:
         self.client.add_notification(title, body, auto_close_seconds=6.0, color=color)  # type: ignore[arg-type]
@@ -129,6 +133,7 @@ class Session:
         with self.lock:
             job_id = self.job_id
         if job_id is None:
+            self.panel.status.content = f"Changed {', '.join(overrides)}: used by the next run."
             return
         try:
             answer = self.jobs.update(job_id, overrides)

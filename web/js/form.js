@@ -72,7 +72,7 @@ export class RunForm {
     }
     const unit = f.unit && f.unit !== "-" ? f.unit : "";
     const label = group ? f.field.slice(group.length + 1) : f.field;
-    const hint = [unit, boundsText(f), f.length ? `${f.length} values` : ""].filter(Boolean).join(" · ");
+    const hint = [boundsText(f), f.length ? `${f.length} values` : ""].filter(Boolean).join(" · ");
     const error = el("div", { class: "error" });
     const node = el("div", { class: "field", "data-field": f.field, title: f.description || "" },
       el("label", { for: id }, label, unit ? el("span", { class: "hint" }, ` (${unit})`) : ""),

@@ -43,6 +43,8 @@ class JobCharts {
       line(t, deg(s.bounds("pitch_max")), "pitch bounds", PALETTE[1], { dash: "dot", width: 1.2 }),
       line(t, deg(s.bounds("pitch_min")), "", PALETTE[1], { dash: "dot", width: 1.2, showlegend: false }),
     ], shapes);
+    const counted = s.iterH.some((v) => v !== null) || s.iterS.some((v) => v !== null);
+    this.iterations.layout.title.text = counted ? "Solver iterations per step" : "Solver iterations per step (this solver reports none)";
     this.iterations.update([line(t, s.iterH, "HMPC", PALETTE[3]), line(t, s.iterS, "SMPC", PALETTE[2])], shapes);
     this.weight.update([line(t, s.wH, "w_H", PALETTE[4], { width: 2.4 })], shapes);
     this.tau.update(s.tau.map((y, i) => line(t, y, AXIS_NAMES[i].split(" (")[0], PALETTE[i], { width: 1.2 })), shapes);
