@@ -168,6 +168,46 @@ class FTTSMCConfig:
 
 
 @dataclass(frozen=True, config=STRICT)
+class SMCConfig:
+    """Conventional sliding-mode velocity controller of the MPC-SMC baseline (SPEC section 5).
+
+    ``s = e + lam * integral(e)``, ``tau = C nu + D nu + M (nu_r_dot - lam e) - K sat(s / phi)``.
+    Defaults (docs/baselines.md): ``lam`` = the FTTSMC's linear surface gain ``C1``, so both sliding
+    surfaces impose the same linear error pole; ``K`` = 30 N (N m) = 3x the amplitude of Eq. 54 (1.5x
+    the doubled one); ``phi_i = 2 T K_i / M_ii``, so that inside the layer the switching term is a
+    linear gain ``K / (M phi) = 1 / (2 T)`` on ``s``, the fastest the sampled loop takes without
+    ringing.
+    """
+
+    lam: Vec6Pos = param((35.0, 26.0, 14.0, 23.0, 35.0, 35.0), "1/s", "Integral gain lambda of the linear surface")
+    K: Vec6Pos = param((30.0,) * 6, "N, N m", "Switching gain; must exceed the disturbance bound |tau_d| per axis")
+    phi: Vec6Pos = param(
+        (0.0191, 0.0091, 0.0091, 2.43, 0.072, 0.112), "m/s, rad/s", "Boundary-layer width of sat(s / phi)"
+    )
+
+
+@dataclass(frozen=True, config=STRICT)
+class NMPCConfig:
+    """Traditional nonlinear MPC baseline over the full 6-DOF model (SPEC section 5).
+
+    Horizons and the position weight ``Q`` are the PMPC's (``RunConfig.pmpc``). Default force weight
+    (docs/baselines.md): ``R_tau_i = 0.01 R_i (T / M_ii)^2`` with the PMPC's ``R = 1``. A force held
+    over one sample changes the velocity by about ``T tau_i / M_ii``, the increment that ``R_i``
+    prices in Eq. 27; the factor 0.01 frees the forces the way the PMPC-FTTSMC's unweighted inner
+    loop does (with the factor 1 the NMPC lags the spiral by a metre, with 1e-4 ipopt stops converging).
+    """
+
+    R_tau: Vec6Nonneg = param(
+        (1.0e-9, 2.3e-10, 2.3e-10, 1.6e-5, 1.4e-8, 3.5e-8), "1/N^2, 1/(N m)^2", "Force weight, diagonal"
+    )
+    tau_max: Vec6Pos | None = param(None, "N, N m", "Symmetric force bound |tau_i| <= tau_max_i; null: unbounded")
+    max_iter: int = param(200, "-", "ipopt iteration limit per solve", ge=1, le=100000)
+    substeps: int = param(
+        2, "-", "RK4 sub-steps per horizon sample in the prediction (2: stable up to ~14 m/s of sway)", ge=1, le=64
+    )
+
+
+@dataclass(frozen=True, config=STRICT)
 class ObserverConfig:
     kind: Literal["finite-time", "asymptotic", "none"] = param(
         "finite-time",
@@ -227,6 +267,8 @@ class RunConfig:
     allocator: AllocatorConfig = param(AllocatorConfig(), "-", "Weight allocator (Eqs. 29-31)")
     fttsmc: FTTSMCConfig = param(FTTSMCConfig(), "-", "Finite-time terminal sliding mode (dynamics loop)")
     observer: ObserverConfig = param(ObserverConfig(), "-", "RBF disturbance observer")
+    smc: SMCConfig = param(SMCConfig(), "-", "Sliding-mode velocity controller of the mpc-smc baseline")
+    nmpc: NMPCConfig = param(NMPCConfig(), "-", "Nonlinear MPC of the mpc baseline")
     metrics: MetricsConfig = param(MetricsConfig(), "-", "Measures")
 
     @property

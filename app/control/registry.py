@@ -9,6 +9,8 @@ from numpy.typing import NDArray
 
 from app.config.schema import RunConfig
 from app.control.compound import PMPCFTTSMC
+from app.control.mpc_smc import MPCSMC
+from app.control.nmpc import NMPC
 from app.sim.model import VehicleModel
 from app.sim.runner import Controller
 
@@ -16,6 +18,8 @@ ControllerFactory = Callable[[RunConfig, VehicleModel, NDArray[np.float64]], Con
 
 CONTROLLERS: dict[str, ControllerFactory] = {
     PMPCFTTSMC.name: PMPCFTTSMC,
+    MPCSMC.name: MPCSMC,
+    NMPC.name: NMPC,
 }
 
 

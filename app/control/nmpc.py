@@ -1,0 +1,183 @@
+"""Traditional MPC baseline (paper section 4.2, SPEC section 5): one nonlinear MPC over Eqs. 1-2.
+
+The decision variables are the forces ``tau(k+j|k)``, ``j = 0..Nc-1``, held from ``Nc`` on (the
+PMPC's convention for its increments); the prediction is the vehicle model itself (Eqs. 1-2 from
+:func:`app.sim.model.state_derivative`, integrated over each sample by :func:`app.sim.plant.rk4`
+with the force held), without a disturbance model and without an observer. Cost, with the PMPC's
+``Np``, ``Nc`` and ``Q`` (Eq. 27 with forces in place of increments):
+
+    sum_{i=1..Np} ||p(k+i|k) - p_d(k+i)||_Q^2 + sum_{j=0..Nc-1} ||tau(k+j|k)||_{R_tau}^2
+
+subject to the hard roll/pitch bounds of the current phase and ``z <= z_max`` at every predicted
+sample, and optional force bounds. The phase bounds switch at ``k_T1`` as in the MPC-SMC baseline.
+
+Transcription: direct multiple shooting. The predicted states ``x(k+i|k)`` are decision variables
+tied by the defects ``x(k+i+1|k) = F(x(k+i|k), tau)``, so the state bounds are plain variable
+bounds and every shooting interval is one short RK4 map with local, sparse derivatives; single
+shooting would nest 35 of these maps, and the sensitivities of a stiff map multiply along the
+horizon. With the exact Hessian ipopt converges in 10-20 iterations per step (a limited-memory
+Hessian needed about 240, a Gauss-Newton one did not converge in 500). ``F`` uses
+``nmpc.substeps`` RK4 sub-steps (default 2 of 5 ms): one 10 ms RK4 step goes unstable once the
+sway damping ``Y_v|v|`` passes the RK4 stability limit, near 7 m/s of sway (SPEC section 1), a
+speed this controller reaches on the spiral; 2 sub-steps move the limit to about 14 m/s. Each
+sub-step costs as much again: the exact Hessian of the defects is most of a solve.
+
+Scaling: the force variables are stored as the velocity change they cause in one sample,
+``w = T M^-1 tau``, which brings them to the order of the PMPC's increments (forces reach 1e4-1e5 N
+in sway, 1e1 N m in roll). The weight ``R_tau`` applies to ``tau`` itself
+(:class:`app.config.schema.NMPCConfig` explains its default).
+
+The NLP is built once, parametric in the current state, the references and the weights; the
+bounds are solver inputs. Warm start: the previous solution shifted by one sample (Remark 6).
+A failed solve never stops a run: the event is recorded and the previous plan is applied, its
+next force (held past ``Nc``), until a solve succeeds again.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from app.config.schema import AttitudeBounds, RunConfig
+from app.sim.buffered import BufferedFunction
+from app.sim.model import VehicleModel, state_derivative
+from app.sim.plant import rk4
+from app.sim.runner import Event, StepInfo
+
+N_X = 12  # state [eta, nu]
+N_TAU = 6
+
+
+def shooting_map(model: VehicleModel, T: float, substeps: int) -> ca.Function:
+    """``x(k+1) = F(x(k), tau)`` of the prediction: Eqs. 1-2 with ``tau`` held and no disturbance."""
+    x, tau = ca.SX.sym("x", N_X), ca.SX.sym("tau", N_TAU)
+    zero = ca.SX.zeros(N_TAU)
+    x_next = rk4(lambda x: state_derivative(model.params, x, tau, zero), x, T, substeps)
+    return ca.Function("F", [x, tau], [x_next], ["x", "tau"], ["x_next"])
+
+
+def nmpc_solver(model: VehicleModel, T: float, Np: int, Nc: int, substeps: int, max_iter: int, tol: float) -> ca.Function:
+    """The multiple-shooting NLP as one ipopt function.
+
+    Decision vector ``[vec(W) (6 Nc), vec(X) (12 Np)]`` with ``W`` the scaled forces ``T M^-1 tau``
+    and ``X`` the predicted states ``x(k+1|k) .. x(k+Np|k)``. Parameters
+    ``[x(k) (12), vec(p_ref) (3 Np), Q (3), R_tau (6)]``. Constraints: the ``12 Np`` defects (= 0).
+    """
+    F = shooting_map(model, T, substeps)
+    force_scale = np.diag(model.M) / T  # tau = force_scale * w
+    W, X = ca.SX.sym("W", N_TAU, Nc), ca.SX.sym("X", N_X, Np)
+    x0, p_ref = ca.SX.sym("x0", N_X), ca.SX.sym("p_ref", 3, Np)
+    Q, R_tau = ca.SX.sym("Q", 3), ca.SX.sym("R_tau", N_TAU)
+    cost = ca.SX(0)
+    defects = []
+    state = x0
+    for i in range(Np):
+        tau = force_scale * W[:, min(i, Nc - 1)]
+        defects.append(X[:, i] - F(state, tau))
+        error = X[:3, i] - p_ref[:, i]
+        cost += ca.dot(Q * error, error)
+        state = X[:, i]
+    R_w = R_tau * force_scale**2
+    for j in range(Nc):
+        cost += ca.dot(R_w * W[:, j], W[:, j])
+    nlp = {"x": ca.vertcat(ca.vec(W), ca.vec(X)), "p": ca.vertcat(x0, ca.vec(p_ref), Q, R_tau), "f": cost,
+           "g": ca.vertcat(*defects)}
+    opts = {"print_time": False, "error_on_fail": False,
+            "ipopt": {"print_level": 0, "sb": "yes", "tol": tol, "max_iter": max_iter}}
+    return ca.nlpsol("nmpc", "ipopt", nlp, opts)
+
+
+class NMPC:
+    """The ``mpc`` baseline: forces from one NLP per sample; reports ipopt's record as the H solve."""
+
+    name = "mpc"
+
+    def __init__(self, cfg: RunConfig, model: VehicleModel, reference: NDArray[np.float64]) -> None:
+        """``reference`` holds ``p_d`` at every sample of the run and ``Np`` beyond, (steps + Np + 1, 3)."""
+        self.events: list[Event] = []
+        n = cfg.nmpc
+        self.T, self.Np, self.Nc = cfg.T, cfg.pmpc.Np, cfg.pmpc.Nc
+        self.reference = reference
+        self._force_scale = np.diag(model.M) / cfg.T
+        self._solve = BufferedFunction(
+            nmpc_solver(model, cfg.T, self.Np, self.Nc, n.substeps, n.max_iter, cfg.solver.tol)
+        )
+        self._n_w = N_TAU * self.Nc
+        self._guess, self._opt = self._solve.inputs["x0"], self._solve.outputs["x"]
+        self._p = self._solve.inputs["p"]
+        self._p_ref_slice = slice(N_X, N_X + 3 * self.Np)
+        self._p[N_X + 3 * self.Np :] = np.concatenate([cfg.pmpc.Q, n.R_tau])
+        if n.tau_max is not None:
+            self._solve.inputs["ubx"][: self._n_w] = np.tile(np.asarray(n.tau_max) / self._force_scale, self.Nc)
+            self._solve.inputs["lbx"][: self._n_w] = -self._solve.inputs["ubx"][: self._n_w]
+        else:
+            self._solve.inputs["lbx"][: self._n_w] = -math.inf
+            self._solve.inputs["ubx"][: self._n_w] = math.inf
+        self._k_T1 = cfg.allocator.k_T1
+        self._constraints = cfg.constraints
+        self._docking: bool | None = None
+        self._plan = np.zeros(self._opt.size)  # last successful solution
+        self._age = 0  # samples since the plan was computed
+        self._no_estimate = np.full(6, np.nan)
+        x_init = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
+        self._guess[self._n_w :] = np.tile(x_init, self.Np)
+        self._plan[self._n_w :] = self._guess[self._n_w :]
+
+    def _phase_bounds(self, k: int) -> None:
+        """Hard bounds on every predicted state: search attitude bounds before ``k_T1``, docking after."""
+        docking = k >= self._k_T1
+        if docking == self._docking:
+            return
+        b: AttitudeBounds = self._constraints.docking if docking else self._constraints.search
+        z_max = math.inf if self._constraints.z_max is None else self._constraints.z_max
+        lower = np.full(N_X, -math.inf)
+        upper = np.full(N_X, math.inf)
+        lower[3:5] = b.roll_min, b.pitch_min
+        upper[2:5] = z_max, b.roll_max, b.pitch_max
+        self._solve.inputs["lbx"][self._n_w :] = np.tile(lower, self.Np)
+        self._solve.inputs["ubx"][self._n_w :] = np.tile(upper, self.Np)
+        self._docking = docking
+
+    def step(self, k: int, x: NDArray[np.float64]) -> StepInfo:
+        self._phase_bounds(k)
+        self._p[:N_X] = x
+        self._p[self._p_ref_slice] = self.reference[k + 1 : k + 1 + self.Np].ravel()  # (Np, 3) -> (3, Np) col-major
+        start = time.perf_counter()
+        self._solve()
+        solve_ms = (time.perf_counter() - start) * 1e3
+        stats = self._solve.stats()
+        iterations = stats.get("iter_count", -1)
+        success = bool(stats.get("success", False)) and bool(np.all(np.isfinite(self._opt)))
+        if success:
+            self._plan[:] = self._opt
+            self._age = 0
+            self._shift(self._opt)
+        else:
+            self._age += 1
+            self.events.append(Event(k, k * self.T, "nmpc_failed",
+                                     f"ipopt {stats.get('return_status', 'unknown')}; previous plan reused "
+                                     f"(its sample {self._age})"))
+            self._shift(self._guess.copy())
+        j = min(self._age, self.Nc - 1)
+        tau = self._force_scale * self._plan[N_TAU * j : N_TAU * (j + 1)]
+        i = min(self._age, self.Np - 1)
+        nu_next = self._plan[self._n_w + N_X * i + 6 : self._n_w + N_X * (i + 1)]
+        return StepInfo(
+            tau=tau,
+            tau_d_hat=self._no_estimate,
+            nu_r=nu_next.copy(),  # no dynamics loop: the velocity the plan predicts for the next sample
+            iter_H=float(iterations) if iterations >= 0 else math.nan,
+            solve_ms_H=solve_ms,
+        )
+
+    def _shift(self, source: NDArray[np.float64]) -> None:
+        """Warm start (Remark 6): ``source`` advanced by one sample, its last force and state repeated."""
+        n_w, g = self._n_w, self._guess
+        g[: n_w - N_TAU] = source[N_TAU:n_w]
+        g[n_w - N_TAU : n_w] = source[n_w - N_TAU : n_w]
+        g[n_w : -N_X] = source[n_w + N_X :]
+        g[-N_X:] = source[-N_X:]
