@@ -70,6 +70,33 @@ def whole_runs() -> dict[str, Any]:
     return out
 
 
+IPOPT_ONLY = ("mpc",)  # the traditional nonlinear MPC has no QP path
+
+
+def controller_steps(duration: float) -> dict[str, Any]:
+    """Per-step wall time and mean iterations of every controller on case1, with ipopt and with
+    the fast path where the controller has one (the traditional MPC is ipopt only)."""
+    from app.control.registry import CONTROLLERS
+    from app.report.compare import mean_iterations
+
+    out: dict[str, Any] = {}
+    for name in CONTROLLERS:
+        for solver in ("daqp", "ipopt"):
+            if name in IPOPT_ONLY and solver != "ipopt":
+                continue
+            r = simulate(load_config("case1", {"controller": name, "solver.name": solver, "duration": duration}))
+            out[f"{name}/{solver}"] = {
+                "status": r.status,
+                "us_per_step": r.metrics["wall_time_s"] / max(r.log.n, 1) * 1e6,
+                "mean_iterations": mean_iterations(r),
+            }
+    slowest = max(out, key=lambda k: out[k]["us_per_step"])
+    fastest_ipopt = min((k for k in out if k.endswith("/ipopt")), key=lambda k: out[k]["us_per_step"])
+    out["slowest"] = slowest
+    out[f"{slowest}_over_{fastest_ipopt}"] = out[slowest]["us_per_step"] / out[fastest_ipopt]["us_per_step"]
+    return out
+
+
 def run_benchmarks(quick: bool = False) -> dict[str, Any]:
     steps = step_times(states=60 if quick else 300)
     ratio = {
@@ -77,4 +104,9 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
         for s in QP_SOLVERS
         for p in ("hmpc", "smpc")
     }
-    return {"pmpc_step": steps, "per_step_speed_ratio": ratio, "runs": whole_runs()}
+    return {
+        "pmpc_step": steps,
+        "per_step_speed_ratio": ratio,
+        "controllers_case1": controller_steps(duration=1.0 if quick else 3.0),
+        "runs": whole_runs(),
+    }
