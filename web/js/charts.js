@@ -32,12 +32,12 @@ export function phaseShapes(t, phase) {
 function baseLayout(title, yTitle) {
   return {
     title: { text: title, font: { size: 14, color: "#1d2433" }, x: 0.02, xanchor: "left" },
-    margin: { l: 58, r: 14, t: 34, b: 78 },
+    margin: { l: 58, r: 14, t: 34, b: 64 },
     font: { family: "Inter, Segoe UI, DejaVu Sans, sans-serif", size: 12, color: "#3a4356" },
     paper_bgcolor: "#fff", plot_bgcolor: "#fff",
-    xaxis: { title: { text: "t (s)" }, gridcolor: "#eef1f6", zeroline: false },
+    xaxis: { ticksuffix: " s", gridcolor: "#eef1f6", zeroline: false },
     yaxis: { title: { text: yTitle }, gridcolor: "#eef1f6", zerolinecolor: "#d8dde7" },
-    legend: { orientation: "h", y: -0.2, yanchor: "top", x: 0, xanchor: "left", font: { size: 11 } },
+    legend: { orientation: "h", y: -0.12, yanchor: "top", x: 0, xanchor: "left", font: { size: 11 } },
     showlegend: true,
     uirevision: "keep",
   };
