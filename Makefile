@@ -4,7 +4,7 @@ PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: install install-test run test bench
+.PHONY: install install-test system-test-deps run test bench
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -16,10 +16,14 @@ install: $(BIN)/python
 install-test: $(BIN)/python
 	$(BIN)/pip install --quiet -c constraints.txt -e '.[test]'
 
+# Debian's chromium drives the browser tests (Playwright never downloads a browser here).
+system-test-deps:
+	@command -v chromium >/dev/null 2>&1 || { apt-get update && apt-get install -y --no-install-recommends chromium; }
+
 run: install
 	$(BIN)/uuv serve
 
-test: install-test
+test: install-test system-test-deps
 	$(BIN)/pytest -q
 
 bench: install
