@@ -27,8 +27,10 @@ DEFAULT_PRESET = "case2"
 TRAIL_EVERY = 10  # frames between trail redraws (software-rendering browsers are slow)
 REPLAY_POINTS = 3000  # most samples loaded for a replay
 REPLAY_FPS = 30.0
-FOLLOW_OFFSET = np.array([-4.0, -4.0, 2.5])
-OVERVIEW_OFFSET = np.array([26.0, -14.0, 16.0])  # camera offset from the path's centre in the overview (m)  # camera offset from the vehicle when following (m)
+FOLLOW_OFFSET = np.array([-4.0, -4.0, 2.5])  # camera offset from the vehicle when following (m)
+OVERVIEW_DIRECTION = np.array([0.75, -0.6, 0.28])  # from the path's centre towards the overview camera
+OVERVIEW_DISTANCE = 1.1  # camera distance in path diagonals
+SURFACE_CLEARANCE = 0.5  # m: the overview camera stays this far below the sea surface
 
 
 class Session:
@@ -66,9 +68,14 @@ class Session:
         centre = self.nodes.draw_world(cfg)
         self.charts.set_bounds(_bounds(cfg.constraints.search), _bounds(cfg.constraints.docking))
         if not self.following:
+            reference = self.nodes.reference
+            diagonal = float(np.linalg.norm(reference.max(axis=0) - reference.min(axis=0)))
+            direction = OVERVIEW_DIRECTION / np.linalg.norm(OVERVIEW_DIRECTION)
+            position = centre + OVERVIEW_DISTANCE * max(diagonal, 5.0) * direction
+            position[2] = min(position[2], -SURFACE_CLEARANCE)  # look at the dive from under the sea surface
             with self.client.atomic():
+                self.client.camera.position = tuple(position)
                 self.client.camera.look_at = tuple(centre)
-                self.client.camera.position = tuple(centre + OVERVIEW_OFFSET)
 
     def notify(self, title: str, body: str, color: str = "blue") -> None:
         self.client.add_notification(title, body, auto_close_seconds=6.0, color=color)  # type: ignore[arg-type]
