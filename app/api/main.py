@@ -64,6 +64,7 @@ def start_scene(settings: Settings) -> Any:
     """The 3D scene server (viser, its own thread and port), a client of this service on loopback."""
     from app.scene.server import SceneServer  # viser is imported only when the scene is wanted
 
-    scene = SceneServer(settings.loopback_url, host=settings.scene_host, port=settings.scene_port)
+    scene = SceneServer(settings.loopback_url, host=settings.scene_host, port=settings.scene_port,
+                        api_token=settings.api_token)
     scene.start()
     return scene

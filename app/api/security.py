@@ -5,7 +5,9 @@ route runs:
 
 - with a token configured, every ``/api`` and ``/ws`` path but the health route needs it: on HTTP as
   ``Authorization: Bearer <token>`` (401 otherwise), on a websocket as that header or as a ``token``
-  query parameter (browsers cannot set headers on websockets; closed with 4401 otherwise);
+  query parameter (browsers cannot set headers on websockets; closed with 4401 otherwise); the
+  dashboard keeps the token in a ``SameSite=Strict`` cookie (:data:`TOKEN_COOKIE`), so its images,
+  downloads and websockets carry it too, and no other site's page can send it;
 - a browser request from a foreign origin (an ``Origin`` header that is neither this server's own,
   as the ``Host`` header names it, nor one given with ``--cors-origin``) may read nothing (CORS) and
   change nothing: unsafe methods get 403 and websockets are closed with 4403. Without this, any web
@@ -14,9 +16,11 @@ route runs:
 
 from __future__ import annotations
 
+import contextlib
 import hmac
 import json
-from urllib.parse import parse_qs
+from http.cookies import CookieError, SimpleCookie
+from urllib.parse import parse_qs, unquote
 
 from starlette.types import ASGIApp, Receive, Scope, Send
 
@@ -25,6 +29,7 @@ SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 WS_UNAUTHORIZED = 4401  # websocket close code: missing or wrong API token
 WS_FORBIDDEN_ORIGIN = 4403  # websocket close code: a page of another origin
 MAX_CLOSE_REASON = 123  # bytes a websocket close reason may hold (RFC 6455)
+TOKEN_COOKIE = "uuv_token"  # the dashboard's copy of the API token (web/js/api.js)
 
 
 def protected(path: str) -> bool:
@@ -71,6 +76,11 @@ class AccessGuard:
         candidates = [presented.strip()] if scheme.lower() == "bearer" else []
         if scope["type"] == "websocket":
             candidates += parse_qs(scope.get("query_string", b"").decode("latin-1")).get("token", [])
+        cookie = SimpleCookie()
+        with contextlib.suppress(CookieError):
+            cookie.load(headers.get("cookie", ""))
+        if TOKEN_COOKIE in cookie:
+            candidates.append(unquote(cookie[TOKEN_COOKIE].value))
         # compare every candidate in constant time (hmac.compare_digest), not just the first
         return any([hmac.compare_digest(c.encode("utf-8", "replace"), self.token) for c in candidates])
 

@@ -62,9 +62,13 @@ class JobService(Protocol):
 class HttpJobService:
     """:class:`JobService` over HTTP; one instance per scene server (httpx clients are thread-safe)."""
 
-    def __init__(self, base_url: str, timeout: float = 10.0) -> None:
+    def __init__(
+        self, base_url: str, timeout: float = 10.0, token: str | None = None,
+        transport: httpx.BaseTransport | None = None,
+    ) -> None:
         self.base_url = base_url.rstrip("/")
-        self._http = httpx.Client(base_url=self.base_url, timeout=timeout)
+        self._auth = {"Authorization": f"Bearer {token}"} if token else {}
+        self._http = httpx.Client(base_url=self.base_url, timeout=timeout, headers=self._auth, transport=transport)
 
     def close(self) -> None:
         self._http.close()
@@ -112,7 +116,7 @@ class HttpJobService:
     def frames(self, job_id: str) -> Iterator[Frame]:
         """The job's frames (a replay of what was computed, then live) until its final message."""
         url = self.base_url.replace("http", "ws", 1) + f"/ws/jobs/{job_id}?rate=20&replay=300"
-        with connect(url, open_timeout=10) as ws:
+        with connect(url, open_timeout=10, additional_headers=self._auth) as ws:
             for raw in ws:
                 message = json.loads(raw)
                 yield message

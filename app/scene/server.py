@@ -40,11 +40,18 @@ def requested_job(client: viser.ClientHandle) -> str | None:
 class SceneServer:
     """Start and stop the viser server; build a session for each tab that connects."""
 
-    def __init__(self, api_url: str, host: str = "127.0.0.1", port: int = 8080, jobs: JobService | None = None) -> None:
+    def __init__(
+        self,
+        api_url: str,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        jobs: JobService | None = None,
+        api_token: str | None = None,
+    ) -> None:
         self.api_url = api_url
         self.host = host
         self.port = port
-        self.jobs = jobs or HttpJobService(api_url)
+        self.jobs = jobs or HttpJobService(api_url, token=api_token)
         self.sessions: dict[int, Session] = {}
         self._lock = threading.Lock()
         self._server: viser.ViserServer | None = None

@@ -117,3 +117,14 @@ def test_cors_and_origins(guarded):
     guarded.http.post(f"/api/jobs/{same.json()['id']}/cancel")
     code, reason, _ = ws_outcome(f"{guarded.ws_base}/ws/jobs/{same.json()['id']}?token={TOKEN}", {"Origin": EVIL})
     assert code == 4403 and "not allowed" in reason, (code, reason)
+
+
+def test_dashboard_token_cookie(guarded):
+    """The dashboard's same-site cookie carries the token to HTTP routes and websockets alike."""
+    assert guarded.http.get("/api/jobs", headers={"Authorization": "", "Cookie": f"uuv_token={TOKEN}"}).status_code == 200
+    for cookie in (f"uuv_token={TOKEN}x", "uuv_token=", "other=1", 'uuv_token="broken'):
+        assert guarded.http.get("/api/jobs", headers={"Authorization": "", "Cookie": cookie}).status_code == 401, cookie
+    job = guarded.submit(SHORT)
+    assert guarded.wait_ended(job["id"])["status"] == "succeeded"
+    code, _, messages = ws_outcome(f"{guarded.ws_base}/ws/jobs/{job['id']}?replay=5", {"Cookie": f"uuv_token={TOKEN}"})
+    assert code == 1000 and messages[-1]["type"] == "final"

@@ -22,6 +22,17 @@ export class ApiError extends Error {
   }
 }
 
+const TOKEN_COOKIE = "uuv_token"; // read by the server's AccessGuard (app/api/security.py)
+
+/** Ask once for the server's API token and keep it in a same-site cookie, which images, downloads
+ * and websockets then carry too. Returns false if the user gave none. */
+function askForToken() {
+  const token = window.prompt("This server needs its API token (uuv serve --api-token):");
+  if (!token) return false;
+  document.cookie = `${TOKEN_COOKIE}=${encodeURIComponent(token)}; path=/; SameSite=Strict`;
+  return true;
+}
+
 /** @param {string} path @param {RequestInit & {json?: any}} [options] */
 export async function api(path, options = {}) {
   const init = { ...options, headers: { Accept: "application/json", ...(options.headers || {}) } };
@@ -29,7 +40,8 @@ export async function api(path, options = {}) {
     init.body = JSON.stringify(options.json);
     init.headers["Content-Type"] = "application/json";
   }
-  const response = await fetch(path, init);
+  let response = await fetch(path, init);
+  if (response.status === 401 && askForToken()) response = await fetch(path, init);
   const text = await response.text();
   const body = text ? JSON.parse(text) : null;
   if (!response.ok) throw new ApiError(response.status, body ? body.detail : response.statusText);
