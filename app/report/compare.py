@@ -50,6 +50,7 @@ def summary_row(result: RunResult) -> dict[str, Any]:
         "settling_time_s": m["settling_time_s"],
         "rms_error_after_settling_m": m["rms_error_after_settling_m"],
         "max_error_after_settling_m": m["max_error_after_settling_m"],
+        **{f"error_below_{level}m_from_s": t for level, t in m["error_stays_below_s"].items()},
         "mean_iterations": mean_iterations(result),
         "max_iterations": max(iters) if iters else None,
         "solve_ms_p50": max(s["p50"] for s in solve) if solve else None,
@@ -76,30 +77,32 @@ def ratios(rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def _fmt(value: Any) -> str:
+def fmt(value: Any, unit: str = "") -> str:
+    """A table cell: 3 significant digits, '-' for a missing value."""
     if value is None:
         return "-"
     if isinstance(value, float):
-        return f"{value:.3g}"
-    return str(value)
+        return f"{value:.3g}{unit}"
+    return f"{value}{unit}"
 
 
 def comparison_markdown(cfg: RunConfig, rows: dict[str, dict[str, Any]], ours: dict[str, Any]) -> str:
-    keys = ["status", "settling_time_s", "rms_error_after_settling_m", "max_error_after_settling_m", "mean_iterations",
+    keys = ["status", "settling_time_s", "rms_error_after_settling_m", "max_error_after_settling_m",
+            *[k for k in next(iter(rows.values())) if k.startswith("error_below_")], "mean_iterations",
             "max_iterations", "solve_ms_p50", "solve_ms_p99", "control_effort_Ns", "chattering_N"]
     lines = [f"# Comparison on {cfg.name} (solver {cfg.solver.name})", "", cfg.description, "",
              "| measure | " + " | ".join(rows) + " |", "|---|" + "---|" * len(rows)]
     for key in keys:
-        lines.append(f"| {key} | " + " | ".join(_fmt(r[key]) for r in rows.values()) + " |")
+        lines.append(f"| {key} | " + " | ".join(fmt(r[key]) for r in rows.values()) + " |")
     for phase in ("search", "transition", "docking"):
         lines.append(f"| attitude violation, {phase} (s) | "
-                     + " | ".join(_fmt(r["attitude_violation_s"][phase]) for r in rows.values()) + " |")
+                     + " | ".join(fmt(r["attitude_violation_s"][phase]) for r in rows.values()) + " |")
     lines += ["", "## Against the paper (Case 1)", "",
               "| baseline | paper: fewer iterations | ours | paper: faster settling | ours |", "|---|---|---|---|---|"]
     for name, r in ours.items():
-        lines.append(f"| {name} | {_fmt(PAPER_CASE1['iteration_reduction_pct'].get(name))} % | "
-                     f"{_fmt(r['iteration_reduction_pct'])} % | {_fmt(PAPER_CASE1['settling_reduction_pct'].get(name))} % | "
-                     f"{_fmt(r['settling_reduction_pct'])} % |")
+        lines.append(f"| {name} | {fmt(PAPER_CASE1['iteration_reduction_pct'].get(name), ' %')} | "
+                     f"{fmt(r['iteration_reduction_pct'], ' %')} | {fmt(PAPER_CASE1['settling_reduction_pct'].get(name), ' %')} | "
+                     f"{fmt(r['settling_reduction_pct'], ' %')} |")
     lines += ["", "Paper settling times (Case 1): "
               + ", ".join(f"{k} {v} s" for k, v in PAPER_CASE1["settling_time_s"].items()) + ".",
               "Iteration counts compare only within one solver; with `--solver ipopt` they compare with the paper's."]

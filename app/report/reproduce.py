@@ -14,7 +14,7 @@ from typing import Any, Callable, Mapping
 import markdown
 
 from app.config.loader import load_config
-from app.report.compare import comparison_markdown, run_comparison
+from app.report.compare import comparison_markdown, fmt, run_comparison
 from app.report.figures import save_figure, shade_phases
 from app.report.writer import atomic_write, write_run
 from app.simulate import RunResult, simulate
@@ -49,17 +49,18 @@ def _run_section(result: RunResult, out: Path, title: str, figures: tuple[str, .
     rel = out.name
     lines = [f"## {title}", "", result.config.description, "",
              f"- status: {result.status} {result.reason}".rstrip(),
-             f"- settling time: {m['settling_time_s']} s; RMS / max error after settling: "
-             f"{m['rms_error_after_settling_m']} / {m['max_error_after_settling_m']} m",
-             f"- transition: prescribed {m['prescribed_transition_s']:.2f} s, achieved {m['transition_duration_s']} s; "
+             f"- settling time: {fmt(m['settling_time_s'])} s; RMS / max error after settling: "
+             f"{fmt(m['rms_error_after_settling_m'])} / {fmt(m['max_error_after_settling_m'])} m",
+             f"- transition: prescribed {fmt(m['prescribed_transition_s'])} s, achieved {fmt(m['transition_duration_s'])} s; "
              f"HMPC infeasible samples (exact-penalty fallback): {m['infeasible_events']}",
              "", "| phase | max roll excess (rad) | max pitch excess (rad) | time in violation (s) |", "|---|---|---|---|"]
     for phase, v in m["phases"].items():
-        lines.append(f"| {phase} | {v['max_roll_excess_rad']:.4g} | {v['max_pitch_excess_rad']:.4g} | {v['time_in_violation_s']:.2f} |")
+        lines.append(f"| {phase} | {fmt(v['max_roll_excess_rad'])} | {fmt(v['max_pitch_excess_rad'])} | "
+                     f"{fmt(v['time_in_violation_s'])} |")
     rms = m["observer_rms_error"]
     if rms:
         lines += ["", "Observer RMS error per axis after "
-                  f"{result.config.metrics.observer_after:g} s: " + ", ".join(f"{v:.3g}" for v in rms)]
+                  f"{result.config.metrics.observer_after:g} s: " + ", ".join(fmt(v) for v in rms)]
     lines.append("")
     lines += [f"![{name}]({rel}/figures/{name}.png)" for name in figures]
     return lines + [""]
@@ -101,7 +102,7 @@ def reproduce(
               "| observer | " + " | ".join(("surge", "sway", "heave", "roll", "pitch", "yaw")) + " |", "|---|" + "---|" * 6]
     for kind, r in observers.items():
         rms = r.metrics["observer_rms_error"] or [float("nan")] * 6
-        lines.append(f"| {kind} | " + " | ".join(f"{v:.3g}" for v in rms) + " |")
+        lines.append(f"| {kind} | " + " | ".join(fmt(v) for v in rms) + " |")
     lines += ["", "RMS estimation error after "
               f"{case2.config.metrics.observer_after:g} s (N, N m).", "",
               "![observer errors](observers/observer_errors.png)", "![disturbance](case2/figures/disturbance.png)", ""]

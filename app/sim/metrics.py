@@ -12,6 +12,7 @@ from app.config.schema import AttitudeBounds, RunConfig
 from app.sim.phases import Phase
 from app.sim.runner import Event, RunLog
 
+ERROR_LEVELS_M = (0.5, 0.2, 0.1)  # reported: the time after which the error stays below each
 VIOLATION_TOLERANCE = 1e-6  # rad: excess below this is solver tolerance, not a violation
 OBSERVER_BAND = 0.1  # observer has converged once its error stays within 10 % of the amplitude
 
@@ -111,6 +112,10 @@ def compute_metrics(log: RunLog, cfg: RunConfig, events: list[Event]) -> dict[st
         "rms_error_after_settling_m": float(np.sqrt(np.mean(after**2))) if after.size else None,
         "max_error_after_settling_m": float(after.max()) if after.size else None,
         "final_error_m": float(error[-1]) if n else None,
+        "error_stays_below_s": {
+            f"{level:g}": (float(log.t[i]) if (i := settle_index(error, level)) is not None else None)
+            for level in ERROR_LEVELS_M
+        },
         "phases": phase_violations(log, cfg),
         "iterations": {"H": _summary(log.scalars["iter_H"][:n]), "S": _summary(log.scalars["iter_S"][:n])},
         "solve_time_ms": {"H": _summary(log.scalars["solve_ms_H"][:n]), "S": _summary(log.scalars["solve_ms_S"][:n])},
