@@ -161,17 +161,18 @@ def overlay_figures(results: dict[str, RunResult], out_dir: Path) -> list[Path]:
 
     fig, (ax_t, ax_b) = plt.subplots(1, 2, figsize=(12, 4), gridspec_kw={"width_ratios": [3, 1]})
     shade_phases(ax_t, log0.t[: log0.n], log0.phase[: log0.n])
-    means = {}
+    means, colours = {}, []
     for name, r in results.items():
         n = r.log.n
         total = np.nansum(np.vstack([r.log.scalars["iter_H"][:n], r.log.scalars["iter_S"][:n]]), axis=0)
-        ax_t.plot(r.log.t[:n], total, lw=0.8, label=name)
+        (line,) = ax_t.plot(r.log.t[:n], total, lw=0.8, label=name)
+        colours.append(line.get_color())
         means[name] = mean_iterations(r) or 0.0
     ax_t.set_xlabel("t (s)")
     ax_t.set_ylabel("iterations per sample")
     ax_t.legend(fontsize=8)
     ax_t.grid(alpha=0.3)
-    ax_b.bar(list(means), list(means.values()), color=["#d62728", "#1f77b4", "#2ca02c"][: len(means)])
+    ax_b.bar(list(means), list(means.values()), color=colours)
     ax_b.set_ylabel("mean iterations")
     ax_b.tick_params(axis="x", labelrotation=20)
     fig.suptitle(f"Solver iterations ({first.config.solver.name}) (Figs. 6-7)")
