@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Iterator, Sequence
 
 from app.config.loader import ConfigError, load_config, parse_value
 from app.config.presets import PRESETS
@@ -103,10 +105,27 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+@contextlib.contextmanager
+def native_stdout_to_stderr() -> Iterator[None]:
+    """Send what native libraries print to file descriptor 1 (qpOASES' banner) to stderr, so that
+    stdout carries only our JSON."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from app.bench import run_benchmarks
 
-    print(json.dumps(run_benchmarks(quick=args.quick), indent=2))
+    with native_stdout_to_stderr():
+        figures = run_benchmarks(quick=args.quick)
+    print(json.dumps(figures, indent=2))
     return 0
 
 
