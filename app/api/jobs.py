@@ -236,7 +236,7 @@ class JobManager:
                     continue
                 row.status = "running"
                 spec = JobSpec(job_id, row.config, str(self.store.job_dir(job_id)), row.figures,
-                               self.settings.frame_hz)
+                               self.settings.frame_hz, pace=(row.request or {}).get("pace"))
             self.running.add(job_id)
             self.progress[job_id] = 0.0
             self.executor.submit(spec)

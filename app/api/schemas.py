@@ -36,6 +36,11 @@ class ScenarioRequest(BaseModel):
 class JobCreate(ScenarioRequest):
     controller: str | None = Field(None, description="Shorthand for overrides['controller']")
     figures: bool = Field(True, description="Also render the PNG figures (a few seconds per job)")
+    pace: float | None = Field(
+        None, gt=0.0, le=1000.0,
+        description="Run at most this many times faster than real time (1: real time, for demos and live "
+        "edits); null: as fast as possible",
+    )
 
 
 class JobPublic(BaseModel):

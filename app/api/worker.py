@@ -41,6 +41,7 @@ class JobSpec:
     out_dir: str
     figures: bool
     frame_hz: float
+    pace: float | None = None  # at most this many times faster than real time; None: no pacing
 
 
 def outcome_of(result: RunResult) -> dict[str, Any]:
@@ -65,9 +66,15 @@ def simulate_job(
     send({"kind": "started", "job": spec.job_id})
     min_gap = 1.0 / spec.frame_hz
     last_sent = -1.0
+    started = time.perf_counter()
+    sample_time = float(spec.config["T"])
 
     def callback(log: RunLog) -> bool:
         nonlocal last_sent
+        if spec.pace is not None:  # hold the run back to `pace` times real time
+            ahead = log.n * sample_time / spec.pace - (time.perf_counter() - started)
+            if ahead > 0:
+                time.sleep(ahead)
         now = time.perf_counter()
         done = log.n == log.t.size
         if done or now - last_sent >= min_gap:

@@ -14,6 +14,7 @@ import httpx
 from websockets.sync.client import connect
 
 Frame = dict[str, Any]
+SCENE_PACE = 1.0  # runs started from the scene play in real time
 
 
 class JobError(RuntimeError):
@@ -90,7 +91,8 @@ class HttpJobService:
         return self._call("GET", f"/api/presets/{name}")
 
     def submit(self, preset: str, overrides: dict[str, Any]) -> str:
-        body = {"preset": preset, "overrides": overrides, "figures": False}
+        """A job for the scene: in real time, so that people can watch it and edit it mid-run."""
+        body = {"preset": preset, "overrides": overrides, "figures": False, "pace": SCENE_PACE}
         return self._call("POST", "/api/jobs", json=body)["id"]
 
     def cancel(self, job_id: str) -> None:

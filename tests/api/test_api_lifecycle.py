@@ -90,3 +90,14 @@ def test_pagination(client):
     second = client.get("/api/jobs", params={"limit": 2, "offset": 2}).json()
     assert first["count"] == second["count"] >= 4
     assert len(first["data"]) == 2 and not {j["id"] for j in first["data"]} & {j["id"] for j in second["data"]}
+
+
+def test_paced_job_runs_no_faster_than_asked(client):
+    """pace = 4 holds a 1 s scenario to at least 0.25 s of wall time (real-time demos use pace = 1)."""
+    body = {"preset": "case2", "overrides": {"duration": 1.0}, "figures": False, "pace": 4.0}
+    job = client.post("/api/jobs", json=body).json()
+    done = wait_ended(client, job["id"])
+    assert done["status"] == "succeeded", done
+    assert done["run_s"] >= 0.25, f"ran in {done['run_s']:.3f} s, faster than 4x real time"
+    bad = client.post("/api/jobs", json={**body, "pace": 0})
+    assert bad.status_code == 422 and "pace" in str(bad.json()["detail"])
