@@ -16,7 +16,6 @@ import argparse
 import asyncio
 import contextlib
 import json
-import socket
 import statistics
 import subprocess
 import sys
@@ -28,28 +27,19 @@ from typing import Any, Iterator
 import httpx
 import websockets
 
-SERVE = (
-    "import argparse, sys\n"
-    "from app.api.cli import add_serve_arguments, serve_command\n"
-    "parser = argparse.ArgumentParser()\n"
-    "add_serve_arguments(parser)\n"
-    "sys.exit(serve_command(parser.parse_args(sys.argv[1:])))\n"
-)
+from app.api.probe import free_port, uuv_command
+
 ENDED = ("succeeded", "failed", "cancelled", "interrupted")
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @contextlib.contextmanager
 def serve(workers: int) -> Iterator[str]:
     """A service process with ``workers`` local workers; yields its base URL."""
-    port = _free_port()
+    port = free_port()
     with tempfile.TemporaryDirectory() as data:
-        proc = subprocess.Popen([sys.executable, "-c", SERVE, "--port", str(port), "--data-dir", data,
+        proc = subprocess.Popen([*uuv_command(), "serve", "--port", str(port), "--data-dir", data,
                                  "--workers", str(workers)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         base = f"http://127.0.0.1:{port}"
         try:

@@ -4,35 +4,24 @@ from __future__ import annotations
 
 import json
 import signal
-import socket
 import subprocess
-import sys
 
 import httpx
 import pytest
 from conftest import SHORT, wait_until
 from websockets.sync.client import connect
 
+from app.api.probe import free_port, uuv_command
+
 pytestmark = pytest.mark.timeout(90)
 
-SERVE = (
-    "import argparse, sys\n"
-    "from app.api.cli import add_serve_arguments, serve_command\n"
-    "parser = argparse.ArgumentParser()\n"
-    "add_serve_arguments(parser)\n"
-    "sys.exit(serve_command(parser.parse_args(sys.argv[1:])))\n"
-)
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def test_serve_runs_a_job_and_stops_cleanly(tmp_path):
     port = free_port()
-    server = subprocess.Popen([sys.executable, "-c", SERVE, "--port", str(port), "--data-dir", str(tmp_path),
+    server = subprocess.Popen([*uuv_command(), "serve", "--port", str(port), "--data-dir", str(tmp_path),
                                "--workers", "1", "--scene-port", str(free_port())], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     base = f"http://127.0.0.1:{port}"
     try:
@@ -62,6 +51,6 @@ def test_serve_runs_a_job_and_stops_cleanly(tmp_path):
 
 
 def test_serve_rejects_dask_without_scheduler(tmp_path):
-    done = subprocess.run([sys.executable, "-c", SERVE, "--executor", "dask", "--data-dir", str(tmp_path)],
+    done = subprocess.run([*uuv_command(), "serve", "--executor", "dask", "--data-dir", str(tmp_path)],
                           capture_output=True, text=True, timeout=30)
     assert done.returncode == 2 and "--scheduler" in done.stdout + done.stderr

@@ -4,9 +4,7 @@ driven by Playwright (never a downloaded browser)."""
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,22 +14,13 @@ import httpx
 import numpy as np
 import pytest
 
+from app.api.probe import free_port, uuv_command
+
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync"]
-SERVE = (
-    "import argparse, sys\n"
-    "from app.api.cli import add_serve_arguments, serve_command\n"
-    "parser = argparse.ArgumentParser()\n"
-    "add_serve_arguments(parser)\n"
-    "sys.exit(serve_command(parser.parse_args(sys.argv[1:])))\n"
-)
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _missing(what: str) -> None:
@@ -59,7 +48,7 @@ def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[App]:
     log_dir.mkdir(parents=True, exist_ok=True)
     log = (log_dir / "server.log").open("w")
     server = subprocess.Popen(
-        [sys.executable, "-c", SERVE, "--port", str(port), "--scene-port", str(scene_port),
+        [*uuv_command(), "serve", "--port", str(port), "--scene-port", str(scene_port),
          "--data-dir", str(tmp_path_factory.mktemp("data")), "--workers", "2"],
         stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
     app = App(f"http://127.0.0.1:{port}", f"http://127.0.0.1:{scene_port}")
