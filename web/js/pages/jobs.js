@@ -39,7 +39,11 @@ export async function jobsPage(view, signal) {
   const holder = el("div");
   const submit = el("button", { type: "submit", form: "run-form", id: "submit-run" }, "Run");
   formCard.append(el("div", { class: "field" }, el("label", { for: "preset" }, "Preset"), picker), description, holder,
-    el("div", { class: "row" }, el("label", { class: "checks" }, el("input", { type: "checkbox", id: "figures", checked: true }), "render PNG figures"), el("div", { class: "spacer" }), submit));
+    el("div", { class: "row" },
+      el("label", { class: "checks" }, el("input", { type: "checkbox", id: "figures", checked: true }), "render PNG figures"),
+      el("label", { class: "checks", title: "Hold the run to real time, to watch it and edit it mid-run" },
+        el("input", { type: "checkbox", id: "realtime" }), "real time"),
+      el("div", { class: "spacer" }), submit));
 
   let form = null;
   async function loadPreset(name) {
@@ -53,7 +57,8 @@ export async function jobsPage(view, signal) {
     f.clearErrors();
     submit.disabled = true;
     try {
-      const job = await api("/api/jobs", { method: "POST", json: { preset: picker.value, overrides: f.overrides(), figures: document.getElementById("figures").checked } });
+      const pace = document.getElementById("realtime").checked ? 1 : null;
+      const job = await api("/api/jobs", { method: "POST", json: { preset: picker.value, overrides: f.overrides(), figures: document.getElementById("figures").checked, pace } });
       location.hash = `#/jobs/${job.id}`;
     } catch (err) {
       if (err instanceof ApiError) f.showErrors(err.fieldErrors()); else throw err;
