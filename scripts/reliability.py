@@ -24,9 +24,8 @@ from typing import Any
 
 import httpx
 import psutil
-import websockets
 
-from app.api.probe import LONG, SHORT, ServiceProcess, sha256_tree, wait_until
+from app.api.probe import LONG, SHORT, ServiceProcess, follow, sha256_tree, wait_until
 from app.version import code_version
 
 TINY = {**SHORT, "overrides": {"duration": 0.2}}
@@ -88,16 +87,6 @@ def load_burst(server: ServiceProcess) -> dict[str, Any]:
     }
 
 
-async def follow(url: str) -> tuple[int, str]:
-    frames = 0
-    async with websockets.connect(url, open_timeout=30, max_size=None) as ws:
-        while True:
-            message = json.loads(await asyncio.wait_for(ws.recv(), 60))
-            if message["type"] == "final":
-                return frames, message["status"]
-            frames += 1
-
-
 def websocket_clients(server: ServiceProcess) -> dict[str, Any]:
     jobs = [server.submit(LONG) for _ in range(2)]
     for job in jobs:
@@ -111,7 +100,7 @@ def websocket_clients(server: ServiceProcess) -> dict[str, Any]:
     results = asyncio.run(run())
     ok = [r for r in results if isinstance(r, tuple)]
     frames = [r[0] for r in ok]
-    return {"clients": WS_CLIENTS, "completed": sum(r[1] == "succeeded" for r in ok),
+    return {"clients": WS_CLIENTS, "completed": sum(r[1]["status"] == "succeeded" for r in ok),
             "errors": [repr(r) for r in results if not isinstance(r, tuple)][:3], "frames": sum(frames),
             "min_frames": min(frames, default=0), "max_frames": max(frames, default=0),
             "wall_s": time.monotonic() - started}

@@ -6,7 +6,9 @@ Nothing here is used by the service itself.
 
 from __future__ import annotations
 
+import asyncio
 import hashlib
+import json
 import os
 import signal
 import socket
@@ -18,6 +20,7 @@ from typing import Any, Callable, Sequence
 
 import httpx
 import psutil
+import websockets
 
 SHORT = {"preset": "case2", "overrides": {"duration": 0.5}, "figures": False}  # about 1 s of work
 LONG = {"preset": "case2", "overrides": {"duration": 60.0}, "figures": False}  # tens of seconds: time to act
@@ -46,6 +49,17 @@ def wait_until(predicate: Callable[[], Any], timeout: float, what: str, poll: fl
             return value
         time.sleep(poll)
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+async def follow(url: str) -> tuple[int, dict[str, Any]]:
+    """Follow a job's websocket: the frames received before its final message, and that message."""
+    frames = 0
+    async with websockets.connect(url, open_timeout=30, max_size=None) as ws:
+        while True:
+            message = json.loads(await asyncio.wait_for(ws.recv(), 60))
+            if message["type"] == "final":
+                return frames, message
+            frames += 1
 
 
 def sha256_tree(folder: Path) -> dict[str, str]:

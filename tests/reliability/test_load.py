@@ -4,14 +4,12 @@ clients on running jobs."""
 from __future__ import annotations
 
 import asyncio
-import json
 from concurrent.futures import ThreadPoolExecutor
 
 import httpx
 import pytest
-import websockets
 
-from app.api.probe import SHORT, ServiceProcess
+from app.api.probe import SHORT, ServiceProcess, follow
 
 pytestmark = [pytest.mark.timeout(150), pytest.mark.slow]
 TINY = {**SHORT, "overrides": {"duration": 0.2}}
@@ -55,17 +53,6 @@ def test_per_client_limit(tmp_path):
         assert server.http.post("/api/jobs", json=SHORT).status_code == 202, "room again once one ended"
         for job in first:
             server.http.post(f"/api/jobs/{job['id']}/cancel")
-
-
-async def follow(url: str) -> tuple[int, dict]:
-    """Frames received before the final message, and the final message."""
-    frames = 0
-    async with websockets.connect(url, open_timeout=30, max_size=None) as ws:
-        while True:
-            message = json.loads(await asyncio.wait_for(ws.recv(), 60))
-            if message["type"] == "final":
-                return frames, message
-            frames += 1
 
 
 def test_50_websocket_clients(service: ServiceProcess):
