@@ -15,7 +15,7 @@ import numpy as np
 from app.config.loader import load_config
 from app.control.mpc import QP_SOLVERS
 from app.control.pmpc import PMPC
-from app.sim.trajectory import desired_positions
+from app.sim.trajectory import run_reference
 from app.simulate import simulate
 
 
@@ -30,7 +30,7 @@ def step_times(states: int) -> dict[str, Any]:
     run = simulate(cfg)
     picks = np.linspace(1, run.log.n - 1, states).astype(int)
     eta, nu_prev = run.log.x[picks, :6], run.log.x[picks - 1, 6:]
-    reference = desired_positions(cfg.trajectory, np.arange(cfg.steps + cfg.pmpc.Np + 1) * cfg.T)
+    reference = run_reference(cfg)
     out: dict[str, Any] = {}
     for solver in (*QP_SOLVERS, "ipopt"):
         pmpc = PMPC(load_config("case2", {"solver.name": solver}), events=[])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from app.config.schema import TrajectoryConfig
+from app.config.schema import RunConfig, TrajectoryConfig
 
 LITERAL_DOCK_X = 14.0  # docking-line x of Eq. 57 as printed (m)
 
@@ -23,3 +23,9 @@ def desired_positions(cfg: TrajectoryConfig, t: NDArray[np.float64]) -> NDArray[
     x = np.where(docking, x_dock, x_search)
     z = -cfg.descent_rate * t_hold
     return np.column_stack([x, cfg.forward_speed * t, z])
+
+
+def run_reference(cfg: RunConfig) -> NDArray[np.float64]:
+    """``p_d`` at every sample of the run and a prediction horizon beyond, (steps + Np + 1, 3):
+    the MPC at sample k reads rows ``k+1 .. k+Np``."""
+    return desired_positions(cfg.trajectory, np.arange(cfg.steps + cfg.pmpc.Np + 1) * cfg.T)

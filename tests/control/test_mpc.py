@@ -9,7 +9,7 @@ from app.config.loader import load_config
 from app.config.schema import AttitudeBounds, SolverConfig
 from app.control.mpc import KinematicMPC, Weights
 from app.control.pmpc import PMPC
-from app.sim.trajectory import desired_positions
+from app.sim.trajectory import run_reference
 from app.simulate import simulate
 
 cfg = load_config("case2", {"duration": 3.0})
@@ -39,7 +39,7 @@ def test_qp_path_agrees_with_ipopt(visited_states, solver, soft):
     (at ipopt's default 1e-8 the SMPC's flat angular directions, priced at P2 R = 0.001, are only
     resolved to about 1e-2); osqp, a first-order method, to its own accuracy."""
     fast, reference = _mpc(soft, solver), _mpc(soft, "ipopt", tol=1e-12)
-    ref = desired_positions(cfg.trajectory, np.arange(cfg.steps + cfg.pmpc.Np + 1) * cfg.T)
+    ref = run_reference(cfg)
     worst = 0.0
     for k, eta, nu_prev, _ in visited_states:
         p_ref = ref[k + 1 : k + 1 + cfg.pmpc.Np]
