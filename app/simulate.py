@@ -20,7 +20,7 @@ from app.sim.params import VEHICLES
 from app.sim.phases import phase_series
 from app.sim.plant import Plant
 from app.sim.runner import Callback, Controller, Event, RunLog, run_closed_loop
-from app.sim.trajectory import desired_positions
+from app.sim.trajectory import run_reference
 from app.version import code_version
 
 
@@ -54,8 +54,8 @@ class LiveConfig:
             self.events.append(Event(k, t, "update_rejected", str(exc)))
             return
         live, restart = classify_changes(self.cfg, new, k)
-        if not hasattr(self.controller, "update"):
-            restart, live = restart + live, []
+        if not hasattr(self.controller, "update"):  # a controller without live updates takes none
+            restart = sorted(live + restart)
         if restart:
             self.events.append(Event(k, t, "update_needs_restart", f"cannot change during a run: {', '.join(restart)}"))
             return
@@ -63,7 +63,7 @@ class LiveConfig:
         later = slice(k, None)
         self.log.phase[later] = phase_series(self.log.t.size, new.allocator.k_T1, new.allocator.k_T2)[later]
         self.log.tau_d[later] = disturbance_series(new.disturbance, self.log.t[later])
-        self.events.append(Event(k, t, "config_updated", json.dumps({key: overrides[key] for key in overrides})))
+        self.events.append(Event(k, t, "config_updated", json.dumps(dict(overrides))))
         self.cfg = new
 
 
@@ -81,10 +81,8 @@ def simulate(
     """
     build_start = time.perf_counter()
     steps = cfg.steps
-    horizon = cfg.pmpc.Np
-    t_all = np.arange(steps + horizon + 1) * cfg.T
-    reference = desired_positions(cfg.trajectory, t_all)  # p_d at every sample and a horizon beyond
-    t = t_all[:steps]
+    reference = run_reference(cfg)
+    t = np.arange(steps) * cfg.T
     log = RunLog(
         t=t,
         p_d=reference[:steps],
