@@ -23,7 +23,8 @@ import psutil
 import websockets
 
 SHORT = {"preset": "case2", "overrides": {"duration": 0.5}, "figures": False}  # about 1 s of work
-LONG = {"preset": "case2", "overrides": {"duration": 60.0}, "figures": False}  # tens of seconds: time to act
+# paced, so that it lasts at least 12 s however fast the machine computes: time to act mid-run
+LONG = {"preset": "case2", "overrides": {"duration": 60.0}, "figures": False, "pace": 5.0}
 ENDED = ("succeeded", "failed", "cancelled", "interrupted")
 
 

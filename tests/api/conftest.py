@@ -13,7 +13,8 @@ from app.api.main import create_app
 from app.api.settings import Settings
 
 SHORT = {"preset": "case2", "overrides": {"duration": 0.5}, "figures": False}  # about 1 s of work
-LONG = {"preset": "case2", "overrides": {"duration": 60.0}, "figures": False}  # a few seconds: time to act mid-run
+# paced, so that it lasts at least 10 s however fast the machine computes: time to act mid-run
+LONG = {"preset": "case2", "overrides": {"duration": 60.0}, "figures": False, "pace": 6.0}
 ENDED = ("succeeded", "failed", "cancelled", "interrupted")
 
 

@@ -42,7 +42,7 @@ def test_burst_of_200_submissions(tmp_path):
 
 def test_per_client_limit(tmp_path):
     with ServiceProcess(tmp_path / "data", workers=1, extra=["--max-jobs-per-client", "3"]) as server:
-        first = [server.submit({**SHORT, "overrides": {"duration": 20.0}}) for _ in range(3)]
+        first = [server.submit({**SHORT, "overrides": {"duration": 20.0}, "pace": 5.0}) for _ in range(3)]
         fourth = server.http.post("/api/jobs", json=SHORT)
         assert fourth.status_code == 429 and "client 127.0.0.1 has 3 jobs" in fourth.json()["detail"], fourth.text
         assert fourth.headers["retry-after"].isdigit()
@@ -56,7 +56,7 @@ def test_per_client_limit(tmp_path):
 
 
 def test_50_websocket_clients(service: ServiceProcess):
-    jobs = [service.submit({**SHORT, "overrides": {"duration": 15.0}}) for _ in range(2)]
+    jobs = [service.submit({**SHORT, "overrides": {"duration": 15.0}, "pace": 5.0}) for _ in range(2)]  # >= 3 s each
     for job in jobs:
         service.wait_progress(job["id"])
     urls = [f"{service.ws_base}/ws/jobs/{jobs[i % 2]['id']}?rate=10&replay=50" for i in range(50)]
