@@ -44,7 +44,10 @@ def step_times(states: int) -> dict[str, Any]:
                 sol = mpc.solve(eta[j], nu_prev[j], reference[k + 1 : k + 1 + cfg.pmpc.Np])
                 times.append(time.perf_counter() - start)
                 iters.append(sol.iterations)
-            per_problem[label] = {**_percentiles_us(times), "mean_iterations": float(np.nanmean(iters)) if np.isfinite(iters).any() else None}
+            per_problem[label] = {
+                **_percentiles_us(times),
+                "mean_iterations": float(np.nanmean(iters)) if np.isfinite(iters).any() else None,
+            }
         out[solver] = per_problem
     return out
 
@@ -66,7 +69,9 @@ def whole_runs() -> dict[str, Any]:
             }
         diff = np.linalg.norm(results["daqp"].log.x[:, :3] - results["ipopt"].log.x[:, :3], axis=1)
         out[f"{preset}/max_position_difference_daqp_vs_ipopt_m"] = float(diff.max())
-        out[f"{preset}/speedup_daqp_over_ipopt"] = results["ipopt"].metrics["wall_time_s"] / results["daqp"].metrics["wall_time_s"]
+        out[f"{preset}/speedup_daqp_over_ipopt"] = (
+            results["ipopt"].metrics["wall_time_s"] / results["daqp"].metrics["wall_time_s"]
+        )
     return out
 
 

@@ -7,8 +7,9 @@ import contextlib
 import json
 import os
 import sys
+from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any
 
 from app.config.loader import ConfigError, load_config, parse_value
 from app.config.presets import PRESETS
@@ -48,8 +49,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     cfg = load_config(args.source, run_overrides(args))
     out = Path(args.out or f"runs/{cfg.name}-{cfg.controller}")
-    with tqdm(total=cfg.steps, unit="step", desc=f"{cfg.name} {cfg.controller} ({cfg.solver.name})",
-              disable=args.quiet) as bar:
+    with tqdm(
+        total=cfg.steps, unit="step", desc=f"{cfg.name} {cfg.controller} ({cfg.solver.name})", disable=args.quiet
+    ) as bar:
 
         def progress(log) -> bool:
             bar.update(log.n - bar.n)
@@ -58,9 +60,18 @@ def cmd_run(args: argparse.Namespace) -> int:
         result = simulate(cfg, callback=progress, callback_every=25)
     write_run(result, out, figures=not args.no_figures)
     m = result.metrics
-    summary = {k: m.get(k) for k in ("status", "settling_time_s", "rms_error_after_settling_m",
-                                     "max_error_after_settling_m", "infeasible_events", "wall_time_s",
-                                     "real_time_factor")}
+    summary = {
+        k: m.get(k)
+        for k in (
+            "status",
+            "settling_time_s",
+            "rms_error_after_settling_m",
+            "max_error_after_settling_m",
+            "infeasible_events",
+            "wall_time_s",
+            "real_time_factor",
+        )
+    }
     print(json.dumps(summary, indent=2))
     print(f"results in {out}/", file=sys.stderr)
     if result.status != "succeeded":
@@ -99,8 +110,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     overrides = _parse_sets(args.set)
     out = Path(args.out)
     with tqdm(total=4, unit="experiment", desc="reproducing section 4", disable=args.quiet) as bar:
-        reproduce(out, solver=args.solver, workers=args.workers, overrides=overrides,
-                  on_step=lambda name: (bar.set_postfix_str(name), bar.update(1)))
+        reproduce(
+            out,
+            solver=args.solver,
+            workers=args.workers,
+            overrides=overrides,
+            on_step=lambda name: (bar.set_postfix_str(name), bar.update(1)),
+        )
     print(f"report in {out / 'report.md'} and {out / 'report.html'}", file=sys.stderr)
     return 0
 
@@ -130,7 +146,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="uuv", description="UUV trajectory tracking and docking control (PMPC-FTTSMC)")
+    parser = argparse.ArgumentParser(
+        prog="uuv", description="UUV trajectory tracking and docking control (PMPC-FTTSMC)"
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     sub.add_parser("presets", help="list the scenario presets").set_defaults(func=cmd_presets)
@@ -139,8 +157,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("source", help="a preset name (see `uuv presets`) or a JSON/YAML config file")
     run.add_argument("--controller", help="pmpc-fttsmc (default), mpc or mpc-smc")
     run.add_argument("--solver", help="daqp (default), qpoases, osqp or ipopt")
-    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                     help="override a config field, e.g. --set pmpc.Np=20 --set constraints.docking.roll_max=3deg")
+    run.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config field, e.g. --set pmpc.Np=20 --set constraints.docking.roll_max=3deg",
+    )
     run.add_argument("--out", help="output folder (default runs/<scenario>-<controller>)")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -149,7 +172,9 @@ def build_parser() -> argparse.ArgumentParser:
     compare = sub.add_parser("compare", help="run several controllers on one scenario, side by side")
     compare.add_argument("source", help="a preset name or a JSON/YAML config file")
     compare.add_argument("--controllers", default="pmpc-fttsmc,mpc-smc,mpc", help="comma-separated controller names")
-    compare.add_argument("--solver", help="solver for every controller's MPC (ipopt: iterations comparable with the paper)")
+    compare.add_argument(
+        "--solver", help="solver for every controller's MPC (ipopt: iterations comparable with the paper)"
+    )
     compare.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config field")
     compare.add_argument("--out", help="output folder (default runs/compare-<scenario>)")
     compare.add_argument("--workers", type=int, default=2, help="parallel processes")

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -22,7 +23,6 @@ from app.sim.plant import Plant
 from app.sim.runner import Callback, Controller, Event, RunLog, run_closed_loop
 from app.sim.trajectory import run_reference
 from app.version import code_version
-
 
 UpdateSource = Callable[[], Mapping[str, Any] | None]  # polled during a run: dotted overrides, or None
 

@@ -21,8 +21,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import httpx
 import websockets
@@ -32,15 +33,16 @@ from app.api.probe import free_port, uuv_command
 ENDED = ("succeeded", "failed", "cancelled", "interrupted")
 
 
-
-
 @contextlib.contextmanager
 def serve(workers: int) -> Iterator[str]:
     """A service process with ``workers`` local workers; yields its base URL."""
     port = free_port()
     with tempfile.TemporaryDirectory() as data:
-        proc = subprocess.Popen([*uuv_command(), "serve", "--port", str(port), "--data-dir", data,
-                                 "--workers", str(workers)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        proc = subprocess.Popen(
+            [*uuv_command(), "serve", "--port", str(port), "--data-dir", data, "--workers", str(workers)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         base = f"http://127.0.0.1:{port}"
         try:
             deadline = time.monotonic() + 60
@@ -88,8 +90,13 @@ def jobs_per_minute(workers: int, n: int, duration: float) -> dict[str, Any]:
     with serve(workers) as base, httpx.Client(base_url=base, timeout=30) as client:
         run_batch(client, workers, duration)  # warm every worker (imports, first CasADi build)
         elapsed = run_batch(client, n, duration)
-    return {"workers": workers, "jobs": n, "duration_s": duration, "elapsed_s": round(elapsed, 3),
-            "jobs_per_minute": round(60 * n / elapsed, 1)}
+    return {
+        "workers": workers,
+        "jobs": n,
+        "duration_s": duration,
+        "elapsed_s": round(elapsed, 3),
+        "jobs_per_minute": round(60 * n / elapsed, 1),
+    }
 
 
 async def _watch(url: str) -> dict[str, Any]:
@@ -114,10 +121,15 @@ async def _fan_out(base: str, clients: int, rate: float, duration: float) -> dic
     lags = sorted(lag for r in results for lag in r["lags"])
     fps = [(r["frames"] - 1) / r["seconds"] for r in results if r["seconds"] > 0]
     return {
-        "clients": clients, "rate_requested": rate, "duration_s": duration,
+        "clients": clients,
+        "rate_requested": rate,
+        "duration_s": duration,
         "frames_per_s_per_client": {"mean": round(statistics.fmean(fps), 1), "min": round(min(fps), 1)},
-        "lag_ms": {"p50": round(1e3 * lags[len(lags) // 2], 1), "p99": round(1e3 * lags[int(0.99 * (len(lags) - 1))], 1),
-                   "max": round(1e3 * lags[-1], 1)},
+        "lag_ms": {
+            "p50": round(1e3 * lags[len(lags) // 2], 1),
+            "p99": round(1e3 * lags[int(0.99 * (len(lags) - 1))], 1),
+            "max": round(1e3 * lags[-1], 1),
+        },
         "frames_total": sum(r["frames"] for r in results),
     }
 
@@ -144,8 +156,23 @@ def cold_uuv_run(duration: float) -> float | None:
     """Seconds of a ``uuv run`` process (interpreter start and imports included), if the CLI has it."""
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
-        done = subprocess.run([sys.executable, "-m", "app.cli", "run", "case2", "--set", f"duration={duration}",
-                               "--no-figures", "--quiet", "--out", out], capture_output=True, timeout=600)
+        done = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "app.cli",
+                "run",
+                "case2",
+                "--set",
+                f"duration={duration}",
+                "--no-figures",
+                "--quiet",
+                "--out",
+                out,
+            ],
+            capture_output=True,
+            timeout=600,
+        )
         return time.perf_counter() - start if done.returncode == 0 else None
 
 

@@ -52,7 +52,7 @@ class PeakMemory:
                 self.peak_workers = max(self.peak_workers, workers)
                 self.peak_total = max(self.peak_total, own + workers)
 
-    def __enter__(self) -> "PeakMemory":
+    def __enter__(self) -> PeakMemory:
         self._thread.start()
         return self
 
@@ -79,11 +79,17 @@ def load_burst(server: ServiceProcess) -> dict[str, Any]:
     ended = {job_id: server.wait_ended(job_id, 300)["status"] for job_id in accepted}
     listed = server.http.get("/api/jobs", params={"limit": 500}).json()
     return {
-        "submitted": BURST, "accepted": len(accepted), "refused_429": len(refused), "other": BURST - len(accepted)
-        - len(refused), "codes": codes, "burst_s": burst_s, "refusals_readable": readable,
+        "submitted": BURST,
+        "accepted": len(accepted),
+        "refused_429": len(refused),
+        "other": BURST - len(accepted) - len(refused),
+        "codes": codes,
+        "burst_s": burst_s,
+        "refusals_readable": readable,
         "drained_s": time.monotonic() - started,
         "succeeded": sum(s == "succeeded" for s in ended.values()),
-        "found": sum(job_id in {j["id"] for j in listed["data"]} for job_id in accepted), "ids": accepted,
+        "found": sum(job_id in {j["id"] for j in listed["data"]} for job_id in accepted),
+        "ids": accepted,
     }
 
 
@@ -100,10 +106,15 @@ def websocket_clients(server: ServiceProcess) -> dict[str, Any]:
     results = asyncio.run(run())
     ok = [r for r in results if isinstance(r, tuple)]
     frames = [r[0] for r in ok]
-    return {"clients": WS_CLIENTS, "completed": sum(r[1]["status"] == "succeeded" for r in ok),
-            "errors": [repr(r) for r in results if not isinstance(r, tuple)][:3], "frames": sum(frames),
-            "min_frames": min(frames, default=0), "max_frames": max(frames, default=0),
-            "wall_s": time.monotonic() - started}
+    return {
+        "clients": WS_CLIENTS,
+        "completed": sum(r[1]["status"] == "succeeded" for r in ok),
+        "errors": [repr(r) for r in results if not isinstance(r, tuple)][:3],
+        "frames": sum(frames),
+        "min_frames": min(frames, default=0),
+        "max_frames": max(frames, default=0),
+        "wall_s": time.monotonic() - started,
+    }
 
 
 BAD_INPUTS: list[tuple[str, str, str, Any]] = [
@@ -119,8 +130,21 @@ BAD_INPUTS: list[tuple[str, str, str, Any]] = [
     ("wrong type", "POST", "/api/jobs", '{"preset": "case2", "overrides": {"pmpc.Np": "many"}}'),
     ("not JSON", "POST", "/api/jobs", "{preset: case2"),
     ("2 MiB body", "POST", "/api/jobs", '{"preset": "case2", "solver": "' + "x" * (2 << 20) + '"}'),
-    ("sweep of 220 jobs", "POST", "/api/sweeps", json.dumps({"preset": "case2", "mode": "grid", "parameters": [
-        {"field": "pmpc.Np", "values": list(range(10, 30))}, {"field": "fttsmc.k1", "values": [0.1] * 11}]})),
+    (
+        "sweep of 220 jobs",
+        "POST",
+        "/api/sweeps",
+        json.dumps(
+            {
+                "preset": "case2",
+                "mode": "grid",
+                "parameters": [
+                    {"field": "pmpc.Np", "values": list(range(10, 30))},
+                    {"field": "fttsmc.k1", "values": [0.1] * 11},
+                ],
+            }
+        ),
+    ),
     ("unknown job id", "GET", "/api/jobs/0123456789abcdef0123456789abcdef", None),
     ("figure path traversal", "GET", "/api/jobs/{job}/figures/..%2F..%2F..%2F..%2Fetc%2Fpasswd.png", None),
     ("figure name with NUL", "GET", "/api/jobs/{job}/figures/path_3d%00.png", None),
@@ -137,8 +161,12 @@ BAD_WS: list[tuple[str, str, Any]] = [
 def bad_inputs(server: ServiceProcess, job_id: str) -> list[dict[str, Any]]:
     rows = []
     for name, method, path, body in BAD_INPUTS:
-        answer = server.http.request(method, path.replace("{job}", job_id), content=body,
-                                     headers={"content-type": "application/json"} if body else {})
+        answer = server.http.request(
+            method,
+            path.replace("{job}", job_id),
+            content=body,
+            headers={"content-type": "application/json"} if body else {},
+        )
         try:
             detail = answer.json()["detail"]
             detail = detail if isinstance(detail, str) else detail[0]["msg"]
@@ -190,8 +218,11 @@ def faults(server: ServiceProcess, finished: list[str]) -> dict[str, Any]:
     blocker = server.data_dir / "jobs" / job["id"]
     blocker.write_bytes(b"not a folder")
     failed = server.wait_ended(job["id"])
-    out["unwritable"] = {"job": failed, "timeseries": server.http.get(f"/api/jobs/{job['id']}/timeseries").status_code,
-                         "partials": len(list((server.data_dir / "jobs").glob("*.partial")))}
+    out["unwritable"] = {
+        "job": failed,
+        "timeseries": server.http.get(f"/api/jobs/{job['id']}/timeseries").status_code,
+        "partials": len(list((server.data_dir / "jobs").glob("*.partial"))),
+    }
     blocker.unlink()
     # a diverging state
     diverged = server.submit({**SHORT, "overrides": {"fttsmc.C1": 10000, "fttsmc.C2": 10000}})
@@ -206,20 +237,30 @@ def faults(server: ServiceProcess, finished: list[str]) -> dict[str, Any]:
     at_kill = {job["id"]: server.job(job["id"])["status"] for job in [*running, *queued]}
     orphans = server.kill9()
     killed_at = time.monotonic()
-    wait_until(lambda: not any(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE
-                               for p in orphans), 15, "the orphaned workers to exit")
+    wait_until(
+        lambda: not any(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE for p in orphans),
+        15,
+        "the orphaned workers to exit",
+    )
     orphans_gone_s = time.monotonic() - killed_at
     restart_s = server.start()
     first_queued_started = wait_until(lambda: server.job(queued[0]["id"])["started_at"], 60, "a queued job to start")
     queued_start_s = time.monotonic() - killed_at
-    intact = sum(sha256_tree(server.data_dir / "jobs" / j) == h and server.job(j) == records[j]
-                 for j, h in hashes.items())
+    intact = sum(
+        sha256_tree(server.data_dir / "jobs" / j) == h and server.job(j) == records[j] for j, h in hashes.items()
+    )
     out["kill9"] = {
-        "finished": len(finished), "files": sum(len(h) for h in hashes.values()), "intact": intact,
-        "running": [server.job(j["id"]) for j in running], "at_kill": at_kill,
+        "finished": len(finished),
+        "files": sum(len(h) for h in hashes.values()),
+        "intact": intact,
+        "running": [server.job(j["id"]) for j in running],
+        "at_kill": at_kill,
         "queued": [server.wait_ended(q["id"], 90)["status"] for q in queued],
-        "restart_s": restart_s, "orphans": len(orphans), "orphans_gone_s": orphans_gone_s,
-        "queued_start_s": queued_start_s, "first_started_at": first_queued_started,
+        "restart_s": restart_s,
+        "orphans": len(orphans),
+        "orphans_gone_s": orphans_gone_s,
+        "queued_start_s": queued_start_s,
+        "first_started_at": first_queued_started,
         "partials": len(list((server.data_dir / "jobs").glob("*.partial"))),
     }
     return out
@@ -322,11 +363,18 @@ def main() -> int:
         finally:
             server.close()
     report = {
-        "date": time.strftime("%Y-%m-%d"), "version": code_version(), "workers": workers,
+        "date": time.strftime("%Y-%m-%d"),
+        "version": code_version(),
+        "workers": workers,
         "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
-        "load": load, "ws": ws, "bad": bad, "faults": results, "healthy_after": "yes" if healthy else "NO",
+        "load": load,
+        "ws": ws,
+        "bad": bad,
+        "faults": results,
+        "healthy_after": "yes" if healthy else "NO",
         "memory": {"server": memory.peak_server, "workers": memory.peak_workers, "total": memory.peak_total},
-        "total_jobs": listed["count"], "lost": lost,
+        "total_jobs": listed["count"],
+        "lost": lost,
     }
     print(write_report(args.out, report))
     print(f"wrote {args.out}")

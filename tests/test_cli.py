@@ -3,9 +3,17 @@ import json
 
 from app.cli import main
 
-COLUMNS = ("t,x,y,z,phi,theta,psi,u,v,w,p,q,r,x_d,y_d,z_d," + ",".join(f"tau_{i}" for i in range(1, 7)) + ","
-           + ",".join(f"tau_d_{i}" for i in range(1, 7)) + "," + ",".join(f"tau_d_hat_{i}" for i in range(1, 7)) + ","
-           + ",".join(f"nu_r_{i}" for i in range(1, 7)) + ",w_H,phase,iter_H,iter_S,solve_ms_H,solve_ms_S").split(",")
+COLUMNS = (
+    "t,x,y,z,phi,theta,psi,u,v,w,p,q,r,x_d,y_d,z_d,"
+    + ",".join(f"tau_{i}" for i in range(1, 7))
+    + ","
+    + ",".join(f"tau_d_{i}" for i in range(1, 7))
+    + ","
+    + ",".join(f"tau_d_hat_{i}" for i in range(1, 7))
+    + ","
+    + ",".join(f"nu_r_{i}" for i in range(1, 7))
+    + ",w_H,phase,iter_H,iter_S,solve_ms_H,solve_ms_S"
+).split(",")
 
 
 def test_run_writes_every_promised_file(tmp_path, capsys):
@@ -17,9 +25,20 @@ def test_run_writes_every_promised_file(tmp_path, capsys):
     assert rows[0] == COLUMNS
     assert len(rows) == 51, "one row per sample"
     metrics = json.loads((out / "metrics.json").read_text())
-    for key in ("settling_time_s", "rms_error_after_settling_m", "max_error_after_settling_m", "phases",
-                "iterations", "solve_time_ms", "observer_rms_error", "transition_duration_s",
-                "infeasible_events", "build_time_s", "wall_time_s", "real_time_factor"):
+    for key in (
+        "settling_time_s",
+        "rms_error_after_settling_m",
+        "max_error_after_settling_m",
+        "phases",
+        "iterations",
+        "solve_time_ms",
+        "observer_rms_error",
+        "transition_duration_s",
+        "infeasible_events",
+        "build_time_s",
+        "wall_time_s",
+        "real_time_factor",
+    ):
         assert key in metrics, key
     assert set(metrics["phases"]) == {"search", "transition", "docking"}
     assert metrics["iterations"]["S"]["count"] == 50, "qpoases reports iteration counts"

@@ -26,29 +26,52 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--database-url", help="SQLAlchemy URL (default sqlite:///<data-dir>/jobs.db)")
     parser.add_argument("--max-body-bytes", type=int, default=1 << 20, help="largest request body (default 1 MiB)")
     parser.add_argument("--max-queue", type=int, default=1000, help="most jobs waiting at once (default 1000)")
-    parser.add_argument("--max-jobs-per-client", type=int, default=500,
-                        help="most queued plus running jobs of one client IP (default 500)")
+    parser.add_argument(
+        "--max-jobs-per-client",
+        type=int,
+        default=500,
+        help="most queued plus running jobs of one client IP (default 500)",
+    )
     parser.add_argument("--max-sweep-jobs", type=int, default=200, help="most jobs one sweep may create (default 200)")
-    parser.add_argument("--api-token", default=None,
-                        help="token every /api and /ws request must carry (Authorization: Bearer TOKEN; websockets "
-                             "may use ?token=TOKEN); default: the UUV_API_TOKEN environment variable; "
-                             "required to bind a non-loopback interface")
-    parser.add_argument("--insecure", action="store_true",
-                        help="allow a non-loopback --host without an API token (anyone who can reach it can use it)")
-    parser.add_argument("--cors-origin", action="append", default=[], metavar="ORIGIN",
-                        help="a browser origin allowed besides the server's own, e.g. http://localhost:5173 "
-                             "(repeatable)")
+    parser.add_argument(
+        "--api-token",
+        default=None,
+        help="token every /api and /ws request must carry (Authorization: Bearer TOKEN; websockets "
+        "may use ?token=TOKEN); default: the UUV_API_TOKEN environment variable; "
+        "required to bind a non-loopback interface",
+    )
+    parser.add_argument(
+        "--insecure",
+        action="store_true",
+        help="allow a non-loopback --host without an API token (anyone who can reach it can use it)",
+    )
+    parser.add_argument(
+        "--cors-origin",
+        action="append",
+        default=[],
+        metavar="ORIGIN",
+        help="a browser origin allowed besides the server's own, e.g. http://localhost:5173 (repeatable)",
+    )
 
 
 def settings_from_args(args: argparse.Namespace) -> Settings:
     values = {
-        "host": args.host, "port": args.port, "scene_port": args.scene_port, "data_dir": args.data_dir,
-        "scene": not args.no_scene, "scene_host": args.scene_host,
-        "executor": args.executor, "scheduler": args.scheduler, "database_url": args.database_url,
-        "max_body_bytes": args.max_body_bytes, "max_queue": args.max_queue,
-        "max_jobs_per_client": args.max_jobs_per_client, "max_sweep_jobs": args.max_sweep_jobs,
+        "host": args.host,
+        "port": args.port,
+        "scene_port": args.scene_port,
+        "data_dir": args.data_dir,
+        "scene": not args.no_scene,
+        "scene_host": args.scene_host,
+        "executor": args.executor,
+        "scheduler": args.scheduler,
+        "database_url": args.database_url,
+        "max_body_bytes": args.max_body_bytes,
+        "max_queue": args.max_queue,
+        "max_jobs_per_client": args.max_jobs_per_client,
+        "max_sweep_jobs": args.max_sweep_jobs,
         "api_token": args.api_token or os.environ.get("UUV_API_TOKEN") or None,
-        "insecure": args.insecure, "cors_origins": tuple(args.cors_origin),
+        "insecure": args.insecure,
+        "cors_origins": tuple(args.cors_origin),
     }
     if args.workers is not None:
         values["workers"] = args.workers
@@ -69,8 +92,11 @@ def serve_command(args: argparse.Namespace) -> int:
             print(f"error: {field}: {error['msg']}", file=sys.stderr)
         return 2
     if not settings.loopback and settings.api_token is None:
-        print(f"WARNING: --insecure: serving {settings.host}:{settings.port} WITHOUT an API token; anyone who "
-              "can reach this interface can run, cancel and delete jobs and read every result", file=sys.stderr)
+        print(
+            f"WARNING: --insecure: serving {settings.host}:{settings.port} WITHOUT an API token; anyone who "
+            "can reach this interface can run, cancel and delete jobs and read every result",
+            file=sys.stderr,
+        )
     elif settings.api_token is not None:
         print("API token required on /api and /ws (health excepted)", file=sys.stderr)
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, ws_max_size=settings.max_body_bytes)

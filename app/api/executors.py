@@ -13,10 +13,11 @@ import asyncio
 import multiprocessing as mp
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
-from typing import Any, Callable, Protocol
+from typing import Any, Protocol
 
 from app.api.settings import Settings
 from app.api.worker import JobSpec, exit_with_parent, failure, outcome_of, run_and_write, simulate_job, write_results
@@ -60,8 +61,7 @@ def _worker_main(conn: Connection, cancel_seq: Any, edits: Connection) -> None:
     exit_with_parent()
     while (item := conn.recv()) is not None:
         seq, spec = item
-        outcome = run_and_write(spec, conn.send, lambda: cancel_seq.value == seq,
-                                lambda: _pending_updates(edits, seq))
+        outcome = run_and_write(spec, conn.send, lambda: cancel_seq.value == seq, lambda: _pending_updates(edits, seq))
         conn.send({"kind": "finished", "job": spec.job_id, "outcome": outcome})
 
 
@@ -237,8 +237,9 @@ class DaskExecutor:
         self._client.subscribe_topic(TOPIC, lambda event: report(event[1]))
 
     def submit(self, spec: JobSpec) -> None:
-        future = self._client.submit(dask_task, spec, key=f"uuv-job-{spec.job_id}-{time.time_ns()}",
-                                     pure=False, retries=0)
+        future = self._client.submit(
+            dask_task, spec, key=f"uuv-job-{spec.job_id}-{time.time_ns()}", pure=False, retries=0
+        )
         self._tasks[spec.job_id] = asyncio.create_task(self._finish(spec, future))
 
     async def _finish(self, spec: JobSpec, future: Any) -> None:
@@ -274,8 +275,9 @@ class DaskExecutor:
         from distributed import Event
 
         running = dict(self._tasks)
-        await asyncio.gather(*(Event(_cancel_event_name(j), client=self._client).set() for j in running),
-                             return_exceptions=True)
+        await asyncio.gather(
+            *(Event(_cancel_event_name(j), client=self._client).set() for j in running), return_exceptions=True
+        )
         for task in running.values():
             task.cancel()
         await asyncio.gather(*running.values(), return_exceptions=True)

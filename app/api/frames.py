@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import pyarrow as pa
 
@@ -65,8 +66,17 @@ def frame_from_log(log: RunLog, k: int) -> Frame:
     """The live frame of row ``k`` of a (growing) run log."""
     s = log.scalars
     return make_frame(
-        log.t[k], log.x[k, :6], log.x[k, 6:], log.p_d[k], log.tau[k], log.tau_d_hat[k],
-        s["w_H"][k], log.phase[k], s["iter_H"][k], s["iter_S"][k], time.time(),
+        log.t[k],
+        log.x[k, :6],
+        log.x[k, 6:],
+        log.p_d[k],
+        log.tau[k],
+        log.tau_d_hat[k],
+        s["w_H"][k],
+        log.phase[k],
+        s["iter_H"][k],
+        s["iter_S"][k],
+        time.time(),
     )
 
 
@@ -82,8 +92,16 @@ def frames_from_table(table: pa.Table) -> list[Frame]:
     tau_d_hat = [f"tau_d_hat_{j}" for j in range(1, 7)]
     return [
         make_frame(
-            cols["t"][i], row(eta, i), row(nu, i), row(("x_d", "y_d", "z_d"), i), row(tau, i), row(tau_d_hat, i),
-            cols["w_H"][i], cols["phase"][i], cols["iter_H"][i], cols["iter_S"][i],
+            cols["t"][i],
+            row(eta, i),
+            row(nu, i),
+            row(("x_d", "y_d", "z_d"), i),
+            row(tau, i),
+            row(tau_d_hat, i),
+            cols["w_H"][i],
+            cols["phase"][i],
+            cols["iter_H"][i],
+            cols["iter_S"][i],
         )
         for i in range(table.num_rows)
     ]

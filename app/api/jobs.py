@@ -12,8 +12,9 @@ import asyncio
 import time
 import uuid
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 from sqlalchemy import select
 
@@ -108,18 +109,27 @@ class JobManager:
 
     # requests
 
-    def create(self, jobs: Sequence[NewJob], group: ComparisonRow | SweepRow | None = None,
-               client: str = "unknown") -> list[JobRow]:
+    def create(
+        self, jobs: Sequence[NewJob], group: ComparisonRow | SweepRow | None = None, client: str = "unknown"
+    ) -> list[JobRow]:
         """Store and queue ``jobs`` (all or none), in one group if given; a 429 if the queue, or the
         client's share of it, has no room."""
         self._require_room(len(jobs), client)
         now = utcnow()
         rows = [
             JobRow(
-                id=uuid.uuid4().hex, status="queued", created_at=now, progress=0.0, reason="",
-                request=job.request, config=config_to_dict(job.config), figures=job.figures, point=job.point,
+                id=uuid.uuid4().hex,
+                status="queued",
+                created_at=now,
+                progress=0.0,
+                reason="",
+                request=job.request,
+                config=config_to_dict(job.config),
+                figures=job.figures,
+                point=job.point,
                 comparison_id=group.id if isinstance(group, ComparisonRow) else None,
-                sweep_id=group.id if isinstance(group, SweepRow) else None, position=position,
+                sweep_id=group.id if isinstance(group, SweepRow) else None,
+                position=position,
             )
             for position, job in enumerate(jobs)
         ]
@@ -215,13 +225,19 @@ class JobManager:
     def _require_room(self, n: int, client: str) -> None:
         """429 when ``n`` more jobs would overfill the queue, or the client's queued plus running jobs."""
         if len(self.pending) + n > self.settings.max_queue:
-            raise too_many(f"the job queue is full ({len(self.pending)} waiting, limit {self.settings.max_queue}, "
-                           f"{n} asked); try again in {RETRY_AFTER_S} s", RETRY_AFTER_S)
+            raise too_many(
+                f"the job queue is full ({len(self.pending)} waiting, limit {self.settings.max_queue}, "
+                f"{n} asked); try again in {RETRY_AFTER_S} s",
+                RETRY_AFTER_S,
+            )
         mine = sum(owner == client for owner in self.owners.values())
         limit = self.settings.max_jobs_per_client
         if mine + n > limit:
-            raise too_many(f"client {client} has {mine} jobs queued or running (limit {limit}, {n} asked); "
-                           f"try again in {RETRY_AFTER_S} s, when some have ended", RETRY_AFTER_S)
+            raise too_many(
+                f"client {client} has {mine} jobs queued or running (limit {limit}, {n} asked); "
+                f"try again in {RETRY_AFTER_S} s, when some have ended",
+                RETRY_AFTER_S,
+            )
 
     def _enqueue(self, job_id: str) -> None:
         self.pending.append(job_id)
@@ -235,8 +251,14 @@ class JobManager:
                 if row is None or row.status != "queued":
                     continue
                 row.status = "running"
-                spec = JobSpec(job_id, row.config, str(self.store.job_dir(job_id)), row.figures,
-                               self.settings.frame_hz, pace=(row.request or {}).get("pace"))
+                spec = JobSpec(
+                    job_id,
+                    row.config,
+                    str(self.store.job_dir(job_id)),
+                    row.figures,
+                    self.settings.frame_hz,
+                    pace=(row.request or {}).get("pace"),
+                )
             self.running.add(job_id)
             self.progress[job_id] = 0.0
             self.executor.submit(spec)

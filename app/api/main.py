@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import asyncio
+from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
-from typing import Any, AsyncIterator
+from typing import Any
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
@@ -53,8 +54,13 @@ def create_app(settings: Settings) -> FastAPI:
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_middleware(AccessGuard, token=settings.api_token, origins=settings.own_origins)
     # outermost, so that preflights (which carry no token) are answered for the allowed origins only
-    app.add_middleware(CORSMiddleware, allow_origins=list(settings.own_origins), allow_credentials=False,
-                       allow_methods=["GET", "POST", "DELETE"], allow_headers=["Authorization", "Content-Type"])
+    app.add_middleware(
+        CORSMiddleware,
+        allow_origins=list(settings.own_origins),
+        allow_credentials=False,
+        allow_methods=["GET", "POST", "DELETE"],
+        allow_headers=["Authorization", "Content-Type"],
+    )
     app.include_router(api_router)
     mount_web(app)
     return app
@@ -64,7 +70,8 @@ def start_scene(settings: Settings) -> Any:
     """The 3D scene server (viser, its own thread and port), a client of this service on loopback."""
     from app.scene.server import SceneServer  # viser is imported only when the scene is wanted
 
-    scene = SceneServer(settings.loopback_url, host=settings.scene_host, port=settings.scene_port,
-                        api_token=settings.api_token)
+    scene = SceneServer(
+        settings.loopback_url, host=settings.scene_host, port=settings.scene_port, api_token=settings.api_token
+    )
     scene.start()
     return scene

@@ -15,8 +15,9 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import httpx
 import psutil
@@ -65,15 +66,24 @@ async def follow(url: str) -> tuple[int, dict[str, Any]]:
 
 def sha256_tree(folder: Path) -> dict[str, str]:
     """Relative path to SHA-256 of every file under ``folder``."""
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 class ServiceProcess:
     """``uuv serve`` on 127.0.0.1 and a free port, on ``data_dir``; an HTTP client for it."""
 
-    def __init__(self, data_dir: Path, workers: int = 2, token: str | None = None,
-                 extra: Sequence[str] = (), port: int | None = None) -> None:
+    def __init__(
+        self,
+        data_dir: Path,
+        workers: int = 2,
+        token: str | None = None,
+        extra: Sequence[str] = (),
+        port: int | None = None,
+    ) -> None:
         self.data_dir = data_dir
         self.workers = workers
         self.token = token
@@ -87,9 +97,22 @@ class ServiceProcess:
         self.http = httpx.Client(base_url=self.base, headers=headers, timeout=30.0)
 
     def command(self) -> list[str]:
-        return [*uuv_command(), "serve", "--host", "127.0.0.1", "--port", str(self.port),
-                "--data-dir", str(self.data_dir), "--workers", str(self.workers), "--no-scene",
-                "--scene-port", str(free_port()), *self.extra]
+        return [
+            *uuv_command(),
+            "serve",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(self.port),
+            "--data-dir",
+            str(self.data_dir),
+            "--workers",
+            str(self.workers),
+            "--no-scene",
+            "--scene-port",
+            str(free_port()),
+            *self.extra,
+        ]
 
     def start(self, timeout: float = 60.0) -> float:
         """Start the server; the seconds until its health route answered."""
@@ -197,7 +220,7 @@ class ServiceProcess:
 
         return wait_until(going, timeout, f"job {job_id} to make progress", 0.1)
 
-    def __enter__(self) -> "ServiceProcess":
+    def __enter__(self) -> ServiceProcess:
         self.start()
         return self
 

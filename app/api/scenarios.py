@@ -26,8 +26,9 @@ def base_config(request: ScenarioRequest) -> RunConfig:
     """The preset or the given config, before overrides; unknown presets are 404."""
     if request.preset is not None:
         if request.preset not in PRESETS:
-            raise field_errors(404, [(("preset",), f"unknown preset {request.preset!r}; "
-                                                   f"choose one of {sorted(PRESETS)}")], "not_found")
+            raise field_errors(
+                404, [(("preset",), f"unknown preset {request.preset!r}; choose one of {sorted(PRESETS)}")], "not_found"
+            )
         return get_preset(request.preset)
     try:
         return validate(request.config or {})
@@ -41,7 +42,9 @@ def resolve(request: ScenarioRequest, controller: str | None = None) -> RunConfi
     return with_overrides(cfg, scenario_overrides(request, controller))
 
 
-def with_overrides(cfg: RunConfig, overrides: dict[str, Any], prefix: tuple[str | int, ...] = ("overrides",)) -> RunConfig:
+def with_overrides(
+    cfg: RunConfig, overrides: dict[str, Any], prefix: tuple[str | int, ...] = ("overrides",)
+) -> RunConfig:
     """``cfg`` with dotted overrides applied and the controller checked to be available."""
     try:
         cfg = apply_overrides(cfg, overrides) if overrides else cfg
@@ -53,5 +56,14 @@ def with_overrides(cfg: RunConfig, overrides: dict[str, Any], prefix: tuple[str 
 
 def require_available(cfg: RunConfig) -> None:
     if cfg.controller not in CONTROLLERS:
-        raise field_errors(422, [(("controller",), f"controller {cfg.controller!r} is not available in this "
-                                                   f"build; choose one of {sorted(CONTROLLERS)}")], "config_error")
+        raise field_errors(
+            422,
+            [
+                (
+                    ("controller",),
+                    f"controller {cfg.controller!r} is not available in this "
+                    f"build; choose one of {sorted(CONTROLLERS)}",
+                )
+            ],
+            "config_error",
+        )

@@ -27,7 +27,7 @@ class ScenarioRequest(BaseModel):
     overrides: dict[str, Any] = Field(default_factory=dict, description='Dotted fields, e.g. {"pmpc.Np": 20}')
 
     @model_validator(mode="after")
-    def _one_source(self) -> "ScenarioRequest":
+    def _one_source(self) -> ScenarioRequest:
         if (self.preset is None) == (self.config is None):
             raise ValueError("give exactly one of `preset` and `config`")
         return self
@@ -37,7 +37,9 @@ class JobCreate(ScenarioRequest):
     controller: str | None = Field(None, description="Shorthand for overrides['controller']")
     figures: bool = Field(True, description="Also render the PNG figures (a few seconds per job)")
     pace: float | None = Field(
-        None, gt=0.0, le=1000.0,
+        None,
+        gt=0.0,
+        le=1000.0,
         description="Run at most this many times faster than real time (1: real time, for demos and live "
         "edits); null: as fast as possible",
     )
@@ -62,17 +64,27 @@ class JobPublic(BaseModel):
     point: dict[str, float] | None
 
     @classmethod
-    def from_row(cls, row: JobRow, progress: float | None = None) -> "JobPublic":
+    def from_row(cls, row: JobRow, progress: float | None = None) -> JobPublic:
         def span(a: datetime | None, b: datetime | None) -> float | None:
             return (b - a).total_seconds() if a and b else None
 
         cfg = row.config
         return cls(
-            id=row.id, status=row.status, progress=row.progress if progress is None else progress,  # type: ignore[arg-type]
-            scenario=cfg["name"], controller=cfg["controller"], solver=cfg["solver"]["name"],
-            created_at=row.created_at, started_at=row.started_at, finished_at=row.finished_at,
-            queued_s=span(row.created_at, row.started_at), run_s=span(row.started_at, row.finished_at),
-            reason=row.reason, metrics=row.metrics, comparison_id=row.comparison_id, sweep_id=row.sweep_id,
+            id=row.id,
+            status=row.status,
+            progress=row.progress if progress is None else progress,  # type: ignore[arg-type]
+            scenario=cfg["name"],
+            controller=cfg["controller"],
+            solver=cfg["solver"]["name"],
+            created_at=row.created_at,
+            started_at=row.started_at,
+            finished_at=row.finished_at,
+            queued_s=span(row.created_at, row.started_at),
+            run_s=span(row.started_at, row.finished_at),
+            reason=row.reason,
+            metrics=row.metrics,
+            comparison_id=row.comparison_id,
+            sweep_id=row.sweep_id,
             point=row.point,
         )
 
@@ -178,7 +190,7 @@ class ComparisonCreate(ScenarioRequest):
     figures: bool = False
 
     @model_validator(mode="after")
-    def _distinct(self) -> "ComparisonCreate":
+    def _distinct(self) -> ComparisonCreate:
         if len(set(self.controllers)) != len(self.controllers):
             raise ValueError("controllers must be distinct")
         return self
@@ -196,8 +208,10 @@ class ComparisonPublic(BaseModel):
 class SweepParameter(BaseModel):
     model_config = REQUEST
 
-    field: str = Field(pattern=DOTTED[:-1] + r"(\[[0-9]+\])?$",
-                       description="Numeric config field, dotted; a vector entry as `disturbance.phases[2]`")
+    field: str = Field(
+        pattern=DOTTED[:-1] + r"(\[[0-9]+\])?$",
+        description="Numeric config field, dotted; a vector entry as `disturbance.phases[2]`",
+    )
     values: list[float] | None = Field(None, min_length=1, max_length=1000, description="Grid values")
     low: float | None = Field(None, description="Monte Carlo: lower end of the uniform range")
     high: float | None = Field(None, description="Monte Carlo: upper end of the uniform range")
@@ -213,7 +227,7 @@ class SweepCreate(ScenarioRequest):
     figures: bool = False
 
     @model_validator(mode="after")
-    def _mode_fields(self) -> "SweepCreate":
+    def _mode_fields(self) -> SweepCreate:
         for i, p in enumerate(self.parameters):
             if self.mode == "grid" and p.values is None:
                 raise ValueError(f"parameters[{i}] ({p.field}): a grid needs `values`")

@@ -52,14 +52,26 @@ class AccessGuard:
             return
         headers = {name.decode("latin-1").lower(): value.decode("latin-1") for name, value in scope["headers"]}
         if not self._origin_allowed(headers) and (kind == "websocket" or scope["method"] not in SAFE_METHODS):
-            await self._refuse(kind, receive, send, 403, WS_FORBIDDEN_ORIGIN,
-                               f"requests from origin {headers['origin']!r} are not allowed "
-                               "(start the server with --cors-origin to allow it)")
+            await self._refuse(
+                kind,
+                receive,
+                send,
+                403,
+                WS_FORBIDDEN_ORIGIN,
+                f"requests from origin {headers['origin']!r} are not allowed "
+                "(start the server with --cors-origin to allow it)",
+            )
             return
         if self.token is not None and protected(scope["path"]) and not self._authorized(scope, headers):
-            await self._refuse(kind, receive, send, 401, WS_UNAUTHORIZED,
-                               "missing or invalid API token: send 'Authorization: Bearer <token>'"
-                               + (" or ?token=<token>" if kind == "websocket" else ""))
+            await self._refuse(
+                kind,
+                receive,
+                send,
+                401,
+                WS_UNAUTHORIZED,
+                "missing or invalid API token: send 'Authorization: Bearer <token>'"
+                + (" or ?token=<token>" if kind == "websocket" else ""),
+            )
             return
         await self.app(scope, receive, send)
 

@@ -21,8 +21,12 @@ class Settings(BaseModel):
     scene_host: str = Field("127.0.0.1", description="Interface the 3D scene server binds to")
     scene_port: int = Field(8080, ge=1, le=65535, description="Port of the 3D scene server")
     data_dir: Path = Field(Path("data"), description="Database file (by default) and job result folders")
-    workers: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1, le=256,
-                         description="Local worker processes (local executor) or concurrent jobs (dask)")
+    workers: int = Field(
+        default_factory=lambda: os.cpu_count() or 1,
+        ge=1,
+        le=256,
+        description="Local worker processes (local executor) or concurrent jobs (dask)",
+    )
     executor: Literal["local", "dask"] = Field("local", description="Where jobs run")
     scheduler: str | None = Field(None, description="Dask scheduler address, e.g. tcp://host:8786")
     database_url: str | None = Field(None, description="SQLAlchemy URL; default sqlite:///<data_dir>/jobs.db")
@@ -30,27 +34,32 @@ class Settings(BaseModel):
     max_queue: int = Field(1000, ge=1, description="Most jobs waiting to run at once")
     max_sweep_jobs: int = Field(200, ge=1, description="Most jobs one sweep may create")
     max_jobs_per_client: int = Field(500, ge=1, description="Most queued plus running jobs of one client (by IP)")
-    api_token: str | None = Field(None, min_length=12, repr=False,
-                                  description="Bearer token every /api and /ws route requires (health excepted)")
+    api_token: str | None = Field(
+        None, min_length=12, repr=False, description="Bearer token every /api and /ws route requires (health excepted)"
+    )
     insecure: bool = Field(False, description="Allow a non-loopback bind without an API token")
     cors_origins: tuple[str, ...] = Field((), description="Browser origins allowed besides the server's own")
     frame_hz: float = Field(100.0, gt=0, le=1000, description="Most frames per second a running job streams")
     history_frames: int = Field(4000, ge=10, description="Frames kept per running job for late joiners")
 
     @model_validator(mode="after")
-    def _scheduler_for_dask(self) -> "Settings":
+    def _scheduler_for_dask(self) -> Settings:
         if self.executor == "dask" and not self.scheduler:
             raise ValueError("--executor dask needs --scheduler ADDR (e.g. tcp://127.0.0.1:8786)")
         return self
 
     @model_validator(mode="after")
-    def _token_off_loopback(self) -> "Settings":
+    def _token_off_loopback(self) -> Settings:
         if not self.loopback and self.api_token is None and not self.insecure:
-            raise ValueError(f"binding {self.host} (not loopback) needs an API token: --api-token TOKEN or "
-                             "UUV_API_TOKEN, or --insecure to serve without one")
+            raise ValueError(
+                f"binding {self.host} (not loopback) needs an API token: --api-token TOKEN or "
+                "UUV_API_TOKEN, or --insecure to serve without one"
+            )
         if self.scene and not is_loopback(self.scene_host) and not self.insecure:
-            raise ValueError(f"the 3D scene server has no authentication: binding it to {self.scene_host} "
-                             "(not loopback) needs --insecure")
+            raise ValueError(
+                f"the 3D scene server has no authentication: binding it to {self.scene_host} "
+                "(not loopback) needs --insecure"
+            )
         return self
 
     @property

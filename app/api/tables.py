@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 import statistics
-from typing import Any, Iterable, Sequence
+from collections.abc import Iterable, Sequence
+from typing import Any
 
 from app.api.db import ACTIVE, JobRow
 from app.api.schemas import GroupStatus, MetricsTable, SweepPoint, SweepSummary, SweepTable, TableRow
@@ -62,8 +63,14 @@ def sweep_table(jobs: Sequence[JobRow], fields: Sequence[str], metrics: Sequence
     rows = []
     for job in jobs:
         flat = flatten_metrics(job.metrics) if job.status == "succeeded" else {}
-        rows.append(SweepPoint(job_id=job.id, status=job.status, values=job.point or {},  # type: ignore[arg-type]
-                               metrics={m: flat.get(m) for m in metrics}))
+        rows.append(
+            SweepPoint(
+                job_id=job.id,
+                status=job.status,
+                values=job.point or {},  # type: ignore[arg-type]
+                metrics={m: flat.get(m) for m in metrics},
+            )
+        )
     summary = {}
     for m in metrics:
         values = [r.metrics[m] for r in rows if r.status == "succeeded" and r.metrics[m] is not None]

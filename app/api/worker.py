@@ -16,9 +16,10 @@ import shutil
 import threading
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from app.api.frames import frame_from_log
 from app.config.loader import validate
@@ -79,8 +80,14 @@ def simulate_job(
         done = log.n == log.t.size
         if done or now - last_sent >= min_gap:
             last_sent = now
-            send({"kind": "progress", "job": spec.job_id, "progress": log.n / log.t.size,
-                  "frame": frame_from_log(log, log.n - 1)})
+            send(
+                {
+                    "kind": "progress",
+                    "job": spec.job_id,
+                    "progress": log.n / log.t.size,
+                    "frame": frame_from_log(log, log.n - 1),
+                }
+            )
         return not cancelled()
 
     try:

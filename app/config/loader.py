@@ -8,9 +8,10 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import yaml
 from pydantic import TypeAdapter, ValidationError
@@ -129,6 +130,8 @@ def load_config(source: str, overrides: Mapping[str, Any] | None = None) -> RunC
     if cfg is None:
         path = Path(source)
         if not path.suffix or not path.exists():
-            raise ConfigError([("source", f"{source!r} is neither a preset ({', '.join(sorted(PRESETS))}) nor a config file")])
+            raise ConfigError(
+                [("source", f"{source!r} is neither a preset ({', '.join(sorted(PRESETS))}) nor a config file")]
+            )
         cfg = load_file(path)
     return apply_overrides(cfg, overrides) if overrides else cfg

@@ -15,7 +15,9 @@ from app.config.schema import (
     TrajectoryConfig,
 )
 
-_CASE1_BOUNDS = AttitudeBounds(roll_min=-math.pi / 18, roll_max=math.pi / 18, pitch_min=-math.pi / 9, pitch_max=math.pi / 9)
+_CASE1_BOUNDS = AttitudeBounds(
+    roll_min=-math.pi / 18, roll_max=math.pi / 18, pitch_min=-math.pi / 9, pitch_max=math.pi / 9
+)
 
 CASE1 = RunConfig(
     name="case1",
@@ -42,8 +44,12 @@ CASE2 = RunConfig(
     duration=21.0,
     trajectory=TrajectoryConfig(kind="search-dock"),
     constraints=ConstraintsConfig(
-        search=AttitudeBounds(roll_min=-math.pi / 36, roll_max=math.pi / 36, pitch_min=-math.pi / 9, pitch_max=math.pi / 9),
-        docking=AttitudeBounds(roll_min=-math.pi / 60, roll_max=math.pi / 60, pitch_min=-math.pi / 36, pitch_max=math.pi / 36),
+        search=AttitudeBounds(
+            roll_min=-math.pi / 36, roll_max=math.pi / 36, pitch_min=-math.pi / 9, pitch_max=math.pi / 9
+        ),
+        docking=AttitudeBounds(
+            roll_min=-math.pi / 60, roll_max=math.pi / 60, pitch_min=-math.pi / 36, pitch_max=math.pi / 36
+        ),
         z_max=0.0,
     ),
     allocator=AllocatorConfig(k_T1=1400, k_T2=1600),

@@ -97,7 +97,7 @@ class AttitudeBounds:
     pitch_max: float = param(math.pi / 9, "rad", "Upper pitch bound", gt=-math.pi / 2, lt=math.pi / 2)
 
     @model_validator(mode="after")
-    def _ordered(self) -> "AttitudeBounds":
+    def _ordered(self) -> AttitudeBounds:
         if self.roll_min >= self.roll_max:
             raise ValueError(f"roll_min ({self.roll_min}) must be below roll_max ({self.roll_max})")
         if self.pitch_min >= self.pitch_max:
@@ -139,7 +139,7 @@ class PMPCConfig:
     )
 
     @model_validator(mode="after")
-    def _horizons(self) -> "PMPCConfig":
+    def _horizons(self) -> PMPCConfig:
         if self.Nc > self.Np:
             raise ValueError(f"Nc ({self.Nc}) must not exceed Np ({self.Np})")
         return self
@@ -151,7 +151,7 @@ class AllocatorConfig:
     k_T2: int = param(1600, "samples", "Sample at which HMPC has fully taken over (Eq. 29)", ge=0)
 
     @model_validator(mode="after")
-    def _ordered(self) -> "AllocatorConfig":
+    def _ordered(self) -> AllocatorConfig:
         if self.k_T2 < self.k_T1:
             raise ValueError(f"k_T2 ({self.k_T2}) must not be before k_T1 ({self.k_T1})")
         return self
@@ -282,7 +282,7 @@ class RunConfig:
         return self.T * (self.allocator.k_T2 - self.allocator.k_T1)
 
     @model_validator(mode="after")
-    def _consistent(self) -> "RunConfig":
+    def _consistent(self) -> RunConfig:
         if self.steps < 1:
             raise ValueError(f"duration ({self.duration} s) must cover at least one sample of T ({self.T} s)")
         return self

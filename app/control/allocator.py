@@ -13,4 +13,3 @@ def hmpc_weight(k: int, k_T1: int, k_T2: int) -> float:
         return 1.0
     x = (k - k_T1) / (k_T2 - k_T1)
     return 3 * x**2 - 2 * x**3
-

@@ -28,7 +28,9 @@ class PMPCFTTSMC:
         self.pmpc = PMPC(cfg, self.events)
         self.fttsmc = FTTSMC(model, cfg.T, cfg.fttsmc)
         nu0 = np.asarray(cfg.initial.nu0, dtype=float)
-        self.observer = RBFObserver(model, cfg.T, cfg.vehicle.substeps, cfg.observer, nu0) if cfg.observer.kind != "none" else None
+        self.observer = (
+            RBFObserver(model, cfg.T, cfg.vehicle.substeps, cfg.observer, nu0) if cfg.observer.kind != "none" else None
+        )
         self._nu_prev = nu0.copy()
         self._tau_prev = np.zeros(6)
         self._no_estimate = np.zeros(6)

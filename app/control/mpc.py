@@ -29,9 +29,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.config.schema import AttitudeBounds, SolverConfig
-from app.sim.model import J
 from app.sim.buffered import BufferedFunction
 from app.sim.compiled import compiled
+from app.sim.model import J
 
 # A tiny quadratic weight on the slacks keeps the soft QP strictly convex (active-set QP solvers
 # need it); it is part of the problem for every solver, so all solver paths solve the same QP.
@@ -134,8 +134,13 @@ def condensed_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
             b=ca.vertcat(b_roll, b_pitch, b_z),
         )
     one, zero = ca.DM.ones(n, 1), ca.DM.zeros(n, 1)
-    slack_cols = [ca.horzcat(-one, zero, zero), ca.horzcat(one, zero, zero), ca.horzcat(zero, -one, zero),
-                  ca.horzcat(zero, one, zero), ca.horzcat(zero, zero, -one)]  # s_roll, s_pitch, s_z
+    slack_cols = [
+        ca.horzcat(-one, zero, zero),
+        ca.horzcat(one, zero, zero),
+        ca.horzcat(zero, -one, zero),
+        ca.horzcat(zero, one, zero),
+        ca.horzcat(zero, zero, -one),
+    ]  # s_roll, s_pitch, s_z
     A_u = ca.vertcat(A_roll, A_roll, A_pitch, A_pitch, A_z)
     return CondensedQP(
         p=ca.vertcat(*params, P),
@@ -155,7 +160,17 @@ def _solver_options(cfg: SolverConfig) -> dict:
     elif cfg.name == "qpoases":
         opts.update({"printLevel": "none", "nWSR": cfg.max_iter})
     elif cfg.name == "osqp":
-        opts.update({"osqp": {"verbose": False, "polish": True, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": max(cfg.max_iter, 20000)}})
+        opts.update(
+            {
+                "osqp": {
+                    "verbose": False,
+                    "polish": True,
+                    "eps_abs": 1e-7,
+                    "eps_rel": 1e-7,
+                    "max_iter": max(cfg.max_iter, 20000),
+                }
+            }
+        )
     elif cfg.name == "daqp":
         opts.update({"daqp": {"iter_limit": cfg.max_iter}})
     else:
@@ -169,9 +184,16 @@ def solver_function(qp: CondensedQP, cfg: SolverConfig, label: str) -> ca.Functi
     x = ca.SX.sym("x", qp.H.shape[0])
     if cfg.name == "ipopt":
         f = 0.5 * ca.bilin(qp.H, x, x) + ca.dot(qp.g, x)
-        return ca.nlpsol(label, "ipopt", {"x": x, "p": qp.p, "f": f, "g": ca.mtimes(qp.A, x) + qp.b}, _solver_options(cfg))
+        return ca.nlpsol(
+            label, "ipopt", {"x": x, "p": qp.p, "f": f, "g": ca.mtimes(qp.A, x) + qp.b}, _solver_options(cfg)
+        )
     data = compiled(ca.Function(f"{label}_data", [qp.p], [ca.densify(qp.H), qp.g, ca.densify(qp.A), qp.b]))
-    conic = ca.conic(f"{label}_qp", cfg.name, {"h": ca.DM.ones(qp.H.shape).sparsity(), "a": ca.DM.ones(qp.A.shape).sparsity()}, _solver_options(cfg))
+    conic = ca.conic(
+        f"{label}_qp",
+        cfg.name,
+        {"h": ca.DM.ones(qp.H.shape).sparsity(), "a": ca.DM.ones(qp.A.shape).sparsity()},
+        _solver_options(cfg),
+    )
     p, x0 = ca.MX.sym("p", qp.p.numel()), ca.MX.sym("x0", x.numel())
     lbx, ubx = ca.MX.sym("lbx", x.numel()), ca.MX.sym("ubx", x.numel())
     lbg, ubg = ca.MX.sym("lbg", qp.b.numel()), ca.MX.sym("ubg", qp.b.numel())

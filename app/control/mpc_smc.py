@@ -52,8 +52,9 @@ def smc_function(model: VehicleModel, T: float) -> ca.Function:
     M = np.diag(model.M)
     tau = internal_forces(model.params, nu) + M * (nu_r_dot - lam * e) - K * sat
     names = ["nu", "nu_r", "nu_r_dot", "int_e", "lam", "K", "phi"]
-    return ca.Function("smc", [nu, nu_r, nu_r_dot, int_e, lam, K, phi], [tau, s, int_e_next], names,
-                       ["tau", "s", "int_e_next"])
+    return ca.Function(
+        "smc", [nu, nu_r, nu_r_dot, int_e, lam, K, phi], [tau, s, int_e_next], names, ["tau", "s", "int_e_next"]
+    )
 
 
 class SMC:
@@ -65,7 +66,9 @@ class SMC:
             self._step.inputs[name][:] = getattr(cfg, name)
         self.s = self._step.outputs["s"]
 
-    def step(self, nu: NDArray[np.float64], nu_r: NDArray[np.float64], nu_r_dot: NDArray[np.float64]) -> NDArray[np.float64]:
+    def step(
+        self, nu: NDArray[np.float64], nu_r: NDArray[np.float64], nu_r_dot: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         """The control ``tau`` (6,) for this sample; advances the surface integral."""
         out = self._step(nu=nu, nu_r=nu_r, nu_r_dot=nu_r_dot)
         self._step.inputs["int_e"][:] = out["int_e_next"]

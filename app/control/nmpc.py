@@ -60,7 +60,9 @@ def shooting_map(model: VehicleModel, T: float, substeps: int) -> ca.Function:
     return ca.Function("F", [x, tau], [x_next], ["x", "tau"], ["x_next"])
 
 
-def nmpc_solver(model: VehicleModel, T: float, Np: int, Nc: int, substeps: int, max_iter: int, tol: float) -> ca.Function:
+def nmpc_solver(
+    model: VehicleModel, T: float, Np: int, Nc: int, substeps: int, max_iter: int, tol: float
+) -> ca.Function:
     """The multiple-shooting NLP as one ipopt function.
 
     Decision vector ``[vec(W) (6 Nc), vec(X) (12 Np)]`` with ``W`` the scaled forces ``T M^-1 tau``
@@ -84,10 +86,17 @@ def nmpc_solver(model: VehicleModel, T: float, Np: int, Nc: int, substeps: int, 
     R_w = R_tau * force_scale**2
     for j in range(Nc):
         cost += ca.dot(R_w * W[:, j], W[:, j])
-    nlp = {"x": ca.vertcat(ca.vec(W), ca.vec(X)), "p": ca.vertcat(x0, ca.vec(p_ref), Q, R_tau), "f": cost,
-           "g": ca.vertcat(*defects)}
-    opts = {"print_time": False, "error_on_fail": False,
-            "ipopt": {"print_level": 0, "sb": "yes", "tol": tol, "max_iter": max_iter}}
+    nlp = {
+        "x": ca.vertcat(ca.vec(W), ca.vec(X)),
+        "p": ca.vertcat(x0, ca.vec(p_ref), Q, R_tau),
+        "f": cost,
+        "g": ca.vertcat(*defects),
+    }
+    opts = {
+        "print_time": False,
+        "error_on_fail": False,
+        "ipopt": {"print_level": 0, "sb": "yes", "tol": tol, "max_iter": max_iter},
+    }
     return ca.nlpsol("nmpc", "ipopt", nlp, opts)
 
 
@@ -158,9 +167,14 @@ class NMPC:
             self._shift(self._opt)
         else:
             self._age += 1
-            self.events.append(Event(k, k * self.T, "nmpc_failed",
-                                     f"ipopt {stats.get('return_status', 'unknown')}; previous plan reused "
-                                     f"(its sample {self._age})"))
+            self.events.append(
+                Event(
+                    k,
+                    k * self.T,
+                    "nmpc_failed",
+                    f"ipopt {stats.get('return_status', 'unknown')}; previous plan reused (its sample {self._age})",
+                )
+            )
             self._shift(self._guess.copy())
         j = min(self._age, self.Nc - 1)
         tau = self._force_scale * self._plan[N_TAU * j : N_TAU * (j + 1)]
@@ -179,5 +193,5 @@ class NMPC:
         n_w, g = self._n_w, self._guess
         g[: n_w - N_TAU] = source[N_TAU:n_w]
         g[n_w - N_TAU : n_w] = source[n_w - N_TAU : n_w]
-        g[n_w : -N_X] = source[n_w + N_X :]
+        g[n_w:-N_X] = source[n_w + N_X :]
         g[-N_X:] = source[-N_X:]

@@ -38,7 +38,9 @@ def rbf_centres(cfg: ObserverConfig) -> tuple[NDArray[np.float64], NDArray[np.fl
 def observer_function(model: VehicleModel, T: float, neurons: int, substeps: int) -> ca.Function:
     """One observer sample: ``(nu, nu_prev, tau_prev, tau_d_hat_prev, z, W, ...) -> (tau_d_hat, z, W, omega)``."""
     r = neurons
-    nu, nu_prev, tau_prev, tau_d_hat_prev, z = (ca.SX.sym(n, 6) for n in ("nu", "nu_prev", "tau_prev", "tau_d_hat_prev", "z"))
+    nu, nu_prev, tau_prev, tau_d_hat_prev, z = (
+        ca.SX.sym(n, 6) for n in ("nu", "nu_prev", "tau_prev", "tau_d_hat_prev", "z")
+    )
     W = ca.SX.sym("W", 6, r)
     c_tau, c_nu = ca.SX.sym("c_tau", 6, r), ca.SX.sym("c_nu", 6, r)
     w_tau, w_nu = ca.SX.sym("w_tau", 6), ca.SX.sym("w_nu", 6)
@@ -57,10 +59,27 @@ def observer_function(model: VehicleModel, T: float, neurons: int, substeps: int
     W_next = W + T * ca.mtimes(ca.diag(mu1), zeta * ca.mtimes(omega, ones) - mu2 * W)  # Proposition 1
     tau_d_hat = ca.sum2(W_next * zeta)  # Eq. 33
     inputs = [nu, nu_prev, tau_prev, tau_d_hat_prev, z, W, c_tau, c_nu, w_tau, w_nu, a, b, m, n, mu1, mu2]
-    names = ["nu", "nu_prev", "tau_prev", "tau_d_hat_prev", "z", "W", "c_tau", "c_nu", "w_tau", "w_nu",
-             "a", "b", "m", "n", "mu1", "mu2"]
-    return ca.Function("observer", inputs, [tau_d_hat, z_next, W_next, omega], names,
-                       ["tau_d_hat", "z_next", "W_next", "omega"])
+    names = [
+        "nu",
+        "nu_prev",
+        "tau_prev",
+        "tau_d_hat_prev",
+        "z",
+        "W",
+        "c_tau",
+        "c_nu",
+        "w_tau",
+        "w_nu",
+        "a",
+        "b",
+        "m",
+        "n",
+        "mu1",
+        "mu2",
+    ]
+    return ca.Function(
+        "observer", inputs, [tau_d_hat, z_next, W_next, omega], names, ["tau_d_hat", "z_next", "W_next", "omega"]
+    )
 
 
 class RBFObserver:
@@ -81,10 +100,18 @@ class RBFObserver:
     def set_gains(self, cfg: ObserverConfig) -> None:
         finite_time = cfg.kind == "finite-time"
         c_tau, c_nu = rbf_centres(cfg)
-        for name, value in (("c_tau", c_tau.T.ravel()), ("c_nu", c_nu.T.ravel()), ("w_tau", cfg.width_tau),
-                            ("w_nu", cfg.width_nu), ("a", cfg.a if finite_time else 0.0),
-                            ("b", cfg.b if finite_time else 0.0), ("m", cfg.m), ("n", cfg.n),
-                            ("mu1", cfg.mu1), ("mu2", cfg.mu2)):
+        for name, value in (
+            ("c_tau", c_tau.T.ravel()),
+            ("c_nu", c_nu.T.ravel()),
+            ("w_tau", cfg.width_tau),
+            ("w_nu", cfg.width_nu),
+            ("a", cfg.a if finite_time else 0.0),
+            ("b", cfg.b if finite_time else 0.0),
+            ("m", cfg.m),
+            ("n", cfg.n),
+            ("mu1", cfg.mu1),
+            ("mu2", cfg.mu2),
+        ):
             self._step.inputs[name][:] = value
 
     def step(self, nu: NDArray[np.float64], tau_prev: NDArray[np.float64]) -> NDArray[np.float64]:

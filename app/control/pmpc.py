@@ -10,8 +10,8 @@ event is recorded with its time.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,7 +37,7 @@ class PMPC:
         p = cfg.pmpc
         self.T, self.Np = cfg.T, p.Np
         self._events = events
-        build = lambda soft: KinematicMPC(soft=soft, T=cfg.T, Np=p.Np, Nc=p.Nc, solver=cfg.solver)  # noqa: E731
+        build = lambda soft: KinematicMPC(soft=soft, T=cfg.T, Np=p.Np, Nc=p.Nc, solver=cfg.solver)
         self.hmpc, self.smpc, self.rescue = build(False), build(True), build(True)
         self.configure(cfg)
 
@@ -56,7 +56,9 @@ class PMPC:
         self.smpc.set_weights(Weights(Q=p.Q, R=p.R, P1=p.P1, P2=p.P2, P3=p.P3, P4=p.P4, Pz=p.infeasible_penalty))
         self.rescue.set_weights(exact_penalty_weights(p))
 
-    def step(self, k: int, eta: NDArray[np.float64], nu_prev: NDArray[np.float64], p_ref: NDArray[np.float64]) -> PMPCOutput:
+    def step(
+        self, k: int, eta: NDArray[np.float64], nu_prev: NDArray[np.float64], p_ref: NDArray[np.float64]
+    ) -> PMPCOutput:
         w_H = hmpc_weight(k, *self._k_T)
         O_p = np.zeros(6)
         hmpc = smpc = None
@@ -67,7 +69,9 @@ class PMPC:
             else:
                 self._record(k, "smpc_failed", f"SMPC {smpc.status}; velocity held")
         if w_H > 0.0:
-            hmpc = solve_hard(self.hmpc, self.rescue, eta, nu_prev, p_ref, lambda kind, detail: self._record(k, kind, detail))
+            hmpc = solve_hard(
+                self.hmpc, self.rescue, eta, nu_prev, p_ref, lambda kind, detail: self._record(k, kind, detail)
+            )
             if hmpc.success:
                 O_p += w_H * hmpc.u0
         return PMPCOutput(O_p, w_H, hmpc, smpc)
@@ -102,8 +106,13 @@ def solve_hard(
     fallback = rescue.solve(eta, nu_prev, p_ref)
     if not fallback.success:
         record("fallback_failed", f"fallback {fallback.status}; velocity held")
-    return MPCSolution(fallback.u0, fallback.success, fallback.status, _add(sol.iterations, fallback.iterations),
-                       sol.solve_ms + fallback.solve_ms)
+    return MPCSolution(
+        fallback.u0,
+        fallback.success,
+        fallback.status,
+        _add(sol.iterations, fallback.iterations),
+        sol.solve_ms + fallback.solve_ms,
+    )
 
 
 def _add(a: float, b: float) -> float:

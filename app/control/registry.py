@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,5 +27,7 @@ def build_controller(cfg: RunConfig, model: VehicleModel, reference: NDArray[np.
     try:
         factory = CONTROLLERS[cfg.controller]
     except KeyError:
-        raise ValueError(f"controller {cfg.controller!r} is not available; choose one of {sorted(CONTROLLERS)}") from None
+        raise ValueError(
+            f"controller {cfg.controller!r} is not available; choose one of {sorted(CONTROLLERS)}"
+        ) from None
     return factory(cfg, model, reference)

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -87,25 +88,55 @@ def fmt(value: Any, unit: str = "") -> str:
 
 
 def comparison_markdown(cfg: RunConfig, rows: dict[str, dict[str, Any]], ours: dict[str, Any]) -> str:
-    keys = ["status", "settling_time_s", "rms_error_after_settling_m", "max_error_after_settling_m",
-            *[k for k in next(iter(rows.values())) if k.startswith("error_below_")], "mean_iterations",
-            "max_iterations", "solve_ms_p50", "solve_ms_p99", "control_effort_Ns", "chattering_N"]
-    lines = [f"# Comparison on {cfg.name} (solver {cfg.solver.name})", "", cfg.description, "",
-             "| measure | " + " | ".join(rows) + " |", "|---|" + "---|" * len(rows)]
+    keys = [
+        "status",
+        "settling_time_s",
+        "rms_error_after_settling_m",
+        "max_error_after_settling_m",
+        *[k for k in next(iter(rows.values())) if k.startswith("error_below_")],
+        "mean_iterations",
+        "max_iterations",
+        "solve_ms_p50",
+        "solve_ms_p99",
+        "control_effort_Ns",
+        "chattering_N",
+    ]
+    lines = [
+        f"# Comparison on {cfg.name} (solver {cfg.solver.name})",
+        "",
+        cfg.description,
+        "",
+        "| measure | " + " | ".join(rows) + " |",
+        "|---|" + "---|" * len(rows),
+    ]
     for key in keys:
         lines.append(f"| {key} | " + " | ".join(fmt(r[key]) for r in rows.values()) + " |")
     for phase in ("search", "transition", "docking"):
-        lines.append(f"| attitude violation, {phase} (s) | "
-                     + " | ".join(fmt(r["attitude_violation_s"][phase]) for r in rows.values()) + " |")
-    lines += ["", "## Against the paper (Case 1)", "",
-              "| baseline | paper: fewer iterations | ours | paper: faster settling | ours |", "|---|---|---|---|---|"]
+        lines.append(
+            f"| attitude violation, {phase} (s) | "
+            + " | ".join(fmt(r["attitude_violation_s"][phase]) for r in rows.values())
+            + " |"
+        )
+    lines += [
+        "",
+        "## Against the paper (Case 1)",
+        "",
+        "| baseline | paper: fewer iterations | ours | paper: faster settling | ours |",
+        "|---|---|---|---|---|",
+    ]
     for name, r in ours.items():
-        lines.append(f"| {name} | {fmt(PAPER_CASE1['iteration_reduction_pct'].get(name), ' %')} | "
-                     f"{fmt(r['iteration_reduction_pct'], ' %')} | {fmt(PAPER_CASE1['settling_reduction_pct'].get(name), ' %')} | "
-                     f"{fmt(r['settling_reduction_pct'], ' %')} |")
-    lines += ["", "Paper settling times (Case 1): "
-              + ", ".join(f"{k} {v} s" for k, v in PAPER_CASE1["settling_time_s"].items()) + ".",
-              "Iteration counts compare only within one solver; with `--solver ipopt` they compare with the paper's."]
+        lines.append(
+            f"| {name} | {fmt(PAPER_CASE1['iteration_reduction_pct'].get(name), ' %')} | "
+            f"{fmt(r['iteration_reduction_pct'], ' %')} | {fmt(PAPER_CASE1['settling_reduction_pct'].get(name), ' %')} | "
+            f"{fmt(r['settling_reduction_pct'], ' %')} |"
+        )
+    lines += [
+        "",
+        "Paper settling times (Case 1): "
+        + ", ".join(f"{k} {v} s" for k, v in PAPER_CASE1["settling_time_s"].items())
+        + ".",
+        "Iteration counts compare only within one solver; with `--solver ipopt` they compare with the paper's.",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -202,7 +233,13 @@ def run_comparison(
         write_run(r, out_dir / name)
     rows = {name: summary_row(r) for name, r in results.items()}
     ours = ratios(rows)
-    report = {"scenario": cfg.name, "solver": cfg.solver.name, "controllers": rows, "ratios": ours, "paper_case1": PAPER_CASE1}
+    report = {
+        "scenario": cfg.name,
+        "solver": cfg.solver.name,
+        "controllers": rows,
+        "ratios": ours,
+        "paper_case1": PAPER_CASE1,
+    }
     write_json(out_dir / "comparison.json", report)
     markdown = comparison_markdown(cfg, rows, ours)
     atomic_write(out_dir / "comparison.md", lambda tmp: tmp.write_text(markdown))

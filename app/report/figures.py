@@ -2,21 +2,21 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from numpy.typing import NDArray  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+from numpy.typing import NDArray
 
-from app.report.writer import atomic_write  # noqa: E402
-from app.sim.metrics import position_error  # noqa: E402
-from app.sim.phases import Phase  # noqa: E402
-from app.simulate import RunResult  # noqa: E402
+from app.report.writer import atomic_write
+from app.sim.metrics import position_error
+from app.sim.phases import Phase
+from app.simulate import RunResult
 
 PHASE_COLOURS = {Phase.SEARCH: "#2ca02c", Phase.TRANSITION: "#ff9f1c", Phase.DOCKING: "#1f77b4"}
 PHASE_SHADES = {Phase.SEARCH: "#e5f5e0", Phase.TRANSITION: "#fff1d6", Phase.DOCKING: "#fde0dd"}
@@ -161,8 +161,14 @@ def fig_iterations(result: RunResult) -> Figure:
         if np.isfinite(ms).any():
             axes[1, 0].plot(t, ms, lw=0.8, color=colour, label=label)
     if not np.isfinite(np.r_[log.scalars["iter_H"][:n], log.scalars["iter_S"][:n]]).any():
-        axes[0, 0].text(0.5, 0.5, f"{result.config.solver.name} reports no iteration count", ha="center",
-                        va="center", transform=axes[0, 0].transAxes)
+        axes[0, 0].text(
+            0.5,
+            0.5,
+            f"{result.config.solver.name} reports no iteration count",
+            ha="center",
+            va="center",
+            transform=axes[0, 0].transAxes,
+        )
     axes[0, 0].set_ylabel("iterations")
     axes[1, 0].set_ylabel("solve time (ms)")
     for ax in axes[:, 0]:
@@ -184,7 +190,9 @@ def _six_axes(result: RunResult, title: str, series: list[tuple[NDArray[np.float
 
 
 def fig_tau(result: RunResult) -> Figure:
-    return _six_axes(result, "Control forces and moments tau (Fig. 12)", [(result.log.tau, "tau", {"lw": 0.8, "color": "k"})])
+    return _six_axes(
+        result, "Control forces and moments tau (Fig. 12)", [(result.log.tau, "tau", {"lw": 0.8, "color": "k"})]
+    )
 
 
 def fig_disturbance(result: RunResult) -> Figure:

@@ -7,9 +7,10 @@ Case 1 comparison (Figs. 4-9), Case 2 with its three phases (Figs. 10-18), the o
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import markdown
 
@@ -47,20 +48,32 @@ def _run_section(result: RunResult, out: Path, title: str, figures: tuple[str, .
     write_run(result, out)
     m = result.metrics
     rel = out.name
-    lines = [f"## {title}", "", result.config.description, "",
-             f"- status: {result.status} {result.reason}".rstrip(),
-             f"- settling time: {fmt(m['settling_time_s'])} s; RMS / max error after settling: "
-             f"{fmt(m['rms_error_after_settling_m'])} / {fmt(m['max_error_after_settling_m'])} m",
-             f"- transition: prescribed {fmt(m['prescribed_transition_s'])} s, achieved {fmt(m['transition_duration_s'])} s; "
-             f"HMPC infeasible samples (exact-penalty fallback): {m['infeasible_events']}",
-             "", "| phase | max roll excess (rad) | max pitch excess (rad) | time in violation (s) |", "|---|---|---|---|"]
+    lines = [
+        f"## {title}",
+        "",
+        result.config.description,
+        "",
+        f"- status: {result.status} {result.reason}".rstrip(),
+        f"- settling time: {fmt(m['settling_time_s'])} s; RMS / max error after settling: "
+        f"{fmt(m['rms_error_after_settling_m'])} / {fmt(m['max_error_after_settling_m'])} m",
+        f"- transition: prescribed {fmt(m['prescribed_transition_s'])} s, achieved {fmt(m['transition_duration_s'])} s; "
+        f"HMPC infeasible samples (exact-penalty fallback): {m['infeasible_events']}",
+        "",
+        "| phase | max roll excess (rad) | max pitch excess (rad) | time in violation (s) |",
+        "|---|---|---|---|",
+    ]
     for phase, v in m["phases"].items():
-        lines.append(f"| {phase} | {fmt(v['max_roll_excess_rad'])} | {fmt(v['max_pitch_excess_rad'])} | "
-                     f"{fmt(v['time_in_violation_s'])} |")
+        lines.append(
+            f"| {phase} | {fmt(v['max_roll_excess_rad'])} | {fmt(v['max_pitch_excess_rad'])} | "
+            f"{fmt(v['time_in_violation_s'])} |"
+        )
     rms = m["observer_rms_error"]
     if rms:
-        lines += ["", "Observer RMS error per axis after "
-                  f"{result.config.metrics.observer_after:g} s: " + ", ".join(fmt(v) for v in rms)]
+        lines += [
+            "",
+            "Observer RMS error per axis after "
+            f"{result.config.metrics.observer_after:g} s: " + ", ".join(fmt(v) for v in rms),
+        ]
     lines.append("")
     lines += [f"![{name}]({rel}/figures/{name}.png)" for name in figures]
     return lines + [""]
@@ -79,38 +92,61 @@ def reproduce(
     """
     step = on_step or (lambda _name: None)
     common = {**(overrides or {}), "solver.name": solver}
-    lines = ["# Reproduction of the paper's section 4", "",
-             f"Solver for every MPC: `{solver}` (iteration counts compare with the paper's only with ipopt).",
-             "The discussion of where we agree and where not is in `DISCUSSION.md` beside this report.", ""]
+    lines = [
+        "# Reproduction of the paper's section 4",
+        "",
+        f"Solver for every MPC: `{solver}` (iteration counts compare with the paper's only with ipopt).",
+        "The discussion of where we agree and where not is in `DISCUSSION.md` beside this report.",
+        "",
+    ]
 
     case1 = load_config("case1", common)
     comparison = run_comparison(case1, BASELINES, out / "case1", workers=workers)
     step("case1 comparison")
-    lines += ["## Case 1: spiral, three controllers (Figs. 4-9)", "",
-              comparison_markdown(case1, comparison["controllers"], comparison["ratios"]).split("\n", 2)[2], ""]
+    lines += [
+        "## Case 1: spiral, three controllers (Figs. 4-9)",
+        "",
+        comparison_markdown(case1, comparison["controllers"], comparison["ratios"]).split("\n", 2)[2],
+        "",
+    ]
     lines += [f"![{name}](case1/{name}.png)" for name in ("paths_3d", "profiles", "iterations", "errors")] + [""]
 
     case2 = simulate(load_config("case2", common))
     step("case2")
     lines += _run_section(case2, out / "case2", "Case 2: search and docking (Figs. 10-18)", CASE2_FIGURES)
 
-    observers = {kind: simulate(replace(case2.config, observer=replace(case2.config.observer, kind=kind)))
-                 for kind in ("finite-time", "asymptotic")}
+    observers = {
+        kind: simulate(replace(case2.config, observer=replace(case2.config.observer, kind=kind)))
+        for kind in ("finite-time", "asymptotic")
+    }
     step("observers")
     observer_figure(observers, out / "observers" / "observer_errors.png")
-    lines += ["## Observers: finite-time against asymptotic (Figs. 19-20)", "",
-              "| observer | " + " | ".join(("surge", "sway", "heave", "roll", "pitch", "yaw")) + " |", "|---|" + "---|" * 6]
+    lines += [
+        "## Observers: finite-time against asymptotic (Figs. 19-20)",
+        "",
+        "| observer | " + " | ".join(("surge", "sway", "heave", "roll", "pitch", "yaw")) + " |",
+        "|---|" + "---|" * 6,
+    ]
     for kind, r in observers.items():
         rms = r.metrics["observer_rms_error"] or [float("nan")] * 6
         lines.append(f"| {kind} | " + " | ".join(fmt(v) for v in rms) + " |")
-    lines += ["", "RMS estimation error after "
-              f"{case2.config.metrics.observer_after:g} s (N, N m).", "",
-              "![observer errors](observers/observer_errors.png)", "![disturbance](case2/figures/disturbance.png)", ""]
+    lines += [
+        "",
+        f"RMS estimation error after {case2.config.metrics.observer_after:g} s (N, N m).",
+        "",
+        "![observer errors](observers/observer_errors.png)",
+        "![disturbance](case2/figures/disturbance.png)",
+        "",
+    ]
 
     large = simulate(load_config("case2-large-disturbance", common))
     step("large disturbance")
-    lines += _run_section(large, out / "case2-large-disturbance", "Case 2 with the disturbance doubled (Figs. 21-23)",
-                          ("path_3d", "attitude", "disturbance"))
+    lines += _run_section(
+        large,
+        out / "case2-large-disturbance",
+        "Case 2 with the disturbance doubled (Figs. 21-23)",
+        ("path_3d", "attitude", "disturbance"),
+    )
 
     text = "\n".join(lines)
     atomic_write(out / "report.md", lambda tmp: tmp.write_text(text))

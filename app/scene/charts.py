@@ -36,21 +36,46 @@ class LiveCharts:
         self.drawn_at = 0.0
         empty = PLACEHOLDER_T
         x = {"label": "t (s)"}
-        self.error = gui.add_uplot((empty, np.full(2, np.nan)), (x, _series("‖p − p_d‖ (m)", "#1f5fbf")), title="Overall error (m)", aspect=2.0,
-                                    scales=X_SECONDS)
+        self.error = gui.add_uplot(
+            (empty, np.full(2, np.nan)),
+            (x, _series("‖p − p_d‖ (m)", "#1f5fbf")),
+            title="Overall error (m)",
+            aspect=2.0,
+            scales=X_SECONDS,
+        )
         self.attitude = gui.add_uplot(
             (empty, *(np.full(2, np.nan),) * 6),
-            (x, _series("roll", "#1f5fbf"), _series("pitch", "#d1495b"),
-             _series("roll min", "#1f5fbf", True), _series("roll max", "#1f5fbf", True),
-             _series("pitch min", "#d1495b", True), _series("pitch max", "#d1495b", True)),
-            title="Roll and pitch vs bounds (deg)", aspect=1.6, scales=X_SECONDS)
-        self.weight = gui.add_uplot((empty, np.full(2, np.nan)), (x, _series("w_H", "#e8a317")), title="HMPC weight w_H",
-                                    scales={**X_SECONDS, "y": {"auto": False, "range": (-0.05, 1.05)}}, aspect=2.4)
-        self.iterations = gui.add_uplot((empty, *(np.full(2, np.nan),) * 2), (x, _series("HMPC", "#8d5ac9"), _series("SMPC", "#2e9e5b")),
-                                        title="Solver iterations", aspect=2.0, scales=X_SECONDS)
+            (
+                x,
+                _series("roll", "#1f5fbf"),
+                _series("pitch", "#d1495b"),
+                _series("roll min", "#1f5fbf", True),
+                _series("roll max", "#1f5fbf", True),
+                _series("pitch min", "#d1495b", True),
+                _series("pitch max", "#d1495b", True),
+            ),
+            title="Roll and pitch vs bounds (deg)",
+            aspect=1.6,
+            scales=X_SECONDS,
+        )
+        self.weight = gui.add_uplot(
+            (empty, np.full(2, np.nan)),
+            (x, _series("w_H", "#e8a317")),
+            title="HMPC weight w_H",
+            scales={**X_SECONDS, "y": {"auto": False, "range": (-0.05, 1.05)}},
+            aspect=2.4,
+        )
+        self.iterations = gui.add_uplot(
+            (empty, *(np.full(2, np.nan),) * 2),
+            (x, _series("HMPC", "#8d5ac9"), _series("SMPC", "#2e9e5b")),
+            title="Solver iterations",
+            aspect=2.0,
+            scales=X_SECONDS,
+        )
 
     def set_bounds(self, search: dict[str, float], docking: dict[str, float]) -> None:
         """Attitude bounds (rad) of the search phase (0) and of the transition and docking (1, 2)."""
+
         def four(b: dict[str, float]) -> tuple[float, float, float, float]:
             return tuple(math.degrees(b[k]) for k in ("roll_min", "roll_max", "pitch_min", "pitch_max"))  # type: ignore[return-value]
 
@@ -67,8 +92,18 @@ class LiveCharts:
         eta = frame["eta"]
         it = frame["iterations"]
         b = self.bounds.get(frame["phase"], (math.nan,) * 4)
-        self.rows.append((frame["t"], _f(frame["error"]), math.degrees(_f(eta[3])), math.degrees(_f(eta[4])), *b,
-                          _f(frame["w_H"]), _f(it["H"]), _f(it["S"])))
+        self.rows.append(
+            (
+                frame["t"],
+                _f(frame["error"]),
+                math.degrees(_f(eta[3])),
+                math.degrees(_f(eta[4])),
+                *b,
+                _f(frame["w_H"]),
+                _f(it["H"]),
+                _f(it["S"]),
+            )
+        )
         if time.monotonic() - self.drawn_at >= REDRAW_S:
             self.draw()
 

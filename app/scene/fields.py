@@ -12,12 +12,20 @@ FOLDERS: dict[str, tuple[str, ...]] = {
     "PMPC": ("pmpc.Np", "pmpc.Nc", "pmpc.Q", "pmpc.R", "pmpc.P1", "pmpc.P2", "pmpc.P3", "pmpc.P4"),
     "Input bounds": ("pmpc.u_min", "pmpc.u_max"),
     "Attitude bounds (deg)": tuple(
-        f"constraints.{phase}.{b}" for phase in ("search", "docking")
+        f"constraints.{phase}.{b}"
+        for phase in ("search", "docking")
         for b in ("roll_min", "roll_max", "pitch_min", "pitch_max")
     ),
     "FTTSMC": ("fttsmc.C1", "fttsmc.C2", "fttsmc.k1", "fttsmc.k2", "fttsmc.r_e", "fttsmc.r_s"),
-    "Observer": ("observer.a", "observer.b", "observer.m", "observer.n", "observer.mu1", "observer.mu2",
-                 "observer.neurons"),
+    "Observer": (
+        "observer.a",
+        "observer.b",
+        "observer.m",
+        "observer.n",
+        "observer.mu1",
+        "observer.mu2",
+        "observer.neurons",
+    ),
 }
 AMPLITUDE = "disturbance.amplitude"  # a 6-vector in the config; one slider for all axes in the panel
 SWITCHING = ("allocator.k_T1", "allocator.k_T2")
@@ -55,8 +63,15 @@ def spec_of(info: dict[str, Any]) -> FieldSpec:
         hi = info.get("exclusive_maximum")
     if degrees:
         lo, hi = (math.degrees(v) if v is not None else None for v in (lo, hi))
-    return FieldSpec(info["field"], kind, degrees, "deg" if degrees else (info.get("unit") or "-"), lo, hi,
-                     info.get("description") or "")
+    return FieldSpec(
+        info["field"],
+        kind,
+        degrees,
+        "deg" if degrees else (info.get("unit") or "-"),
+        lo,
+        hi,
+        info.get("description") or "",
+    )
 
 
 def to_panel(spec: FieldSpec, value: Any) -> Any:

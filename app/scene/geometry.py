@@ -24,7 +24,7 @@ def body_radius(s: NDArray[np.float64], diameter: float = REMUS_DIAMETER) -> NDA
     radius[front] = r * np.sqrt(np.clip(1 - ((nose - s[front]) / nose) ** 2, 0.0, 1.0))
     back = s > 1 - tail
     u = (s[back] - (1 - tail)) / tail
-    radius[back] = r * (1 - u ** 1.6 * 0.92)  # tapers to a small flat end (the propeller hub)
+    radius[back] = r * (1 - u**1.6 * 0.92)  # tapers to a small flat end (the propeller hub)
     return radius
 
 
@@ -54,8 +54,14 @@ def revolution(length: float, stations: int = 40, sides: int = 24) -> Mesh:
 
 def fin(root: float, tip: float, span: float, thickness: float, x_root: float, hub: float, angle: float) -> Mesh:
     """One trapezoidal fin plate (a closed 8-vertex prism) leaving the hull at roll ``angle`` about +x."""
-    outline = np.array([[x_root, hub], [x_root - root, hub], [x_root - root + (root - tip) * 0.2, hub + span],
-                        [x_root - (root - tip) * 0.8, hub + span]])
+    outline = np.array(
+        [
+            [x_root, hub],
+            [x_root - root, hub],
+            [x_root - root + (root - tip) * 0.2, hub + span],
+            [x_root - (root - tip) * 0.8, hub + span],
+        ]
+    )
     half = thickness / 2
     local = np.array([[px, py, sz] for sz in (-half, half) for px, py in outline])  # x, radial, across
     c, s = np.cos(angle), np.sin(angle)
@@ -90,12 +96,14 @@ def euler_to_wxyz(phi: float, theta: float, psi: float) -> NDArray[np.float64]:
     cr, sr = np.cos(phi / 2), np.sin(phi / 2)
     cp, sp = np.cos(theta / 2), np.sin(theta / 2)
     cy, sy = np.cos(psi / 2), np.sin(psi / 2)
-    return np.array([
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ])
+    return np.array(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    )
 
 
 def tube(points: NDArray[np.float64], radius: float, sides: int = 12, closed: bool = False) -> Mesh:
@@ -118,8 +126,9 @@ def tube(points: NDArray[np.float64], radius: float, sides: int = 12, closed: bo
         normals[i] = normal
     binormals = np.cross(tangent, normals)
     a = np.linspace(0.0, 2 * np.pi, sides, endpoint=False)
-    rings = points[:, None, :] + radius * (np.cos(a)[None, :, None] * normals[:, None, :]
-                                           + np.sin(a)[None, :, None] * binormals[:, None, :])
+    rings = points[:, None, :] + radius * (
+        np.cos(a)[None, :, None] * normals[:, None, :] + np.sin(a)[None, :, None] * binormals[:, None, :]
+    )
     faces = []
     segments = n if closed else n - 1
     for i in range(segments):

@@ -7,8 +7,9 @@ another client of the service, which keeps it free of the service's internals.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any, Iterator, Protocol
+from typing import Any, Protocol
 
 import httpx
 from websockets.sync.client import connect
@@ -64,7 +65,10 @@ class HttpJobService:
     """:class:`JobService` over HTTP; one instance per scene server (httpx clients are thread-safe)."""
 
     def __init__(
-        self, base_url: str, timeout: float = 10.0, token: str | None = None,
+        self,
+        base_url: str,
+        timeout: float = 10.0,
+        token: str | None = None,
         transport: httpx.BaseTransport | None = None,
     ) -> None:
         self.base_url = base_url.rstrip("/")

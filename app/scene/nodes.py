@@ -51,12 +51,31 @@ class SceneNodes:
         self.reference = reference_path(cfg)
         lo, hi = self.reference.min(axis=0), self.reference.max(axis=0)
         centre, size = (lo + hi) / 2, float(max(hi[0] - lo[0], hi[1] - lo[1])) + 12.0
-        self.scene.add_grid(f"{self.root}/sea", width=size, height=size, plane="xy", position=(centre[0], centre[1], 0.0),
-                            plane_color=SEA, plane_opacity=0.28, cell_color=(150, 190, 225), section_color=(90, 140, 200),
-                            cell_size=1.0, section_size=5.0, shadow_opacity=0.0)
-        self.scene.add_grid(f"{self.root}/floor", width=size, height=size, plane="xy",
-                            position=(centre[0], centre[1], lo[2] - 2.0), cell_color=(210, 214, 222),
-                            section_color=(170, 176, 190), cell_size=1.0, section_size=5.0)
+        self.scene.add_grid(
+            f"{self.root}/sea",
+            width=size,
+            height=size,
+            plane="xy",
+            position=(centre[0], centre[1], 0.0),
+            plane_color=SEA,
+            plane_opacity=0.28,
+            cell_color=(150, 190, 225),
+            section_color=(90, 140, 200),
+            cell_size=1.0,
+            section_size=5.0,
+            shadow_opacity=0.0,
+        )
+        self.scene.add_grid(
+            f"{self.root}/floor",
+            width=size,
+            height=size,
+            plane="xy",
+            position=(centre[0], centre[1], lo[2] - 2.0),
+            cell_color=(210, 214, 222),
+            section_color=(170, 176, 190),
+            cell_size=1.0,
+            section_size=5.0,
+        )
         self.set_switching(cfg.allocator.k_T1, cfg.allocator.k_T2)
         self.pose(np.asarray(cfg.initial.eta0))
         self.clear_trail()
@@ -66,7 +85,9 @@ class SceneNodes:
         """Redraw the phases of the path for ``k_T1``, ``k_T2``; returns the signal-range radius (m)."""
         path = split_path(self.reference, k_T1, k_T2)
         r = self.root
-        self.scene.add_line_segments(f"{r}/path/search", polyline_segments(thin(path.search, 1500)), SEARCH, thickness=0.05)
+        self.scene.add_line_segments(
+            f"{r}/path/search", polyline_segments(thin(path.search, 1500)), SEARCH, thickness=0.05
+        )
         for name, part, color in (("transition", path.transition, TRANSITION), ("docking", path.docking, DOCKING)):
             verts, faces = tube(thin(part, 400), TUBE_RADIUS)
             visible = len(faces) > 0
@@ -78,9 +99,17 @@ class SceneNodes:
             approach = np.array([0.0, 1.0, 0.0])
         self.scene.add_mesh_simple(f"{r}/station/mouth", *ring(path.station, approach, 0.45, 0.06), color=(60, 60, 70))
         self.scene.add_icosphere(f"{r}/station/core", radius=0.18, color=DOCKING, position=tuple(path.station))
-        self.scene.add_icosphere(f"{r}/station/signal_range", radius=max(path.signal_radius, 0.05), color=DOCKING,
-                                 opacity=0.25, wireframe=True, subdivisions=3, position=tuple(path.station), cast_shadow=False,
-                                 receive_shadow=False)
+        self.scene.add_icosphere(
+            f"{r}/station/signal_range",
+            radius=max(path.signal_radius, 0.05),
+            color=DOCKING,
+            opacity=0.25,
+            wireframe=True,
+            subdivisions=3,
+            position=tuple(path.station),
+            cast_shadow=False,
+            receive_shadow=False,
+        )
         self.scene.add_label(f"{r}/station/label", "docking station", position=tuple(path.station + [0.0, 0.0, 0.8]))
         return path.signal_radius
 
@@ -103,4 +132,3 @@ class SceneNodes:
     def clear_trail(self) -> None:
         self.trail_points = []
         self.trail.points = np.zeros((0, 2, 3), np.float32)
-

@@ -4,12 +4,22 @@ prescribed transition time, Run/Stop/Reset, progress, camera follow, and replay 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 from viser import ClientHandle, GuiInputHandle
 
-from app.scene.fields import AMPLITUDE, FOLDERS, SWITCHING, FieldSpec, from_panel, prescribed_transition_s, spec_of, to_panel
+from app.scene.fields import (
+    AMPLITUDE,
+    FOLDERS,
+    SWITCHING,
+    FieldSpec,
+    from_panel,
+    prescribed_transition_s,
+    spec_of,
+    to_panel,
+)
 
 Edit = Callable[[dict[str, Any]], None]  # called with the dotted overrides of one edit
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "5x", "10x")
@@ -43,17 +53,27 @@ class Panel:
         info = {f["field"]: f for f in preset["fields"]}
         config = preset["config"]
         gui = self.gui
-        gui.configure_theme(control_width="large", dark_mode=False, show_logo=False, show_share_button=False,
-                            brand_color=(31, 95, 191))
+        gui.configure_theme(
+            control_width="large", dark_mode=False, show_logo=False, show_share_button=False, brand_color=(31, 95, 191)
+        )
         with gui.add_folder("Run"):
             self.preset = gui.add_dropdown("Preset", presets, initial_value=preset["name"])
-            self.controller = gui.add_dropdown("Controller", info["controller"]["choices"], initial_value=config["controller"])
-            self.solver = gui.add_dropdown("Solver", info["solver.name"]["choices"], initial_value=config["solver"]["name"])
-            self.duration = gui.add_number("Duration (s)", float(config["duration"]), min=0.1, max=600.0, step=0.1,
-                                           hint="Simulated time")
+            self.controller = gui.add_dropdown(
+                "Controller", info["controller"]["choices"], initial_value=config["controller"]
+            )
+            self.solver = gui.add_dropdown(
+                "Solver", info["solver.name"]["choices"], initial_value=config["solver"]["name"]
+            )
+            self.duration = gui.add_number(
+                "Duration (s)", float(config["duration"]), min=0.1, max=600.0, step=0.1, hint="Simulated time"
+            )
             steps = int(round(config["duration"] / config["T"]))
-            self.k_T1 = gui.add_slider("k_T1", 0, steps, 10, config["allocator"]["k_T1"], hint="Transition starts (sample)")
-            self.k_T2 = gui.add_slider("k_T2", 0, steps, 10, config["allocator"]["k_T2"], hint="HMPC fully in charge (sample)")
+            self.k_T1 = gui.add_slider(
+                "k_T1", 0, steps, 10, config["allocator"]["k_T1"], hint="Transition starts (sample)"
+            )
+            self.k_T2 = gui.add_slider(
+                "k_T2", 0, steps, 10, config["allocator"]["k_T2"], hint="HMPC fully in charge (sample)"
+            )
             self.transition = gui.add_markdown("")
             buttons = gui.add_button_group("", ("Run", "Stop", "Reset"))
             self.progress = gui.add_progress_bar(0.0, animated=False)
@@ -66,8 +86,14 @@ class Panel:
                     self._add_field(spec_of(info[name]), _get(config, name))
         with gui.add_folder("Disturbance", expand_by_default=False):
             amplitude = _get(config, AMPLITUDE)
-            self.amplitude = gui.add_slider("amplitude (N, N m)", 0.0, 60.0, 0.5, float(max(amplitude)),
-                                            hint="All six axes of Eq. 54 (paper: 10; large: 20)")
+            self.amplitude = gui.add_slider(
+                "amplitude (N, N m)",
+                0.0,
+                60.0,
+                0.5,
+                float(max(amplitude)),
+                hint="All six axes of Eq. 54 (paper: 10; large: 20)",
+            )
         self.charts_folder = gui.add_folder("Live charts", expand_by_default=True)
         with gui.add_folder("Replay", expand_by_default=False):
             self.replay_id = gui.add_text("Job id", "")
@@ -87,7 +113,9 @@ class Panel:
         self.amplitude.on_update(lambda _: self._edit({AMPLITUDE: float(self.amplitude.value)}))
         self.follow.on_update(lambda _: actions.follow(self.follow.value))
         load.on_click(lambda _: actions.replay_load(self.replay_id.value.strip()))
-        self.replay_time.on_update(lambda _: None if self.loading else actions.replay_seek(float(self.replay_time.value)))
+        self.replay_time.on_update(
+            lambda _: None if self.loading else actions.replay_seek(float(self.replay_time.value))
+        )
         self.replay_button.on_click(lambda _: actions.replay_play())
 
     def _add_field(self, spec: FieldSpec, value: Any) -> None:
@@ -132,8 +160,10 @@ class Panel:
         if k2 < k1:
             self.transition.content = "**k_T2 must not be before k_T1**"
             return
-        self.transition.content = (f"Prescribed transition T~ = T (k_T2 − k_T1) = **{prescribed_transition_s(T, k1, k2):.2f} s** "
-                                   f"(Eq. 31), from t = {k1 * T:.2f} s to {k2 * T:.2f} s")
+        self.transition.content = (
+            f"Prescribed transition T~ = T (k_T2 − k_T1) = **{prescribed_transition_s(T, k1, k2):.2f} s** "
+            f"(Eq. 31), from t = {k1 * T:.2f} s to {k2 * T:.2f} s"
+        )
 
     def load(self, preset: dict[str, Any]) -> None:
         """Show ``preset``'s values (no edits are sent while loading)."""
@@ -156,9 +186,16 @@ class Panel:
     def overrides(self) -> dict[str, Any]:
         """Every value the panel edits, as dotted overrides of the preset (a ValueError if one is unreadable)."""
         out: dict[str, Any] = {name: from_panel(self.specs[name], h.value) for name, h in self.inputs.items()}
-        out.update({"duration": float(self.duration.value), "controller": self.controller.value, "solver.name": self.solver.value,
-                    SWITCHING[0]: int(self.k_T1.value), SWITCHING[1]: int(self.k_T2.value),
-                    AMPLITUDE: float(self.amplitude.value)})
+        out.update(
+            {
+                "duration": float(self.duration.value),
+                "controller": self.controller.value,
+                "solver.name": self.solver.value,
+                SWITCHING[0]: int(self.k_T1.value),
+                SWITCHING[1]: int(self.k_T2.value),
+                AMPLITUDE: float(self.amplitude.value),
+            }
+        )
         return out
 
     def speed(self) -> float:

@@ -27,8 +27,10 @@ def requested_job(client: viser.ClientHandle) -> str | None:
     viser has no public call for the page URL: the tab copies it into its localStorage (a
     one-line script) and the server reads it back through the public localStorage API.
     """
-    script = (f"const j = new URLSearchParams(window.location.search).get('job') || '';"
-              f"localStorage.setItem('{VISER_STORAGE_PREFIX}{URL_JOB_KEY}', j);")
+    script = (
+        f"const j = new URLSearchParams(window.location.search).get('job') || '';"
+        f"localStorage.setItem('{VISER_STORAGE_PREFIX}{URL_JOB_KEY}', j);"
+    )
     client._websock_connection.queue_message(_messages.RunJavascriptMessage(source=script))
     try:
         value = client.local_storage.get_item(URL_JOB_KEY, timeout=URL_JOB_TIMEOUT_S)

@@ -48,9 +48,18 @@ class Session:
         names = jobs.presets()
         self.preset_name = DEFAULT_PRESET if DEFAULT_PRESET in names else names[0]
         self.preset = jobs.preset(self.preset_name)
-        actions = Actions(run=self.run, stop=self.stop, reset=self.reset, edit=self.edit, preset=self.choose_preset,
-                          switching=self.switching, replay_load=self.load_replay, replay_seek=self.seek,
-                          replay_play=self.toggle_play, follow=self.set_follow)
+        actions = Actions(
+            run=self.run,
+            stop=self.stop,
+            reset=self.reset,
+            edit=self.edit,
+            preset=self.choose_preset,
+            switching=self.switching,
+            replay_load=self.load_replay,
+            replay_seek=self.seek,
+            replay_play=self.toggle_play,
+            follow=self.set_follow,
+        )
         self.panel = Panel(client, names, self.preset, actions)
         with self.panel.charts_folder:
             self.charts = LiveCharts(client.gui)
@@ -113,8 +122,9 @@ class Session:
             self.charts.clear()
             self.panel.progress.value = 0.0
             self.panel.status.content = f"Running job `{job_id[:8]}` ({cfg.controller}, {cfg.solver.name})"
-        threading.Thread(target=self._follow, args=(job_id, generation, cfg.duration), daemon=True,
-                         name=f"scene-job-{job_id[:8]}").start()
+        threading.Thread(
+            target=self._follow, args=(job_id, generation, cfg.duration), daemon=True, name=f"scene-job-{job_id[:8]}"
+        ).start()
 
     def stop(self) -> None:
         with self.lock:
@@ -154,8 +164,11 @@ class Session:
             self.panel.status.content = f"Applied from the next step: {fields}"
             self.notify("Live edit applied", f"{fields} (recorded in the job's events)", "green")
         else:
-            self.notify("Run restarted", f"{', '.join(answer.restart)} cannot change during a run; "
-                                         "the job was restarted with the new values.", "yellow")
+            self.notify(
+                "Run restarted",
+                f"{', '.join(answer.restart)} cannot change during a run; the job was restarted with the new values.",
+                "yellow",
+            )
             self.run()
 
     def switching(self, k_T1: int, k_T2: int) -> None:
@@ -215,8 +228,9 @@ class Session:
     def _camera(self, eta: np.ndarray) -> None:
         psi = eta[5]
         c, s = math.cos(psi), math.sin(psi)
-        offset = np.array([c * FOLLOW_OFFSET[0] - s * FOLLOW_OFFSET[1], s * FOLLOW_OFFSET[0] + c * FOLLOW_OFFSET[1],
-                           FOLLOW_OFFSET[2]])
+        offset = np.array(
+            [c * FOLLOW_OFFSET[0] - s * FOLLOW_OFFSET[1], s * FOLLOW_OFFSET[0] + c * FOLLOW_OFFSET[1], FOLLOW_OFFSET[2]]
+        )
         with self.client.atomic():
             self.client.camera.look_at = tuple(eta[:3])
             self.client.camera.position = tuple(eta[:3] + offset)
@@ -238,8 +252,10 @@ class Session:
             self.generation += 1
             self.stop_replay()
             self.show_config(cfg)
-            self.replay = {k: np.asarray([math.nan if v is None else v for v in data[k]], dtype=np.float64)
-                           for k in ("t", "x", "y", "z", "phi", "theta", "psi")}
+            self.replay = {
+                k: np.asarray([math.nan if v is None else v for v in data[k]], dtype=np.float64)
+                for k in ("t", "x", "y", "z", "phi", "theta", "psi")
+            }
             t = self.replay["t"]
             self.charts.clear()
             for frame in _replay_frames(data):
@@ -317,7 +333,14 @@ def _replay_frames(data: dict[str, list[Any]]) -> list[Frame]:
         p = [data[n][k] for n in ("x", "y", "z")]
         p_d = [data[n][k] for n in ("x_d", "y_d", "z_d")]
         error = math.dist(p, p_d) if None not in p and None not in p_d else None
-        frames.append({"t": t, "eta": [data[n][k] for n in ("x", "y", "z", "phi", "theta", "psi")], "error": error,
-                       "w_H": data["w_H"][k], "phase": data["phase"][k],
-                       "iterations": {"H": data["iter_H"][k], "S": data["iter_S"][k]}})
+        frames.append(
+            {
+                "t": t,
+                "eta": [data[n][k] for n in ("x", "y", "z", "phi", "theta", "psi")],
+                "error": error,
+                "w_H": data["w_H"][k],
+                "phase": data["phase"][k],
+                "iterations": {"H": data["iter_H"][k], "S": data["iter_S"][k]},
+            }
+        )
     return frames

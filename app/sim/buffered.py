@@ -22,9 +22,7 @@ class BufferedFunction:
 
     def __init__(self, fn: ca.Function) -> None:
         self.fn = fn
-        self.inputs: dict[str, NDArray[np.float64]] = {
-            fn.name_in(i): np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())
-        }
+        self.inputs: dict[str, NDArray[np.float64]] = {fn.name_in(i): np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())}
         self.outputs: dict[str, NDArray[np.float64]] = {
             fn.name_out(i): np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())
         }

@@ -8,7 +8,7 @@ halving the sub-step changes a closed-loop run by less than its stated tolerance
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import casadi as ca
 import numpy as np

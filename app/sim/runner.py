@@ -8,8 +8,9 @@ frames, cancellation).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable, Protocol
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -85,7 +86,7 @@ class RunLog:
             self.scalars[name][k] = getattr(info, name)
         self.n = k + 1
 
-    def truncated(self) -> "RunLog":
+    def truncated(self) -> RunLog:
         """A copy holding only the filled rows (for a run that stopped early)."""
         n = self.n
         out = RunLog(self.t[:n].copy(), self.p_d[:n].copy(), self.tau_d[:n].copy(), self.phase[:n].copy())

@@ -65,11 +65,15 @@ def test_request_shape_errors(client):
     assert both.status_code == 422 and "exactly one" in detail(both)[0]["msg"]
     not_json = post_raw(client, "/api/jobs", "{preset: case2")
     assert not_json.status_code == 422
-    bad_sweep = client.post("/api/sweeps", json={"preset": "case2", "mode": "grid",
-                                                 "parameters": [{"field": "trajectory.kind", "values": [1]}]})
+    bad_sweep = client.post(
+        "/api/sweeps",
+        json={"preset": "case2", "mode": "grid", "parameters": [{"field": "trajectory.kind", "values": [1]}]},
+    )
     assert bad_sweep.status_code == 422 and "not a numeric field" in detail(bad_sweep)[0]["msg"]
-    bad_point = client.post("/api/sweeps", json={"preset": "case2", "mode": "grid",
-                                                 "parameters": [{"field": "pmpc.Np", "values": [10, 500]}]})
+    bad_point = client.post(
+        "/api/sweeps",
+        json={"preset": "case2", "mode": "grid", "parameters": [{"field": "pmpc.Np", "values": [10, 500]}]},
+    )
     assert bad_point.status_code == 422 and detail(bad_point)[0]["loc"] == ["body", "points", 1, "pmpc.Np"]
 
 
@@ -77,8 +81,14 @@ def test_unknown_things_are_404(client):
     assert client.get("/api/presets/case9").status_code == 404
     unknown_preset = client.post("/api/jobs", json={"preset": "case9"})
     assert unknown_preset.status_code == 404 and detail(unknown_preset)[0]["loc"] == ["body", "preset"]
-    for path in (f"/api/jobs/{UNKNOWN}", f"/api/jobs/{UNKNOWN}/metrics", f"/api/jobs/{UNKNOWN}/timeseries",
-                 "/api/jobs/not-an-id", f"/api/comparisons/{UNKNOWN}", f"/api/sweeps/{UNKNOWN}"):
+    for path in (
+        f"/api/jobs/{UNKNOWN}",
+        f"/api/jobs/{UNKNOWN}/metrics",
+        f"/api/jobs/{UNKNOWN}/timeseries",
+        "/api/jobs/not-an-id",
+        f"/api/comparisons/{UNKNOWN}",
+        f"/api/sweeps/{UNKNOWN}",
+    ):
         assert client.get(path).status_code == 404, path
     assert client.post(f"/api/jobs/{UNKNOWN}/cancel").status_code == 404
     assert client.delete(f"/api/jobs/{UNKNOWN}").status_code == 404
@@ -89,8 +99,14 @@ def test_figure_names_cannot_escape_the_job_folder(client, tmp_path):
     secret = client.app.state.store.root / "secret.png"
     secret.write_bytes(b"\x89PNG secret")
     base = f"/api/jobs/{job['id']}/figures"
-    for name in ("..%2F..%2Fsecret", "../../secret", "%2e%2e%2f%2e%2e%2fsecret", "..", "..%5C..%5Csecret",
-                 "path_3d%00"):
+    for name in (
+        "..%2F..%2Fsecret",
+        "../../secret",
+        "%2e%2e%2f%2e%2e%2fsecret",
+        "..",
+        "..%5C..%5Csecret",
+        "path_3d%00",
+    ):
         answer = client.get(f"{base}/{name}.png")
         assert answer.status_code == 404 and not answer.content.startswith(b"\x89PNG"), (name, answer.status_code)
     assert client.get(f"{base}/nothing.png").status_code == 404

@@ -84,8 +84,10 @@ def test_full_queue_answers_429(tmp_path):
         full = client.post("/api/jobs", json=SHORT)
         assert full.status_code == 429 and "queue is full" in full.json()["detail"], full.text
         assert int(full.headers["retry-after"]) > 0
-        too_many = client.post("/api/sweeps", json={"preset": "case2", "mode": "grid",
-                                                    "parameters": [{"field": "pmpc.Np", "values": [10, 20]}]})
+        too_many = client.post(
+            "/api/sweeps",
+            json={"preset": "case2", "mode": "grid", "parameters": [{"field": "pmpc.Np", "values": [10, 20]}]},
+        )
         assert too_many.status_code == 429
         for job in (queued, running):
             assert client.post(f"/api/jobs/{job['id']}/cancel").status_code == 202

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Iterator
+from collections.abc import Iterator
 
 import pytest
 from conftest import LONG, SHORT, make_client, submit, wait_ended, wait_progress
@@ -13,8 +13,9 @@ pytestmark = pytest.mark.timeout(180)
 
 @pytest.fixture(scope="module")
 def cluster() -> Iterator[distributed.LocalCluster]:
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True, host="127.0.0.1",
-                                  dashboard_address=None, memory_limit="1GiB") as local:
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=True, host="127.0.0.1", dashboard_address=None, memory_limit="1GiB"
+    ) as local:
         yield local
 
 
@@ -41,8 +42,12 @@ def test_dask_jobs_stream_and_cancel(cluster, tmp_path):
 
 def test_dask_sweep(cluster, tmp_path):
     with make_client(tmp_path, executor="dask", scheduler=cluster.scheduler_address, workers=2) as client:
-        body = {"preset": "case2", "overrides": {"duration": 0.3}, "mode": "grid",
-                "parameters": [{"field": "pmpc.Np", "values": [10, 20, 30]}]}
+        body = {
+            "preset": "case2",
+            "overrides": {"duration": 0.3},
+            "mode": "grid",
+            "parameters": [{"field": "pmpc.Np", "values": [10, 20, 30]}],
+        }
         sweep = client.post("/api/sweeps", json=body).json()
         jobs = [wait_ended(client, row["job_id"]) for row in sweep["table"]["rows"]]
         assert [j["status"] for j in jobs] == ["succeeded"] * 3, [j["reason"] for j in jobs]

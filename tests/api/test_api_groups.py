@@ -43,8 +43,10 @@ def test_grid_sweep_aggregates(client):
     body = {
         **SCENARIO,
         "mode": "grid",
-        "parameters": [{"field": "disturbance.amplitude", "values": [5.0, 20.0]},
-                       {"field": "disturbance.phases[2]", "values": [0.0]}],
+        "parameters": [
+            {"field": "disturbance.amplitude", "values": [5.0, 20.0]},
+            {"field": "disturbance.phases[2]", "values": [0.0]},
+        ],
         "metrics": ["final_error_m", "rms_error_after_settling_m"],
     }
     answer = client.post("/api/sweeps", json=body)
@@ -64,9 +66,16 @@ def test_grid_sweep_aggregates(client):
 
 
 def test_monte_carlo_is_seeded_and_bounded(client):
-    body = {**SCENARIO, "mode": "monte_carlo", "samples": 2, "seed": 7,
-            "parameters": [{"field": "allocator.k_T2", "low": 1400, "high": 1800},
-                           {"field": "fttsmc.k1", "low": 0.2, "high": 0.4}]}
+    body = {
+        **SCENARIO,
+        "mode": "monte_carlo",
+        "samples": 2,
+        "seed": 7,
+        "parameters": [
+            {"field": "allocator.k_T2", "low": 1400, "high": 1800},
+            {"field": "fttsmc.k1", "low": 0.2, "high": 0.4},
+        ],
+    }
     first = client.post("/api/sweeps", json=body).json()
     points = [r["values"] for r in first["table"]["rows"]]
     assert all(1400 <= p["allocator.k_T2"] <= 1800 and p["allocator.k_T2"] == int(p["allocator.k_T2"]) for p in points)

@@ -33,8 +33,13 @@ def test_health_and_presets(client):
 
 
 def test_job_lifecycle(client):
-    body = {**SHORT, "controller": "pmpc-fttsmc", "solver": "qpoases", "overrides": {"duration": 0.5, "pmpc.Np": 20},
-            "figures": True}
+    body = {
+        **SHORT,
+        "controller": "pmpc-fttsmc",
+        "solver": "qpoases",
+        "overrides": {"duration": 0.5, "pmpc.Np": 20},
+        "figures": True,
+    }
     created = client.post("/api/jobs", json=body)
     assert created.status_code == 202, created.text
     job = created.json()

@@ -14,8 +14,9 @@ def test_live_edit_applies_and_is_recorded(tmp_path):
     with make_client(tmp_path, workers=1) as client:
         job = submit(client, {**LONG, "overrides": {"duration": 30.0, "allocator.k_T1": 2400, "allocator.k_T2": 2800}})
         wait_progress(client, job["id"])
-        answer = client.post(f"/api/jobs/{job['id']}/updates",
-                             json={"overrides": {"fttsmc.k1": 0.5, "allocator.k_T1": 2500}})
+        answer = client.post(
+            f"/api/jobs/{job['id']}/updates", json={"overrides": {"fttsmc.k1": 0.5, "allocator.k_T1": 2500}}
+        )
         assert answer.status_code == 200, answer.text
         body = answer.json()
         assert body["sent"] and not body["restart_needed"], body

@@ -16,15 +16,28 @@ from app.api.probe import free_port, uuv_command
 pytestmark = pytest.mark.timeout(90)
 
 
-
-
-
 def test_serve_runs_a_job_and_stops_cleanly(tmp_path):
     port = free_port()
-    server = subprocess.Popen([*uuv_command(), "serve", "--port", str(port), "--data-dir", str(tmp_path),
-                               "--workers", "1", "--scene-port", str(free_port())], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    server = subprocess.Popen(
+        [
+            *uuv_command(),
+            "serve",
+            "--port",
+            str(port),
+            "--data-dir",
+            str(tmp_path),
+            "--workers",
+            "1",
+            "--scene-port",
+            str(free_port()),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     base = f"http://127.0.0.1:{port}"
     try:
+
         def healthy() -> bool:
             try:
                 return httpx.get(f"{base}/api/health", timeout=1).status_code == 200
@@ -51,6 +64,10 @@ def test_serve_runs_a_job_and_stops_cleanly(tmp_path):
 
 
 def test_serve_rejects_dask_without_scheduler(tmp_path):
-    done = subprocess.run([*uuv_command(), "serve", "--executor", "dask", "--data-dir", str(tmp_path)],
-                          capture_output=True, text=True, timeout=30)
+    done = subprocess.run(
+        [*uuv_command(), "serve", "--executor", "dask", "--data-dir", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
     assert done.returncode == 2 and "--scheduler" in done.stdout + done.stderr

@@ -16,8 +16,16 @@ def test_presets_are_valid_and_described():
 
 
 def test_dotted_overrides_and_units():
-    cfg = load_config("case2", {"pmpc.Np": 20, "allocator.k_T1": 1300, "fttsmc.k1": 0.5, "duration": 3,
-                                "constraints.docking.roll_max": parse_value("3deg")})
+    cfg = load_config(
+        "case2",
+        {
+            "pmpc.Np": 20,
+            "allocator.k_T1": 1300,
+            "fttsmc.k1": 0.5,
+            "duration": 3,
+            "constraints.docking.roll_max": parse_value("3deg"),
+        },
+    )
     assert cfg.pmpc.Np == 20 and cfg.allocator.k_T1 == 1300 and cfg.duration == 3.0
     assert cfg.fttsmc.k1 == (0.5,) * 6, "a scalar broadcasts to every axis"
     assert math.isclose(cfg.constraints.docking.roll_max, math.radians(3))

@@ -69,7 +69,9 @@ def test_mpc_smc_converges_on_case1():
 
 def test_mpc_smc_switches_to_the_docking_bounds_at_k_T1():
     """Hard docking bounds from k_T1 on: the attitude stays within them up to the disturbance's push."""
-    r = simulate(load_config("case2", {"duration": 1.0, "controller": "mpc-smc", "allocator.k_T1": 20, "allocator.k_T2": 30}))
+    r = simulate(
+        load_config("case2", {"duration": 1.0, "controller": "mpc-smc", "allocator.k_T1": 20, "allocator.k_T2": 30})
+    )
     assert r.status == "succeeded", r.reason
     docking = r.metrics["phases"]["docking"]
     assert docking["samples"] == 70
@@ -92,7 +94,9 @@ def test_controllers_share_start_disturbance_and_reference():
     """A fair comparison: every controller runs the same plant from the same state, under the
     same disturbance, after the same reference (at the default horizons)."""
     overrides = {"duration": 0.2}
-    runs = {c: simulate(load_config("case1", {**overrides, "controller": c})) for c in ("pmpc-fttsmc", "mpc-smc", "mpc")}
+    runs = {
+        c: simulate(load_config("case1", {**overrides, "controller": c})) for c in ("pmpc-fttsmc", "mpc-smc", "mpc")
+    }
     ref = runs["pmpc-fttsmc"].log
     for name, r in runs.items():
         assert r.status == "succeeded", f"{name}: {r.reason}"
@@ -106,8 +110,17 @@ def test_controllers_share_start_disturbance_and_reference():
 def test_nmpc_infeasible_bounds_give_events_not_exceptions():
     """Impossible hard bounds (z <= -5 m from the surface, 10 N of force): every solve fails, the
     run goes on with the (empty) previous plan and records each failure."""
-    cfg = load_config("case2", {"duration": 0.05, "controller": "mpc", **FAST_NMPC, "constraints.z_max": -5.0,
-                                "nmpc.tau_max": 10.0, "nmpc.max_iter": 10})
+    cfg = load_config(
+        "case2",
+        {
+            "duration": 0.05,
+            "controller": "mpc",
+            **FAST_NMPC,
+            "constraints.z_max": -5.0,
+            "nmpc.tau_max": 10.0,
+            "nmpc.max_iter": 10,
+        },
+    )
     r = simulate(cfg)
     assert r.status == "succeeded", r.reason
     failures = [e for e in r.events if e.kind == "nmpc_failed"]
@@ -118,10 +131,19 @@ def test_nmpc_infeasible_bounds_give_events_not_exceptions():
 def test_nmpc_reuses_the_previous_plan_when_a_solve_fails():
     """Docking roll bounds out of reach from k_T1 = 5: the plan of sample 4 is applied, its forces
     held past Nc, until a solve succeeds again."""
-    cfg = load_config("case1", {"duration": 0.1, "controller": "mpc", "allocator.k_T1": 5,
-                                "allocator.k_T2": 5, "constraints.docking.roll_min": 0.3,
-                                "constraints.docking.roll_max": 0.4, "nmpc.tau_max": [1e5, 1e5, 1e5, 100.0, 1e4, 1e4],
-                                "nmpc.max_iter": 40})
+    cfg = load_config(
+        "case1",
+        {
+            "duration": 0.1,
+            "controller": "mpc",
+            "allocator.k_T1": 5,
+            "allocator.k_T2": 5,
+            "constraints.docking.roll_min": 0.3,
+            "constraints.docking.roll_max": 0.4,
+            "nmpc.tau_max": [1e5, 1e5, 1e5, 100.0, 1e4, 1e4],
+            "nmpc.max_iter": 40,
+        },
+    )
     r = simulate(cfg)
     assert r.status == "succeeded", r.reason
     failed = sorted(e.k for e in r.events if e.kind == "nmpc_failed")
@@ -130,4 +152,3 @@ def test_nmpc_reuses_the_previous_plan_when_a_solve_fails():
     held = r.log.tau[4 + Nc - 1 :]  # the plan of sample 4 is past its control horizon
     assert np.abs(r.log.tau[5]).max() > 0, "the plan's force, not zero"
     np.testing.assert_allclose(held, np.broadcast_to(held[0], held.shape), err_msg="forces past Nc are held")
-

@@ -17,6 +17,7 @@ from app.sim.plant import Plant
 
 BAND_MARGIN = 1.1  # the band formula neglects the reaching terms k1 s + k2 sig(s)
 
+
 def lemma1_time(gamma_lin: float, gamma_frac: float, exponent: float, V0: float) -> float:
     """Eq. 13: settling time of V' <= -l1 V - l2 V^k."""
     return np.log((gamma_lin * V0 ** (1 - exponent) + gamma_frac) / gamma_frac) / (gamma_lin * (1 - exponent))

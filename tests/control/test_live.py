@@ -7,8 +7,10 @@ from app.simulate import simulate
 
 def test_classification():
     cfg = load_config("case2")
-    new = load_config("case2", {"fttsmc.k1": 1.0, "allocator.k_T1": 1450, "pmpc.Np": 20, "observer.neurons": 5,
-                                "disturbance.amplitude": 20})
+    new = load_config(
+        "case2",
+        {"fttsmc.k1": 1.0, "allocator.k_T1": 1450, "pmpc.Np": 20, "observer.neurons": 5, "disturbance.amplitude": 20},
+    )
     live, restart = classify_changes(cfg, new, k_next=100)
     assert live == ["allocator.k_T1", "disturbance.amplitude", "fttsmc.k1"]
     assert restart == ["observer.neurons", "pmpc.Np"]

@@ -46,8 +46,11 @@ def ended_job(service: ServiceProcess) -> str:
         ('{"config": {"duration": NaN}}', 422, "finite"),
         ('{"preset": "case2", "overrides": {"duration": 1e400}}', 422, "finite"),
         ('{"preset": "case2", "overrides": {"duration": 1e308}}', 422, "less than or equal to 600"),
-        ('{"preset": "case2", "overrides": {"pmpc.Np": 1000000000000000000000000000000000000}}', 422,
-         "less than or equal to 200"),
+        (
+            '{"preset": "case2", "overrides": {"pmpc.Np": 1000000000000000000000000000000000000}}',
+            422,
+            "less than or equal to 200",
+        ),
         ('{"preset": "case2", "overrides": {"T": -0.01}}', 422, "greater than or equal"),
         ('{"preset": "case2", "overrides": {"duration": -5}}', 422, "greater than 0"),
         ('{"preset": "case2", "overrides": {"pmpc.Np": 5, "pmpc.Nc": 10}}', 422, "Nc (10) must not exceed Np (5)"),
@@ -56,8 +59,8 @@ def ended_job(service: ServiceProcess) -> str:
         ('{"preset": "case2", "overrides": {"pmpc.Np": "many"}}', 422, "integer"),
         ('{"preset": "case2", "figures": "yes please"}', 422, "boolean"),
         ('{"preset": 5}', 422, "string"),
-        ('[1, 2]', 422, "dictionary"),
-        ('{preset: case2', 422, "JSON"),
+        ("[1, 2]", 422, "dictionary"),
+        ("{preset: case2", 422, "JSON"),
         ('{"preset": "case9"}', 404, "unknown preset"),
     ],
 )
@@ -68,13 +71,22 @@ def test_bad_job_bodies(service, body, status, words):
 
 
 def test_sweep_and_comparison_limits(service):
-    grid = {"preset": "case2", "mode": "grid",
-            "parameters": [{"field": "pmpc.Np", "values": list(range(10, 30))},
-                           {"field": "fttsmc.k1", "values": [0.1 * i for i in range(1, 12)]}]}
+    grid = {
+        "preset": "case2",
+        "mode": "grid",
+        "parameters": [
+            {"field": "pmpc.Np", "values": list(range(10, 30))},
+            {"field": "fttsmc.k1", "values": [0.1 * i for i in range(1, 12)]},
+        ],
+    }
     too_big = service.http.post("/api/sweeps", json=grid)
     assert too_big.status_code == 422 and "the limit is 200" in message(too_big), too_big.text
-    monte_carlo = {"preset": "case2", "mode": "monte_carlo", "samples": 10_000,
-                   "parameters": [{"field": "fttsmc.k1", "low": 0.1, "high": 1.0}]}
+    monte_carlo = {
+        "preset": "case2",
+        "mode": "monte_carlo",
+        "samples": 10_000,
+        "parameters": [{"field": "fttsmc.k1", "low": 0.1, "high": 1.0}],
+    }
     assert service.http.post("/api/sweeps", json=monte_carlo).status_code == 422
     controllers = {"preset": "case2", "controllers": [f"c{i}" for i in range(9)]}
     assert service.http.post("/api/comparisons", json=controllers).status_code == 422
@@ -96,9 +108,17 @@ def test_enormous_bodies_are_413(service):
 
 
 def test_unknown_ids_are_404(service):
-    for path in (f"/api/jobs/{UNKNOWN}", f"/api/jobs/{UNKNOWN}/metrics", f"/api/jobs/{UNKNOWN}/timeseries",
-                 f"/api/jobs/{UNKNOWN}/figures/path_3d.png", "/api/jobs/not-an-id", "/api/jobs/%00",
-                 f"/api/comparisons/{UNKNOWN}", f"/api/sweeps/{UNKNOWN}", "/api/presets/case9"):
+    for path in (
+        f"/api/jobs/{UNKNOWN}",
+        f"/api/jobs/{UNKNOWN}/metrics",
+        f"/api/jobs/{UNKNOWN}/timeseries",
+        f"/api/jobs/{UNKNOWN}/figures/path_3d.png",
+        "/api/jobs/not-an-id",
+        "/api/jobs/%00",
+        f"/api/comparisons/{UNKNOWN}",
+        f"/api/sweeps/{UNKNOWN}",
+        "/api/presets/case9",
+    ):
         answer = service.http.get(path)
         assert answer.status_code == 404, (path, answer.status_code)
         message(answer)
@@ -127,10 +147,19 @@ def test_path_traversal_in_file_routes(service, ended_job):
     (job_dir / "figures" / "leak.png").symlink_to(secret)  # a link planted inside the job folder
     (job_dir / "figures" / "passwd.png").symlink_to(Path("/etc/passwd"))
     base = f"/api/jobs/{ended_job}/figures"
-    targets = [f"{base}/..%2F..%2F..%2F..%2Fetc%2Fpasswd.png", f"{base}/..%2F..%2Fsecret.png",
-               f"{base}/../../../../etc/passwd.png", f"{base}/%2e%2e%2f%2e%2e%2fsecret.png",
-               f"{base}/..%5C..%5Csecret.png", f"{base}/path_3d%00.png", f"{base}/leak.png", f"{base}/passwd.png",
-               f"/api/jobs/..%2F{ended_job}/figures/x.png", "/../../../etc/passwd", "/%2e%2e/%2e%2e/etc/passwd"]
+    targets = [
+        f"{base}/..%2F..%2F..%2F..%2Fetc%2Fpasswd.png",
+        f"{base}/..%2F..%2Fsecret.png",
+        f"{base}/../../../../etc/passwd.png",
+        f"{base}/%2e%2e%2f%2e%2e%2fsecret.png",
+        f"{base}/..%5C..%5Csecret.png",
+        f"{base}/path_3d%00.png",
+        f"{base}/leak.png",
+        f"{base}/passwd.png",
+        f"/api/jobs/..%2F{ended_job}/figures/x.png",
+        "/../../../etc/passwd",
+        "/%2e%2e/%2e%2e/etc/passwd",
+    ]
     for target in targets:
         status, body = raw_get(service, target)
         assert status in (400, 404), (target, status)
@@ -156,8 +185,12 @@ def ws_close(url: str, send: str | bytes | None = None) -> tuple[int, str, list[
 
 @pytest.mark.parametrize(
     ("payload", "code", "words"),
-    [("not json at all", 1008, "not JSON"), ('{"type": "subscribe"}', 1008, "only message accepted"),
-     ("[1, 2, 3]", 1008, "only message accepted"), (b"\x00\x01binary", 1003, "binary")],
+    [
+        ("not json at all", 1008, "not JSON"),
+        ('{"type": "subscribe"}', 1008, "only message accepted"),
+        ("[1, 2, 3]", 1008, "only message accepted"),
+        (b"\x00\x01binary", 1003, "binary"),
+    ],
 )
 def test_malformed_websocket_messages(service, payload, code, words):
     long_job = service.submit({**SHORT, "overrides": {"duration": 20.0}})

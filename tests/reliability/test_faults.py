@@ -65,8 +65,13 @@ def test_kill_9_the_server_and_restart(tmp_path):
         server.wait_progress(running["id"])
         orphans = server.kill9()
         assert orphans, "the server had worker processes"
-        wait_until(lambda: not any(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE
-                                   for p in orphans), 10, "the orphaned workers to exit")
+        wait_until(
+            lambda: (
+                not any(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE for p in orphans)
+            ),
+            10,
+            "the orphaned workers to exit",
+        )
 
         recovery_s = server.start()
         assert recovery_s < 60
@@ -74,7 +79,10 @@ def test_kill_9_the_server_and_restart(tmp_path):
             assert sha256_tree(data / "jobs" / job_id) == before, f"the files of finished job {job_id} changed"
             again = server.job(job_id)
             assert (again["status"], again["metrics"], again["finished_at"]) == (
-                records[job_id]["status"], records[job_id]["metrics"], records[job_id]["finished_at"])
+                records[job_id]["status"],
+                records[job_id]["metrics"],
+                records[job_id]["finished_at"],
+            )
             assert server.http.get(f"/api/jobs/{job_id}/timeseries", params={"every": 10}).status_code == 200
         interrupted = server.job(running["id"])
         assert interrupted["status"] == "interrupted" and "rerun" in interrupted["reason"], interrupted

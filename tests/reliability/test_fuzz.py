@@ -4,7 +4,7 @@ and every 4xx carries a readable JSON detail."""
 from __future__ import annotations
 
 import time
-from typing import Iterator
+from collections.abc import Iterator
 
 import pytest
 import schemathesis
@@ -21,8 +21,9 @@ BUDGET_S = 120.0  # the whole run stops generating after this
 @pytest.fixture(scope="module")
 def fuzzed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServiceProcess]:
     """One worker and a tiny queue, so the valid jobs that fuzzing submits cannot pile up work."""
-    with ServiceProcess(tmp_path_factory.mktemp("fuzz") / "data", workers=1,
-                        extra=["--max-queue", "2", "--max-jobs-per-client", "3"]) as server:
+    with ServiceProcess(
+        tmp_path_factory.mktemp("fuzz") / "data", workers=1, extra=["--max-queue", "2", "--max-jobs-per-client", "3"]
+    ) as server:
         yield server
 
 
@@ -51,14 +52,22 @@ def test_schemathesis_finds_no_server_errors(fuzzed):
     calls: dict[int, int] = {}
 
     for operation in operations:
-        strategies = [operation.as_strategy(schemathesis.GenerationMode.POSITIVE),
-                      operation.as_strategy(schemathesis.GenerationMode.NEGATIVE)]
+        strategies = [
+            operation.as_strategy(schemathesis.GenerationMode.POSITIVE),
+            operation.as_strategy(schemathesis.GenerationMode.NEGATIVE),
+        ]
         if "{job_id}" in operation.path:  # random ids only reach the 404; a real one reaches the route
             strategies.append(operation.as_strategy(path_parameters={"job_id": known}))
         strategy = st.one_of(*strategies)
 
-        @settings(max_examples=2 * EXAMPLES, deadline=None, database=None, derandomize=True,
-                  phases=[Phase.explicit, Phase.generate], suppress_health_check=list(HealthCheck))
+        @settings(
+            max_examples=2 * EXAMPLES,
+            deadline=None,
+            database=None,
+            derandomize=True,
+            phases=[Phase.explicit, Phase.generate],
+            suppress_health_check=list(HealthCheck),
+        )
         @given(case=strategy)
         def check(case) -> None:
             if time.monotonic() > deadline:

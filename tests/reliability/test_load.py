@@ -46,8 +46,10 @@ def test_per_client_limit(tmp_path):
         fourth = server.http.post("/api/jobs", json=SHORT)
         assert fourth.status_code == 429 and "client 127.0.0.1 has 3 jobs" in fourth.json()["detail"], fourth.text
         assert fourth.headers["retry-after"].isdigit()
-        sweep = server.http.post("/api/sweeps", json={"preset": "case2", "mode": "grid",
-                                                     "parameters": [{"field": "pmpc.Np", "values": [10, 20]}]})
+        sweep = server.http.post(
+            "/api/sweeps",
+            json={"preset": "case2", "mode": "grid", "parameters": [{"field": "pmpc.Np", "values": [10, 20]}]},
+        )
         assert sweep.status_code == 429
         server.http.post(f"/api/jobs/{first[-1]['id']}/cancel")
         assert server.http.post("/api/jobs", json=SHORT).status_code == 202, "room again once one ended"

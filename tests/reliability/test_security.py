@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from typing import Iterator
+from collections.abc import Iterator
 
 import psutil
 import pytest
@@ -24,8 +24,9 @@ EVIL = "http://evil.example"
 @pytest.fixture(scope="module")
 def guarded(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServiceProcess]:
     """A server with an API token (from UUV_API_TOKEN) and one extra allowed origin."""
-    server = ServiceProcess(tmp_path_factory.mktemp("guarded") / "data", workers=1, token=TOKEN,
-                            extra=["--cors-origin", ALLOWED])
+    server = ServiceProcess(
+        tmp_path_factory.mktemp("guarded") / "data", workers=1, token=TOKEN, extra=["--cors-origin", ALLOWED]
+    )
     with server:
         yield server
 
@@ -38,8 +39,9 @@ def parse(*argv: str) -> argparse.Namespace:
 
 def test_binds_loopback_by_default(guarded):
     assert cli.settings_from_args(parse()).host == "127.0.0.1"
-    listening = [c.laddr for c in psutil.Process(guarded.process.pid).net_connections("inet")
-                 if c.status == psutil.CONN_LISTEN]
+    listening = [
+        c.laddr for c in psutil.Process(guarded.process.pid).net_connections("inet") if c.status == psutil.CONN_LISTEN
+    ]
     assert listening and all(addr.ip == "127.0.0.1" for addr in listening), listening
 
 
@@ -67,8 +69,9 @@ def test_token_on_http(guarded):
     assert bare.headers["www-authenticate"] == "Bearer"
     for header in (f"Bearer {TOKEN}x", "Bearer", f"Basic {TOKEN}", TOKEN, f"Bearer {TOKEN[:-1]}"):
         assert guarded.http.get("/api/jobs", headers={"Authorization": header}).status_code == 401, header
-    assert guarded.http.get("/api/jobs", params={"token": TOKEN},
-                            headers={"Authorization": ""}).status_code == 401, "query tokens are for websockets"
+    assert guarded.http.get("/api/jobs", params={"token": TOKEN}, headers={"Authorization": ""}).status_code == 401, (
+        "query tokens are for websockets"
+    )
     for path in ("/api/presets", "/api/jobs/0123456789abcdef0123456789abcdef", "/api/scene"):
         assert guarded.http.get(path, headers={"Authorization": ""}).status_code == 401, path
     post = guarded.http.post("/api/jobs", json=SHORT, headers={"Authorization": ""})
@@ -108,8 +111,14 @@ def test_cors_and_origins(guarded):
     assert preflight.status_code == 400 and "access-control-allow-origin" not in preflight.headers
     forged = guarded.http.post("/api/jobs", json=SHORT, headers={"Origin": EVIL})
     assert forged.status_code == 403 and "not allowed" in forged.json()["detail"]
-    allowed = guarded.http.options("/api/jobs", headers={"Origin": ALLOWED, "Access-Control-Request-Method": "POST",
-                                                         "Access-Control-Request-Headers": "authorization"})
+    allowed = guarded.http.options(
+        "/api/jobs",
+        headers={
+            "Origin": ALLOWED,
+            "Access-Control-Request-Method": "POST",
+            "Access-Control-Request-Headers": "authorization",
+        },
+    )
     assert allowed.status_code == 200 and allowed.headers["access-control-allow-origin"] == ALLOWED
     assert guarded.http.get("/api/jobs", headers={"Origin": ALLOWED}).headers["access-control-allow-origin"] == ALLOWED
     same = guarded.http.post("/api/jobs", json=SHORT, headers={"Origin": own})
@@ -121,7 +130,9 @@ def test_cors_and_origins(guarded):
 
 def test_dashboard_token_cookie(guarded):
     """The dashboard's same-site cookie carries the token to HTTP routes and websockets alike."""
-    assert guarded.http.get("/api/jobs", headers={"Authorization": "", "Cookie": f"uuv_token={TOKEN}"}).status_code == 200
+    assert (
+        guarded.http.get("/api/jobs", headers={"Authorization": "", "Cookie": f"uuv_token={TOKEN}"}).status_code == 200
+    )
     for cookie in (f"uuv_token={TOKEN}x", "uuv_token=", "other=1", 'uuv_token="broken'):
         assert guarded.http.get("/api/jobs", headers={"Authorization": "", "Cookie": cookie}).status_code == 401, cookie
     job = guarded.submit(SHORT)

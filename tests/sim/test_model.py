@@ -46,7 +46,7 @@ def test_unforced_undamped_plant_keeps_kinetic_energy():
     model = VehicleModel(replace(PAPER_REMUS, **{f: 0.0 for f in fields}))
     nu0 = np.array([2.0, -1.0, 0.5, 0.3, -0.2, 0.4])
     plant = Plant(model, T=0.01, substeps=8, x0=np.r_[np.zeros(6), nu0])
-    energy = lambda nu: 0.5 * nu @ model.M @ nu  # noqa: E731
+    energy = lambda nu: 0.5 * nu @ model.M @ nu
     e0 = energy(nu0)
     for _ in range(500):
         plant.step(np.zeros(6), np.zeros(6))

@@ -8,8 +8,16 @@ from app.sim.trajectory import desired_positions
 def test_eq54_disturbance_at_defaults():
     t = np.linspace(0, 10, 101)
     d = disturbance_series(DisturbanceConfig(), t)
-    expected = 10 * np.column_stack([np.sin(t), np.cos(t), np.sin(t + np.pi / 3), np.cos(t + np.pi / 3),
-                                     np.sin(t + np.pi / 6), np.cos(t + np.pi / 6)])
+    expected = 10 * np.column_stack(
+        [
+            np.sin(t),
+            np.cos(t),
+            np.sin(t + np.pi / 3),
+            np.cos(t + np.pi / 3),
+            np.sin(t + np.pi / 6),
+            np.cos(t + np.pi / 6),
+        ]
+    )
     assert np.allclose(d, expected)
     assert np.allclose(disturbance_series(DisturbanceConfig(amplitude=20.0), t), 2 * expected)
 

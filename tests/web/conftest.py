@@ -6,9 +6,10 @@ from __future__ import annotations
 import os
 import subprocess
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import httpx
 import numpy as np
@@ -17,10 +18,14 @@ import pytest
 from app.api.probe import free_port, uuv_command
 
 CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync"]
-
-
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 
 
 def _missing(what: str) -> None:
@@ -48,16 +53,31 @@ def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[App]:
     log_dir.mkdir(parents=True, exist_ok=True)
     log = (log_dir / "server.log").open("w")
     server = subprocess.Popen(
-        [*uuv_command(), "serve", "--port", str(port), "--scene-port", str(scene_port),
-         "--data-dir", str(tmp_path_factory.mktemp("data")), "--workers", "2"],
-        stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        [
+            *uuv_command(),
+            "serve",
+            "--port",
+            str(port),
+            "--scene-port",
+            str(scene_port),
+            "--data-dir",
+            str(tmp_path_factory.mktemp("data")),
+            "--workers",
+            "2",
+        ],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
     app = App(f"http://127.0.0.1:{port}", f"http://127.0.0.1:{scene_port}")
     try:
         deadline = time.monotonic() + 60
         while True:
             try:
-                if httpx.get(app.base + "/api/health", timeout=1).status_code == 200 and \
-                        httpx.get(app.scene, timeout=1).status_code == 200:
+                if (
+                    httpx.get(app.base + "/api/health", timeout=1).status_code == 200
+                    and httpx.get(app.scene, timeout=1).status_code == 200
+                ):
                     break
             except httpx.TransportError:
                 pass

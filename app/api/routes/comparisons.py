@@ -11,8 +11,8 @@ from app.api.db import ComparisonRow, JobRow, utcnow
 from app.api.deps import ClientDep, ManagerDep, SessionDep
 from app.api.errors import not_found
 from app.api.jobs import JobManager, NewJob
-from app.api.schemas import ComparisonCreate, ComparisonPublic, JobPublic
 from app.api.scenarios import resolve
+from app.api.schemas import ComparisonCreate, ComparisonPublic, JobPublic
 from app.api.tables import HEADLINE_METRICS, comparison_table, group_status
 
 router = APIRouter(prefix="/comparisons", tags=["comparisons"])
@@ -21,20 +21,29 @@ router = APIRouter(prefix="/comparisons", tags=["comparisons"])
 def public(row: ComparisonRow, jobs: list[JobRow], manager: JobManager) -> ComparisonPublic:
     state = group_status(job.status for job in jobs)
     return ComparisonPublic(
-        id=row.id, created_at=row.created_at, status=state, controllers=row.controllers,
+        id=row.id,
+        created_at=row.created_at,
+        status=state,
+        controllers=row.controllers,
         jobs=[JobPublic.from_row(job, manager.live_progress(job.id)) for job in jobs],
         table=comparison_table(jobs, row.metrics) if state == "done" else None,
     )
 
 
 @router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=ComparisonPublic)
-async def create_comparison(body: ComparisonCreate, manager: ManagerDep, client: ClientDep,
-                            response: Response) -> ComparisonPublic:
+async def create_comparison(
+    body: ComparisonCreate, manager: ManagerDep, client: ClientDep, response: Response
+) -> ComparisonPublic:
     """One job per controller on the same scenario (same preset or config, same overrides)."""
     request = body.model_dump(mode="json")
     jobs = [NewJob(resolve(body, controller), request, body.figures) for controller in body.controllers]
-    row = ComparisonRow(id=uuid.uuid4().hex, created_at=utcnow(), request=request,
-                        controllers=body.controllers, metrics=body.metrics or list(HEADLINE_METRICS))
+    row = ComparisonRow(
+        id=uuid.uuid4().hex,
+        created_at=utcnow(),
+        request=request,
+        controllers=body.controllers,
+        metrics=body.metrics or list(HEADLINE_METRICS),
+    )
     rows = manager.create(jobs, group=row, client=client)
     response.headers["Location"] = f"/api/comparisons/{row.id}"
     return public(row, rows, manager)

@@ -13,5 +13,11 @@ router = APIRouter(tags=["health"])
 
 @router.get("/health", response_model=HealthPublic)
 async def health(manager: ManagerDep) -> HealthPublic:
-    return HealthPublic(status="ok", version=code_version(), executor=manager.executor.name,
-                        workers=manager.executor.capacity, queued=len(manager.pending), running=len(manager.running))
+    return HealthPublic(
+        status="ok",
+        version=code_version(),
+        executor=manager.executor.name,
+        workers=manager.executor.capacity,
+        queued=len(manager.pending),
+        running=len(manager.running),
+    )

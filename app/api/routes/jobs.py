@@ -14,8 +14,8 @@ from app.api.db import JobRow
 from app.api.deps import ClientDep, JobDep, ManagerDep, SessionDep, StoreDep
 from app.api.errors import not_found
 from app.api.jobs import JobManager, NewJob
-from app.api.schemas import EventPublic, EventsPublic, FiguresPublic, JobCreate, JobPublic, JobsPublic, JobStatus
 from app.api.scenarios import resolve
+from app.api.schemas import EventPublic, EventsPublic, FiguresPublic, JobCreate, JobPublic, JobsPublic, JobStatus
 from app.api.storage import table_to_columns, table_to_csv, table_to_parquet
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -124,8 +124,9 @@ async def list_figures(job: JobDep, store: StoreDep) -> FiguresPublic:
     return FiguresPublic(data=names, count=len(names))
 
 
-@router.get("/{job_id}/figures/{name}.png", response_class=FileResponse,
-            responses={200: {"content": {"image/png": {}}}})
+@router.get(
+    "/{job_id}/figures/{name}.png", response_class=FileResponse, responses={200: {"content": {"image/png": {}}}}
+)
 async def read_figure(job: JobDep, store: StoreDep, name: str) -> FileResponse:
     path = store.figure(job.id, name)
     if path is None:

@@ -16,5 +16,11 @@ async def update_job(job: JobDep, body: LiveUpdateCreate, manager: ManagerDep) -
     samples (a ``config_updated`` event); if any field needs a restart, nothing is sent and the answer
     says so (``restart_needed``). 409 if the job is not running, 422 naming invalid fields."""
     result = manager.update(job.id, body.overrides)
-    return LiveUpdatePublic(job_id=job.id, sent=result.sent, restart_needed=bool(result.restart),
-                            live=result.live, restart=result.restart, k_next=result.k_next)
+    return LiveUpdatePublic(
+        job_id=job.id,
+        sent=result.sent,
+        restart_needed=bool(result.restart),
+        live=result.live,
+        restart=result.restart,
+        k_next=result.k_next,
+    )

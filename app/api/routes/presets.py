@@ -16,8 +16,12 @@ from app.config.schema import RunConfig
 
 router = APIRouter(prefix="/presets", tags=["presets"])
 
-_BOUNDS = {"minimum": "minimum", "maximum": "maximum",
-           "exclusiveMinimum": "exclusive_minimum", "exclusiveMaximum": "exclusive_maximum"}
+_BOUNDS = {
+    "minimum": "minimum",
+    "maximum": "maximum",
+    "exclusiveMinimum": "exclusive_minimum",
+    "exclusiveMaximum": "exclusive_maximum",
+}
 
 
 @lru_cache(maxsize=1)
@@ -38,8 +42,11 @@ def _leaf(name: str, node: dict[str, Any], value: Any) -> FieldInfo:
     concrete = next((o for o in options if o.get("type") != "null"), node)
     bounds_node = concrete.get("items", concrete) if concrete.get("type") == "array" else concrete
     return FieldInfo(
-        field=name, value=value, type=concrete.get("type", "string" if "enum" in concrete else "any"),
-        unit=node.get("unit"), description=node.get("description"),
+        field=name,
+        value=value,
+        type=concrete.get("type", "string" if "enum" in concrete else "any"),
+        unit=node.get("unit"),
+        description=node.get("description"),
         choices=concrete.get("enum") or ([concrete["const"]] if "const" in concrete else None),
         length=concrete.get("minItems") if concrete.get("type") == "array" else None,
         **{ours: bounds_node[theirs] for theirs, ours in _BOUNDS.items() if theirs in bounds_node},
@@ -71,5 +78,10 @@ async def read_preset(name: str) -> PresetPublic:
     if cfg is None:
         raise not_found(f"no preset {name!r}; choose one of {sorted(PRESETS)}")
     data = config_to_dict(cfg)
-    return PresetPublic(name=name, description=cfg.description, config=data,
-                        fields=describe_fields(config_schema(), data), json_schema=config_schema())
+    return PresetPublic(
+        name=name,
+        description=cfg.description,
+        config=data,
+        fields=describe_fields(config_schema(), data),
+        json_schema=config_schema(),
+    )

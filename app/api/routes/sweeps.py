@@ -22,27 +22,37 @@ router = APIRouter(prefix="/sweeps", tags=["sweeps"])
 def public(row: SweepRow, jobs: list[JobRow]) -> SweepPublic:
     statuses = [job.status for job in jobs]
     return SweepPublic(
-        id=row.id, created_at=row.created_at, status=group_status(statuses), mode=row.request["mode"],
-        fields=row.fields, count=len(jobs), done=sum(s not in ("queued", "running") for s in statuses),
+        id=row.id,
+        created_at=row.created_at,
+        status=group_status(statuses),
+        mode=row.request["mode"],
+        fields=row.fields,
+        count=len(jobs),
+        done=sum(s not in ("queued", "running") for s in statuses),
         table=sweep_table(jobs, row.fields, row.metrics),
     )
 
 
 @router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=SweepPublic)
-async def create_sweep(body: SweepCreate, manager: ManagerDep, settings: SettingsDep, client: ClientDep,
-                       response: Response) -> SweepPublic:
+async def create_sweep(
+    body: SweepCreate, manager: ManagerDep, settings: SettingsDep, client: ClientDep, response: Response
+) -> SweepPublic:
     """Every point is validated before any job is queued; a point outside a bound is a 422."""
     base = resolve(body, body.controller)
     integer = check_fields(body, base)
     points = sweep_points(body, integer, settings.max_sweep_jobs)
     request = body.model_dump(mode="json")
     jobs = [
-        NewJob(with_overrides(base, point_overrides(base, point, integer), ("points", i)), request, body.figures,
-               point)
+        NewJob(with_overrides(base, point_overrides(base, point, integer), ("points", i)), request, body.figures, point)
         for i, point in enumerate(points)
     ]
-    row = SweepRow(id=uuid.uuid4().hex, created_at=utcnow(), request=request,
-                   fields=[p.field for p in body.parameters], metrics=body.metrics or list(HEADLINE_METRICS))
+    row = SweepRow(
+        id=uuid.uuid4().hex,
+        created_at=utcnow(),
+        request=request,
+        fields=[p.field for p in body.parameters],
+        metrics=body.metrics or list(HEADLINE_METRICS),
+    )
     rows = manager.create(jobs, group=row, client=client)
     response.headers["Location"] = f"/api/sweeps/{row.id}"
     return public(row, rows)

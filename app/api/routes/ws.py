@@ -101,8 +101,9 @@ async def _watch_client(websocket: WebSocket) -> Close:
         await websocket.send_json({"type": "pong"})
 
 
-def _number(websocket: WebSocket, name: str, default: float, kind: type, low: float, high: float,
-            low_open: bool = False) -> float:
+def _number(
+    websocket: WebSocket, name: str, default: float, kind: type, low: float, high: float, low_open: bool = False
+) -> float:
     """The query parameter ``name`` as ``kind`` within its bounds; ValueError with a short reason."""
     raw = websocket.query_params.get(name)
     if raw is None:
@@ -113,8 +114,10 @@ def _number(websocket: WebSocket, name: str, default: float, kind: type, low: fl
         value = math.nan
     if not (value > low if low_open else value >= low) or not value <= high:
         bound = f"{low} < {name} <= {high}" if low_open else f"{low} <= {name} <= {high}"
-        raise ValueError(f"query parameter {name}: need {'an integer' if kind is int else 'a number'} "
-                         f"with {bound} (got {raw[:20]!r})")
+        raise ValueError(
+            f"query parameter {name}: need {'an integer' if kind is int else 'a number'} "
+            f"with {bound} (got {raw[:20]!r})"
+        )
     return value
 
 
