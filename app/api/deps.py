@@ -10,7 +10,7 @@ from sqlalchemy.orm import Session
 
 from app.api.db import Database, JobRow
 from app.api.errors import not_found
-from app.api.jobs import JobManager
+from app.api.manager import JobManager
 from app.api.settings import Settings
 from app.api.storage import JOB_ID, ResultStore
 

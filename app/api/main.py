@@ -13,7 +13,7 @@ from fastapi.middleware.cors import CORSMiddleware
 from app.api.db import Database
 from app.api.errors import ApiError, handle_api_error
 from app.api.executors import make_executor
-from app.api.jobs import JobManager
+from app.api.manager import JobManager
 from app.api.limits import BodySizeLimit
 from app.api.routes import api_router
 from app.api.security import AccessGuard

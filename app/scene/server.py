@@ -12,7 +12,7 @@ import traceback
 import viser
 from viser import _messages
 
-from app.scene.jobs import HttpJobService, JobService
+from app.scene.client import HttpJobService, JobService
 from app.scene.session import Session
 
 URL_JOB_KEY = "uuv-job"

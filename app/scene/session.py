@@ -19,7 +19,7 @@ from viser import ClientHandle
 from app.config.loader import ConfigError, apply_overrides, validate
 from app.config.schema import RunConfig
 from app.scene.charts import LiveCharts
-from app.scene.jobs import Frame, JobError, JobService
+from app.scene.client import Frame, JobError, JobService
 from app.scene.nodes import SceneNodes
 from app.scene.panel import Actions, Panel
 

@@ -2,7 +2,7 @@
 
 import httpx
 
-from app.scene.jobs import HttpJobService
+from app.scene.client import HttpJobService
 
 
 def test_http_job_service_sends_the_token():

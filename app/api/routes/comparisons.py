@@ -10,7 +10,7 @@ from sqlalchemy import select
 from app.api.db import ComparisonRow, JobRow, utcnow
 from app.api.deps import ClientDep, ManagerDep, SessionDep
 from app.api.errors import not_found
-from app.api.jobs import JobManager, NewJob
+from app.api.manager import JobManager, NewJob
 from app.api.scenarios import resolve
 from app.api.schemas import ComparisonCreate, ComparisonPublic, JobPublic
 from app.api.tables import HEADLINE_METRICS, comparison_table, group_status

@@ -13,7 +13,7 @@ from sqlalchemy import func, select
 from app.api.db import JobRow
 from app.api.deps import ClientDep, JobDep, ManagerDep, SessionDep, StoreDep
 from app.api.errors import not_found
-from app.api.jobs import JobManager, NewJob
+from app.api.manager import JobManager, NewJob
 from app.api.scenarios import resolve
 from app.api.schemas import EventPublic, EventsPublic, FiguresPublic, JobCreate, JobPublic, JobsPublic, JobStatus
 from app.api.storage import table_to_columns, table_to_csv, table_to_parquet

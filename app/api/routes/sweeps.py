@@ -10,7 +10,7 @@ from sqlalchemy import select
 from app.api.db import JobRow, SweepRow, utcnow
 from app.api.deps import ClientDep, ManagerDep, SessionDep, SettingsDep
 from app.api.errors import not_found
-from app.api.jobs import NewJob
+from app.api.manager import NewJob
 from app.api.scenarios import resolve, with_overrides
 from app.api.schemas import SweepCreate, SweepPublic
 from app.api.sweeps import check_fields, point_overrides, sweep_points

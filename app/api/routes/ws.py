@@ -15,7 +15,7 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from app.api.db import Database, JobRow
 from app.api.frames import Frame, decimate, frames_from_table
-from app.api.jobs import JobManager, final_message
+from app.api.manager import JobManager, final_message
 from app.api.storage import JOB_ID, ResultStore
 from app.api.streams import Subscriber
 
