@@ -49,6 +49,8 @@ def create_app(settings: Settings) -> FastAPI:
         version=code_version(),
         description="Run PMPC-FTTSMC simulations as jobs, stream them live, compare controllers, sweep parameters.",
         lifespan=lifespan,
+        docs_url=None,  # served by app.api.web from the swagger-ui-bundle wheel, not from a CDN
+        redoc_url=None,
     )
     app.add_exception_handler(ApiError, handle_api_error)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)

@@ -7,39 +7,37 @@ from typing import Any
 from app.api.errors import config_errors, field_errors
 from app.api.schemas import ScenarioRequest
 from app.config.loader import ConfigError, apply_overrides, get_preset, validate
-from app.config.presets import PRESETS
 from app.config.schema import RunConfig
 from app.control.registry import CONTROLLERS
 
 
-def scenario_overrides(request: ScenarioRequest, controller: str | None = None) -> dict[str, Any]:
-    """The request's dotted overrides with the ``controller`` and ``solver`` shorthands folded in."""
-    overrides = dict(request.overrides)
-    if controller is not None:
-        overrides["controller"] = controller
-    if request.solver is not None:
-        overrides["solver.name"] = request.solver
-    return overrides
-
-
 def base_config(request: ScenarioRequest) -> RunConfig:
-    """The preset or the given config, before overrides; unknown presets are 404."""
-    if request.preset is not None:
-        if request.preset not in PRESETS:
-            raise field_errors(
-                404, [(("preset",), f"unknown preset {request.preset!r}; choose one of {sorted(PRESETS)}")], "not_found"
-            )
-        return get_preset(request.preset)
+    """The preset or the given config, before overrides; an unknown preset is a bad field (422)."""
     try:
-        return validate(request.config or {})
+        return get_preset(request.preset) if request.preset is not None else validate(request.config or {})
     except ConfigError as exc:
+        if request.preset is not None:
+            raise field_errors(422, [(("preset",), message) for _, message in exc.errors], "value_error") from None
         raise config_errors(exc) from None
 
 
-def resolve(request: ScenarioRequest, controller: str | None = None) -> RunConfig:
-    """The validated config of a request, or an :class:`ApiError` naming each bad field."""
-    cfg = base_config(request)
-    return with_overrides(cfg, scenario_overrides(request, controller))
+def resolve(
+    request: ScenarioRequest, controller: str | None = None, controller_loc: tuple[str | int, ...] = ("controller",)
+) -> RunConfig:
+    """The validated config of a request, or an :class:`ApiError` naming each bad field.
+
+    The ``controller`` and ``solver`` shorthands apply after the dotted overrides; an error in one
+    is reported where the request gave it (``controller_loc``, ``solver``)."""
+    cfg = with_overrides(base_config(request), dict(request.overrides))
+    for loc, field, value in ((controller_loc, "controller", controller), (("solver",), "solver.name", request.solver)):
+        if value is None:
+            continue
+        try:
+            cfg = apply_overrides(cfg, {field: value})
+        except ConfigError as exc:
+            raise field_errors(422, [(loc, message) for _, message in exc.errors], "config_error") from None
+    require_available(cfg, controller_loc)
+    return cfg
 
 
 def with_overrides(
@@ -50,20 +48,11 @@ def with_overrides(
         cfg = apply_overrides(cfg, overrides) if overrides else cfg
     except ConfigError as exc:
         raise config_errors(exc, prefix) from None
-    require_available(cfg)
+    require_available(cfg, (*prefix, "controller") if "controller" in overrides else ("controller",))
     return cfg
 
 
-def require_available(cfg: RunConfig) -> None:
+def require_available(cfg: RunConfig, loc: tuple[str | int, ...] = ("controller",)) -> None:
     if cfg.controller not in CONTROLLERS:
-        raise field_errors(
-            422,
-            [
-                (
-                    ("controller",),
-                    f"controller {cfg.controller!r} is not available in this "
-                    f"build; choose one of {sorted(CONTROLLERS)}",
-                )
-            ],
-            "config_error",
-        )
+        why = f"controller {cfg.controller!r} is not available in this build; choose one of {sorted(CONTROLLERS)}"
+        raise field_errors(422, [(loc, why)], "config_error")

@@ -8,12 +8,40 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 from app.api.db import JobRow
+from app.config.loader import validate
+from app.messages import ENDED, JOB_STATUSES, JobStatus
 
-JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled", "interrupted"]
 GroupStatus = Literal["queued", "running", "done"]
 REQUEST = ConfigDict(extra="forbid", allow_inf_nan=False)
 UtcTime = Annotated[datetime, AfterValidator(lambda t: t.replace(tzinfo=UTC) if t.tzinfo is None else t)]
 DOTTED = r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$"
+
+
+class FieldError(BaseModel):
+    loc: list[str | int] = Field(description='Where: "body" and the field path, e.g. ["body", "overrides", "pmpc.Np"]')
+    msg: str
+    type: str
+
+
+class ErrorPublic(BaseModel):
+    """Every error answer of the service (app.api.errors)."""
+
+    detail: str | list[FieldError] = Field(description="A message, or one entry per bad field")
+
+
+_ERRORS: dict[int, dict[str, Any]] = {
+    404: {"description": "No such job, comparison, sweep, preset or result file"},
+    409: {"description": "The job's state does not allow this (e.g. it has already ended)"},
+    429: {
+        "description": "The queue, or this client's share of it, is full; retry after the given seconds",
+        "headers": {"Retry-After": {"description": "Seconds to wait", "schema": {"type": "integer"}}},
+    },
+}
+
+
+def errors(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` for the error answers a route can give."""
+    return {code: {"model": ErrorPublic, **_ERRORS[code]} for code in codes}
 
 
 class ScenarioRequest(BaseModel):
@@ -45,20 +73,85 @@ class JobCreate(ScenarioRequest):
     )
 
 
+class SolveSummary(BaseModel):
+    """Per-step figures of one solver over a run (null where it reported none)."""
+
+    count: int = Field(description="Steps that reported a figure")
+    mean: float | None
+    p50: float | None
+    p99: float | None
+    max: float | None
+    total: float | None
+
+
+class SolverSummaries(BaseModel):
+    H: SolveSummary = Field(description="HMPC (or the mpc baseline's NLP)")
+    S: SolveSummary = Field(description="SMPC")
+
+
+class PhaseMeasures(BaseModel):
+    samples: int
+    max_roll_excess_rad: float
+    max_pitch_excess_rad: float
+    time_in_violation_s: float
+
+
+class MetricsPublic(BaseModel):
+    """The measures of a run (metrics.json; SPEC section 7). Further measures may be present."""
+
+    model_config = ConfigDict(extra="allow")
+
+    scenario: str
+    controller: str
+    solver: str
+    status: str
+    reason: str
+    version: str | None = None
+    settling_band_m: float | None = None
+    settling_time_s: float | None = None
+    rms_error_after_settling_m: float | None = None
+    max_error_after_settling_m: float | None = None
+    final_error_m: float | None = None
+    error_stays_below_s: dict[str, float | None] = Field(
+        default_factory=dict, description="Error level (m) to the time after which the error stays below it (s)"
+    )
+    phases: dict[str, PhaseMeasures] = Field(default_factory=dict, description="Attitude-bound excess per phase")
+    iterations: SolverSummaries | None = None
+    solve_time_ms: SolverSummaries | None = None
+    observer_rms_error: list[float | None] | None = None
+    observer_convergence_time_s: list[float | None] | None = None
+    prescribed_transition_s: float | None = None
+    transition_duration_s: float | None = None
+    infeasible_events: int | None = None
+    control_effort_Ns: float | None = None
+    chattering_N: float | None = None
+    samples: int | None = None
+    build_time_s: float | None = None
+    wall_time_s: float | None = None
+    real_time_factor: float | None = None
+
+
+def solver_label(config: dict[str, Any]) -> str:
+    """The solver a job's MPC runs: the mpc baseline solves its NLP with ipopt whatever ``solver.name``
+    says (app.control.nmpc); the other controllers use ``solver.name``."""
+    return "ipopt" if config["controller"] == "mpc" else config["solver"]["name"]
+
+
 class JobPublic(BaseModel):
     id: str
     status: JobStatus
     progress: float = Field(description="Fraction of the samples computed, 0..1")
     scenario: str
     controller: str
-    solver: str
+    solver: str = Field(description="The solver its MPC runs (ipopt for the mpc baseline)")
+    prescribed_transition_s: float = Field(description="T (k_T2 - k_T1), Eq. 31 (s)")
     created_at: UtcTime
     started_at: UtcTime | None
     finished_at: UtcTime | None
     queued_s: float | None = Field(description="Time from submission to start (s)")
     run_s: float | None = Field(description="Time from start to end (s)")
     reason: str = Field(description="Why the job failed, was cancelled or interrupted")
-    metrics: dict[str, Any] | None
+    metrics: MetricsPublic | None
     comparison_id: str | None
     sweep_id: str | None
     point: dict[str, float] | None
@@ -75,14 +168,15 @@ class JobPublic(BaseModel):
             progress=row.progress if progress is None else progress,  # type: ignore[arg-type]
             scenario=cfg["name"],
             controller=cfg["controller"],
-            solver=cfg["solver"]["name"],
+            solver=solver_label(cfg),
+            prescribed_transition_s=validate(cfg).prescribed_transition_s,
             created_at=row.created_at,
             started_at=row.started_at,
             finished_at=row.finished_at,
             queued_s=span(row.created_at, row.started_at),
             run_s=span(row.started_at, row.finished_at),
             reason=row.reason,
-            metrics=row.metrics,
+            metrics=row.metrics,  # type: ignore[arg-type]
             comparison_id=row.comparison_id,
             sweep_id=row.sweep_id,
             point=row.point,
@@ -102,6 +196,14 @@ class LiveUpdatePublic(BaseModel):
     live: list[str] = Field(description="Changed fields a running job can take")
     restart: list[str] = Field(description="Changed fields that need a restart (nothing was sent)")
     k_next: int = Field(description="Earliest sample the edit was judged against")
+
+
+class TimeseriesPublic(BaseModel):
+    """A job's time series as JSON: one array per column (SI units, radians; null where not finite)."""
+
+    columns: list[str]
+    count: int = Field(description="Rows (samples) returned")
+    data: dict[str, list[float | None]] = Field(description="Column name to its values, one per row")
 
 
 class JobsPublic(BaseModel):
@@ -126,6 +228,15 @@ class FiguresPublic(BaseModel):
     count: int
 
 
+class StatusesPublic(BaseModel):
+    """The states a job can be in (app.messages), for clients that must not keep a copy."""
+
+    all: list[JobStatus] = Field(default_factory=lambda: list(JOB_STATUSES), description="Every job status")
+    ended: list[JobStatus] = Field(
+        default_factory=lambda: list(ENDED), description="Statuses a job never leaves (it can only be re-run)"
+    )
+
+
 class HealthPublic(BaseModel):
     status: Literal["ok"]
     version: str
@@ -133,6 +244,7 @@ class HealthPublic(BaseModel):
     workers: int
     queued: int
     running: int
+    statuses: StatusesPublic = Field(default_factory=StatusesPublic)
 
 
 class ScenePublic(BaseModel):

@@ -1,12 +1,14 @@
-"""The browser dashboard: the static files of ``web/`` at ``/``, plotly.js from the plotly wheel, and
-where the 3D scene listens (so the dashboard can link a job to it)."""
+"""The browser dashboard: the static files of ``web/`` at ``/``, plotly.js from the plotly wheel, the
+API docs (Swagger UI from the swagger-ui-bundle wheel: no CDN), and where the 3D scene listens (so
+the dashboard can link a job to it)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from fastapi import APIRouter, FastAPI, Request
-from fastapi.responses import FileResponse
+from fastapi.openapi.docs import get_swagger_ui_html
+from fastapi.responses import FileResponse, HTMLResponse
 from fastapi.staticfiles import StaticFiles
 
 from app.api.errors import not_found
@@ -14,6 +16,7 @@ from app.api.schemas import ScenePublic
 from app.report.compare import PAPER_CASE1
 
 WEB_DIR = Path(__file__).resolve().parents[2] / "web"
+DOCS_ASSETS = "/vendor/swagger-ui"
 router = APIRouter(tags=["web"])
 
 
@@ -35,6 +38,30 @@ async def read_plotly() -> FileResponse:
     return FileResponse(path, media_type="text/javascript", headers={"Cache-Control": "max-age=86400"})
 
 
+def swagger_ui_dir() -> Path | None:
+    """Swagger UI's files as shipped inside the swagger-ui-bundle wheel, or None if it is missing."""
+    try:
+        import swagger_ui_bundle
+    except ImportError:
+        return None
+    path = Path(swagger_ui_bundle.swagger_ui_path)
+    return path if (path / "swagger-ui-bundle.js").exists() else None
+
+
+@router.get("/docs", response_class=HTMLResponse, include_in_schema=False)
+async def read_docs(request: Request) -> HTMLResponse:
+    """Swagger UI over ``/openapi.json``, every asset from this server."""
+    if swagger_ui_dir() is None:
+        raise not_found("swagger-ui-bundle is not installed (pip install swagger-ui-bundle)")
+    return get_swagger_ui_html(
+        openapi_url=request.app.openapi_url,
+        title=f"{request.app.title}: API docs",
+        swagger_js_url=f"{DOCS_ASSETS}/swagger-ui-bundle.js",
+        swagger_css_url=f"{DOCS_ASSETS}/swagger-ui.css",
+        swagger_favicon_url="/favicon.ico",
+    )
+
+
 @router.get("/api/scene", response_model=ScenePublic, tags=["scene"])
 async def read_scene(request: Request) -> ScenePublic:
     """Whether the 3D scene runs, and on which port (open ``http://<host>:<port>/?job=<id>``)."""
@@ -51,5 +78,8 @@ async def read_paper() -> dict[str, dict[str, float]]:
 def mount_web(app: FastAPI) -> None:
     """Serve the dashboard at ``/`` (after the API routes, which keep precedence)."""
     app.include_router(router)
+    docs = swagger_ui_dir()
+    if docs is not None:
+        app.mount(DOCS_ASSETS, StaticFiles(directory=docs), name="swagger-ui")
     if WEB_DIR.is_dir():
         app.mount("/", StaticFiles(directory=WEB_DIR, html=True), name="web")

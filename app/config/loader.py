@@ -41,7 +41,28 @@ def validate(data: Mapping[str, Any]) -> RunConfig:
     try:
         return _ADAPTER.validate_python(dict(data))
     except ValidationError as exc:
-        raise ConfigError([_describe(err) for err in exc.errors()]) from None
+        raise ConfigError(_broadcast_once(_without_echoes(exc.errors()), data)) from None
+
+
+def _without_echoes(errors: list[Any]) -> list[tuple[str, str]]:
+    """Described errors, less a vector's "too short" that only echoes the entries already reported bad."""
+    described = [_describe(err) for err in errors]
+    bad_entries = {re.sub(r"\[\d+\]$", "", loc) for loc, _ in described if loc.endswith("]")}
+    return [d for d, err in zip(described, errors) if not (err["type"] == "too_short" and d[0] in bad_entries)]
+
+
+def _broadcast_once(errors: list[tuple[str, str]], data: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """One error for a scalar given to a vector field (it is broadcast to every entry), not one per entry."""
+    out: list[tuple[str, str]] = []
+    for loc, message in errors:
+        base = re.sub(r"\[\d+\]$", "", loc)
+        node: Any = data
+        for part in base.split("."):
+            node = node.get(part) if isinstance(node, Mapping) else None
+        entry = (base, message) if base != loc and isinstance(node, (int, float)) else (loc, message)
+        if entry not in out:
+            out.append(entry)
+    return out
 
 
 def _describe(err: Mapping[str, Any]) -> tuple[str, str]:

@@ -1,4 +1,5 @@
-"""Bad input: 422 naming the field and the reason, 404 for unknown things, 413 for huge bodies."""
+"""Bad input: 422 naming the field and the reason (an unknown preset too), 404 for unknown things, 413 for
+huge bodies."""
 
 from __future__ import annotations
 
@@ -77,10 +78,36 @@ def test_request_shape_errors(client):
     assert bad_point.status_code == 422 and detail(bad_point)[0]["loc"] == ["body", "points", 1, "pmpc.Np"]
 
 
+@pytest.mark.parametrize("path", ["/api/jobs", "/api/comparisons"])
+def test_unknown_preset_is_a_bad_field(client, path):
+    answer = client.post(
+        path, json={"preset": "case9", "controllers": ["pmpc-fttsmc"]} if "comp" in path else {"preset": "case9"}
+    )
+    assert answer.status_code == 422, answer.text
+    (error,) = detail(answer)
+    assert error["loc"] == ["body", "preset"] and "unknown preset 'case9'" in error["msg"], error
+
+
+def test_shorthands_are_reported_where_given(client):
+    job = client.post("/api/jobs", json={"preset": "case2", "controller": "pid"})
+    assert job.status_code == 422 and [e["loc"] for e in detail(job)] == [["body", "controller"]], job.text
+    solver = client.post("/api/jobs", json={"preset": "case2", "solver": "cplex"})
+    assert solver.status_code == 422 and [e["loc"] for e in detail(solver)] == [["body", "solver"]], solver.text
+    cmp = client.post("/api/comparisons", json={"preset": "case2", "controllers": ["mpc-smc", "pid"]})
+    assert cmp.status_code == 422 and [e["loc"] for e in detail(cmp)] == [["body", "controllers", 1]], cmp.text
+
+
+def test_a_scalar_for_a_vector_field_gives_one_error(client):
+    answer = client.post("/api/jobs", json={"preset": "case2", "overrides": {"fttsmc.k1": -1}})
+    assert answer.status_code == 422, answer.text
+    errors = detail(answer)
+    assert len(errors) == 1 and errors[0]["loc"] == ["body", "overrides", "fttsmc.k1"], errors
+    entries = client.post("/api/jobs", json={"preset": "case2", "overrides": {"fttsmc.k1": [1, -1, 1, 1, -1, 1]}})
+    assert [e["loc"][-1] for e in detail(entries)] == ["fttsmc.k1[1]", "fttsmc.k1[4]"], entries.text
+
+
 def test_unknown_things_are_404(client):
     assert client.get("/api/presets/case9").status_code == 404
-    unknown_preset = client.post("/api/jobs", json={"preset": "case9"})
-    assert unknown_preset.status_code == 404 and detail(unknown_preset)[0]["loc"] == ["body", "preset"]
     for path in (
         f"/api/jobs/{UNKNOWN}",
         f"/api/jobs/{UNKNOWN}/metrics",

@@ -61,7 +61,7 @@ def ended_job(service: ServiceProcess) -> str:
         ('{"preset": 5}', 422, "string"),
         ("[1, 2]", 422, "dictionary"),
         ("{preset: case2", 422, "JSON"),
-        ('{"preset": "case9"}', 404, "unknown preset"),
+        ('{"preset": "case9"}', 422, "unknown preset"),
     ],
 )
 def test_bad_job_bodies(service, body, status, words):

@@ -12,7 +12,7 @@ from app.api.deps import ClientDep, ManagerDep, SessionDep
 from app.api.errors import not_found
 from app.api.manager import JobManager, NewJob
 from app.api.scenarios import resolve
-from app.api.schemas import ComparisonCreate, ComparisonPublic, JobPublic
+from app.api.schemas import ComparisonCreate, ComparisonPublic, JobPublic, errors
 from app.api.tables import HEADLINE_METRICS, comparison_table, group_status
 
 router = APIRouter(prefix="/comparisons", tags=["comparisons"])
@@ -30,13 +30,16 @@ def public(row: ComparisonRow, jobs: list[JobRow], manager: JobManager) -> Compa
     )
 
 
-@router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=ComparisonPublic)
+@router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=ComparisonPublic, responses=errors(429))
 async def create_comparison(
     body: ComparisonCreate, manager: ManagerDep, client: ClientDep, response: Response
 ) -> ComparisonPublic:
     """One job per controller on the same scenario (same preset or config, same overrides)."""
     request = body.model_dump(mode="json")
-    jobs = [NewJob(resolve(body, controller), request, body.figures) for controller in body.controllers]
+    jobs = [
+        NewJob(resolve(body, controller, ("controllers", i)), request, body.figures)
+        for i, controller in enumerate(body.controllers)
+    ]
     row = ComparisonRow(
         id=uuid.uuid4().hex,
         created_at=utcnow(),
@@ -49,7 +52,7 @@ async def create_comparison(
     return public(row, rows, manager)
 
 
-@router.get("/{comparison_id}", response_model=ComparisonPublic)
+@router.get("/{comparison_id}", response_model=ComparisonPublic, responses=errors(404))
 async def read_comparison(comparison_id: str, session: SessionDep, manager: ManagerDep) -> ComparisonPublic:
     row = session.get(ComparisonRow, comparison_id)
     if row is None:

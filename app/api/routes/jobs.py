@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import json
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query, Response, status
 from fastapi.responses import FileResponse
@@ -15,8 +15,21 @@ from app.api.deps import ClientDep, JobDep, ManagerDep, SessionDep, StoreDep
 from app.api.errors import not_found
 from app.api.manager import JobManager, NewJob
 from app.api.scenarios import resolve
-from app.api.schemas import EventPublic, EventsPublic, FiguresPublic, JobCreate, JobPublic, JobsPublic, JobStatus
+from app.api.schemas import (
+    EventPublic,
+    EventsPublic,
+    FiguresPublic,
+    JobCreate,
+    JobPublic,
+    JobsPublic,
+    JobStatus,
+    MetricsPublic,
+    TimeseriesPublic,
+    errors,
+)
 from app.api.storage import table_to_columns, table_to_csv, table_to_parquet
+from app.config.loader import validate
+from app.config.schema import RunConfig
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
@@ -25,7 +38,7 @@ def public(row: JobRow, manager: JobManager) -> JobPublic:
     return JobPublic.from_row(row, manager.live_progress(row.id))
 
 
-@router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic)
+@router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic, responses=errors(429))
 async def create_job(body: JobCreate, manager: ManagerDep, client: ClientDep, response: Response) -> JobPublic:
     """Queue one run; the answer's ``id`` names the job everywhere after."""
     cfg = resolve(body, body.controller)
@@ -51,45 +64,49 @@ async def list_jobs(
     return JobsPublic(data=[public(row, manager) for row in rows], count=count)
 
 
-@router.get("/{job_id}", response_model=JobPublic)
+@router.get("/{job_id}", response_model=JobPublic, responses=errors(404))
 async def read_job(job: JobDep, manager: ManagerDep) -> JobPublic:
     return public(job, manager)
 
 
-@router.post("/{job_id}/cancel", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic)
+@router.post(
+    "/{job_id}/cancel", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic, responses=errors(404, 409)
+)
 async def cancel_job(job: JobDep, manager: ManagerDep) -> JobPublic:
     """A queued job is cancelled at once; a running one stops within a few samples."""
     return public(manager.cancel(job.id), manager)
 
 
-@router.post("/{job_id}/rerun", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic)
+@router.post(
+    "/{job_id}/rerun", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic, responses=errors(404, 409, 429)
+)
 async def rerun_job(job: JobDep, manager: ManagerDep, client: ClientDep) -> JobPublic:
     """Run an ended job (interrupted, failed, cancelled or succeeded) again, same id and config."""
     return public(manager.rerun(job.id, client), manager)
 
 
-@router.delete("/{job_id}", status_code=status.HTTP_204_NO_CONTENT, response_class=Response)
+@router.delete("/{job_id}", status_code=status.HTTP_204_NO_CONTENT, response_class=Response, responses=errors(404, 409))
 async def delete_job(job: JobDep, manager: ManagerDep) -> Response:
     """Remove an ended job and its files."""
     manager.delete(job.id)
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
-@router.get("/{job_id}/config", response_model=dict[str, Any])
-async def read_config(job: JobDep) -> dict[str, Any]:
-    """The full config the job runs with."""
-    return job.config
+@router.get("/{job_id}/config", response_model=RunConfig, responses=errors(404))
+async def read_config(job: JobDep) -> RunConfig:
+    """The full config the job runs with (as submitted: live edits are in its events)."""
+    return validate(job.config)
 
 
-@router.get("/{job_id}/metrics", response_model=dict[str, Any])
-async def read_metrics(job: JobDep) -> dict[str, Any]:
+@router.get("/{job_id}/metrics", response_model=MetricsPublic, responses=errors(404))
+async def read_metrics(job: JobDep) -> MetricsPublic:
     """The measures of an ended job (404 while it has none)."""
     if job.metrics is None:
         raise not_found(f"job {job.id} has no metrics ({job.status})")
-    return job.metrics
+    return MetricsPublic.model_validate(job.metrics)
 
 
-@router.get("/{job_id}/events", response_model=EventsPublic)
+@router.get("/{job_id}/events", response_model=EventsPublic, responses=errors(404))
 async def read_events(job: JobDep) -> EventsPublic:
     data = [EventPublic(k=e.k, t=e.t, kind=e.kind, detail=e.detail) for e in job.events]
     return EventsPublic(data=data, count=len(data))
@@ -98,7 +115,13 @@ async def read_events(job: JobDep) -> EventsPublic:
 @router.get(
     "/{job_id}/timeseries",
     response_class=Response,
-    responses={200: {"content": {"application/json": {}, "text/csv": {}, "application/vnd.apache.parquet": {}}}},
+    responses={
+        200: {
+            "model": TimeseriesPublic,
+            "content": {"application/json": {}, "text/csv": {}, "application/vnd.apache.parquet": {}},
+        },
+        **errors(404),
+    },
 )
 async def read_timeseries(
     job: JobDep,
@@ -118,14 +141,16 @@ async def read_timeseries(
     return Response(json.dumps(body, allow_nan=False), media_type="application/json")
 
 
-@router.get("/{job_id}/figures", response_model=FiguresPublic)
+@router.get("/{job_id}/figures", response_model=FiguresPublic, responses=errors(404))
 async def list_figures(job: JobDep, store: StoreDep) -> FiguresPublic:
     names = store.figure_names(job.id)
     return FiguresPublic(data=names, count=len(names))
 
 
 @router.get(
-    "/{job_id}/figures/{name}.png", response_class=FileResponse, responses={200: {"content": {"image/png": {}}}}
+    "/{job_id}/figures/{name}.png",
+    response_class=FileResponse,
+    responses={200: {"content": {"image/png": {}}}, **errors(404)},
 )
 async def read_figure(job: JobDep, store: StoreDep, name: str) -> FileResponse:
     path = store.figure(job.id, name)

@@ -5,12 +5,12 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from app.api.deps import JobDep, ManagerDep
-from app.api.schemas import LiveUpdateCreate, LiveUpdatePublic
+from app.api.schemas import LiveUpdateCreate, LiveUpdatePublic, errors
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
 
-@router.post("/{job_id}/updates", response_model=LiveUpdatePublic)
+@router.post("/{job_id}/updates", response_model=LiveUpdatePublic, responses=errors(404, 409))
 async def update_job(job: JobDep, body: LiveUpdateCreate, manager: ManagerDep) -> LiveUpdatePublic:
     """Gains, weights, bounds, the disturbance and not-yet-passed k_T1/k_T2 apply from the job's next
     samples (a ``config_updated`` event); if any field needs a restart, nothing is sent and the answer

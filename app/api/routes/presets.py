@@ -9,7 +9,7 @@ from fastapi import APIRouter
 from pydantic import TypeAdapter
 
 from app.api.errors import not_found
-from app.api.schemas import FieldInfo, PresetPublic, PresetsPublic, PresetSummary
+from app.api.schemas import FieldInfo, PresetPublic, PresetsPublic, PresetSummary, errors
 from app.config.loader import config_to_dict
 from app.config.presets import PRESETS
 from app.config.schema import RunConfig
@@ -72,7 +72,7 @@ async def list_presets() -> PresetsPublic:
     return PresetsPublic(data=data, count=len(data))
 
 
-@router.get("/{name}", response_model=PresetPublic)
+@router.get("/{name}", response_model=PresetPublic, responses=errors(404))
 async def read_preset(name: str) -> PresetPublic:
     cfg = PRESETS.get(name)
     if cfg is None:

@@ -12,9 +12,10 @@ from app.api.deps import ClientDep, ManagerDep, SessionDep, SettingsDep
 from app.api.errors import not_found
 from app.api.manager import NewJob
 from app.api.scenarios import resolve, with_overrides
-from app.api.schemas import SweepCreate, SweepPublic
+from app.api.schemas import SweepCreate, SweepPublic, errors
 from app.api.sweeps import check_fields, point_overrides, sweep_points
 from app.api.tables import HEADLINE_METRICS, group_status, sweep_table
+from app.messages import ENDED
 
 router = APIRouter(prefix="/sweeps", tags=["sweeps"])
 
@@ -28,12 +29,12 @@ def public(row: SweepRow, jobs: list[JobRow]) -> SweepPublic:
         mode=row.request["mode"],
         fields=row.fields,
         count=len(jobs),
-        done=sum(s not in ("queued", "running") for s in statuses),
+        done=sum(s in ENDED for s in statuses),
         table=sweep_table(jobs, row.fields, row.metrics),
     )
 
 
-@router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=SweepPublic)
+@router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=SweepPublic, responses=errors(429))
 async def create_sweep(
     body: SweepCreate, manager: ManagerDep, settings: SettingsDep, client: ClientDep, response: Response
 ) -> SweepPublic:
@@ -58,7 +59,7 @@ async def create_sweep(
     return public(row, rows)
 
 
-@router.get("/{sweep_id}", response_model=SweepPublic)
+@router.get("/{sweep_id}", response_model=SweepPublic, responses=errors(404))
 async def read_sweep(sweep_id: str, session: SessionDep) -> SweepPublic:
     row = session.get(SweepRow, sweep_id)
     if row is None:

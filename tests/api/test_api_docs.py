@@ -1,0 +1,99 @@
+"""The API describes itself: error answers and typed bodies in /openapi.json, and /docs served offline."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+from conftest import SHORT, submit, wait_ended
+
+pytestmark = pytest.mark.timeout(90)
+
+
+@pytest.fixture(scope="module")
+def openapi(client) -> dict:
+    answer = client.get("/openapi.json")
+    assert answer.status_code == 200, answer.text
+    return answer.json()
+
+
+def responses(openapi: dict, method: str, path: str) -> dict:
+    return openapi["paths"][path][method]["responses"]
+
+
+@pytest.mark.parametrize(
+    ("method", "path", "codes"),
+    [
+        ("get", "/api/jobs/{job_id}", {"404"}),
+        ("post", "/api/jobs", {"422", "429"}),
+        ("post", "/api/jobs/{job_id}/cancel", {"404", "409"}),
+        ("post", "/api/jobs/{job_id}/rerun", {"404", "409", "429"}),
+        ("delete", "/api/jobs/{job_id}", {"404", "409"}),
+        ("post", "/api/jobs/{job_id}/updates", {"404", "409", "422"}),
+        ("get", "/api/jobs/{job_id}/timeseries", {"404"}),
+        ("post", "/api/comparisons", {"422", "429"}),
+        ("get", "/api/sweeps/{sweep_id}", {"404"}),
+        ("get", "/api/presets/{name}", {"404"}),
+    ],
+)
+def test_error_answers_are_documented(openapi, method, path, codes):
+    documented = responses(openapi, method, path)
+    assert codes <= set(documented), f"{method.upper()} {path} documents {sorted(documented)}, not all of {codes}"
+    for code in codes - {"422"}:
+        schema = documented[code]["content"]["application/json"]["schema"]
+        assert schema == {"$ref": "#/components/schemas/ErrorPublic"}, (code, schema)
+    if "429" in codes:
+        assert "Retry-After" in documented["429"]["headers"]
+
+
+@pytest.mark.parametrize(
+    ("path", "model"),
+    [
+        ("/api/jobs/{job_id}/timeseries", "TimeseriesPublic"),
+        ("/api/jobs/{job_id}/metrics", "MetricsPublic"),
+        ("/api/jobs/{job_id}/config", "RunConfig"),
+    ],
+)
+def test_result_bodies_have_schemas(openapi, path, model):
+    schema = responses(openapi, "get", path)["200"]["content"]["application/json"]["schema"]
+    name = schema["$ref"].rsplit("/", 1)[-1]
+    assert name.startswith(model), f"{path} answers {schema}, not the {model} model"
+    assert openapi["components"]["schemas"][name]["properties"], f"{name} has no properties"
+
+
+def test_typed_bodies_parse_real_answers(client):
+    """What the schemas promise is what a finished job answers."""
+    from app.api.schemas import MetricsPublic, TimeseriesPublic
+    from app.config.loader import validate
+
+    job = submit(client, {**SHORT, "preset": "case1"})
+    wait_ended(client, job["id"])
+    metrics = MetricsPublic.model_validate(client.get(f"/api/jobs/{job['id']}/metrics").json())
+    assert metrics.samples == 50 and metrics.iterations is not None, metrics
+    series = TimeseriesPublic.model_validate(client.get(f"/api/jobs/{job['id']}/timeseries?every=10").json())
+    assert series.count == 5 and len(series.data["t"]) == 5, series.count
+    config = validate(client.get(f"/api/jobs/{job['id']}/config").json())
+    assert config.duration == 0.5 and config.name == "case1"
+    read = client.get(f"/api/jobs/{job['id']}").json()
+    assert read["prescribed_transition_s"] == pytest.approx(config.prescribed_transition_s)
+
+
+def test_mpc_is_labelled_with_the_solver_it_runs(client):
+    """The mpc baseline solves its NLP with ipopt whatever ``solver.name`` says."""
+    answer = client.post("/api/jobs", json={**SHORT, "overrides": {"duration": 0.02}, "controller": "mpc"})
+    assert answer.status_code == 202, answer.text
+    assert answer.json()["solver"] == "ipopt", answer.json()
+    wait_ended(client, answer.json()["id"], timeout=120)
+
+
+def test_docs_load_everything_from_this_server(client):
+    page = client.get("/docs")
+    assert page.status_code == 200 and "swagger" in page.text.lower(), page.text[:300]
+    urls = re.findall(r"""(?:src|href|url)\s*[=:]\s*['"]([^'"]+)['"]""", page.text)
+    assert urls, page.text
+    external = [u for u in urls if re.match(r"^(https?:)?//", u)]
+    assert external == [], f"/docs refers to other hosts: {external}"
+    for url in urls:
+        answer = client.get(url)
+        assert answer.status_code == 200 and answer.content, (url, answer.status_code)
+    assert client.get("/favicon.ico").headers["content-type"].startswith("image/")
