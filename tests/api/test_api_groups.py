@@ -36,7 +36,7 @@ def test_comparison_side_by_side(client):
 def test_comparison_rejects_unknown_controller(client):
     answer = client.post("/api/comparisons", json={**SCENARIO, "controllers": ["pmpc-fttsmc", "warp-drive"]})
     assert answer.status_code == 422
-    assert answer.json()["detail"][0]["loc"][-1] == "controller"
+    assert answer.json()["detail"][0]["loc"] == ["body", "controllers", 1], answer.json()
 
 
 def test_grid_sweep_aggregates(client):
