@@ -1,13 +1,15 @@
-"""Errors the API answers with: ``{"detail": [{"loc": [...], "msg": ..., "type": ...}]}`` or a plain message."""
+"""Errors the API answers with: ``{"detail": [{"loc": [...], "msg": ..., "type": ...}]}`` or a plain
+message; the one place that maps the service's own errors (:mod:`app.api.exceptions`) to HTTP."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from typing import Any
 
-from fastapi import Request
+from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
 
+from app.api.exceptions import InvalidFields, JobConflict, JobNotFound, QueueFull, ServiceError
 from app.config.loader import ConfigError
 
 
@@ -25,15 +27,6 @@ def not_found(what: str) -> ApiError:
     return ApiError(404, what)
 
 
-def conflict(why: str) -> ApiError:
-    return ApiError(409, why)
-
-
-def too_many(why: str, retry_after_s: int) -> ApiError:
-    """429 with a ``Retry-After`` header (seconds)."""
-    return ApiError(429, why, {"Retry-After": str(retry_after_s)})
-
-
 def field_errors(status: int, errors: Sequence[tuple[Sequence[str | int], str]], kind: str) -> ApiError:
     """An error naming each field (``loc``) and the reason (``msg``), as FastAPI's own 422s do."""
     return ApiError(status, [{"loc": ["body", *loc], "msg": msg, "type": kind} for loc, msg in errors])
@@ -44,6 +37,26 @@ def config_errors(exc: ConfigError, prefix: Sequence[str | int] = ("config",)) -
     return field_errors(422, [((*prefix, field), msg) for field, msg in exc.errors], "config_error")
 
 
+def http_error(exc: ServiceError) -> ApiError:
+    """The HTTP answer to a refusal of the service."""
+    if isinstance(exc, InvalidFields):
+        return field_errors(422, exc.errors, exc.kind)
+    if isinstance(exc, QueueFull):
+        return ApiError(429, str(exc), {"Retry-After": str(exc.retry_after_s)})
+    if isinstance(exc, JobNotFound):
+        return not_found(str(exc))
+    if isinstance(exc, JobConflict):
+        return ApiError(409, str(exc))
+    return ApiError(400, str(exc))
+
+
 async def handle_api_error(_request: Request, exc: Exception) -> JSONResponse:
-    assert isinstance(exc, ApiError)
-    return JSONResponse({"detail": exc.detail}, status_code=exc.status, headers=exc.headers)
+    error = http_error(exc) if isinstance(exc, ServiceError) else exc
+    assert isinstance(error, ApiError)
+    return JSONResponse({"detail": error.detail}, status_code=error.status, headers=error.headers)
+
+
+def add_error_handlers(app: FastAPI) -> None:
+    """Answer :class:`ApiError` and every :class:`ServiceError` as JSON with its status code."""
+    app.add_exception_handler(ApiError, handle_api_error)
+    app.add_exception_handler(ServiceError, handle_api_error)

@@ -1,7 +1,7 @@
 """Where jobs run: a pool of local worker processes, or a Dask distributed cluster.
 
 Both report to the job manager through one thread-safe ``report(message)`` call, with the
-messages of :mod:`app.api.worker` plus ``{"kind": "finished", "job": id, "outcome": {...}}``.
+messages of :mod:`app.messages`: the worker's, plus a :class:`~app.messages.Finished` per job.
 A local worker that dies (a crash, a kill) has its job finished as failed, and is replaced.
 Live config edits of a running job reach a local worker through a one-way pipe of its own; the
 Dask executor does not take them.
@@ -15,14 +15,16 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any, Protocol
 
 from app.api.settings import Settings
-from app.api.worker import JobSpec, exit_with_parent, failure, outcome_of, run_and_write, simulate_job, write_results
+from app.api.worker import JobSpec, exit_with_parent, outcome_of, run_and_write, simulate_job, write_results
+from app.messages import Finished, Outcome, WorkerMessage, failure
 
-Report = Callable[[dict[str, Any]], None]
+Report = Callable[[WorkerMessage], None]
 CANCEL_POLL_S = 0.25  # how often a Dask task asks the scheduler whether it was cancelled
 TOPIC = "uuv-jobs"
 
@@ -61,8 +63,14 @@ def _worker_main(conn: Connection, cancel_seq: Any, edits: Connection) -> None:
     exit_with_parent()
     while (item := conn.recv()) is not None:
         seq, spec = item
-        outcome = run_and_write(spec, conn.send, lambda: cancel_seq.value == seq, lambda: _pending_updates(edits, seq))
-        conn.send({"kind": "finished", "job": spec.job_id, "outcome": outcome})
+        outcome = run_and_write(
+            spec, conn.send, partial(_is_cancelled, cancel_seq, seq), partial(_pending_updates, edits, seq)
+        )
+        conn.send(Finished(kind="finished", job=spec.job_id, outcome=outcome))
+
+
+def _is_cancelled(cancel_seq: Any, seq: int) -> bool:
+    return bool(cancel_seq.value == seq)
 
 
 class _Slot:
@@ -168,7 +176,7 @@ class LocalExecutor:
             self._slots[self._slots.index(slot)] = _Slot(self._ctx)
         if job is not None:
             reason = f"worker process died (exit code {code}) while running the job"
-            self._report({"kind": "finished", "job": job, "outcome": failure(reason)})
+            self._report(Finished(kind="finished", job=job, outcome=failure(reason)))
 
     async def stop(self) -> None:
         self._stopping.set()
@@ -247,9 +255,9 @@ class DaskExecutor:
             outcome = await self._outcome(spec, future)
         finally:
             self._tasks.pop(spec.job_id, None)
-        self._report({"kind": "finished", "job": spec.job_id, "outcome": outcome})
+        self._report(Finished(kind="finished", job=spec.job_id, outcome=outcome))
 
-    async def _outcome(self, spec: JobSpec, future: Any) -> dict[str, Any]:
+    async def _outcome(self, spec: JobSpec, future: Any) -> Outcome:
         try:
             result = await future
         except Exception as exc:  # noqa: BLE001 - a lost or failed task is that job's failure

@@ -1,57 +1,60 @@
 """Live frames: one sample of a run as the JSON a websocket client receives.
 
-Built in the worker from the growing :class:`~app.sim.runner.RunLog`, and on the server from a
-finished job's time series (the replay for a late joiner); both go through :func:`make_frame`.
+Built in the worker from the growing :class:`~app.sim.runner.RunLog`, and from a finished job's
+time series (the server's replay for a late joiner, the 3D scene's replay); all go through
+:func:`make_frame`. The :class:`~app.messages.Frame` type is declared in :mod:`app.messages`.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
-import pyarrow as pa
-
-from app.report.writer import STATE_NAMES
+from app.decimation import spread
+from app.messages import Frame
+from app.report.files import STATE_NAMES
 from app.sim.runner import RunLog
 
-Frame = dict[str, Any]
 
-
-def _num(value: float) -> float | None:
+def _num(value: float | None) -> float | None:
+    if value is None:
+        return None
     value = float(value)
     return value if math.isfinite(value) else None
 
 
-def _vec(values: Sequence[float]) -> list[float | None]:
+def _vec(values: Sequence[float | None]) -> list[float | None]:
     return [_num(v) for v in values]
 
 
 def make_frame(
     t: float,
-    eta: Sequence[float],
-    nu: Sequence[float],
-    p_d: Sequence[float],
-    tau: Sequence[float],
-    tau_d_hat: Sequence[float],
-    w_H: float,
+    eta: Sequence[float | None],
+    nu: Sequence[float | None],
+    p_d: Sequence[float | None],
+    tau: Sequence[float | None],
+    tau_d_hat: Sequence[float | None],
+    w_H: float | None,
     phase: int,
-    iter_H: float,
-    iter_S: float,
+    iter_H: float | None,
+    iter_S: float | None,
     wall: float | None = None,
 ) -> Frame:
     """The frame of one sample; ``error`` is the position error ``||p - p_d||`` (m), NaN as null.
 
     ``wall`` is the Unix time at which a live frame was computed (null in a replay from files), so
     a client can measure its lag."""
-    error = math.dist([float(v) for v in eta[:3]], [float(v) for v in p_d])
+    p_wanted = _vec(p_d)
+    known = [v for v in (*_vec(eta[:3]), *p_wanted) if v is not None]
+    error = math.dist(known[:3], known[3:]) if len(known) == 6 else None
     return {
         "type": "frame",
         "t": _num(t),
         "eta": _vec(eta),
         "nu": _vec(nu),
-        "p_d": _vec(p_d),
+        "p_d": p_wanted,
         "tau": _vec(tau),
         "tau_d_hat": _vec(tau_d_hat),
         "w_H": _num(w_H),
@@ -80,11 +83,11 @@ def frame_from_log(log: RunLog, k: int) -> Frame:
     )
 
 
-def frames_from_table(table: pa.Table) -> list[Frame]:
-    """One frame per row of a stored time series (columns of :func:`app.report.writer.timeseries_columns`)."""
-    cols = {name: table.column(name).to_pylist() for name in table.column_names}
+def frames_from_columns(cols: Mapping[str, Sequence[Any]]) -> list[Frame]:
+    """One frame per row of a stored time series: its columns by name (those of
+    :func:`app.report.writer.timeseries_columns`; NaN or None where a value is missing)."""
 
-    def row(names: Sequence[str], i: int) -> list[float]:
+    def row(names: Sequence[str], i: int) -> list[Any]:
         return [cols[name][i] for name in names]
 
     eta, nu = STATE_NAMES[:6], STATE_NAMES[6:]
@@ -103,19 +106,10 @@ def frames_from_table(table: pa.Table) -> list[Frame]:
             cols["iter_H"][i],
             cols["iter_S"][i],
         )
-        for i in range(table.num_rows)
+        for i in range(len(cols["t"]))
     ]
 
 
 def decimate(frames: Sequence[Frame], limit: int) -> list[Frame]:
-    """At most ``limit`` frames evenly spread over ``frames``, the last one always kept."""
-    n = len(frames)
-    if limit <= 0:
-        return []
-    if n <= limit:
-        return list(frames)
-    stride = math.ceil(n / limit)
-    picked = list(frames[::stride])
-    if picked[-1] is not frames[-1]:
-        picked[-1] = frames[-1]
-    return picked
+    """At most ``limit`` frames evenly spread over ``frames``, the first and the last one kept."""
+    return [frames[i] for i in spread(len(frames), limit)]

@@ -11,10 +11,10 @@ from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 
 from app.api.db import Database
-from app.api.errors import ApiError, handle_api_error
+from app.api.errors import add_error_handlers
 from app.api.executors import make_executor
-from app.api.manager import JobManager
 from app.api.limits import BodySizeLimit
+from app.api.manager import JobManager
 from app.api.routes import api_router
 from app.api.security import AccessGuard
 from app.api.settings import Settings
@@ -52,7 +52,7 @@ def create_app(settings: Settings) -> FastAPI:
         docs_url=None,  # served by app.api.web from the swagger-ui-bundle wheel, not from a CDN
         redoc_url=None,
     )
-    app.add_exception_handler(ApiError, handle_api_error)
+    add_error_handlers(app)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_middleware(AccessGuard, token=settings.api_token, origins=settings.own_origins)
     # outermost, so that preflights (which carry no token) are answered for the allowed origins only

@@ -17,9 +17,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from sqlalchemy import select
+from sqlalchemy.orm import Session
 
-from app.api.db import ACTIVE, ComparisonRow, Database, EventRow, JobRow, SweepRow, utcnow
-from app.api.errors import config_errors, conflict, not_found, too_many
+from app.api.db import ComparisonRow, Database, EventRow, JobRow, SweepRow, utcnow
+from app.api.exceptions import InvalidFields, JobConflict, JobNotFound, QueueFull
 from app.api.executors import Executor
 from app.api.settings import Settings
 from app.api.storage import ResultStore
@@ -28,6 +29,7 @@ from app.api.worker import JobSpec
 from app.config.loader import ConfigError, apply_overrides, config_to_dict, validate
 from app.config.schema import RunConfig
 from app.control.live import classify_changes
+from app.messages import ACTIVE, JobStatus, Metrics, Outcome, WorkerMessage, final_message
 
 PROGRESS_SAVE_S = 1.0  # a running job's progress is written to the database at most this often
 UPDATE_LEAD = 50  # samples a live edit may take to reach the worker; k_T1/k_T2 closer than this need a restart
@@ -112,8 +114,8 @@ class JobManager:
     def create(
         self, jobs: Sequence[NewJob], group: ComparisonRow | SweepRow | None = None, client: str = "unknown"
     ) -> list[JobRow]:
-        """Store and queue ``jobs`` (all or none), in one group if given; a 429 if the queue, or the
-        client's share of it, has no room."""
+        """Store and queue ``jobs`` (all or none), in one group if given; :class:`QueueFull` if the
+        queue, or the client's share of it, has no room."""
         self._require_room(len(jobs), client)
         now = utcnow()
         rows = [
@@ -158,7 +160,7 @@ class JobManager:
             elif row.status == "running":
                 self.executor.cancel(job_id)
             else:
-                raise conflict(f"job {job_id} has already ended ({row.status})")
+                raise JobConflict(f"job {job_id} has already ended ({row.status})")
         return row
 
     def rerun(self, job_id: str, client: str = "unknown") -> JobRow:
@@ -167,7 +169,7 @@ class JobManager:
         with self.db.session() as session, session.begin():
             row = self._get(session, job_id)
             if row.status in ACTIVE:
-                raise conflict(f"job {job_id} is {row.status}; only an ended job can be re-run")
+                raise JobConflict(f"job {job_id} is {row.status}; only an ended job can be re-run")
             self.store.remove(job_id)
             row.events.clear()
             row.status, row.progress, row.reason, row.metrics, row.version = "queued", 0.0, "", None, None
@@ -182,33 +184,34 @@ class JobManager:
         with self.db.session() as session, session.begin():
             row = self._get(session, job_id)
             if row.status in ACTIVE:
-                raise conflict(f"job {job_id} is {row.status}; cancel it before deleting it")
+                raise JobConflict(f"job {job_id} is {row.status}; cancel it before deleting it")
             session.delete(row)
         self.store.remove(job_id)
 
     def update(self, job_id: str, overrides: dict[str, Any]) -> LiveUpdate:
         """Send dotted overrides to a running job, if it can take them from its next samples.
 
-        422 naming the fields if they are invalid, 409 if the job is not running. Edits that need
+        :class:`InvalidFields` naming the fields if they are invalid, :class:`JobConflict` if the job
+        is not running. Edits that need
         a restart (see :func:`app.control.live.classify_changes`) are not sent; the answer lists them.
         """
         with self.db.session() as session:
             row = self._get(session, job_id)
             if job_id not in self.running:
-                raise conflict(f"job {job_id} is {row.status}; only a running job takes live edits")
+                raise JobConflict(f"job {job_id} is {row.status}; only a running job takes live edits")
             current = self.live_configs.get(job_id) or validate(row.config)
         try:
             new = apply_overrides(current, overrides)
         except ConfigError as exc:
-            raise config_errors(exc, ("overrides",)) from None
+            raise InvalidFields([(("overrides", field), msg) for field, msg in exc.errors], "config_error") from None
         stream = self.streams.get(job_id)
         last_t = stream.history[-1]["t"] if stream is not None and stream.history else 0.0
-        k_next = int(round(last_t / current.T)) + 1 + UPDATE_LEAD
+        k_next = round(last_t / current.T) + 1 + UPDATE_LEAD
         live, restart = classify_changes(current, new, k_next)
         if restart:
             return LiveUpdate(False, live, restart, k_next)
         if not self.executor.update(job_id, dict(overrides)):
-            raise conflict(f"job {job_id} cannot take live edits on the {self.executor.name} executor; restart it")
+            raise JobConflict(f"job {job_id} cannot take live edits on the {self.executor.name} executor; restart it")
         self.live_configs[job_id] = new
         return LiveUpdate(True, live, restart, k_next)
 
@@ -216,16 +219,17 @@ class JobManager:
         return self.progress.get(job_id)
 
     @staticmethod
-    def _get(session: Any, job_id: str) -> JobRow:
+    def _get(session: Session, job_id: str) -> JobRow:
         row = session.get(JobRow, job_id)
         if row is None:
-            raise not_found(f"no job {job_id!r}")
+            raise JobNotFound(f"no job {job_id!r}")
         return row
 
     def _require_room(self, n: int, client: str) -> None:
-        """429 when ``n`` more jobs would overfill the queue, or the client's queued plus running jobs."""
+        """:class:`QueueFull` when ``n`` more jobs would overfill the queue, or the client's queued plus
+        running jobs."""
         if len(self.pending) + n > self.settings.max_queue:
-            raise too_many(
+            raise QueueFull(
                 f"the job queue is full ({len(self.pending)} waiting, limit {self.settings.max_queue}, "
                 f"{n} asked); try again in {RETRY_AFTER_S} s",
                 RETRY_AFTER_S,
@@ -233,7 +237,7 @@ class JobManager:
         mine = sum(owner == client for owner in self.owners.values())
         limit = self.settings.max_jobs_per_client
         if mine + n > limit:
-            raise too_many(
+            raise QueueFull(
                 f"client {client} has {mine} jobs queued or running (limit {limit}, {n} asked); "
                 f"try again in {RETRY_AFTER_S} s, when some have ended",
                 RETRY_AFTER_S,
@@ -265,8 +269,8 @@ class JobManager:
 
     # reports from the executor
 
-    def report(self, message: dict[str, Any]) -> None:
-        """Thread-safe entry for executor messages (see :mod:`app.api.worker`)."""
+    def report(self, message: WorkerMessage) -> None:
+        """Thread-safe entry for executor messages (see :mod:`app.messages`)."""
         loop = self._loop
         if loop is None:
             return
@@ -275,7 +279,7 @@ class JobManager:
         except RuntimeError:
             pass  # the loop closed while shutting down; the job is marked interrupted
 
-    def _handle(self, message: dict[str, Any]) -> None:
+    def _handle(self, message: WorkerMessage) -> None:
         job_id = message["job"]
         if job_id not in self.running:
             return  # a late message about a job that ended already
@@ -298,7 +302,7 @@ class JobManager:
                 for name, value in values.items():
                     setattr(row, name, value)
 
-    def _finish(self, job_id: str, outcome: dict[str, Any]) -> None:
+    def _finish(self, job_id: str, outcome: Outcome) -> None:
         self.running.discard(job_id)
         progress = 1.0 if outcome["status"] == "succeeded" else self.progress.get(job_id, 0.0)
         with self.db.session() as session, session.begin():
@@ -310,7 +314,7 @@ class JobManager:
         self._close_stream(job_id, outcome["status"], outcome["reason"], outcome["metrics"])
         self._dispatch()
 
-    def _close_stream(self, job_id: str, status: str, reason: str, metrics: dict[str, Any] | None) -> None:
+    def _close_stream(self, job_id: str, status: JobStatus, reason: str, metrics: Metrics | None) -> None:
         self.owners.pop(job_id, None)
         self.progress.pop(job_id, None)
         self._saved_at.pop(job_id, None)
@@ -318,8 +322,3 @@ class JobManager:
         stream = self.streams.pop(job_id, None)
         if stream is not None:
             stream.close(final_message(status, reason, metrics))
-
-
-def final_message(status: str, reason: str, metrics: dict[str, Any] | None) -> dict[str, Any]:
-    """The last websocket message of a job."""
-    return {"type": "final", "status": status, "reason": reason, "metrics": metrics}

@@ -1,5 +1,6 @@
-"""A real ``uuv serve`` process on loopback, driven from outside: for the reliability tests and
-``scripts/reliability.py`` (start, wait until healthy, kill -9, restart on the same data dir, measure).
+"""A real ``uuv serve`` process on loopback, driven from outside: the one launcher of the tests,
+the benchmarks and ``scripts/reliability.py`` (start, wait until healthy, kill -9, restart on the
+same data dir, measure).
 
 Nothing here is used by the service itself.
 """
@@ -17,16 +18,17 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 import httpx
 import psutil
 import websockets
 
+from app.messages import ENDED
+
 SHORT = {"preset": "case2", "overrides": {"duration": 0.5}, "figures": False}  # about 1 s of work
-# paced, so that it lasts at least 12 s however fast the machine computes: time to act mid-run
-LONG = {"preset": "case2", "overrides": {"duration": 60.0}, "figures": False, "pace": 5.0}
-ENDED = ("succeeded", "failed", "cancelled", "interrupted")
+# paced, so that it lasts at least 10 s however fast the machine computes: time to act mid-run
+LONG = {"preset": "case2", "overrides": {"duration": 60.0}, "figures": False, "pace": 6.0}
 
 
 def free_port() -> int:
@@ -74,7 +76,10 @@ def sha256_tree(folder: Path) -> dict[str, str]:
 
 
 class ServiceProcess:
-    """``uuv serve`` on 127.0.0.1 and a free port, on ``data_dir``; an HTTP client for it."""
+    """``uuv serve`` on 127.0.0.1 and a free port, on ``data_dir``; an HTTP client for it.
+
+    With ``scene=True`` the 3D scene runs too, on its own free port (``scene_base``); the server's
+    output goes to ``log_path`` (by default beside the data dir)."""
 
     def __init__(
         self,
@@ -83,16 +88,21 @@ class ServiceProcess:
         token: str | None = None,
         extra: Sequence[str] = (),
         port: int | None = None,
+        scene: bool = False,
+        log_path: Path | None = None,
     ) -> None:
         self.data_dir = data_dir
         self.workers = workers
         self.token = token
         self.extra = list(extra)
         self.port = port or free_port()
+        self.scene_port = free_port()
+        self.scene = scene
         self.base = f"http://127.0.0.1:{self.port}"
         self.ws_base = f"ws://127.0.0.1:{self.port}"
+        self.scene_base = f"http://127.0.0.1:{self.scene_port}"
         self.process: subprocess.Popen[bytes] | None = None
-        self.log_path = data_dir.parent / f"{data_dir.name}-serve-{self.port}.log"
+        self.log_path = log_path or data_dir.parent / f"{data_dir.name}-serve-{self.port}.log"
         headers = {"Authorization": f"Bearer {token}"} if token else {}
         self.http = httpx.Client(base_url=self.base, headers=headers, timeout=30.0)
 
@@ -108,16 +118,18 @@ class ServiceProcess:
             str(self.data_dir),
             "--workers",
             str(self.workers),
-            "--no-scene",
+            *(() if self.scene else ("--no-scene",)),
             "--scene-port",
-            str(free_port()),
+            str(self.scene_port),
             *self.extra,
         ]
 
     def start(self, timeout: float = 60.0) -> float:
         """Start the server; the seconds until its health route answered."""
-        env = {**os.environ, "UUV_API_TOKEN": self.token} if self.token else dict(os.environ)
-        if not self.token:
+        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        if self.token:
+            env["UUV_API_TOKEN"] = self.token
+        else:
             env.pop("UUV_API_TOKEN", None)
         self.data_dir.mkdir(parents=True, exist_ok=True)
         log = self.log_path.open("ab")
@@ -131,7 +143,9 @@ class ServiceProcess:
         if self.process is not None and self.process.poll() is not None:
             raise AssertionError(f"the server exited with {self.process.returncode}: {self.log()[-2000:]}")
         try:
-            return self.http.get("/api/health", timeout=2.0).status_code == 200
+            if self.http.get("/api/health", timeout=2.0).status_code != 200:
+                return False
+            return not self.scene or httpx.get(self.scene_base, timeout=2.0).status_code == 200
         except httpx.TransportError:
             return False
 
@@ -220,7 +234,7 @@ class ServiceProcess:
 
         return wait_until(going, timeout, f"job {job_id} to make progress", 0.1)
 
-    def __enter__(self) -> ServiceProcess:
+    def __enter__(self) -> Self:
         self.start()
         return self
 

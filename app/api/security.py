@@ -94,7 +94,8 @@ class AccessGuard:
         if TOKEN_COOKIE in cookie:
             candidates.append(unquote(cookie[TOKEN_COOKIE].value))
         # compare every candidate in constant time (hmac.compare_digest), not just the first
-        return any([hmac.compare_digest(c.encode("utf-8", "replace"), self.token) for c in candidates])
+        matches = [hmac.compare_digest(c.encode("utf-8", "replace"), self.token) for c in candidates]
+        return any(matches)
 
     @staticmethod
     async def _refuse(kind: str, receive: Receive, send: Send, status: int, ws_code: int, reason: str) -> None:

@@ -8,6 +8,7 @@ and removes them, and never serves a path outside the data dir (names are checke
 from __future__ import annotations
 
 import io
+import math
 import re
 import shutil
 from pathlib import Path
@@ -16,6 +17,8 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
+
+from app.report.files import FIGURES_DIR
 
 FIGURE_NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 JOB_ID = re.compile(r"^[0-9a-f]{32}$")
@@ -49,10 +52,10 @@ class ResultStore:
         """The PNG ``name`` of a job, or None when there is none (or the name is not a plain name)."""
         if not FIGURE_NAME.match(name):
             return None
-        return self._inside(self.job_dir(job_id) / "figures" / f"{name}.png")
+        return self._inside(self.job_dir(job_id) / FIGURES_DIR / f"{name}.png")
 
     def figure_names(self, job_id: str) -> list[str]:
-        folder = self.job_dir(job_id) / "figures"
+        folder = self.job_dir(job_id) / FIGURES_DIR
         return sorted(p.stem for p in folder.glob("*.png")) if folder.is_dir() else []
 
     def timeseries(self, job_id: str, every: int = 1) -> pa.Table | None:
@@ -79,6 +82,6 @@ def table_to_parquet(table: pa.Table) -> bytes:
 def table_to_columns(table: pa.Table) -> dict[str, list[Any]]:
     """Column name to values, NaN as None (JSON has no NaN)."""
     return {
-        name: [None if isinstance(v, float) and v != v else v for v in table.column(name).to_pylist()]
+        name: [None if isinstance(v, float) and math.isnan(v) else v for v in table.column(name).to_pylist()]
         for name in table.column_names
     }

@@ -8,9 +8,8 @@ A bounded history of frames serves the replay for late joiners.
 from __future__ import annotations
 
 import asyncio
-from typing import Any
 
-from app.api.frames import Frame
+from app.messages import FinalMessage, Frame
 
 
 class Subscriber:
@@ -18,7 +17,7 @@ class Subscriber:
 
     def __init__(self) -> None:
         self.latest: Frame | None = None
-        self.final: dict[str, Any] | None = None
+        self.final: FinalMessage | None = None
         self.dropped = 0
         self.wake = asyncio.Event()  # a frame or the final message is waiting
         self.ended = asyncio.Event()  # the final message is waiting
@@ -29,7 +28,7 @@ class Subscriber:
         self.latest = frame
         self.wake.set()
 
-    def close(self, final: dict[str, Any]) -> None:
+    def close(self, final: FinalMessage) -> None:
         self.final = final
         self.wake.set()
         self.ended.set()
@@ -42,7 +41,7 @@ class JobStream:
         self.history: list[Frame] = []
         self.history_limit = history_limit
         self.subscribers: set[Subscriber] = set()
-        self.final: dict[str, Any] | None = None
+        self.final: FinalMessage | None = None
 
     def publish(self, frame: Frame) -> None:
         self.history.append(frame)
@@ -66,7 +65,7 @@ class JobStream:
     def unsubscribe(self, subscriber: Subscriber) -> None:
         self.subscribers.discard(subscriber)
 
-    def close(self, final: dict[str, Any]) -> None:
+    def close(self, final: FinalMessage) -> None:
         self.final = final
         for subscriber in self.subscribers:
             subscriber.close(final)

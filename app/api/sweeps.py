@@ -99,7 +99,7 @@ def point_overrides(base: RunConfig, point: dict[str, float], integer: dict[str,
     overrides: dict[str, Any] = {}
     for field, value in point.items():
         path, index = _split(field)
-        number: float | int = int(round(value)) if integer[field] else value
+        number: float | int = round(value) if integer[field] else value
         if index is None:
             overrides[field] = number
         else:

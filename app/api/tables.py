@@ -7,8 +7,9 @@ import statistics
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from app.api.db import ACTIVE, JobRow
+from app.api.db import JobRow
 from app.api.schemas import GroupStatus, MetricsTable, SweepPoint, SweepSummary, SweepTable, TableRow
+from app.messages import ACTIVE
 
 HEADLINE_METRICS = (
     "settling_time_s",

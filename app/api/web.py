@@ -13,7 +13,7 @@ from fastapi.staticfiles import StaticFiles
 
 from app.api.errors import not_found
 from app.api.schemas import ScenePublic
-from app.report.compare import PAPER_CASE1
+from app.report.paper import PAPER_CASE1
 
 WEB_DIR = Path(__file__).resolve().parents[2] / "web"
 DOCS_ASSETS = "/vendor/swagger-ui"
@@ -65,8 +65,9 @@ async def read_docs(request: Request) -> HTMLResponse:
 @router.get("/api/scene", response_model=ScenePublic, tags=["scene"])
 async def read_scene(request: Request) -> ScenePublic:
     """Whether the 3D scene runs, and on which port (open ``http://<host>:<port>/?job=<id>``)."""
-    settings = request.app.state.settings
-    return ScenePublic(enabled=request.app.state.scene is not None, port=settings.scene_port)
+    scene = request.app.state.scene
+    port = scene.bound_port if scene is not None else request.app.state.settings.scene_port
+    return ScenePublic(enabled=scene is not None, port=port)
 
 
 @router.get("/api/paper", response_model=dict[str, dict[str, float]], tags=["web"])

@@ -1,12 +1,10 @@
 """What runs inside a worker (a local process or a Dask task): one job, start to end.
 
-The worker reports through ``send`` (plain dicts, so they cross a multiprocessing queue or a Dask
-event topic alike), learns of a cancellation through ``cancelled`` and of live config edits
-through ``updates`` (dotted overrides, or None; see :func:`app.simulate.simulate`):
-
-- ``{"kind": "started", "job": id}``
-- ``{"kind": "progress", "job": id, "progress": 0..1, "frame": {...}}`` at most ``frame_hz`` per second
-- the return value, an outcome: ``{"status", "reason", "metrics", "events", "version"}``
+The worker reports through ``send`` (the typed dicts of :mod:`app.messages`, so they cross a
+multiprocessing pipe or a Dask event topic alike), learns of a cancellation through ``cancelled``
+and of live config edits through ``updates`` (dotted overrides, or None; see
+:func:`app.simulate.simulate`): a :class:`~app.messages.Started`, then :class:`~app.messages.Progress`
+at most ``frame_hz`` times a second, and it returns the :class:`~app.messages.Outcome`.
 """
 
 from __future__ import annotations
@@ -17,17 +15,18 @@ import threading
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from app.api.frames import frame_from_log
 from app.config.loader import validate
+from app.messages import EventRecord, Outcome, WorkerMessage, failure
 from app.report.writer import result_summary, write_run
 from app.sim.runner import RunLog
 from app.simulate import RunResult, UpdateSource, simulate
 
-Send = Callable[[dict[str, Any]], None]
+Send = Callable[[WorkerMessage], None]
 CALLBACK_EVERY = 10  # samples between progress callbacks
 PARTIAL = ".partial"  # a job folder being written (see app/api/storage.py); renamed when complete
 ORPHAN_POLL_S = 0.2  # how often a local worker checks that the server that started it is alive
@@ -45,24 +44,20 @@ class JobSpec:
     pace: float | None = None  # at most this many times faster than real time; None: no pacing
 
 
-def outcome_of(result: RunResult) -> dict[str, Any]:
+def outcome_of(result: RunResult) -> Outcome:
     """The small, JSON-ready summary of a finished run that goes back to the server."""
     return {
         "status": result.status,
         "reason": result.reason,
         "metrics": result_summary(result),
-        "events": [asdict(e) for e in result.events],
+        "events": [EventRecord(k=e.k, t=e.t, kind=e.kind, detail=e.detail) for e in result.events],
         "version": result.version,
     }
 
 
-def failure(reason: str) -> dict[str, Any]:
-    return {"status": "failed", "reason": reason, "metrics": None, "events": [], "version": None}
-
-
 def simulate_job(
     spec: JobSpec, send: Send, cancelled: Callable[[], bool], updates: UpdateSource | None = None
-) -> RunResult | dict[str, Any]:
+) -> RunResult | Outcome:
     """Run the job's simulation with live progress; a failure outcome instead if it cannot start."""
     send({"kind": "started", "job": spec.job_id})
     min_gap = 1.0 / spec.frame_hz
@@ -116,7 +111,7 @@ def write_results(result: RunResult, out_dir: Path, figures: bool) -> None:
 
 def run_and_write(
     spec: JobSpec, send: Send, cancelled: Callable[[], bool], updates: UpdateSource | None = None
-) -> dict[str, Any]:
+) -> Outcome:
     """Run the job and write its result files into ``spec.out_dir`` (the local executor)."""
     result = simulate_job(spec, send, cancelled, updates)
     if isinstance(result, dict):

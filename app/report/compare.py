@@ -12,17 +12,12 @@ import numpy as np
 
 from app.config.schema import RunConfig
 from app.report.figures import save_figure, shade_phases
+from app.report.paper import PAPER_CASE1
 from app.report.writer import atomic_write, write_json, write_run
 from app.sim.metrics import position_error
 from app.simulate import RunResult, simulate
 
 PROPOSED = "pmpc-fttsmc"
-# Paper, Case 1 (section 4.2): settling times and the iteration reductions of PMPC-FTTSMC
-PAPER_CASE1 = {
-    "settling_time_s": {"pmpc-fttsmc": 0.44, "mpc-smc": 0.68, "mpc": 0.78},
-    "iteration_reduction_pct": {"mpc-smc": 33.0, "mpc": 80.0},
-    "settling_reduction_pct": {"mpc-smc": 35.0, "mpc": 44.0},
-}
 
 
 def reduction_pct(ours: float | None, other: float | None) -> float | None:

@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
-from app.report.writer import atomic_write
+from app.report.files import atomic_write
 from app.sim.metrics import position_error
 from app.sim.phases import Phase
 from app.simulate import RunResult

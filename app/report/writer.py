@@ -7,9 +7,6 @@ half-written result.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
-from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -20,10 +17,9 @@ import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
 from app.config.loader import config_to_dict
+from app.report.files import FIGURES_DIR, STATE_NAMES, atomic_write
 from app.sim.runner import RunLog
 from app.simulate import RunResult
-
-STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 
 
 def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
@@ -39,19 +35,6 @@ def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
     for name in ("iter_H", "iter_S", "solve_ms_H", "solve_ms_S"):
         cols[name] = log.scalars[name][:n]
     return cols
-
-
-def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    """Run ``write(tmp)`` on a temporary file beside ``path``, then rename it into place."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def write_json(path: Path, data: Any) -> None:
@@ -121,5 +104,5 @@ def write_run(result: RunResult, out_dir: Path, figures: bool = True) -> list[Pa
     if figures:
         from app.report.figures import write_figures  # matplotlib only when figures are wanted
 
-        written += write_figures(result, out_dir / "figures")
+        written += write_figures(result, out_dir / FIGURES_DIR)
     return written

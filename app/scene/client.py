@@ -14,7 +14,8 @@ from typing import Any, Protocol
 import httpx
 from websockets.sync.client import connect
 
-Frame = dict[str, Any]
+from app.messages import Frame
+
 SCENE_PACE = 1.0  # runs started from the scene play in real time
 
 

@@ -50,7 +50,6 @@ class SceneServer:
         jobs: JobService | None = None,
         api_token: str | None = None,
     ) -> None:
-        self.api_url = api_url
         self.host = host
         self.port = port
         self.jobs = jobs or HttpJobService(api_url, token=api_token)

@@ -6,10 +6,10 @@ import os
 import signal
 
 import pytest
-from conftest import LONG, SHORT, make_client, submit, wait_ended, wait_progress, wait_until
 from sqlalchemy import create_engine, update
 
 from app.api.db import JobRow
+from tests.support import LONG, SHORT, make_client, submit, wait_ended, wait_progress, wait_until
 
 pytestmark = pytest.mark.timeout(150)
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import pytest
-from conftest import LONG, SHORT, make_client, submit, wait_ended, wait_progress
+
+from tests.support import LONG, SHORT, make_client, submit, wait_ended, wait_progress
 
 distributed = pytest.importorskip("distributed")
 pytestmark = pytest.mark.timeout(180)

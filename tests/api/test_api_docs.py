@@ -5,7 +5,8 @@ from __future__ import annotations
 import re
 
 import pytest
-from conftest import SHORT, submit, wait_ended
+
+from tests.support import SHORT, submit, wait_ended
 
 pytestmark = pytest.mark.timeout(90)
 

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
-from conftest import wait_until
 
 from app.control.registry import CONTROLLERS
+from tests.support import wait_until
 
 pytestmark = pytest.mark.timeout(150)
 SCENARIO = {"preset": "case2", "overrides": {"duration": 0.4}}

@@ -7,7 +7,8 @@ import math
 
 import pyarrow.parquet as pq
 import pytest
-from conftest import SHORT, submit, wait_ended
+
+from tests.support import SHORT, submit, wait_ended
 
 pytestmark = pytest.mark.timeout(120)
 

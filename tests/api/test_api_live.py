@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 
 import pytest
-from conftest import LONG, SHORT, make_client, submit, wait_ended, wait_progress
+
+from tests.support import LONG, SHORT, make_client, submit, wait_ended, wait_progress
 
 pytestmark = pytest.mark.timeout(150)
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import time
 
 import pytest
-from conftest import LONG, SHORT, submit, wait_ended, wait_progress
 
 from app.api.streams import JobStream
+from tests.support import LONG, SHORT, submit, wait_ended, wait_progress
 
 pytestmark = pytest.mark.timeout(120)
 FRAME_KEYS = {"type", "t", "eta", "nu", "p_d", "tau", "tau_d_hat", "w_H", "phase", "iterations", "error", "wall"}

@@ -4,34 +4,16 @@ driven by Playwright (never a downloaded browser)."""
 from __future__ import annotations
 
 import os
-import subprocess
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import httpx
-import numpy as np
 import pytest
 
-from app.api.probe import free_port, uuv_command
-
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
-
-
-def _missing(what: str) -> None:
-    if os.environ.get("CI"):
-        pytest.fail(f"{what} is missing; `make test` installs it")
-    pytest.skip(f"{what} is missing (make test installs it)")
+from app.api.probe import ServiceProcess
+from tests.support import CHROMIUM, CHROMIUM_ARGS, missing
 
 
 @dataclass(frozen=True)
@@ -48,50 +30,11 @@ class App:
 @pytest.fixture(scope="session")
 def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[App]:
     """``uuv serve`` in a subprocess: the API and the scene, each on a free loopback port."""
-    port, scene_port = free_port(), free_port()
     log_dir = Path(os.environ.get("UUV_SCREENSHOTS") or tmp_path_factory.mktemp("server"))
     log_dir.mkdir(parents=True, exist_ok=True)
-    log = (log_dir / "server.log").open("w")
-    server = subprocess.Popen(
-        [
-            *uuv_command(),
-            "serve",
-            "--port",
-            str(port),
-            "--scene-port",
-            str(scene_port),
-            "--data-dir",
-            str(tmp_path_factory.mktemp("data")),
-            "--workers",
-            "2",
-        ],
-        stdout=log,
-        stderr=subprocess.STDOUT,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
-    app = App(f"http://127.0.0.1:{port}", f"http://127.0.0.1:{scene_port}")
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                if (
-                    httpx.get(app.base + "/api/health", timeout=1).status_code == 200
-                    and httpx.get(app.scene, timeout=1).status_code == 200
-                ):
-                    break
-            except httpx.TransportError:
-                pass
-            if time.monotonic() > deadline or server.poll() is not None:
-                raise AssertionError(f"the server did not come up (see {log.name})")
-            time.sleep(0.2)
-        yield app
-    finally:
-        server.terminate()
-        try:
-            server.wait(20)
-        except subprocess.TimeoutExpired:
-            server.kill()
-        log.close()
+    data = tmp_path_factory.mktemp("data")
+    with ServiceProcess(data, workers=2, scene=True, log_path=log_dir / "server.log") as server:
+        yield App(server.base, server.scene_base)
 
 
 @pytest.fixture(scope="session")
@@ -99,9 +42,9 @@ def browser() -> Iterator[Any]:
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
-        _missing("playwright (pip)")
+        missing("playwright (pip)")
     if not CHROMIUM.exists():
-        _missing("chromium (Debian package)")
+        missing("chromium (Debian package)")
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         yield b
@@ -126,12 +69,3 @@ def shots(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = Path(target) if target else tmp_path_factory.mktemp("screenshots")
     path.mkdir(parents=True, exist_ok=True)
     return path
-
-
-def assert_not_blank(path: Path, min_std: float = 12.0) -> None:
-    """The screenshot has content: its pixel values vary (a blank page has std close to 0)."""
-    from PIL import Image
-
-    pixels = np.asarray(Image.open(path).convert("L"), dtype=np.float64)
-    assert pixels.std() > min_std, f"{path.name} looks blank: pixel std {pixels.std():.1f} <= {min_std}"
-    assert len(np.unique(pixels)) > 32, f"{path.name} has only {len(np.unique(pixels))} grey levels"

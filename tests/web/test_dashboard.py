@@ -4,7 +4,8 @@ and a comparison with the paper's numbers."""
 from __future__ import annotations
 
 import pytest
-from conftest import assert_not_blank
+
+from tests.support import assert_not_blank
 
 pytestmark = pytest.mark.timeout(240)
 

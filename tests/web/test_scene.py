@@ -6,7 +6,8 @@ from __future__ import annotations
 import time
 
 import pytest
-from conftest import assert_not_blank
+
+from tests.support import assert_not_blank
 
 pytestmark = pytest.mark.timeout(240)
 APPLIED, RESTARTED = "Live edit applied", "Run restarted"

@@ -14,10 +14,12 @@ import math
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from app.api.db import Database, JobRow
-from app.api.frames import Frame, decimate, frames_from_table
-from app.api.manager import JobManager, final_message
+from app.api.frames import decimate, frames_from_columns
+from app.api.manager import JobManager
 from app.api.storage import JOB_ID, ResultStore
 from app.api.streams import Subscriber
+from app.decimation import spread
+from app.messages import Frame, final_message
 
 router = APIRouter(tags=["ws"])
 UNKNOWN_JOB = 4404  # websocket close code for an unknown job id
@@ -132,10 +134,7 @@ def _stored_frames(store: ResultStore, job_id: str, limit: int) -> list[Frame]:
     table = store.timeseries(job_id)
     if table is None or limit == 0:
         return []
-    every = max(1, -(-table.num_rows // limit))
-    last = table.num_rows - 1
-    indices = sorted({*range(0, table.num_rows, every), last})[-limit:]
-    return frames_from_table(table.take(indices))
+    return frames_from_columns(table.take(spread(table.num_rows, limit)).to_pydict())
 
 
 async def _send_all(websocket: WebSocket, frames: list[Frame]) -> None:

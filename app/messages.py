@@ -1,0 +1,107 @@
+"""Everything that crosses a process or the wire, declared once (as viser's ``_messages.py`` does).
+
+Plain ``TypedDict``s, so that a message is an ordinary dict on the way (a multiprocessing pipe, a
+Dask event topic, a websocket's JSON) and a typed one in the code on either side:
+
+- a worker reports :class:`Started`, then :class:`Progress` (with a :class:`Frame`) at most
+  ``frame_hz`` times a second, and its executor reports :class:`Finished` with the :class:`Outcome`;
+- a websocket client receives :class:`Frame`\\ s, then one :class:`FinalMessage`;
+- a job is in one of :data:`JOB_STATUSES`; :data:`ENDED` are those it never leaves (``GET /api/health``
+  serves both lists, so the dashboard reads them instead of keeping a copy).
+
+Only the standard library here: the scene, the API, the workers and the test probes all import it.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Final, Literal, TypedDict, get_args
+
+JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled", "interrupted"]
+ACTIVE: Final[tuple[JobStatus, ...]] = ("queued", "running")
+ENDED: Final[tuple[JobStatus, ...]] = ("succeeded", "failed", "cancelled", "interrupted")
+JOB_STATUSES: Final[tuple[JobStatus, ...]] = get_args(JobStatus)
+RunStatus = Literal["succeeded", "failed", "cancelled"]  # how a simulation itself ends (app.sim.runner)
+
+Metrics = dict[str, Any]  # the measures of a run (app.report.writer.result_summary): nested, JSON-ready
+
+
+class Iterations(TypedDict):
+    """Solver iterations of one sample: HMPC (``H``) and SMPC (``S``); null where none ran."""
+
+    H: float | None
+    S: float | None
+
+
+class Frame(TypedDict):
+    """One sample of a run for a live client (SI units, radians; NaN sent as null)."""
+
+    type: Literal["frame"]
+    t: float | None  # s
+    eta: list[float | None]  # (6,) position (m) and attitude (rad)
+    nu: list[float | None]  # (6,) body velocities (m/s, rad/s)
+    p_d: list[float | None]  # (3,) desired position (m)
+    tau: list[float | None]  # (6,) applied force (N, N m)
+    tau_d_hat: list[float | None]  # (6,) estimated disturbance (N, N m)
+    w_H: float | None  # HMPC weight, Eq. 38
+    phase: int  # app.sim.phases.Phase
+    iterations: Iterations
+    error: float | None  # ||p - p_d|| (m)
+    wall: float | None  # Unix time the worker computed it (null in a replay from files)
+
+
+class FinalMessage(TypedDict):
+    """The last websocket message of a job."""
+
+    type: Literal["final"]
+    status: JobStatus
+    reason: str
+    metrics: Metrics | None
+
+
+class EventRecord(TypedDict):
+    """Something a run recorded at sample ``k`` (fields of :class:`app.sim.runner.Event`)."""
+
+    k: int
+    t: float
+    kind: str
+    detail: str
+
+
+class Outcome(TypedDict):
+    """How a job ended, as its worker reports it to the server (small and JSON-ready)."""
+
+    status: JobStatus
+    reason: str
+    metrics: Metrics | None
+    events: list[EventRecord]
+    version: str | None
+
+
+class Started(TypedDict):
+    kind: Literal["started"]
+    job: str
+
+
+class Progress(TypedDict):
+    kind: Literal["progress"]
+    job: str
+    progress: float  # fraction of the samples computed, 0..1
+    frame: Frame
+
+
+class Finished(TypedDict):
+    kind: Literal["finished"]
+    job: str
+    outcome: Outcome
+
+
+WorkerMessage = Started | Progress | Finished
+
+
+def failure(reason: str) -> Outcome:
+    """The outcome of a job that failed before it produced results."""
+    return {"status": "failed", "reason": reason, "metrics": None, "events": [], "version": None}
+
+
+def final_message(status: JobStatus, reason: str, metrics: Metrics | None) -> FinalMessage:
+    return {"type": "final", "status": status, "reason": reason, "metrics": metrics}
