@@ -1,22 +1,33 @@
 """Live charts in a session's panel (uPlot through viser): overall error, roll and pitch against
-their bounds, w_H, and solver iterations, fed frame by frame and redrawn a few times a second."""
+their bounds, w_H, and solver iterations, fed frame by frame and redrawn a few times a second;
+during a replay a vertical line marks the replay time. :class:`OverlayCharts` draws the error and
+the attitude of several controllers of a comparison on one time base."""
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from viser import GuiApi
+from numpy.typing import NDArray
+from viser import GuiApi, GuiUplotHandle
+
+from app.messages import Frame
+from app.scene.replay import Track, aligned, time_base
 
 REDRAW_S = 0.25  # at most four redraws a second per chart
+MOST_ROWS = 1000  # rows sent to a chart (a long run is thinned evenly)
 # uPlot in viser 1.1.1 never draws a chart created with empty series, so an empty chart holds two
 # points at t = 0, 1 (NaN values for every series but t).
 PLACEHOLDER_T = np.array([0.0, 1.0])
-X_SECONDS = {"x": {"time": False, "auto": True}}  # t in seconds, not UNIX timestamps
+# t in seconds, not UNIX timestamps; the cursor series lives on its own 0..1 scale (no axis)
+SCALES: dict[str, Any] = {"x": {"time": False, "auto": True}, "cursor": {"auto": False, "range": (0.0, 1.0)}}
+CURSOR_SERIES = {"label": "replay time", "stroke": "#30343c", "width": 1.5, "scale": "cursor"}
+BOUND_COLOR = "#7a8294"
 
-Frame = dict[str, Any]
+Columns = list[NDArray[np.float64]]
 
 
 def _series(label: str, color: str, dash: bool = False) -> dict[str, Any]:
@@ -26,25 +37,61 @@ def _series(label: str, color: str, dash: bool = False) -> dict[str, Any]:
     return series
 
 
+def with_cursor(columns: Columns, at: float | None) -> tuple[NDArray[np.float64], ...]:
+    """``columns`` (time first) and a cursor column; with a time ``at``, two rows at ``at`` are
+    inserted (each series holding its last value there) whose cursor values 0 and 1 draw a
+    vertical line across the chart. Without one, the cursor column is NaN (nothing drawn)."""
+    t = columns[0]
+    if at is None or not len(t):
+        return (*columns, np.full(len(t), np.nan))
+    k = int(np.searchsorted(t, at, side="right"))
+    held = max(k - 1, 0)
+    out = [np.concatenate([t[:k], [at, at], t[k:]])]
+    out += [np.concatenate([c[:k], c[[held, held]], c[k:]]) for c in columns[1:]]
+    cursor = np.full(len(t) + 2, np.nan)
+    cursor[k : k + 2] = (0.0, 1.0)
+    return (*out, cursor)
+
+
+def _thin_rows(data: NDArray[np.float64], most: int = MOST_ROWS) -> NDArray[np.float64]:
+    if len(data) <= most:
+        return data
+    return data[np.unique(np.linspace(0, len(data) - 1, most).round().astype(int))]
+
+
+def _empty(series: int) -> tuple[NDArray[np.float64], ...]:
+    return (PLACEHOLDER_T, *(np.full(2, np.nan),) * (series + 1))
+
+
+def bounds_by_phase(search: dict[str, float], docking: dict[str, float]) -> dict[int, tuple[float, ...]]:
+    """(roll_min, roll_max, pitch_min, pitch_max) in degrees for the search phase (0) and for the
+    transition and docking phases (1, 2), from bounds in radians."""
+
+    def four(b: dict[str, float]) -> tuple[float, ...]:
+        return tuple(math.degrees(b[k]) for k in ("roll_min", "roll_max", "pitch_min", "pitch_max"))
+
+    return {0: four(search), 1: four(docking), 2: four(docking)}
+
+
 class LiveCharts:
-    """The charts of one session; ``bounds`` gives (roll_min, roll_max, pitch_min, pitch_max) for a phase."""
+    """The charts of one session, for the run it follows or replays."""
 
     def __init__(self, gui: GuiApi) -> None:
         self.gui = gui
-        self.bounds: dict[int, tuple[float, float, float, float]] = {}
+        self.bounds: dict[int, tuple[float, ...]] = {}
         self.rows: list[tuple[float, ...]] = []
+        self.cursor: float | None = None
         self.drawn_at = 0.0
-        empty = PLACEHOLDER_T
         x = {"label": "t (s)"}
         self.error = gui.add_uplot(
-            (empty, np.full(2, np.nan)),
-            (x, _series("‖p − p_d‖ (m)", "#1f5fbf")),
+            _empty(1),
+            (x, _series("‖p − p_d‖ (m)", "#1f5fbf"), CURSOR_SERIES),
             title="Overall error (m)",
             aspect=2.0,
-            scales=X_SECONDS,
+            scales=SCALES,
         )
         self.attitude = gui.add_uplot(
-            (empty, *(np.full(2, np.nan),) * 6),
+            _empty(6),
             (
                 x,
                 _series("roll", "#1f5fbf"),
@@ -53,36 +100,39 @@ class LiveCharts:
                 _series("roll max", "#1f5fbf", True),
                 _series("pitch min", "#d1495b", True),
                 _series("pitch max", "#d1495b", True),
+                CURSOR_SERIES,
             ),
             title="Roll and pitch vs bounds (deg)",
             aspect=1.6,
-            scales=X_SECONDS,
+            scales=SCALES,
         )
         self.weight = gui.add_uplot(
-            (empty, np.full(2, np.nan)),
-            (x, _series("w_H", "#e8a317")),
+            _empty(1),
+            (x, _series("w_H", "#e8a317"), CURSOR_SERIES),
             title="HMPC weight w_H",
-            scales={**X_SECONDS, "y": {"auto": False, "range": (-0.05, 1.05)}},
+            scales={**SCALES, "y": {"auto": False, "range": (-0.05, 1.05)}},
             aspect=2.4,
         )
         self.iterations = gui.add_uplot(
-            (empty, *(np.full(2, np.nan),) * 2),
-            (x, _series("HMPC", "#8d5ac9"), _series("SMPC", "#2e9e5b")),
+            _empty(2),
+            (x, _series("HMPC", "#8d5ac9"), _series("SMPC", "#2e9e5b"), CURSOR_SERIES),
             title="Solver iterations",
             aspect=2.0,
-            scales=X_SECONDS,
+            scales=SCALES,
         )
+        self.handles: tuple[GuiUplotHandle, ...] = (self.error, self.attitude, self.weight, self.iterations)
 
     def set_bounds(self, search: dict[str, float], docking: dict[str, float]) -> None:
-        """Attitude bounds (rad) of the search phase (0) and of the transition and docking (1, 2)."""
+        """Attitude bounds (rad) of the search phase and of the transition and docking phases."""
+        self.bounds = bounds_by_phase(search, docking)
 
-        def four(b: dict[str, float]) -> tuple[float, float, float, float]:
-            return tuple(math.degrees(b[k]) for k in ("roll_min", "roll_max", "pitch_min", "pitch_max"))  # type: ignore[return-value]
-
-        self.bounds = {0: four(search), 1: four(docking), 2: four(docking)}
+    def set_visible(self, on: bool) -> None:
+        for handle in self.handles:
+            handle.visible = on
 
     def clear(self) -> None:
         self.rows = []
+        self.cursor = None
         self.draw()
 
     def push(self, frame: Frame) -> None:
@@ -107,17 +157,82 @@ class LiveCharts:
         if time.monotonic() - self.drawn_at >= REDRAW_S:
             self.draw()
 
+    def move_cursor(self, t: float, force: bool = False) -> None:
+        """Put the replay-time line at ``t`` (redrawn at most every REDRAW_S unless ``force``)."""
+        self.cursor = t
+        if force or time.monotonic() - self.drawn_at >= REDRAW_S:
+            self.draw()
+
     def draw(self) -> None:
         self.drawn_at = time.monotonic()
-        data = np.asarray(self.rows, dtype=np.float64).reshape(-1, 11)
+        data = _thin_rows(np.asarray(self.rows, dtype=np.float64).reshape(-1, 11))
         if len(data) < 2:
-            data = np.full((2, 11), np.nan)
-            data[:, 0] = PLACEHOLDER_T
+            for handle, n in zip(self.handles, (1, 6, 1, 2), strict=True):
+                handle.data = _empty(n)
+            return
         c = [np.ascontiguousarray(data[:, i]) for i in range(11)]
-        self.error.data = (c[0], c[1])
-        self.attitude.data = (c[0], c[2], c[3], c[4], c[5], c[6], c[7])
-        self.weight.data = (c[0], c[8])
-        self.iterations.data = (c[0], c[9], c[10])
+        self.error.data = with_cursor([c[0], c[1]], self.cursor)
+        self.attitude.data = with_cursor([c[0], c[2], c[3], c[4], c[5], c[6], c[7]], self.cursor)
+        self.weight.data = with_cursor([c[0], c[8]], self.cursor)
+        self.iterations.data = with_cursor([c[0], c[9], c[10]], self.cursor)
+
+
+class OverlayCharts:
+    """Error, roll and pitch of every track of a comparison, one line per controller in its colour,
+    the attitude bounds of the first track's phases, and the replay-time line."""
+
+    def __init__(
+        self, gui: GuiApi, tracks: Sequence[Track], colors: Sequence[str], bounds: dict[int, tuple[float, ...]]
+    ) -> None:
+        self.times = time_base(tracks, MOST_ROWS)
+        self.cursor: float | None = None
+        self.drawn_at = 0.0
+        phase = aligned(tracks[0], self.times, tracks[0].phase)
+        limits = np.array([bounds.get(int(p), (math.nan,) * 4) if np.isfinite(p) else (math.nan,) * 4 for p in phase])
+        limits = limits.reshape(-1, 4)
+        x = {"label": "t (s)"}
+        lines = [_series(track.label, color) for track, color in zip(tracks, colors, strict=True)]
+        self.columns: dict[str, Columns] = {
+            "error": [aligned(track, self.times, track.error) for track in tracks],
+            "roll": [np.degrees(aligned(track, self.times, track.eta[:, 3])) for track in tracks]
+            + [limits[:, 0], limits[:, 1]],
+            "pitch": [np.degrees(aligned(track, self.times, track.eta[:, 4])) for track in tracks]
+            + [limits[:, 2], limits[:, 3]],
+        }
+        bound_series = (_series("min (bound)", BOUND_COLOR, True), _series("max (bound)", BOUND_COLOR, True))
+        self.charts = {
+            "error": gui.add_uplot(
+                self._data("error"), (x, *lines, CURSOR_SERIES), title="Overall error (m)", aspect=2.0, scales=SCALES
+            ),
+            "roll": gui.add_uplot(
+                self._data("roll"),
+                (x, *lines, *bound_series, CURSOR_SERIES),
+                title="Roll vs bounds (deg)",
+                aspect=2.0,
+                scales=SCALES,
+            ),
+            "pitch": gui.add_uplot(
+                self._data("pitch"),
+                (x, *lines, *bound_series, CURSOR_SERIES),
+                title="Pitch vs bounds (deg)",
+                aspect=2.0,
+                scales=SCALES,
+            ),
+        }
+
+    def _data(self, name: str) -> tuple[NDArray[np.float64], ...]:
+        return with_cursor([self.times, *self.columns[name]], self.cursor)
+
+    def move_cursor(self, t: float, force: bool = False) -> None:
+        self.cursor = t
+        if force or time.monotonic() - self.drawn_at >= REDRAW_S:
+            self.drawn_at = time.monotonic()
+            for name, chart in self.charts.items():
+                chart.data = self._data(name)
+
+    def remove(self) -> None:
+        for chart in self.charts.values():
+            chart.remove()
 
 
 def _f(value: float | None) -> float:

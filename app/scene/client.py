@@ -59,6 +59,8 @@ class JobService(Protocol):
 
     def timeseries(self, job_id: str, every: int) -> dict[str, list[Any]]: ...
 
+    def comparison(self, comparison_id: str) -> dict[str, Any]: ...
+
     def frames(self, job_id: str) -> Iterator[Frame]: ...
 
 
@@ -119,6 +121,10 @@ class HttpJobService:
 
     def timeseries(self, job_id: str, every: int) -> dict[str, list[Any]]:
         return self._call("GET", f"/api/jobs/{job_id}/timeseries", params={"format": "json", "every": every})["data"]
+
+    def comparison(self, comparison_id: str) -> dict[str, Any]:
+        """A comparison with its child jobs, one per controller, in the comparison's order."""
+        return self._call("GET", f"/api/comparisons/{comparison_id}")
 
     def frames(self, job_id: str) -> Iterator[Frame]:
         """The job's frames (a replay of what was computed, then live) until its final message."""

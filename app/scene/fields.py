@@ -8,15 +8,13 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+# A field goes to the folder that names it, else to the folder of its longest matching prefix, so
+# a field the schema gains (a new PMPC weight) shows up in the panel by itself.
 FOLDERS: dict[str, tuple[str, ...]] = {
-    "PMPC": ("pmpc.Np", "pmpc.Nc", "pmpc.Q", "pmpc.R", "pmpc.P1", "pmpc.P2", "pmpc.P3", "pmpc.P4"),
+    "PMPC": ("pmpc.",),
     "Input bounds": ("pmpc.u_min", "pmpc.u_max"),
-    "Attitude bounds (deg)": tuple(
-        f"constraints.{phase}.{b}"
-        for phase in ("search", "docking")
-        for b in ("roll_min", "roll_max", "pitch_min", "pitch_max")
-    ),
-    "FTTSMC": ("fttsmc.C1", "fttsmc.C2", "fttsmc.k1", "fttsmc.k2", "fttsmc.r_e", "fttsmc.r_s"),
+    "Attitude bounds (deg)": ("constraints.search.", "constraints.docking."),
+    "FTTSMC": ("fttsmc.",),
     "Observer": (
         "observer.a",
         "observer.b",
@@ -36,12 +34,14 @@ class FieldSpec:
     """One panel entry: the dotted field and how it is shown."""
 
     field: str
-    kind: str  # "int", "float", "vector"
+    kind: str  # "int", "float", "vector", "choice"
     degrees: bool
     unit: str
     minimum: float | None
     maximum: float | None
     description: str
+    nullable: bool = False  # null is a value of the field (e.g. "no bound"): an empty box
+    choices: tuple[str, ...] = ()
 
     @property
     def label(self) -> str:
@@ -51,10 +51,51 @@ class FieldSpec:
         return name
 
 
-def spec_of(info: dict[str, Any]) -> FieldSpec:
+def folder_fields(fields: list[str]) -> dict[str, list[str]]:
+    """The fields of each folder of :data:`FOLDERS`, in the order of ``fields`` (the schema's)."""
+    out: dict[str, list[str]] = {folder: [] for folder in FOLDERS}
+    for name in fields:
+        exact = [folder for folder, entries in FOLDERS.items() if name in entries]
+        prefixes = [
+            (len(e), folder)
+            for folder, entries in FOLDERS.items()
+            for e in entries
+            if e.endswith(".") and name.startswith(e)
+        ]
+        if exact or prefixes:
+            out[exact[0] if exact else max(prefixes)[1]].append(name)
+    return out
+
+
+def nullable_fields(schema: dict[str, Any]) -> set[str]:
+    """The dotted fields of a JSON schema (the preset's ``json_schema``) that accept null."""
+    defs = schema.get("$defs", {})
+
+    def resolve(node: dict[str, Any]) -> dict[str, Any]:
+        ref = node.get("$ref") or next((n["$ref"] for n in node.get("allOf", []) if "$ref" in n), None)
+        return {**defs[ref.rsplit("/", 1)[-1]], **node} if ref else node
+
+    out: set[str] = set()
+
+    def walk(node: dict[str, Any], prefix: str) -> None:
+        for name, raw in resolve(node).get("properties", {}).items():
+            sub = resolve(raw)
+            if "properties" in sub:
+                walk(sub, f"{prefix}{name}.")
+            elif any(option.get("type") == "null" for option in sub.get("anyOf", [])):
+                out.add(prefix + name)
+
+    walk(schema, "")
+    return out
+
+
+def spec_of(info: dict[str, Any], nullable: bool = False) -> FieldSpec:
     """A panel entry from a preset's field description (GET /api/presets/{name} ``fields``)."""
     degrees = info.get("unit") == "rad" and info["field"].startswith("constraints.")
-    kind = "vector" if info["type"] == "array" else ("int" if info["type"] == "integer" else "float")
+    if info.get("choices"):
+        kind = "choice"
+    else:
+        kind = "vector" if info["type"] == "array" else ("int" if info["type"] == "integer" else "float")
     lo = info.get("minimum", info.get("exclusive_minimum"))
     hi = info.get("maximum", info.get("exclusive_maximum"))
     if lo is None:
@@ -71,11 +112,19 @@ def spec_of(info: dict[str, Any]) -> FieldSpec:
         lo,
         hi,
         info.get("description") or "",
+        nullable,
+        tuple(str(c) for c in info.get("choices") or ()),
     )
 
 
 def to_panel(spec: FieldSpec, value: Any) -> Any:
-    """The config value as the panel shows it."""
+    """The config value as the panel shows it (a nullable field is a text box, empty for null)."""
+    if value is None:
+        return ""
+    if spec.kind == "choice":
+        return str(value)
+    if spec.nullable and spec.kind != "vector":
+        return f"{math.degrees(value) if spec.degrees else value:g}"
     if spec.kind == "vector":
         return ", ".join(f"{v:g}" for v in value)
     if spec.degrees:
@@ -85,15 +134,26 @@ def to_panel(spec: FieldSpec, value: Any) -> Any:
 
 def from_panel(spec: FieldSpec, shown: Any) -> Any:
     """The panel's value as a config value; ValueError naming the field if it cannot be read."""
+    if spec.kind == "choice":
+        return shown
+    if spec.nullable and str(shown).strip().lower() in ("", "none", "null"):
+        return None
     if spec.kind == "vector":
         try:
             values = [float(part) for part in str(shown).replace(";", ",").split(",") if part.strip()]
+            if not values:
+                raise ValueError
         except ValueError:
             raise ValueError(f"{spec.field}: write numbers separated by commas (got {shown!r})") from None
         return values[0] if len(values) == 1 else values
+    try:
+        value = float(shown)
+    except ValueError:
+        raise ValueError(
+            f"{spec.field}: write a number{' or leave it empty for none' if spec.nullable else ''} (got {shown!r})"
+        ) from None
     if spec.kind == "int":
-        return int(round(float(shown)))
-    value = float(shown)
+        return round(value)
     return math.radians(value) if spec.degrees else value
 
 

@@ -192,3 +192,62 @@ def polyline_segments(points: NDArray[np.float64]) -> NDArray[np.float32]:
     if len(points) < 2:
         return np.zeros((0, 2, 3), np.float32)
     return np.stack([points[:-1], points[1:]], axis=1)
+
+
+DOCK_CLEARANCE = 0.2  # m between the drawn vehicle's widest point (its fins) and the dock's rings
+DOCK_THICKNESS = 0.05  # m, radius of the dock's ring and rod tubes
+
+
+@dataclass(frozen=True)
+class Dock:
+    """The docking station as an open cage along the approach: a mouth ring behind the vehicle's tail
+    and a back ring ahead of its nose when its centre stops at ``station`` (the path's end)."""
+
+    station: NDArray[np.float64]  # (3,)
+    axis: NDArray[np.float64]  # unit approach direction (3,)
+    mouth: NDArray[np.float64]  # centre of the entry ring (3,)
+    back: NDArray[np.float64]  # centre of the closing ring (3,)
+    radius: float  # ring radius (m)
+
+
+def end_tangent(points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The unit direction of the last move along ``points`` (N, 3); +y if they never move."""
+    steps = np.diff(np.asarray(points, dtype=np.float64), axis=0)
+    moving = np.nonzero(np.linalg.norm(steps, axis=1) > 1e-9)[0]
+    if not len(moving):
+        return np.array([0.0, 1.0, 0.0])
+    last = steps[moving[-1]]
+    return last / np.linalg.norm(last)
+
+
+def tangent_attitude(tangent: NDArray[np.float64]) -> tuple[float, float]:
+    """``(theta, psi)`` that point the body x axis (the nose) along ``tangent``: ``J1 e_x = tangent`` (Eq. 3)."""
+    t = np.asarray(tangent, dtype=np.float64) / np.linalg.norm(tangent)
+    return float(-np.arcsin(np.clip(t[2], -1.0, 1.0))), float(np.arctan2(t[1], t[0]))
+
+
+def dock(station: NDArray[np.float64], axis: NDArray[np.float64], length: float, radius: float) -> Dock:
+    """A dock that holds a vehicle of ``length`` and widest ``radius`` (m) whose centre stops at
+    ``station`` heading along ``axis``, with :data:`DOCK_CLEARANCE` all round."""
+    axis = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
+    reach = length / 2 + DOCK_CLEARANCE
+    station = np.asarray(station, dtype=np.float64)
+    return Dock(station, axis, station - reach * axis, station + reach * axis, radius + DOCK_CLEARANCE + DOCK_THICKNESS)
+
+
+def dock_mesh(d: Dock, rods: int = 4) -> Mesh:
+    """The two rings of ``d`` and ``rods`` straight rails between them."""
+    parts = [ring(d.mouth, d.axis, d.radius, DOCK_THICKNESS), ring(d.back, d.axis, d.radius, DOCK_THICKNESS)]
+    seed = np.array([0.0, 0.0, 1.0]) if abs(d.axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    u = np.cross(d.axis, seed)
+    u /= np.linalg.norm(u)
+    v = np.cross(d.axis, u)
+    for a in np.linspace(0.0, 2 * np.pi, rods, endpoint=False) + np.pi / rods:
+        offset = d.radius * (np.cos(a) * u + np.sin(a) * v)
+        parts.append(tube(np.stack([d.mouth + offset, d.back + offset]), DOCK_THICKNESS, sides=8))
+    return merge(parts)
+
+
+def radial_extent(meshes: list[Mesh]) -> float:
+    """The largest distance of any vertex from the body x axis (m): hull and fins together."""
+    return float(max(np.hypot(v[:, 1], v[:, 2]).max() for v, _ in meshes))

@@ -1,14 +1,28 @@
 """The scene nodes of one session (the paper's Fig. 10 in 3D): the reference path coloured by
-phase, the docking station and its signal-range sphere, the sea surface, the vehicle and its trail."""
+phase, the docking station and its signal-range sphere, the sea surface, and the vehicles with
+their trails (one for a run, one per controller for a comparison), and the legend of the colours."""
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from viser import ClientHandle
+from viser import ClientHandle, IcosphereHandle
 
 from app.config.schema import RunConfig
-from app.scene.geometry import euler_to_wxyz, polyline_segments, ring, split_path, thin, torpedo, tube
+from app.scene.geometry import (
+    REMUS_LENGTH,
+    Dock,
+    dock,
+    dock_mesh,
+    end_tangent,
+    euler_to_wxyz,
+    polyline_segments,
+    radial_extent,
+    split_path,
+    thin,
+    torpedo,
+    tube,
+)
 from app.sim.trajectory import desired_positions
 
 SEARCH = (46, 158, 91)  # green
@@ -18,9 +32,14 @@ ACTUAL = (214, 48, 49)  # red, as the paper's actual path
 HULL = (250, 200, 40)  # REMUS yellow
 FINS = (40, 40, 48)
 SEA = (120, 180, 230)
+STATION = (60, 60, 70)
+# one colour per controller of a comparison, in the comparison's order: the dashboard's palette
+# (web/js/charts.js PALETTE), so a controller has the same colour on the compare page and here
+PALETTE = ("#1f5fbf", "#d1495b", "#2e9e5b", "#8d5ac9", "#e8a317", "#00a3a3")
 TUBE_RADIUS = 0.12  # m
 MOST_TRAIL = 4000  # trail points kept on screen
 VEHICLE_SCALE = 3.0  # the 1.6 m vehicle is drawn this much larger, to be seen beside a 20 m path
+SIGNAL_OPACITY = 0.12  # the signal-range sphere's wireframe stays faint (and hides in the follow view)
 
 
 def reference_path(cfg: RunConfig) -> NDArray[np.float64]:
@@ -28,22 +47,91 @@ def reference_path(cfg: RunConfig) -> NDArray[np.float64]:
     return desired_positions(cfg.trajectory, np.arange(cfg.steps + 1) * cfg.T)
 
 
+def hex_rgb(color: str) -> tuple[int, int, int]:
+    return int(color[1:3], 16), int(color[3:5], 16), int(color[5:7], 16)
+
+
+def _swatch(color: tuple[int, int, int], text: str, shape: str = "bar") -> str:
+    height = "4px" if shape == "bar" else "10px"
+    return (
+        f'<div style="display:flex;align-items:center;gap:6px;margin:2px 0">'
+        f'<span style="display:inline-block;width:18px;height:{height};border-radius:2px;'
+        f'background:rgb{color}"></span><span>{text}</span></div>'
+    )
+
+
+def legend_html(vehicles: list[tuple[str, tuple[int, int, int]]] | None = None) -> str:
+    """What the scene's colours mean; ``vehicles`` lists (label, colour) when several are shown."""
+    rows = [
+        _swatch(SEARCH, "reference, search phase"),
+        _swatch(TRANSITION, "reference, transition (k_T1 to k_T2)"),
+        _swatch(DOCKING, "reference, docking phase"),
+    ]
+    if vehicles:
+        rows += [_swatch(color, f"<b>{label}</b>: vehicle and its path", "box") for label, color in vehicles]
+    else:
+        rows += [_swatch(ACTUAL, "the vehicle's path (trail)"), _swatch(HULL, "the vehicle (nose = body x)", "box")]
+    rows.append(_swatch(STATION, "docking station; faint sphere: its signal range (distance at k_T1)", "box"))
+    return '<div style="font-size:12px;line-height:1.3">' + "".join(rows) + "</div>"
+
+
+class Vehicle:
+    """One drawn vehicle (hull, fins, body axes) under ``name``, and its trail."""
+
+    def __init__(
+        self,
+        client: ClientHandle,
+        name: str,
+        hull_color: tuple[int, int, int],
+        trail_color: tuple[int, int, int],
+        label: str | None = None,
+    ) -> None:
+        scene = client.scene
+        self.client = client
+        self.name = name
+        hull, fins = torpedo()
+        self.frame = scene.add_frame(name, show_axes=False)
+        scene.add_mesh_simple(f"{name}/hull", *hull, color=hull_color, scale=VEHICLE_SCALE)
+        scene.add_mesh_simple(f"{name}/fins", *fins, color=FINS, flat_shading=True, scale=VEHICLE_SCALE)
+        scene.add_frame(f"{name}/body_frame", axes_length=0.6, axes_radius=0.015, origin_radius=0.03)
+        if label:
+            scene.add_label(f"{name}/label", label, position=(0.0, 0.0, 0.9), anchor="bottom-center")
+        self.trail = scene.add_line_segments(
+            f"{name}_trail", np.zeros((0, 2, 3), np.float32), trail_color, thickness=0.09
+        )
+        self.points: list[NDArray[np.float64]] = []
+
+    def pose(self, eta: NDArray[np.float64]) -> None:
+        """Place the vehicle at ``eta`` = [x, y, z, phi, theta, psi]: its nose (body x) along J1 e_x."""
+        with self.client.atomic():
+            self.frame.position = tuple(float(v) for v in eta[:3])
+            self.frame.wxyz = tuple(euler_to_wxyz(float(eta[3]), float(eta[4]), float(eta[5])))
+
+    def show_trail(self, most: int = MOST_TRAIL) -> None:
+        self.trail.points = polyline_segments(thin(np.asarray(self.points), most))
+
+    def set_trail(self, points: NDArray[np.float64], most: int = MOST_TRAIL) -> None:
+        self.points = list(points)
+        self.show_trail(most)
+
+    def remove(self) -> None:
+        self.frame.remove()
+        self.trail.remove()
+
+
 class SceneNodes:
     """Owns the nodes under ``root`` in one client's scene (other tabs are not touched)."""
 
     def __init__(self, client: ClientHandle, root: str = "/uuv") -> None:
         self.client = client
-        self.scene = scene = client.scene
+        self.scene = client.scene
         self.root = root
         self.reference: NDArray[np.float64] = np.zeros((2, 3))
-        self.trail_points: list[NDArray[np.float64]] = []
         self.scene.set_up_direction("+z")
-        hull, fins = torpedo()
-        self.vehicle = scene.add_frame(f"{root}/vehicle", show_axes=False)
-        scene.add_mesh_simple(f"{root}/vehicle/hull", *hull, color=HULL, scale=VEHICLE_SCALE)
-        scene.add_mesh_simple(f"{root}/vehicle/fins", *fins, color=FINS, flat_shading=True, scale=VEHICLE_SCALE)
-        scene.add_frame(f"{root}/vehicle/body_frame", axes_length=0.6, axes_radius=0.015, origin_radius=0.03)
-        self.trail = scene.add_line_segments(f"{root}/trail", np.zeros((0, 2, 3), np.float32), ACTUAL, thickness=0.09)
+        self.vehicle = Vehicle(client, f"{root}/vehicle", HULL, ACTUAL)
+        self.fleet: list[Vehicle] = []  # one vehicle per controller of a comparison replay
+        self.following = False
+        self.signal_range: IcosphereHandle | None = None
 
     def draw_world(self, cfg: RunConfig) -> NDArray[np.float64]:
         """The reference path and the sea surface of ``cfg``, the vehicle at its initial pose; returns
@@ -94,41 +182,64 @@ class SceneNodes:
             if not visible:  # a step switch (k_T1 = k_T2): nothing to draw, keep a hidden node
                 verts, faces = np.zeros((3, 3), np.float32), np.array([[0, 1, 2]], np.uint32)
             self.scene.add_mesh_simple(f"{r}/path/{name}", verts, faces, color=color, visible=visible)
-        approach = path.docking[-1] - path.docking[0] if len(path.docking) > 1 else np.array([0.0, 1.0, 0.0])
-        if np.linalg.norm(approach) < 1e-9:
-            approach = np.array([0.0, 1.0, 0.0])
-        self.scene.add_mesh_simple(f"{r}/station/mouth", *ring(path.station, approach, 0.45, 0.06), color=(60, 60, 70))
-        self.scene.add_icosphere(f"{r}/station/core", radius=0.18, color=DOCKING, position=tuple(path.station))
-        self.scene.add_icosphere(
+        station = station_dock(self.reference)
+        self.scene.add_mesh_simple(f"{r}/station/cage", *dock_mesh(station), color=STATION)
+        self.scene.add_icosphere(f"{r}/station/core", radius=0.12, color=DOCKING, position=tuple(station.back))
+        self.signal_range = self.scene.add_icosphere(
             f"{r}/station/signal_range",
             radius=max(path.signal_radius, 0.05),
             color=DOCKING,
-            opacity=0.25,
+            opacity=SIGNAL_OPACITY,
             wireframe=True,
-            subdivisions=3,
+            subdivisions=2,
             position=tuple(path.station),
             cast_shadow=False,
             receive_shadow=False,
+            visible=not self.following,
         )
-        self.scene.add_label(f"{r}/station/label", "docking station", position=tuple(path.station + [0.0, 0.0, 0.8]))
+        self.scene.add_label(
+            f"{r}/station/label", "docking station", position=tuple(station.back + [0.0, 0.0, station.radius + 0.4])
+        )
         return path.signal_radius
 
+    def set_follow(self, on: bool) -> None:
+        """In the follow view the camera is inside the signal-range sphere: hide its wireframe there."""
+        self.following = on
+        if self.signal_range is not None:
+            self.signal_range.visible = not on
+
     def pose(self, eta: NDArray[np.float64]) -> None:
-        """Place the vehicle at ``eta`` = [x, y, z, phi, theta, psi]."""
-        with self.client.atomic():
-            self.vehicle.position = tuple(float(v) for v in eta[:3])
-            self.vehicle.wxyz = tuple(euler_to_wxyz(float(eta[3]), float(eta[4]), float(eta[5])))
+        self.vehicle.pose(eta)
 
     def add_trail(self, position: NDArray[np.float64]) -> None:
-        self.trail_points.append(np.asarray(position, dtype=np.float64))
+        self.vehicle.points.append(np.asarray(position, dtype=np.float64))
 
     def show_trail(self) -> None:
-        self.trail.points = polyline_segments(thin(np.asarray(self.trail_points), MOST_TRAIL))
+        self.vehicle.show_trail()
 
     def set_trail(self, points: NDArray[np.float64]) -> None:
-        self.trail_points = list(points)
-        self.show_trail()
+        self.vehicle.set_trail(points)
 
     def clear_trail(self) -> None:
-        self.trail_points = []
-        self.trail.points = np.zeros((0, 2, 3), np.float32)
+        self.vehicle.set_trail(np.zeros((0, 3)))
+
+    def show_fleet(self, vehicles: list[tuple[str, tuple[int, int, int]]]) -> list[Vehicle]:
+        """One vehicle per (label, colour), in place of the single vehicle; an empty list brings it back."""
+        for vehicle in self.fleet:
+            vehicle.remove()
+        self.fleet = [
+            Vehicle(self.client, f"{self.root}/fleet/{i}", color, color, label)
+            for i, (label, color) in enumerate(vehicles)
+        ]
+        self.vehicle.frame.visible = self.vehicle.trail.visible = not self.fleet
+        return self.fleet
+
+
+def vehicle_radius() -> float:
+    """The drawn vehicle's widest radius (m), fins included."""
+    return VEHICLE_SCALE * radial_extent(list(torpedo()))
+
+
+def station_dock(reference: NDArray[np.float64]) -> Dock:
+    """The dock at the end of ``reference`` (N, 3), along its last direction, sized for the drawn vehicle."""
+    return dock(reference[-1], end_tangent(reference), VEHICLE_SCALE * REMUS_LENGTH, vehicle_radius())

@@ -1,5 +1,9 @@
-"""The GUI panel of one session: pickers, the folders of gains and constraints, k_T1/k_T2 with the
-prescribed transition time, Run/Stop/Reset, progress, camera follow, and replay controls."""
+"""The GUI panel of one session: pickers, the folders of gains and constraints (from the preset's
+schema), k_T1/k_T2 with the prescribed transition time, Run/Stop/Reset, progress, camera follow,
+replay controls (first when the tab opens a replay), and the legend of the scene's colours.
+
+The panel remembers the values the job keeps (or, with no job, the next run): an edit that is
+refused, by the panel or by the service, is put back to them on screen."""
 
 from __future__ import annotations
 
@@ -12,14 +16,16 @@ from viser import ClientHandle, GuiInputHandle
 
 from app.scene.fields import (
     AMPLITUDE,
-    FOLDERS,
     SWITCHING,
     FieldSpec,
+    folder_fields,
     from_panel,
+    nullable_fields,
     prescribed_transition_s,
     spec_of,
     to_panel,
 )
+from app.scene.nodes import legend_html
 
 Edit = Callable[[dict[str, Any]], None]  # called with the dotted overrides of one edit
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "5x", "10x")
@@ -44,19 +50,29 @@ class Actions:
 class Panel:
     """Per-client GUI (``client.gui``): one tab's edits never reach another tab."""
 
-    def __init__(self, client: ClientHandle, presets: list[str], preset: dict[str, Any], actions: Actions) -> None:
+    def __init__(
+        self,
+        client: ClientHandle,
+        presets: list[str],
+        preset: dict[str, Any],
+        actions: Actions,
+        replay_first: bool = False,
+    ) -> None:
         self.gui = client.gui
         self.actions = actions
         self.loading = False  # True while values are set from a preset, so no edit is sent
         self.specs: dict[str, FieldSpec] = {}
         self.inputs: dict[str, GuiInputHandle[Any]] = {}
         info = {f["field"]: f for f in preset["fields"]}
+        nullable = nullable_fields(preset.get("json_schema") or {})
         config = preset["config"]
         gui = self.gui
         gui.configure_theme(
             control_width="large", dark_mode=False, show_logo=False, show_share_button=False, brand_color=(31, 95, 191)
         )
-        with gui.add_folder("Run"):
+        if replay_first:
+            self._add_replay(expand=True)
+        with gui.add_folder("Run", expand_by_default=not replay_first):
             self.preset = gui.add_dropdown("Preset", presets, initial_value=preset["name"])
             self.controller = gui.add_dropdown(
                 "Controller", info["controller"]["choices"], initial_value=config["controller"]
@@ -67,7 +83,7 @@ class Panel:
             self.duration = gui.add_number(
                 "Duration (s)", float(config["duration"]), min=0.1, max=600.0, step=0.1, hint="Simulated time"
             )
-            steps = int(round(config["duration"] / config["T"]))
+            steps = round(config["duration"] / config["T"])
             self.k_T1 = gui.add_slider(
                 "k_T1", 0, steps, 10, config["allocator"]["k_T1"], hint="Transition starts (sample)"
             )
@@ -78,12 +94,14 @@ class Panel:
             buttons = gui.add_button_group("", ("Run", "Stop", "Reset"))
             self.progress = gui.add_progress_bar(0.0, animated=False)
             self.status = gui.add_markdown("Ready.")
-            self.follow = gui.add_checkbox("Follow vehicle", False)
         self._show_transition(config["T"])
-        for folder, names in FOLDERS.items():
+        with gui.add_folder("View", expand_by_default=True):
+            self.follow = gui.add_checkbox("Follow vehicle", False, hint="The camera follows the (first) vehicle")
+            self.legend = gui.add_html(legend_html())
+        for folder, names in folder_fields(list(info)).items():
             with gui.add_folder(folder, expand_by_default=False):
                 for name in names:
-                    self._add_field(spec_of(info[name]), _get(config, name))
+                    self._add_field(spec_of(info[name], name in nullable), _get(config, name))
         with gui.add_folder("Disturbance", expand_by_default=False):
             amplitude = _get(config, AMPLITUDE)
             self.amplitude = gui.add_slider(
@@ -95,12 +113,8 @@ class Panel:
                 hint="All six axes of Eq. 54 (paper: 10; large: 20)",
             )
         self.charts_folder = gui.add_folder("Live charts", expand_by_default=True)
-        with gui.add_folder("Replay", expand_by_default=False):
-            self.replay_id = gui.add_text("Job id", "")
-            load = gui.add_button("Load job")
-            self.replay_time = gui.add_slider("Time (s)", 0.0, 1.0, 0.01, 0.0, disabled=True)
-            self.replay_speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1x")
-            self.replay_button = gui.add_button("Play / pause", disabled=True)
+        if not replay_first:
+            self._add_replay(expand=False)
 
         self.T = float(config["T"])
         buttons.on_click(lambda e: {"Run": actions.run, "Stop": actions.stop, "Reset": actions.reset}[e.target.value]())
@@ -108,21 +122,60 @@ class Panel:
         self.duration.on_update(lambda _: self._duration())
         self.controller.on_update(lambda _: self._edit({"controller": self.controller.value}))
         self.solver.on_update(lambda _: self._edit({"solver.name": self.solver.value}))
-        self.k_T1.on_update(lambda _: self._switching())
-        self.k_T2.on_update(lambda _: self._switching())
+        self.k_T1.on_update(lambda _: self._switching(SWITCHING[0]))
+        self.k_T2.on_update(lambda _: self._switching(SWITCHING[1]))
         self.amplitude.on_update(lambda _: self._edit({AMPLITUDE: float(self.amplitude.value)}))
         self.follow.on_update(lambda _: actions.follow(self.follow.value))
+        self.shown: dict[str, GuiInputHandle[Any]] = {
+            **self.inputs,
+            "duration": self.duration,
+            "controller": self.controller,
+            "solver.name": self.solver,
+            SWITCHING[0]: self.k_T1,
+            SWITCHING[1]: self.k_T2,
+            AMPLITUDE: self.amplitude,
+        }
+        self.kept: dict[str, Any] = {}  # field -> the value shown for what the job (or next run) keeps
+        self.keep(list(self.shown))
+
+    def _add_replay(self, expand: bool) -> None:
+        gui, actions = self.gui, self.actions
+        with gui.add_folder("Replay", expand_by_default=expand):
+            self.replay_status = gui.add_markdown("Load a finished job or comparison by its id.")
+            self.replay_id = gui.add_text("Job or comparison", "", hint="The id of a finished job or comparison")
+            load = gui.add_button("Load")
+            self.replay_time = gui.add_slider("Time (s)", 0.0, 1.0, 0.01, 0.0, disabled=True)
+            self.replay_speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1x")
+            self.replay_button = gui.add_button("Play / pause", disabled=True)
         load.on_click(lambda _: actions.replay_load(self.replay_id.value.strip()))
         self.replay_time.on_update(
             lambda _: None if self.loading else actions.replay_seek(float(self.replay_time.value))
         )
         self.replay_button.on_click(lambda _: actions.replay_play())
 
+    def keep(self, fields: list[str]) -> None:
+        """The values now shown for ``fields`` are what the job keeps (an accepted edit, a run, a preset)."""
+        self.kept.update({name: self.shown[name].value for name in fields if name in self.shown})
+
+    def snap_back(self, fields: list[str]) -> dict[str, Any]:
+        """Put ``fields`` back to the values the job keeps (box and slider alike); returns them as shown."""
+        restored = {name: self.kept[name] for name in fields if name in self.kept}
+        self.loading = True
+        try:
+            for name, value in restored.items():
+                self.shown[name].value = value
+            self._show_transition(self.T)
+        finally:
+            self.loading = False
+        return restored
+
     def _add_field(self, spec: FieldSpec, value: Any) -> None:
         gui, shown = self.gui, to_panel(spec, value)
         hint = f"{spec.description} ({spec.unit})" if spec.unit != "-" else spec.description
-        if spec.kind == "vector":
-            handle = gui.add_text(spec.label, shown, hint=hint)
+        if spec.kind == "choice":
+            handle = gui.add_dropdown(spec.label, spec.choices, initial_value=shown, hint=hint)
+        elif spec.kind == "vector" or spec.nullable:
+            handle = gui.add_text(spec.label, shown, hint=f"{hint}; empty: none" if spec.nullable else hint)
         else:
             step = 1 if spec.kind == "int" else _step(shown)
             handle = gui.add_number(spec.label, shown, min=spec.minimum, max=spec.maximum, step=step, hint=hint)
@@ -133,7 +186,8 @@ class Panel:
         try:
             value = from_panel(self.specs[name], self.inputs[name].value)
         except ValueError as exc:
-            self.status.content = f"**{exc}**"
+            self.snap_back([name])
+            self.status.content = f"**Refused: {exc}**; kept {self.kept[name]}"
             return
         self._edit({name: value})
 
@@ -142,18 +196,25 @@ class Panel:
             self.actions.edit(overrides)
 
     def _duration(self) -> None:
-        steps = int(round(float(self.duration.value) / self.T))
+        steps = round(float(self.duration.value) / self.T)
         self.k_T1.max = self.k_T2.max = max(steps, 1)
         self._edit({"duration": float(self.duration.value)})
 
-    def _switching(self) -> None:
+    def _switching(self, moved: str) -> None:
         k1, k2 = int(self.k_T1.value), int(self.k_T2.value)
-        self._show_transition(self.T)
         if self.loading:
+            self._show_transition(self.T)
             return
+        if k2 < k1:  # refused here: k_T2 must not be before k_T1 (Eq. 29)
+            asked = k1 if moved == SWITCHING[0] else k2
+            kept = self.snap_back([moved])[moved]
+            self.status.content = (
+                f"**Refused: {moved.split('.')[1]} = {asked}** would put k_T2 before k_T1; kept {kept}."
+            )
+            return
+        self._show_transition(self.T)
         self.actions.switching(k1, k2)
-        if k2 >= k1:
-            self.actions.edit({SWITCHING[0]: k1, SWITCHING[1]: k2})
+        self.actions.edit({SWITCHING[0]: k1, SWITCHING[1]: k2})
 
     def _show_transition(self, T: float) -> None:
         k1, k2 = int(self.k_T1.value), int(self.k_T2.value)
@@ -171,7 +232,7 @@ class Panel:
         self.loading = True
         try:
             self.T = float(config["T"])
-            steps = int(round(config["duration"] / config["T"]))
+            steps = round(config["duration"] / config["T"])
             self.duration.value = float(config["duration"])
             self.k_T1.max = self.k_T2.max = steps
             self.k_T1.value, self.k_T2.value = config["allocator"]["k_T1"], config["allocator"]["k_T2"]
@@ -182,6 +243,7 @@ class Panel:
             self._show_transition(self.T)
         finally:
             self.loading = False
+        self.keep(list(self.shown))
 
     def overrides(self) -> dict[str, Any]:
         """Every value the panel edits, as dotted overrides of the preset (a ValueError if one is unreadable)."""

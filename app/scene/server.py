@@ -1,7 +1,8 @@
 """The 3D scene server: one viser server (its own thread and port), one :class:`Session` per tab.
 
 Owned by the job service's lifespan (``create_app``), which starts it after the workers and stops
-it before them. Open ``http://<host>:<port>/?job=<id>`` to replay a job at once.
+it before them. Open ``http://<host>:<port>/?job=<id>`` to replay a finished job at once, and
+``http://<host>:<port>/?comparison=<id>`` to replay a finished comparison, one vehicle per controller.
 """
 
 from __future__ import annotations
@@ -15,28 +16,31 @@ from viser import _messages
 from app.scene.client import HttpJobService, JobService
 from app.scene.session import Session
 
-URL_JOB_KEY = "uuv-job"
-URL_JOB_TIMEOUT_S = 3.0
+URL_KEYS = ("job", "comparison")  # the query parameters that open a replay
+URL_TIMEOUT_S = 3.0
 # viser 1.1.1 keeps localStorage keys written through its API under this prefix (MessageHandler.tsx)
 VISER_STORAGE_PREFIX = "viser-user:"
 
 
-def requested_job(client: viser.ClientHandle) -> str | None:
-    """The ``?job=`` of the tab's URL, if any.
+def requested_replay(client: viser.ClientHandle) -> dict[str, str]:
+    """The ``?job=`` and ``?comparison=`` of the tab's URL that are set.
 
-    viser has no public call for the page URL: the tab copies it into its localStorage (a
-    one-line script) and the server reads it back through the public localStorage API.
+    viser has no public call for the page URL: the tab copies them into its localStorage (a
+    one-line script) and the server reads them back through the public localStorage API.
     """
-    script = (
-        f"const j = new URLSearchParams(window.location.search).get('job') || '';"
-        f"localStorage.setItem('{VISER_STORAGE_PREFIX}{URL_JOB_KEY}', j);"
+    script = "const q = new URLSearchParams(window.location.search);" + "".join(
+        f"localStorage.setItem('{VISER_STORAGE_PREFIX}uuv-{key}', q.get('{key}') || '');" for key in URL_KEYS
     )
     client._websock_connection.queue_message(_messages.RunJavascriptMessage(source=script))
-    try:
-        value = client.local_storage.get_item(URL_JOB_KEY, timeout=URL_JOB_TIMEOUT_S)
-    except (RuntimeError, TimeoutError):
-        return None
-    return value or None
+    found = {}
+    for key in URL_KEYS:
+        try:
+            value = client.local_storage.get_item(f"uuv-{key}", timeout=URL_TIMEOUT_S)
+        except (RuntimeError, TimeoutError):
+            return found
+        if value:
+            found[key] = value
+    return found
 
 
 class SceneServer:
@@ -80,16 +84,18 @@ class SceneServer:
             self.jobs.close()
 
     def _connect(self, client: viser.ClientHandle) -> None:
+        asked = requested_replay(client)
         try:
-            session = Session(client, self.jobs)
+            session = Session(client, self.jobs, replay_first=bool(asked))
         except Exception:  # noqa: BLE001 - one tab failing to build must not take the server down
             traceback.print_exc()
             return
         with self._lock:
             self.sessions[client.client_id] = session
-        job_id = requested_job(client)
-        if job_id:
-            session.load_replay(job_id)
+        if "comparison" in asked:
+            session.load_replay(asked["comparison"], play=True, comparison=True)
+        elif "job" in asked:
+            session.load_replay(asked["job"], play=True)
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:

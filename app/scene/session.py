@@ -3,7 +3,10 @@
 A session runs its job as an ordinary job of the service and follows the job's websocket frames
 on a thread of its own. Edits during a run go to the job as live updates; when the service says a
 field needs a restart, the session cancels the job and submits a new one with the panel's values,
-and says so in a notification.
+and says so in a notification; a refused edit snaps back to the value the job keeps.
+
+A replay shows a finished job, or a finished comparison with one vehicle per controller in its
+own colour, moved together by one time slider.
 """
 
 from __future__ import annotations
@@ -16,34 +19,40 @@ from typing import Any
 import numpy as np
 from viser import ClientHandle
 
+from app.api.frames import frames_from_columns
 from app.config.loader import ConfigError, apply_overrides, validate
 from app.config.schema import RunConfig
-from app.scene.charts import LiveCharts
-from app.scene.client import Frame, JobError, JobService
-from app.scene.nodes import SceneNodes
+from app.messages import Frame
+from app.scene.charts import LiveCharts, OverlayCharts
+from app.scene.client import JobError, JobService
+from app.scene.nodes import PALETTE, SceneNodes, Vehicle, hex_rgb, legend_html
 from app.scene.panel import Actions, Panel
+from app.scene.replay import Track, track_from_series
 
 DEFAULT_PRESET = "case2"
 TRAIL_EVERY = 10  # frames between trail redraws (software-rendering browsers are slow)
 REPLAY_POINTS = 3000  # most samples loaded for a replay
 REPLAY_FPS = 30.0
+REPLAY_TRAIL = 1500  # trail points per vehicle redrawn on each replay frame
 FOLLOW_OFFSET = np.array([-4.0, -4.0, 2.5])  # camera offset from the vehicle when following (m)
 OVERVIEW_DIRECTION = np.array([0.75, -0.6, 0.28])  # from the path's centre towards the overview camera
 OVERVIEW_DISTANCE = 1.1  # camera distance in path diagonals
+OVERVIEW_LEAST = 14.0  # m: the diagonal used for shorter paths, so the (drawn 4.8 m) vehicles fit in view
 SURFACE_CLEARANCE = 0.5  # m: the overview camera stays this far below the sea surface
 
 
 class Session:
     """The state of one client; every viser call goes to ``client.scene`` / ``client.gui`` only."""
 
-    def __init__(self, client: ClientHandle, jobs: JobService) -> None:
+    def __init__(self, client: ClientHandle, jobs: JobService, replay_first: bool = False) -> None:
         self.client = client
         self.jobs = jobs
         self.lock = threading.RLock()
         self.job_id: str | None = None
         self.generation = 0  # bumped when the followed job changes: old stream threads stop
         self.following = False
-        self.replay: dict[str, np.ndarray] | None = None
+        self.replay: list[tuple[Track, Vehicle]] = []  # what the time slider moves
+        self.overlay: OverlayCharts | None = None  # the charts of a comparison replay
         self.playing = False
         names = jobs.presets()
         self.preset_name = DEFAULT_PRESET if DEFAULT_PRESET in names else names[0]
@@ -60,7 +69,7 @@ class Session:
             replay_play=self.toggle_play,
             follow=self.set_follow,
         )
-        self.panel = Panel(client, names, self.preset, actions)
+        self.panel = Panel(client, names, self.preset, actions, replay_first=replay_first)
         with self.panel.charts_folder:
             self.charts = LiveCharts(client.gui)
         self.nodes = SceneNodes(client)
@@ -80,7 +89,7 @@ class Session:
             reference = self.nodes.reference
             diagonal = float(np.linalg.norm(reference.max(axis=0) - reference.min(axis=0)))
             direction = OVERVIEW_DIRECTION / np.linalg.norm(OVERVIEW_DIRECTION)
-            position = centre + OVERVIEW_DISTANCE * max(diagonal, 5.0) * direction
+            position = centre + OVERVIEW_DISTANCE * max(diagonal, OVERVIEW_LEAST) * direction
             position[2] = min(position[2], -SURFACE_CLEARANCE)  # look at the dive from under the sea surface
             with self.client.atomic():
                 self.client.camera.position = tuple(position)
@@ -121,6 +130,7 @@ class Session:
             self.show_config(cfg)
             self.charts.clear()
             self.panel.progress.value = 0.0
+            self.panel.keep(list(overrides))
             self.panel.status.content = f"Running job `{job_id[:8]}` ({cfg.controller}, {cfg.solver.name})"
         threading.Thread(
             target=self._follow, args=(job_id, generation, cfg.duration), daemon=True, name=f"scene-job-{job_id[:8]}"
@@ -156,9 +166,14 @@ class Session:
             answer = self.jobs.update(job_id, overrides)
         except JobError as exc:
             if exc.status == 409:  # the job has just ended: the edit stays in the panel for the next run
+                self.panel.keep(list(overrides))
                 return
-            self.notify("Edit refused", exc.fields(), "red")
+            kept = self.panel.snap_back(list(overrides))
+            shown = ", ".join(f"{name.split('.')[-1]} = {value}" for name, value in kept.items())
+            self.panel.status.content = f"**Edit refused**: {exc.fields()}. The job keeps {shown}."
+            self.notify("Edit refused", f"{exc.fields()}; the job keeps {shown}", "red")
             return
+        self.panel.keep(list(overrides))
         fields = ", ".join(overrides)
         if answer.sent:
             self.panel.status.content = f"Applied from the next step: {fields}"
@@ -178,6 +193,7 @@ class Session:
 
     def set_follow(self, on: bool) -> None:
         self.following = on
+        self.nodes.set_follow(on)
 
     # following a job
 
@@ -235,72 +251,145 @@ class Session:
             self.client.camera.look_at = tuple(eta[:3])
             self.client.camera.position = tuple(eta[:3] + offset)
 
-    # replay of a finished job
+    # replay of a finished job or comparison
 
-    def load_replay(self, job_id: str) -> None:
-        """Load a finished job's series and config; the time slider and Play then move through it."""
-        if not job_id:
+    def load_replay(self, replay_id: str, play: bool = False, comparison: bool = False) -> None:
+        """A finished comparison's runs, or a finished job's (a comparison if no job has that id), into
+        the replay; the time slider and Play then move through it, at once if ``play``."""
+        if not replay_id:
             return
+        if comparison:
+            loaded = self.load_comparison(replay_id)
+        else:
+            try:
+                self.jobs.job(replay_id)
+                loaded = self.load_job(replay_id)
+            except JobError as exc:
+                if exc.status != 404:
+                    self.notify("Cannot replay", f"{replay_id}: {exc}", "red")
+                    return
+                loaded = self.load_comparison(replay_id)
+        if loaded and play and not self.playing:
+            self.toggle_play()
+
+    def _track(self, job: dict[str, Any]) -> tuple[RunConfig, Track, dict[str, list[Any]]]:
+        """A finished job's config, its track and its series (thinned to REPLAY_POINTS samples at most)."""
+        cfg = validate(self.jobs.config(job["id"]))
+        every = max(1, math.ceil(cfg.steps / REPLAY_POINTS))
+        data = self.jobs.timeseries(job["id"], every)
+        return cfg, track_from_series(cfg.controller, job["id"], data), data
+
+    def load_job(self, job_id: str) -> bool:
         try:
-            cfg = validate(self.jobs.config(job_id))
-            every = max(1, math.ceil(cfg.steps / REPLAY_POINTS))
-            data = self.jobs.timeseries(job_id, every)
+            cfg, track, data = self._track({"id": job_id})
         except (JobError, ConfigError) as exc:
             self.notify("Cannot replay", f"job {job_id}: {exc}", "red")
-            return
+            return False
         with self.lock:
-            self.generation += 1
-            self.stop_replay()
-            self.show_config(cfg)
-            self.replay = {
-                k: np.asarray([math.nan if v is None else v for v in data[k]], dtype=np.float64)
-                for k in ("t", "x", "y", "z", "phi", "theta", "psi")
-            }
-            t = self.replay["t"]
+            self._start_replay(cfg, [(track, self.nodes.vehicle)])
             self.charts.clear()
-            for frame in _replay_frames(data):
+            for frame in frames_from_columns(data):
                 self.charts.push(frame)
             self.charts.draw()
-            self.panel.loading = True
-            self.panel.replay_time.max = float(t[-1]) if len(t) else 1.0
-            self.panel.replay_time.value = 0.0
-            self.panel.loading = False
-            self.panel.replay_time.disabled = self.panel.replay_button.disabled = False
             self.panel.replay_id.value = job_id
-            self.panel.status.content = f"Replay of job `{job_id[:8]}` ({cfg.name}, {cfg.controller}): {t[-1]:.1f} s"
+            self.panel.replay_status.content = self.panel.status.content = (
+                f"Replay of job `{job_id[:8]}` ({cfg.name}, {cfg.controller}): {track.end:.1f} s"
+            )
         self.seek(0.0)
+        return True
+
+    def load_comparison(self, comparison_id: str) -> bool:
+        """One vehicle per controller of a finished comparison, each in the dashboard's colour for
+        its place in the comparison, with the error and attitude charts overlaid."""
+        try:
+            comparison = self.jobs.comparison(comparison_id)
+        except JobError as exc:
+            self.notify(
+                "Cannot replay",
+                f"{comparison_id}: {exc.fields() if exc.status != 404 else 'no such job or comparison'}",
+                "red",
+            )
+            return False
+        if comparison["status"] != "done":
+            self.notify("Not finished yet", f"comparison {comparison_id[:8]} is {comparison['status']}", "yellow")
+            return False
+        loaded: list[tuple[RunConfig, Track, str]] = []
+        for i, job in enumerate(comparison["jobs"]):
+            try:
+                cfg, track, _ = self._track(job)
+            except (JobError, ConfigError):
+                continue  # a job without a stored run (cancelled before its first sample) has no vehicle
+            if len(track.t):
+                loaded.append((cfg, track, PALETTE[i % len(PALETTE)]))
+        if not loaded:
+            self.notify("Cannot replay", f"comparison {comparison_id[:8]} has no stored run", "red")
+            return False
+        cfg = loaded[0][0]
+        with self.lock:
+            fleet = self.nodes.show_fleet([(track.label, hex_rgb(color)) for _, track, color in loaded])
+            self._start_replay(cfg, [(track, vehicle) for (_, track, _), vehicle in zip(loaded, fleet, strict=True)])
+            self.charts.clear()
+            self.charts.set_visible(False)
+            with self.panel.charts_folder:
+                self.overlay = OverlayCharts(
+                    self.client.gui, [t for _, t, _ in loaded], [c for _, _, c in loaded], self.charts.bounds
+                )
+            self.panel.legend.content = legend_html([(track.label, hex_rgb(color)) for _, track, color in loaded])
+            self.panel.replay_id.value = comparison_id
+            labels = ", ".join(track.label for _, track, _ in loaded)
+            end = max(track.end for _, track, _ in loaded)
+            self.panel.replay_status.content = self.panel.status.content = (
+                f"Replay of comparison `{comparison_id[:8]}` ({cfg.name}): "
+                f"{len(loaded)} vehicles ({labels}), {end:.1f} s"
+            )
+        self.seek(0.0)
+        return True
+
+    def _start_replay(self, cfg: RunConfig, replay: list[tuple[Track, Vehicle]]) -> None:
+        """Show ``cfg``'s world and make ``replay`` what the time slider moves (under the lock)."""
+        self.generation += 1
+        self.stop_replay()
+        self.show_config(cfg)
+        self.replay = replay
+        self.panel.loading = True
+        self.panel.replay_time.max = max(track.end for track, _ in replay) or 1.0
+        self.panel.replay_time.value = 0.0
+        self.panel.loading = False
+        self.panel.replay_time.disabled = self.panel.replay_button.disabled = False
 
     def seek(self, t: float) -> None:
+        """Every replayed vehicle at replay time ``t``, with its path so far; the charts' cursor at ``t``."""
         replay = self.replay
-        if replay is None or not len(replay["t"]):
+        if not replay:
             return
-        k = int(np.clip(np.searchsorted(replay["t"], t), 0, len(replay["t"]) - 1))
-        eta = np.array([replay[n][k] for n in ("x", "y", "z", "phi", "theta", "psi")])
-        self.nodes.pose(eta)
-        self.nodes.set_trail(np.column_stack([replay["x"][: k + 1], replay["y"][: k + 1], replay["z"][: k + 1]]))
+        for track, vehicle in replay:
+            vehicle.pose(track.eta_at(t))
+            vehicle.set_trail(track.path_until(t), REPLAY_TRAIL)
+        charts = self.overlay or self.charts
+        charts.move_cursor(t, force=not self.playing)
         if self.following:
-            self._camera(eta)
+            self._camera(replay[0][0].eta_at(t))
 
     def toggle_play(self) -> None:
         with self.lock:
             if self.playing:
                 self.playing = False
                 return
-            if self.replay is None:
+            if not self.replay:
                 return
             self.playing = True
-        threading.Thread(target=self._play, daemon=True, name="scene-replay").start()
+        threading.Thread(target=self._play, args=(self.generation,), daemon=True, name="scene-replay").start()
 
-    def _play(self) -> None:
+    def _play(self, generation: int) -> None:
         replay = self.replay
-        if replay is None:
+        if not replay:
             return
-        end = float(replay["t"][-1])
+        end = max(track.end for track, _ in replay)
         t = float(self.panel.replay_time.value)
         if t >= end:
             t = 0.0
         last = time.monotonic()
-        while self.playing and t < end:
+        while self.playing and t < end and generation == self.generation:
             time.sleep(1.0 / REPLAY_FPS)
             now = time.monotonic()
             t = min(end, t + (now - last) * self.panel.speed())
@@ -310,10 +399,19 @@ class Session:
             self.panel.loading = False
             self.seek(t)
         self.playing = False
+        (self.overlay or self.charts).move_cursor(t, force=True)
 
     def stop_replay(self) -> None:
+        """No replay: the single vehicle and the live charts are back, and the slider is off."""
         self.playing = False
-        self.replay = None
+        self.replay = []
+        if self.overlay is not None:
+            self.overlay.remove()
+            self.overlay = None
+            self.nodes.show_fleet([])
+            self.charts.set_visible(True)
+            self.panel.legend.content = legend_html()
+        self.charts.cursor = None
         self.panel.replay_time.disabled = self.panel.replay_button.disabled = True
 
     def close(self) -> None:
@@ -324,23 +422,3 @@ class Session:
 
 def _bounds(b: Any) -> dict[str, float]:
     return {k: getattr(b, k) for k in ("roll_min", "roll_max", "pitch_min", "pitch_max")}
-
-
-def _replay_frames(data: dict[str, list[Any]]) -> list[Frame]:
-    """Chart frames from a stored time series (the columns of timeseries.csv)."""
-    frames = []
-    for k, t in enumerate(data["t"]):
-        p = [data[n][k] for n in ("x", "y", "z")]
-        p_d = [data[n][k] for n in ("x_d", "y_d", "z_d")]
-        error = math.dist(p, p_d) if None not in p and None not in p_d else None
-        frames.append(
-            {
-                "t": t,
-                "eta": [data[n][k] for n in ("x", "y", "z", "phi", "theta", "psi")],
-                "error": error,
-                "w_H": data["w_H"][k],
-                "phase": data["phase"][k],
-                "iterations": {"H": data["iter_H"][k], "S": data["iter_S"][k]},
-            }
-        )
-    return frames
