@@ -1,29 +1,42 @@
 # Two entry points: `make run` (install and start the main thing) and `make test` (install what
-# the tests need and run the whole suite, slow closed-loop tests included).
+# the tests need, check style and types, and run the whole suite, slow closed-loop tests included).
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: install install-test system-test-deps run test bench
+.PHONY: install install-test system-test-deps lint run test bench
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 
-install: $(BIN)/python
+# Installing is redone only when the dependencies change (the package itself is installed editable).
+$(VENV)/.installed: pyproject.toml constraints.txt | $(BIN)/python
 	$(BIN)/pip install --quiet -c constraints.txt -e .
+	touch $@
 
-install-test: $(BIN)/python
+$(VENV)/.installed-test: pyproject.toml constraints.txt | $(BIN)/python
 	$(BIN)/pip install --quiet -c constraints.txt -e '.[test]'
+	touch $@
+
+install: $(VENV)/.installed
+
+install-test: $(VENV)/.installed-test
 
 # Debian's chromium drives the browser tests (Playwright never downloads a browser here).
 system-test-deps:
 	@command -v chromium >/dev/null 2>&1 || { apt-get update && apt-get install -y --no-install-recommends chromium; }
 
+# Style (ruff) and types (mypy: strict on app/sim, app/control and app/config; see pyproject.toml).
+lint: install-test
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy
+
 run: install
 	$(BIN)/uuv serve
 
-test: install-test system-test-deps
+test: install-test system-test-deps lint
 	$(BIN)/pytest -q
 
 bench: install

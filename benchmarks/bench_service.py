@@ -28,36 +28,15 @@ from typing import Any
 import httpx
 import websockets
 
-from app.api.probe import free_port, uuv_command
-
-ENDED = ("succeeded", "failed", "cancelled", "interrupted")
+from app.api.probe import ServiceProcess
+from app.messages import ENDED
 
 
 @contextlib.contextmanager
 def serve(workers: int) -> Iterator[str]:
-    """A service process with ``workers`` local workers; yields its base URL."""
-    port = free_port()
-    with tempfile.TemporaryDirectory() as data:
-        proc = subprocess.Popen(
-            [*uuv_command(), "serve", "--port", str(port), "--data-dir", data, "--workers", str(workers)],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
-        base = f"http://127.0.0.1:{port}"
-        try:
-            deadline = time.monotonic() + 60
-            while True:
-                try:
-                    if httpx.get(f"{base}/api/health", timeout=1).status_code == 200:
-                        break
-                except httpx.TransportError:
-                    if time.monotonic() > deadline or proc.poll() is not None:
-                        raise RuntimeError("the service did not start") from None
-                    time.sleep(0.1)
-            yield base
-        finally:
-            proc.terminate()
-            proc.wait(30)
+    """A service process with ``workers`` local workers on a fresh data dir; yields its base URL."""
+    with tempfile.TemporaryDirectory() as data, ServiceProcess(Path(data) / "data", workers=workers) as server:
+        yield server.base
 
 
 def scenario(duration: float) -> dict[str, Any]:
@@ -172,6 +151,7 @@ def cold_uuv_run(duration: float) -> float | None:
             ],
             capture_output=True,
             timeout=600,
+            check=False,
         )
         return time.perf_counter() - start if done.returncode == 0 else None
 

@@ -20,7 +20,7 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 import httpx
 import psutil
@@ -52,7 +52,7 @@ class PeakMemory:
                 self.peak_workers = max(self.peak_workers, workers)
                 self.peak_total = max(self.peak_total, own + workers)
 
-    def __enter__(self) -> PeakMemory:
+    def __enter__(self) -> Self:
         self._thread.start()
         return self
 
@@ -272,24 +272,34 @@ def write_report(path: Path, r: dict[str, Any]) -> str:
     lines = [
         "# Reliability: load, faults and bad input",
         "",
-        f"Written by `scripts/reliability.py` on {r['date']} against a real `uuv serve` on 127.0.0.1 "
-        f"(version {r['version']}, {r['machine']}, {r['workers']} worker processes, queue limit {QUEUE}). "
-        "Re-run it to refresh this page; `tests/reliability/` asserts the same things in CI.",
+        (
+            f"Written by `scripts/reliability.py` on {r['date']} against a real `uuv serve` on 127.0.0.1 "
+            f"(version {r['version']}, {r['machine']}, {r['workers']} worker processes, queue limit {QUEUE}). "
+            "Re-run it to refresh this page; `tests/reliability/` asserts the same things in CI."
+        ),
         "",
         "## Load held",
         "",
         "| measure | value |",
         "|---|---|",
         f"| burst of submissions (16 concurrent clients) | {load['submitted']} in {load['burst_s']:.1f} s |",
-        f"| accepted (202) / refused (429, queue full) / other | {load['accepted']} / {load['refused_429']} / "
-        f"{load['other']} |",
+        (
+            f"| accepted (202) / refused (429, queue full) / other | {load['accepted']} / {load['refused_429']} / "
+            f"{load['other']} |"
+        ),
         f"| refusals with a readable message and Retry-After | {'all' if load['refusals_readable'] else 'NOT all'} |",
-        f"| accepted jobs found again / ran to success | {load['found']} / {load['succeeded']} of {load['accepted']} "
-        f"(queue drained {load['drained_s']:.1f} s after the burst began) |",
-        f"| websocket clients on 2 running jobs | {ws['clients']}; {ws['completed']} got every frame through the final "
-        f"message ({ws['wall_s']:.1f} s) |",
-        f"| websocket frames received | {ws['frames']} in all, {ws['min_frames']}-{ws['max_frames']} per client "
-        "(10 frames/s asked) |",
+        (
+            f"| accepted jobs found again / ran to success | {load['found']} / {load['succeeded']} of {load['accepted']} "
+            f"(queue drained {load['drained_s']:.1f} s after the burst began) |"
+        ),
+        (
+            f"| websocket clients on 2 running jobs | {ws['clients']}; {ws['completed']} got every frame through the final "
+            f"message ({ws['wall_s']:.1f} s) |"
+        ),
+        (
+            f"| websocket frames received | {ws['frames']} in all, {ws['min_frames']}-{ws['max_frames']} per client "
+            "(10 frames/s asked) |"
+        ),
         f"| peak resident memory, server process | {mib(mem['server'])} |",
         f"| peak resident memory, its workers together | {mib(mem['workers'])} |",
         f"| peak resident memory, server and workers together | {mib(mem['total'])} |",
@@ -298,27 +308,39 @@ def write_report(path: Path, r: dict[str, Any]) -> str:
         "",
         "| fault | what happened |",
         "|---|---|",
-        f"| a worker process killed (SIGKILL) mid-run | its job: {f['worker_kill']['victim']['status']} "
-        f"({f['worker_kill']['victim']['reason']}); the concurrent job: {f['worker_kill']['other']['status']} |",
-        f"| the job's result folder cannot be created | {f['unwritable']['job']['status']} "
-        f"({f['unwritable']['job']['reason'][:70]}...); "
-        f"its time series answers {f['unwritable']['timeseries']}; partial folders left: {f['unwritable']['partials']} |",
+        (
+            f"| a worker process killed (SIGKILL) mid-run | its job: {f['worker_kill']['victim']['status']} "
+            f"({f['worker_kill']['victim']['reason']}); the concurrent job: {f['worker_kill']['other']['status']} |"
+        ),
+        (
+            f"| the job's result folder cannot be created | {f['unwritable']['job']['status']} "
+            f"({f['unwritable']['job']['reason'][:70]}...); "
+            f"its time series answers {f['unwritable']['timeseries']}; partial folders left: {f['unwritable']['partials']} |"
+        ),
         f"| a diverging state (fttsmc.C1 = C2 = 10000) | {f['diverged']['status']}: {f['diverged']['reason']} |",
-        f"| `kill -9` of the server mid-run ({sum(s == 'running' for s in k9['at_kill'].values())} jobs running, "
-        f"{sum(s == 'queued' for s in k9['at_kill'].values())} queued), {k9['orphans']} child processes orphaned "
-        f"| they exited "
-        f"{k9['orphans_gone_s']:.1f} s later; the restart answered health in {k9['restart_s']:.1f} s; the first queued "
-        f"job started {k9['queued_start_s']:.1f} s after the kill |",
-        f"| ... the finished jobs | {k9['intact']} of {k9['finished']} intact: records equal, {k9['files']} result "
-        "files byte-identical (SHA-256 before and after) |",
-        f"| ... the running jobs | {', '.join(j['status'] for j in k9['running'])}: "
-        f"{k9['running'][0]['reason'].replace(k9['running'][0]['id'], '{id}')} |",
+        (
+            f"| `kill -9` of the server mid-run ({sum(s == 'running' for s in k9['at_kill'].values())} jobs running, "
+            f"{sum(s == 'queued' for s in k9['at_kill'].values())} queued), {k9['orphans']} child processes orphaned "
+            f"| they exited "
+            f"{k9['orphans_gone_s']:.1f} s later; the restart answered health in {k9['restart_s']:.1f} s; the first queued "
+            f"job started {k9['queued_start_s']:.1f} s after the kill |"
+        ),
+        (
+            f"| ... the finished jobs | {k9['intact']} of {k9['finished']} intact: records equal, {k9['files']} result "
+            "files byte-identical (SHA-256 before and after) |"
+        ),
+        (
+            f"| ... the running jobs | {', '.join(j['status'] for j in k9['running'])}: "
+            f"{k9['running'][0]['reason'].replace(k9['running'][0]['id'], '{id}')} |"
+        ),
         f"| ... the queued jobs | {', '.join(k9['queued'])}; partial result folders left: {k9['partials']} |",
         "",
         "## Bad input tried",
         "",
-        "Each answered with a clear 4xx (or a websocket close code with a reason); the server was healthy "
-        f"afterwards: {r['healthy_after']}.",
+        (
+            "Each answered with a clear 4xx (or a websocket close code with a reason); the server was healthy "
+            f"afterwards: {r['healthy_after']}."
+        ),
         "",
         "| input | answer | detail |",
         "|---|---|---|",
@@ -326,9 +348,11 @@ def write_report(path: Path, r: dict[str, Any]) -> str:
         "",
         "## Nothing lost",
         "",
-        f"Every one of the {load['accepted']} accepted submissions of the burst was found again and ran; "
-        f"every finished job survived the `kill -9` byte for byte; no half-written result folder was left "
-        f"or served. Totals: {r['total_jobs']} jobs in the database at the end, {r['lost']} lost.",
+        (
+            f"Every one of the {load['accepted']} accepted submissions of the burst was found again and ran; "
+            f"every finished job survived the `kill -9` byte for byte; no half-written result folder was left "
+            f"or served. Totals: {r['total_jobs']} jobs in the database at the end, {r['lost']} lost."
+        ),
         "",
     ]
     text = "\n".join(lines)

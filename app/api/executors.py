@@ -23,6 +23,7 @@ from typing import Any, Protocol
 from app.api.settings import Settings
 from app.api.worker import JobSpec, exit_with_parent, outcome_of, run_and_write, simulate_job, write_results
 from app.messages import Finished, Outcome, WorkerMessage, failure
+from app.simulate import RunResult
 
 Report = Callable[[WorkerMessage], None]
 CANCEL_POLL_S = 0.25  # how often a Dask task asks the scheduler whether it was cancelled
@@ -204,7 +205,7 @@ def _cancel_event_name(job_id: str) -> str:
     return f"uuv-cancel-{job_id}"
 
 
-def dask_task(spec: JobSpec) -> Any:
+def dask_task(spec: JobSpec) -> RunResult | Outcome:
     """The Dask task of one job: returns the full RunResult (or a failure outcome) to the server."""
     from distributed import Event, get_worker
 
@@ -259,7 +260,7 @@ class DaskExecutor:
 
     async def _outcome(self, spec: JobSpec, future: Any) -> Outcome:
         try:
-            result = await future
+            result: RunResult | Outcome = await future
         except Exception as exc:  # noqa: BLE001 - a lost or failed task is that job's failure
             return failure(f"dask task failed: {type(exc).__name__}: {exc}")
         if isinstance(result, dict):
@@ -293,7 +294,7 @@ class DaskExecutor:
         self._writer.shutdown(wait=True)
 
 
-def _write(result: Any, spec: JobSpec) -> None:
+def _write(result: RunResult, spec: JobSpec) -> None:
     write_results(result, Path(spec.out_dir), spec.figures)
 
 

@@ -165,7 +165,7 @@ class JobPublic(BaseModel):
         return cls(
             id=row.id,
             status=row.status,
-            progress=row.progress if progress is None else progress,  # type: ignore[arg-type]
+            progress=row.progress if progress is None else progress,
             scenario=cfg["name"],
             controller=cfg["controller"],
             solver=solver_label(cfg),

@@ -48,7 +48,8 @@ def check_fields(request: SweepCreate, base: RunConfig) -> dict[str, bool]:
 
     A whole vector field (``disturbance.amplitude``) takes one value for every entry."""
     data = config_to_dict(base)
-    kinds, errors = {}, []
+    kinds: dict[str, bool] = {}
+    errors: list[tuple[tuple[str | int, ...], str]] = []
     for i, p in enumerate(request.parameters):
         try:
             value = _current(data, p.field)

@@ -68,13 +68,13 @@ def sweep_table(jobs: Sequence[JobRow], fields: Sequence[str], metrics: Sequence
             SweepPoint(
                 job_id=job.id,
                 status=job.status,
-                values=job.point or {},  # type: ignore[arg-type]
+                values=job.point or {},
                 metrics={m: flat.get(m) for m in metrics},
             )
         )
     summary = {}
     for m in metrics:
-        values = [r.metrics[m] for r in rows if r.status == "succeeded" and r.metrics[m] is not None]
+        values = [v for r in rows if r.status == "succeeded" and (v := r.metrics[m]) is not None]
         summary[m] = SweepSummary(
             count=len(values),
             mean=statistics.fmean(values) if values else None,

@@ -33,7 +33,8 @@ class ConfigError(ValueError):
 
 def config_to_dict(cfg: RunConfig) -> dict[str, Any]:
     """Plain JSON-ready dict of ``cfg`` (tuples become lists)."""
-    return json.loads(json.dumps(asdict(cfg)))
+    data: dict[str, Any] = json.loads(json.dumps(asdict(cfg)))
+    return data
 
 
 def validate(data: Mapping[str, Any]) -> RunConfig:

@@ -6,11 +6,22 @@ interface reads and writes our own arrays in place, which is what keeps a closed
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Protocol, cast
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
+
+
+class _Buffer(Protocol):
+    """``casadi.FunctionBuffer`` as its Python binding takes it: one buffer per argument (casadi's
+    stubs list the C++ pointer and byte size separately, which Python does not pass)."""
+
+    def set_arg(self, i: int, a: memoryview) -> None: ...
+
+    def set_res(self, i: int, a: memoryview) -> None: ...
+
+    def stats(self) -> dict[str, Any]: ...
 
 
 class BufferedFunction:
@@ -26,11 +37,12 @@ class BufferedFunction:
         self.outputs: dict[str, NDArray[np.float64]] = {
             fn.name_out(i): np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())
         }
-        self._buffer, self._eval = fn.buffer()
+        buffer, self._eval = fn.buffer()
+        self._buffer = cast(_Buffer, buffer)
         for i in range(fn.n_in()):
-            self._buffer.set_arg(i, memoryview(self.inputs[fn.name_in(i)]))
+            self._buffer.set_arg(i, self.inputs[fn.name_in(i)].data)
         for i in range(fn.n_out()):
-            self._buffer.set_res(i, memoryview(self.outputs[fn.name_out(i)]))
+            self._buffer.set_res(i, self.outputs[fn.name_out(i)].data)
 
     def __call__(self, **inputs: Any) -> dict[str, NDArray[np.float64]]:
         for name, value in inputs.items():

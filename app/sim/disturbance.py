@@ -15,5 +15,7 @@ def disturbance_series(cfg: DisturbanceConfig, t: NDArray[np.float64]) -> NDArra
     """
     if cfg.kind == "none":
         return np.zeros((t.size, 6))
-    amplitude, phases = np.asarray(cfg.amplitude), np.asarray(cfg.phases)
-    return amplitude * np.sin(cfg.frequency * t[:, None] + phases)
+    amplitude = np.asarray(cfg.amplitude, dtype=np.float64)
+    phases = np.asarray(cfg.phases, dtype=np.float64)
+    series: NDArray[np.float64] = amplitude * np.sin(cfg.frequency * t[:, None] + phases)
+    return series

@@ -28,4 +28,5 @@ def desired_positions(cfg: TrajectoryConfig, t: NDArray[np.float64]) -> NDArray[
 def run_reference(cfg: RunConfig) -> NDArray[np.float64]:
     """``p_d`` at every sample of the run and a prediction horizon beyond, (steps + Np + 1, 3):
     the MPC at sample k reads rows ``k+1 .. k+Np``."""
-    return desired_positions(cfg.trajectory, np.arange(cfg.steps + cfg.pmpc.Np + 1) * cfg.T)
+    t = np.arange(cfg.steps + cfg.pmpc.Np + 1, dtype=np.float64) * cfg.T
+    return desired_positions(cfg.trajectory, t)

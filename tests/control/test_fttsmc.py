@@ -8,6 +8,7 @@ T = 0.01 and C2 = 35, 0.03 cm/s at T = 0.001. The test checks both sample times 
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 from app.config.schema import FTTSMCConfig
 from app.control.fttsmc import FTTSMC
@@ -15,28 +16,29 @@ from app.sim.model import VehicleModel
 from app.sim.params import PAPER_REMUS
 from app.sim.plant import Plant
 
+Vector = NDArray[np.float64]
 BAND_MARGIN = 1.1  # the band formula neglects the reaching terms k1 s + k2 sig(s)
 
 
-def lemma1_time(gamma_lin: float, gamma_frac: float, exponent: float, V0: float) -> float:
-    """Eq. 13: settling time of V' <= -l1 V - l2 V^k."""
+def lemma1_time(gamma_lin: Vector, gamma_frac: Vector, exponent: Vector, V0: Vector) -> Vector:
+    """Eq. 13: settling time of V' <= -l1 V - l2 V^k (per axis)."""
     return np.log((gamma_lin * V0 ** (1 - exponent) + gamma_frac) / gamma_frac) / (gamma_lin * (1 - exponent))
 
 
-def finite_time_bound(cfg: FTTSMCConfig, e0: np.ndarray) -> np.ndarray:
+def finite_time_bound(cfg: FTTSMCConfig, e0: Vector) -> Vector:
     """Eq. 53 per axis with no disturbance (t_r = 0, the sigma term vanishes): reaching (Eq. 49)
     plus sliding. Eq. 53's second term prints r_s; the sliding phase (Eq. 52) has exponent r_e."""
-    k1, k2, C1, C2 = (np.asarray(getattr(cfg, n)) for n in ("k1", "k2", "C1", "C2"))
-    r_s, r_e = np.asarray(cfg.r_s), np.asarray(cfg.r_e)
+    k1, k2, C1, C2 = (np.asarray(getattr(cfg, n), dtype=np.float64) for n in ("k1", "k2", "C1", "C2"))
+    r_s, r_e = np.asarray(cfg.r_s, dtype=np.float64), np.asarray(cfg.r_e, dtype=np.float64)
     V0 = e0**2 / 2  # s(0) = e(0): the integrals start at zero
     reach = lemma1_time(2 * k1, 2 ** ((r_s + 1) / 2) * k2, (r_s + 1) / 2, V0)
     slide = lemma1_time(2 * C1, 2 ** ((r_e + 1) / 2) * C2, (r_e + 1) / 2, V0)
     return reach + slide
 
 
-def discrete_band(cfg: FTTSMCConfig, T: float) -> np.ndarray:
+def discrete_band(cfg: FTTSMCConfig, T: float) -> Vector:
     """Amplitude of the sampled controller's period-2 cycle around e = 0 (module docstring)."""
-    C1, C2 = np.asarray(cfg.C1), np.asarray(cfg.C2)
+    C1, C2 = np.asarray(cfg.C1, dtype=np.float64), np.asarray(cfg.C2, dtype=np.float64)
     return (T * C2 / (2 - T * C1)) ** 2
 
 
@@ -47,7 +49,7 @@ def test_velocity_error_reaches_zero_within_the_finite_time_bound(T):
     nu_r = np.array([1.0, 0.5, -0.3, 0.1, 0.05, -0.1])
     plant = Plant(model, T, 16, np.zeros(12))
     ctrl = FTTSMC(model, T, cfg)
-    steps = int(round(10.0 / T))
+    steps = round(10.0 / T)
     errors = np.empty((steps, 6))
     for k in range(steps):
         errors[k] = plant.nu - nu_r
