@@ -41,6 +41,7 @@ class Frame(TypedDict):
     nu: list[float | None]  # (6,) body velocities (m/s, rad/s)
     p_d: list[float | None]  # (3,) desired position (m)
     tau: list[float | None]  # (6,) applied force (N, N m)
+    tau_d: list[float | None]  # (6,) the true disturbance of the sample, Eq. 54 (N, N m)
     tau_d_hat: list[float | None]  # (6,) estimated disturbance (N, N m)
     w_H: float | None  # HMPC weight, Eq. 38
     phase: int  # app.sim.phases.Phase

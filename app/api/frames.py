@@ -35,6 +35,7 @@ def make_frame(
     nu: Sequence[float | None],
     p_d: Sequence[float | None],
     tau: Sequence[float | None],
+    tau_d: Sequence[float | None],
     tau_d_hat: Sequence[float | None],
     w_H: float | None,
     phase: int,
@@ -56,6 +57,7 @@ def make_frame(
         "nu": _vec(nu),
         "p_d": p_wanted,
         "tau": _vec(tau),
+        "tau_d": _vec(tau_d),
         "tau_d_hat": _vec(tau_d_hat),
         "w_H": _num(w_H),
         "phase": int(phase),
@@ -74,6 +76,7 @@ def frame_from_log(log: RunLog, k: int) -> Frame:
         log.x[k, 6:],
         log.p_d[k],
         log.tau[k],
+        log.tau_d[k],
         log.tau_d_hat[k],
         s["w_H"][k],
         log.phase[k],
@@ -92,6 +95,7 @@ def frames_from_columns(cols: Mapping[str, Sequence[Any]]) -> list[Frame]:
 
     eta, nu = STATE_NAMES[:6], STATE_NAMES[6:]
     tau = [f"tau_{j}" for j in range(1, 7)]
+    tau_d = [f"tau_d_{j}" for j in range(1, 7)]
     tau_d_hat = [f"tau_d_hat_{j}" for j in range(1, 7)]
     return [
         make_frame(
@@ -100,6 +104,7 @@ def frames_from_columns(cols: Mapping[str, Sequence[Any]]) -> list[Frame]:
             row(nu, i),
             row(("x_d", "y_d", "z_d"), i),
             row(tau, i),
+            row(tau_d, i),
             row(tau_d_hat, i),
             cols["w_H"][i],
             cols["phase"][i],

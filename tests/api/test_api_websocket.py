@@ -1,4 +1,5 @@
-"""Websocket frames: live frames then the final message, a late joiner's replay, bounded fan-out."""
+"""Websocket frames: live frames then the final message, a fast job whole to every client, a late joiner's
+replay, bounded fan-out."""
 
 from __future__ import annotations
 
@@ -10,7 +11,9 @@ from app.api.streams import JobStream
 from tests.support import LONG, SHORT, submit, wait_ended, wait_progress
 
 pytestmark = pytest.mark.timeout(120)
-FRAME_KEYS = {"type", "t", "eta", "nu", "p_d", "tau", "tau_d_hat", "w_H", "phase", "iterations", "error", "wall"}
+FRAME_KEYS = {
+    "type", "t", "eta", "nu", "p_d", "tau", "tau_d", "tau_d_hat", "w_H", "phase", "iterations", "error", "wall"
+}  # fmt: skip
 
 
 def receive_all(ws, limit: int = 100_000) -> list[dict]:
@@ -36,8 +39,28 @@ def test_live_frames_then_final(client):
     assert times == sorted(times) and len(set(times)) == len(times), "frames must move forward in time"
     assert times[-1] == pytest.approx(19.99), "the last sample must be streamed"
     assert len(frames[-1]["eta"]) == 6 and len(frames[-1]["p_d"]) == 3 and frames[-1]["error"] >= 0
-    # at most about rate x wall time live frames (plus a replay of what ran before we connected)
-    assert len(frames) <= 50 * elapsed + 500 + 5, f"{len(frames)} frames in {elapsed:.2f} s at rate 50"
+    # at most about rate x wall time live frames, plus a replay of what ran before we connected and of
+    # what came after the last live frame (each at most `replay`, default 500)
+    assert len(frames) <= 50 * elapsed + 2 * 500 + 5, f"{len(frames)} frames in {elapsed:.2f} s at rate 50"
+
+
+def test_fast_job_reaches_a_client_from_the_start_whole(client):
+    """A 4 s case1 job computes in well under a second: the frames the client's rate held back come
+    before the final message, in time order, decimated to its replay budget."""
+    job = submit(client, {"preset": "case1", "overrides": {"duration": 4.0}, "figures": False})
+    with client.websocket_connect(f"/ws/jobs/{job['id']}?rate=2&replay=100") as ws:
+        messages = receive_all(ws)
+    frames, final = messages[:-1], messages[-1]
+    assert final["status"] == "succeeded", final
+    times = [f["t"] for f in frames]
+    assert len(frames) >= 10, f"only {len(frames)} frames before the final message: {times}"
+    assert len(frames) <= 2 * 100 + 2 * 4 * 10, f"{len(frames)} frames: more than the replay budgets allow"
+    assert times == sorted(times) and len(set(times)) == len(times), "frames must move forward in time"
+    assert times[0] < 0.5 and times[-1] == pytest.approx(3.99), (times[0], times[-1])
+    assert all(set(f) == FRAME_KEYS for f in frames)
+    truth = client.get(f"/api/jobs/{job['id']}/timeseries").json()["data"]
+    k = round(times[-1] / 0.01)
+    assert frames[-1]["tau_d"] == pytest.approx([truth[f"tau_d_{j}"][k] for j in range(1, 7)]), "tau_d is the truth"
 
 
 def test_late_joiner_gets_replay_then_final(client):

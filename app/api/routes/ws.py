@@ -1,4 +1,5 @@
-"""WS /ws/jobs/{id}: a replay of what was computed so far, live frames at the client's rate, then the final message.
+"""WS /ws/jobs/{id}: a replay of what was computed so far, live frames at the client's rate, what the
+client missed at the end, then the final message.
 
 The stream goes one way; the only message a client may send is ``{"type": "ping"}`` (answered with
 ``{"type": "pong"}``). Anything else closes the socket with 1008 (1003 for binary data) and a reason.
@@ -11,6 +12,7 @@ import contextlib
 import json
 import math
 
+import pyarrow.compute as pc
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from app.api.db import Database, JobRow
@@ -32,7 +34,11 @@ Close = tuple[int, str] | None  # how to close the socket: code and reason; None
 async def job_frames(websocket: WebSocket, job_id: str) -> None:
     """Query parameters: ``rate`` (live frames per second of wall time, 0 < rate <= 1000, default 25) and
     ``replay`` (most frames in the replay, 0..100000, default 500); a bad one closes the socket with
-    1008 and a reason naming it (checked after the handshake, so that the client can read why)."""
+    1008 and a reason naming it (checked after the handshake, so that the client can read why).
+
+    Frames always move forward in time. When a job ends, the client first gets the stored samples
+    after the last frame it was sent, decimated to ``replay``: a job that ran faster than ``rate``
+    (a 4 s case in a fraction of a second) still reaches every client whole."""
     await websocket.accept()
     try:
         rate = _number(websocket, "rate", 25.0, float, 0.0, 1000.0, low_open=True)
@@ -72,15 +78,22 @@ async def _stream(websocket: WebSocket, job_id: str, rate: float, replay: int) -
     if stream is not None:
         subscriber, history = stream.subscribe()
         try:
-            await _send_all(websocket, decimate(history, replay))
-            await _send_live(websocket, subscriber, rate, history[-1]["t"] if history else None)
+            replayed = decimate(history, replay)
+            await _send_all(websocket, replayed)
+            last_t = await _send_live(websocket, subscriber, rate, replayed[-1]["t"] if replayed else None)
         finally:
             stream.unsubscribe(subscriber)
+        missed = await asyncio.to_thread(_stored_frames, app.state.store, job_id, replay, last_t)
+        if missed is None:  # no stored series (a run that failed to start): the newest frame, if not sent
+            latest = subscriber.latest
+            missed = [latest] if latest is not None and (last_t is None or _after(latest, last_t)) else []
+        await _send_all(websocket, missed)
+        await websocket.send_json(subscriber.final)
         return None
     row = _ended_job(app.state.db, job_id)
     if row is None:
         return UNKNOWN_JOB, f"no job {job_id[:40]!r}"
-    await _send_all(websocket, await asyncio.to_thread(_stored_frames, app.state.store, job_id, replay))
+    await _send_all(websocket, await asyncio.to_thread(_stored_frames, app.state.store, job_id, replay) or [])
     await websocket.send_json(final_message(row.status, row.reason, row.metrics))
     return None
 
@@ -130,11 +143,19 @@ def _ended_job(db: Database, job_id: str) -> JobRow | None:
         return session.get(JobRow, job_id)
 
 
-def _stored_frames(store: ResultStore, job_id: str, limit: int) -> list[Frame]:
+def _stored_frames(store: ResultStore, job_id: str, limit: int, after_t: float | None = None) -> list[Frame] | None:
+    """At most ``limit`` frames of the job's stored samples (those after ``after_t`` if given), evenly
+    spread, the last one kept; None if the job has no stored time series."""
     table = store.timeseries(job_id)
-    if table is None or limit == 0:
-        return []
+    if table is None:
+        return None
+    if after_t is not None:
+        table = table.filter(pc.greater(table.column("t"), after_t))
     return frames_from_columns(table.take(spread(table.num_rows, limit)).to_pydict())
+
+
+def _after(frame: Frame, t: float) -> bool:
+    return frame["t"] is not None and frame["t"] > t
 
 
 async def _send_all(websocket: WebSocket, frames: list[Frame]) -> None:
@@ -142,26 +163,22 @@ async def _send_all(websocket: WebSocket, frames: list[Frame]) -> None:
         await websocket.send_json(frame)
 
 
-async def _send_live(websocket: WebSocket, subscriber: Subscriber, rate: float, after_t: float | None) -> None:
-    """Send the newest frame at most ``rate`` times a second until the job ends, then the final message.
+async def _send_live(websocket: WebSocket, subscriber: Subscriber, rate: float, after_t: float | None) -> float | None:
+    """Send the newest frame at most ``rate`` times a second until the job ends; the time of the last
+    frame sent (``after_t`` if none).
 
     Frames that arrive while this client waits out its interval replace each other in its one slot;
-    the final message cuts the wait short.
+    the final message cuts the wait short (the frame then in the slot is left to the caller).
     """
     interval = 1.0 / rate
-
-    async def send(frame: Frame | None) -> None:
-        if frame is not None and (after_t is None or frame["t"] > after_t):
-            await websocket.send_json(frame)
-
     while True:
         await subscriber.wake.wait()
         subscriber.wake.clear()
-        frame, subscriber.latest = subscriber.latest, None
-        await send(frame)
         if subscriber.final is not None:
-            await send(subscriber.latest)
-            await websocket.send_json(subscriber.final)
-            return
+            return after_t
+        frame, subscriber.latest = subscriber.latest, None
+        if frame is not None and (after_t is None or _after(frame, after_t)):
+            await websocket.send_json(frame)
+            after_t = frame["t"]
         with contextlib.suppress(TimeoutError):
             await asyncio.wait_for(subscriber.ended.wait(), interval)
