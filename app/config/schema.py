@@ -53,6 +53,12 @@ class VehicleConfig:
         "paper", "-", "REMUS parameter set: the paper's Table 1 or Prestero's report (SPEC section 1)"
     )
     substeps: int = param(16, "-", "RK4 sub-steps per control sample (the plant is stiff in sway)", ge=1, le=64)
+    tau_max: Vec6Pos | None = param(
+        None,
+        "N, N m",
+        "Actuator limit per axis: the plant applies the commanded force saturated to +-tau_max "
+        "(null: unlimited, as in the paper; REMUS-100-class values in docs/actuators.md)",
+    )
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -136,6 +142,31 @@ class PMPCConfig:
     )
     infeasible_penalty: float = param(
         1e4, "1/rad", "Slack weight of the exact-penalty fallback when HMPC is infeasible", gt=0.0, le=1e10
+    )
+    prediction: Literal["frozen-J", "ltv"] = param(
+        "frozen-J",
+        "-",
+        "frozen-J: J(eta) frozen over the horizon, the paper's Eq. 21 (the vehicle crabs); ltv: beyond the "
+        "paper, poses rolled out with J at each predicted pose and linearised (SPEC 3b; it turns like a torpedo)",
+    )
+    roll_weight: float = param(
+        0.0, "1/rad^2", "LTV only: weight on the predicted roll (nothing else restores roll under LTV)", ge=0.0, le=1e8
+    )
+    heading_weight: float = param(
+        0.0,
+        "1/rad^2",
+        "LTV only: weight on pitch and heading toward the path tangent (line of sight; runs slow spirals forward)",
+        ge=0.0,
+        le=1e8,
+    )
+    sway_max: float | None = param(
+        None, "m/s", "LTV only: soft bound on |v| over the control horizon (null: none)", gt=0.0, le=100.0
+    )
+    heave_max: float | None = param(
+        None, "m/s", "LTV only: soft bound on |w| over the control horizon (null: none)", gt=0.0, le=100.0
+    )
+    velocity_bound_penalty: float = param(
+        0.0, "s/m", "LTV only: L1 price of sway/heave speed beyond sway_max/heave_max", ge=0.0, le=1e10
     )
 
     @model_validator(mode="after")
@@ -274,7 +305,7 @@ class RunConfig:
     @property
     def steps(self) -> int:
         """Number of control samples in the run."""
-        return int(round(self.duration / self.T))
+        return round(self.duration / self.T)
 
     @property
     def prescribed_transition_s(self) -> float:

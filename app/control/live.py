@@ -15,6 +15,7 @@ LIVE_GROUPS = ("constraints.", "fttsmc.", "disturbance.", "metrics.")
 LIVE_FIELDS = frozenset(
     {"name", "description"}
     | {f"pmpc.{f}" for f in ("Q", "R", "P1", "P2", "P3", "P4", "u_min", "u_max", "infeasible_penalty")}
+    | {f"pmpc.{f}" for f in ("roll_weight", "heading_weight", "sway_max", "heave_max", "velocity_bound_penalty")}
     | {f"observer.{f}" for f in ("a", "b", "m", "n", "mu1", "mu2", "tau_span", "nu_span", "width_tau", "width_nu")}
 )
 SWITCHING = ("allocator.k_T1", "allocator.k_T2")

@@ -16,6 +16,14 @@ violation slack that covers the whole horizon, ``phi <= phi_max + s_roll`` and
 violated), likewise for pitch and the depth bound, with cost
 ``P1 * tracking + P2 * input + P3 * s_roll + P4 * s_pitch + Pz * s_z``: the worst violation over
 the horizon is what is penalised, and it is zero exactly when the whole horizon is within bounds.
+
+``prediction = "ltv"`` (SPEC section 3b, beyond the paper): the poses are rolled out with ``J`` at
+each predicted pose and linearised around the shifted previous solution (app.control.ltv); the
+QP keeps the same HMPC / soft / exact-penalty forms, bounds every horizon sample (the affine
+argument above no longer holds), and adds what prices the levers LTV frees: a weighted pose cost
+(``Q`` on positions, ``roll_weight`` on roll, ``heading_weight`` on pitch and heading toward the
+path tangent) and soft bounds on the sway and heave speeds over the control horizon, priced in L1
+by ``velocity_bound_penalty``.
 """
 
 from __future__ import annotations
@@ -29,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.config.schema import AttitudeBounds, SolverConfig
+from app.control.ltv import rollout
 from app.sim.buffered import BufferedFunction
 from app.sim.compiled import compiled
 from app.sim.model import J
@@ -39,6 +48,8 @@ SLACK_REGULARIZATION = 1e-6
 QP_SOLVERS = ("daqp", "qpoases", "osqp")
 COUNTING_SOLVERS = ("qpoases", "osqp", "ipopt")  # their statistics are read after every solve
 FEASIBILITY_TOL = 1e-6
+PREDICTIONS = ("frozen-J", "ltv")
+BOUNDED_VELOCITIES = (1, 2)  # sway v and heave w: the soft speed bounds of the LTV reading
 
 
 @dataclass(frozen=True)
@@ -63,6 +74,9 @@ class Weights:
     P3: float = 1.0
     P4: float = 1.0
     Pz: float = 1.0
+    roll_weight: float = 0.0  # LTV only: quadratic weight on the predicted roll
+    heading_weight: float = 0.0  # LTV only: pitch and heading toward the path tangent
+    velocity_penalty: float = 0.0  # LTV only: L1 price of sway/heave beyond their soft bounds
 
 
 def checkpoints(Np: int, Nc: int) -> list[int]:
@@ -80,11 +94,13 @@ def increment_gains(Np: int, Nc: int) -> NDArray[np.float64]:
 class CondensedQP:
     """``min 1/2 x'Hx + g'x  s.t.  lbg <= A x + b <= ubg, lbx <= x <= ubx``, all symbolic in ``p``."""
 
-    p: ca.SX
-    H: ca.SX
-    g: ca.SX
-    A: ca.SX
-    b: ca.SX
+    p: ca.SX | ca.MX
+    H: ca.SX | ca.MX
+    g: ca.SX | ca.MX
+    A: ca.SX | ca.MX
+    b: ca.SX | ca.MX
+    rows_per_state: int  # constraint rows per bounded state (roll, pitch, depth)
+    n_velocity_slacks: int = 0  # LTV: one slack per bounded speed and control-horizon sample
 
 
 def condensed_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
@@ -132,6 +148,7 @@ def condensed_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
             g=g_track,
             A=ca.vertcat(A_roll, A_pitch, A_z),
             b=ca.vertcat(b_roll, b_pitch, b_z),
+            rows_per_state=n,
         )
     one, zero = ca.DM.ones(n, 1), ca.DM.zeros(n, 1)
     slack_cols = [
@@ -148,7 +165,105 @@ def condensed_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
         g=ca.vertcat(P[0] * g_track, P[2:5]),
         A=ca.horzcat(A_u, ca.vertcat(*slack_cols)),
         b=ca.vertcat(b_roll, b_roll, b_pitch, b_pitch, b_z),
+        rows_per_state=n,
     )
+
+
+def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
+    """The LTV reading (SPEC section 3b) of Eq. 27 (``soft=False``) or the soft form, in MX.
+
+    Cost: ``sum_i ||eta(k+i|k) - target_i||^2_W`` over the linearised poses (app.control.ltv) with
+    ``W = diag(Q, roll_weight, heading_weight, heading_weight)`` and the targets of
+    :func:`~app.control.ltv.pose_targets`, plus the input cost of Eq. 27; the soft form scales
+    them by ``P1``, ``P2`` as in Eq. 28. Roll, pitch and depth are bounded at every horizon
+    sample. ``x = [vec(U); state slacks (soft form); speed slacks]``; the speed slacks
+    ``s_v, s_w`` (Nc each) soften ``|v_i|, |w_i| <= max`` over the control horizon, where the
+    velocity ``nu_i = nu_prev + sum_{l <= i} u_l`` is exact. Parameters: those of
+    :func:`condensed_qp`, then ``Ubar`` (6 Nc), ``roll_weight``, ``heading_weight`` and
+    ``velocity_penalty``.
+    """
+    eta, nu_prev = ca.MX.sym("eta", 6), ca.MX.sym("nu_prev", 6)
+    p_ref = ca.MX.sym("p_ref", 3, Np)
+    Q, R = ca.MX.sym("Q", 3), ca.MX.sym("R", 6)
+    P = ca.MX.sym("P", 5)
+    U_bar = ca.MX.sym("Ubar", 6 * Nc)
+    roll_weight, heading_weight, velocity_penalty = (
+        ca.MX.sym("roll_weight"),
+        ca.MX.sym("heading_weight"),
+        ca.MX.sym("vp"),
+    )
+    n_u = 6 * Nc
+
+    out = rollout(eta, nu_prev, U_bar, p_ref, ca.vertcat(Q, roll_weight, heading_weight, heading_weight), T, Np, Nc)
+    H_track, g_track = out.H, out.g
+    H_effort = ca.diag(ca.repmat(2 * R, Nc, 1))
+
+    def rows(state: int) -> tuple[ca.MX, ca.MX]:
+        """(Np, 6 Nc) rows and (Np,) offsets of one bounded state; 0: z, 1: roll, 2: pitch."""
+        return ca.reshape(out.rows[state, :], n_u, Np).T, out.offsets[state, :].T
+
+    (A_roll, b_roll), (A_pitch, b_pitch), (A_z, b_z) = rows(1), rows(2), rows(0)
+    # speeds over the control horizon: nu_i[a] = nu_prev[a] + sum_{l <= i} u_l[a], exact
+    lower_tri = np.tril(np.ones((Nc, Nc)))
+    A_speed = [ca.DM(np.kron(lower_tri, np.eye(6)[a])) for a in BOUNDED_VELOCITIES]
+    b_speed = [ca.repmat(nu_prev[a], Nc, 1) for a in BOUNDED_VELOCITIES]
+    n_vs = Nc * len(BOUNDED_VELOCITIES)
+    eye, zero = ca.DM.eye(Nc), ca.DM.zeros(Nc, Nc)
+    speed_slacks = ca.vertcat(  # rows: v upper, v lower, w upper, w lower
+        ca.horzcat(-eye, zero), ca.horzcat(eye, zero), ca.horzcat(zero, -eye), ca.horzcat(zero, eye)
+    )
+    A_speed_rows = ca.vertcat(A_speed[0], A_speed[0], A_speed[1], A_speed[1])
+    b_speed_rows = ca.vertcat(b_speed[0], b_speed[0], b_speed[1], b_speed[1])
+    params = (
+        [eta, nu_prev, ca.vec(p_ref), Q, R]
+        + ([P] if soft else [])
+        + [U_bar, roll_weight, heading_weight, velocity_penalty]
+    )
+    reg = 2 * SLACK_REGULARIZATION
+    if not soft:
+        n_rows = 3 * Np
+        return CondensedQP(
+            p=ca.vertcat(*params),
+            H=ca.diagcat(H_track + H_effort, reg * ca.DM.eye(n_vs)),
+            g=ca.vertcat(g_track, ca.repmat(velocity_penalty, n_vs, 1)),
+            A=ca.vertcat(
+                ca.horzcat(ca.vertcat(A_roll, A_pitch, A_z), ca.DM.zeros(n_rows, n_vs)),
+                ca.horzcat(A_speed_rows, speed_slacks),
+            ),
+            b=ca.vertcat(b_roll, b_pitch, b_z, b_speed_rows),
+            rows_per_state=Np,
+            n_velocity_slacks=n_vs,
+        )
+    one, none = ca.DM.ones(Np, 1), ca.DM.zeros(Np, 1)
+    state_slacks = ca.vertcat(
+        ca.horzcat(-one, none, none),
+        ca.horzcat(one, none, none),
+        ca.horzcat(none, -one, none),
+        ca.horzcat(none, one, none),
+        ca.horzcat(none, none, -one),
+    )  # s_roll, s_pitch, s_z
+    A_states = ca.vertcat(A_roll, A_roll, A_pitch, A_pitch, A_z)
+    return CondensedQP(
+        p=ca.vertcat(*params),
+        H=ca.diagcat(P[0] * H_track + P[1] * H_effort, reg * ca.DM.eye(3 + n_vs)),
+        g=ca.vertcat(P[0] * g_track, P[2:5], ca.repmat(velocity_penalty, n_vs, 1)),
+        A=ca.vertcat(
+            ca.horzcat(A_states, state_slacks, ca.DM.zeros(5 * Np, n_vs)),
+            ca.horzcat(A_speed_rows, ca.DM.zeros(4 * Nc, 3), speed_slacks),
+        ),
+        b=ca.vertcat(b_roll, b_roll, b_pitch, b_pitch, b_z, b_speed_rows),
+        rows_per_state=Np,
+        n_velocity_slacks=n_vs,
+    )
+
+
+def build_qp(*, prediction: str, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
+    """The kinematic QP of ``prediction``: ``frozen-J`` (the paper, Eq. 21) or ``ltv`` (SPEC 3b)."""
+    if prediction == "frozen-J":
+        return condensed_qp(soft=soft, T=T, Np=Np, Nc=Nc)
+    if prediction == "ltv":
+        return ltv_qp(soft=soft, T=T, Np=Np, Nc=Nc)
+    raise ValueError(f"unknown prediction {prediction!r}; choose one of {PREDICTIONS}")
 
 
 def _solver_options(cfg: SolverConfig) -> dict:
@@ -181,13 +296,19 @@ def _solver_options(cfg: SolverConfig) -> dict:
 def solver_function(qp: CondensedQP, cfg: SolverConfig, label: str) -> ca.Function:
     """One function ``(x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) -> x, ...`` solving ``qp`` with the
     chosen solver; the QP path also returns the largest bound violation of its solution."""
-    x = ca.SX.sym("x", qp.H.shape[0])
-    if cfg.name == "ipopt":
+    if cfg.name == "ipopt" and isinstance(qp.p, ca.SX):
+        x = ca.SX.sym("x", qp.H.shape[0])
         f = 0.5 * ca.bilin(qp.H, x, x) + ca.dot(qp.g, x)
         return ca.nlpsol(
             label, "ipopt", {"x": x, "p": qp.p, "f": f, "g": ca.mtimes(qp.A, x) + qp.b}, _solver_options(cfg)
         )
     data = compiled(ca.Function(f"{label}_data", [qp.p], [ca.densify(qp.H), qp.g, ca.densify(qp.A), qp.b]))
+    if cfg.name == "ipopt":  # an MX problem (LTV): the same compiled data, the QP posed to ipopt
+        p, x = ca.MX.sym("p", qp.p.numel()), ca.MX.sym("x", qp.H.shape[0])
+        H, g, A, b = data(p)
+        nlp = {"x": x, "p": p, "f": 0.5 * ca.bilin(H, x, x) + ca.dot(g, x), "g": ca.mtimes(A, x) + b}
+        return ca.nlpsol(label, "ipopt", nlp, _solver_options(cfg))
+    x = ca.SX.sym("x", qp.H.shape[0])
     conic = ca.conic(
         f"{label}_qp",
         cfg.name,
@@ -218,13 +339,17 @@ class KinematicMPC:
     problem's structure never does. Warm start: the previous solution shifted by one sample.
     """
 
-    def __init__(self, *, soft: bool, T: float, Np: int, Nc: int, solver: SolverConfig) -> None:
+    def __init__(
+        self, *, soft: bool, T: float, Np: int, Nc: int, solver: SolverConfig, prediction: str = "frozen-J"
+    ) -> None:
         self.soft, self.Np, self.Nc = soft, Np, Nc
         self.solver_name = solver.name
-        qp = condensed_qp(soft=soft, T=T, Np=Np, Nc=Nc)
-        self.n_check = len(checkpoints(Np, Nc))
+        self.prediction = prediction
+        qp = build_qp(prediction=prediction, soft=soft, T=T, Np=Np, Nc=Nc)
+        self.n_check = qp.rows_per_state
         self.n_x = qp.H.shape[0]
-        self._solve = BufferedFunction(solver_function(qp, solver, "smpc" if soft else "hmpc"))
+        label = ("smpc" if soft else "hmpc") + ("_ltv" if prediction == "ltv" else "")
+        self._solve = BufferedFunction(solver_function(qp, solver, label))
         self._p = self._solve.inputs["p"]
         self._x0 = self._solve.inputs["x0"]
         self._x_opt = self._solve.outputs["x"]
@@ -233,8 +358,15 @@ class KinematicMPC:
         self._lbx[6 * Nc :] = 0.0  # slacks are nonnegative
         self._ubx[6 * Nc :] = math.inf
         self._lbg, self._ubg = self._solve.inputs["lbg"], self._solve.inputs["ubg"]
+        n_state_rows = (5 if soft else 3) * self.n_check
+        self._state_rows = slice(0, n_state_rows)
+        self._speed_rows = slice(n_state_rows, None)  # LTV only (empty for frozen-J)
         self._p_ref_slice = slice(12, 12 + 3 * Np)
-        self._weights_slice = slice(12 + 3 * Np, None)
+        n_weights = 9 + (5 if soft else 0)
+        self._weights_slice = slice(self._p_ref_slice.stop, self._p_ref_slice.stop + n_weights)
+        self._nominal_slice = slice(self._weights_slice.stop, self._weights_slice.stop + 6 * Nc)  # LTV: Ubar
+        self._ltv_weights_slice = slice(self._nominal_slice.stop, None)  # LTV: roll, heading, speed penalty
+        self.set_speed_bounds(None, None)
 
     def set_input_bounds(self, u_min: tuple[float, ...], u_max: tuple[float, ...]) -> None:
         """Hard bounds on every increment of the control horizon."""
@@ -251,18 +383,45 @@ class KinematicMPC:
         else:
             lower = [attitude.roll_min, attitude.pitch_min, -inf]
             upper = [attitude.roll_max, attitude.pitch_max, z_up]
-        self._lbg[:] = np.repeat(lower, n)
-        self._ubg[:] = np.repeat(upper, n)
+        self._lbg[self._state_rows] = np.repeat(lower, n)
+        self._ubg[self._state_rows] = np.repeat(upper, n)
+
+    def set_speed_bounds(self, sway_max: float | None, heave_max: float | None) -> None:
+        """LTV only: soft bounds ``|v| <= sway_max``, ``|w| <= heave_max`` (m/s; None: no bound)."""
+        if self.prediction != "ltv":
+            return
+        inf, Nc = math.inf, self.Nc
+        v, w = (inf if bound is None else bound for bound in (sway_max, heave_max))
+        self._lbg[self._speed_rows] = np.repeat([-inf, -v, -inf, -w], Nc)  # v upper, v lower, w upper, w lower
+        self._ubg[self._speed_rows] = np.repeat([v, inf, w, inf], Nc)
 
     def set_weights(self, w: Weights) -> None:
         values = [*w.Q, *w.R] + ([w.P1, w.P2, w.P3, w.P4, w.Pz] if self.soft else [])
         self._p[self._weights_slice] = values
+        if self.prediction == "ltv":
+            self._p[self._ltv_weights_slice] = [w.roll_weight, w.heading_weight, w.velocity_penalty]
 
-    def solve(self, eta: NDArray[np.float64], nu_prev: NDArray[np.float64], p_ref: NDArray[np.float64]) -> MPCSolution:
-        """Solve for the pose ``eta`` (6,), previous velocity ``nu_prev`` (6,) and ``p_ref`` (Np, 3)."""
+    @property
+    def nominal(self) -> NDArray[np.float64]:
+        """The increments the LTV prediction is linearised around: the shifted previous solution."""
+        return self._x0[: 6 * self.Nc]
+
+    def solve(
+        self,
+        eta: NDArray[np.float64],
+        nu_prev: NDArray[np.float64],
+        p_ref: NDArray[np.float64],
+        nominal: NDArray[np.float64] | None = None,
+    ) -> MPCSolution:
+        """Solve for the pose ``eta`` (6,), previous velocity ``nu_prev`` (6,) and ``p_ref`` (Np, 3).
+
+        LTV only: ``nominal`` (6 Nc,) replaces this problem's own warm start as the increments
+        the prediction is linearised around (the fallback linearises where HMPC did)."""
         self._p[:6] = eta
         self._p[6:12] = nu_prev
         self._p[self._p_ref_slice] = p_ref.ravel()  # (Np, 3) row-major == (3, Np) column-major
+        if self.prediction == "ltv":
+            self._p[self._nominal_slice] = self.nominal if nominal is None else nominal
         start = time.perf_counter()
         self._solve()
         solve_ms = (time.perf_counter() - start) * 1e3

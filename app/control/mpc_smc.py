@@ -33,9 +33,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.config.schema import AttitudeBounds, RunConfig, SMCConfig
-from app.control.mpc import KinematicMPC, Weights
-from app.control.pmpc import exact_penalty_weights, solve_hard
+from app.config.schema import RunConfig, SMCConfig
+from app.control.pmpc import backup_solver, configure_hard, kinematic_mpc, solve_hard
 from app.sim.buffered import BufferedFunction
 from app.sim.model import VehicleModel, internal_forces
 from app.sim.runner import Event, StepInfo
@@ -84,14 +83,9 @@ class MPCSMC:
         p = cfg.pmpc
         self.T, self.Np = cfg.T, p.Np
         self.reference = reference
-        self.hmpc = KinematicMPC(soft=False, T=cfg.T, Np=p.Np, Nc=p.Nc, solver=cfg.solver)
-        self.rescue = KinematicMPC(soft=True, T=cfg.T, Np=p.Np, Nc=p.Nc, solver=cfg.solver)
-        for mpc in (self.hmpc, self.rescue):
-            mpc.set_input_bounds(p.u_min, p.u_max)
-        self.hmpc.set_weights(Weights(Q=p.Q, R=p.R))
-        self.rescue.set_weights(exact_penalty_weights(p))
-        self._k_T1 = cfg.allocator.k_T1
-        self._constraints = cfg.constraints
+        self.hmpc = kinematic_mpc(cfg, soft=False)
+        self.fallbacks = (kinematic_mpc(cfg, soft=True), kinematic_mpc(cfg, True, backup_solver(cfg.solver)))
+        self._cfg = cfg
         self._docking: bool | None = None
         self.smc = SMC(model, cfg.T, cfg.smc)
         self._nu_prev = np.asarray(cfg.initial.nu0, dtype=float).copy()
@@ -99,11 +93,10 @@ class MPCSMC:
 
     def _phase_bounds(self, k: int) -> None:
         """Search bounds before ``k_T1``, docking bounds from it on (hard in HMPC and its fallback)."""
-        docking = k >= self._k_T1
+        docking = k >= self._cfg.allocator.k_T1
         if docking != self._docking:
-            bounds: AttitudeBounds = self._constraints.docking if docking else self._constraints.search
-            for mpc in (self.hmpc, self.rescue):
-                mpc.set_state_bounds(bounds, self._constraints.z_max)
+            constraints = self._cfg.constraints
+            configure_hard(self.hmpc, self.fallbacks, self._cfg, constraints.docking if docking else constraints.search)
             self._docking = docking
 
     def _record(self, k: int, kind: str, detail: str) -> None:
@@ -113,7 +106,7 @@ class MPCSMC:
         eta, nu = x[:6], x[6:]
         self._phase_bounds(k)
         p_ref = self.reference[k + 1 : k + 1 + self.Np]
-        sol = solve_hard(self.hmpc, self.rescue, eta, self._nu_prev, p_ref, partial(self._record, k))
+        sol = solve_hard(self.hmpc, self.fallbacks, eta, self._nu_prev, p_ref, partial(self._record, k))
         O_H = sol.u0 if sol.success else np.zeros(6)
         nu_r = self._nu_prev + O_H  # Eq. 37
         tau = self.smc.step(nu, nu_r, O_H / self.T)
