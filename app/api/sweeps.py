@@ -4,39 +4,14 @@ from __future__ import annotations
 
 import itertools
 import math
-import re
 from typing import Any
 
 import numpy as np
 
 from app.api.errors import ApiError, field_errors
 from app.api.schemas import SweepCreate
-from app.config.loader import config_to_dict
+from app.config.loader import config_to_dict, lookup, split_index
 from app.config.schema import RunConfig
-
-_INDEXED = re.compile(r"^(?P<path>[^\[]+)(\[(?P<index>\d+)\])?$")
-
-
-def _split(field: str) -> tuple[str, int | None]:
-    """``"a.b[2]"`` to ``("a.b", 2)``; ``"a.b"`` to ``("a.b", None)``."""
-    match = _INDEXED.match(field)
-    if match is None:
-        raise KeyError(field)
-    return match["path"], None if match["index"] is None else int(match["index"])
-
-
-def _current(data: dict[str, Any], field: str) -> Any:
-    path, index = _split(field)
-    node: Any = data
-    for part in path.split("."):
-        if not isinstance(node, dict) or part not in node:
-            raise KeyError(field)
-        node = node[part]
-    if index is not None:
-        if not isinstance(node, list) or index >= len(node):
-            raise KeyError(field)
-        node = node[index]
-    return node
 
 
 def _numeric(value: Any) -> bool:
@@ -52,7 +27,7 @@ def check_fields(request: SweepCreate, base: RunConfig) -> dict[str, bool]:
     errors: list[tuple[tuple[str | int, ...], str]] = []
     for i, p in enumerate(request.parameters):
         try:
-            value = _current(data, p.field)
+            value = lookup(data, p.field)
         except KeyError:
             errors.append((("parameters", i, "field"), f"unknown config field {p.field!r}"))
             continue
@@ -99,13 +74,13 @@ def point_overrides(base: RunConfig, point: dict[str, float], integer: dict[str,
     data = config_to_dict(base)
     overrides: dict[str, Any] = {}
     for field, value in point.items():
-        path, index = _split(field)
+        path, index = split_index(field)
         number: float | int = round(value) if integer[field] else value
         if index is None:
             overrides[field] = number
         else:
-            vector = overrides.get(path, _current(data, path))
-            vector = [vector] * len(_current(data, path)) if _numeric(vector) else list(vector)
+            vector = overrides.get(path, lookup(data, path))
+            vector = [vector] * len(lookup(data, path)) if _numeric(vector) else list(vector)
             vector[index] = number
             overrides[path] = vector
     return overrides

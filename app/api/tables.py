@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import math
 import statistics
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from app.api.db import JobRow
 from app.api.schemas import GroupStatus, MetricsTable, SweepPoint, SweepSummary, SweepTable, TableRow
+from app.config.loader import flatten
 from app.messages import ACTIVE
 
 HEADLINE_METRICS = (
@@ -30,18 +31,13 @@ HEADLINE_METRICS = (
 )
 
 
-def flatten_metrics(metrics: Any, prefix: str = "") -> dict[str, float | None]:
-    """Numeric leaves of a metrics tree by dotted name (list entries as ``name[i]``)."""
-    flat: dict[str, float | None] = {}
-    if isinstance(metrics, dict):
-        for key, value in metrics.items():
-            flat.update(flatten_metrics(value, f"{prefix}{key}."))
-    elif isinstance(metrics, list):
-        for i, value in enumerate(metrics):
-            flat.update(flatten_metrics(value, f"{prefix[:-1]}[{i}]."))
-    elif metrics is None or (isinstance(metrics, (int, float)) and not isinstance(metrics, bool)):
-        flat[prefix[:-1]] = None if metrics is None or not math.isfinite(metrics) else float(metrics)
-    return flat
+def flatten_metrics(metrics: Mapping[str, Any]) -> dict[str, float | None]:
+    """Numeric leaves of a metrics tree by dotted name (list entries as ``name[i]``; NaN as None)."""
+    return {
+        name: None if value is None or not math.isfinite(value) else float(value)
+        for name, value in flatten(metrics, lists=True).items()
+        if value is None or (isinstance(value, (int, float)) and not isinstance(value, bool))
+    }
 
 
 def group_status(statuses: Iterable[str]) -> GroupStatus:
@@ -54,7 +50,7 @@ def group_status(statuses: Iterable[str]) -> GroupStatus:
 def comparison_table(jobs: Sequence[JobRow], metrics: Sequence[str]) -> MetricsTable:
     """One row per measure, one column per controller (null where that job has no value)."""
     columns = [job.config["controller"] for job in jobs]
-    flat = [flatten_metrics(job.metrics) if job.status == "succeeded" else {} for job in jobs]
+    flat = [flatten_metrics(job.metrics) if job.status == "succeeded" and job.metrics else {} for job in jobs]
     rows = [TableRow(metric=m, values={c: f.get(m) for c, f in zip(columns, flat)}) for m in metrics]
     return MetricsTable(columns=columns, rows=rows)
 
@@ -63,7 +59,7 @@ def sweep_table(jobs: Sequence[JobRow], fields: Sequence[str], metrics: Sequence
     """One row per sweep point, and mean/std/min/max of each measure over the succeeded points."""
     rows = []
     for job in jobs:
-        flat = flatten_metrics(job.metrics) if job.status == "succeeded" else {}
+        flat = flatten_metrics(job.metrics) if job.status == "succeeded" and job.metrics else {}
         rows.append(
             SweepPoint(
                 job_id=job.id,

@@ -21,6 +21,7 @@ from app.config.schema import RunConfig
 
 _ADAPTER = TypeAdapter(RunConfig)
 _DEGREES = re.compile(r"^\s*(-?[0-9.eE+-]+)\s*deg\s*$")
+_INDEXED = re.compile(r"^(?P<path>[^\[]+)(\[(?P<index>\d+)\])?$")
 
 
 class ConfigError(ValueError):
@@ -128,15 +129,47 @@ def load_file(path: Path) -> RunConfig:
     return apply_overrides(get_preset(preset), flatten(data))
 
 
-def flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Nested mapping -> dotted keys (``{"pmpc": {"Np": 20}}`` -> ``{"pmpc.Np": 20}``)."""
+def flatten(data: Mapping[str, Any], lists: bool = False) -> dict[str, Any]:
+    """Nested mapping -> dotted keys (``{"pmpc": {"Np": 20}}`` -> ``{"pmpc.Np": 20}``); with
+    ``lists``, list entries too, as ``name[i]`` (the names :func:`lookup` reads)."""
     flat: dict[str, Any] = {}
-    for key, value in data.items():
-        if isinstance(value, dict):
-            flat.update(flatten(value, f"{prefix}{key}."))
+
+    def walk(node: Any, path: str) -> None:
+        if isinstance(node, Mapping):
+            for key, value in node.items():
+                walk(value, f"{path}.{key}" if path else str(key))
+        elif lists and isinstance(node, list):
+            for i, value in enumerate(node):
+                walk(value, f"{path}[{i}]")
         else:
-            flat[f"{prefix}{key}"] = value
+            flat[path] = node
+
+    walk(data, "")
     return flat
+
+
+def split_index(field: str) -> tuple[str, int | None]:
+    """``"a.b[2]"`` to ``("a.b", 2)``; ``"a.b"`` to ``("a.b", None)``; KeyError if malformed."""
+    match = _INDEXED.match(field)
+    if match is None:
+        raise KeyError(field)
+    return match["path"], None if match["index"] is None else int(match["index"])
+
+
+def lookup(data: Mapping[str, Any], field: str) -> Any:
+    """The value at a dotted ``field`` of a nested mapping (``"pmpc.Np"``, a vector entry as
+    ``"disturbance.phases[2]"``); KeyError naming ``field`` if there is none."""
+    path, index = split_index(field)
+    node: Any = data
+    for part in path.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            raise KeyError(field)
+        node = node[part]
+    if index is not None:
+        if not isinstance(node, list) or index >= len(node):
+            raise KeyError(field)
+        node = node[index]
+    return node
 
 
 def get_preset(name: str) -> RunConfig:

@@ -42,7 +42,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.config.schema import AttitudeBounds, RunConfig
+from app.config.schema import RunConfig
+from app.control.phase_bounds import PhaseBounds
 from app.sim.buffered import BufferedFunction
 from app.sim.model import VehicleModel, state_derivative
 from app.sim.plant import rk4
@@ -126,9 +127,8 @@ class NMPC:
         else:
             self._solve.inputs["lbx"][: self._n_w] = -math.inf
             self._solve.inputs["ubx"][: self._n_w] = math.inf
-        self._k_T1 = cfg.allocator.k_T1
-        self._constraints = cfg.constraints
-        self._docking: bool | None = None
+        self._z_max = math.inf if cfg.constraints.z_max is None else cfg.constraints.z_max
+        self._bounds = PhaseBounds(cfg.constraints, cfg.allocator.k_T1)
         self._plan = np.zeros(self._opt.size)  # last successful solution
         self._age = 0  # samples since the plan was computed
         self._no_estimate = np.full(6, np.nan)
@@ -138,18 +138,15 @@ class NMPC:
 
     def _phase_bounds(self, k: int) -> None:
         """Hard bounds on every predicted state: search attitude bounds before ``k_T1``, docking after."""
-        docking = k >= self._k_T1
-        if docking == self._docking:
+        b = self._bounds.changed(k)
+        if b is None:
             return
-        b: AttitudeBounds = self._constraints.docking if docking else self._constraints.search
-        z_max = math.inf if self._constraints.z_max is None else self._constraints.z_max
         lower = np.full(N_X, -math.inf)
         upper = np.full(N_X, math.inf)
         lower[3:5] = b.roll_min, b.pitch_min
-        upper[2:5] = z_max, b.roll_max, b.pitch_max
+        upper[2:5] = self._z_max, b.roll_max, b.pitch_max
         self._solve.inputs["lbx"][self._n_w :] = np.tile(lower, self.Np)
         self._solve.inputs["ubx"][self._n_w :] = np.tile(upper, self.Np)
-        self._docking = docking
 
     def step(self, k: int, x: NDArray[np.float64]) -> StepInfo:
         self._phase_bounds(k)

@@ -8,6 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from app.decimation import spread
+
 Mesh = tuple[NDArray[np.float32], NDArray[np.uint32]]  # vertices (V, 3), triangles (F, 3)
 
 REMUS_LENGTH = 1.6  # overall length (m), REMUS 100
@@ -179,11 +181,8 @@ def split_path(reference: NDArray[np.float64], k_T1: int, k_T2: int) -> PhasedPa
 
 
 def thin(points: NDArray[np.float64], most: int) -> NDArray[np.float64]:
-    """At most ``most`` points evenly spread over ``points``, the last one kept."""
-    if len(points) <= most:
-        return points
-    idx = np.unique(np.r_[np.linspace(0, len(points) - 1, most).round().astype(int), len(points) - 1])
-    return points[idx]
+    """At most ``most`` points evenly spread over ``points``, the first and the last one kept."""
+    return points[spread(len(points), most)]
 
 
 def polyline_segments(points: NDArray[np.float64]) -> NDArray[np.float32]:

@@ -14,6 +14,7 @@ from typing import Any
 
 from viser import ClientHandle, GuiInputHandle
 
+from app.config.loader import lookup
 from app.scene.fields import (
     AMPLITUDE,
     SWITCHING,
@@ -101,9 +102,9 @@ class Panel:
         for folder, names in folder_fields(list(info)).items():
             with gui.add_folder(folder, expand_by_default=False):
                 for name in names:
-                    self._add_field(spec_of(info[name], name in nullable), _get(config, name))
+                    self._add_field(spec_of(info[name], name in nullable), lookup(config, name))
         with gui.add_folder("Disturbance", expand_by_default=False):
-            amplitude = _get(config, AMPLITUDE)
+            amplitude = lookup(config, AMPLITUDE)
             self.amplitude = gui.add_slider(
                 "amplitude (N, N m)",
                 0.0,
@@ -237,9 +238,9 @@ class Panel:
             self.k_T1.max = self.k_T2.max = steps
             self.k_T1.value, self.k_T2.value = config["allocator"]["k_T1"], config["allocator"]["k_T2"]
             self.controller.value, self.solver.value = config["controller"], config["solver"]["name"]
-            self.amplitude.value = float(max(_get(config, AMPLITUDE)))
+            self.amplitude.value = float(max(lookup(config, AMPLITUDE)))
             for name, handle in self.inputs.items():
-                handle.value = to_panel(self.specs[name], _get(config, name))
+                handle.value = to_panel(self.specs[name], lookup(config, name))
             self._show_transition(self.T)
         finally:
             self.loading = False
@@ -262,13 +263,6 @@ class Panel:
 
     def speed(self) -> float:
         return float(self.replay_speed.value.rstrip("x"))
-
-
-def _get(config: dict[str, Any], dotted: str) -> Any:
-    node: Any = config
-    for part in dotted.split("."):
-        node = node[part]
-    return node
 
 
 def _step(value: Any) -> float:

@@ -1,0 +1,31 @@
+"""What the service says about itself: the job statuses (so clients keep no copy) and where the 3D
+scene really listens."""
+
+from __future__ import annotations
+
+import socket
+
+import httpx
+import pytest
+
+from app.api.probe import free_port
+from app.messages import ENDED, JOB_STATUSES
+from tests.support import make_client
+
+pytestmark = pytest.mark.timeout(120)
+
+
+def test_health_lists_the_statuses(client):
+    statuses = client.get("/api/health").json()["statuses"]
+    assert statuses == {"all": list(JOB_STATUSES), "ended": list(ENDED)}, statuses
+
+
+def test_scene_reports_the_port_it_bound_not_the_one_asked(tmp_path):
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", free_port()))
+        taken.listen()
+        asked = taken.getsockname()[1]
+        with make_client(tmp_path, workers=1, scene=True, scene_port=asked) as client:
+            scene = client.get("/api/scene").json()
+            assert scene["enabled"] and scene["port"] != asked, f"asked {asked} (taken), reported {scene}"
+            assert httpx.get(f"http://127.0.0.1:{scene['port']}", timeout=10).status_code == 200
