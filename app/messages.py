@@ -36,7 +36,7 @@ class Frame(TypedDict):
     """One sample of a run for a live client (SI units, radians; NaN sent as null)."""
 
     type: Literal["frame"]
-    t: float | None  # s
+    t: float  # s
     eta: list[float | None]  # (6,) position (m) and attitude (rad)
     nu: list[float | None]  # (6,) body velocities (m/s, rad/s)
     p_d: list[float | None]  # (3,) desired position (m)
