@@ -115,18 +115,14 @@ class VehicleModel:
     J_fn: ca.Function = field(init=False)
     C_fn: ca.Function = field(init=False)
     D_fn: ca.Function = field(init=False)
-    f_fn: ca.Function = field(init=False)
 
     def __post_init__(self) -> None:
         eta, nu = ca.SX.sym("eta", 6), ca.SX.sym("nu", 6)
-        x, tau, tau_d = ca.SX.sym("x", 12), ca.SX.sym("tau", 6), ca.SX.sym("tau_d", 6)
         par = self.params
         object.__setattr__(self, "M", mass_matrix(par))
         object.__setattr__(self, "J_fn", ca.Function("J", [eta], [J(eta)]))
         object.__setattr__(self, "C_fn", ca.Function("C", [nu], [coriolis(par, nu)]))
         object.__setattr__(self, "D_fn", ca.Function("D", [nu], [damping(par, nu)]))
-        f = state_derivative(par, x, tau, tau_d)
-        object.__setattr__(self, "f_fn", ca.Function("f", [x, tau, tau_d], [f]))
 
     def J(self, eta: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.asarray(self.J_fn(eta))
@@ -136,6 +132,3 @@ class VehicleModel:
 
     def D(self, nu: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.asarray(self.D_fn(nu))
-
-    def f(self, x: NDArray[np.float64], tau: NDArray[np.float64], tau_d: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.asarray(self.f_fn(x, tau, tau_d)).ravel()
