@@ -3,6 +3,7 @@
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
+SERVE_ARGS ?=
 
 .PHONY: install install-test system-test-deps lint run test bench
 
@@ -33,8 +34,9 @@ lint: install-test
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 
+# `make run SERVE_ARGS="--host 0.0.0.0"` passes options to `uuv serve` (the Dockerfile does).
 run: install
-	$(BIN)/uuv serve
+	$(BIN)/uuv serve $(SERVE_ARGS)
 
 test: install-test system-test-deps lint
 	$(BIN)/pytest -q

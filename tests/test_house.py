@@ -64,3 +64,18 @@ def test_building_the_server_imports_no_plotting_library():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "", f"building the app imported {out}"
+
+
+def test_serve_options_default_to_the_settings(monkeypatch):
+    """`uuv serve` declares no default of its own: with no option it builds the default Settings."""
+    import argparse
+
+    from app.api.cli import add_serve_arguments, settings_from_args
+    from app.api.settings import Settings
+
+    monkeypatch.delenv("UUV_API_TOKEN", raising=False)
+    parser = argparse.ArgumentParser()
+    add_serve_arguments(parser)
+    assert settings_from_args(parser.parse_args([])) == Settings(scene=True)
+    asked = settings_from_args(parser.parse_args(["--port", "9000", "--no-scene", "--max-queue", "7"]))
+    assert (asked.port, asked.scene, asked.max_queue) == (9000, False, 7), asked

@@ -1,4 +1,8 @@
-"""``uuv serve``: start the job service (wired into app/cli.py as a subcommand)."""
+"""``uuv serve``: start the job service (wired into app/cli.py as a subcommand).
+
+Every option's default and help come from :class:`~app.api.settings.Settings`, the one place they
+are declared; an option left out is left to ``Settings``.
+"""
 
 from __future__ import annotations
 
@@ -6,38 +10,46 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 from pydantic import ValidationError
 
 from app.api.settings import Settings
 
+TOKEN_ENV = "UUV_API_TOKEN"  # where the API token is read from when --api-token is not given
+
+
+def _default(name: str) -> Any:
+    return Settings.model_fields[name].get_default(call_default_factory=False)
+
+
+def _help(name: str, extra: str = "") -> str:
+    """The field's description with its default, as ``--help`` shows it."""
+    field = Settings.model_fields[name]
+    default = "one per core" if field.default_factory is not None else _default(name)
+    return f"{field.description}{extra}" + ("" if default is None else f" (default: {default})")
+
 
 def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of ``uuv serve``."""
-    parser.add_argument("--host", default="127.0.0.1", help="interface to bind (default 127.0.0.1)")
-    parser.add_argument("--port", type=int, default=8000, help="HTTP port (default 8000)")
-    parser.add_argument("--scene-port", type=int, default=8080, help="3D scene port (default 8080)")
-    parser.add_argument("--scene-host", default="127.0.0.1", help="interface the 3D scene binds to (default 127.0.0.1)")
+    """The options of ``uuv serve``; each is a :class:`Settings` field of the same name."""
+    parser.add_argument("--host", help=_help("host"))
+    parser.add_argument("--port", type=int, help=_help("port"))
+    parser.add_argument("--scene-port", type=int, help=_help("scene_port"))
+    parser.add_argument("--scene-host", help=_help("scene_host"))
     parser.add_argument("--no-scene", action="store_true", help="do not start the 3D scene server")
-    parser.add_argument("--data-dir", type=Path, default=Path("data"), help="database and results (default ./data)")
-    parser.add_argument("--workers", type=int, help="worker processes / concurrent jobs (default: one per core)")
-    parser.add_argument("--executor", choices=("local", "dask"), default="local", help="where jobs run")
-    parser.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786 (with --executor dask)")
-    parser.add_argument("--database-url", help="SQLAlchemy URL (default sqlite:///<data-dir>/jobs.db)")
-    parser.add_argument("--max-body-bytes", type=int, default=1 << 20, help="largest request body (default 1 MiB)")
-    parser.add_argument("--max-queue", type=int, default=1000, help="most jobs waiting at once (default 1000)")
-    parser.add_argument(
-        "--max-jobs-per-client",
-        type=int,
-        default=500,
-        help="most queued plus running jobs of one client IP (default 500)",
-    )
-    parser.add_argument("--max-sweep-jobs", type=int, default=200, help="most jobs one sweep may create (default 200)")
+    parser.add_argument("--data-dir", type=Path, help=_help("data_dir"))
+    parser.add_argument("--workers", type=int, help=_help("workers"))
+    parser.add_argument("--executor", choices=("local", "dask"), help=_help("executor"))
+    parser.add_argument("--scheduler", help=_help("scheduler", ", with --executor dask"))
+    parser.add_argument("--database-url", help=_help("database_url"))
+    parser.add_argument("--max-body-bytes", type=int, help=_help("max_body_bytes"))
+    parser.add_argument("--max-queue", type=int, help=_help("max_queue"))
+    parser.add_argument("--max-jobs-per-client", type=int, help=_help("max_jobs_per_client"))
+    parser.add_argument("--max-sweep-jobs", type=int, help=_help("max_sweep_jobs"))
     parser.add_argument(
         "--api-token",
-        default=None,
-        help="token every /api and /ws request must carry (Authorization: Bearer TOKEN; websockets "
-        "may use ?token=TOKEN); default: the UUV_API_TOKEN environment variable; "
+        help=f"{Settings.model_fields['api_token'].description} (Authorization: Bearer TOKEN; websockets "
+        f"may use ?token=TOKEN); default: the {TOKEN_ENV} environment variable; "
         "required to bind a non-loopback interface",
     )
     parser.add_argument(
@@ -54,28 +66,30 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+OPTIONS = (
+    "host",
+    "port",
+    "scene_port",
+    "scene_host",
+    "data_dir",
+    "workers",
+    "executor",
+    "scheduler",
+    "database_url",
+    "max_body_bytes",
+    "max_queue",
+    "max_jobs_per_client",
+    "max_sweep_jobs",
+)
+
+
 def settings_from_args(args: argparse.Namespace) -> Settings:
-    values = {
-        "host": args.host,
-        "port": args.port,
-        "scene_port": args.scene_port,
-        "data_dir": args.data_dir,
-        "scene": not args.no_scene,
-        "scene_host": args.scene_host,
-        "executor": args.executor,
-        "scheduler": args.scheduler,
-        "database_url": args.database_url,
-        "max_body_bytes": args.max_body_bytes,
-        "max_queue": args.max_queue,
-        "max_jobs_per_client": args.max_jobs_per_client,
-        "max_sweep_jobs": args.max_sweep_jobs,
-        "api_token": args.api_token or os.environ.get("UUV_API_TOKEN") or None,
-        "insecure": args.insecure,
-        "cors_origins": tuple(args.cors_origin),
-    }
-    if args.workers is not None:
-        values["workers"] = args.workers
-    return Settings(**values)
+    """The settings the options ask for; an option not given takes the ``Settings`` default."""
+    values: dict[str, Any] = {name: getattr(args, name) for name in OPTIONS if getattr(args, name) is not None}
+    token = args.api_token or os.environ.get(TOKEN_ENV)
+    if token:
+        values["api_token"] = token
+    return Settings(**values, scene=not args.no_scene, insecure=args.insecure, cors_origins=tuple(args.cors_origin))
 
 
 def serve_command(args: argparse.Namespace) -> int:
