@@ -48,7 +48,7 @@ async def create_job(body: JobCreate, manager: ManagerDep, client: ClientDep, re
 
 
 @router.get("", response_model=JobsPublic)
-async def list_jobs(
+def list_jobs(
     session: SessionDep,
     manager: ManagerDep,
     status_: Annotated[JobStatus | None, Query(alias="status", description="Only jobs in this state")] = None,
@@ -107,7 +107,7 @@ async def read_metrics(job: JobDep) -> MetricsPublic:
 
 
 @router.get("/{job_id}/events", response_model=EventsPublic, responses=errors(404))
-async def read_events(job: JobDep) -> EventsPublic:
+def read_events(job: JobDep) -> EventsPublic:
     data = [EventPublic(k=e.k, t=e.t, kind=e.kind, detail=e.detail) for e in job.events]
     return EventsPublic(data=data, count=len(data))
 
@@ -142,7 +142,7 @@ async def read_timeseries(
 
 
 @router.get("/{job_id}/figures", response_model=FiguresPublic, responses=errors(404))
-async def list_figures(job: JobDep, store: StoreDep) -> FiguresPublic:
+def list_figures(job: JobDep, store: StoreDep) -> FiguresPublic:
     names = store.figure_names(job.id)
     return FiguresPublic(data=names, count=len(names))
 
@@ -152,7 +152,7 @@ async def list_figures(job: JobDep, store: StoreDep) -> FiguresPublic:
     response_class=FileResponse,
     responses={200: {"content": {"image/png": {}}}, **errors(404)},
 )
-async def read_figure(job: JobDep, store: StoreDep, name: str) -> FileResponse:
+def read_figure(job: JobDep, store: StoreDep, name: str) -> FileResponse:
     path = store.figure(job.id, name)
     if path is None:
         raise not_found(f"job {job.id} has no figure {name!r}")

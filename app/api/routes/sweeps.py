@@ -60,7 +60,7 @@ async def create_sweep(
 
 
 @router.get("/{sweep_id}", response_model=SweepPublic, responses=errors(404))
-async def read_sweep(sweep_id: str, session: SessionDep) -> SweepPublic:
+def read_sweep(sweep_id: str, session: SessionDep) -> SweepPublic:
     row = session.get(SweepRow, sweep_id)
     if row is None:
         raise not_found(f"no sweep {sweep_id!r}")

@@ -90,7 +90,7 @@ async def _stream(websocket: WebSocket, job_id: str, rate: float, replay: int) -
         await _send_all(websocket, missed)
         await websocket.send_json(subscriber.final)
         return None
-    row = _ended_job(app.state.db, job_id)
+    row = await asyncio.to_thread(_ended_job, app.state.db, job_id)
     if row is None:
         return UNKNOWN_JOB, f"no job {job_id[:40]!r}"
     await _send_all(websocket, await asyncio.to_thread(_stored_frames, app.state.store, job_id, replay) or [])
