@@ -21,7 +21,7 @@ from app.sim.params import VEHICLES
 from app.sim.phases import phase_series
 from app.sim.plant import Plant
 from app.sim.runner import Callback, Controller, Event, RunLog, run_closed_loop
-from app.sim.trajectory import run_reference
+from app.sim.trajectory import path_attitude, run_reference
 from app.version import code_version
 
 UpdateSource = Callable[[], Mapping[str, Any] | None]  # polled during a run: dotted overrides, or None
@@ -88,10 +88,11 @@ def simulate(
         p_d=reference[:steps],
         tau_d=disturbance_series(cfg.disturbance, t),
         phase=phase_series(steps, cfg.allocator.k_T1, cfg.allocator.k_T2),
+        path_attitude=path_attitude(reference[:steps], cfg.T),
     )
     model = VehicleModel(VEHICLES[cfg.vehicle.params])
     x0 = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
-    plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0)
+    plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max)
     controller = build_controller(cfg, model, reference)
     build_time = time.perf_counter() - build_start
     live = LiveConfig(cfg, controller, log)

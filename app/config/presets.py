@@ -11,6 +11,7 @@ from app.config.schema import (
     ConstraintsConfig,
     DisturbanceConfig,
     InitialConfig,
+    PMPCConfig,
     RunConfig,
     TrajectoryConfig,
 )
@@ -72,4 +73,44 @@ CASE2_LARGE_DISTURBANCE = replace(
     disturbance=DisturbanceConfig(amplitude=(20.0,) * 6),
 )
 
-PRESETS: dict[str, RunConfig] = {p.name: p for p in (CASE1, CASE2, CASE2_LITERAL, CASE2_LARGE_DISTURBANCE)}
+# SPEC section 3b: the LTV reading and the prices of the levers it frees (prototype values)
+_LTV = {"prediction": "ltv", "sway_max": 0.5, "heave_max": 1.2, "velocity_bound_penalty": 1e4, "roll_weight": 1.0}
+_LTV_NOTE = (
+    " Beyond the paper: pmpc.prediction = ltv re-evaluates J along the predicted poses (SPEC 3b), so the MPC "
+    "turns the vehicle like a torpedo instead of crabbing; sway and heave are held below 0.5 and 1.2 m/s "
+    "(soft, L1 price 1e4) and roll is weighted 1, the two levers LTV frees that nothing else prices."
+)
+
+CASE1_LTV = replace(
+    CASE1,
+    name="case1-ltv",
+    description="Case 1 under the LTV reading." + _LTV_NOTE,
+    pmpc=PMPCConfig(**_LTV),
+)
+
+CASE2_LTV = replace(
+    CASE2,
+    name="case2-ltv",
+    description="Case 2 (search and docking) under the LTV reading." + _LTV_NOTE,
+    pmpc=PMPCConfig(**_LTV),
+)
+
+REMUS_SPIRAL = replace(
+    CASE1,
+    name="remus-spiral",
+    description=(
+        "Beyond the paper: the Case 1 spiral at REMUS speed. Eq. 55 asks for 10 m/s and 1 rad/s, four times what "
+        "a REMUS 100 does; angular_rate = descent_rate = 0.25 gives the same 10 m spiral at 2.5 m/s, two loops in "
+        "52 s, switch to HMPC at 40 s. LTV reading as in case1-ltv, plus heading_weight = 1 (line of sight along "
+        "the path tangent), so that the vehicle runs forward along the slow spiral. Add vehicle.tau_max for "
+        "REMUS-100-class actuator limits (docs/actuators.md)."
+    ),
+    duration=52.0,
+    trajectory=TrajectoryConfig(kind="spiral", angular_rate=0.25, descent_rate=0.25),
+    pmpc=PMPCConfig(**_LTV, heading_weight=1.0),
+    allocator=AllocatorConfig(k_T1=4000, k_T2=4000),
+)
+
+PRESETS: dict[str, RunConfig] = {
+    p.name: p for p in (CASE1, CASE2, CASE2_LITERAL, CASE2_LARGE_DISTURBANCE, CASE1_LTV, CASE2_LTV, REMUS_SPIRAL)
+}

@@ -277,6 +277,9 @@ class MetricsConfig:
     settle_fraction: float = param(0.02, "-", "Settling band as a fraction of the initial error", gt=0.0, lt=1.0)
     settle_floor: float = param(0.05, "m", "Smallest settling band", gt=0.0, le=100.0)
     observer_after: float = param(2.0, "s", "Observer RMS error is taken after this time", ge=0.0)
+    motion_after: float = param(
+        2.0, "s", "Error RMS, sway/heave peaks and median surge are also reported after this time", ge=0.0
+    )
 
 
 @dataclass(frozen=True, config=STRICT)

@@ -14,6 +14,7 @@ from app.control.fttsmc import FTTSMC
 from app.control.observer import RBFObserver
 from app.control.pmpc import PMPC
 from app.sim.model import VehicleModel
+from app.sim.plant import saturate
 from app.sim.runner import Event, StepInfo
 
 
@@ -33,6 +34,7 @@ class PMPCFTTSMC:
         )
         self._nu_prev = nu0.copy()
         self._tau_prev = np.zeros(6)
+        self._tau_max = None if cfg.vehicle.tau_max is None else np.asarray(cfg.vehicle.tau_max)
         self._no_estimate = np.zeros(6)
 
     def update(self, cfg: RunConfig) -> None:
@@ -49,7 +51,7 @@ class PMPCFTTSMC:
         tau_d_hat = self.observer.step(nu, self._tau_prev) if self.observer else self._no_estimate
         tau = self.fttsmc.step(nu, nu_r, out.O_p / self.T, tau_d_hat)
         self._nu_prev[:] = nu
-        self._tau_prev[:] = tau
+        self._tau_prev[:] = saturate(tau, self._tau_max)  # the observer's input is the force applied
         h, s = out.hmpc, out.smpc
         return StepInfo(
             tau=tau,

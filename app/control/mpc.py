@@ -296,18 +296,13 @@ def _solver_options(cfg: SolverConfig) -> dict:
 def solver_function(qp: CondensedQP, cfg: SolverConfig, label: str) -> ca.Function:
     """One function ``(x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) -> x, ...`` solving ``qp`` with the
     chosen solver; the QP path also returns the largest bound violation of its solution."""
-    if cfg.name == "ipopt" and isinstance(qp.p, ca.SX):
-        x = ca.SX.sym("x", qp.H.shape[0])
+    if cfg.name == "ipopt":  # the QP posed to ipopt as an NLP, symbolic (SX, or MX under LTV)
+        x = (ca.SX if isinstance(qp.p, ca.SX) else ca.MX).sym("x", qp.H.shape[0])
         f = 0.5 * ca.bilin(qp.H, x, x) + ca.dot(qp.g, x)
         return ca.nlpsol(
             label, "ipopt", {"x": x, "p": qp.p, "f": f, "g": ca.mtimes(qp.A, x) + qp.b}, _solver_options(cfg)
         )
     data = compiled(ca.Function(f"{label}_data", [qp.p], [ca.densify(qp.H), qp.g, ca.densify(qp.A), qp.b]))
-    if cfg.name == "ipopt":  # an MX problem (LTV): the same compiled data, the QP posed to ipopt
-        p, x = ca.MX.sym("p", qp.p.numel()), ca.MX.sym("x", qp.H.shape[0])
-        H, g, A, b = data(p)
-        nlp = {"x": x, "p": p, "f": 0.5 * ca.bilin(H, x, x) + ca.dot(g, x), "g": ca.mtimes(A, x) + b}
-        return ca.nlpsol(label, "ipopt", nlp, _solver_options(cfg))
     x = ca.SX.sym("x", qp.H.shape[0])
     conic = ca.conic(
         f"{label}_qp",

@@ -28,8 +28,15 @@ def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
     cols: dict[str, NDArray[Any]] = {"t": log.t[:n]}
     cols.update({name: log.x[:n, i] for i, name in enumerate(STATE_NAMES)})
     cols.update({name: log.p_d[:n, i] for i, name in enumerate(("x_d", "y_d", "z_d"))})
-    for prefix, arr in (("tau", log.tau), ("tau_d", log.tau_d), ("tau_d_hat", log.tau_d_hat), ("nu_r", log.nu_r)):
+    for prefix, arr in (
+        ("tau", log.tau),
+        ("tau_cmd", log.tau_cmd),
+        ("tau_d", log.tau_d),
+        ("tau_d_hat", log.tau_d_hat),
+        ("nu_r", log.nu_r),
+    ):
         cols.update({f"{prefix}_{i + 1}": arr[:n, i] for i in range(6)})
+    cols["theta_path"], cols["psi_path"] = log.path_attitude[:n, 0], log.path_attitude[:n, 1]
     cols["w_H"] = log.scalars["w_H"][:n]
     cols["phase"] = log.phase[:n].astype(np.int64)
     for name in ("iter_H", "iter_S", "solve_ms_H", "solve_ms_S"):

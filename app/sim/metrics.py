@@ -99,6 +99,47 @@ def achieved_transition(log: RunLog) -> float | None:
     return float(log.t[done[0]] - log.t[started[0]])
 
 
+def force_measures(log: RunLog, cfg: RunConfig) -> dict[str, Any]:
+    """Peak applied and commanded |tau| per axis, and, with ``vehicle.tau_max``, the fraction of
+    samples in which each axis was saturated (the command beyond the limit)."""
+    n = log.n
+    if not n:
+        return {"tau_peak": None, "tau_cmd_peak": None, "saturation_fraction": None}
+    tau, tau_cmd = np.abs(log.tau[:n]), np.abs(log.tau_cmd[:n])
+    saturated = None
+    if cfg.vehicle.tau_max is not None:
+        beyond = tau_cmd > np.asarray(cfg.vehicle.tau_max) * (1 + 1e-12)
+        saturated = [float(v) for v in beyond.mean(axis=0)]
+    return {
+        "tau_peak": [float(v) for v in tau.max(axis=0)],
+        "tau_cmd_peak": [float(v) for v in tau_cmd.max(axis=0)],
+        "saturation_fraction": saturated,
+    }
+
+
+def motion_measures(log: RunLog, cfg: RunConfig, error: NDArray[np.float64]) -> dict[str, Any]:
+    """How the vehicle moves after ``metrics.motion_after``: the error RMS, peak |sway| and |heave|,
+    median surge (negative: it runs backwards), and the yaw travelled over the whole run."""
+    n = log.n
+    after = log.t[:n] >= cfg.metrics.motion_after
+    nu = log.x[:n, 6:]
+    if not after.any():
+        return {
+            "rms_error_after_m": None,
+            "max_sway_after_mps": None,
+            "max_heave_after_mps": None,
+            "median_surge_after_mps": None,
+            "yaw_travel_rad": None,
+        }
+    return {
+        "rms_error_after_m": float(np.sqrt(np.mean(error[after] ** 2))),
+        "max_sway_after_mps": float(np.abs(nu[after, 1]).max()),
+        "max_heave_after_mps": float(np.abs(nu[after, 2]).max()),
+        "median_surge_after_mps": float(np.median(nu[after, 0])),
+        "yaw_travel_rad": float(np.abs(np.diff(log.x[:n, 5])).sum()),
+    }
+
+
 def compute_metrics(log: RunLog, cfg: RunConfig, events: list[Event]) -> dict[str, Any]:
     n = log.n
     error = position_error(log)
@@ -120,6 +161,8 @@ def compute_metrics(log: RunLog, cfg: RunConfig, events: list[Event]) -> dict[st
         "iterations": {"H": _summary(log.scalars["iter_H"][:n]), "S": _summary(log.scalars["iter_S"][:n])},
         "solve_time_ms": {"H": _summary(log.scalars["solve_ms_H"][:n]), "S": _summary(log.scalars["solve_ms_S"][:n])},
         **observer_measures(log, cfg),
+        **motion_measures(log, cfg, error),
+        **force_measures(log, cfg),
         "prescribed_transition_s": cfg.prescribed_transition_s,
         "transition_duration_s": achieved_transition(log),
         "infeasible_events": sum(e.kind == "hmpc_infeasible" for e in events),

@@ -1,6 +1,7 @@
 """The simulated vehicle: Eqs. 1-2 integrated over one control sample.
 
-``tau`` and ``tau_d`` are held constant over the sample (zero-order hold). The sway damping
+``tau`` and ``tau_d`` are held constant over the sample (zero-order hold). Beyond the paper, whose
+model is fully actuated and unlimited, ``vehicle.tau_max`` saturates the commanded force per axis. The sway damping
 ``Y_v|v|`` makes the plant stiff at the sway speeds the frozen-J MPC produces (SPEC section 1), so
 each sample is split into ``substeps`` classical RK4 steps; tests/sim/test_plant.py shows that
 halving the sub-step changes a closed-loop run by less than its stated tolerance.
@@ -50,9 +51,17 @@ def velocity_step_function(model: VehicleModel, T: float, substeps: int) -> ca.F
 class Plant:
     """Advances the vehicle state by one sample ``T``; the state lives in ``self.x`` (12,)."""
 
-    def __init__(self, model: VehicleModel, T: float, substeps: int, x0: NDArray[np.float64]) -> None:
+    def __init__(
+        self,
+        model: VehicleModel,
+        T: float,
+        substeps: int,
+        x0: NDArray[np.float64],
+        tau_max: tuple[float, ...] | None = None,
+    ) -> None:
         self.model = model
         self.T = T
+        self.tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
         self._step = BufferedFunction(compiled(plant_step_function(model, T, substeps)))
         self.x = np.array(x0, dtype=float)
 
@@ -64,8 +73,18 @@ class Plant:
     def nu(self) -> NDArray[np.float64]:
         return self.x[6:]
 
+    def saturate(self, tau: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The force the actuators deliver for the commanded ``tau`` (6,): clipped per axis to
+        ``+-tau_max`` (``vehicle.tau_max``), or ``tau`` itself when unlimited (the paper)."""
+        return saturate(tau, self.tau_max)
+
     def step(self, tau: NDArray[np.float64], tau_d: NDArray[np.float64]) -> NDArray[np.float64]:
         """Apply ``tau + tau_d`` over ``[t, t + T)`` and return the new state (a view on ``self.x``)."""
         out = self._step(x=self.x, tau=tau, tau_d=tau_d)["x_next"]
         self.x[:] = out
         return self.x
+
+
+def saturate(tau: NDArray[np.float64], tau_max: NDArray[np.float64] | None) -> NDArray[np.float64]:
+    """``tau`` clipped per axis to ``+-tau_max`` (None: unlimited)."""
+    return tau if tau_max is None else np.clip(tau, -tau_max, tau_max)

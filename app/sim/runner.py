@@ -62,8 +62,10 @@ class RunLog:
     p_d: NDArray[np.float64]
     tau_d: NDArray[np.float64]
     phase: NDArray[np.int8]
+    path_attitude: NDArray[np.float64]  # pitch and heading of the path tangent (N, 2), rad
     x: NDArray[np.float64] = field(init=False)
-    tau: NDArray[np.float64] = field(init=False)
+    tau: NDArray[np.float64] = field(init=False)  # applied to the plant (saturated at vehicle.tau_max)
+    tau_cmd: NDArray[np.float64] = field(init=False)  # commanded by the controller
     tau_d_hat: NDArray[np.float64] = field(init=False)
     nu_r: NDArray[np.float64] = field(init=False)
     scalars: dict[str, NDArray[np.float64]] = field(init=False)
@@ -74,12 +76,13 @@ class RunLog:
     def __post_init__(self) -> None:
         N = self.t.size
         self.x = np.full((N, 12), np.nan)
-        self.tau, self.tau_d_hat, self.nu_r = (np.full((N, 6), np.nan) for _ in range(3))
+        self.tau, self.tau_cmd, self.tau_d_hat, self.nu_r = (np.full((N, 6), np.nan) for _ in range(4))
         self.scalars = {name: np.full(N, np.nan) for name in self.SCALARS}
 
-    def record(self, k: int, x: NDArray[np.float64], info: StepInfo) -> None:
+    def record(self, k: int, x: NDArray[np.float64], info: StepInfo, tau_applied: NDArray[np.float64]) -> None:
         self.x[k] = x
-        self.tau[k] = info.tau
+        self.tau[k] = tau_applied
+        self.tau_cmd[k] = info.tau
         self.tau_d_hat[k] = info.tau_d_hat
         self.nu_r[k] = info.nu_r
         for name in self.SCALARS:
@@ -89,8 +92,15 @@ class RunLog:
     def truncated(self) -> RunLog:
         """A copy holding only the filled rows (for a run that stopped early)."""
         n = self.n
-        out = RunLog(self.t[:n].copy(), self.p_d[:n].copy(), self.tau_d[:n].copy(), self.phase[:n].copy())
-        out.x, out.tau, out.tau_d_hat, out.nu_r = self.x[:n], self.tau[:n], self.tau_d_hat[:n], self.nu_r[:n]
+        out = RunLog(
+            self.t[:n].copy(),
+            self.p_d[:n].copy(),
+            self.tau_d[:n].copy(),
+            self.phase[:n].copy(),
+            self.path_attitude[:n].copy(),
+        )
+        out.x, out.tau, out.tau_cmd = self.x[:n], self.tau[:n], self.tau_cmd[:n]
+        out.tau_d_hat, out.nu_r = self.tau_d_hat[:n], self.nu_r[:n]
         out.scalars = {k: v[:n] for k, v in self.scalars.items()}
         out.n = n
         return out
@@ -128,8 +138,9 @@ def run_closed_loop(
         except (RuntimeError, ValueError, FloatingPointError) as exc:
             status, reason = "failed", f"controller failed at t = {log.t[k]:.2f} s: {exc}"
             break
-        log.record(k, x, info)
-        plant.step(info.tau, log.tau_d[k])
+        tau = plant.saturate(info.tau)
+        log.record(k, x, info, tau)
+        plant.step(tau, log.tau_d[k])
         if not np.all(np.abs(plant.x) < DIVERGENCE_LIMIT):  # also catches NaN
             status = "failed"
             reason = f"state diverged (non-finite or beyond {DIVERGENCE_LIMIT:g}) after t = {log.t[k]:.2f} s"

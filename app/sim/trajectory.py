@@ -30,3 +30,20 @@ def run_reference(cfg: RunConfig) -> NDArray[np.float64]:
     the MPC at sample k reads rows ``k+1 .. k+Np``."""
     t = np.arange(cfg.steps + cfg.pmpc.Np + 1, dtype=np.float64) * cfg.T
     return desired_positions(cfg.trajectory, t)
+
+
+def path_attitude(p_d: NDArray[np.float64], T: float) -> NDArray[np.float64]:
+    """Pitch and heading of the path tangent at every sample of ``p_d`` (N, 3), as (N, 2) in rad.
+
+    The heading is unwrapped (continuous, like the vehicle's integrated ``psi``); pitch is nose-up
+    positive with the paper's ``z_dot = -u sin(theta) + ...`` (Eq. 4), so a dive (z falling) is a
+    positive pitch. Where the path stands still the last direction is kept.
+    """
+    if len(p_d) < 2:
+        return np.zeros((len(p_d), 2))
+    d = np.gradient(p_d, T, axis=0)
+    horizontal = np.hypot(d[:, 0], d[:, 1])
+    moving = np.linalg.norm(d, axis=1) > 1e-9
+    index = np.maximum.accumulate(np.where(moving, np.arange(len(d)), 0))
+    d, horizontal = d[index], horizontal[index]
+    return np.column_stack([np.arctan2(-d[:, 2], horizontal), np.unwrap(np.arctan2(d[:, 1], d[:, 0]))])

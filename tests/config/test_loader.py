@@ -8,9 +8,13 @@ from app.config.presets import PRESETS
 
 
 def test_presets_are_valid_and_described():
-    assert set(PRESETS) == {"case1", "case2", "case2-literal", "case2-large-disturbance"}
+    paper = {"case1", "case2", "case2-literal", "case2-large-disturbance"}
+    beyond = {"case1-ltv", "case2-ltv", "remus-spiral"}
+    assert set(PRESETS) == paper | beyond
     for name, cfg in PRESETS.items():
         assert cfg.name == name and len(cfg.description) > 40
+        assert (cfg.pmpc.prediction == "frozen-J") == (name in paper), name
+        assert (name in beyond) == ("beyond the paper" in cfg.description.lower()), name
     assert PRESETS["case2-large-disturbance"].disturbance.amplitude == (20.0,) * 6
     assert PRESETS["case1"].constraints.z_max == 0.0
 

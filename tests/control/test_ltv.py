@@ -1,0 +1,174 @@
+"""The LTV prediction (SPEC section 3b): against finite differences of the nonlinear rollout, against
+the frozen-J QP where the two readings coincide, and its QP against ipopt."""
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from app.config.loader import load_config
+from app.config.schema import AttitudeBounds, SolverConfig
+from app.control.ltv import linearisation_function
+from app.control.mpc import KinematicMPC, MPCSolution, Weights, checkpoints, condensed_qp, ltv_qp
+from app.control.pmpc import solve_hard
+from app.control.prediction import prediction_function
+from app.sim.model import J
+from app.sim.trajectory import run_reference
+
+T, Np, Nc = 0.01, 35, 3
+J_numeric = ca.Function("J", [s := ca.SX.sym("eta", 6)], [J(s)])
+rng = np.random.default_rng(7)
+
+
+def nonlinear_rollout(eta, nu_prev, U):
+    """Eq. 1 sampled as in Eq. 21, with J at each predicted pose: poses (6, Np)."""
+    poses, pose = [], np.array(eta, dtype=float)
+    for i in range(Np):
+        nu = nu_prev + U[:, : min(i, Nc - 1) + 1].sum(axis=1)
+        pose = pose + T * np.asarray(J_numeric(pose)) @ nu
+        poses.append(pose)
+    return np.array(poses).T
+
+
+def random_state():
+    eta = np.r_[rng.normal(0, 3, 3), rng.uniform(-0.4, 0.4, 2), rng.uniform(-3, 3)]
+    nu_prev = np.r_[rng.uniform(-2, 10), rng.normal(0, 1, 2), rng.normal(0, 1, 3)]
+    return eta, nu_prev, rng.normal(0, 0.2, (6, Nc))
+
+
+@pytest.mark.parametrize("trial", range(4))
+def test_linearisation_matches_finite_differences_of_the_rollout(trial):
+    eta, nu_prev, U_bar = random_state()
+    poses, S = (np.asarray(v) for v in linearisation_function(T, Np, Nc)(eta, nu_prev, U_bar))
+    assert np.abs(poses - nonlinear_rollout(eta, nu_prev, U_bar)).max() < 1e-12
+    h, worst = 1e-6, 0.0
+    for column in range(6 * Nc):
+        dU = np.zeros(6 * Nc)
+        dU[column] = h
+        dU = dU.reshape(Nc, 6).T  # vec(U) is column-major: increment l is entries 6l .. 6l + 5
+        fd = (nonlinear_rollout(eta, nu_prev, U_bar + dU) - nonlinear_rollout(eta, nu_prev, U_bar - dU)) / (2 * h)
+        worst = max(worst, np.abs(fd.T.ravel() - S[:, column]).max())
+    assert worst < 1e-6, f"sensitivity differs from central differences by {worst:.2e}"
+
+
+def test_angular_increments_move_the_predicted_positions_only_under_ltv():
+    eta, nu_prev, U_bar = random_state()
+    nu_prev[3:] = 0.0
+    _, S = (np.asarray(v) for v in linearisation_function(T, Np, Nc)(eta, nu_prev, U_bar))
+    yaw_column = 5  # r of u(k|k)
+    last_position = slice(6 * (Np - 1), 6 * (Np - 1) + 3)
+    assert np.linalg.norm(S[last_position, yaw_column]) > 1e-3, "LTV: a yaw increment must turn the path"
+    frozen = np.asarray(prediction_function(T, Np, Nc)(eta, nu_prev, U_bar + np.eye(6)[:, [yaw_column]] * 1e-3))
+    base = np.asarray(prediction_function(T, Np, Nc)(eta, nu_prev, U_bar))
+    assert np.abs(frozen[:3] - base[:3]).max() < 1e-12, "frozen J: a yaw increment never moves a position"
+
+
+@pytest.mark.parametrize("soft", [False, True], ids=["hmpc", "smpc"])
+def test_ltv_with_the_velocity_held_at_rest_equals_the_frozen_qp(soft):
+    """At rest (``nu_prev = 0``) around ``Ubar = 0`` the nominal poses stand still, so ``J`` is
+    constant along them and ``d(J nu)/d eta = 0``: the LTV QP is the frozen one (Eq. 21)."""
+    eta = np.r_[1.0, -2.0, -3.0, 0.1, -0.2, 0.7]
+    p_ref = rng.normal(0, 1, (3, Np))
+    Q, R, P = [1.0, 2.0, 3.0], [1.0] * 6, [100.0, 0.001, 1.0, 1.0, 1e4]
+    p_common = np.r_[eta, np.zeros(6), p_ref.ravel(order="F"), Q, R, P if soft else []]
+    data = {}
+    for name, qp, p in (
+        ("frozen", condensed_qp(soft=soft, T=T, Np=Np, Nc=Nc), p_common),
+        ("ltv", ltv_qp(soft=soft, T=T, Np=Np, Nc=Nc), np.r_[p_common, np.zeros(6 * Nc), 0.0, 0.0, 0.0]),
+    ):
+        f = ca.Function(name, [qp.p], [ca.densify(qp.H), qp.g, ca.densify(qp.A), qp.b])
+        data[name] = [np.asarray(v) for v in f(p)]
+    n_u = 6 * Nc
+    H_f, g_f, A_f, b_f = data["frozen"]
+    H_l, g_l, A_l, b_l = data["ltv"]
+    assert np.abs(H_f[:n_u, :n_u] - H_l[:n_u, :n_u]).max() < 1e-9 * np.abs(H_f).max()
+    assert np.abs(g_f[:n_u] - g_l[:n_u]).max() < 1e-9 * max(1.0, np.abs(g_f).max())
+    # the frozen rows are the LTV rows at the checkpoints (LTV bounds every horizon sample)
+    picked = checkpoints(Np, Nc)
+    blocks = 5 if soft else 3
+    for block in range(blocks):
+        frozen_rows = slice(block * len(picked), (block + 1) * len(picked))
+        ltv_rows = [block * Np + c for c in picked]
+        assert np.abs(A_f[frozen_rows, :n_u] - A_l[ltv_rows, :n_u]).max() < 1e-12
+        assert np.abs(b_f[frozen_rows] - b_l[ltv_rows]).max() < 1e-12
+
+
+def _ltv_mpc(soft: bool, solver: str, tol: float = 1e-8) -> KinematicMPC:
+    p = load_config("case1-ltv").pmpc
+    mpc = KinematicMPC(soft=soft, T=T, Np=Np, Nc=Nc, solver=SolverConfig(name=solver, tol=tol), prediction="ltv")
+    mpc.set_input_bounds(p.u_min, p.u_max)
+    mpc.set_state_bounds(AttitudeBounds(-math.pi / 18, math.pi / 18, -math.pi / 9, math.pi / 9), 0.0)
+    mpc.set_speed_bounds(p.sway_max, p.heave_max)
+    mpc.set_weights(
+        Weights(
+            Q=p.Q,
+            R=p.R,
+            P1=p.P1,
+            P2=p.P2,
+            P3=p.P3,
+            P4=p.P4,
+            Pz=p.infeasible_penalty,
+            roll_weight=1.0,
+            heading_weight=0.5,
+            velocity_penalty=p.velocity_bound_penalty,
+        )
+    )
+    return mpc
+
+
+@pytest.mark.parametrize("soft", [False, True], ids=["hmpc", "smpc"])
+@pytest.mark.parametrize("solver", ["daqp", "qpoases"])
+def test_ltv_qp_path_agrees_with_ipopt(soft, solver):
+    cfg = load_config("case1-ltv")
+    ref = run_reference(cfg)
+    fast, reference = _ltv_mpc(soft, solver), _ltv_mpc(soft, "ipopt", tol=1e-12)
+    worst = 0.0
+    for k in (0, 50, 400):
+        eta = np.r_[ref[k] + [0.3, -0.2, -0.1], 0.02, 0.05, -0.01 * k]
+        nu_prev = np.array([9.0, 0.4, -0.5, 0.05, 0.02, -0.9])
+        nominal = rng.normal(0, 0.05, 6 * Nc)
+        p_ref = ref[k + 1 : k + 1 + Np]
+        a, b = fast.solve(eta, nu_prev, p_ref, nominal), reference.solve(eta, nu_prev, p_ref, nominal)
+        assert a.success and b.success, f"{solver}: {a.status}, ipopt: {b.status}"
+        worst = max(worst, np.abs(a.u0 - b.u0).max())
+    assert worst < 1e-4, f"{solver} and ipopt first increments differ by {worst:.2e}"
+
+
+class _Stub:
+    """A sub-problem that answers with a fixed success (for the fallback chain)."""
+
+    def __init__(self, success: bool, name: str) -> None:
+        self.success, self.solver_name, self.nominal, self.calls = success, name, np.zeros(6 * Nc), []
+
+    def solve(self, eta, nu_prev, p_ref, nominal=None):
+        self.calls.append(nominal)
+        return MPCSolution(np.full(6, 0.1), self.success, "ok" if self.success else "failed", 3.0, 0.01)
+
+
+def test_a_failed_fallback_is_retried_with_the_second_solver_and_recorded():
+    events = []
+    hmpc, rescue, backup = _Stub(False, "daqp"), _Stub(False, "daqp"), _Stub(True, "qpoases")
+    sol = solve_hard(
+        hmpc,
+        (rescue, backup),
+        np.zeros(6),
+        np.zeros(6),
+        np.zeros((Np, 3)),
+        lambda kind, detail: events.append((kind, detail)),
+    )
+    assert sol.success and sol.iterations == 9.0, sol
+    assert [kind for kind, _ in events] == ["hmpc_infeasible", "fallback_retried"], events
+    assert "qpoases" in events[1][1]
+    assert rescue.calls and backup.calls, "both fallbacks linearise where HMPC did"
+    events.clear()
+    sol = solve_hard(
+        hmpc,
+        (rescue, _Stub(False, "qpoases")),
+        np.zeros(6),
+        np.zeros(6),
+        np.zeros((Np, 3)),
+        lambda kind, detail: events.append((kind, detail)),
+    )
+    assert not sol.success
+    assert [kind for kind, _ in events] == ["hmpc_infeasible", "fallback_retried", "fallback_failed"]
