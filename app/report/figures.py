@@ -190,9 +190,62 @@ def _six_axes(result: RunResult, title: str, series: list[tuple[NDArray[np.float
 
 
 def fig_tau(result: RunResult) -> Figure:
-    return _six_axes(
-        result, "Control forces and moments tau (Fig. 12)", [(result.log.tau, "tau", {"lw": 0.8, "color": "k"})]
+    """Fig. 12; with ``vehicle.tau_max``, the commanded force beside the applied one and the limits."""
+    log, tau_max = result.log, result.config.vehicle.tau_max
+    if tau_max is None:
+        return _six_axes(
+            result, "Control forces and moments tau (Fig. 12)", [(log.tau, "tau", {"lw": 0.8, "color": "k"})]
+        )
+    fig = _six_axes(
+        result,
+        "Control forces and moments against the actuator limits",
+        [
+            (log.tau_cmd, "commanded", {"lw": 0.8, "color": "#999999"}),
+            (log.tau, "applied", {"lw": 0.8, "color": "k"}),
+        ],
     )
+    for i, ax in enumerate(fig.axes):
+        for sign in (-1, 1):
+            ax.axhline(sign * tau_max[i], color="#d62728", ls="--", lw=1, label="tau_max" if sign > 0 else None)
+    fig.axes[0].legend(fontsize=8)
+    return fig
+
+
+def fig_velocities(result: RunResult) -> Figure:
+    """Body velocities surge, sway, heave: a torpedo runs forward with little sway and heave; the
+    frozen-J reading crabs (SPEC 3b). The LTV soft bounds ``pmpc.sway_max``/``heave_max`` where set."""
+    log, p = result.log, result.config.pmpc
+    n, t = log.n, log.t[: log.n]
+    fig, axes = _time_axes(3, 1, result, "Body velocities", height=1.9)
+    for ax, idx, name, bound in (
+        (axes[0, 0], 6, "surge u", None),
+        (axes[1, 0], 7, "sway v", p.sway_max),
+        (axes[2, 0], 8, "heave w", p.heave_max),
+    ):
+        ax.plot(t, log.x[:n, idx], color="k", lw=1, label=name)
+        if bound is not None:
+            for sign in (-1, 1):
+                ax.axhline(sign * bound, color="#d62728", ls="--", lw=1, label="soft bound" if sign > 0 else None)
+        ax.set_ylabel(f"{name} (m/s)")
+        ax.legend(fontsize=8, loc="upper right")
+    return fig
+
+
+def fig_heading(result: RunResult) -> Figure:
+    """Heading and pitch against the path tangent's: whether the nose follows the path."""
+    log = result.log
+    n, t = log.n, log.t[: log.n]
+    fig, axes = _time_axes(3, 1, result, "Heading and pitch against the path tangent", height=2.0)
+    for ax, state, column, name in ((axes[0, 0], 5, 1, "heading psi"), (axes[2, 0], 4, 0, "pitch theta")):
+        ax.plot(t, np.degrees(log.path_attitude[:n, column]), color="#999999", lw=2, label="path tangent")
+        ax.plot(t, np.degrees(log.x[:n, state]), color="k", lw=1, label=name)
+        ax.set_ylabel(f"{name.split()[0]} (deg)")
+        ax.legend(fontsize=8, loc="upper right")
+    off = np.degrees(np.angle(np.exp(1j * (log.x[:n, 5] - log.path_attitude[:n, 1]))))
+    axes[1, 0].plot(t, off, color="k", lw=1)
+    axes[1, 0].set_ylabel("heading off\ntangent (deg)")
+    axes[1, 0].set_ylim(-185, 185)
+    return fig
 
 
 def fig_disturbance(result: RunResult) -> Figure:
@@ -215,6 +268,8 @@ FIGURES: dict[str, Callable[[RunResult], Figure]] = {
     "attitude": fig_attitude,
     "increments": fig_increments,
     "weights": fig_weights,
+    "velocities": fig_velocities,
+    "heading": fig_heading,
     "tau": fig_tau,
     "disturbance": fig_disturbance,
 }
