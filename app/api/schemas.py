@@ -308,6 +308,24 @@ class ComparisonCreate(ScenarioRequest):
         return self
 
 
+class PaperRow(BaseModel):
+    measure: str = Field(
+        description="settling_time_s, mean_iterations, iteration_reduction_pct or settling_reduction_pct"
+    )
+    controller: str = Field(
+        description="The controller measured; for a reduction, the baseline PMPC-FTTSMC is set against"
+    )
+    paper: float | None = Field(description="What the paper reports (null: it gives no number)")
+    ours: float | None = Field(
+        description="What we measured (null: not available, e.g. a solver that counts no iterations)"
+    )
+
+
+class PaperComparison(BaseModel):
+    scenario: str = Field(description="The scenario whose paper numbers these are")
+    rows: list[PaperRow]
+
+
 class ComparisonPublic(BaseModel):
     id: str
     created_at: UtcTime
@@ -315,6 +333,9 @@ class ComparisonPublic(BaseModel):
     controllers: list[str]
     jobs: list[JobPublic]
     table: MetricsTable | None = Field(description="Controllers side by side, once every job is done")
+    paper: PaperComparison | None = Field(
+        None, description="Once done: ours beside what the paper reports for this scenario (null if it reports none)"
+    )
 
 
 class SweepParameter(BaseModel):

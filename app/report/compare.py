@@ -12,28 +12,16 @@ import numpy as np
 
 from app.config.schema import RunConfig
 from app.report.figures import save_figure, shade_phases
-from app.report.paper import PAPER_CASE1
+from app.report.paper import PAPER_CASE1, PROPOSED, mean_sample_iterations, reduction_pct
 from app.report.writer import atomic_write, write_json, write_run
 from app.sim.metrics import position_error
 from app.simulate import RunResult, simulate
-
-PROPOSED = "pmpc-fttsmc"
-
-
-def reduction_pct(ours: float | None, other: float | None) -> float | None:
-    """How much smaller ``ours`` is than ``other``, in percent of ``other`` (the paper's formula:
-    (0.68 - 0.44) / 0.68 = 35 %)."""
-    if ours is None or other is None or other == 0:
-        return None
-    return 100.0 * (other - ours) / other
 
 
 def mean_iterations(result: RunResult) -> float | None:
     """Mean solver iterations per sample, summing the sub-problems solved in that sample."""
     log = result.log
-    iters = np.vstack([log.scalars["iter_H"][: log.n], log.scalars["iter_S"][: log.n]])
-    solved = np.isfinite(iters).any(axis=0)
-    return float(np.nansum(iters[:, solved], axis=0).mean()) if solved.any() else None
+    return mean_sample_iterations(log.scalars["iter_H"][: log.n], log.scalars["iter_S"][: log.n])
 
 
 def summary_row(result: RunResult) -> dict[str, Any]:

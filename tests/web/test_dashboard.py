@@ -1,8 +1,12 @@
-"""The dashboard in Debian's chromium: inline validation, a case2 run to the end with its plots,
-and a comparison with the paper's numbers."""
+"""The dashboard in Debian's chromium: inline validation, live charts that rescale during a paced run,
+a case2 run to the end with its plots, a narrow jobs list, "not found" for an unknown job, a
+comparison beside the paper's numbers, and a Monte Carlo sweep."""
 
 from __future__ import annotations
 
+import time
+
+import httpx
 import pytest
 
 from tests.support import assert_not_blank
@@ -50,9 +54,71 @@ def test_case2_runs_to_the_end_with_plots(app, page, shots):
     assert page.errors == [], page.errors
 
 
+CHART_RANGES = "() => [...document.querySelectorAll('#plots .js-plotly-plot')].map((n) => n._fullLayout.xaxis.range[1])"
+
+
+def test_live_charts_rescale_during_a_paced_run(app, page, shots):
+    """Every chart's x-range reaches past 3 s within 6 s of the start of a run held to real time."""
+    job = httpx.post(app.base + "/api/jobs", json={"preset": "case2", "pace": 1.0, "figures": False}, timeout=10).json()
+    page.goto(app.base + f"/#/jobs/{job['id']}")
+    page.locator("#plots .js-plotly-plot").first.wait_for(timeout=10_000)
+    try:
+        while True:
+            state = app.get(f"/api/jobs/{job['id']}")
+            if state["started_at"] is not None:
+                break
+            time.sleep(0.05)
+        started = time.monotonic()  # the job reports running: its samples start now
+        reached: list[float] = []
+        while time.monotonic() - started < 6.0:
+            reached = page.evaluate(CHART_RANGES)
+            if len(reached) == 8 and min(reached) > 3.0:
+                break
+            page.wait_for_timeout(100)
+        elapsed = time.monotonic() - started
+        assert len(reached) == 8 and min(reached) > 3.0, f"x-ranges end at {reached} after {elapsed:.1f} s"
+        page.screenshot(path=shots / "dashboard-job-running.png", full_page=True)
+        assert_not_blank(shots / "dashboard-job-running.png")
+    finally:
+        httpx.post(app.base + f"/api/jobs/{job['id']}/cancel", timeout=10)
+    assert page.errors == [], page.errors
+
+
+def test_unknown_job_says_not_found(app, page):
+    for job_id in ("0123456789abcdef0123456789abcdef", "no-such-job"):
+        page.goto(app.base + f"/#/jobs/{job_id}")
+        notice = page.locator("#not-found")
+        notice.wait_for(timeout=10_000)
+        assert "no job" in notice.inner_text().lower(), notice.inner_text()
+        assert page.locator("#jobs").count() == 0, "the job list is not shown instead"
+
+
+@pytest.mark.parametrize("width", [1280, 420])
+def test_jobs_list_fits_the_page(app, page, shots, width):
+    page.set_viewport_size({"width": width, "height": 900})
+    page.goto(app.base + "/")
+    page.locator("#jobs tbody tr").first.wait_for(timeout=20_000)
+    page.wait_for_timeout(300)
+    overflow = page.evaluate("document.documentElement.scrollWidth - document.documentElement.clientWidth")
+    assert overflow <= 0, f"the page is {overflow} px wider than the {width} px window"
+    nav = page.locator(".topbar nav").bounding_box()
+    assert nav is not None and nav["x"] + nav["width"] <= width, f"the nav leaves the window: {nav}"
+    clipped = page.evaluate(
+        "() => [...document.querySelectorAll('#jobs th')].filter((th) => th.offsetParent && th.scrollWidth > th.clientWidth).map((th) => th.textContent)"
+    )
+    assert clipped == [], f"clipped column headers: {clipped}"
+    hidden = page.evaluate("() => [...document.querySelectorAll('.table-wrap')].map((w) => w.scrollWidth - w.clientWidth)")
+    assert all(h <= 0 for h in hidden), f"a table is wider than its card by {hidden} px"
+    page.screenshot(path=shots / f"dashboard-jobs-{width}.png", full_page=True)
+    assert_not_blank(shots / f"dashboard-jobs-{width}.png")
+
+
 def test_comparison_shows_metrics_beside_the_paper(app, page, shots):
     page.goto(app.base + "/#/compare")
     page.locator("#cmp-duration").wait_for(timeout=20_000)
+    page.wait_for_function("() => document.querySelector('#cmp-duration').value !== ''")
+    assert page.input_value("#cmp-duration") == "20", "the duration defaults to the preset's (case1: 20 s)"
+    assert "ipopt" in page.locator("#cmp-solver").inner_text(), "the solver is a choice"
     page.fill("#cmp-duration", "2")
     page.click("#start-comparison")
     page.wait_for_url("**/#/comparisons/*", timeout=10_000)
@@ -61,7 +127,48 @@ def test_comparison_shows_metrics_beside_the_paper(app, page, shots):
     assert "pmpc-fttsmc" in header and "mpc-smc" in header, header
     assert "0.44" in page.locator("#paper-table").inner_text(), "the paper's settling time is shown"
     assert page.locator("#plot-compare .scatterlayer .trace").count() == 2, "one error curve per controller"
+    comparison_id = page.url.rsplit("/", 1)[-1]
+    replay = page.locator("#open-comparison-replay")
+    replay.wait_for(timeout=10_000)
+    assert replay.get_attribute("href") == f"{app.scene}/?comparison={comparison_id}"
     page.wait_for_timeout(500)
     page.screenshot(path=shots / "dashboard-comparison.png", full_page=True)
     assert_not_blank(shots / "dashboard-comparison.png")
+    assert page.errors == [], page.errors
+
+
+def test_case2_comparison_sets_no_case1_numbers_beside_it(app, page):
+    page.goto(app.base + "/#/compare")
+    page.locator("#cmp-duration").wait_for(timeout=20_000)
+    page.select_option("#cmp-preset", "case2")
+    page.wait_for_function("() => document.querySelector('#cmp-duration').value === '21'")
+    page.fill("#cmp-duration", "0.5")
+    page.click("#start-comparison")
+    page.wait_for_url("**/#/comparisons/*", timeout=10_000)
+    page.locator("#paper-none").wait_for(timeout=150_000)
+    assert page.locator("#paper-table").count() == 0, "no Case 1 numbers beside case2"
+    assert "no numbers" in page.locator("#paper-none").inner_text()
+
+
+def test_monte_carlo_sweep_over_a_vector_entry(app, page, shots):
+    page.goto(app.base + "/#/sweep")
+    page.locator(".sw-field").first.wait_for(timeout=20_000)
+    options = page.locator(".sw-field option").all_inner_texts()
+    assert "disturbance.amplitude[1] (N)" in options and "fttsmc.k1[0] (1/s)" in options, options[:20]
+    page.select_option("#sw-mode", "monte_carlo")
+    page.select_option(".sw-field", "disturbance.amplitude[1]")
+    page.fill(".sw-low", "0")
+    page.fill(".sw-high", "20")
+    page.fill("#sw-samples", "3")
+    page.fill("#sw-duration", "0.3")
+    page.click("#start-sweep")
+    page.wait_for_url("**/#/sweeps/*", timeout=10_000)
+    page.wait_for_function("() => document.querySelector('.sub').textContent.endsWith('· done')", timeout=150_000)
+    assert "Monte Carlo" in page.locator(".sub").inner_text()
+    assert "disturbance.amplitude[1] (N)" in page.locator("#sweep-table thead").text_content()
+    page.wait_for_timeout(500)
+    ticks = page.locator("#plot-sweep .xtick text").all_text_contents()
+    assert ticks and all(t.endswith(" N") for t in ticks), f"the x-axis is in newtons: {ticks}"
+    page.screenshot(path=shots / "dashboard-sweep.png", full_page=True)
+    assert_not_blank(shots / "dashboard-sweep.png")
     assert page.errors == [], page.errors

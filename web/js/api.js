@@ -60,12 +60,20 @@ export function streamJob(jobId, { onFrame, onFinal, rate = 20, replay = 800 }) 
   return () => ws.close();
 }
 
-export const ENDED = ["succeeded", "failed", "cancelled", "interrupted"];
+let statuses = null;
 
-/** The URL of the 3D scene for a job (null if the scene is not running). */
-export async function sceneUrl(jobId) {
+/** The job statuses as the server declares them: {all: [...], ended: [...]} (GET /api/health). */
+export function jobStatuses() {
+  statuses = statuses || api("/api/health").then((health) => health.statuses);
+  return statuses;
+}
+
+/** The URL of the 3D scene (null if the scene is not running): a job's replay with ``{job: id}``,
+ * a comparison's side-by-side replay with ``{comparison: id}``. */
+export async function sceneUrl(jobId, { comparison } = {}) {
   const scene = await api("/api/scene");
   if (!scene.enabled) return null;
   const base = `${location.protocol}//${location.hostname}:${scene.port}/`;
+  if (comparison) return `${base}?comparison=${comparison}`;
   return jobId ? `${base}?job=${jobId}` : base;
 }

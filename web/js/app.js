@@ -1,6 +1,6 @@
 // The dashboard's router: #/ jobs, #/jobs/ID, #/compare, #/comparisons/ID, #/sweep, #/sweeps/ID.
 
-import { sceneUrl } from "./api.js";
+import { ApiError, sceneUrl } from "./api.js";
 import { el } from "./format.js";
 import { compareFormPage, comparisonPage } from "./pages/compare.js";
 import { jobPage } from "./pages/job.js";
@@ -8,13 +8,18 @@ import { jobsPage } from "./pages/jobs.js";
 import { sweepFormPage, sweepPage } from "./pages/sweep.js";
 
 const ROUTES = [
-  [/^#\/jobs\/([0-9a-f]+)$/, jobPage, "jobs"],
+  [/^#\/jobs\/([^/]+)$/, jobPage, "jobs"],
   [/^#\/compare$/, compareFormPage, "compare"],
-  [/^#\/comparisons\/([0-9a-f]+)$/, comparisonPage, "compare"],
+  [/^#\/comparisons\/([^/]+)$/, comparisonPage, "compare"],
   [/^#\/sweep$/, sweepFormPage, "sweep"],
-  [/^#\/sweeps\/([0-9a-f]+)$/, sweepPage, "sweep"],
+  [/^#\/sweeps\/([^/]+)$/, sweepPage, "sweep"],
   [/^(#\/?)?$/, jobsPage, "jobs"],
 ];
+
+function notFoundPage(view) {
+  view.append(el("h1", {}, "Page not found"),
+    el("div", { class: "notice", id: "not-found" }, `Nothing lives at ${location.hash}. `, el("a", { href: "#/" }, "Back to the jobs")));
+}
 
 let current = null;
 
@@ -24,11 +29,15 @@ async function render() {
   const view = document.getElementById("view");
   view.replaceChildren();
   const hash = location.hash;
-  const [pattern, page, nav] = ROUTES.find(([re]) => re.test(hash)) || ROUTES[ROUTES.length - 1];
+  const [pattern, page, nav] = ROUTES.find(([re]) => re.test(hash)) || [/.*/, notFoundPage, null];
   document.querySelectorAll("[data-nav]").forEach((a) => a.classList.toggle("active", a.dataset.nav === nav));
   try {
-    await page(view, current.signal, ...(hash.match(pattern) || []).slice(1));
+    await page(view, current.signal, ...(hash.match(pattern) || []).slice(1).map(decodeURIComponent));
   } catch (err) {
+    if (err instanceof ApiError && err.status === 404) {
+      view.replaceChildren(el("h1", {}, "Not found"), el("div", { class: "notice", id: "not-found" }, `${err.message}. `, el("a", { href: "#/" }, "Back to the jobs")));
+      return;
+    }
     view.append(el("div", { class: "notice" }, `Could not load this page: ${err.message}`));
   }
 }

@@ -1,13 +1,7 @@
 // A job's time series in one shape, filled from live websocket frames or from the stored table.
+// Every value comes from the server (frames or columns); nothing of the model is recomputed here.
 
 const AXES = 6;
-
-/** The Eq. 54 disturbance of ``cfg`` at time ``t`` (the truth the observer estimates), (6). */
-export function disturbanceAt(cfg, t) {
-  const d = cfg.disturbance;
-  if (d.kind === "none") return new Array(AXES).fill(0);
-  return d.amplitude.map((a, i) => a * Math.sin(d.frequency * t + d.phases[i]));
-}
 
 export class Series {
   constructor(cfg) {
@@ -16,43 +10,58 @@ export class Series {
   }
 
   clear() {
-    this.t = []; this.error = []; this.roll = []; this.pitch = []; this.wH = []; this.phase = [];
-    this.iterH = []; this.iterS = [];
+    this.t = []; this.error = []; this.roll = []; this.pitch = []; this.psi = []; this.psiPath = [];
+    this.wH = []; this.phase = []; this.iterH = []; this.iterS = [];
+    this.nu = Array.from({ length: AXES }, () => []);
     this.tau = Array.from({ length: AXES }, () => []);
+    this.tauCmd = Array.from({ length: AXES }, () => []);
     this.tauHat = Array.from({ length: AXES }, () => []);
     this.tauD = Array.from({ length: AXES }, () => []);
   }
 
-  /** Append one websocket frame (frames older than the last one are ignored). */
+  /** Append one websocket frame (frames move forward in time; an older one is ignored). */
   push(frame) {
     if (this.t.length && frame.t <= this.t[this.t.length - 1]) return;
-    this.t.push(frame.t);
-    this.error.push(frame.error);
-    this.roll.push(frame.eta[3]);
-    this.pitch.push(frame.eta[4]);
-    this.wH.push(frame.w_H);
-    this.phase.push(frame.phase);
-    this.iterH.push(frame.iterations.H);
-    this.iterS.push(frame.iterations.S);
-    const truth = disturbanceAt(this.cfg, frame.t);
-    for (let i = 0; i < AXES; i++) {
-      this.tau[i].push(frame.tau[i]);
-      this.tauHat[i].push(frame.tau_d_hat[i]);
-      this.tauD[i].push(truth[i]);
+    const put = (array, value) => array.push(value === undefined ? null : value);
+    put(this.t, frame.t);
+    put(this.error, frame.error);
+    put(this.roll, frame.eta[3]);
+    put(this.pitch, frame.eta[4]);
+    put(this.psi, frame.eta[5]);
+    put(this.psiPath, frame.psi_path);
+    put(this.wH, frame.w_H);
+    put(this.phase, frame.phase);
+    put(this.iterH, frame.iterations.H);
+    put(this.iterS, frame.iterations.S);
+    for (let j = 0; j < AXES; j++) {
+      put(this.nu[j], frame.nu[j]);
+      put(this.tau[j], frame.tau[j]);
+      put(this.tauCmd[j], frame.tau_cmd ? frame.tau_cmd[j] : null);
+      put(this.tauHat[j], frame.tau_d_hat[j]);
+      put(this.tauD[j], frame.tau_d[j]);
     }
   }
 
   /** Replace everything by a stored table ({columns, data: {name: [...]}}). */
   load(table) {
     const c = table.data;
-    this.t = c.t; this.roll = c.phi; this.pitch = c.theta; this.wH = c.w_H; this.phase = c.phase;
-    this.iterH = c.iter_H; this.iterS = c.iter_S;
+    const or = (name) => c[name] || c.t.map(() => null);
+    this.t = c.t; this.roll = c.phi; this.pitch = c.theta; this.psi = c.psi; this.psiPath = or("psi_path");
+    this.wH = c.w_H; this.phase = c.phase; this.iterH = c.iter_H; this.iterS = c.iter_S;
     this.error = c.t.map((_, k) => Math.hypot(c.x[k] - c.x_d[k], c.y[k] - c.y_d[k], c.z[k] - c.z_d[k]));
-    for (let i = 0; i < AXES; i++) {
-      this.tau[i] = c[`tau_${i + 1}`];
-      this.tauHat[i] = c[`tau_d_hat_${i + 1}`];
-      this.tauD[i] = c[`tau_d_${i + 1}`];
+    const NU = ["u", "v", "w", "p", "q", "r"];
+    for (let j = 0; j < AXES; j++) {
+      this.nu[j] = c[NU[j]];
+      this.tau[j] = c[`tau_${j + 1}`];
+      this.tauCmd[j] = or(`tau_cmd_${j + 1}`);
+      this.tauHat[j] = c[`tau_d_hat_${j + 1}`];
+      this.tauD[j] = c[`tau_d_${j + 1}`];
     }
+  }
+
+  /** Whether a column holds any value (false for columns an older run did not record). */
+  has(values) {
+    return values.some((v) => v !== null && v !== undefined);
   }
 
   /** Attitude bounds in force at each sample: search bounds in the search phase, docking after. */

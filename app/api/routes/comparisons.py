@@ -8,17 +8,22 @@ from fastapi import APIRouter, Response, status
 from sqlalchemy import select
 
 from app.api.db import ComparisonRow, JobRow, utcnow
-from app.api.deps import ClientDep, ManagerDep, SessionDep
+from app.api.deps import ClientDep, ManagerDep, SessionDep, StoreDep
 from app.api.errors import not_found
 from app.api.manager import JobManager, NewJob
+from app.api.paper import paper_comparison
 from app.api.scenarios import resolve
 from app.api.schemas import ComparisonCreate, ComparisonPublic, JobPublic, errors
+from app.api.storage import ResultStore
 from app.api.tables import HEADLINE_METRICS, comparison_table, group_status
 
 router = APIRouter(prefix="/comparisons", tags=["comparisons"])
 
 
-def public(row: ComparisonRow, jobs: list[JobRow], manager: JobManager) -> ComparisonPublic:
+def public(
+    row: ComparisonRow, jobs: list[JobRow], manager: JobManager, store: ResultStore | None = None
+) -> ComparisonPublic:
+    """The comparison; once done, its table, and (given the store) ours beside the paper's numbers."""
     state = group_status(job.status for job in jobs)
     return ComparisonPublic(
         id=row.id,
@@ -27,6 +32,7 @@ def public(row: ComparisonRow, jobs: list[JobRow], manager: JobManager) -> Compa
         controllers=row.controllers,
         jobs=[JobPublic.from_row(job, manager.live_progress(job.id)) for job in jobs],
         table=comparison_table(jobs, row.metrics) if state == "done" else None,
+        paper=paper_comparison(jobs, store) if state == "done" and store is not None else None,
     )
 
 
@@ -53,9 +59,10 @@ async def create_comparison(
 
 
 @router.get("/{comparison_id}", response_model=ComparisonPublic, responses=errors(404))
-async def read_comparison(comparison_id: str, session: SessionDep, manager: ManagerDep) -> ComparisonPublic:
+def read_comparison(comparison_id: str, session: SessionDep, manager: ManagerDep, store: StoreDep) -> ComparisonPublic:
+    """Plain ``def`` (run in a worker thread): a finished one reads its jobs' time series."""
     row = session.get(ComparisonRow, comparison_id)
     if row is None:
         raise not_found(f"no comparison {comparison_id!r}")
     jobs = list(session.scalars(select(JobRow).where(JobRow.comparison_id == row.id).order_by(JobRow.position)))
-    return public(row, jobs, manager)
+    return public(row, jobs, manager, store)

@@ -52,6 +52,7 @@ def list_jobs(
     session: SessionDep,
     manager: ManagerDep,
     status_: Annotated[JobStatus | None, Query(alias="status", description="Only jobs in this state")] = None,
+    standalone: Annotated[bool, Query(description="Only jobs outside any comparison or sweep")] = False,
     offset: Annotated[int, Query(ge=0)] = 0,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
 ) -> JobsPublic:
@@ -59,6 +60,8 @@ def list_jobs(
     query = select(JobRow)
     if status_ is not None:
         query = query.where(JobRow.status == status_)
+    if standalone:
+        query = query.where(JobRow.comparison_id.is_(None), JobRow.sweep_id.is_(None))
     count = session.scalar(select(func.count()).select_from(query.subquery())) or 0
     rows = session.scalars(query.order_by(JobRow.created_at.desc(), JobRow.id).offset(offset).limit(limit))
     return JobsPublic(data=[public(row, manager) for row in rows], count=count)

@@ -1,7 +1,8 @@
-// Comparisons: one scenario, several controllers; overlaid error curves and the measures side by
-// side with the paper's Case 1 numbers.
+// Comparisons: one scenario, several controllers; overlaid error curves, the measures side by side,
+// ours beside what the paper reports for that scenario (only Case 1 has numbers), and a link to
+// the 3D scene's side-by-side replay.
 
-import { api, ApiError } from "../api.js";
+import { api, ApiError, sceneUrl } from "../api.js";
 import { Chart, line, PALETTE } from "../charts.js";
 import { badge, el, num, progressBar, shortId } from "../format.js";
 
@@ -9,17 +10,34 @@ const POLL_MS = 1000;
 
 export async function compareFormPage(view) {
   const presets = (await api("/api/presets")).data;
-  const controllers = (await api("/api/presets/case1")).fields.find((f) => f.field === "controller").choices;
   const preset = el("select", { id: "cmp-preset" }, presets.map((p) => el("option", { value: p.name, selected: p.name === "case1" }, p.name)));
-  const duration = el("input", { id: "cmp-duration", type: "number", step: "any", value: "4" });
-  const checks = el("div", { class: "checks" }, controllers.map((c) => el("label", {}, el("input", { type: "checkbox", value: c, checked: c !== "mpc" }), c)));
+  const description = el("p", { class: "hint" });
+  const duration = el("input", { id: "cmp-duration", type: "number", step: "any" });
+  const solver = el("select", { id: "cmp-solver" });
+  const solverHint = el("div", { class: "hint" });
+  const checks = el("div", { class: "checks" });
   const error = el("div", { class: "form-error", role: "alert" });
   const go = el("button", { id: "start-comparison" }, "Compare");
+
+  async function load(name) {
+    const info = await api(`/api/presets/${name}`);
+    const field = (f) => info.fields.find((x) => x.field === f);
+    description.textContent = info.description;
+    duration.value = String(info.config.duration);
+    const solverField = field("solver.name");
+    solver.replaceChildren(...solverField.choices.map((c) => el("option", { value: c, selected: c === solverField.value }, c)));
+    solverHint.textContent = solverField.description;
+    const chosen = new Set([...checks.querySelectorAll("input:checked")].map((i) => i.value));
+    checks.replaceChildren(...field("controller").choices.map((c) => el("label", {}, el("input", { type: "checkbox", value: c, checked: chosen.size ? chosen.has(c) : c !== "mpc" }), c)));
+  }
+  preset.addEventListener("change", () => load(preset.value));
+  await load(preset.value);
+
   go.addEventListener("click", async () => {
     error.textContent = "";
     const chosen = [...checks.querySelectorAll("input:checked")].map((i) => i.value);
     try {
-      const body = { preset: preset.value, controllers: chosen, overrides: { duration: Number(duration.value) }, figures: false };
+      const body = { preset: preset.value, controllers: chosen, solver: solver.value, overrides: { duration: Number(duration.value) }, figures: false };
       const row = await api("/api/comparisons", { method: "POST", json: body });
       location.hash = `#/comparisons/${row.id}`;
     } catch (err) {
@@ -27,41 +45,72 @@ export async function compareFormPage(view) {
     }
   });
   view.append(el("h1", {}, "Compare controllers"),
-    el("p", { class: "sub" }, "The same plant, disturbance and trajectory for each controller; the paper compares them on Case 1. The MPC baseline uses ipopt over the full model and runs far slower than real time."),
-    el("section", { class: "card", style: "max-width:640px" },
-      el("div", { class: "field" }, el("label", { for: "cmp-preset" }, "Preset"), preset),
-      el("div", { class: "field" }, el("label", { for: "cmp-duration" }, "Duration (s)"), duration),
+    el("p", { class: "sub" }, "The same plant, disturbance and trajectory for each controller; the paper compares them on Case 1. The MPC baseline solves a nonlinear program with ipopt and runs far slower than real time."),
+    el("section", { class: "card narrow" },
+      el("div", { class: "field" }, el("label", { for: "cmp-preset" }, "Preset"), preset, description),
+      el("div", { class: "field" }, el("label", { for: "cmp-duration" }, "Duration (s)"), duration,
+        el("div", { class: "hint" }, "The preset's own duration: settling and the error after settling need the whole run.")),
+      el("div", { class: "field" }, el("label", { for: "cmp-solver" }, "MPC solver (solver.name)"), solver, solverHint,
+        el("div", { class: "hint" }, "The paper's iteration comparison (Figs. 6-7) needs counts: the QP solvers report none through CasADi, ipopt does. The mpc baseline always uses ipopt.")),
       el("div", { class: "field" }, el("label", {}, "Controllers"), checks), error, go));
 }
 
-function paperTable(paper, controllers) {
-  return el("table", { id: "paper-table" },
-    el("thead", {}, el("tr", {}, el("th", {}, "Paper, Case 1"), controllers.map((c) => el("th", { class: "num" }, c)))),
-    el("tbody", {},
-      el("tr", {}, el("td", {}, "settling_time_s"), controllers.map((c) => el("td", { class: "num paper" }, num(paper.settling_time_s[c])))),
-      el("tr", {}, el("td", {}, "iterations: PMPC-FTTSMC fewer by (%)"), controllers.map((c) => el("td", { class: "num paper" }, num(paper.iteration_reduction_pct[c])))),
-      el("tr", {}, el("td", {}, "settling: PMPC-FTTSMC faster by (%)"), controllers.map((c) => el("td", { class: "num paper" }, num(paper.settling_reduction_pct[c]))))));
+const PAPER_MEASURES = {
+  settling_time_s: "Settling time (s)",
+  mean_iterations: "Mean iterations per sample (Fig. 7)",
+  iteration_reduction_pct: "PMPC-FTTSMC: fewer iterations than this one (%)",
+  settling_reduction_pct: "PMPC-FTTSMC: faster settling than this one (%)",
+};
+
+// What the paper claims for the scenarios it reports no numbers for (section 4.3 and 4.4).
+const PAPER_CLAIMS = {
+  case2: "For the search-and-docking mission (Case 2) the paper gives no numbers: it reports small overshoots, reduced chattering, attitude kept within the docking bounds (see phases.docking.max_roll_excess_rad and max_pitch_excess_rad, which should be 0), and accurate disturbance estimates.",
+};
+
+function paperTable(paper) {
+  const controllers = [...new Set(paper.rows.map((r) => r.controller))];
+  const measures = [...new Set(paper.rows.map((r) => r.measure))];
+  const cell = (m, c) => paper.rows.find((r) => r.measure === m && r.controller === c);
+  return el("div", { class: "table-wrap" }, el("table", { id: "paper-table" },
+    el("thead", {}, el("tr", {}, el("th", {}, `Case 1: paper / ours`), controllers.map((c) => el("th", { class: "num" }, c)))),
+    el("tbody", {}, measures.map((m) => el("tr", {}, el("td", {}, PAPER_MEASURES[m] || m),
+      controllers.map((c) => {
+        const r = cell(m, c);
+        return el("td", { class: "num" }, r ? [el("span", { class: "paper" }, num(r.paper)), " / ", num(r.ours)] : "");
+      }))))));
+}
+
+function paperCard(cmp) {
+  const scenario = cmp.jobs.length ? cmp.jobs[0].scenario : "";
+  const noCounts = cmp.paper && cmp.paper.rows.some((r) => r.measure === "mean_iterations" && r.ours === null);
+  return el("section", { class: "card" }, el("h2", {}, "Beside the paper"),
+    cmp.paper ? [paperTable(cmp.paper),
+      el("p", { class: "hint" }, el("span", { class: "paper" }, "Purple"), ": reported in the paper for Case 1; ours as measured on this run, whether or not they agree; – where either gives none."),
+      noCounts ? el("p", { class: "hint" }, "A controller without iteration counts ran a solver that reports none through CasADi: compare with solver ipopt to fill in the paper's iteration claim.") : null]
+      : el("p", { class: "hint", id: "paper-none" }, PAPER_CLAIMS[scenario] || `The paper reports no numbers for ${scenario}; its Case 1 numbers are not set beside other scenarios.`));
 }
 
 function metricsTable(table) {
-  return el("table", { id: "comparison-table" },
+  return el("div", { class: "table-wrap" }, el("table", { id: "comparison-table" },
     el("thead", {}, el("tr", {}, el("th", {}, "Measured"), table.columns.map((c) => el("th", { class: "num" }, c)))),
-    el("tbody", {}, table.rows.map((r) => el("tr", {}, el("td", {}, r.metric), table.columns.map((c) => el("td", { class: "num" }, num(r.values[c])))))));
+    el("tbody", {}, table.rows.map((r) => el("tr", {}, el("td", { class: "metric-name" }, r.metric), table.columns.map((c) => el("td", { class: "num" }, num(r.values[c]))))))));
 }
 
 export async function comparisonPage(view, signal, id) {
   const jobs = el("tbody");
   const results = el("div", { class: "grid two", style: "margin-top:18px" });
   const plot = el("div", { class: "card plot" }, el("div", { class: "plot-area", id: "plot-compare" }));
-  view.append(el("h1", {}, "Comparison ", el("span", { class: "mono" }, shortId(id))),
-    el("section", { class: "card" }, el("table", {}, el("thead", {}, el("tr", {}, ["Controller", "Job", "Status", "Progress"].map((h) => el("th", {}, h)))), jobs)),
+  const replay = el("a", { class: "button secondary", id: "open-comparison-replay", target: "_blank", rel: "noopener", hidden: true }, "Side-by-side replay in 3D ↗");
+  view.append(el("div", { class: "row" }, el("h1", {}, "Comparison ", el("span", { class: "mono" }, shortId(id))), el("div", { class: "spacer" }), replay),
+    el("section", { class: "card" }, el("div", { class: "table-wrap" }, el("table", {}, el("thead", {}, el("tr", {}, ["Controller", "Job", "Status", "Progress"].map((h) => el("th", {}, h)))), jobs))),
     el("div", { style: "margin-top:18px" }, plot), results);
-  const chart = new Chart(plot.querySelector(".plot-area"), "Overall position error, controllers overlaid", "m", { yaxis: { type: "log", title: { text: "‖p − p_d‖ (m)" }, gridcolor: "#eef1f6" } });
+  const chart = new Chart(plot.querySelector(".plot-area"), "Overall position error, controllers overlaid", "error (m)", { yaxis: { type: "log", title: { text: "‖p − p_d‖ (m)" }, gridcolor: "#eef1f6" } });
   let drawn = false;
 
   async function refresh() {
     const cmp = await api(`/api/comparisons/${id}`);
-    jobs.replaceChildren(...cmp.jobs.map((j) => el("tr", {}, el("td", {}, j.controller), el("td", {}, el("a", { href: `#/jobs/${j.id}`, class: "mono" }, shortId(j.id))), el("td", {}, badge(j.status)), el("td", {}, progressBar(j.progress)))));
+    jobs.replaceChildren(...cmp.jobs.map((j) => el("tr", {}, el("td", {}, j.controller, el("div", { class: "hint" }, j.solver)), el("td", {}, el("a", { href: `#/jobs/${j.id}`, class: "mono" }, shortId(j.id))),
+      el("td", { class: "reason" }, badge(j.status), j.reason && j.status !== "succeeded" ? el("div", { class: "hint" }, j.reason) : null), el("td", {}, progressBar(j.progress)))));
     if (cmp.status !== "done" || drawn) return cmp.status === "done";
     drawn = true;
     const traces = [];
@@ -71,10 +120,9 @@ export async function comparisonPage(view, signal, id) {
       traces.push(line(c.t, c.t.map((_, k) => Math.hypot(c.x[k] - c.x_d[k], c.y[k] - c.y_d[k], c.z[k] - c.z_d[k])), j.controller, PALETTE[i]));
     }
     chart.update(traces);
-    const paper = await api("/api/paper");
-    results.replaceChildren(el("section", { class: "card" }, el("h2", {}, "Measures"), metricsTable(cmp.table)),
-      el("section", { class: "card" }, el("h2", {}, "The paper's numbers"), paperTable(paper, cmp.controllers),
-        el("p", { class: "hint" }, "Reported in the paper for Case 1; set beside ours as measured, whether or not they agree.")));
+    results.replaceChildren(el("section", { class: "card" }, el("h2", {}, "Measures"), metricsTable(cmp.table)), paperCard(cmp));
+    const url = await sceneUrl(null, { comparison: id }).catch(() => null);
+    if (url) { replay.href = url; replay.hidden = false; }
     return true;
   }
   if (await refresh()) return;

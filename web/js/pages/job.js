@@ -1,40 +1,80 @@
 // One job: live plots from its websocket while it runs, then the stored series, figures, metrics,
 // events and downloads, and a link that opens it in the 3D scene.
 
-import { api, ENDED, sceneUrl, streamJob } from "../api.js";
-import { Chart, DEG, line, PALETTE, phaseShapes } from "../charts.js";
+import { api, ApiError, jobStatuses, sceneUrl, streamJob } from "../api.js";
+import { Chart, DEG, hline, line, PALETTE, phaseShapes } from "../charts.js";
 import { badge, el, num, progressBar, shortId } from "../format.js";
 import { Series } from "../series.js";
 
 const AXIS_NAMES = ["surge X (N)", "sway Y (N)", "heave Z (N)", "roll K (N m)", "pitch M (N m)", "yaw N (N m)"];
+const VELOCITY_NAMES = ["surge u", "sway v", "heave w"];
 const MAX_POINTS = 2500;
 const HEADLINE = [
   ["settling_time_s", "Settling time (s)"], ["rms_error_after_settling_m", "RMS error after settling (m)"],
   ["max_error_after_settling_m", "Max error after settling (m)"], ["final_error_m", "Final error (m)"],
-  ["transition_duration_s", "Transition (s)"], ["infeasible_events", "HMPC infeasible steps"],
-  ["control_effort_Ns", "Control effort (N s)"], ["chattering_N", "Chattering (N)"],
-  ["wall_time_s", "Wall time (s)"], ["real_time_factor", "Real-time factor"],
+  ["prescribed_transition_s", "Prescribed transition (s)"], ["transition_duration_s", "Achieved transition (s)"],
+  ["infeasible_events", "HMPC infeasible steps"], ["control_effort_Ns", "Control effort (N s)"],
+  ["chattering_N", "Chattering, total variation of τ (N)"], ["wall_time_s", "Wall time (s)"],
+  ["real_time_factor", "Real-time factor"],
 ];
+const PLOTS = ["plot-error", "plot-attitude", "plot-velocity", "plot-heading", "plot-iterations", "plot-wh", "plot-tau", "plot-disturbance"];
+
+// What each event kind means, in words (the kinds are recorded by app/control and app/simulate).
+const EVENT_WORDS = {
+  hmpc_infeasible: "HMPC had no solution within the hard attitude bounds at this sample; its exact-penalty (soft) form was solved instead",
+  fallback_retried: "the exact-penalty fallback failed and was retried with another solver",
+  fallback_failed: "the fallback failed too; the previous velocity command was held",
+  smpc_failed: "SMPC found no solution; the previous velocity command was held",
+  nmpc_failed: "the mpc baseline's NLP did not converge; the previous plan was reused",
+  config_updated: "a live edit took effect from this sample",
+  update_rejected: "a live edit was refused (invalid at this sample)",
+  update_needs_restart: "a live edit was refused: these fields cannot change mid-run",
+  cancelled: "the run was stopped on request",
+  failed: "the run failed",
+};
 
 function plotCard(id) {
   return el("div", { class: "card plot" }, el("div", { class: "plot-area", id }));
 }
 
+const deg = (a) => a.map((v) => (v === null || v === undefined ? null : v * DEG));
+
+/** Angles (rad) as a continuous curve in degrees: no jump of 360 where they wrap at ±180. */
+function unwrapped(a, near = null) {
+  const out = [];
+  let prev = null;
+  for (let k = 0; k < a.length; k++) {
+    if (a[k] === null || a[k] === undefined) { out.push(null); continue; }
+    let v = a[k] * DEG;
+    const ref = near && near[k] !== null && near[k] !== undefined ? near[k] : prev;
+    if (ref !== null) v += 360 * Math.round((ref - v) / 360);
+    out.push(v);
+    prev = v;
+  }
+  return out;
+}
+
 class JobCharts {
-  constructor(grid, axisPicker) {
+  constructor(grid, axisPicker, cfg, solver) {
     this.axisPicker = axisPicker;
-    this.error = new Chart(grid.querySelector("#plot-error"), "Overall position error ‖p − p_d‖", "m");
-    this.attitude = new Chart(grid.querySelector("#plot-attitude"), "Roll and pitch against their bounds", "deg");
-    this.iterations = new Chart(grid.querySelector("#plot-iterations"), "Solver iterations per step", "iterations");
-    this.weight = new Chart(grid.querySelector("#plot-wh"), "HMPC weight w_H (Eq. 29)", "w_H", { yaxis: { range: [-0.05, 1.05], gridcolor: "#eef1f6", title: { text: "w_H" } } });
-    this.tau = new Chart(grid.querySelector("#plot-tau"), "Control forces and moments τ", "N, N m");
-    this.disturbance = new Chart(grid.querySelector("#plot-disturbance"), "Disturbance estimate against the truth", "N, N m");
+    this.cfg = cfg;
+    this.solver = solver;
+    const chart = (id, title, y, extra) => new Chart(grid.querySelector(`#${id}`), title, y, extra);
+    this.error = chart("plot-error", "Overall position error ‖p − p_d‖", "error (m)");
+    this.attitude = chart("plot-attitude", "Roll and pitch against their bounds", "angle (deg)");
+    this.velocity = chart("plot-velocity", "Body velocities", "velocity (m/s)");
+    this.heading = chart("plot-heading", "Heading ψ against the path tangent", "heading (deg)");
+    this.iterations = chart("plot-iterations", "Solver iterations per step", "iterations");
+    this.weight = chart("plot-wh", "HMPC weight w_H (Eq. 29)", "w_H", { yaxis: { range: [-0.05, 1.05], gridcolor: "#eef1f6", title: { text: "w_H (-)" } } });
+    this.tau = chart("plot-tau", "Control force τ on one axis", "force (N)");
+    this.disturbance = chart("plot-disturbance", "Disturbance estimate against the truth", "force (N)");
   }
 
   draw(s) {
     const t = s.t;
+    const t0 = t.length ? t[0] : 0;
+    const t1 = t.length ? t[t.length - 1] : 0;
     const shapes = phaseShapes(t, s.phase);
-    const deg = (a) => a.map((v) => (v === null ? null : v * DEG));
     this.error.update([line(t, s.error, "‖e‖", PALETTE[0])], shapes);
     this.attitude.update([
       line(t, deg(s.roll), "roll φ", PALETTE[0]), line(t, deg(s.pitch), "pitch θ", PALETTE[1]),
@@ -43,14 +83,41 @@ class JobCharts {
       line(t, deg(s.bounds("pitch_max")), "pitch bounds", PALETTE[1], { dash: "dot", width: 1.2 }),
       line(t, deg(s.bounds("pitch_min")), "", PALETTE[1], { dash: "dot", width: 1.2, showlegend: false }),
     ], shapes);
-    const counted = s.iterH.some((v) => v !== null) || s.iterS.some((v) => v !== null);
-    this.iterations.layout.title.text = counted ? "Solver iterations per step" : "Solver iterations per step (this solver reports none)";
+
+    const velocity = s.nu.slice(0, 3).map((y, i) => line(t, y, VELOCITY_NAMES[i], PALETTE[i]));
+    const pmpc = this.cfg.pmpc || {};
+    for (const [bound, i, name] of [[pmpc.sway_max, 1, "sway bound"], [pmpc.heave_max, 2, "heave bound"]]) {
+      if (bound === null || bound === undefined || !t.length) continue;
+      velocity.push(hline(t0, t1, bound, `${name} ±${num(bound)}`, PALETTE[i]), hline(t0, t1, -bound, "", PALETTE[i], { showlegend: false }));
+    }
+    this.velocity.update(velocity, shapes);
+
+    const psi = unwrapped(s.psi);
+    const heading = [line(t, psi, "heading ψ", PALETTE[0])];
+    if (s.has(s.psiPath)) heading.push(line(t, unwrapped(s.psiPath, psi), "path tangent ψ_path", "#444", { dash: "dot", width: 1.6 }));
+    this.heading.setNote(s.has(s.psiPath) || !t.length ? "" : "This run did not record the path-tangent heading (psi_path).");
+    this.heading.update(heading, shapes);
+
+    const counted = s.has(s.iterH) || s.has(s.iterS);
+    this.iterations.setNote(counted || !t.length ? ""
+      : `No counts to plot: ${this.solver} reports no iteration count through CasADi. Run with solver ipopt (field solver.name) to count iterations, as the paper's Figs. 6-7 do.`);
     this.iterations.update([line(t, s.iterH, "HMPC", PALETTE[3]), line(t, s.iterS, "SMPC", PALETTE[2])], shapes);
     this.weight.update([line(t, s.wH, "w_H", PALETTE[4], { width: 2.4 })], shapes);
-    this.tau.update(s.tau.map((y, i) => line(t, y, AXIS_NAMES[i].split(" (")[0], PALETTE[i], { width: 1.2 })), shapes);
+
     const i = Number(this.axisPicker.value);
+    const unit = i < 3 ? "force (N)" : "moment (N m)";
+    const tau = [line(t, s.tau[i], `τ applied, ${AXIS_NAMES[i].split(" (")[0]}`, PALETTE[i])];
+    if (s.has(s.tauCmd[i])) tau.push(line(t, s.tauCmd[i], "τ commanded", "#444", { dash: "dot", width: 1.4 }));
+    const limit = this.cfg.vehicle.tau_max ? this.cfg.vehicle.tau_max[i] : null;
+    if (limit !== null && t.length) tau.push(hline(t0, t1, limit, `actuator limit ±${num(limit)}`, PALETTE[1]), hline(t0, t1, -limit, "", PALETTE[1], { showlegend: false }));
+    this.tau.layout.yaxis = { ...this.tau.layout.yaxis, title: { text: unit } };
+    this.tau.heading.textContent = `Control ${i < 3 ? "force" : "moment"} τ, ${AXIS_NAMES[i]}`;
+    this.tau.update(tau, shapes);
+
+    this.disturbance.layout.yaxis = { ...this.disturbance.layout.yaxis, title: { text: unit } };
+    this.disturbance.heading.textContent = `Disturbance estimate against the truth, ${AXIS_NAMES[i]}`;
     this.disturbance.update([
-      line(t, s.tauD[i], `τ_d ${AXIS_NAMES[i]} (truth)`, "#444", { dash: "dot", width: 1.6 }),
+      line(t, s.tauD[i], "τ_d (truth)", "#444", { dash: "dot", width: 1.6 }),
       line(t, s.tauHat[i], "estimate τ̂_d", PALETTE[1]),
     ], shapes);
   }
@@ -60,8 +127,72 @@ function metricsList(metrics) {
   return el("dl", { class: "kv", id: "metrics" }, HEADLINE.flatMap(([key, label]) => [el("dt", {}, label), el("dd", {}, num(metrics[key]))]));
 }
 
+/** Peak |τ| per axis beside the actuator limit (vehicle.tau_max), where one is set. */
+function forcesTable(series, cfg, metrics) {
+  const limits = cfg.vehicle.tau_max;
+  const peaks = metrics && Array.isArray(metrics.tau_peak) ? metrics.tau_peak
+    : series.tau.map((y) => y.reduce((m, v) => (v === null ? m : Math.max(m, Math.abs(v))), 0));
+  const saturated = metrics && Array.isArray(metrics.saturation_fraction) ? metrics.saturation_fraction : null;
+  return el("div", { class: "table-wrap" }, el("table", { id: "forces" },
+    el("thead", {}, el("tr", {}, el("th", {}, "Axis"), el("th", { class: "num keep-case" }, "Peak |τ|"), el("th", { class: "num" }, "Limit"),
+      el("th", { class: "num" }, "Peak / limit"), saturated ? el("th", { class: "num" }, "Time saturated") : null)),
+    el("tbody", {}, AXIS_NAMES.map((name, i) => {
+      const limit = limits ? limits[i] : null;
+      return el("tr", {}, el("td", {}, name), el("td", { class: "num" }, num(peaks[i])),
+        el("td", { class: "num" }, limit === null ? "none" : num(limit)),
+        el("td", { class: "num" }, limit === null ? "–" : `${num(peaks[i] / limit, 2)}×`),
+        saturated ? el("td", { class: "num" }, `${num(100 * saturated[i], 2)} %`) : null);
+    }))),
+  el("p", { class: "hint" }, limits ? "Limits are vehicle.tau_max: the plant applies the commanded force saturated to them."
+    : "No actuator limit is set for this run (vehicle.tau_max is null): the plant applies whatever the controller commands."));
+}
+
+/** Runs of the same event (kind and detail) as one row: time span and count. */
+export function groupEvents(events) {
+  const groups = [];
+  for (const e of events) {
+    const last = groups[groups.length - 1];
+    if (last && last.kind === e.kind && last.detail === e.detail) { last.t1 = e.t; last.count += 1; }
+    else groups.push({ kind: e.kind, detail: e.detail, t0: e.t, t1: e.t, count: 1 });
+  }
+  return groups;
+}
+
+function eventsTable(events) {
+  const groups = groupEvents(events);
+  return el("div", { class: "table-wrap" }, el("table", { id: "events" },
+    el("thead", {}, el("tr", {}, el("th", { class: "num" }, "Time (s)"), el("th", { class: "num" }, "Samples"), el("th", {}, "What happened"))),
+    el("tbody", {}, groups.map((g) => el("tr", {},
+      el("td", { class: "num" }, g.count > 1 ? `${num(g.t0)} – ${num(g.t1)}` : num(g.t0)),
+      el("td", { class: "num" }, g.count > 1 ? `×${g.count}` : "1"),
+      el("td", {}, EVENT_WORDS[g.kind] || g.kind, el("div", { class: "hint mono" }, `${g.kind}: ${g.detail}`)))))));
+}
+
+function lightbox(src, alt) {
+  const close = () => { box.remove(); document.removeEventListener("keydown", onKey); };
+  const onKey = (e) => { if (e.key === "Escape") close(); };
+  const box = el("div", { class: "lightbox", role: "dialog", "aria-label": alt, onclick: close },
+    el("img", { src, alt }), el("div", { class: "hint" }, `${alt} — click or press Esc to close`));
+  document.addEventListener("keydown", onKey);
+  document.body.append(box);
+}
+
+function notFound(view, jobId) {
+  view.append(el("h1", {}, "Job not found"),
+    el("div", { class: "notice", id: "not-found" }, `There is no job ${jobId}: it may have been deleted. `, el("a", { href: "#/" }, "Back to the jobs")));
+}
+
 export async function jobPage(view, signal, jobId) {
-  const [job, cfg] = await Promise.all([api(`/api/jobs/${jobId}`), api(`/api/jobs/${jobId}/config`)]);
+  let job;
+  let cfg;
+  try {
+    const path = `/api/jobs/${encodeURIComponent(jobId)}`;
+    [job, cfg] = await Promise.all([api(path), api(`${path}/config`)]);
+  } catch (err) {
+    if (err instanceof ApiError && err.status === 404) { notFound(view, jobId); return; }
+    throw err;
+  }
+  const { ended } = await jobStatuses();
   const status = el("span", {}, badge(job.status));
   const bar = el("div", { style: "width:220px" }, progressBar(job.progress));
   const cancel = el("button", { class: "secondary", onclick: () => api(`/api/jobs/${jobId}/cancel`, { method: "POST" }) }, "Cancel");
@@ -71,24 +202,25 @@ export async function jobPage(view, signal, jobId) {
     el("a", { class: "button secondary", href: `/api/jobs/${jobId}/timeseries?format=parquet`, download: `${jobId}.parquet` }, "Parquet"),
     el("a", { class: "button secondary", href: `/api/jobs/${jobId}/config`, download: `${jobId}-config.json` }, "Config"));
   const notice = el("div", { class: "notice", hidden: !job.reason }, job.reason);
-  const axisPicker = el("select", { id: "disturbance-axis", "aria-label": "disturbance axis" }, AXIS_NAMES.map((n, i) => el("option", { value: i }, n)));
-  const grid = el("div", { class: "grid plots", id: "plots" },
-    ["plot-error", "plot-attitude", "plot-iterations", "plot-wh", "plot-tau", "plot-disturbance"].map(plotCard));
+  const axisPicker = el("select", { id: "force-axis", "aria-label": "force axis" }, AXIS_NAMES.map((n, i) => el("option", { value: i }, n)));
+  const grid = el("div", { class: "grid plots", id: "plots" }, PLOTS.map(plotCard));
   const summary = el("section", { class: "card" }, el("h2", {}, "Measures"), el("p", { class: "hint" }, "Shown when the job ends."));
+  const forces = el("section", { class: "card", id: "forces-card" }, el("h2", {}, "Forces in context"), el("p", { class: "hint" }, "Shown when the job ends."));
   const figures = el("section", { class: "card", id: "figures" }, el("h2", {}, "Figures"), el("p", { class: "hint" }, "Rendered when the job ends."));
   const events = el("section", { class: "card" }, el("h2", {}, "Events"), el("p", { class: "hint" }, "–"));
   view.append(
-    el("div", { class: "row" }, el("h1", {}, `Job `, el("span", { class: "mono" }, shortId(jobId))), status, bar, el("div", { class: "spacer" }), sceneLink, cancel),
-    el("p", { class: "sub" }, `${cfg.name} · ${cfg.controller} · ${cfg.solver.name} · ${cfg.duration} s · k_T1 = ${cfg.allocator.k_T1}, k_T2 = ${cfg.allocator.k_T2} (prescribed transition ${num(cfg.T * (cfg.allocator.k_T2 - cfg.allocator.k_T1))} s)`),
+    el("div", { class: "row" }, el("h1", {}, "Job ", el("span", { class: "mono" }, shortId(jobId))), status, bar, el("div", { class: "spacer" }), sceneLink, cancel),
+    el("p", { class: "sub" }, `${cfg.name} · ${job.controller} · ${job.solver} · ${cfg.duration} s · k_T1 = ${cfg.allocator.k_T1}, k_T2 = ${cfg.allocator.k_T2} (prescribed transition ${num(job.prescribed_transition_s)} s)`),
     notice,
-    el("div", { class: "row", style: "margin-bottom:12px" }, el("div", { class: "legend-phases" }, el("span", { class: "s" }, "search"), el("span", { class: "t" }, "transition"), el("span", { class: "d" }, "docking")),
-      el("div", { class: "spacer" }), el("label", { class: "hint", for: "disturbance-axis" }, "disturbance axis "), axisPicker, downloads),
+    el("div", { class: "row toolbar" }, el("div", { class: "legend-phases" }, el("span", { class: "s" }, "search"), el("span", { class: "t" }, "transition"), el("span", { class: "d" }, "docking")),
+      el("div", { class: "spacer" }), el("label", { class: "hint", for: "force-axis" }, "force axis "), axisPicker, downloads),
     grid,
-    el("div", { class: "grid two", style: "margin-top:18px" }, summary, events),
+    el("div", { class: "grid two", style: "margin-top:18px" }, summary, forces),
+    el("div", { style: "margin-top:18px" }, events),
     el("div", { style: "margin-top:18px" }, figures));
 
   sceneUrl(jobId).then((url) => { if (url) { sceneLink.href = url; sceneLink.hidden = false; } }).catch(() => {});
-  const charts = new JobCharts(grid, axisPicker);
+  const charts = new JobCharts(grid, axisPicker, cfg, job.solver);
   const series = new Series(cfg);
   axisPicker.addEventListener("change", () => charts.draw(series));
 
@@ -100,17 +232,19 @@ export async function jobPage(view, signal, jobId) {
     const table = await api(`/api/jobs/${jobId}/timeseries?format=json&every=${Math.max(1, Math.ceil(cfg.duration / cfg.T / MAX_POINTS))}`).catch(() => null);
     if (table) { series.load(table); charts.draw(series); }
     if (final.metrics) summary.replaceChildren(el("h2", {}, "Measures"), metricsList(final.metrics));
+    if (series.t.length) forces.replaceChildren(el("h2", {}, "Forces in context"), forcesTable(series, cfg, final.metrics));
     const ev = await api(`/api/jobs/${jobId}/events`);
-    events.replaceChildren(el("h2", {}, `Events (${ev.count})`), ev.count
-      ? el("table", {}, el("tbody", {}, ev.data.slice(0, 40).map((e) => el("tr", {}, el("td", { class: "num" }, `${num(e.t)} s`), el("td", {}, e.kind), el("td", { class: "hint" }, e.detail)))))
-      : el("p", { class: "hint" }, "None."));
+    events.replaceChildren(el("h2", {}, `Events (${ev.count})`), ev.count ? eventsTable(ev.data) : el("p", { class: "hint" }, "None."));
     const names = (await api(`/api/jobs/${jobId}/figures`)).data;
     figures.replaceChildren(el("h2", {}, "Figures"), names.length
-      ? el("div", { class: "figures" }, names.map((n) => el("figure", {}, el("a", { href: `/api/jobs/${jobId}/figures/${n}.png`, target: "_blank" }, el("img", { src: `/api/jobs/${jobId}/figures/${n}.png`, alt: n, loading: "lazy" })), el("figcaption", {}, n))))
+      ? el("div", { class: "figures" }, names.map((n) => {
+        const src = `/api/jobs/${jobId}/figures/${n}.png`;
+        return el("figure", {}, el("a", { href: src, onclick: (e) => { e.preventDefault(); lightbox(src, n); } }, el("img", { src, alt: n })), el("figcaption", {}, n));
+      }))
       : el("p", { class: "hint" }, "No figures for this job."));
   }
 
-  if (ENDED.includes(job.status)) {
+  if (ended.includes(job.status)) {
     await showEnded({ status: job.status, reason: job.reason, metrics: job.metrics });
     return;
   }

@@ -6,28 +6,36 @@ import { ago, badge, el, num, progressBar, shortId } from "../format.js";
 
 const POLL_MS = 1000;
 
+const PAGE = 20;
+
 function jobRow(job) {
   const m = job.metrics || {};
+  const group = job.comparison_id ? "comparison" : job.sweep_id ? "sweep" : null;
   return el("tr", { class: "clickable", "data-job": job.id, onclick: () => { location.hash = `#/jobs/${job.id}`; } },
-    el("td", {}, el("a", { href: `#/jobs/${job.id}`, class: "mono" }, shortId(job.id))),
-    el("td", {}, job.scenario),
-    el("td", {}, job.controller, el("div", { class: "hint" }, job.solver)),
-    el("td", {}, badge(job.status)),
-    el("td", {}, progressBar(job.progress)),
-    el("td", { class: "num" }, num(m.settling_time_s)),
-    el("td", { class: "num" }, num(m.final_error_m)),
-    el("td", {}, ago(job.created_at)));
+    el("td", {}, el("a", { href: `#/jobs/${job.id}`, class: "mono" }, shortId(job.id)), el("div", { class: "hint" }, job.scenario)),
+    el("td", {}, job.controller, el("div", { class: "hint" }, job.solver, group ? ` · in a ${group}` : "")),
+    el("td", { class: "reason" }, badge(job.status), job.status === "running" ? progressBar(job.progress) : null,
+      job.reason && job.status !== "succeeded" ? el("div", { class: "hint", title: job.reason }, job.reason) : null),
+    el("td", { class: "num hide-narrow" }, num(m.settling_time_s)),
+    el("td", { class: "num hide-narrow" }, num(m.final_error_m)),
+    el("td", { class: "hide-narrow" }, ago(job.created_at)));
 }
 
 export async function jobsPage(view, signal) {
-  const tbody = el("tbody", {}, el("tr", {}, el("td", { colspan: 8, class: "empty" }, "Loading…")));
+  const tbody = el("tbody", {}, el("tr", {}, el("td", { colspan: 6, class: "empty" }, "Loading…")));
   const count = el("span", { class: "hint" });
+  const grouped = el("input", { type: "checkbox", id: "show-grouped" });
+  const prev = el("button", { class: "secondary", id: "jobs-prev", type: "button" }, "← Newer");
+  const next = el("button", { class: "secondary", id: "jobs-next", type: "button" }, "Older →");
+  const pageInfo = el("span", { class: "hint" });
   const list = el("section", { class: "card" },
-    el("div", { class: "row" }, el("h2", {}, "Jobs"), count),
-    el("table", { id: "jobs" },
-      el("thead", {}, el("tr", {}, ["Job", "Scenario", "Controller", "Status", "Progress"].map((h) => el("th", {}, h)),
-        el("th", { class: "num" }, "Settling (s)"), el("th", { class: "num" }, "Final error (m)"), el("th", {}, "Created"))),
-      tbody));
+    el("div", { class: "row" }, el("h2", {}, "Jobs"), count, el("div", { class: "spacer" }),
+      el("label", { class: "hint", title: "The jobs that comparisons and sweeps ran" }, grouped, " include comparison and sweep jobs")),
+    el("div", { class: "table-wrap" }, el("table", { id: "jobs" },
+      el("thead", {}, el("tr", {}, el("th", {}, "Job"), el("th", {}, "Controller"), el("th", {}, "Status"),
+        el("th", { class: "num hide-narrow" }, "Settling (s)"), el("th", { class: "num hide-narrow" }, "Final error (m)"), el("th", { class: "hide-narrow" }, "Created"))),
+      tbody)),
+    el("div", { class: "pager" }, pageInfo, prev, next));
   const formCard = el("section", { class: "card", id: "new-run" }, el("h2", {}, "New run"));
   view.append(el("h1", {}, "Simulation jobs"),
     el("p", { class: "sub" }, "Runs of the PMPC-FTTSMC controller and its baselines on the REMUS model. Click a job for live plots, figures and downloads."),
@@ -70,12 +78,21 @@ export async function jobsPage(view, signal) {
   picker.value = presets.some((p) => p.name === "case2") ? "case2" : presets[0].name;
   await loadPreset(picker.value);
 
+  let offset = 0;
   async function refresh() {
-    const jobs = await api("/api/jobs?limit=100");
+    const jobs = await api(`/api/jobs?limit=${PAGE}&offset=${offset}&standalone=${!grouped.checked}`);
+    if (offset > 0 && offset >= jobs.count) { offset = Math.max(0, offset - PAGE); return refresh(); }
     count.textContent = `${jobs.count} in all`;
+    pageInfo.textContent = jobs.count > PAGE ? `${offset + 1}–${Math.min(offset + PAGE, jobs.count)} of ${jobs.count}` : "";
+    prev.disabled = offset === 0;
+    next.disabled = offset + PAGE >= jobs.count;
+    prev.hidden = next.hidden = jobs.count <= PAGE;
     tbody.replaceChildren(...(jobs.data.length ? jobs.data.map(jobRow)
-      : [el("tr", {}, el("td", { colspan: 8, class: "empty" }, "No jobs yet: start one with the form."))]));
+      : [el("tr", {}, el("td", { colspan: 6, class: "empty" }, "No jobs yet: start one with the form."))]));
   }
+  prev.addEventListener("click", () => { offset = Math.max(0, offset - PAGE); refresh(); });
+  next.addEventListener("click", () => { offset += PAGE; refresh(); });
+  grouped.addEventListener("change", () => { offset = 0; refresh(); });
   await refresh();
   const timer = setInterval(() => refresh().catch(() => {}), POLL_MS);
   signal.addEventListener("abort", () => clearInterval(timer));

@@ -1,70 +1,158 @@
-// Sweeps: a grid over one numeric config field; the table of points and a chart of a measure.
+// Sweeps: a grid or a seeded Monte Carlo over numeric config fields (scalars, whole vectors or one
+// entry of a vector); the table of points and a chart of a measure against the first field.
 
 import { api, ApiError } from "../api.js";
 import { Chart, PALETTE } from "../charts.js";
 import { badge, el, num, shortId } from "../format.js";
 
 const POLL_MS = 1000;
+const MAX_PARAMETERS = 4;
+
+/** The unit of entry ``index`` of a field ("N, N m" over 6 entries: N for the forces, N m for the moments). */
+function entryUnit(field, index) {
+  const parts = (field.unit || "").split(", ");
+  if (index === null || parts.length === 1 || !field.length) return field.unit;
+  return parts[Math.min(parts.length - 1, Math.floor((index * parts.length) / field.length))];
+}
+
+/** Every sweepable choice of a preset's fields: numeric scalars, whole vectors and vector entries. */
+function sweepable(fields) {
+  const out = [];
+  for (const f of fields) {
+    if (f.type === "number" || f.type === "integer") out.push({ name: f.field, unit: f.unit, label: f.field, value: f.value });
+    else if (f.type === "array" && Array.isArray(f.value) && f.value.length && f.value.every((v) => typeof v === "number")) {
+      out.push({ name: f.field, unit: f.unit, label: `${f.field} (every entry)`, value: f.value[0] });
+      f.value.forEach((v, i) => out.push({ name: `${f.field}[${i}]`, unit: entryUnit(f, i), label: `${f.field}[${i}]`, value: v }));
+    }
+  }
+  return out;
+}
+
+const shownUnit = (unit) => (unit && unit !== "-" ? unit : "");
+
+/** Field name to unit, from the config schema (the same for every preset). */
+async function unitsOf(presetName) {
+  const fields = (await api(`/api/presets/${presetName}`)).fields;
+  return new Map(sweepable(fields).map((c) => [c.name, shownUnit(c.unit)]));
+}
 
 export async function sweepFormPage(view) {
   const presets = (await api("/api/presets")).data;
   const preset = el("select", { id: "sw-preset" }, presets.map((p) => el("option", { value: p.name, selected: p.name === "case2" }, p.name)));
-  const fields = (await api("/api/presets/case2")).fields.filter((f) => f.type === "number" || f.type === "integer");
-  const field = el("select", { id: "sw-field" }, fields.map((f) => el("option", { value: f.field, selected: f.field === "allocator.k_T1" }, `${f.field}${f.unit && f.unit !== "-" ? ` (${f.unit})` : ""}`)));
-  const values = el("input", { id: "sw-values", value: "1200, 1300, 1400, 1500" });
-  const duration = el("input", { id: "sw-duration", type: "number", step: "any", value: "21" });
+  const mode = el("select", { id: "sw-mode" }, el("option", { value: "grid" }, "grid: the listed values"), el("option", { value: "monte_carlo" }, "Monte Carlo: uniform samples in [low, high]"));
+  const duration = el("input", { id: "sw-duration", type: "number", step: "any" });
+  const samples = el("input", { id: "sw-samples", type: "number", step: "1", min: "1", value: "8" });
+  const seed = el("input", { id: "sw-seed", type: "number", step: "1", min: "0", value: "0" });
+  const mcOnly = el("div", { class: "row", hidden: true },
+    el("div", { class: "field" }, el("label", { for: "sw-samples" }, "Samples (jobs)"), samples),
+    el("div", { class: "field" }, el("label", { for: "sw-seed" }, "Seed (same seed, same points)"), seed));
+  const rows = el("div", { id: "sw-parameters" });
+  const add = el("button", { type: "button", class: "secondary", id: "sw-add" }, "+ Field");
   const error = el("div", { class: "form-error", role: "alert" });
   const go = el("button", { id: "start-sweep" }, "Sweep");
+  let choices = [];
+
+  function parameterRow(initial) {
+    const field = el("select", { class: "sw-field", "aria-label": "field" }, choices.map((c) => el("option", { value: c.name, selected: c.name === initial }, `${c.label}${shownUnit(c.unit) ? ` (${shownUnit(c.unit)})` : ""}`)));
+    const values = el("input", { class: "sw-values", "aria-label": "values" });
+    const low = el("input", { class: "sw-low", type: "number", step: "any", "aria-label": "low" });
+    const high = el("input", { class: "sw-high", type: "number", step: "any", "aria-label": "high" });
+    const remove = el("button", { type: "button", class: "secondary", title: "Remove this field" }, "×");
+    const hint = el("div", { class: "hint" });
+    const fill = () => {
+      const c = choices.find((x) => x.name === field.value);
+      const v = c ? c.value : 0;
+      values.value = [0.8, 0.9, 1, 1.1, 1.2].map((f) => num(v * f, 4)).join(", ");
+      low.value = num(v * 0.8, 4); high.value = num(v * 1.2, 4);
+      hint.textContent = c ? `now ${num(v, 4)}${shownUnit(c.unit) ? ` ${shownUnit(c.unit)}` : ""}` : "";
+    };
+    field.addEventListener("change", fill);
+    fill();
+    const node = el("div", { class: "sw-parameter" }, field,
+      el("span", { class: "grid-only" }, values), el("span", { class: "mc-only" }, low, " to ", high), remove, hint);
+    remove.addEventListener("click", () => { if (rows.children.length > 1) node.remove(); });
+    node.read = () => (mode.value === "grid"
+      ? { field: field.value, values: values.value.split(/[,\s]+/).filter(Boolean).map(Number) }
+      : { field: field.value, low: Number(low.value), high: Number(high.value) });
+    return node;
+  }
+
+  function showMode() {
+    mcOnly.hidden = mode.value !== "monte_carlo";
+    view.querySelectorAll(".grid-only").forEach((n) => { n.hidden = mode.value !== "grid"; });
+    view.querySelectorAll(".mc-only").forEach((n) => { n.hidden = mode.value === "grid"; });
+  }
+
+  async function load(name) {
+    const info = await api(`/api/presets/${name}`);
+    choices = sweepable(info.fields);
+    duration.value = String(info.config.duration);
+    rows.replaceChildren(parameterRow("allocator.k_T1"));
+    showMode();
+  }
+  preset.addEventListener("change", () => load(preset.value));
+  mode.addEventListener("change", showMode);
+  add.addEventListener("click", () => { if (rows.children.length < MAX_PARAMETERS) { rows.append(parameterRow(choices[0].name)); showMode(); } });
+
   go.addEventListener("click", async () => {
     error.textContent = "";
     try {
-      const body = { preset: preset.value, mode: "grid", figures: false, overrides: { duration: Number(duration.value) },
-        parameters: [{ field: field.value, values: values.value.split(/[,\s]+/).filter(Boolean).map(Number) }] };
+      const body = { preset: preset.value, mode: mode.value, figures: false, overrides: { duration: Number(duration.value) },
+        parameters: [...rows.children].map((r) => r.read()) };
+      if (mode.value === "monte_carlo") { body.samples = Number(samples.value); body.seed = Number(seed.value); }
       const row = await api("/api/sweeps", { method: "POST", json: body });
       location.hash = `#/sweeps/${row.id}`;
     } catch (err) {
       error.textContent = err instanceof ApiError ? Object.entries(err.fieldErrors()).map(([f, m]) => (f ? `${f}: ${m}` : m)).join("; ") : String(err);
     }
   });
-  view.append(el("h1", {}, "Parameter sweep"), el("p", { class: "sub" }, "One job per value; the measures aggregated over the points."),
-    el("section", { class: "card", style: "max-width:640px" },
+  view.append(el("h1", {}, "Parameter sweep"), el("p", { class: "sub" }, "One job per point; the measures aggregated over the points."),
+    el("section", { class: "card narrow" },
       el("div", { class: "field" }, el("label", { for: "sw-preset" }, "Preset"), preset),
-      el("div", { class: "field" }, el("label", { for: "sw-field" }, "Field"), field),
-      el("div", { class: "field" }, el("label", { for: "sw-values" }, "Values (comma separated)"), values),
-      el("div", { class: "field" }, el("label", { for: "sw-duration" }, "Duration (s)"), duration), error, go));
+      el("div", { class: "field" }, el("label", { for: "sw-mode" }, "Mode"), mode),
+      el("div", { class: "field" }, el("label", {}, "Fields (a vector as a whole, or one entry of it)"), rows, el("div", { class: "row" }, add)),
+      mcOnly,
+      el("div", { class: "field" }, el("label", { for: "sw-duration" }, "Duration (s)"), duration,
+        el("div", { class: "hint" }, "The preset's own duration by default.")),
+      error, go));
+  await load(preset.value);
 }
 
 export async function sweepPage(view, signal, id) {
   const picker = el("select", { id: "sw-metric" });
-  const table = el("div");
+  const table = el("div", { class: "table-wrap" });
   const plot = el("div", { class: "card plot" }, el("div", { class: "plot-area", id: "plot-sweep" }));
   const head = el("p", { class: "sub" });
   view.append(el("h1", {}, "Sweep ", el("span", { class: "mono" }, shortId(id))), head,
     el("div", { class: "grid two" }, el("section", { class: "card" }, el("h2", {}, "Points"), table),
       el("div", {}, el("div", { class: "row", style: "margin-bottom:8px" }, el("label", { for: "sw-metric" }, "Measure "), picker), plot)));
   const chart = new Chart(plot.querySelector(".plot-area"), "Measure against the swept value", "");
+  const units = await unitsOf((await api("/api/presets")).data[0].name);
   let last = null;
 
   function draw() {
     if (!last) return;
     const f = last.table.fields[0];
     const m = picker.value;
-    const ok = last.table.rows.filter((r) => r.status === "succeeded");
-    chart.layout.xaxis = { ...chart.layout.xaxis, title: { text: f } };
+    const unit = units.get(f) || "";
+    const ok = last.table.rows.filter((r) => r.status === "succeeded").sort((a, b) => a.values[f] - b.values[f]);
+    chart.layout.xaxis = { ...chart.layout.xaxis, ticksuffix: unit ? ` ${unit}` : "", title: { text: unit ? `${f} (${unit})` : f } };
     chart.layout.yaxis = { ...chart.layout.yaxis, title: { text: m } };
-    chart.update([{ x: ok.map((r) => r.values[f]), y: ok.map((r) => r.metrics[m]), type: "scatter", mode: "lines+markers", name: m, marker: { size: 9, color: PALETTE[0] }, line: { color: PALETTE[0] } }]);
+    const mode = last.mode === "grid" ? "lines+markers" : "markers";
+    chart.update([{ x: ok.map((r) => r.values[f]), y: ok.map((r) => r.metrics[m]), type: "scatter", mode, name: m, marker: { size: 9, color: PALETTE[0] }, line: { color: PALETTE[0] } }]);
   }
   picker.addEventListener("change", draw);
 
   async function refresh() {
     const sw = await api(`/api/sweeps/${id}`);
     last = sw;
-    head.textContent = `${sw.mode} over ${sw.fields.join(", ")} · ${sw.done} of ${sw.count} done · ${sw.status}`;
+    head.textContent = `${sw.mode === "grid" ? "Grid" : "Monte Carlo"} over ${sw.fields.join(", ")} · ${sw.done} of ${sw.count} done · ${sw.status}`;
     if (!picker.options.length) sw.table.metrics.forEach((m) => picker.append(el("option", { value: m }, m)));
     const f = sw.table.fields;
-    const shownMetrics = sw.table.metrics.slice(0, 4);
+    const shownMetrics = sw.table.metrics.slice(0, 3);
+    const withUnit = (x) => (units.get(x) ? `${x} (${units.get(x)})` : x);
     table.replaceChildren(el("table", { id: "sweep-table" },
-      el("thead", {}, el("tr", {}, f.map((x) => el("th", { class: "num" }, x)), el("th", {}, "Job"), el("th", {}, "Status"), shownMetrics.map((m) => el("th", { class: "num" }, m)))),
+      el("thead", {}, el("tr", {}, f.map((x) => el("th", { class: "num wrap keep-case" }, withUnit(x))), el("th", {}, "Job"), el("th", {}, "Status"), shownMetrics.map((m) => el("th", { class: "num wrap keep-case" }, m)))),
       el("tbody", {}, sw.table.rows.map((r) => el("tr", {}, f.map((x) => el("td", { class: "num" }, num(r.values[x]))), el("td", {}, el("a", { href: `#/jobs/${r.job_id}`, class: "mono" }, shortId(r.job_id))), el("td", {}, badge(r.status)), shownMetrics.map((m) => el("td", { class: "num" }, num(r.metrics[m]))))),
         el("tr", {}, el("td", { colspan: f.length + 2 }, el("b", {}, "mean ± std")), shownMetrics.map((m) => el("td", { class: "num" }, `${num(sw.table.summary[m].mean)} ± ${num(sw.table.summary[m].std)}`))))));
     draw();
