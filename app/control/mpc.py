@@ -19,8 +19,8 @@ the horizon is what is penalised, and it is zero exactly when the whole horizon 
 
 ``prediction = "ltv"`` (SPEC section 3b, beyond the paper): the poses are rolled out with ``J`` at
 each predicted pose and linearised around the shifted previous solution (app.control.ltv); the
-QP keeps the same HMPC / soft / exact-penalty forms, bounds every horizon sample (the affine
-argument above no longer holds), and adds what prices the levers LTV frees: a weighted pose cost
+QP keeps the same HMPC / soft / exact-penalty forms and checkpoints (the affine argument above
+holds only nearly, which a test measures), and adds what prices the levers LTV frees: a weighted pose cost
 (``Q`` on positions, ``roll_weight`` on roll, ``heading_weight`` on pitch and heading toward the
 path tangent) and soft bounds on the sway and heave speeds over the control horizon, priced in L1
 by ``velocity_bound_penalty``.
@@ -175,8 +175,11 @@ def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
     Cost: ``sum_i ||eta(k+i|k) - target_i||^2_W`` over the linearised poses (app.control.ltv) with
     ``W = diag(Q, roll_weight, heading_weight, heading_weight)`` and the targets of
     :func:`~app.control.ltv.pose_targets`, plus the input cost of Eq. 27; the soft form scales
-    them by ``P1``, ``P2`` as in Eq. 28. Roll, pitch and depth are bounded at every horizon
-    sample. ``x = [vec(U); state slacks (soft form); speed slacks]``; the speed slacks
+    them by ``P1``, ``P2`` as in Eq. 28. Roll, pitch and depth are bounded at the checkpoints of
+    the frozen form: past ``Nc`` the angular velocity is held, so the attitude moves by
+    ``T J2 omega`` per sample with ``J2`` varying only with the attitude itself, and a bound kept at
+    both ends is kept in between to well within solver tolerance (tests/control/test_ltv.py
+    measures it on visited states). ``x = [vec(U); state slacks (soft form); speed slacks]``; the speed slacks
     ``s_v, s_w`` (Nc each) soften ``|v_i|, |w_i| <= max`` over the control horizon, where the
     velocity ``nu_i = nu_prev + sum_{l <= i} u_l`` is exact. Parameters: those of
     :func:`condensed_qp`, then ``Ubar`` (6 Nc), ``roll_weight``, ``heading_weight`` and
@@ -198,9 +201,12 @@ def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
     H_track, g_track = out.H, out.g
     H_effort = ca.diag(ca.repmat(2 * R, Nc, 1))
 
+    bounded = checkpoints(Np, Nc)  # the samples whose z, roll and pitch are bounded
+    n = len(bounded)
+
     def rows(state: int) -> tuple[ca.MX, ca.MX]:
-        """(Np, 6 Nc) rows and (Np,) offsets of one bounded state; 0: z, 1: roll, 2: pitch."""
-        return ca.reshape(out.rows[state, :], n_u, Np).T, out.offsets[state, :].T
+        """Rows (n, 6 Nc) and offsets (n,) of one bounded state; 0: z, 1: roll, 2: pitch."""
+        return ca.reshape(out.rows[state, :], n_u, Np).T[bounded, :], out.offsets[state, bounded].T
 
     (A_roll, b_roll), (A_pitch, b_pitch), (A_z, b_z) = rows(1), rows(2), rows(0)
     # speeds over the control horizon: nu_i[a] = nu_prev[a] + sum_{l <= i} u_l[a], exact
@@ -221,7 +227,7 @@ def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
     )
     reg = 2 * SLACK_REGULARIZATION
     if not soft:
-        n_rows = 3 * Np
+        n_rows = 3 * n
         return CondensedQP(
             p=ca.vertcat(*params),
             H=ca.diagcat(H_track + H_effort, reg * ca.DM.eye(n_vs)),
@@ -231,10 +237,10 @@ def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
                 ca.horzcat(A_speed_rows, speed_slacks),
             ),
             b=ca.vertcat(b_roll, b_pitch, b_z, b_speed_rows),
-            rows_per_state=Np,
+            rows_per_state=n,
             n_velocity_slacks=n_vs,
         )
-    one, none = ca.DM.ones(Np, 1), ca.DM.zeros(Np, 1)
+    one, none = ca.DM.ones(n, 1), ca.DM.zeros(n, 1)
     state_slacks = ca.vertcat(
         ca.horzcat(-one, none, none),
         ca.horzcat(one, none, none),
@@ -248,11 +254,11 @@ def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
         H=ca.diagcat(P[0] * H_track + P[1] * H_effort, reg * ca.DM.eye(3 + n_vs)),
         g=ca.vertcat(P[0] * g_track, P[2:5], ca.repmat(velocity_penalty, n_vs, 1)),
         A=ca.vertcat(
-            ca.horzcat(A_states, state_slacks, ca.DM.zeros(5 * Np, n_vs)),
+            ca.horzcat(A_states, state_slacks, ca.DM.zeros(5 * n, n_vs)),
             ca.horzcat(A_speed_rows, ca.DM.zeros(4 * Nc, 3), speed_slacks),
         ),
         b=ca.vertcat(b_roll, b_roll, b_pitch, b_pitch, b_z, b_speed_rows),
-        rows_per_state=Np,
+        rows_per_state=n,
         n_velocity_slacks=n_vs,
     )
 

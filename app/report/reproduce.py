@@ -1,8 +1,9 @@
 """The paper's section 4 in one command: ``uuv reproduce --out DIR``.
 
 Case 1 comparison (Figs. 4-9), Case 2 with its three phases (Figs. 10-18), the observer comparison
-(Figs. 19-20) and the doubled disturbance (Figs. 21-23), written as ``report.md`` and
-``report.html`` with every figure and table.
+(Figs. 19-20), the doubled disturbance (Figs. 21-23) and, beyond the paper, the literal reading
+against the LTV one (app.report.readings), written as ``report.md`` and ``report.html`` with every
+figure and table.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import markdown
 from app.config.loader import load_config
 from app.report.compare import comparison_markdown, fmt, run_comparison
 from app.report.figures import save_figure, shade_phases
+from app.report.readings import readings_section
 from app.report.writer import atomic_write, write_run
 from app.simulate import RunResult, simulate
 
@@ -54,10 +56,14 @@ def _run_section(result: RunResult, out: Path, title: str, figures: tuple[str, .
         result.config.description,
         "",
         f"- status: {result.status} {result.reason}".rstrip(),
-        f"- settling time: {fmt(m['settling_time_s'])} s; RMS / max error after settling: "
-        f"{fmt(m['rms_error_after_settling_m'])} / {fmt(m['max_error_after_settling_m'])} m",
-        f"- transition: prescribed {fmt(m['prescribed_transition_s'])} s, achieved {fmt(m['transition_duration_s'])} s; "
-        f"HMPC infeasible samples (exact-penalty fallback): {m['infeasible_events']}",
+        (
+            f"- settling time: {fmt(m['settling_time_s'])} s; RMS / max error after settling: "
+            f"{fmt(m['rms_error_after_settling_m'])} / {fmt(m['max_error_after_settling_m'])} m"
+        ),
+        (
+            f"- transition: prescribed {fmt(m['prescribed_transition_s'])} s, achieved {fmt(m['transition_duration_s'])} s; "
+            f"HMPC infeasible samples (exact-penalty fallback): {m['infeasible_events']}"
+        ),
         "",
         "| phase | max roll excess (rad) | max pitch excess (rad) | time in violation (s) |",
         "|---|---|---|---|",
@@ -124,7 +130,7 @@ def reproduce(
     lines += [
         "## Observers: finite-time against asymptotic (Figs. 19-20)",
         "",
-        "| observer | " + " | ".join(("surge", "sway", "heave", "roll", "pitch", "yaw")) + " |",
+        "| observer | " + "surge | sway | heave | roll | pitch | yaw" + " |",
         "|---|" + "---|" * 6,
     ]
     for kind, r in observers.items():
@@ -148,6 +154,10 @@ def reproduce(
         ("path_3d", "attitude", "disturbance"),
     )
 
+    readings, reading_metrics = readings_section(out / "readings", common)
+    step("literal against LTV")
+    lines += readings
+
     text = "\n".join(lines)
     atomic_write(out / "report.md", lambda tmp: tmp.write_text(text))
     html = markdown.markdown(text, extensions=["tables"])
@@ -159,4 +169,9 @@ def reproduce(
         f"</style></head><body>{html}</body></html>"
     )
     atomic_write(out / "report.html", lambda tmp: tmp.write_text(page))
-    return {"comparison": comparison, "case2": case2.metrics, "large_disturbance": large.metrics}
+    return {
+        "comparison": comparison,
+        "case2": case2.metrics,
+        "large_disturbance": large.metrics,
+        "readings": reading_metrics,
+    }

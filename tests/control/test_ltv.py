@@ -84,14 +84,10 @@ def test_ltv_with_the_velocity_held_at_rest_equals_the_frozen_qp(soft):
     H_l, g_l, A_l, b_l = data["ltv"]
     assert np.abs(H_f[:n_u, :n_u] - H_l[:n_u, :n_u]).max() < 1e-9 * np.abs(H_f).max()
     assert np.abs(g_f[:n_u] - g_l[:n_u]).max() < 1e-9 * max(1.0, np.abs(g_f).max())
-    # the frozen rows are the LTV rows at the checkpoints (LTV bounds every horizon sample)
-    picked = checkpoints(Np, Nc)
-    blocks = 5 if soft else 3
-    for block in range(blocks):
-        frozen_rows = slice(block * len(picked), (block + 1) * len(picked))
-        ltv_rows = [block * Np + c for c in picked]
-        assert np.abs(A_f[frozen_rows, :n_u] - A_l[ltv_rows, :n_u]).max() < 1e-12
-        assert np.abs(b_f[frozen_rows] - b_l[ltv_rows]).max() < 1e-12
+    # both bound roll, pitch and depth at the same checkpoints, in the same row order
+    n_rows = (5 if soft else 3) * len(checkpoints(Np, Nc))
+    assert np.abs(A_f[:, :n_u] - A_l[:n_rows, :n_u]).max() < 1e-12
+    assert np.abs(b_f - b_l[:n_rows]).max() < 1e-12
 
 
 def _ltv_mpc(soft: bool, solver: str, tol: float = 1e-8) -> KinematicMPC:
@@ -172,3 +168,36 @@ def test_a_failed_fallback_is_retried_with_the_second_solver_and_recorded():
     )
     assert not sol.success
     assert [kind for kind, _ in events] == ["hmpc_infeasible", "fallback_retried", "fallback_failed"]
+
+
+def test_bounds_kept_at_the_checkpoints_hold_over_the_whole_horizon():
+    """LTV keeps the frozen form's checkpoints (1..Nc and Np): past Nc the predicted attitude is
+    only nearly affine, so check the whole nonlinear predicted horizon of HMPC's plans on states
+    that case2-ltv visits in its docking phase, where the hard bounds bind."""
+    from app.simulate import simulate
+
+    cfg = load_config("case2-ltv", {"duration": 17.0})
+    run = simulate(cfg)
+    ref = run_reference(cfg)
+    p = cfg.pmpc
+    hmpc = KinematicMPC(soft=False, T=T, Np=Np, Nc=Nc, solver=cfg.solver, prediction="ltv")
+    hmpc.set_input_bounds(p.u_min, p.u_max)
+    hmpc.set_speed_bounds(p.sway_max, p.heave_max)
+    hmpc.set_weights(Weights(Q=p.Q, R=p.R, roll_weight=p.roll_weight, velocity_penalty=p.velocity_bound_penalty))
+    b = cfg.constraints.docking
+    hmpc.set_state_bounds(b, cfg.constraints.z_max)
+    worst, solved = 0.0, 0
+    for k in range(cfg.allocator.k_T2, run.log.n - 1, 3):
+        eta, nu_prev = run.log.x[k, :6], run.log.x[k - 1, 6:]
+        sol = hmpc.solve(eta, nu_prev, ref[k + 1 : k + 1 + Np])
+        if not sol.success:
+            continue
+        solved += 1
+        U = hmpc._x_opt[: 6 * Nc].reshape(Nc, 6).T
+        poses = nonlinear_rollout(eta, nu_prev, U)
+        excess = np.maximum.reduce(
+            [poses[3] - b.roll_max, b.roll_min - poses[3], poses[4] - b.pitch_max, b.pitch_min - poses[4]]
+        )
+        worst = max(worst, excess.max())
+    assert solved >= 20, f"only {solved} docking-phase states solved"
+    assert worst < 1e-4, f"the predicted attitude leaves the docking bounds by {worst:.2e} rad between checkpoints"
