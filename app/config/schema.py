@@ -8,7 +8,8 @@ construction, so an invalid value never reaches the simulator. SI units and radi
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from collections.abc import Callable
+from typing import Annotated, Any, Literal, TypeAlias
 
 from pydantic import BeforeValidator, ConfigDict, Field, model_validator
 from pydantic.dataclasses import dataclass
@@ -24,7 +25,9 @@ def param(default: Any, unit: str, description: str, **bounds: Any) -> Any:
     return Field(default=default, description=description, json_schema_extra={"unit": unit}, **bounds)
 
 
-def _broadcast(n: int):
+def _broadcast(n: int) -> Callable[[Any], Any]:
+    """A before-validator that broadcasts a scalar (not a bool) to an ``n``-tuple of floats."""
+
     def to_tuple(value: Any) -> Any:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             return (float(value),) * n
@@ -33,18 +36,27 @@ def _broadcast(n: int):
     return to_tuple
 
 
-def vec(n: int, **bounds: Any) -> Any:
-    """An ``n``-vector of floats, each within ``bounds``; a scalar is broadcast to all entries."""
-    element = Annotated[float, Field(**bounds)]
-    return Annotated[tuple[element, ...], Field(min_length=n, max_length=n), BeforeValidator(_broadcast(n))]
-
-
-Vec3Nonneg = vec(3, ge=0.0)
-Vec6 = vec(6)
-Vec6Pos = vec(6, gt=0.0)
-Vec6Nonneg = vec(6, ge=0.0)
-Vec6Neg = vec(6, lt=0.0)
-Vec6Fraction = vec(6, gt=0.0, lt=1.0)
+# n-vectors of floats, each entry within its bounds; a scalar is broadcast to all entries.
+Vec3Nonneg: TypeAlias = Annotated[
+    tuple[Annotated[float, Field(ge=0.0)], ...], Field(min_length=3, max_length=3), BeforeValidator(_broadcast(3))
+]
+Vec6: TypeAlias = Annotated[
+    tuple[Annotated[float, Field()], ...], Field(min_length=6, max_length=6), BeforeValidator(_broadcast(6))
+]
+Vec6Pos: TypeAlias = Annotated[
+    tuple[Annotated[float, Field(gt=0.0)], ...], Field(min_length=6, max_length=6), BeforeValidator(_broadcast(6))
+]
+Vec6Nonneg: TypeAlias = Annotated[
+    tuple[Annotated[float, Field(ge=0.0)], ...], Field(min_length=6, max_length=6), BeforeValidator(_broadcast(6))
+]
+Vec6Neg: TypeAlias = Annotated[
+    tuple[Annotated[float, Field(lt=0.0)], ...], Field(min_length=6, max_length=6), BeforeValidator(_broadcast(6))
+]
+Vec6Fraction: TypeAlias = Annotated[
+    tuple[Annotated[float, Field(gt=0.0, lt=1.0)], ...],
+    Field(min_length=6, max_length=6),
+    BeforeValidator(_broadcast(6)),
+]
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -235,6 +247,11 @@ class NMPCConfig:
     max_iter: int = param(200, "-", "ipopt iteration limit per solve", ge=1, le=100000)
     substeps: int = param(
         2, "-", "RK4 sub-steps per horizon sample in the prediction (2: stable up to ~14 m/s of sway)", ge=1, le=64
+    )
+    transcription: Literal["collocation", "multiple-shooting"] = param(
+        "collocation",
+        "-",
+        "collocation: Radau IIA, 2 points per sample (fast); multiple-shooting: RK4 of nmpc.substeps (docs/baselines.md)",
     )
 
 

@@ -6,6 +6,8 @@ Discrete form of Eq. 38 with both integrals as ``T * sum`` (SPEC section 4; Eq. 
 
 from __future__ import annotations
 
+from functools import cache
+
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
@@ -13,8 +15,9 @@ from numpy.typing import NDArray
 from app.config.schema import FTTSMCConfig
 from app.control.sig import sig
 from app.sim.buffered import BufferedFunction
-from app.sim.compiled import compiled
+from app.sim.compiled import compiled, shape_key
 from app.sim.model import VehicleModel, internal_forces
+from app.sim.params import VehicleParams
 
 
 def fttsmc_function(model: VehicleModel, T: float) -> ca.Function:
@@ -36,11 +39,18 @@ def fttsmc_function(model: VehicleModel, T: float) -> ca.Function:
     )
 
 
+@cache
+def fttsmc_step(params: VehicleParams, T: float) -> ca.Function:
+    """:func:`fttsmc_function` compiled, built once per process and only when its library is missing."""
+    key = shape_key(("app.control.fttsmc", "app.control.sig", "app.sim.model"), params=params, T=T)
+    return compiled("fttsmc", lambda: fttsmc_function(VehicleModel(params), T), key)
+
+
 class FTTSMC:
     """Drives the body velocity ``nu`` to the reference ``nu_r`` in finite time (Proposition 2)."""
 
     def __init__(self, model: VehicleModel, T: float, cfg: FTTSMCConfig) -> None:
-        self._step = BufferedFunction(compiled(fttsmc_function(model, T)))
+        self._step = BufferedFunction(fttsmc_step(model.params, T))
         self.set_gains(cfg)
 
     def set_gains(self, cfg: FTTSMCConfig) -> None:

@@ -11,16 +11,25 @@ with the force held), without a disturbance model and without an observer. Cost,
 subject to the hard roll/pitch bounds of the current phase and ``z <= z_max`` at every predicted
 sample, and optional force bounds. The phase bounds switch at ``k_T1`` as in the MPC-SMC baseline.
 
-Transcription: direct multiple shooting. The predicted states ``x(k+i|k)`` are decision variables
-tied by the defects ``x(k+i+1|k) = F(x(k+i|k), tau)``, so the state bounds are plain variable
-bounds and every shooting interval is one short RK4 map with local, sparse derivatives; single
-shooting would nest 35 of these maps, and the sensitivities of a stiff map multiply along the
-horizon. With the exact Hessian ipopt converges in 10-20 iterations per step (a limited-memory
-Hessian needed about 240, a Gauss-Newton one did not converge in 500). ``F`` uses
-``nmpc.substeps`` RK4 sub-steps (default 2 of 5 ms): one 10 ms RK4 step goes unstable once the
-sway damping ``Y_v|v|`` passes the RK4 stability limit, near 7 m/s of sway (SPEC section 1), a
-speed this controller reaches on the spiral; 2 sub-steps move the limit to about 14 m/s. Each
-sub-step costs as much again: the exact Hessian of the defects is most of a solve.
+Transcriptions (``nmpc.transcription``, docs/baselines.md), both solved by ipopt with the exact
+Hessian, the same cost, bounds, scaling and warm start:
+
+- ``multiple-shooting``: the predicted states ``x(k+i|k)`` are decision variables tied by the
+  defects ``x(k+i+1|k) = F(x(k+i|k), tau)``, ``F`` being ``nmpc.substeps`` RK4 sub-steps (default 2
+  of 5 ms: one 10 ms RK4 step goes unstable once the sway damping ``Y_v|v|`` passes the RK4
+  stability limit, near 7 m/s of sway (SPEC section 1), a speed this controller reaches on the
+  spiral). The exact Hessian of the nested RK4 stages is most of a solve. (Single shooting would
+  nest 35 of these maps; with a limited-memory Hessian ipopt needed about 240 iterations, with a
+  Gauss-Newton one it did not converge in 500.)
+- ``collocation`` (the default): direct collocation, Radau IIA of degree 2 on each sample, the
+  force held over the sample as above. The decision variables are the states at the two
+  collocation points of every sample, the second being the sample's end ``x(k+i+1|k)``; the
+  constraints are Eqs. 1-2 at the collocation points. Each constraint involves the model once, so
+  its derivatives are local and cheap, and Radau IIA is L-stable: no stability limit in sway, no
+  sub-steps. Its order (3 over a 10 ms sample) keeps the predicted states within about 2e-5 m of
+  the multiple-shooting ones.
+
+The state bounds apply to the sample ends in both.
 
 Scaling: the force variables are stored as the velocity change they cause in one sample,
 ``w = T M^-1 tau``, which brings them to the order of the PMPC's increments (forces reach 1e4-1e5 N
@@ -37,6 +46,8 @@ from __future__ import annotations
 
 import math
 import time
+from functools import cache
+from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
@@ -45,12 +56,15 @@ from numpy.typing import NDArray
 from app.config.schema import RunConfig
 from app.control.phase_bounds import PhaseBounds
 from app.sim.buffered import BufferedFunction
-from app.sim.model import VehicleModel, state_derivative
+from app.sim.model import VehicleModel, mass_matrix, state_derivative
+from app.sim.params import VehicleParams
 from app.sim.plant import rk4
 from app.sim.runner import Event, StepInfo
 
 N_X = 12  # state [eta, nu]
 N_TAU = 6
+COLLOCATION_DEGREE = 2  # Radau IIA points per sample (order 3)
+Transcription = Literal["multiple-shooting", "collocation"]
 
 
 def shooting_map(model: VehicleModel, T: float, substeps: int) -> ca.Function:
@@ -61,29 +75,70 @@ def shooting_map(model: VehicleModel, T: float, substeps: int) -> ca.Function:
     return ca.Function("F", [x, tau], [x_next], ["x", "tau"], ["x_next"])
 
 
-def nmpc_solver(
-    model: VehicleModel, T: float, Np: int, Nc: int, substeps: int, max_iter: int, tol: float
-) -> ca.Function:
-    """The multiple-shooting NLP as one ipopt function.
+def states_per_sample(transcription: Transcription) -> int:
+    """How many predicted states one sample holds in the decision vector; the last is its end."""
+    return COLLOCATION_DEGREE if transcription == "collocation" else 1
 
-    Decision vector ``[vec(W) (6 Nc), vec(X) (12 Np)]`` with ``W`` the scaled forces ``T M^-1 tau``
-    and ``X`` the predicted states ``x(k+1|k) .. x(k+Np|k)``. Parameters
-    ``[x(k) (12), vec(p_ref) (3 Np), Q (3), R_tau (6)]``. Constraints: the ``12 Np`` defects (= 0).
+
+def _multiple_shooting(
+    par: VehicleParams, T: float, substeps: int, x0: ca.SX, X: ca.SX, taus: list[ca.SX]
+) -> list[ca.SX]:
+    """The defects ``x(k+i+1|k) - F(x(k+i|k), tau)`` of every sample; ``X`` is (12, Np)."""
+    F = shooting_map(VehicleModel(par), T, substeps)
+    ends = [x0] + [X[:, i] for i in range(X.shape[1])]
+    return [ends[i + 1] - F(ends[i], tau) for i, tau in enumerate(taus)]
+
+
+def _collocation(par: VehicleParams, T: float, x0: ca.SX, X: ca.SX, taus: list[ca.SX]) -> list[ca.SX]:
+    """Radau IIA collocation equations of every sample; ``X`` is (12 d, Np), column i holding the
+    states at the d collocation points of sample i (the last one at its end)."""
+    d = COLLOCATION_DEGREE
+    C, _, _ = ca.collocation_coeff(ca.collocation_points(d, "radau"))  # C (d+1, d): derivative weights
+    x, tau = ca.SX.sym("x", N_X), ca.SX.sym("tau", N_TAU)
+    f = ca.Function("f", [x, tau], [state_derivative(par, x, tau, ca.SX.zeros(N_TAU))])
+    equations = []
+    start = x0
+    for i, tau in enumerate(taus):
+        points = [start] + [X[N_X * j : N_X * (j + 1), i] for j in range(d)]
+        for j in range(d):
+            slope = sum(float(C[r, j]) * points[r] for r in range(d + 1))
+            equations.append(slope - T * f(points[j + 1], tau))
+        start = points[-1]
+    return equations
+
+
+@cache
+def nmpc_solver(
+    par: VehicleParams,
+    T: float,
+    Np: int,
+    Nc: int,
+    substeps: int,
+    max_iter: int,
+    tol: float,
+    transcription: Transcription = "collocation",
+) -> ca.Function:
+    """The NLP as one ipopt function, built once per process and shape.
+
+    Decision vector ``[vec(W) (6 Nc), vec(X) (12 s Np)]`` with ``W`` the scaled forces ``T M^-1 tau``
+    and ``X`` the ``s`` predicted states per sample (:func:`states_per_sample`), the last of each
+    being ``x(k+i|k)``, ``i = 1..Np``. Parameters ``[x(k) (12), vec(p_ref) (3 Np), Q (3), R_tau (6)]``.
+    Constraints: the transcription's equations (= 0).
     """
-    F = shooting_map(model, T, substeps)
-    force_scale = np.diag(model.M) / T  # tau = force_scale * w
-    W, X = ca.SX.sym("W", N_TAU, Nc), ca.SX.sym("X", N_X, Np)
+    force_scale = np.diag(mass_matrix(par)) / T  # tau = force_scale * w
+    s = states_per_sample(transcription)
+    W, X = ca.SX.sym("W", N_TAU, Nc), ca.SX.sym("X", N_X * s, Np)
     x0, p_ref = ca.SX.sym("x0", N_X), ca.SX.sym("p_ref", 3, Np)
     Q, R_tau = ca.SX.sym("Q", 3), ca.SX.sym("R_tau", N_TAU)
+    taus = [ca.SX(force_scale) * W[:, min(i, Nc - 1)] for i in range(Np)]
+    if transcription == "collocation":
+        equations = _collocation(par, T, x0, X, taus)
+    else:
+        equations = _multiple_shooting(par, T, substeps, x0, X, taus)
     cost = ca.SX(0)
-    defects = []
-    state = x0
     for i in range(Np):
-        tau = force_scale * W[:, min(i, Nc - 1)]
-        defects.append(X[:, i] - F(state, tau))
-        error = X[:3, i] - p_ref[:, i]
+        error = X[N_X * (s - 1) : N_X * (s - 1) + 3, i] - p_ref[:, i]
         cost += ca.dot(Q * error, error)
-        state = X[:, i]
     R_w = R_tau * force_scale**2
     for j in range(Nc):
         cost += ca.dot(R_w * W[:, j], W[:, j])
@@ -91,9 +146,9 @@ def nmpc_solver(
         "x": ca.vertcat(ca.vec(W), ca.vec(X)),
         "p": ca.vertcat(x0, ca.vec(p_ref), Q, R_tau),
         "f": cost,
-        "g": ca.vertcat(*defects),
+        "g": ca.vertcat(*equations),
     }
-    opts = {
+    opts: dict[str, Any] = {
         "print_time": False,
         "error_on_fail": False,
         "ipopt": {"print_level": 0, "sb": "yes", "tol": tol, "max_iter": max_iter},
@@ -114,9 +169,10 @@ class NMPC:
         self.reference = reference
         self._force_scale = np.diag(model.M) / cfg.T
         self._solve = BufferedFunction(
-            nmpc_solver(model, cfg.T, self.Np, self.Nc, n.substeps, n.max_iter, cfg.solver.tol)
+            nmpc_solver(model.params, cfg.T, self.Np, self.Nc, n.substeps, n.max_iter, cfg.solver.tol, n.transcription)
         )
         self._n_w = N_TAU * self.Nc
+        self._n_s = N_X * states_per_sample(n.transcription)  # decision variables per sample
         self._guess, self._opt = self._solve.inputs["x0"], self._solve.outputs["x"]
         self._p = self._solve.inputs["p"]
         self._p_ref_slice = slice(N_X, N_X + 3 * self.Np)
@@ -133,18 +189,20 @@ class NMPC:
         self._age = 0  # samples since the plan was computed
         self._no_estimate = np.full(6, np.nan)
         x_init = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
-        self._guess[self._n_w :] = np.tile(x_init, self.Np)
+        self._guess[self._n_w :] = np.tile(x_init, self._n_s // N_X * self.Np)
         self._plan[self._n_w :] = self._guess[self._n_w :]
 
     def _phase_bounds(self, k: int) -> None:
-        """Hard bounds on every predicted state: search attitude bounds before ``k_T1``, docking after."""
+        """Hard bounds on every predicted sample state: search attitude bounds before ``k_T1``, docking
+        after (collocation points inside a sample are free)."""
         b = self._bounds.changed(k)
         if b is None:
             return
-        lower = np.full(N_X, -math.inf)
-        upper = np.full(N_X, math.inf)
-        lower[3:5] = b.roll_min, b.pitch_min
-        upper[2:5] = self._z_max, b.roll_max, b.pitch_max
+        lower = np.full(self._n_s, -math.inf)
+        upper = np.full(self._n_s, math.inf)
+        end = self._n_s - N_X  # the sample's end state within its block
+        lower[end + 3 : end + 5] = b.roll_min, b.pitch_min
+        upper[end + 2 : end + 5] = self._z_max, b.roll_max, b.pitch_max
         self._solve.inputs["lbx"][self._n_w :] = np.tile(lower, self.Np)
         self._solve.inputs["ubx"][self._n_w :] = np.tile(upper, self.Np)
 
@@ -164,19 +222,17 @@ class NMPC:
             self._shift(self._opt)
         else:
             self._age += 1
+            status = stats.get("return_status", "unknown")
+            if self._age >= self.Np:
+                raise RuntimeError(f"ipopt failed on {self._age} samples in a row (last: {status}); no plan left")
             self.events.append(
-                Event(
-                    k,
-                    k * self.T,
-                    "nmpc_failed",
-                    f"ipopt {stats.get('return_status', 'unknown')}; previous plan reused (its sample {self._age})",
-                )
+                Event(k, k * self.T, "nmpc_failed", f"ipopt {status}; previous plan reused (its sample {self._age})")
             )
-            self._shift(self._guess.copy())
+            self._shift(self._guess.copy())  # the last good plan, shifted once more
         j = min(self._age, self.Nc - 1)
         tau = self._force_scale * self._plan[N_TAU * j : N_TAU * (j + 1)]
         i = min(self._age, self.Np - 1)
-        nu_next = self._plan[self._n_w + N_X * i + 6 : self._n_w + N_X * (i + 1)]
+        nu_next = self._plan[self._n_w + self._n_s * (i + 1) - 6 : self._n_w + self._n_s * (i + 1)]
         return StepInfo(
             tau=tau,
             tau_d_hat=self._no_estimate,
@@ -186,9 +242,9 @@ class NMPC:
         )
 
     def _shift(self, source: NDArray[np.float64]) -> None:
-        """Warm start (Remark 6): ``source`` advanced by one sample, its last force and state repeated."""
-        n_w, g = self._n_w, self._guess
+        """Warm start (Remark 6): ``source`` advanced by one sample, its last force and states repeated."""
+        n_w, n_s, g = self._n_w, self._n_s, self._guess
         g[: n_w - N_TAU] = source[N_TAU:n_w]
         g[n_w - N_TAU : n_w] = source[n_w - N_TAU : n_w]
-        g[n_w:-N_X] = source[n_w + N_X :]
-        g[-N_X:] = source[-N_X:]
+        g[n_w:-n_s] = source[n_w + n_s :]
+        g[-n_s:] = source[-n_s:]

@@ -17,6 +17,8 @@ axis inertia so that every axis adapts at a similar rate.
 
 from __future__ import annotations
 
+from functools import cache
+
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
@@ -24,8 +26,9 @@ from numpy.typing import NDArray
 from app.config.schema import ObserverConfig
 from app.control.sig import sig
 from app.sim.buffered import BufferedFunction
-from app.sim.compiled import compiled
+from app.sim.compiled import compiled, shape_key
 from app.sim.model import VehicleModel
+from app.sim.params import VehicleParams
 from app.sim.plant import velocity_step_function
 
 
@@ -82,6 +85,14 @@ def observer_function(model: VehicleModel, T: float, neurons: int, substeps: int
     )
 
 
+@cache
+def observer_step(params: VehicleParams, T: float, neurons: int, substeps: int) -> ca.Function:
+    """:func:`observer_function` compiled, built once per process and only when its library is missing."""
+    modules = ("app.control.observer", "app.control.sig", "app.sim.model", "app.sim.plant")
+    key = shape_key(modules, params=params, T=T, neurons=neurons, substeps=substeps)
+    return compiled("observer", lambda: observer_function(VehicleModel(params), T, neurons, substeps), key)
+
+
 class RBFObserver:
     """Estimates the lumped disturbance ``tau_d_hat`` (6,) from the measured velocities and controls.
 
@@ -91,7 +102,7 @@ class RBFObserver:
     def __init__(
         self, model: VehicleModel, T: float, substeps: int, cfg: ObserverConfig, nu0: NDArray[np.float64]
     ) -> None:
-        self._step = BufferedFunction(compiled(observer_function(model, T, cfg.neurons, substeps)))
+        self._step = BufferedFunction(observer_step(model.params, T, cfg.neurons, substeps))
         self.set_gains(cfg)
         self._step.inputs["z"][:] = nu0
         self._step.inputs["nu"][:] = nu0

@@ -1,10 +1,21 @@
-"""Compiling CasADi functions to native code, cached on disk.
+"""Compiling CasADi functions to native code, cached on disk and in the process.
 
 CasADi evaluates an SX function in a virtual machine; the unrolled RK4 of the plant costs tens of
 microseconds there and a few as C. :func:`compiled` generates C for a function, builds a shared
-library with the system C compiler once (keyed by a hash of the function, so a changed model gets
-a new library), and loads it with ``casadi.external``. Without a C compiler, with ``UUV_NO_COMPILE=1``, or when the build fails (with
-a warning), the function is returned as it is: same results, slower.
+library with the system C compiler once, and loads it with ``casadi.external``. Without a C
+compiler, with ``UUV_NO_COMPILE=1``, or when the build fails (with a warning), the function is
+returned as it is: same results, slower.
+
+Two ways to name a library:
+
+- ``compiled(name, build, key)``: the library is ``<name>_<hash of key>.so``; ``key`` (see
+  :func:`shape_key`) holds what shapes the graph and a hash of the builder modules' source, so
+  ``build()`` runs only when the library is missing or compilation is unavailable. Use this one.
+- ``compiled(fn)``: keyed by a hash of the built graph itself (the graph is built every time).
+
+A loaded library is kept for the process, so later runs in a worker, a sweep or ``uuv compare``
+load nothing again. Different libraries build concurrently (one lock per library); gcc runs in a
+subprocess, so a thread pool compiles them in parallel (see app/prepare.py).
 """
 
 from __future__ import annotations
@@ -13,14 +24,23 @@ import hashlib
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 import threading
 import warnings
+from collections import Counter
+from collections.abc import Callable
+from functools import cache
 from pathlib import Path
+from types import ModuleType
 
 import casadi as ca
 
-_LOCK = threading.Lock()
+_LOCKS: dict[str, threading.Lock] = {}
+_LOCKS_GUARD = threading.Lock()
+_LOADED: dict[str, ca.Function] = {}  # library path -> loaded function, for this process
+GRAPHS: Counter[str] = Counter()  # graphs built per library name (by compiled's caller in the fn form)
+LIBRARIES: Counter[str] = Counter()  # native libraries compiled per name
 
 
 def cache_dir() -> Path:
@@ -34,25 +54,72 @@ def _compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
 
 
-def compiled(fn: ca.Function) -> ca.Function:
-    """``fn`` as a native library (built on first use), or ``fn`` itself when no compiler is found."""
+@cache
+def source_hash(*module_names: str) -> str:
+    """A hash of the source files of ``module_names`` (a changed model changes every key built on it)."""
+    digest = hashlib.sha256()
+    for name in sorted(module_names):
+        module: ModuleType = sys.modules.get(name) or __import__(name, fromlist=["_"])
+        digest.update(Path(module.__file__ or "").read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def shape_key(modules: tuple[str, ...], **shaping: object) -> str:
+    """A stable key of a library: its shaping arguments (``repr`` of hashable values) and the
+    source hash of the modules whose code builds its graph."""
+    args = ",".join(f"{k}={shaping[k]!r}" for k in sorted(shaping))
+    return f"{args};src={source_hash(*modules)};casadi={ca.CasadiMeta.version()}"
+
+
+def compiled(
+    fn: ca.Function | str, build: Callable[[], ca.Function] | None = None, key: str | None = None
+) -> ca.Function:
+    """``compiled(name, build, key)`` or ``compiled(fn)``: the function as a native library (built on
+    first use), or the plain function when it cannot be compiled."""
+    if isinstance(fn, ca.Function):
+        graph = fn
+        name, digest = fn.name(), hashlib.sha256(fn.serialize().encode()).hexdigest()[:20]
+        GRAPHS[name] += 1  # the caller built it to call us
+        make: Callable[[], ca.Function] = lambda: graph
+    else:
+        if build is None or key is None:
+            raise TypeError("compiled(name, build, key) needs the builder and the key")
+        name, digest, make = fn, hashlib.sha256(f"{fn};{key}".encode()).hexdigest()[:20], _counted(fn, build)
     compiler = _compiler()
     if compiler is None:
-        return fn
-    digest = hashlib.sha256(fn.serialize().encode()).hexdigest()[:20]
-    name = fn.name()
+        return make()
     library = cache_dir() / f"{name}_{digest}.so"
-    with _LOCK:
+    with _lock(str(library)):
+        if (loaded := _LOADED.get(str(library))) is not None:
+            return loaded
+        built: ca.Function | None = None
         try:
             if not library.exists():
-                _build(fn, name, library, compiler)
-            return ca.external(name, str(library))
+                built = make()
+                _build(built, name, library, compiler)
+            loaded = ca.external(name, str(library))
         except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
             warnings.warn(f"running {name} uncompiled (slower): {exc}", RuntimeWarning, stacklevel=2)
-            return fn
+            return built if built is not None else make()
+        _LOADED[str(library)] = loaded
+        return loaded
+
+
+def _counted(name: str, build: Callable[[], ca.Function]) -> Callable[[], ca.Function]:
+    def run() -> ca.Function:
+        GRAPHS[name] += 1
+        return build()
+
+    return run
+
+
+def _lock(path: str) -> threading.Lock:
+    with _LOCKS_GUARD:
+        return _LOCKS.setdefault(path, threading.Lock())
 
 
 def _build(fn: ca.Function, name: str, library: Path, compiler: str) -> None:
+    LIBRARIES[name] += 1
     library.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
         source = Path(tmp) / f"{name}.c"

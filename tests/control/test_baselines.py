@@ -1,15 +1,17 @@
 """The paper's two baselines (SPEC section 5): MPC-SMC and the traditional nonlinear MPC."""
 
 import numpy as np
+import pytest
 
 from app.config.loader import load_config
 from app.config.schema import SMCConfig
 from app.control.mpc_smc import SMC
-from app.control.registry import CONTROLLERS
+from app.control.registry import CONTROLLERS, build_controller
 from app.sim.metrics import position_error
 from app.sim.model import VehicleModel
 from app.sim.params import VEHICLES
 from app.sim.plant import velocity_step_function
+from app.sim.trajectory import run_reference
 from app.simulate import simulate
 
 # The traditional MPC solves an NLP with ipopt every sample (0.3-1 s each on this shared machine):
@@ -152,3 +154,32 @@ def test_nmpc_reuses_the_previous_plan_when_a_solve_fails():
     held = r.log.tau[4 + Nc - 1 :]  # the plan of sample 4 is past its control horizon
     assert np.abs(r.log.tau[5]).max() > 0, "the plan's force, not zero"
     np.testing.assert_allclose(held, np.broadcast_to(held[0], held.shape), err_msg="forces past Nc are held")
+
+
+def test_nmpc_transcriptions_agree_on_case2():
+    """Collocation (Radau IIA) and multiple shooting solve the same problem: closed loops within a
+    millimetre over the first 0.1 s of case2 (a gentle start, where both discretisations are accurate)."""
+    runs = {
+        tr: simulate(load_config("case2", {"duration": 0.1, "controller": "mpc", "nmpc.transcription": tr}))
+        for tr in ("collocation", "multiple-shooting")
+    }
+    for tr, r in runs.items():
+        assert r.status == "succeeded" and not r.events, f"{tr}: {r.reason} {r.events[:2]}"
+    gap = np.abs(runs["collocation"].log.x[:, :3] - runs["multiple-shooting"].log.x[:, :3]).max()
+    assert gap < 1e-3, f"positions differ by {gap:.2e} m"
+
+
+def test_nmpc_fails_the_run_when_no_plan_is_left():
+    """A NaN state makes every solve fail at once (ipopt: invalid number); the previous plan is
+    used for Np - 1 samples, then the controller stops the run with a reason instead of looping."""
+    cfg = load_config("case1", {"duration": 0.2, "controller": "mpc", "pmpc.Np": 5, "pmpc.Nc": 2})
+    nmpc = build_controller(cfg, VehicleModel(VEHICLES[cfg.vehicle.params]), run_reference(cfg))
+    x = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
+    nmpc.step(0, x)
+    x[7] = np.nan
+    for k in range(1, cfg.pmpc.Np):
+        assert np.all(np.isfinite(nmpc.step(k, x).tau)), "the last good plan's forces"
+    with pytest.raises(RuntimeError, match="no plan left"):
+        nmpc.step(cfg.pmpc.Np, x)
+    statuses = {e.detail.split(";")[0] for e in nmpc.events}
+    assert len(nmpc.events) == cfg.pmpc.Np - 1 and statuses == {"ipopt Invalid_Number_Detected"}, nmpc.events

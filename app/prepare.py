@@ -1,0 +1,69 @@
+"""Cold start: build the native libraries a run needs, concurrently, before the run builds them.
+
+Each library is compiled by gcc in a subprocess, so a thread pool compiles them in parallel; the
+run's constructors then load them from the process cache (app.sim.compiled). Once per shape and
+process: a worker prepares each kind of job once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from functools import cache, partial
+
+from app.config.schema import RunConfig, SolverConfig
+from app.control.fttsmc import fttsmc_step
+from app.control.mpc import KinematicMPC
+from app.control.observer import observer_step
+from app.sim.compiled import compiled
+from app.sim.model import VehicleModel
+from app.sim.params import VEHICLES, VehicleParams
+from app.sim.plant import plant_step_function
+
+
+@dataclass(frozen=True)
+class Shape:
+    """What decides which libraries a run loads (hashable)."""
+
+    controller: str
+    params: VehicleParams
+    T: float
+    substeps: int
+    Np: int
+    Nc: int
+    solver: SolverConfig
+    neurons: int | None  # None: no observer
+
+    @classmethod
+    def of(cls, cfg: RunConfig) -> Shape:
+        neurons = cfg.observer.neurons if cfg.observer.kind != "none" else None
+        params = VEHICLES[cfg.vehicle.params]
+        return cls(cfg.controller, params, cfg.T, cfg.vehicle.substeps, cfg.pmpc.Np, cfg.pmpc.Nc, cfg.solver, neurons)
+
+
+def native_tasks(s: Shape) -> list[Callable[[], object]]:
+    """One zero-argument builder per native library a run of shape ``s`` loads, slowest first."""
+    tasks: list[Callable[[], object]] = [lambda: compiled(plant_step_function(VehicleModel(s.params), s.T, s.substeps))]
+    if s.controller == "pmpc-fttsmc" and s.neurons is not None:
+        tasks.append(lambda: observer_step(s.params, s.T, s.neurons, s.substeps))
+    if s.controller in ("pmpc-fttsmc", "mpc-smc") and s.solver.name != "ipopt":
+        for soft in (True, False):
+            tasks.append(partial(KinematicMPC, soft=soft, T=s.T, Np=s.Np, Nc=s.Nc, solver=s.solver))
+    if s.controller == "pmpc-fttsmc":
+        tasks.append(lambda: fttsmc_step(s.params, s.T))
+    return tasks
+
+
+def prepare(cfg: RunConfig) -> None:
+    """Build every native library a run of ``cfg`` needs, in parallel; once per shape and process."""
+    prepare_shape(Shape.of(cfg))
+
+
+@cache
+def prepare_shape(shape: Shape) -> None:
+    """:func:`prepare` for one shape (memoised)."""
+    tasks = native_tasks(shape)
+    with ThreadPoolExecutor(max_workers=len(tasks)) as pool:
+        for future in [pool.submit(task) for task in tasks]:
+            future.result()

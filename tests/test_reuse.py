@@ -1,0 +1,94 @@
+"""No rebuilds: libraries keyed without building the graph, built functions reused within a process,
+and the libraries of a cold start built concurrently."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from app.config.loader import load_config
+from app.control.fttsmc import fttsmc_step
+from app.control.nmpc import nmpc_solver
+from app.control.observer import observer_step
+from app.prepare import Shape, native_tasks, prepare, prepare_shape
+from app.sim import compiled as native
+from app.simulate import simulate
+
+
+def _square() -> ca.Function:
+    x = ca.SX.sym("x")
+    return ca.Function("square", [x], [x**2])
+
+
+def test_keyed_library_is_built_once_and_loaded_without_the_graph(tmp_path, monkeypatch):
+    monkeypatch.setenv("UUV_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(native, "_LOADED", {})
+    builds = []
+
+    def build() -> ca.Function:
+        builds.append(1)
+        return _square()
+
+    fn = native.compiled("square", build, "v1")
+    assert fn.class_name() != _square().class_name(), "expected a loaded native library"
+    assert float(fn(3.0)) == 9.0
+    monkeypatch.setattr(native, "_LOADED", {})  # a new process: only the disk cache is left
+    native.compiled("square", build, "v1")
+    assert len(builds) == 1, "the graph was built again although its library exists"
+    native.compiled("square", build, "v2")
+    assert len(builds) == 2 and len(list(tmp_path.glob("square_*.so"))) == 2, "a new key builds a new library"
+
+
+def test_keyed_library_falls_back_to_the_graph_without_a_compiler(monkeypatch):
+    monkeypatch.setenv("UUV_NO_COMPILE", "1")
+    fn = native.compiled("square", _square, "v1")
+    assert fn.class_name() == _square().class_name() and float(fn(2.0)) == 4.0
+
+
+def test_shape_key_changes_with_the_builder_source():
+    a = native.shape_key(("app.sim.model",), T=0.01)
+    assert a == native.shape_key(("app.sim.model",), T=0.01)
+    assert a != native.shape_key(("app.sim.model",), T=0.02)
+    assert a != native.shape_key(("app.sim.model", "app.sim.plant"), T=0.01)
+
+
+@pytest.mark.parametrize("controller", ["pmpc-fttsmc", "mpc"])
+def test_a_second_run_in_the_process_is_identical_and_builds_nothing_of_ours(controller):
+    """The builders of app.control (fttsmc, observer, nmpc) are memoised: the second run builds
+    none of their graphs and logs bit for bit the same."""
+    cfg = load_config("case2", {"duration": 0.3 if controller == "mpc" else 2.0, "controller": controller})
+    first = simulate(cfg)
+    graphs, solvers = native.GRAPHS.copy(), nmpc_solver.cache_info().misses
+    second = simulate(cfg)
+    for name in ("fttsmc", "observer"):
+        assert native.GRAPHS[name] == graphs[name], f"{name} was built again"
+    assert nmpc_solver.cache_info().misses == solvers, "the NMPC's NLP was built again"
+    for column in ("x", "tau", "nu_r", "tau_d_hat"):
+        np.testing.assert_array_equal(getattr(second.log, column), getattr(first.log, column), err_msg=column)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="app/sim/plant.py and app/control/mpc.py still call compiled(fn), which builds the graph "
+    "to hash it: the lead switches them to compiled(name, build, key) behind cached builders",
+)
+def test_a_second_run_builds_no_graph_at_all():
+    cfg = load_config("case2", {"duration": 0.5})
+    simulate(cfg)
+    graphs = native.GRAPHS.copy()
+    simulate(cfg)
+    assert native.GRAPHS == graphs, f"built again: {dict(native.GRAPHS - graphs)}"
+
+
+def test_prepare_builds_every_library_a_run_loads(tmp_path, monkeypatch):
+    """After prepare, the run itself compiles nothing."""
+    monkeypatch.setenv("UUV_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(native, "_LOADED", {})
+    for memo in (fttsmc_step, observer_step, prepare_shape):  # as in a fresh process
+        memo.cache_clear()
+    cfg = load_config("case2", {"duration": 0.1})
+    assert len(native_tasks(Shape.of(cfg))) == 5, "plant, observer, two QPs' data, FTTSMC"
+    prepare(cfg)
+    compiled_before = native.LIBRARIES.copy()
+    assert simulate(cfg).status == "succeeded"
+    assert native.LIBRARIES == compiled_before, f"the run compiled {dict(native.LIBRARIES - compiled_before)}"
+    assert len(list(tmp_path.glob("*.so"))) == 5
