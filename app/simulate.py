@@ -98,9 +98,11 @@ def simulate(
     live = LiveConfig(cfg, controller, log)
 
     def watch(current: RunLog) -> bool:
+        if callback is not None and not callback(current):
+            return False  # stopping: an edit that came with the cancel never runs, so it is not applied
         if updates is not None and (overrides := updates()):
             live.apply(overrides)
-        return callback(current) if callback is not None else True
+        return True
 
     watched = watch if (callback is not None or updates is not None) else None
     outcome = run_closed_loop(controller, plant, log, callback=watched, callback_every=callback_every)

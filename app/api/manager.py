@@ -14,6 +14,7 @@ import uuid
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+from datetime import datetime
 from typing import Any
 
 from sqlalchemy import select
@@ -143,10 +144,10 @@ class JobManager:
         for row in rows:
             self.owners[row.id] = client
             self._enqueue(row.id)
-        self._dispatch()
+        dispatched = self._dispatch()
         for row in rows:
-            if row.id in self.running:
-                row.status = "running"
+            if row.id in dispatched:
+                row.status, row.started_at = "running", dispatched[row.id]
         return rows
 
     def cancel(self, job_id: str) -> JobRow:
@@ -247,14 +248,17 @@ class JobManager:
         self.pending.append(job_id)
         self.streams[job_id] = JobStream(self.settings.history_frames)
 
-    def _dispatch(self) -> None:
+    def _dispatch(self) -> dict[str, datetime]:
+        """Hand queued jobs to free workers; the ids handed out, with their start time."""
+        dispatched: dict[str, datetime] = {}
         while self.pending and len(self.running) < self.executor.capacity:
             job_id = self.pending.popleft()
             with self.db.session() as session, session.begin():
                 row = session.get(JobRow, job_id)
                 if row is None or row.status != "queued":
                     continue
-                row.status = "running"
+                dispatched[job_id] = utcnow()  # the worker's "started" message refines it
+                row.status, row.started_at = "running", dispatched[job_id]
                 spec = JobSpec(
                     job_id,
                     row.config,
@@ -266,6 +270,7 @@ class JobManager:
             self.running.add(job_id)
             self.progress[job_id] = 0.0
             self.executor.submit(spec)
+        return dispatched
 
     # reports from the executor
 

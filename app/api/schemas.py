@@ -195,7 +195,11 @@ class LiveUpdatePublic(BaseModel):
     restart_needed: bool = Field(description="Some fields cannot change mid-run: cancel and resubmit to use them")
     live: list[str] = Field(description="Changed fields a running job can take")
     restart: list[str] = Field(description="Changed fields that need a restart (nothing was sent)")
-    k_next: int = Field(description="Earliest sample the edit was judged against")
+    k_next: int = Field(
+        description="The sample the edit was judged against (k_T1/k_T2 must lie after it): the last sample "
+        "streamed, plus a lead of 50 for the edit to reach the job. The job takes it at or before this sample; "
+        "its config_updated event records the exact one"
+    )
 
 
 class TimeseriesPublic(BaseModel):

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from tests.support import LONG, SHORT, make_client, submit, wait_ended, wait_progress
+from tests.support import LONG, SHORT, make_client, submit, wait_ended, wait_progress, wait_until
 
 pytestmark = pytest.mark.timeout(150)
 
@@ -41,6 +41,37 @@ def test_live_edit_applies_and_is_recorded(tmp_path):
 
         ended = client.post(f"/api/jobs/{job['id']}/updates", json={"overrides": {"fttsmc.k1": 0.4}})
         assert ended.status_code == 409, ended.text
+
+
+def test_live_edit_replies_agree_with_the_events(tmp_path):
+    """The reply's k_next bounds the sample of the config_updated event; an edit that comes with a
+    cancel never runs and is not recorded as applied; a job answered as running has started."""
+    with make_client(tmp_path, workers=1) as client:
+        job = submit(client, {**LONG, "overrides": {"duration": 30.0}})
+        assert job["status"] == "running" and job["started_at"] is not None, job
+        queued = submit(client, SHORT)
+        assert queued["status"] == "queued" and queued["started_at"] is None, queued
+        wait_progress(client, job["id"])
+        reply = client.post(f"/api/jobs/{job['id']}/updates", json={"overrides": {"fttsmc.k1": 0.5}}).json()
+        assert reply["sent"], reply
+        past = client.get(f"/api/jobs/{job['id']}").json()["progress"] + 0.05  # 1.5 s on: the edit has run
+        wait_until(lambda: client.get(f"/api/jobs/{job['id']}").json()["progress"] >= past, 30, "the job to run on")
+        last = client.post(f"/api/jobs/{job['id']}/updates", json={"overrides": {"fttsmc.k1": 0.4}}).json()
+        client.post(f"/api/jobs/{job['id']}/cancel")
+        ended = wait_ended(client, job["id"], timeout=60)
+        assert ended["status"] == "cancelled", ended
+        samples = ended["metrics"]["samples"]
+        updated = [e for e in events(client, job["id"]) if e["kind"] == "config_updated"]
+        first = updated[0]
+        assert json.loads(first["detail"]) == {"fttsmc.k1": 0.5}
+        assert first["k"] <= reply["k_next"], f"applied at {first['k']}, after the reply's k_next {reply['k_next']}"
+        for e in updated[1:]:
+            assert e["k"] <= last["k_next"] and e["k"] < samples, f"{e} recorded, but the run stopped at {samples}"
+        wait_ended(client, queued["id"])
+
+
+def events(client, job_id: str) -> list[dict]:
+    return client.get(f"/api/jobs/{job_id}/events").json()["data"]
 
 
 def test_dashboard_and_plotly_are_served(tmp_path):
