@@ -39,6 +39,7 @@ PALETTE = ("#1f5fbf", "#d1495b", "#2e9e5b", "#8d5ac9", "#e8a317", "#00a3a3")
 TUBE_RADIUS = 0.12  # m
 MOST_TRAIL = 4000  # trail points kept on screen
 VEHICLE_SCALE = 3.0  # the 1.6 m vehicle is drawn this much larger, to be seen beside a 20 m path
+LABEL_STEP = 0.55  # m between the name labels of a comparison's vehicles, so they never overlap
 SIGNAL_OPACITY = 0.12  # the signal-range sphere's wireframe stays faint (and hides in the follow view)
 
 
@@ -85,6 +86,7 @@ class Vehicle:
         hull_color: tuple[int, int, int],
         trail_color: tuple[int, int, int],
         label: str | None = None,
+        label_height: float = 0.9,
     ) -> None:
         scene = client.scene
         self.client = client
@@ -94,8 +96,8 @@ class Vehicle:
         scene.add_mesh_simple(f"{name}/hull", *hull, color=hull_color, scale=VEHICLE_SCALE)
         scene.add_mesh_simple(f"{name}/fins", *fins, color=FINS, flat_shading=True, scale=VEHICLE_SCALE)
         scene.add_frame(f"{name}/body_frame", axes_length=0.6, axes_radius=0.015, origin_radius=0.03)
-        if label:
-            scene.add_label(f"{name}/label", label, position=(0.0, 0.0, 0.9), anchor="bottom-center")
+        self.label_offset = np.array([0.0, 0.0, label_height])  # world up, whatever the attitude
+        self.label = scene.add_label(f"{name}_label", label, anchor="bottom-center") if label else None
         self.trail = scene.add_line_segments(
             f"{name}_trail", np.zeros((0, 2, 3), np.float32), trail_color, thickness=0.09
         )
@@ -106,6 +108,8 @@ class Vehicle:
         with self.client.atomic():
             self.frame.position = tuple(float(v) for v in eta[:3])
             self.frame.wxyz = tuple(euler_to_wxyz(float(eta[3]), float(eta[4]), float(eta[5])))
+            if self.label is not None:
+                self.label.position = tuple(float(v) for v in eta[:3] + self.label_offset)
 
     def show_trail(self, most: int = MOST_TRAIL) -> None:
         self.trail.points = polyline_segments(thin(np.asarray(self.points), most))
@@ -117,6 +121,8 @@ class Vehicle:
     def remove(self) -> None:
         self.frame.remove()
         self.trail.remove()
+        if self.label is not None:
+            self.label.remove()
 
 
 class SceneNodes:
@@ -228,7 +234,7 @@ class SceneNodes:
         for vehicle in self.fleet:
             vehicle.remove()
         self.fleet = [
-            Vehicle(self.client, f"{self.root}/fleet/{i}", color, color, label)
+            Vehicle(self.client, f"{self.root}/fleet/{i}", color, color, label, 0.9 + LABEL_STEP * i)
             for i, (label, color) in enumerate(vehicles)
         ]
         self.vehicle.frame.visible = self.vehicle.trail.visible = not self.fleet

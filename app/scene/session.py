@@ -32,8 +32,9 @@ from app.scene.replay import Track, track_from_series
 DEFAULT_PRESET = "case2"
 TRAIL_EVERY = 10  # frames between trail redraws (software-rendering browsers are slow)
 REPLAY_POINTS = 3000  # most samples loaded for a replay
-REPLAY_FPS = 30.0
-REPLAY_TRAIL = 1500  # trail points per vehicle redrawn on each replay frame
+REPLAY_FPS = 25.0
+REPLAY_TRAIL = 1500  # most trail points per vehicle in a replay
+REPLAY_TRAIL_S = 0.2  # while playing, trails are redrawn at most this often (the poses every frame)
 FOLLOW_OFFSET = np.array([-4.0, -4.0, 2.5])  # camera offset from the vehicle when following (m)
 OVERVIEW_DIRECTION = np.array([0.75, -0.6, 0.28])  # from the path's centre towards the overview camera
 OVERVIEW_DISTANCE = 1.1  # camera distance in path diagonals
@@ -53,6 +54,7 @@ class Session:
         self.following = False
         self.replay: list[tuple[Track, Vehicle]] = []  # what the time slider moves
         self.overlay: OverlayCharts | None = None  # the charts of a comparison replay
+        self.trail_at = 0.0  # when the replay's trails were last redrawn
         self.playing = False
         names = jobs.presets()
         self.preset_name = DEFAULT_PRESET if DEFAULT_PRESET in names else names[0]
@@ -362,9 +364,13 @@ class Session:
         replay = self.replay
         if not replay:
             return
+        trails = not self.playing or time.monotonic() - self.trail_at >= REPLAY_TRAIL_S
+        if trails:
+            self.trail_at = time.monotonic()
         for track, vehicle in replay:
             vehicle.pose(track.eta_at(t))
-            vehicle.set_trail(track.path_until(t), REPLAY_TRAIL)
+            if trails:
+                vehicle.set_trail(track.path_until(t), REPLAY_TRAIL)
         charts = self.overlay or self.charts
         charts.move_cursor(t, force=not self.playing)
         if self.following:
@@ -399,7 +405,7 @@ class Session:
             self.panel.loading = False
             self.seek(t)
         self.playing = False
-        (self.overlay or self.charts).move_cursor(t, force=True)
+        self.seek(t)  # the trails and the cursor exactly where the replay stopped
 
     def stop_replay(self) -> None:
         """No replay: the single vehicle and the live charts are back, and the slider is off."""

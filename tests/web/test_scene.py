@@ -1,10 +1,14 @@
 """The 3D scene in Debian's chromium: a run started from the panel is an ordinary job; moving the
-k_T1 slider mid-run is applied live (a config_updated event) or restarts the run (a new job)."""
+k_T1 slider mid-run is applied live (a config_updated event) or restarts the run (a new job); a
+refused k_T1 snaps back; ``?job=`` replays a job at once, ``?comparison=`` replays a comparison
+with one vehicle per controller."""
 
 from __future__ import annotations
 
+import re
 import time
 
+import httpx
 import pytest
 
 from tests.support import assert_not_blank
@@ -63,29 +67,94 @@ def test_k_T1_edit_mid_run_is_applied_or_restarts(app, page, shots):
     else:
         assert len(jobs) >= 2, f"a restart needs a new job, got {[(j['id'], j['status']) for j in jobs]}"
         assert app.get(f"/api/jobs/{first}")["status"] == "cancelled"
-        restarted = [j for j in jobs if j["id"] != first][0]
+        restarted = next(j for j in jobs if j["id"] != first)
         assert app.get(f"/api/jobs/{restarted['id']}/config")["allocator"]["k_T1"] == 1410
     assert page.errors == [], page.errors
 
 
-def test_replay_of_a_finished_job_by_url(app, page, shots):
-    job = httpx_post(app, {"preset": "case2", "overrides": {"duration": 3.0}, "figures": False})
-    deadline = time.monotonic() + 90
-    while app.get(f"/api/jobs/{job}")["status"] != "succeeded":
-        assert time.monotonic() < deadline, "the job to replay did not finish"
-        time.sleep(0.3)
+def test_a_refused_k_T1_snaps_back_mid_run(app, page):
+    """Broken 4: k_T1 = 1800 while k_T2 = 1600 is refused; the box and the slider show 1400 again."""
+    known = {j["id"] for j in scene_jobs(app, set())}
+    page.goto(app.scene + "/")
+    run = page.get_by_role("button", name="Run", exact=True)
+    run.wait_for(timeout=30_000)
+    page.wait_for_timeout(500)
+    run.click()  # the scene's runs are paced at real time: 21 s of case2
+    page.get_by_text("Running job").wait_for(timeout=30_000)
+    thumb = page.locator("[role=slider]").first
+    box = thumb.locator(
+        "xpath=ancestor::div[contains(@class,'mantine-Slider-root')]/following-sibling::div//input[@inputmode='decimal']"
+    )
+    assert box.input_value() == "1400" and thumb.get_attribute("aria-valuenow") == "1400"
+    box.fill("1800")
+    box.press("Enter")
+    page.get_by_text("Refused: k_T1 = 1800").wait_for(timeout=10_000)
+    page.wait_for_timeout(500)
+    assert box.input_value() == "1400", f"the box shows {box.input_value()} after the refusal"
+    assert thumb.get_attribute("aria-valuenow") == "1400", thumb.get_attribute("aria-valuenow")
+    jobs = scene_jobs(app, known)
+    assert len(jobs) == 1, f"a refused edit neither restarts nor adds a job: {[(j['id'], j['status']) for j in jobs]}"
+    events = app.get(f"/api/jobs/{jobs[0]['id']}/events")["data"]
+    assert not [e for e in events if e["kind"] == "config_updated"], events
+    page.get_by_role("button", name="Stop", exact=True).click()
+    wait_for(lambda: all(j["status"] not in ("queued", "running") for j in scene_jobs(app, known)), 60, "Stop")
+    assert page.errors == [], page.errors
+
+
+def replay_time(page) -> float:
+    """The replay slider's value (its thumb is the first slider on the page when Replay comes first)."""
+    return float(page.locator("[role=slider]").first.get_attribute("aria-valuenow"))
+
+
+def test_replay_of_a_finished_job_by_url_comes_first_and_plays(app, page, shots):
+    job = httpx_post(app, {"preset": "case2", "overrides": {"duration": 12.0}, "figures": False})
+    wait_for(lambda: app.get(f"/api/jobs/{job}")["status"] == "succeeded", 90, "the job to replay")
     page.goto(f"{app.scene}/?job={job}")
-    page.get_by_text(f"Replay of job {job[:8]}").wait_for(timeout=30_000)
-    page.get_by_text("Replay", exact=True).click()  # open the folder
-    page.get_by_role("button", name="Play / pause").click()
-    page.wait_for_timeout(2000)
-    page.screenshot(path=shots / "scene-replay.png")
+    page.get_by_text(f"Replay of job {job[:8]}").first.wait_for(timeout=30_000)
+    replay = page.get_by_text("Replay", exact=True).first.bounding_box()
+    run = page.get_by_text("Run", exact=True).first.bounding_box()
+    assert replay["y"] < run["y"], f"the Replay folder (y={replay['y']}) comes before Run (y={run['y']})"
+    wait_for(lambda: replay_time(page) > 0.5, 30, "the replay to play without pressing Play (its time is 0 at load)")
+    page.screenshot(path=shots / "scene-replay.png", timeout=90_000)  # software GL, mid-replay
     assert_not_blank(shots / "scene-replay.png")
+    page.get_by_text("Follow vehicle").click()
+    page.wait_for_timeout(1500)
+    page.screenshot(path=shots / "scene-follow.png", timeout=90_000)
+    assert_not_blank(shots / "scene-follow.png")
+    assert page.errors == [], page.errors
+
+
+def test_comparison_replay_has_one_vehicle_per_controller(app, page, shots):
+    controllers = ["pmpc-fttsmc", "mpc-smc"]
+    body = {"preset": "case2", "controllers": controllers, "overrides": {"duration": 10.0}, "figures": False}
+    response = httpx.post(app.base + "/api/comparisons", json=body, timeout=10)
+    assert response.status_code == 202, response.text
+    comparison = response.json()["id"]
+    wait_for(lambda: app.get(f"/api/comparisons/{comparison}")["status"] == "done", 120, "the comparison")
+    page.goto(f"{app.scene}/?comparison={comparison}")
+    status = page.get_by_text(f"Replay of comparison {comparison[:8]}").first
+    status.wait_for(timeout=30_000)
+    assert f"2 vehicles ({', '.join(controllers)})" in status.inner_text(), status.inner_text()
+    for name in controllers:
+        legend = page.locator("b").filter(has_text=re.compile(f"^{re.escape(name)}$"))
+        assert legend.count() == 1, f"{name}: {legend.count()} legend entries"
+        series = page.locator(".u-label").filter(has_text=name)
+        labels = [series.nth(i).inner_text() for i in range(series.count())]
+        assert labels.count(name) == 3, f"{name} needs a line in the error, roll and pitch charts: {labels}"
+    wait_for(lambda: replay_time(page) > 0.5, 30, "the comparison to play without pressing Play")
+    page.screenshot(path=shots / "scene-comparison.png", timeout=90_000)
+    assert_not_blank(shots / "scene-comparison.png")
+    assert page.errors == [], page.errors
+
+
+def wait_for(ready, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not ready():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.3)
 
 
 def httpx_post(app, body: dict) -> str:
-    import httpx
-
     response = httpx.post(app.base + "/api/jobs", json=body, timeout=10)
     assert response.status_code == 202, response.text
     return response.json()["id"]
