@@ -68,6 +68,9 @@ class EventRecord(TypedDict):
     detail: str
 
 
+StreamMessage = Frame | FinalMessage  # what a job's websocket sends
+
+
 class Outcome(TypedDict):
     """How a job ended, as its worker reports it to the server (small and JSON-ready)."""
 

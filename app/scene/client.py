@@ -14,7 +14,7 @@ from typing import Any, Protocol
 import httpx
 from websockets.sync.client import connect
 
-from app.messages import Frame
+from app.messages import StreamMessage
 
 SCENE_PACE = 1.0  # runs started from the scene play in real time
 
@@ -61,7 +61,7 @@ class JobService(Protocol):
 
     def comparison(self, comparison_id: str) -> dict[str, Any]: ...
 
-    def frames(self, job_id: str) -> Iterator[Frame]: ...
+    def frames(self, job_id: str) -> Iterator[StreamMessage]: ...
 
 
 class HttpJobService:
@@ -126,7 +126,7 @@ class HttpJobService:
         """A comparison with its child jobs, one per controller, in the comparison's order."""
         return self._call("GET", f"/api/comparisons/{comparison_id}")
 
-    def frames(self, job_id: str) -> Iterator[Frame]:
+    def frames(self, job_id: str) -> Iterator[StreamMessage]:
         """The job's frames (a replay of what was computed, then live) until its final message."""
         url = self.base_url.replace("http", "ws", 1) + f"/ws/jobs/{job_id}?rate=20&replay=300"
         with connect(url, open_timeout=10, additional_headers=self._auth) as ws:
