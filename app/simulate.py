@@ -6,7 +6,7 @@ import json
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol, cast
 
 import numpy as np
 
@@ -25,6 +25,12 @@ from app.sim.trajectory import path_attitude, run_reference
 from app.version import code_version
 
 UpdateSource = Callable[[], Mapping[str, Any] | None]  # polled during a run: dotted overrides, or None
+
+
+class LiveUpdatable(Protocol):
+    """A controller that takes a new config mid-run (applied from its next step)."""
+
+    def update(self, cfg: RunConfig) -> None: ...
 
 
 @dataclass
@@ -59,7 +65,7 @@ class LiveConfig:
         if restart:
             self.events.append(Event(k, t, "update_needs_restart", f"cannot change during a run: {', '.join(restart)}"))
             return
-        self.controller.update(new)
+        cast(LiveUpdatable, self.controller).update(new)
         later = slice(k, None)
         self.log.phase[later] = phase_series(self.log.t.size, new.allocator.k_T1, new.allocator.k_T2)[later]
         self.log.tau_d[later] = disturbance_series(new.disturbance, self.log.t[later])
@@ -82,7 +88,7 @@ def simulate(
     build_start = time.perf_counter()
     steps = cfg.steps
     reference = run_reference(cfg)
-    t = np.arange(steps) * cfg.T
+    t = np.arange(steps, dtype=np.float64) * cfg.T
     log = RunLog(
         t=t,
         p_d=reference[:steps],

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from typing import Literal, TypedDict
 
 from app.config.schema import (
     AllocatorConfig,
@@ -73,8 +74,25 @@ CASE2_LARGE_DISTURBANCE = replace(
     disturbance=DisturbanceConfig(amplitude=(20.0,) * 6),
 )
 
+
+class _LTVFields(TypedDict):
+    """The :class:`PMPCConfig` fields the LTV presets set."""
+
+    prediction: Literal["frozen-J", "ltv"]
+    sway_max: float
+    heave_max: float
+    velocity_bound_penalty: float
+    roll_weight: float
+
+
 # SPEC section 3b: the LTV reading and the prices of the levers it frees (prototype values)
-_LTV = {"prediction": "ltv", "sway_max": 0.5, "heave_max": 1.2, "velocity_bound_penalty": 1e4, "roll_weight": 1.0}
+_LTV: _LTVFields = {
+    "prediction": "ltv",
+    "sway_max": 0.5,
+    "heave_max": 1.2,
+    "velocity_bound_penalty": 1e4,
+    "roll_weight": 1.0,
+}
 _LTV_NOTE = (
     " Beyond the paper: pmpc.prediction = ltv re-evaluates J along the predicted poses (SPEC 3b), so the MPC "
     "turns the vehicle like a torpedo instead of crabbing; sway and heave are held below 0.5 and 1.2 m/s "

@@ -19,7 +19,8 @@ OBSERVER_BAND = 0.1  # observer has converged once its error stays within 10 % o
 
 def position_error(log: RunLog) -> NDArray[np.float64]:
     """Overall tracking error ``||p - p_d||`` per sample (m)."""
-    return np.linalg.norm(log.x[: log.n, :3] - log.p_d[: log.n], axis=1)
+    error: NDArray[np.float64] = np.linalg.norm(log.x[: log.n, :3] - log.p_d[: log.n], axis=1)
+    return error
 
 
 def settle_index(error: NDArray[np.float64], band: float) -> int | None:
