@@ -40,7 +40,9 @@ class Frame(TypedDict):
     eta: list[float | None]  # (6,) position (m) and attitude (rad)
     nu: list[float | None]  # (6,) body velocities (m/s, rad/s)
     p_d: list[float | None]  # (3,) desired position (m)
+    psi_path: float | None  # heading of the path tangent (rad; null for a run stored without it)
     tau: list[float | None]  # (6,) applied force (N, N m)
+    tau_cmd: list[float | None]  # (6,) force the controller commanded, before vehicle.tau_max (N, N m)
     tau_d: list[float | None]  # (6,) the true disturbance of the sample, Eq. 54 (N, N m)
     tau_d_hat: list[float | None]  # (6,) estimated disturbance (N, N m)
     w_H: float | None  # HMPC weight, Eq. 38

@@ -34,7 +34,9 @@ def make_frame(
     eta: Sequence[float | None],
     nu: Sequence[float | None],
     p_d: Sequence[float | None],
+    psi_path: float | None,
     tau: Sequence[float | None],
+    tau_cmd: Sequence[float | None],
     tau_d: Sequence[float | None],
     tau_d_hat: Sequence[float | None],
     w_H: float | None,
@@ -44,6 +46,9 @@ def make_frame(
     wall: float | None = None,
 ) -> Frame:
     """The frame of one sample; ``error`` is the position error ``||p - p_d||`` (m), NaN as null.
+
+    ``psi_path`` is the heading of the path tangent (rad) and ``tau_cmd`` the commanded force, before
+    the actuator limits (``tau`` is the applied one); both are null for a run stored without them.
 
     ``wall`` is the Unix time at which a live frame was computed (null in a replay from files), so
     a client can measure its lag."""
@@ -56,7 +61,9 @@ def make_frame(
         "eta": _vec(eta),
         "nu": _vec(nu),
         "p_d": p_wanted,
+        "psi_path": _num(psi_path),
         "tau": _vec(tau),
+        "tau_cmd": _vec(tau_cmd),
         "tau_d": _vec(tau_d),
         "tau_d_hat": _vec(tau_d_hat),
         "w_H": _num(w_H),
@@ -75,7 +82,9 @@ def frame_from_log(log: RunLog, k: int) -> Frame:
         log.x[k, :6],
         log.x[k, 6:],
         log.p_d[k],
+        log.path_attitude[k, 1],
         log.tau[k],
+        log.tau_cmd[k],
         log.tau_d[k],
         log.tau_d_hat[k],
         s["w_H"][k],
@@ -95,6 +104,7 @@ def frames_from_columns(cols: Mapping[str, Sequence[Any]]) -> list[Frame]:
 
     eta, nu = STATE_NAMES[:6], STATE_NAMES[6:]
     tau = [f"tau_{j}" for j in range(1, 7)]
+    tau_cmd = [f"tau_cmd_{j}" for j in range(1, 7)]
     tau_d = [f"tau_d_{j}" for j in range(1, 7)]
     tau_d_hat = [f"tau_d_hat_{j}" for j in range(1, 7)]
     return [
@@ -103,7 +113,9 @@ def frames_from_columns(cols: Mapping[str, Sequence[Any]]) -> list[Frame]:
             row(eta, i),
             row(nu, i),
             row(("x_d", "y_d", "z_d"), i),
+            cols["psi_path"][i] if "psi_path" in cols else None,
             row(tau, i),
+            row(tau_cmd, i) if tau_cmd[0] in cols else [None] * 6,
             row(tau_d, i),
             row(tau_d_hat, i),
             cols["w_H"][i],

@@ -12,7 +12,8 @@ from tests.support import LONG, SHORT, submit, wait_ended, wait_progress
 
 pytestmark = pytest.mark.timeout(120)
 FRAME_KEYS = {
-    "type", "t", "eta", "nu", "p_d", "tau", "tau_d", "tau_d_hat", "w_H", "phase", "iterations", "error", "wall"
+    "type", "t", "eta", "nu", "p_d", "psi_path", "tau", "tau_cmd", "tau_d", "tau_d_hat", "w_H", "phase", "iterations",
+    "error", "wall",
 }  # fmt: skip
 
 
@@ -60,7 +61,14 @@ def test_fast_job_reaches_a_client_from_the_start_whole(client):
     assert all(set(f) == FRAME_KEYS for f in frames)
     truth = client.get(f"/api/jobs/{job['id']}/timeseries").json()["data"]
     k = round(times[-1] / 0.01)
-    assert frames[-1]["tau_d"] == pytest.approx([truth[f"tau_d_{j}"][k] for j in range(1, 7)]), "tau_d is the truth"
+    for name in ("tau_d", "tau_cmd"):
+        assert frames[-1][name] == pytest.approx([truth[f"{name}_{j}"][k] for j in range(1, 7)]), name
+    assert frames[-1]["psi_path"] == pytest.approx(truth["psi_path"][k])
+    live = next((f for f in frames if f["wall"] is not None), None)  # built in the worker from its run log
+    assert live is not None, "no frame came from the running job"
+    k = round(live["t"] / 0.01)
+    assert live["tau_d"] == pytest.approx([truth[f"tau_d_{j}"][k] for j in range(1, 7)]), "tau_d is the truth"
+    assert live["psi_path"] == pytest.approx(truth["psi_path"][k])
 
 
 def test_late_joiner_gets_replay_then_final(client):
