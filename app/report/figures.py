@@ -19,7 +19,8 @@ from app.sim.phases import Phase
 from app.simulate import RunResult
 
 PHASE_COLOURS = {Phase.SEARCH: "#2ca02c", Phase.TRANSITION: "#ff9f1c", Phase.DOCKING: "#1f77b4"}
-PHASE_SHADES = {Phase.SEARCH: "#e5f5e0", Phase.TRANSITION: "#fff1d6", Phase.DOCKING: "#fde0dd"}
+# one phase palette with the dashboard (web/js/charts.js): shades are tints of PHASE_COLOURS
+PHASE_SHADES = {Phase.SEARCH: "#e5f5e0", Phase.TRANSITION: "#fff1d6", Phase.DOCKING: "#deebf7"}
 AXES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 FORCE_UNITS = ("N", "N", "N", "N m", "N m", "N m")
 
