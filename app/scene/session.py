@@ -104,6 +104,7 @@ class Session:
 
     def choose_preset(self, name: str) -> None:
         with self.lock:
+            self.stop_replay()
             self.preset_name, self.preset = name, self.jobs.preset(name)
             self.panel.load(self.preset)
             self.show_config(self.config())
@@ -162,6 +163,7 @@ class Session:
         with self.lock:
             job_id = self.job_id
         if job_id is None:
+            self.panel.keep(list(overrides))
             self.panel.status.content = f"Changed {', '.join(overrides)}: used by the next run."
             return
         try:
