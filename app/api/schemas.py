@@ -125,6 +125,11 @@ class MetricsPublic(BaseModel):
     infeasible_events: int | None = None
     control_effort_Ns: float | None = None
     chattering_N: float | None = None
+    tau_peak: list[float] | None = Field(None, description="Peak applied |tau| per axis (N, N m)")
+    tau_cmd_peak: list[float] | None = Field(None, description="Peak commanded |tau| per axis (N, N m)")
+    saturation_fraction: list[float] | None = Field(
+        None, description="Fraction of samples each axis was saturated at vehicle.tau_max (null: no limit)"
+    )
     samples: int | None = None
     build_time_s: float | None = None
     wall_time_s: float | None = None

@@ -90,10 +90,47 @@ function paperCard(cmp) {
       : el("p", { class: "hint", id: "paper-none" }, PAPER_CLAIMS[scenario] || `The paper reports no numbers for ${scenario}; its Case 1 numbers are not set beside other scenarios.`));
 }
 
+// What each headline measure is, in words (SPEC section 7; app/sim/metrics.py computes them).
+const METRIC_WORDS = {
+  settling_time_s: "first time after which ‖p − p_d‖ stays within the settling band",
+  rms_error_after_settling_m: "RMS position error after settling",
+  max_error_after_settling_m: "largest position error after settling",
+  final_error_m: "position error at the last sample",
+  "iterations.H.mean": "HMPC (or the mpc baseline's NLP) iterations per step",
+  "iterations.S.mean": "SMPC iterations per step",
+  "solve_time_ms.H.mean": "HMPC solve time per step",
+  "solve_time_ms.S.mean": "SMPC solve time per step",
+  "phases.docking.max_roll_excess_rad": "largest roll beyond the docking bounds (0: kept)",
+  "phases.docking.max_pitch_excess_rad": "largest pitch beyond the docking bounds (0: kept)",
+  transition_duration_s: "achieved SMPC-to-HMPC transition time",
+  infeasible_events: "samples where HMPC fell back to its soft form",
+  control_effort_Ns: "∫‖τ‖ dt: the force spent",
+  chattering_N: "Σ|τ(k+1) − τ(k)| over all axes: how much the force jumps between samples; a large ratio between controllers means one switches its force hard every sample",
+  wall_time_s: "computing time of the run",
+};
+
 function metricsTable(table) {
   return el("div", { class: "table-wrap" }, el("table", { id: "comparison-table" },
     el("thead", {}, el("tr", {}, el("th", {}, "Measured"), table.columns.map((c) => el("th", { class: "num" }, c)))),
-    el("tbody", {}, table.rows.map((r) => el("tr", {}, el("td", { class: "metric-name" }, r.metric), table.columns.map((c) => el("td", { class: "num" }, num(r.values[c]))))))));
+    el("tbody", {}, table.rows.map((r) => el("tr", {}, el("td", { class: "metric-name" }, r.metric, METRIC_WORDS[r.metric] ? el("div", { class: "hint" }, METRIC_WORDS[r.metric]) : null),
+      table.columns.map((c) => el("td", { class: "num" }, num(r.values[c]))))))));
+}
+
+const AXES = ["surge X (N)", "sway Y (N)", "heave Z (N)", "roll K (N m)", "pitch M (N m)", "yaw N (N m)"];
+
+/** Peak applied |τ| per axis and controller, beside the actuator limit (vehicle.tau_max) where set. */
+async function forcesCard(cmp) {
+  const done = cmp.jobs.filter((j) => j.metrics && Array.isArray(j.metrics.tau_peak));
+  if (!done.length) return null;
+  const cfg = await api(`/api/jobs/${done[0].id}/config`);
+  const limits = cfg.vehicle.tau_max;
+  return el("section", { class: "card", id: "compare-forces" }, el("h2", {}, "Forces in context"),
+    el("div", { class: "table-wrap" }, el("table", {},
+      el("thead", {}, el("tr", {}, el("th", { class: "keep-case" }, "Peak |τ|"), done.map((j) => el("th", { class: "num" }, j.controller)), el("th", { class: "num" }, "Limit"))),
+      el("tbody", {}, AXES.map((name, i) => el("tr", {}, el("td", {}, name), done.map((j) => el("td", { class: "num" }, num(j.metrics.tau_peak[i]))),
+        el("td", { class: "num" }, limits ? num(limits[i]) : "none")))))),
+    el("p", { class: "hint" }, limits ? "Limit: vehicle.tau_max, the force the plant can apply on each axis."
+      : "No actuator limit in this scenario (vehicle.tau_max is null): the plant applies whatever is commanded, so a large peak is a force no real thruster gives. docs/actuators.md gives REMUS-100-class limits to set."));
 }
 
 export async function comparisonPage(view, signal, id) {
@@ -120,7 +157,8 @@ export async function comparisonPage(view, signal, id) {
       traces.push(line(c.t, c.t.map((_, k) => Math.hypot(c.x[k] - c.x_d[k], c.y[k] - c.y_d[k], c.z[k] - c.z_d[k])), j.controller, PALETTE[i]));
     }
     chart.update(traces);
-    results.replaceChildren(el("section", { class: "card" }, el("h2", {}, "Measures"), metricsTable(cmp.table)), paperCard(cmp));
+    results.replaceChildren(el("section", { class: "card" }, el("h2", {}, "Measures"), metricsTable(cmp.table)),
+      el("div", { class: "stack" }, paperCard(cmp), await forcesCard(cmp)));
     const url = await sceneUrl(null, { comparison: id }).catch(() => null);
     if (url) { replay.href = url; replay.hidden = false; }
     return true;

@@ -133,18 +133,20 @@ function forcesTable(series, cfg, metrics) {
   const peaks = metrics && Array.isArray(metrics.tau_peak) ? metrics.tau_peak
     : series.tau.map((y) => y.reduce((m, v) => (v === null ? m : Math.max(m, Math.abs(v))), 0));
   const saturated = metrics && Array.isArray(metrics.saturation_fraction) ? metrics.saturation_fraction : null;
+  const commanded = metrics && Array.isArray(metrics.tau_cmd_peak) ? metrics.tau_cmd_peak : null;
   return el("div", { class: "table-wrap" }, el("table", { id: "forces" },
-    el("thead", {}, el("tr", {}, el("th", {}, "Axis"), el("th", { class: "num keep-case" }, "Peak |τ|"), el("th", { class: "num" }, "Limit"),
+    el("thead", {}, el("tr", {}, el("th", {}, "Axis"), el("th", { class: "num keep-case" }, "Peak |τ|"),
+      commanded ? el("th", { class: "num keep-case" }, "commanded") : null, el("th", { class: "num" }, "Limit"),
       el("th", { class: "num" }, "Peak / limit"), saturated ? el("th", { class: "num" }, "Time saturated") : null)),
     el("tbody", {}, AXIS_NAMES.map((name, i) => {
       const limit = limits ? limits[i] : null;
-      return el("tr", {}, el("td", {}, name), el("td", { class: "num" }, num(peaks[i])),
+      return el("tr", {}, el("td", {}, name), el("td", { class: "num" }, num(peaks[i])), commanded ? el("td", { class: "num" }, num(commanded[i])) : null,
         el("td", { class: "num" }, limit === null ? "none" : num(limit)),
         el("td", { class: "num" }, limit === null ? "–" : `${num(peaks[i] / limit, 2)}×`),
         saturated ? el("td", { class: "num" }, `${num(100 * saturated[i], 2)} %`) : null);
     }))),
   el("p", { class: "hint" }, limits ? "Limits are vehicle.tau_max: the plant applies the commanded force saturated to them."
-    : "No actuator limit is set for this run (vehicle.tau_max is null): the plant applies whatever the controller commands."));
+    : "No actuator limit is set for this run (vehicle.tau_max is null): the plant applies whatever the controller commands, so a large peak is a force no real thruster gives. docs/actuators.md gives REMUS-100-class limits to set."));
 }
 
 /** Runs of the same event (kind and detail) as one row: time span and count. */
