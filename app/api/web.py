@@ -13,7 +13,6 @@ from fastapi.staticfiles import StaticFiles
 
 from app.api.errors import not_found
 from app.api.schemas import ScenePublic
-from app.report.paper import PAPER_CASE1
 
 WEB_DIR = Path(__file__).resolve().parents[2] / "web"
 DOCS_ASSETS = "/vendor/swagger-ui"
@@ -68,12 +67,6 @@ async def read_scene(request: Request) -> ScenePublic:
     scene = request.app.state.scene
     port = scene.bound_port if scene is not None else request.app.state.settings.scene_port
     return ScenePublic(enabled=scene is not None, port=port)
-
-
-@router.get("/api/paper", response_model=dict[str, dict[str, float]], tags=["web"])
-async def read_paper() -> dict[str, dict[str, float]]:
-    """The paper's Case 1 headline numbers, for tables beside ours."""
-    return PAPER_CASE1
 
 
 def mount_web(app: FastAPI) -> None:

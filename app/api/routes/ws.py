@@ -93,7 +93,8 @@ async def _stream(websocket: WebSocket, job_id: str, rate: float, replay: int) -
     row = await asyncio.to_thread(_ended_job, app.state.db, job_id)
     if row is None:
         return UNKNOWN_JOB, f"no job {job_id[:40]!r}"
-    await _send_all(websocket, await asyncio.to_thread(_stored_frames, app.state.store, job_id, replay) or [])
+    stored = await asyncio.to_thread(_stored_frames, app.state.store, job_id, replay)
+    await _send_all(websocket, stored or [])
     await websocket.send_json(final_message(row.status, row.reason, row.metrics))
     return None
 
