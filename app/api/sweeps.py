@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from app.api.errors import ApiError, field_errors
+from app.api.exceptions import InvalidFields
 from app.api.schemas import SweepCreate
 from app.config.loader import config_to_dict, lookup, split_index
 from app.config.schema import RunConfig
@@ -19,7 +19,7 @@ def _numeric(value: Any) -> bool:
 
 
 def check_fields(request: SweepCreate, base: RunConfig) -> dict[str, bool]:
-    """For each swept field, whether it is an integer field; a 422 if one is not numeric.
+    """For each swept field, whether it is an integer field; :class:`InvalidFields` if one is not numeric.
 
     A whole vector field (``disturbance.amplitude``) takes one value for every entry."""
     data = config_to_dict(base)
@@ -38,12 +38,12 @@ def check_fields(request: SweepCreate, base: RunConfig) -> dict[str, bool]:
         if kinds[p.field] and request.mode == "monte_carlo" and math.ceil(p.low or 0) > math.floor(p.high or 0):
             errors.append((("parameters", i), f"{p.field!r} is an integer field: [low, high] holds no integer"))
     if errors:
-        raise field_errors(422, errors, "sweep_error")
+        raise InvalidFields(errors, "sweep_error")
     return kinds
 
 
 def sweep_points(request: SweepCreate, integer: dict[str, bool], limit: int) -> list[dict[str, float]]:
-    """Every point of the sweep (field to value), or a 422 when there are more than ``limit``."""
+    """Every point of the sweep (field to value); :class:`InvalidFields` when there are more than ``limit``."""
     fields = [p.field for p in request.parameters]
     if request.mode == "grid":
         size = math.prod(len(p.values or ()) for p in request.parameters)
@@ -65,8 +65,8 @@ def sweep_points(request: SweepCreate, integer: dict[str, bool], limit: int) -> 
     return [dict(zip(fields, values)) for values in zip(*columns)]
 
 
-def _too_large(field: str, size: int, limit: int) -> ApiError:
-    return field_errors(422, [((field,), f"the sweep would run {size} jobs; the limit is {limit}")], "sweep_error")
+def _too_large(field: str, size: int, limit: int) -> InvalidFields:
+    return InvalidFields([((field,), f"the sweep would run {size} jobs; the limit is {limit}")], "sweep_error")
 
 
 def point_overrides(base: RunConfig, point: dict[str, float], integer: dict[str, bool]) -> dict[str, Any]:
