@@ -41,24 +41,41 @@ def cmd_presets(args: argparse.Namespace) -> int:
     return 0
 
 
+FIGURE_WORKERS = 2  # processes rendering a run's figures
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from app.prepare import prepare
+    from app.report.files import FIGURES_DIR
+    from app.report.render import FigurePool
     from app.report.writer import write_run
     from app.simulate import simulate
 
     cfg = load_config(args.source, run_overrides(args))
     out = Path(args.out or f"runs/{cfg.name}-{cfg.controller}")
-    with tqdm(
-        total=cfg.steps, unit="step", desc=f"{cfg.name} {cfg.controller} ({cfg.solver.name})", disable=args.quiet
-    ) as bar:
+    with contextlib.ExitStack() as stack:
+        pool = None if args.no_figures else stack.enter_context(FigurePool(FIGURE_WORKERS))
+        if pool and not args.quiet:
+            print(
+                f"figures: rendered in {FIGURE_WORKERS} processes beside the run (--no-figures skips them)",
+                file=sys.stderr,
+            )
+        prepare(cfg)  # native libraries the run needs, compiled in parallel when missing
+        with tqdm(
+            total=cfg.steps, unit="step", desc=f"{cfg.name} {cfg.controller} ({cfg.solver.name})", disable=args.quiet
+        ) as bar:
 
-        def progress(log) -> bool:
-            bar.update(log.n - bar.n)
-            return True
+            def progress(log) -> bool:
+                bar.update(log.n - bar.n)
+                return True
 
-        result = simulate(cfg, callback=progress, callback_every=25)
-    write_run(result, out, figures=not args.no_figures)
+            result = simulate(cfg, callback=progress, callback_every=25)
+        shares = pool.submit(result, out / FIGURES_DIR) if pool else []
+        write_run(result, out, figures=False)
+        for share in shares:
+            share.result()
     m = result.metrics
     summary = {
         k: m.get(k)
@@ -84,7 +101,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from app.control.registry import CONTROLLERS
-    from app.report.compare import run_comparison
+    from app.report.compare import by_speed, run_comparison
 
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
     unknown = [c for c in controllers if c not in CONTROLLERS]
@@ -95,8 +112,21 @@ def cmd_compare(args: argparse.Namespace) -> int:
         overrides["solver.name"] = args.solver
     cfg = load_config(args.source, overrides)
     out = Path(args.out or f"runs/compare-{cfg.name}")
-    with tqdm(total=len(controllers), unit="controller", desc=f"compare on {cfg.name}", disable=args.quiet) as bar:
-        report = run_comparison(cfg, controllers, out, workers=args.workers, on_done=lambda name: bar.update(1))
+    with contextlib.ExitStack() as stack:
+        bars = {
+            name: stack.enter_context(
+                tqdm(total=cfg.steps, unit="step", desc=f"{cfg.name} {name}", position=i, disable=args.quiet)
+            )
+            for i, name in enumerate(by_speed(controllers))
+        }
+
+        def progress(name: str, done: int, total: int) -> None:
+            bars[name].update(done - bars[name].n)
+
+        def written(name: str) -> None:
+            bars[name].set_postfix_str(f"written to {out / name}")
+
+        report = run_comparison(cfg, controllers, out, workers=args.workers, on_done=written, on_progress=progress)
     print((out / "comparison.md").read_text())
     print(f"results in {out}/", file=sys.stderr)
     return 0 if all(row["status"] == "succeeded" for row in report["controllers"].values()) else 1
@@ -165,7 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="override a config field, e.g. --set pmpc.Np=20 --set constraints.docking.roll_max=3deg",
     )
     run.add_argument("--out", help="output folder (default runs/<scenario>-<controller>)")
-    run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--no-figures", action="store_true", help="skip the PNG figures (rendered in parallel otherwise)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
 

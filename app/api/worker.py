@@ -22,6 +22,9 @@ from typing import Any
 from app.api.frames import frame_from_log
 from app.config.loader import validate
 from app.messages import EventRecord, Outcome, WorkerMessage, failure
+from app.prepare import prepare
+from app.report.files import FIGURES_DIR
+from app.report.render import render_later
 from app.report.writer import result_summary, write_run
 from app.sim.runner import RunLog
 from app.simulate import RunResult, UpdateSource, simulate
@@ -86,27 +89,34 @@ def simulate_job(
         return not cancelled()
 
     try:
-        return simulate(validate(spec.config), callback=callback, callback_every=CALLBACK_EVERY, updates=updates)
+        cfg = validate(spec.config)
+        prepare(cfg)  # the run's native libraries, compiled in parallel when missing (once per shape)
+        return simulate(cfg, callback=callback, callback_every=CALLBACK_EVERY, updates=updates)
     except Exception as exc:  # noqa: BLE001 - any error of a run is reported as that job's failure
         traceback.print_exc()
         return failure(f"{type(exc).__name__}: {exc}")
 
 
 def write_results(result: RunResult, out_dir: Path, figures: bool) -> None:
-    """Write the run's files into ``out_dir`` whole or not at all.
+    """Write the run's files into ``out_dir`` whole or not at all; then, with ``figures``, start
+    rendering its figures into ``out_dir/figures`` in the background (app.report.render).
 
-    They go to ``<out_dir>.partial`` first, which is renamed to ``out_dir`` once every file is
+    The files go to ``<out_dir>.partial`` first, which is renamed to ``out_dir`` once every file is
     written; on any error the partial folder is removed and the error raised. So a reader of
-    ``out_dir`` (the API) never sees half a result, whatever fails or is killed mid-write.
+    ``out_dir`` (the API) never sees half a result, whatever fails or is killed mid-write. The job
+    is complete without its figures: they appear one by one (each PNG whole), and one that fails
+    to render changes nothing else.
     """
     partial = out_dir.with_name(out_dir.name + PARTIAL)
     shutil.rmtree(partial, ignore_errors=True)
     try:
-        write_run(result, partial, figures=figures)
+        write_run(result, partial, figures=False)
         os.replace(partial, out_dir)
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
         raise
+    if figures:
+        render_later(result, out_dir / FIGURES_DIR)
 
 
 def run_and_write(

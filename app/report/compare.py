@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import multiprocessing
+import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -11,10 +14,12 @@ from typing import Any
 import numpy as np
 
 from app.config.schema import RunConfig
+from app.prepare import prepare
 from app.report.figures import save_figure, shade_phases
 from app.report.paper import PAPER_CASE1, PROPOSED, mean_sample_iterations, reduction_pct
 from app.report.writer import atomic_write, write_json, write_run
 from app.sim.metrics import position_error
+from app.sim.runner import RunLog
 from app.simulate import RunResult, simulate
 
 
@@ -70,6 +75,43 @@ def fmt(value: Any, unit: str = "") -> str:
     return f"{value}{unit}"
 
 
+ITERATIONS_NOTE = (
+    "Iteration counts compare only within one solver; with `--solver ipopt` they compare with the paper's."
+)
+PAPER_RESULTS = {"case1": PAPER_CASE1}  # the paper compares controllers on its Case 1 only (section 4.2)
+
+
+def paper_case(cfg: RunConfig) -> str:
+    """The paper's case a scenario belongs to: ``case1`` for ``case1`` and ``case1-ltv``."""
+    return cfg.name.split("-", 1)[0]
+
+
+def paper_section(cfg: RunConfig, ours: dict[str, Any]) -> list[str]:
+    """Our reductions beside the ones the paper reports for this scenario's case, if it reports any."""
+    case = paper_case(cfg)
+    paper = PAPER_RESULTS.get(case)
+    if paper is None:
+        return [
+            "## Against the paper",
+            "",
+            f"The paper reports no comparison of controllers for {case} (only for Case 1, section 4.2).",
+        ]
+    lines = [
+        f"## Against the paper ({case})",
+        "",
+        "| baseline | paper: fewer iterations | ours | paper: faster settling | ours |",
+        "|---|---|---|---|---|",
+    ]
+    for name, r in ours.items():
+        lines.append(
+            f"| {name} | {fmt(paper['iteration_reduction_pct'].get(name), ' %')} | "
+            f"{fmt(r['iteration_reduction_pct'], ' %')} | {fmt(paper['settling_reduction_pct'].get(name), ' %')} | "
+            f"{fmt(r['settling_reduction_pct'], ' %')} |"
+        )
+    settling = ", ".join(f"{k} {v} s" for k, v in paper["settling_time_s"].items())
+    return [*lines, "", f"Paper settling times ({case}): {settling}."]
+
+
 def comparison_markdown(cfg: RunConfig, rows: dict[str, dict[str, Any]], ours: dict[str, Any]) -> str:
     keys = [
         "status",
@@ -100,26 +142,7 @@ def comparison_markdown(cfg: RunConfig, rows: dict[str, dict[str, Any]], ours: d
             + " | ".join(fmt(r["attitude_violation_s"][phase]) for r in rows.values())
             + " |"
         )
-    lines += [
-        "",
-        "## Against the paper (Case 1)",
-        "",
-        "| baseline | paper: fewer iterations | ours | paper: faster settling | ours |",
-        "|---|---|---|---|---|",
-    ]
-    for name, r in ours.items():
-        lines.append(
-            f"| {name} | {fmt(PAPER_CASE1['iteration_reduction_pct'].get(name), ' %')} | "
-            f"{fmt(r['iteration_reduction_pct'], ' %')} | {fmt(PAPER_CASE1['settling_reduction_pct'].get(name), ' %')} | "
-            f"{fmt(r['settling_reduction_pct'], ' %')} |"
-        )
-    lines += [
-        "",
-        "Paper settling times (Case 1): "
-        + ", ".join(f"{k} {v} s" for k, v in PAPER_CASE1["settling_time_s"].items())
-        + ".",
-        "Iteration counts compare only within one solver; with `--solver ipopt` they compare with the paper's.",
-    ]
+    lines += ["", *paper_section(cfg, ours), "", ITERATIONS_NOTE]
     return "\n".join(lines) + "\n"
 
 
@@ -195,25 +218,89 @@ def overlay_figures(results: dict[str, RunResult], out_dir: Path) -> list[Path]:
     return paths
 
 
+# The order in which controllers start: the fast ones first, so that their results are written early
+SPEED_ORDER = ("mpc-smc", PROPOSED, "mpc")
+NATIVE_LOG = "native.log"  # what native libraries (ipopt, casadi) print in the workers
+PROGRESS_EVERY = 50  # samples between progress reports of a worker
+
+
+def by_speed(controllers: Sequence[str]) -> list[str]:
+    """``controllers`` with the fast ones first (unknown ones in between, in their given order)."""
+    rank = {name: i for i, name in enumerate(SPEED_ORDER)}
+    return sorted(controllers, key=lambda name: rank.get(name, len(SPEED_ORDER) - 1))
+
+
+def _quiet_worker(log_path: str) -> None:
+    """Send this worker's file descriptors 1 and 2 (what C code prints) to ``log_path``."""
+    fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
+
+
+def _run_one(cfg: RunConfig, out_dir: Path, progress: Any) -> RunResult:
+    """One controller's run in a worker, written to ``out_dir/<controller>`` as soon as it ends."""
+    prepare(cfg)
+    name = cfg.controller
+
+    def report(log: RunLog) -> bool:
+        progress.put((name, log.n, log.t.size))
+        return True
+
+    result = simulate(cfg, callback=report if progress is not None else None, callback_every=PROGRESS_EVERY)
+    write_run(result, out_dir / name)
+    return result
+
+
 def run_comparison(
     cfg: RunConfig,
     controllers: Sequence[str],
     out_dir: Path,
     workers: int = 2,
     on_done: Callable[[str], None] | None = None,
+    on_progress: Callable[[str, int, int], None] | None = None,
 ) -> dict[str, Any]:
-    """Run ``controllers`` on ``cfg`` (same plant, start, disturbance and reference), in parallel
-    processes, and write comparison.json, comparison.md, overlay figures and one run folder each."""
-    configs = {name: replace(cfg, controller=name) for name in controllers}
+    """Run ``controllers`` on ``cfg`` (same plant, start, disturbance and reference) in worker
+    processes, fast ones first, and write one run folder each as soon as it ends, with
+    comparison.json and comparison.md over the controllers done so far; the overlay figures at
+    the end. ``on_progress(name, samples_done, samples)`` reports each run as it goes; what the
+    workers' native libraries print goes to ``out_dir/native.log``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    order = by_speed(controllers)
     results: dict[str, RunResult] = {}
-    with ProcessPoolExecutor(max_workers=max(1, min(workers, len(configs)))) as pool:
-        futures = {name: pool.submit(simulate, c) for name, c in configs.items()}
-        for name, future in futures.items():
-            results[name] = future.result()
-            if on_done:
-                on_done(name)
-    for name, r in results.items():
-        write_run(r, out_dir / name)
+    report: dict[str, Any] = {}
+    with contextlib.ExitStack() as stack:
+        queue = stack.enter_context(multiprocessing.Manager()).Queue() if on_progress else None
+        pool = stack.enter_context(
+            ProcessPoolExecutor(
+                max_workers=max(1, min(workers, len(order))),
+                initializer=_quiet_worker,
+                initargs=(str(out_dir / NATIVE_LOG),),
+            )
+        )
+        futures = {pool.submit(_run_one, replace(cfg, controller=name), out_dir, queue): name for name in order}
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            _drain(queue, on_progress)
+            for future in done:
+                name = futures[future]
+                results[name] = future.result()
+                report = write_summary(cfg, {n: results[n] for n in order if n in results}, out_dir)
+                if on_done:
+                    on_done(name)
+        _drain(queue, on_progress)
+    overlay_figures({n: results[n] for n in order}, out_dir)
+    return report
+
+
+def _drain(queue: Any, on_progress: Callable[[str, int, int], None] | None) -> None:
+    while queue is not None and on_progress is not None and not queue.empty():
+        on_progress(*queue.get())
+
+
+def write_summary(cfg: RunConfig, results: dict[str, RunResult], out_dir: Path) -> dict[str, Any]:
+    """comparison.json and comparison.md over the controllers in ``results``."""
     rows = {name: summary_row(r) for name, r in results.items()}
     ours = ratios(rows)
     report = {
@@ -221,10 +308,10 @@ def run_comparison(
         "solver": cfg.solver.name,
         "controllers": rows,
         "ratios": ours,
-        "paper_case1": PAPER_CASE1,
+        "paper_case": paper_case(cfg),
+        "paper": PAPER_RESULTS.get(paper_case(cfg)),
     }
     write_json(out_dir / "comparison.json", report)
     markdown = comparison_markdown(cfg, rows, ours)
     atomic_write(out_dir / "comparison.md", lambda tmp: tmp.write_text(markdown))
-    overlay_figures(results, out_dir)
     return report

@@ -8,6 +8,7 @@ import math
 import pyarrow.parquet as pq
 import pytest
 
+from app.api.probe import wait_until
 from tests.support import SHORT, submit, wait_ended
 
 pytestmark = pytest.mark.timeout(120)
@@ -67,8 +68,9 @@ def test_job_lifecycle(client):
     parquet = client.get(f"/api/jobs/{job['id']}/timeseries", params={"format": "parquet", "every": 2})
     assert pq.read_table(io.BytesIO(parquet.content)).num_rows == 25
 
-    figures = client.get(f"/api/jobs/{job['id']}/figures").json()
-    assert figures["count"] > 0
+    figures = wait_until(  # rendered after the job succeeded (app.report.render)
+        lambda: (f := client.get(f"/api/jobs/{job['id']}/figures").json())["count"] > 0 and f, 60, "figures"
+    )
     png = client.get(f"/api/jobs/{job['id']}/figures/{figures['data'][0]}.png")
     assert png.status_code == 200 and png.content[:8] == b"\x89PNG\r\n\x1a\n"
 
