@@ -12,6 +12,8 @@ import numpy as np
 
 from app.config.loader import ConfigError, apply_overrides
 from app.config.schema import RunConfig
+from app.control.compound import PMPCFTTSMC
+from app.control.fused import FusedStep
 from app.control.live import classify_changes
 from app.control.registry import build_controller
 from app.sim.disturbance import disturbance_series
@@ -111,7 +113,8 @@ def simulate(
         return True
 
     watched = watch if (callback is not None or updates is not None) else None
-    outcome = run_closed_loop(controller, plant, log, callback=watched, callback_every=callback_every)
+    fused = FusedStep(controller, plant) if cfg.solver.fused and isinstance(controller, PMPCFTTSMC) else None
+    outcome = run_closed_loop(controller, plant, log, callback=watched, callback_every=callback_every, fused=fused)
     log = outcome.log if outcome.log.n == steps else outcome.log.truncated()
     cfg = live.cfg
     events = sorted(outcome.events + live.events, key=lambda e: e.k)

@@ -287,6 +287,12 @@ class SolverConfig:
     )
     max_iter: int = param(1000, "-", "Iteration limit per solve", ge=1, le=100000)
     tol: float = param(1e-8, "-", "Convergence tolerance (ipopt and osqp)", gt=0.0, le=1e-2)
+    fused: bool = param(
+        False,
+        "-",
+        "pmpc-fttsmc with daqp: run each closed-loop step as one compiled call (about twice as fast; only the "
+        "whole step is timed, as step_ms, not each solve)",
+    )
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -334,6 +340,10 @@ class RunConfig:
 
     @model_validator(mode="after")
     def _consistent(self) -> RunConfig:
+        if self.solver.fused and (self.controller != "pmpc-fttsmc" or self.solver.name != "daqp"):
+            raise ValueError(
+                f"solver.fused needs controller pmpc-fttsmc and solver daqp (got {self.controller}, {self.solver.name})"
+            )
         if self.steps < 1:
             raise ValueError(f"duration ({self.duration} s) must cover at least one sample of T ({self.T} s)")
         return self

@@ -32,10 +32,13 @@ class PMPCFTTSMC:
         self.observer = (
             RBFObserver(model, cfg.T, cfg.vehicle.substeps, cfg.observer, nu0) if cfg.observer.kind != "none" else None
         )
-        self._nu_prev = nu0.copy()
-        self._tau_prev = np.zeros(6)
+        self.nu_prev = nu0.copy()  # nu(k-1)
+        self.tau_prev = np.zeros(6)  # tau(k-1) as applied
         self._tau_max = None if cfg.vehicle.tau_max is None else np.asarray(cfg.vehicle.tau_max)
         self._no_estimate = np.zeros(6)
+
+    def record_event(self, k: int, kind: str, detail: str) -> None:
+        self.events.append(Event(k, k * self.T, kind, detail))
 
     def update(self, cfg: RunConfig) -> None:
         """Apply the live-editable fields of ``cfg`` (app.control.live) from the next sample on."""
@@ -46,12 +49,12 @@ class PMPCFTTSMC:
 
     def step(self, k: int, x: NDArray[np.float64]) -> StepInfo:
         eta, nu = x[:6], x[6:]
-        out = self.pmpc.step(k, eta, self._nu_prev, self.reference[k + 1 : k + 1 + self.Np])
-        nu_r = self._nu_prev + out.O_p
-        tau_d_hat = self.observer.step(nu, self._tau_prev) if self.observer else self._no_estimate
+        out = self.pmpc.step(k, eta, self.nu_prev, self.reference[k + 1 : k + 1 + self.Np])
+        nu_r = self.nu_prev + out.O_p
+        tau_d_hat = self.observer.step(nu, self.tau_prev) if self.observer else self._no_estimate
         tau = self.fttsmc.step(nu, nu_r, out.O_p / self.T, tau_d_hat)
-        self._nu_prev[:] = nu
-        self._tau_prev[:] = saturate(tau, self._tau_max)  # the observer's input is the force applied
+        self.nu_prev[:] = nu
+        self.tau_prev[:] = saturate(tau, self._tau_max)  # the observer's input is the force applied
         h, s = out.hmpc, out.smpc
         return StepInfo(
             tau=tau,

@@ -19,6 +19,8 @@ from app.sim.compiled import compiled, shape_key
 from app.sim.model import VehicleModel, internal_forces
 from app.sim.params import VehicleParams
 
+GAINS = ("C1", "C2", "k1", "k2", "r_e", "r_s")
+
 
 def fttsmc_function(model: VehicleModel, T: float) -> ca.Function:
     """``(nu, nu_r, nu_r_dot, tau_d_hat, int_e, int_sig, gains) -> (tau, s, int_e, int_sig)``."""
@@ -53,8 +55,22 @@ class FTTSMC:
         self._step = BufferedFunction(fttsmc_step(model.params, T))
         self.set_gains(cfg)
 
+    @property
+    def function(self) -> ca.Function:
+        return self._step.fn
+
+    @property
+    def parameters(self) -> dict[str, NDArray[np.float64]]:
+        """The gain arrays of the step, edited in place by :meth:`set_gains`."""
+        return {name: self._step.inputs[name] for name in GAINS}
+
+    @property
+    def state(self) -> dict[str, NDArray[np.float64]]:
+        """The surface integrals carried from sample to sample."""
+        return {"int_e": self._step.inputs["int_e"], "int_sig": self._step.inputs["int_sig"]}
+
     def set_gains(self, cfg: FTTSMCConfig) -> None:
-        for name in ("C1", "C2", "k1", "k2", "r_e", "r_s"):
+        for name in GAINS:
             self._step.inputs[name][:] = getattr(cfg, name)
 
     def step(

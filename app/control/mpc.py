@@ -47,7 +47,10 @@ from app.sim.model import J
 SLACK_REGULARIZATION = 1e-6
 QP_SOLVERS = ("daqp", "qpoases", "osqp")
 COUNTING_SOLVERS = ("qpoases", "osqp", "ipopt")  # their statistics are read after every solve
-FEASIBILITY_TOL = 1e-6
+# Largest bound violation of an accepted daqp solution. Measured over case1, case2 and their LTV
+# variants: the solutions daqp reports as solved violate their bounds by at most 7e-4 (its own
+# tolerances are relative), those it reports as failed by at least 1.7.
+FEASIBILITY_TOL = 1e-2
 PREDICTIONS = ("frozen-J", "ltv")
 BOUNDED_VELOCITIES = (1, 2)  # sway v and heave w: the soft speed bounds of the LTV reading
 
@@ -364,9 +367,9 @@ class KinematicMPC:
         self._speed_rows = slice(n_state_rows, None)  # LTV only (empty for frozen-J)
         self._p_ref_slice = slice(12, 12 + 3 * Np)
         n_weights = 9 + (5 if soft else 0)
-        self._weights_slice = slice(self._p_ref_slice.stop, self._p_ref_slice.stop + n_weights)
-        self._nominal_slice = slice(self._weights_slice.stop, self._weights_slice.stop + 6 * Nc)  # LTV: Ubar
-        self._ltv_weights_slice = slice(self._nominal_slice.stop, None)  # LTV: roll, heading, speed penalty
+        self.weights_slice = slice(self._p_ref_slice.stop, self._p_ref_slice.stop + n_weights)
+        self._nominal_slice = slice(self.weights_slice.stop, self.weights_slice.stop + 6 * Nc)  # LTV: Ubar
+        self.ltv_weights_slice = slice(self._nominal_slice.stop, None)  # LTV: roll, heading, speed penalty
         self.set_speed_bounds(None, None)
 
     def set_input_bounds(self, u_min: tuple[float, ...], u_max: tuple[float, ...]) -> None:
@@ -398,9 +401,33 @@ class KinematicMPC:
 
     def set_weights(self, w: Weights) -> None:
         values = [*w.Q, *w.R] + ([w.P1, w.P2, w.P3, w.P4, w.Pz] if self.soft else [])
-        self._p[self._weights_slice] = values
+        self._p[self.weights_slice] = values
         if self.prediction == "ltv":
-            self._p[self._ltv_weights_slice] = [w.roll_weight, w.heading_weight, w.velocity_penalty]
+            self._p[self.ltv_weights_slice] = [w.roll_weight, w.heading_weight, w.velocity_penalty]
+
+    @property
+    def n_p(self) -> int:
+        return self._p.size
+
+    @property
+    def n_g(self) -> int:
+        return self._lbg.size
+
+    @property
+    def solver(self) -> BufferedFunction:
+        """The solver function and its buffers (app.control.fused calls the same function)."""
+        return self._solve
+
+    @property
+    def arrays(self) -> dict[str, NDArray[np.float64]]:
+        """The parameter and bound arrays, edited in place by the ``set_*`` methods."""
+        return {"p": self._p, "lbx": self._lbx, "ubx": self._ubx, "lbg": self._lbg, "ubg": self._ubg}
+
+    @property
+    def warm_start(self) -> dict[str, NDArray[np.float64]]:
+        """Primal and dual warm start of the next solve (Remark 6)."""
+        inputs = self._solve.inputs
+        return {"x0": self._x0, "lam_x0": inputs["lam_x0"], "lam_g0": inputs["lam_g0"]}
 
     @property
     def nominal(self) -> NDArray[np.float64]:
@@ -426,12 +453,13 @@ class KinematicMPC:
         start = time.perf_counter()
         self._solve()
         solve_ms = (time.perf_counter() - start) * 1e3
-        if self.solver_name in COUNTING_SOLVERS or not self._primal_feasible():
+        if self.solver_name in COUNTING_SOLVERS:
             stats = self._solve.stats()
             success = bool(stats.get("success", False)) and bool(np.all(np.isfinite(self._x_opt)))
             status, iterations = str(stats.get("return_status", "unknown")), stats.get("iter_count", -1)
         else:
-            success, status, iterations = True, "solved", -1
+            success = self._primal_feasible()
+            status, iterations = ("solved" if success else "infeasible"), -1
         u0 = self._x_opt[:6].copy()
         if success:
             self._shift_warm_start()
@@ -448,9 +476,10 @@ class KinematicMPC:
         )
 
     def _primal_feasible(self) -> bool:
-        """The returned point satisfies every bound (to ``FEASIBILITY_TOL``; NaN fails). For daqp, a
-        dual active-set method whose iterates are primal feasible only at the optimum, this is its
-        success test; it spares the solver-statistics call (about 15 us) on every solve."""
+        """The returned point satisfies every bound to ``FEASIBILITY_TOL`` (NaN fails): daqp's
+        success test. daqp is a dual active-set method, primal feasible only at its optimum; this
+        spares the solver-statistics call (about 15 us) on every solve, and is the same test the
+        fused step (app.control.fused) makes inside its graph."""
         return bool(self._violation[0] <= FEASIBILITY_TOL)
 
     def _shift_warm_start(self) -> None:

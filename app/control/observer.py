@@ -31,6 +31,8 @@ from app.sim.model import VehicleModel
 from app.sim.params import VehicleParams
 from app.sim.plant import velocity_step_function
 
+PARAMETERS = ("c_tau", "c_nu", "w_tau", "w_nu", "a", "b", "m", "n", "mu1", "mu2")
+
 
 def rbf_centres(cfg: ObserverConfig) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Centres ``c_ij`` in the tau and nu inputs, each (6, r): evenly spaced on the box diagonal."""
@@ -107,6 +109,25 @@ class RBFObserver:
         self._step.inputs["z"][:] = nu0
         self._step.inputs["nu"][:] = nu0
         self.tau_d_hat = self._step.inputs["tau_d_hat_prev"]
+
+    @property
+    def function(self) -> ca.Function:
+        return self._step.fn
+
+    @property
+    def parameters(self) -> dict[str, NDArray[np.float64]]:
+        """Centres, widths and gains of the step, edited in place by :meth:`set_gains`."""
+        return {name: self._step.inputs[name] for name in PARAMETERS}
+
+    @property
+    def state(self) -> dict[str, NDArray[np.float64]]:
+        """What the observer carries from sample to sample (its ``nu`` is the caller's ``nu(k-1)``)."""
+        inputs = self._step.inputs
+        return {"z": inputs["z"], "W": inputs["W"], "tau_d_hat_prev": inputs["tau_d_hat_prev"]}
+
+    @property
+    def weights(self) -> NDArray[np.float64]:
+        return self._step.inputs["W"]
 
     def set_gains(self, cfg: ObserverConfig) -> None:
         finite_time = cfg.kind == "finite-time"

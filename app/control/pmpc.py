@@ -53,10 +53,14 @@ class PMPC:
             Weights(Q=p.Q, R=p.R, P1=p.P1, P2=p.P2, P3=p.P3, P4=p.P4, Pz=p.infeasible_penalty, **ltv_weights(p))
         )
 
+    def weight(self, k: int) -> float:
+        """``w_H(k)`` of the weight allocator (Eqs. 29-31)."""
+        return hmpc_weight(k, *self._k_T)
+
     def step(
         self, k: int, eta: NDArray[np.float64], nu_prev: NDArray[np.float64], p_ref: NDArray[np.float64]
     ) -> PMPCOutput:
-        w_H = hmpc_weight(k, *self._k_T)
+        w_H = self.weight(k)
         O_p = np.zeros(6)
         hmpc = smpc = None
         if w_H < 1.0:
@@ -144,11 +148,11 @@ def solve_hard(
     iterations and time. When every fallback fails, ``success`` is False: hold the velocity.
     LTV: the fallbacks are linearised where HMPC was, around the shifted previous solution.
     """
+    nominal = hmpc.nominal.copy()  # a failed solve resets HMPC's warm start
     sol = hmpc.solve(eta, nu_prev, p_ref)
     if sol.success:
         return sol
     record("hmpc_infeasible", f"HMPC {sol.status}; exact-penalty fallback")
-    nominal = hmpc.nominal.copy()
     iterations, solve_ms = sol.iterations, sol.solve_ms
     for attempt, fallback in enumerate(fallbacks):
         if attempt:

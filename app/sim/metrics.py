@@ -161,6 +161,7 @@ def compute_metrics(log: RunLog, cfg: RunConfig, events: list[Event]) -> dict[st
         "phases": phase_violations(log, cfg),
         "iterations": {"H": _summary(log.scalars["iter_H"][:n]), "S": _summary(log.scalars["iter_S"][:n])},
         "solve_time_ms": {"H": _summary(log.scalars["solve_ms_H"][:n]), "S": _summary(log.scalars["solve_ms_S"][:n])},
+        "step_time_ms": _summary(log.scalars["step_ms"][:n]),  # the fused step's (solver.fused)
         **observer_measures(log, cfg),
         **motion_measures(log, cfg, error),
         **force_measures(log, cfg),

@@ -66,6 +66,11 @@ class Plant:
         self.x = np.array(x0, dtype=float)
 
     @property
+    def function(self) -> ca.Function:
+        """``x(t+T) = F(x, tau, tau_d)``, as the plant calls it."""
+        return self._step.fn
+
+    @property
     def eta(self) -> NDArray[np.float64]:
         return self.x[:6]
 

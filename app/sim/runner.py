@@ -32,6 +32,7 @@ class StepInfo:
     iter_S: float = np.nan
     solve_ms_H: float = np.nan
     solve_ms_S: float = np.nan
+    step_ms: float = np.nan  # wall time of a fused step (app.control.fused), which times no single solve
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,12 @@ class Event:
     t: float
     kind: str
     detail: str
+
+
+class FusedStepper(Protocol):
+    """A controller and its plant advanced together by one call (app.control.fused)."""
+
+    def step(self, k: int, tau_d: NDArray[np.float64]) -> tuple[StepInfo, NDArray[np.float64]]: ...
 
 
 class Controller(Protocol):
@@ -71,7 +78,7 @@ class RunLog:
     scalars: dict[str, NDArray[np.float64]] = field(init=False)
     n: int = 0
 
-    SCALARS = ("w_H", "iter_H", "iter_S", "solve_ms_H", "solve_ms_S")
+    SCALARS = ("w_H", "iter_H", "iter_S", "solve_ms_H", "solve_ms_S", "step_ms")
 
     def __post_init__(self) -> None:
         N = self.t.size
@@ -125,22 +132,29 @@ def run_closed_loop(
     *,
     callback: Callback | None = None,
     callback_every: int = 10,
+    fused: FusedStepper | None = None,
 ) -> LoopOutcome:
-    """Run every sample of ``log``; stop early on divergence, a controller error, or the callback."""
+    """Run every sample of ``log``; stop early on divergence, a controller error, or the callback.
+
+    ``fused``, built on ``controller`` and ``plant``, advances both in one call per sample."""
     events: list[Event] = []
     status, reason = "succeeded", ""
     steps = log.t.size
     start = time.perf_counter()
     for k in range(steps):
-        x = plant.x
+        x = plant.x if fused is None else plant.x.copy()
         try:
-            info = controller.step(k, x)
+            if fused is None:
+                info = controller.step(k, x)
+                tau = plant.saturate(info.tau)
+            else:
+                info, tau = fused.step(k, log.tau_d[k])  # the plant too
         except (RuntimeError, ValueError, FloatingPointError) as exc:
             status, reason = "failed", f"controller failed at t = {log.t[k]:.2f} s: {exc}"
             break
-        tau = plant.saturate(info.tau)
         log.record(k, x, info, tau)
-        plant.step(tau, log.tau_d[k])
+        if fused is None:
+            plant.step(tau, log.tau_d[k])
         if not np.all(np.abs(plant.x) < DIVERGENCE_LIMIT):  # also catches NaN
             status = "failed"
             reason = f"state diverged (non-finite or beyond {DIVERGENCE_LIMIT:g}) after t = {log.t[k]:.2f} s"
