@@ -12,6 +12,9 @@ import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from app.decimation import spread
 from app.messages import Frame
 from app.report.files import STATE_NAMES
@@ -25,20 +28,23 @@ def _num(value: float | None) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def _vec(values: Sequence[float | None]) -> list[float | None]:
+Values = Sequence[float | None] | NDArray[np.float64]  # a vector; None or NaN where unknown
+
+
+def _vec(values: Values) -> list[float | None]:
     return [_num(v) for v in values]
 
 
 def make_frame(
     t: float,
-    eta: Sequence[float | None],
-    nu: Sequence[float | None],
-    p_d: Sequence[float | None],
+    eta: Values,
+    nu: Values,
+    p_d: Values,
     psi_path: float | None,
-    tau: Sequence[float | None],
-    tau_cmd: Sequence[float | None],
-    tau_d: Sequence[float | None],
-    tau_d_hat: Sequence[float | None],
+    tau: Values,
+    tau_cmd: Values,
+    tau_d: Values,
+    tau_d_hat: Values,
     w_H: float | None,
     phase: int,
     iter_H: float | None,
@@ -57,7 +63,7 @@ def make_frame(
     error = math.dist(known[:3], known[3:]) if len(known) == 6 else None
     return {
         "type": "frame",
-        "t": _num(t),
+        "t": float(t),
         "eta": _vec(eta),
         "nu": _vec(nu),
         "p_d": p_wanted,
