@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from functools import cache
 
 import casadi as ca
 import numpy as np
@@ -336,6 +337,17 @@ def solver_function(qp: CondensedQP, cfg: SolverConfig, label: str) -> ca.Functi
     )
 
 
+@cache
+def kinematic_solver(
+    prediction: str, soft: bool, T: float, Np: int, Nc: int, solver: SolverConfig
+) -> tuple[ca.Function, int]:
+    """The solver function of one kinematic MPC and its rows per bounded state; built once per
+    process for each shape (a function serves any number of buffers, each with its own memory)."""
+    qp = build_qp(prediction=prediction, soft=soft, T=T, Np=Np, Nc=Nc)
+    label = ("smpc" if soft else "hmpc") + ("_ltv" if prediction == "ltv" else "")
+    return solver_function(qp, solver, label), qp.rows_per_state
+
+
 class KinematicMPC:
     """HMPC (``soft=False``) or the soft-constrained MPC (``soft=True``) over the prediction model.
 
@@ -349,11 +361,9 @@ class KinematicMPC:
         self.soft, self.Np, self.Nc = soft, Np, Nc
         self.solver_name = solver.name
         self.prediction = prediction
-        qp = build_qp(prediction=prediction, soft=soft, T=T, Np=Np, Nc=Nc)
-        self.n_check = qp.rows_per_state
-        self.n_x = qp.H.shape[0]
-        label = ("smpc" if soft else "hmpc") + ("_ltv" if prediction == "ltv" else "")
-        self._solve = BufferedFunction(solver_function(qp, solver, label))
+        fn, self.n_check = kinematic_solver(prediction, soft, T, Np, Nc, solver)
+        self.n_x = fn.nnz_in("x0")
+        self._solve = BufferedFunction(fn)
         self._p = self._solve.inputs["p"]
         self._x0 = self._solve.inputs["x0"]
         self._x_opt = self._solve.outputs["x"]

@@ -27,16 +27,19 @@ so inside the layer the switching term is the linear gain ``K / (M phi) = 1 / (2
 
 from __future__ import annotations
 
-from functools import partial
+from functools import cache, partial
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
 from app.config.schema import RunConfig, SMCConfig
+from app.control.phase_bounds import PhaseBounds
 from app.control.pmpc import backup_solver, configure_hard, kinematic_mpc, solve_hard
 from app.sim.buffered import BufferedFunction
+from app.sim.compiled import compiled, shape_key
 from app.sim.model import VehicleModel, internal_forces
+from app.sim.params import VehicleParams
 from app.sim.runner import Event, StepInfo
 
 
@@ -56,14 +59,20 @@ def smc_function(model: VehicleModel, T: float) -> ca.Function:
     )
 
 
+@cache
+def smc_step(params: VehicleParams, T: float) -> ca.Function:
+    """:func:`smc_function` compiled, built once per process and only when its library is missing."""
+    key = shape_key(("app.control.mpc_smc", "app.sim.model"), params=params, T=T)
+    return compiled("smc", lambda: smc_function(VehicleModel(params), T), key)
+
+
 class SMC:
     """Drives the body velocity ``nu`` to ``nu_r`` with a boundary-layer sliding mode."""
 
     def __init__(self, model: VehicleModel, T: float, cfg: SMCConfig) -> None:
-        self._step = BufferedFunction(smc_function(model, T))
+        self._step = BufferedFunction(smc_step(model.params, T))
         for name in ("lam", "K", "phi"):
             self._step.inputs[name][:] = getattr(cfg, name)
-        self.s = self._step.outputs["s"]
 
     def step(
         self, nu: NDArray[np.float64], nu_r: NDArray[np.float64], nu_r_dot: NDArray[np.float64]
@@ -86,18 +95,15 @@ class MPCSMC:
         self.hmpc = kinematic_mpc(cfg, soft=False)
         self.fallbacks = (kinematic_mpc(cfg, soft=True), kinematic_mpc(cfg, True, backup_solver(cfg.solver)))
         self._cfg = cfg
-        self._docking: bool | None = None
+        self._bounds = PhaseBounds(cfg.constraints, cfg.allocator.k_T1)
         self.smc = SMC(model, cfg.T, cfg.smc)
         self._nu_prev = np.asarray(cfg.initial.nu0, dtype=float).copy()
         self._no_estimate = np.full(6, np.nan)
 
     def _phase_bounds(self, k: int) -> None:
-        """Search bounds before ``k_T1``, docking bounds from it on (hard in HMPC and its fallback)."""
-        docking = k >= self._cfg.allocator.k_T1
-        if docking != self._docking:
-            constraints = self._cfg.constraints
-            configure_hard(self.hmpc, self.fallbacks, self._cfg, constraints.docking if docking else constraints.search)
-            self._docking = docking
+        """Search bounds before ``k_T1``, docking bounds from it on (hard in HMPC and its fallbacks)."""
+        if (bounds := self._bounds.changed(k)) is not None:
+            configure_hard(self.hmpc, self.fallbacks, self._cfg, bounds)
 
     def _record(self, k: int, kind: str, detail: str) -> None:
         self.events.append(Event(k, k * self.T, kind, detail))

@@ -10,14 +10,16 @@ halving the sub-step changes a closed-loop run by less than its stated tolerance
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import cache
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
 from app.sim.buffered import BufferedFunction
-from app.sim.compiled import compiled
+from app.sim.compiled import compiled, shape_key
 from app.sim.model import VehicleModel, state_derivative
+from app.sim.params import VehicleParams
 
 
 def rk4(f: Callable[[ca.SX], ca.SX], x0: ca.SX, T: float, substeps: int) -> ca.SX:
@@ -48,6 +50,13 @@ def velocity_step_function(model: VehicleModel, T: float, substeps: int) -> ca.F
     return ca.Function("velocity_step", [nu0, tau], [nu], ["nu", "tau"], ["nu_next"])
 
 
+@cache
+def plant_step(params: VehicleParams, T: float, substeps: int) -> ca.Function:
+    """:func:`plant_step_function` compiled, built once per process and only when its library is missing."""
+    key = shape_key(("app.sim.plant", "app.sim.model"), params=params, T=T, substeps=substeps)
+    return compiled("plant_step", lambda: plant_step_function(VehicleModel(params), T, substeps), key)
+
+
 class Plant:
     """Advances the vehicle state by one sample ``T``; the state lives in ``self.x`` (12,)."""
 
@@ -62,7 +71,7 @@ class Plant:
         self.model = model
         self.T = T
         self.tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
-        self._step = BufferedFunction(compiled(plant_step_function(model, T, substeps)))
+        self._step = BufferedFunction(plant_step(model.params, T, substeps))
         self.x = np.array(x0, dtype=float)
 
     @property
