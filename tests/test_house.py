@@ -79,3 +79,9 @@ def test_serve_options_default_to_the_settings(monkeypatch):
     assert settings_from_args(parser.parse_args([])) == Settings(scene=True)
     asked = settings_from_args(parser.parse_args(["--port", "9000", "--no-scene", "--max-queue", "7"]))
     assert (asked.port, asked.scene, asked.max_queue) == (9000, False, 7), asked
+
+
+def test_the_prescribed_transition_is_the_configs():
+    """Eq. 31 at the paper's values (T = 0.01 s, k_T1 = 1400, k_T2 = 1600): the one computation the
+    API, the dashboard and the scene panel show."""
+    assert get_preset("case2").prescribed_transition_s == pytest.approx(2.0)

@@ -155,8 +155,3 @@ def from_panel(spec: FieldSpec, shown: Any) -> Any:
     if spec.kind == "int":
         return round(value)
     return math.radians(value) if spec.degrees else value
-
-
-def prescribed_transition_s(T: float, k_T1: int, k_T2: int) -> float:
-    """``T~ = T (k_T2 - k_T1)`` (Eq. 31)."""
-    return T * (k_T2 - k_T1)

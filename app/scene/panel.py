@@ -14,7 +14,7 @@ from typing import Any
 
 from viser import ClientHandle, GuiInputHandle
 
-from app.config.loader import lookup
+from app.config.loader import ConfigError, apply_overrides, lookup, validate
 from app.scene.fields import (
     AMPLITUDE,
     SWITCHING,
@@ -22,7 +22,6 @@ from app.scene.fields import (
     folder_fields,
     from_panel,
     nullable_fields,
-    prescribed_transition_s,
     spec_of,
     to_panel,
 )
@@ -67,6 +66,7 @@ class Panel:
         info = {f["field"]: f for f in preset["fields"]}
         nullable = nullable_fields(preset.get("json_schema") or {})
         config = preset["config"]
+        self.config = validate(config)  # the preset's; the transition shown is computed from it
         gui = self.gui
         gui.configure_theme(
             control_width="large", dark_mode=False, show_logo=False, show_share_button=False, brand_color=(31, 95, 191)
@@ -95,7 +95,7 @@ class Panel:
             buttons = gui.add_button_group("", ("Run", "Stop", "Reset"))
             self.progress = gui.add_progress_bar(0.0, animated=False)
             self.status = gui.add_markdown("Ready.")
-        self._show_transition(config["T"])
+        self._show_transition()
         with gui.add_folder("View", expand_by_default=True):
             self.follow = gui.add_checkbox("Follow vehicle", False, hint="The camera follows the (first) vehicle")
             self.legend = gui.add_html(legend_html())
@@ -165,7 +165,7 @@ class Panel:
         try:
             for name, value in restored.items():
                 self.shown[name].value = value
-            self._show_transition(self.T)
+            self._show_transition()
         finally:
             self.loading = False
         return restored
@@ -204,7 +204,7 @@ class Panel:
     def _switching(self, moved: str) -> None:
         k1, k2 = int(self.k_T1.value), int(self.k_T2.value)
         if self.loading:
-            self._show_transition(self.T)
+            self._show_transition()
             return
         if k2 < k1:  # refused here: k_T2 must not be before k_T1 (Eq. 29)
             asked = k1 if moved == SWITCHING[0] else k2
@@ -213,23 +213,31 @@ class Panel:
                 f"**Refused: {moved.split('.')[1]} = {asked}** would put k_T2 before k_T1; kept {kept}."
             )
             return
-        self._show_transition(self.T)
+        self._show_transition()
         self.actions.switching(k1, k2)
         self.actions.edit({SWITCHING[0]: k1, SWITCHING[1]: k2})
 
-    def _show_transition(self, T: float) -> None:
+    def _show_transition(self) -> None:
         k1, k2 = int(self.k_T1.value), int(self.k_T2.value)
         if k2 < k1:
             self.transition.content = "**k_T2 must not be before k_T1**"
             return
+        try:
+            cfg = apply_overrides(
+                self.config, {"duration": float(self.duration.value), SWITCHING[0]: k1, SWITCHING[1]: k2}
+            )
+        except ConfigError as exc:
+            self.transition.content = f"**{exc}**"
+            return
         self.transition.content = (
-            f"Prescribed transition T~ = T (k_T2 − k_T1) = **{prescribed_transition_s(T, k1, k2):.2f} s** "
-            f"(Eq. 31), from t = {k1 * T:.2f} s to {k2 * T:.2f} s"
+            f"Prescribed transition T~ = T (k_T2 − k_T1) = **{cfg.prescribed_transition_s:.2f} s** "
+            f"(Eq. 31), from t = {k1 * cfg.T:.2f} s to {k2 * cfg.T:.2f} s"
         )
 
     def load(self, preset: dict[str, Any]) -> None:
         """Show ``preset``'s values (no edits are sent while loading)."""
         config = preset["config"]
+        self.config = validate(config)
         self.loading = True
         try:
             self.T = float(config["T"])
@@ -241,7 +249,7 @@ class Panel:
             self.amplitude.value = float(max(lookup(config, AMPLITUDE)))
             for name, handle in self.inputs.items():
                 handle.value = to_panel(self.specs[name], lookup(config, name))
-            self._show_transition(self.T)
+            self._show_transition()
         finally:
             self.loading = False
         self.keep(list(self.shown))

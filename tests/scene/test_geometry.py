@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from app.config.presets import PRESETS
-from app.scene.fields import FieldSpec, from_panel, prescribed_transition_s, to_panel
+from app.scene.fields import FieldSpec, from_panel, to_panel
 from app.scene.geometry import REMUS_DIAMETER, REMUS_LENGTH, euler_to_wxyz, split_path, torpedo, tube
 from app.scene.nodes import reference_path
 
@@ -86,4 +86,3 @@ def test_panel_conversions():
     gains = FieldSpec("fttsmc.C1", "vector", False, "1/s", 0.0, None, "")
     assert from_panel(gains, to_panel(gains, (35.0, 26.0, 14.0))) == [35.0, 26.0, 14.0]
     assert from_panel(gains, "0.5") == 0.5, "one value is broadcast by the config"
-    assert prescribed_transition_s(0.01, 1400, 1600) == 2.0
