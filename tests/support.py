@@ -18,7 +18,7 @@ from fastapi.testclient import TestClient
 from app.api.main import create_app
 from app.api.probe import LONG, SHORT, wait_until
 from app.api.settings import Settings
-from app.messages import ENDED
+from app.messages import ACTIVE, ENDED
 
 __all__ = ["ENDED", "LONG", "SHORT", "make_client", "submit", "wait_ended", "wait_progress", "wait_until"]
 
@@ -62,7 +62,7 @@ def wait_progress(client: TestClient, job_id: str, timeout: float = 60.0) -> dic
 
     def started() -> dict[str, Any] | None:
         job: dict[str, Any] = client.get(f"/api/jobs/{job_id}").json()
-        assert job["status"] in ("queued", "running"), f"job ended before it could be caught mid-run: {job}"
+        assert job["status"] in ACTIVE, f"job ended before it could be caught mid-run: {job}"
         return job if job["status"] == "running" and job["progress"] > 0 else None
 
     result: dict[str, Any] = wait_until(started, timeout, f"job {job_id} to make progress")
