@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import multiprocessing
 import os
+import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import replace
@@ -231,11 +233,13 @@ def by_speed(controllers: Sequence[str]) -> list[str]:
 
 
 def _quiet_worker(log_path: str) -> None:
-    """Send this worker's file descriptors 1 and 2 (what C code prints) to ``log_path``."""
+    """Send what this worker prints to ``log_path``: file descriptors 1 and 2 (C code) and Python's
+    ``sys.stdout``/``sys.stderr`` (CasADi prints through them)."""
     fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
     os.dup2(fd, 1)
     os.dup2(fd, 2)
     os.close(fd)
+    sys.stdout = sys.stderr = open(1, "w", buffering=1, closefd=False)  # noqa: SIM115 - for the process's life
 
 
 def _run_one(cfg: RunConfig, out_dir: Path, progress: Any) -> RunResult:
@@ -249,6 +253,7 @@ def _run_one(cfg: RunConfig, out_dir: Path, progress: Any) -> RunResult:
 
     result = simulate(cfg, callback=report if progress is not None else None, callback_every=PROGRESS_EVERY)
     write_run(result, out_dir / name)
+    ctypes.CDLL(None).fflush(None)  # what C code printed reaches the log before the worker exits
     return result
 
 
