@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from app.control.compound import PMPCFTTSMC
 from app.control.mpc import FEASIBILITY_TOL, KinematicMPC
+from app.sim.buffered import BufferedFunction
 from app.sim.plant import Plant
 from app.sim.runner import StepInfo
 
@@ -178,27 +179,24 @@ class FusedStep:
             }
         )  # fmt: skip
         record = ca.vertcat(tau_cmd, tau_d_hat, nu_r, s_ran, s_ok, h_ran, h_ok, r_ran, r_ok, b_ran, b_ok)
+        bound_names = [sym.name() for sym, _ in self._bound]
         fn = ca.Function(
             "fused_step",
             [carry_in, p_ref, tau_d, w_H, tau_max, *(sym for sym, _ in self._bound)],
             [self.layout.join(carried), record],
+            ["carry", "p_ref", "tau_d", "w_H", "tau_max", *bound_names],
+            ["carry_next", "record"],
         )
-        self._buffer, self._eval = fn.buffer()
-        self.carry, self.carry_next = np.zeros(self.layout.size), np.zeros(self.layout.size)
-        self.p_ref, self.tau_d, self.w_H = np.zeros(3 * Np), np.zeros(6), np.zeros(1)
+        self._call = BufferedFunction(fn)
+        for name, (_, array) in zip(bound_names, self._bound, strict=True):
+            self._call.bind_input(name, array)
         limit = plant.tau_max
-        self.tau_max = np.full(6, math.inf) if limit is None else limit.astype(float)
-        self.record = np.zeros(fn.nnz_out(1))
-        inputs = [self.carry, self.p_ref, self.tau_d, self.w_H, self.tau_max, *(a for _, a in self._bound)]
-        for i, array in enumerate(inputs):
-            self._buffer.set_arg(i, memoryview(array))
-        self._buffer.set_res(0, memoryview(self.carry_next))
-        self._buffer.set_res(1, memoryview(self.record))
+        self._call.inputs["tau_max"][:] = math.inf if limit is None else limit
         self._load_state()
 
     def _load_state(self) -> None:
         """The carried vector from the step-by-step objects' current state."""
-        ctrl, parts = self.controller, self.layout.parts
+        ctrl, parts, carry = self.controller, self.layout.parts, self._call.inputs["carry"]
         values = {"x": self.plant.x, "nu_prev": ctrl.nu_prev, "tau_prev": ctrl.tau_prev}
         if ctrl.observer is not None:
             values.update(ctrl.observer.state)
@@ -206,40 +204,33 @@ class FusedStep:
         for name, mpc in self.mpcs.items():
             values.update({f"{name}_{key}": value for key, value in mpc.warm_start.items()})
         for name, value in values.items():
-            self.carry[parts[name].slice] = value
+            carry[parts[name].slice] = value
 
     def step(self, k: int, tau_d: NDArray[np.float64]) -> tuple[StepInfo, NDArray[np.float64]]:
         """Sample ``k``: the controller's record and the force applied; the plant's state advances."""
-        ctrl = self.controller
-        self.p_ref[:] = ctrl.reference[k + 1 : k + 1 + ctrl.Np].ravel()
-        self.tau_d[:] = tau_d
+        ctrl, call, parts = self.controller, self._call, self.layout.parts
+        inputs = call.inputs
+        inputs["p_ref"][:] = ctrl.reference[k + 1 : k + 1 + ctrl.Np].ravel()  # (Np, 3) row-major: (3, Np)
+        inputs["tau_d"][:] = tau_d
         w_H = ctrl.pmpc.weight(k)
-        self.w_H[0] = w_H
+        inputs["w_H"][0] = w_H
         start = time.perf_counter()
-        self._eval()
+        call()
         step_ms = (time.perf_counter() - start) * 1e3
-        x = self.plant.x
-        record, parts = self.record, self.layout.parts
-        tau_applied = self.carry_next[parts["tau_prev"].slice].copy()
+        record, carry = call.outputs["record"], call.outputs["carry_next"]
         info = StepInfo(
-            tau=record[:6].copy(),
-            tau_d_hat=record[6:12].copy(),
-            nu_r=record[12:18].copy(),
-            w_H=w_H,
-            step_ms=step_ms,
+            tau=record[:6].copy(), tau_d_hat=record[6:12].copy(), nu_r=record[12:18].copy(), w_H=w_H, step_ms=step_ms
         )
         s_ran, s_ok, h_ran, h_ok, r_ran, r_ok, b_ran, b_ok = record[18:26]
         if s_ran and not s_ok:
             ctrl.record_event(k, "smpc_failed", "SMPC infeasible or failed (daqp); velocity held")
         if h_ran and not h_ok:
             ctrl.record_event(k, "hmpc_infeasible", "HMPC infeasible (daqp); exact-penalty fallback")
-            if r_ran and not r_ok:
-                backup = self.mpcs["backup"].solver_name
-                ctrl.record_event(k, "fallback_retried", f"fallback failed (daqp); retried with {backup}")
-                if b_ran and not b_ok:
-                    ctrl.record_event(k, "fallback_failed", "fallback failed; velocity held")
-        self.carry, self.carry_next = self.carry_next, self.carry
-        self._buffer.set_arg(0, memoryview(self.carry))
-        self._buffer.set_res(0, memoryview(self.carry_next))
-        x[:] = self.carry[parts["x"].slice]
-        return info, tau_applied
+        if r_ran and not r_ok:
+            backup = self.mpcs["backup"].solver_name
+            ctrl.record_event(k, "fallback_retried", f"fallback infeasible (daqp); retried with {backup}")
+        if b_ran and not b_ok:
+            ctrl.record_event(k, "fallback_failed", "fallback infeasible; velocity held")
+        inputs["carry"][:] = carry
+        self.plant.x[:] = carry[parts["x"].slice]
+        return info, carry[parts["tau_prev"].slice].copy()

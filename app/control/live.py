@@ -29,7 +29,8 @@ def changed_fields(old: RunConfig, new: RunConfig) -> list[str]:
 def classify_changes(old: RunConfig, new: RunConfig, k_next: int) -> tuple[list[str], list[str]]:
     """``(live, restart)``: the changed fields a run whose next sample is ``k_next`` can take from
     that sample on, and those it cannot."""
-    live, restart = [], []
+    live: list[str] = []
+    restart: list[str] = []
     for key in changed_fields(old, new):
         if key in SWITCHING:
             field = key.split(".")[1]

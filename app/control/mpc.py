@@ -32,6 +32,7 @@ import math
 import time
 from dataclasses import dataclass
 from functools import cache
+from typing import Any, Generic, TypeVar
 
 import casadi as ca
 import numpy as np
@@ -91,23 +92,27 @@ def checkpoints(Np: int, Nc: int) -> list[int]:
 def increment_gains(Np: int, Nc: int) -> NDArray[np.float64]:
     """``C[i-1, l] = max(0, i - l)``: by Eq. 21, ``eta(k+i|k) = eta + T J (i nu_prev + sum_l C[i-1, l] u_l)``."""
     i = np.arange(1, Np + 1)[:, None]
-    return np.maximum(0, i - np.arange(Nc)[None, :]).astype(float)
+    gains: NDArray[np.float64] = np.maximum(0, i - np.arange(Nc)[None, :]).astype(float)
+    return gains
+
+
+Sym = TypeVar("Sym", ca.SX, ca.MX)
 
 
 @dataclass(frozen=True)
-class CondensedQP:
-    """``min 1/2 x'Hx + g'x  s.t.  lbg <= A x + b <= ubg, lbx <= x <= ubx``, all symbolic in ``p``."""
+class CondensedQP(Generic[Sym]):
+    """``min 1/2 x'Hx + g'x  s.t.  lbg <= A x + b <= ubg, lbx <= x <= ubx``, all symbolic in ``p``
+    (SX for the frozen-J reading, MX for the LTV one)."""
 
-    p: ca.SX | ca.MX
-    H: ca.SX | ca.MX
-    g: ca.SX | ca.MX
-    A: ca.SX | ca.MX
-    b: ca.SX | ca.MX
+    p: Sym
+    H: Sym
+    g: Sym
+    A: Sym
+    b: Sym
     rows_per_state: int  # constraint rows per bounded state (roll, pitch, depth)
-    n_velocity_slacks: int = 0  # LTV: one slack per bounded speed and control-horizon sample
 
 
-def condensed_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
+def condensed_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP[ca.SX]:
     """Eq. 27 (``soft=False``) or the soft form (``soft=True``) written in closed form.
 
     With ``J`` frozen, the stacked prediction is affine in the increments (Eq. 21), so the
@@ -173,7 +178,7 @@ def condensed_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
     )
 
 
-def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
+def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP[ca.MX]:
     """The LTV reading (SPEC section 3b) of Eq. 27 (``soft=False``) or the soft form, in MX.
 
     Cost: ``sum_i ||eta(k+i|k) - target_i||^2_W`` over the linearised poses (app.control.ltv) with
@@ -242,7 +247,6 @@ def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
             ),
             b=ca.vertcat(b_roll, b_pitch, b_z, b_speed_rows),
             rows_per_state=n,
-            n_velocity_slacks=n_vs,
         )
     one, none = ca.DM.ones(n, 1), ca.DM.zeros(n, 1)
     state_slacks = ca.vertcat(
@@ -263,21 +267,11 @@ def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
         ),
         b=ca.vertcat(b_roll, b_roll, b_pitch, b_pitch, b_z, b_speed_rows),
         rows_per_state=n,
-        n_velocity_slacks=n_vs,
     )
 
 
-def build_qp(*, prediction: str, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP:
-    """The kinematic QP of ``prediction``: ``frozen-J`` (the paper, Eq. 21) or ``ltv`` (SPEC 3b)."""
-    if prediction == "frozen-J":
-        return condensed_qp(soft=soft, T=T, Np=Np, Nc=Nc)
-    if prediction == "ltv":
-        return ltv_qp(soft=soft, T=T, Np=Np, Nc=Nc)
-    raise ValueError(f"unknown prediction {prediction!r}; choose one of {PREDICTIONS}")
-
-
-def _solver_options(cfg: SolverConfig) -> dict:
-    opts: dict = {"error_on_fail": False}
+def _solver_options(cfg: SolverConfig) -> dict[str, Any]:
+    opts: dict[str, Any] = {"error_on_fail": False}
     if cfg.name == "ipopt":
         opts.update(
             {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "tol": cfg.tol, "max_iter": cfg.max_iter}}
@@ -303,28 +297,28 @@ def _solver_options(cfg: SolverConfig) -> dict:
     return opts
 
 
-def solver_function(qp: CondensedQP, cfg: SolverConfig, label: str) -> ca.Function:
+def solver_function(qp: CondensedQP[Sym], cfg: SolverConfig, label: str) -> ca.Function:
     """One function ``(x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) -> x, ...`` solving ``qp`` with the
     chosen solver; the QP path also returns the largest bound violation of its solution."""
     if cfg.name == "ipopt":  # the QP posed to ipopt as an NLP, symbolic (SX, or MX under LTV)
-        x = (ca.SX if isinstance(qp.p, ca.SX) else ca.MX).sym("x", qp.H.shape[0])
+        x = type(qp.p).sym("x", qp.H.shape[0])
         f = 0.5 * ca.bilin(qp.H, x, x) + ca.dot(qp.g, x)
         return ca.nlpsol(
             label, "ipopt", {"x": x, "p": qp.p, "f": f, "g": ca.mtimes(qp.A, x) + qp.b}, _solver_options(cfg)
         )
     data = compiled(ca.Function(f"{label}_data", [qp.p], [ca.densify(qp.H), qp.g, ca.densify(qp.A), qp.b]))
-    x = ca.SX.sym("x", qp.H.shape[0])
+    n_x = qp.H.shape[0]
     conic = ca.conic(
         f"{label}_qp",
         cfg.name,
         {"h": ca.DM.ones(qp.H.shape).sparsity(), "a": ca.DM.ones(qp.A.shape).sparsity()},
         _solver_options(cfg),
     )
-    p, x0 = ca.MX.sym("p", qp.p.numel()), ca.MX.sym("x0", x.numel())
-    lbx, ubx = ca.MX.sym("lbx", x.numel()), ca.MX.sym("ubx", x.numel())
+    p, x0 = ca.MX.sym("p", qp.p.numel()), ca.MX.sym("x0", n_x)
+    lbx, ubx = ca.MX.sym("lbx", n_x), ca.MX.sym("ubx", n_x)
     lbg, ubg = ca.MX.sym("lbg", qp.b.numel()), ca.MX.sym("ubg", qp.b.numel())
     H, g, A, b = data(p)
-    lam_x0, lam_g0 = ca.MX.sym("lam_x0", x.numel()), ca.MX.sym("lam_g0", qp.b.numel())
+    lam_x0, lam_g0 = ca.MX.sym("lam_x0", n_x), ca.MX.sym("lam_g0", qp.b.numel())
     sol = conic(h=H, g=g, a=A, lba=lbg - b, uba=ubg - b, lbx=lbx, ubx=ubx, x0=x0, lam_x0=lam_x0, lam_a0=lam_g0)
     g_opt = ca.mtimes(A, sol["x"]) + b
     violation = ca.mmax(ca.vertcat(lbx - sol["x"], sol["x"] - ubx, lbg - g_opt, g_opt - ubg))
@@ -343,9 +337,14 @@ def kinematic_solver(
 ) -> tuple[ca.Function, int]:
     """The solver function of one kinematic MPC and its rows per bounded state; built once per
     process for each shape (a function serves any number of buffers, each with its own memory)."""
-    qp = build_qp(prediction=prediction, soft=soft, T=T, Np=Np, Nc=Nc)
-    label = ("smpc" if soft else "hmpc") + ("_ltv" if prediction == "ltv" else "")
-    return solver_function(qp, solver, label), qp.rows_per_state
+    label = "smpc" if soft else "hmpc"
+    if prediction == "frozen-J":
+        frozen = condensed_qp(soft=soft, T=T, Np=Np, Nc=Nc)
+        return solver_function(frozen, solver, label), frozen.rows_per_state
+    if prediction == "ltv":
+        ltv = ltv_qp(soft=soft, T=T, Np=Np, Nc=Nc)
+        return solver_function(ltv, solver, f"{label}_ltv"), ltv.rows_per_state
+    raise ValueError(f"unknown prediction {prediction!r}; choose one of {PREDICTIONS}")
 
 
 class KinematicMPC:

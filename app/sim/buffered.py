@@ -44,6 +44,15 @@ class BufferedFunction:
         for i in range(fn.n_out()):
             self._buffer.set_res(i, self.outputs[fn.name_out(i)].data)
 
+    def bind_input(self, name: str, array: NDArray[np.float64]) -> None:
+        """Read input ``name`` from ``array`` (float64, contiguous, of the input's size) in place of
+        its own buffer: whatever writes ``array`` sets the input, with no copy."""
+        i = self.fn.index_in(name)
+        if array.dtype != np.float64 or array.size != self.fn.nnz_in(i) or not array.flags.c_contiguous:
+            raise ValueError(f"input {name}: needs a contiguous float64 array of {self.fn.nnz_in(i)} entries")
+        self.inputs[name] = array
+        self._buffer.set_arg(i, array.data)
+
     def __call__(self, **inputs: Any) -> dict[str, NDArray[np.float64]]:
         for name, value in inputs.items():
             self.inputs[name][:] = value
