@@ -199,8 +199,8 @@ DOCK_THICKNESS = 0.05  # m, radius of the dock's ring and rod tubes
 
 @dataclass(frozen=True)
 class Dock:
-    """The docking station as an open cage along the approach: a mouth ring behind the vehicle's tail
-    and a back ring ahead of its nose when its centre stops at ``station`` (the path's end)."""
+    """The docking station as an open cage along the approach, just ahead of ``station`` (the path's
+    end, where the vehicle's centre stops): a mouth ring, a back ring and rails between them."""
 
     station: NDArray[np.float64]  # (3,)
     axis: NDArray[np.float64]  # unit approach direction (3,)
@@ -225,13 +225,16 @@ def tangent_attitude(tangent: NDArray[np.float64]) -> tuple[float, float]:
     return float(-np.arcsin(np.clip(t[2], -1.0, 1.0))), float(np.arctan2(t[1], t[0]))
 
 
-def dock(station: NDArray[np.float64], axis: NDArray[np.float64], length: float, radius: float) -> Dock:
-    """A dock that holds a vehicle of ``length`` and widest ``radius`` (m) whose centre stops at
-    ``station`` heading along ``axis``, with :data:`DOCK_CLEARANCE` all round."""
+def dock(station: NDArray[np.float64], axis: NDArray[np.float64], reach: float, radius: float, length: float) -> Dock:
+    """A cage of ``length`` (m) along ``axis`` for a vehicle whose centre stops at ``station``: its mouth
+    lies beyond the vehicle's ``reach`` (the farthest point of its mesh from its centre), so the vehicle
+    touches it in no attitude, even one that ends crabbing (the frozen-J presets); heading along
+    ``axis``, its nose stops :data:`DOCK_CLEARANCE` in front of the mouth. The rings are wide enough
+    for the vehicle's widest ``radius`` (its fins) with the same clearance."""
     axis = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
-    reach = length / 2 + DOCK_CLEARANCE
     station = np.asarray(station, dtype=np.float64)
-    return Dock(station, axis, station - reach * axis, station + reach * axis, radius + DOCK_CLEARANCE + DOCK_THICKNESS)
+    mouth = station + (reach + DOCK_CLEARANCE + DOCK_THICKNESS) * axis
+    return Dock(station, axis, mouth, mouth + length * axis, radius + DOCK_CLEARANCE + DOCK_THICKNESS)
 
 
 def dock_mesh(d: Dock, rods: int = 4) -> Mesh:
@@ -250,3 +253,8 @@ def dock_mesh(d: Dock, rods: int = 4) -> Mesh:
 def radial_extent(meshes: list[Mesh]) -> float:
     """The largest distance of any vertex from the body x axis (m): hull and fins together."""
     return float(max(np.hypot(v[:, 1], v[:, 2]).max() for v, _ in meshes))
+
+
+def reach(meshes: list[Mesh]) -> float:
+    """The largest distance of any vertex from the body origin (m): a sphere that holds the vehicle in any attitude."""
+    return float(max(np.linalg.norm(v, axis=1).max() for v, _ in meshes))

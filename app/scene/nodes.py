@@ -4,6 +4,8 @@ their trails (one for a run, one per controller for a comparison), and the legen
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 from numpy.typing import NDArray
 from viser import ClientHandle, IcosphereHandle
@@ -18,6 +20,7 @@ from app.scene.geometry import (
     euler_to_wxyz,
     polyline_segments,
     radial_extent,
+    reach,
     split_path,
     thin,
     torpedo,
@@ -241,11 +244,20 @@ class SceneNodes:
         return self.fleet
 
 
+@cache
 def vehicle_radius() -> float:
     """The drawn vehicle's widest radius (m), fins included."""
     return VEHICLE_SCALE * radial_extent(list(torpedo()))
 
 
+@cache
+def vehicle_reach() -> float:
+    """The drawn vehicle's reach from its centre (m): its nose."""
+    return VEHICLE_SCALE * reach(list(torpedo()))
+
+
 def station_dock(reference: NDArray[np.float64]) -> Dock:
     """The dock at the end of ``reference`` (N, 3), along its last direction, sized for the drawn vehicle."""
-    return dock(reference[-1], end_tangent(reference), VEHICLE_SCALE * REMUS_LENGTH, vehicle_radius())
+    return dock(
+        reference[-1], end_tangent(reference), vehicle_reach(), vehicle_radius(), VEHICLE_SCALE * REMUS_LENGTH / 2
+    )
