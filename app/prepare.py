@@ -14,12 +14,11 @@ from functools import cache, partial
 
 from app.config.schema import RunConfig, SolverConfig
 from app.control.fttsmc import fttsmc_step
-from app.control.mpc import KinematicMPC
+from app.control.mpc import kinematic_solver
+from app.control.mpc_smc import smc_step
 from app.control.observer import observer_step
-from app.sim.compiled import compiled
-from app.sim.model import VehicleModel
 from app.sim.params import VEHICLES, VehicleParams
-from app.sim.plant import plant_step_function
+from app.sim.plant import plant_step
 
 
 @dataclass(frozen=True)
@@ -32,6 +31,7 @@ class Shape:
     substeps: int
     Np: int
     Nc: int
+    prediction: str  # the kinematic MPC's reading of J (pmpc.prediction)
     solver: SolverConfig
     neurons: int | None  # None: no observer
 
@@ -39,19 +39,22 @@ class Shape:
     def of(cls, cfg: RunConfig) -> Shape:
         neurons = cfg.observer.neurons if cfg.observer.kind != "none" else None
         params = VEHICLES[cfg.vehicle.params]
-        return cls(cfg.controller, params, cfg.T, cfg.vehicle.substeps, cfg.pmpc.Np, cfg.pmpc.Nc, cfg.solver, neurons)
+        p = cfg.pmpc
+        return cls(cfg.controller, params, cfg.T, cfg.vehicle.substeps, p.Np, p.Nc, p.prediction, cfg.solver, neurons)
 
 
 def native_tasks(s: Shape) -> list[Callable[[], object]]:
     """One zero-argument builder per native library a run of shape ``s`` loads, slowest first."""
-    tasks: list[Callable[[], object]] = [lambda: compiled(plant_step_function(VehicleModel(s.params), s.T, s.substeps))]
+    tasks: list[Callable[[], object]] = [partial(plant_step, s.params, s.T, s.substeps)]
     if s.controller == "pmpc-fttsmc" and s.neurons is not None:
-        tasks.append(lambda: observer_step(s.params, s.T, s.neurons, s.substeps))
+        tasks.append(partial(observer_step, s.params, s.T, s.neurons, s.substeps))
     if s.controller in ("pmpc-fttsmc", "mpc-smc") and s.solver.name != "ipopt":
         for soft in (True, False):
-            tasks.append(partial(KinematicMPC, soft=soft, T=s.T, Np=s.Np, Nc=s.Nc, solver=s.solver))
+            tasks.append(partial(kinematic_solver, s.prediction, soft, s.T, s.Np, s.Nc, s.solver))
     if s.controller == "pmpc-fttsmc":
-        tasks.append(lambda: fttsmc_step(s.params, s.T))
+        tasks.append(partial(fttsmc_step, s.params, s.T))
+    if s.controller == "mpc-smc":
+        tasks.append(partial(smc_step, s.params, s.T))
     return tasks
 
 

@@ -7,10 +7,12 @@ import pytest
 
 from app.config.loader import load_config
 from app.control.fttsmc import fttsmc_step
+from app.control.mpc import kinematic_solver
 from app.control.nmpc import nmpc_solver
 from app.control.observer import observer_step
 from app.prepare import Shape, native_tasks, prepare, prepare_shape
 from app.sim import compiled as native
+from app.sim.plant import plant_step
 from app.simulate import simulate
 
 
@@ -51,39 +53,25 @@ def test_shape_key_changes_with_the_builder_source():
     assert a != native.shape_key(("app.sim.model", "app.sim.plant"), T=0.01)
 
 
-@pytest.mark.parametrize("controller", ["pmpc-fttsmc", "mpc"])
-def test_a_second_run_in_the_process_is_identical_and_builds_nothing_of_ours(controller):
-    """The builders of app.control (fttsmc, observer, nmpc) are memoised: the second run builds
-    none of their graphs and logs bit for bit the same."""
+@pytest.mark.parametrize("controller", ["pmpc-fttsmc", "mpc-smc", "mpc"])
+def test_a_second_run_in_the_process_is_identical_and_builds_nothing(controller):
+    """Every builder is memoised: the second run builds no graph (counted by app.sim.compiled),
+    no NLP, and logs bit for bit the same."""
     cfg = load_config("case2", {"duration": 0.3 if controller == "mpc" else 2.0, "controller": controller})
     first = simulate(cfg)
     graphs, solvers = native.GRAPHS.copy(), nmpc_solver.cache_info().misses
     second = simulate(cfg)
-    for name in ("fttsmc", "observer"):
-        assert native.GRAPHS[name] == graphs[name], f"{name} was built again"
+    assert native.GRAPHS == graphs, f"built again: {dict(native.GRAPHS - graphs)}"
     assert nmpc_solver.cache_info().misses == solvers, "the NMPC's NLP was built again"
     for column in ("x", "tau", "nu_r", "tau_d_hat"):
         np.testing.assert_array_equal(getattr(second.log, column), getattr(first.log, column), err_msg=column)
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="app/sim/plant.py and app/control/mpc.py still call compiled(fn), which builds the graph "
-    "to hash it: the lead switches them to compiled(name, build, key) behind cached builders",
-)
-def test_a_second_run_builds_no_graph_at_all():
-    cfg = load_config("case2", {"duration": 0.5})
-    simulate(cfg)
-    graphs = native.GRAPHS.copy()
-    simulate(cfg)
-    assert native.GRAPHS == graphs, f"built again: {dict(native.GRAPHS - graphs)}"
 
 
 def test_prepare_builds_every_library_a_run_loads(tmp_path, monkeypatch):
     """After prepare, the run itself compiles nothing."""
     monkeypatch.setenv("UUV_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(native, "_LOADED", {})
-    for memo in (fttsmc_step, observer_step, prepare_shape):  # as in a fresh process
+    for memo in (plant_step, kinematic_solver, fttsmc_step, observer_step, prepare_shape):  # as in a fresh process
         memo.cache_clear()
     cfg = load_config("case2", {"duration": 0.1})
     assert len(native_tasks(Shape.of(cfg))) == 5, "plant, observer, two QPs' data, FTTSMC"
