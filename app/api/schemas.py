@@ -156,6 +156,7 @@ class JobPublic(BaseModel):
     queued_s: float | None = Field(description="Time from submission to start (s)")
     run_s: float | None = Field(description="Time from start to end (s)")
     reason: str = Field(description="Why the job failed, was cancelled or interrupted")
+    figures: bool = Field(description="It renders PNG figures: after it ends, one by one (GET .../figures)")
     metrics: MetricsPublic | None
     comparison_id: str | None
     sweep_id: str | None
@@ -181,6 +182,7 @@ class JobPublic(BaseModel):
             queued_s=span(row.created_at, row.started_at),
             run_s=span(row.started_at, row.finished_at),
             reason=row.reason,
+            figures=row.figures,
             metrics=row.metrics,  # type: ignore[arg-type]
             comparison_id=row.comparison_id,
             sweep_id=row.sweep_id,

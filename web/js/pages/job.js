@@ -9,6 +9,8 @@ import { Series } from "../series.js";
 const AXIS_NAMES = ["surge X (N)", "sway Y (N)", "heave Z (N)", "roll K (N m)", "pitch M (N m)", "yaw N (N m)"];
 const VELOCITY_NAMES = ["surge u", "sway v", "heave w"];
 const MAX_POINTS = 2500;
+const FIGURE_POLL_MS = 1000;
+const FIGURE_QUIET_POLLS = 8; // no new figure for this many polls: rendering is over
 const HEADLINE = [
   ["settling_time_s", "Settling time (s)"], ["rms_error_after_settling_m", "RMS error after settling (m)"],
   ["max_error_after_settling_m", "Max error after settling (m)"], ["final_error_m", "Final error (m)"],
@@ -237,13 +239,34 @@ export async function jobPage(view, signal, jobId) {
     if (series.t.length) forces.replaceChildren(el("h2", {}, "Forces in context"), forcesTable(series, cfg, final.metrics));
     const ev = await api(`/api/jobs/${jobId}/events`);
     events.replaceChildren(el("h2", {}, `Events (${ev.count})`), ev.count ? eventsTable(ev.data) : el("p", { class: "hint" }, "None."));
-    const names = (await api(`/api/jobs/${jobId}/figures`)).data;
-    figures.replaceChildren(el("h2", {}, "Figures"), names.length
-      ? el("div", { class: "figures" }, names.map((n) => {
-        const src = `/api/jobs/${jobId}/figures/${n}.png`;
-        return el("figure", {}, el("a", { href: src, onclick: (e) => { e.preventDefault(); lightbox(src, n); } }, el("img", { src, alt: n })), el("figcaption", {}, n));
-      }))
-      : el("p", { class: "hint" }, "No figures for this job."));
+    await showFigures();
+  }
+
+  // Figures render after the job ends, one by one: poll until none has come for a while.
+  async function showFigures() {
+    let shown = -1;
+    let quiet = 0;
+    while (!signal.aborted) {
+      const names = (await api(`/api/jobs/${jobId}/figures`)).data;
+      const rendering = job.figures && quiet < FIGURE_QUIET_POLLS;
+      if (names.length !== shown) {
+        shown = names.length;
+        quiet = 0;
+        figures.replaceChildren(el("h2", {}, "Figures"), names.length
+          ? el("div", { class: "figures" }, names.map((n) => {
+            const src = `/api/jobs/${jobId}/figures/${n}.png`;
+            return el("figure", {}, el("a", { href: src, onclick: (e) => { e.preventDefault(); lightbox(src, n); } }, el("img", { src, alt: n })), el("figcaption", {}, n));
+          }))
+          : el("p", { class: "hint", id: "no-figures" }, job.figures ? "Rendering…" : "No figures for this job (it was run without them)."));
+      } else {
+        quiet += 1;
+      }
+      if (!rendering) {
+        if (!names.length && job.figures) figures.replaceChildren(el("h2", {}, "Figures"), el("p", { class: "hint", id: "no-figures" }, "No figure was rendered for this job."));
+        return;
+      }
+      await new Promise((resolve) => setTimeout(resolve, FIGURE_POLL_MS));
+    }
   }
 
   if (ended.includes(job.status)) {
