@@ -8,11 +8,10 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from viser import GuiApi, GuiUplotHandle
+from viser import GuiApi, GuiUplotHandle, uplot
 
 from app.messages import Frame
 from app.scene.replay import Track, aligned, time_base
@@ -23,17 +22,18 @@ MOST_ROWS = 1000  # rows sent to a chart (a long run is thinned evenly)
 # points at t = 0, 1 (NaN values for every series but t).
 PLACEHOLDER_T = np.array([0.0, 1.0])
 # t in seconds, not UNIX timestamps; the cursor series lives on its own 0..1 scale (no axis)
-SCALES: dict[str, Any] = {"x": {"time": False, "auto": True}, "cursor": {"auto": False, "range": (0.0, 1.0)}}
-CURSOR_SERIES = {"label": "replay time", "stroke": "#30343c", "width": 1.5, "scale": "cursor"}
+SCALES: dict[str, uplot.Scale] = {"x": {"time": False, "auto": True}, "cursor": {"auto": False, "range": (0.0, 1.0)}}
+CURSOR_SERIES: uplot.Series = {"label": "replay time", "stroke": "#30343c", "width": 1.5, "scale": "cursor"}
+X_SERIES: uplot.Series = {"label": "t (s)"}
 BOUND_COLOR = "#7a8294"
 
 Columns = list[NDArray[np.float64]]
 
 
-def _series(label: str, color: str, dash: bool = False) -> dict[str, Any]:
-    series: dict[str, Any] = {"label": label, "stroke": color, "width": 1.5}
+def _series(label: str, color: str, dash: bool = False) -> uplot.Series:
+    series: uplot.Series = {"label": label, "stroke": color, "width": 1.5}
     if dash:
-        series["dash"] = [6, 4]
+        series["dash"] = (6.0, 4.0)
     return series
 
 
@@ -82,7 +82,7 @@ class LiveCharts:
         self.rows: list[tuple[float, ...]] = []
         self.cursor: float | None = None
         self.drawn_at = 0.0
-        x = {"label": "t (s)"}
+        x = X_SERIES
         self.error = gui.add_uplot(
             _empty(1),
             (x, _series("‖p − p_d‖ (m)", "#1f5fbf"), CURSOR_SERIES),
@@ -190,7 +190,7 @@ class OverlayCharts:
         phase = aligned(tracks[0], self.times, tracks[0].phase)
         limits = np.array([bounds.get(int(p), (math.nan,) * 4) if np.isfinite(p) else (math.nan,) * 4 for p in phase])
         limits = limits.reshape(-1, 4)
-        x = {"label": "t (s)"}
+        x = X_SERIES
         lines = [_series(track.label, color) for track, color in zip(tracks, colors, strict=True)]
         self.columns: dict[str, Columns] = {
             "error": [aligned(track, self.times, track.error) for track in tracks],

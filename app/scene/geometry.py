@@ -39,7 +39,7 @@ def revolution(length: float, stations: int = 40, sides: int = 24) -> Mesh:
     ring = np.stack([np.zeros_like(a), np.cos(a), np.sin(a)], axis=1)  # (sides, 3)
     rings = ring[None, :, :] * r[:, None, None]
     rings[:, :, 0] = x[:, None]
-    vertices = [rings.reshape(-1, 3), [[x[0], 0.0, 0.0]], [[x[-1], 0.0, 0.0]]]
+    vertices = [rings.reshape(-1, 3), np.array([[x[0], 0.0, 0.0]]), np.array([[x[-1], 0.0, 0.0]])]
     faces = []
     for i in range(stations - 1):
         for j in range(sides):

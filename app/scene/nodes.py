@@ -48,7 +48,7 @@ SIGNAL_OPACITY = 0.12  # the signal-range sphere's wireframe stays faint (and hi
 
 def reference_path(cfg: RunConfig) -> NDArray[np.float64]:
     """``p_d(t_k)`` at every sample of ``cfg`` (steps + 1, 3)."""
-    return desired_positions(cfg.trajectory, np.arange(cfg.steps + 1) * cfg.T)
+    return desired_positions(cfg.trajectory, np.arange(cfg.steps + 1, dtype=np.float64) * cfg.T)
 
 
 def hex_rgb(color: str) -> tuple[int, int, int]:
@@ -77,6 +77,10 @@ def legend_html(vehicles: list[tuple[str, tuple[int, int, int]]] | None = None) 
         rows += [_swatch(ACTUAL, "the vehicle's path (trail)"), _swatch(HULL, "the vehicle (nose = body x)", "box")]
     rows.append(_swatch(STATION, "docking station; faint sphere: its signal range (distance at k_T1)", "box"))
     return '<div style="font-size:12px;line-height:1.3">' + "".join(rows) + "</div>"
+
+
+def _point(p: NDArray[np.float64]) -> tuple[float, float, float]:
+    return float(p[0]), float(p[1]), float(p[2])
 
 
 class Vehicle:
@@ -109,10 +113,10 @@ class Vehicle:
     def pose(self, eta: NDArray[np.float64]) -> None:
         """Place the vehicle at ``eta`` = [x, y, z, phi, theta, psi]: its nose (body x) along J1 e_x."""
         with self.client.atomic():
-            self.frame.position = tuple(float(v) for v in eta[:3])
+            self.frame.position = _point(eta[:3])
             self.frame.wxyz = tuple(euler_to_wxyz(float(eta[3]), float(eta[4]), float(eta[5])))
             if self.label is not None:
-                self.label.position = tuple(float(v) for v in eta[:3] + self.label_offset)
+                self.label.position = _point(eta[:3] + self.label_offset)
 
     def show_trail(self, most: int = MOST_TRAIL) -> None:
         self.trail.points = polyline_segments(thin(np.asarray(self.points), most))

@@ -173,6 +173,7 @@ class Panel:
     def _add_field(self, spec: FieldSpec, value: Any) -> None:
         gui, shown = self.gui, to_panel(spec, value)
         hint = f"{spec.description} ({spec.unit})" if spec.unit != "-" else spec.description
+        handle: GuiInputHandle[Any]
         if spec.kind == "choice":
             handle = gui.add_dropdown(spec.label, spec.choices, initial_value=shown, hint=hint)
         elif spec.kind == "vector" or spec.nullable:
@@ -181,7 +182,8 @@ class Panel:
             step = 1 if spec.kind == "int" else _step(shown)
             handle = gui.add_number(spec.label, shown, min=spec.minimum, max=spec.maximum, step=step, hint=hint)
         self.specs[spec.field], self.inputs[spec.field] = spec, handle
-        handle.on_update(lambda _, f=spec.field: self._field_changed(f))
+        field = spec.field
+        handle.on_update(lambda _: self._field_changed(field))
 
     def _field_changed(self, name: str) -> None:
         try:

@@ -32,7 +32,7 @@ def requested_replay(client: viser.ClientHandle) -> dict[str, str]:
         f"localStorage.setItem('{VISER_STORAGE_PREFIX}uuv-{key}', q.get('{key}') || '');" for key in URL_KEYS
     )
     client._websock_connection.queue_message(_messages.RunJavascriptMessage(source=script))
-    found = {}
+    found: dict[str, str] = {}
     for key in URL_KEYS:
         try:
             value = client.local_storage.get_item(f"uuv-{key}", timeout=URL_TIMEOUT_S)

@@ -22,7 +22,7 @@ from viser import ClientHandle
 from app.api.frames import frames_from_columns
 from app.config.loader import ConfigError, apply_overrides, validate
 from app.config.schema import RunConfig
-from app.messages import Frame
+from app.messages import FinalMessage, Frame
 from app.scene.charts import LiveCharts, OverlayCharts
 from app.scene.client import JobError, JobService
 from app.scene.nodes import PALETTE, SceneNodes, Vehicle, hex_rgb, legend_html
@@ -98,7 +98,7 @@ class Session:
                 self.client.camera.look_at = tuple(centre)
 
     def notify(self, title: str, body: str, color: str = "blue") -> None:
-        self.client.add_notification(title, body, auto_close_seconds=6.0, color=color)  # type: ignore[arg-type]
+        self.client.add_notification(title, body, auto_close_seconds=6.0, color=color)  # type: ignore[call-overload]
 
     # panel actions
 
@@ -229,7 +229,7 @@ class Session:
         if self.following:
             self._camera(eta)
 
-    def _finished(self, job_id: str, final: dict[str, Any]) -> None:
+    def _finished(self, job_id: str, final: FinalMessage) -> None:
         self.nodes.show_trail()
         self.charts.draw()
         metrics = final.get("metrics") or {}

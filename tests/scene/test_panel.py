@@ -20,7 +20,8 @@ from app.scene.session import Session
 
 class Handle:
     def __init__(self, value: Any = None) -> None:
-        self._value, self.callbacks, self.content = value, [], ""
+        self._value, self.content = value, ""
+        self.callbacks: list[Any] = []
 
     @property
     def value(self) -> Any:
