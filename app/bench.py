@@ -2,12 +2,20 @@
 
 Printed by ``uuv bench`` as JSON: the per-step wall time of each PMPC sub-problem per solver on
 states visited by a real case2 run, and whole-run wall time and real-time factor of case1 and case2
-on the fast path and with ipopt, with the largest position difference between the two paths.
+on the fast path and with ipopt, with the largest position difference between the two paths; the
+workflow (issue 10): case2's fast path best of 3, ``uuv run case2`` cold (empty cache) and warm,
+with and without figures, the ``mpc`` baseline per step with each NMPC transcription, and with
+``--compare`` the wall time of ``uuv compare case1`` and ``case2``. The service's sweep rate is in
+benchmarks/bench_service.py.
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -102,6 +110,101 @@ def controller_steps(duration: float) -> dict[str, Any]:
     return out
 
 
+def fast_path(repeats: int = 3) -> dict[str, Any]:
+    """case2 on the fast path (daqp), step by step and fused: the best real-time factor of ``repeats`` runs."""
+    out: dict[str, Any] = {}
+    for label, overrides in (("step_by_step", {}), ("fused", {"solver.fused": True})):
+        runs = [simulate(load_config("case2", overrides)) for _ in range(repeats)]
+        best = min(runs, key=lambda r: r.metrics["wall_time_s"])
+        out[label] = {
+            "best_real_time_factor": best.metrics["real_time_factor"],
+            "us_per_step": best.metrics["wall_time_s"] / best.log.n * 1e6,
+            "build_time_s": [r.metrics["build_time_s"] for r in runs],  # the first builds, the rest reuse
+        }
+    return out
+
+
+def _uuv(args: list[str], env: dict[str, str] | None = None, timeout: float = 1800) -> float:
+    """Wall time (s) of one ``uuv`` process, interpreter start included; raises if it fails."""
+    from app.api.probe import uuv_command
+
+    start = time.perf_counter()
+    subprocess.run([*uuv_command(), *args], check=True, capture_output=True, env=env, timeout=timeout)
+    return time.perf_counter() - start
+
+
+def cli_runs() -> dict[str, Any]:
+    """``uuv run case2``: cold (empty ``UUV_CACHE_DIR``: every library compiled) and warm, each
+    without figures, and warm with figures (best of 2 each)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = str(Path(tmp) / "run")
+        colds = []
+        for i in range(2):
+            cache = Path(tmp) / f"cache{i}"
+            colds.append(
+                _uuv(
+                    ["run", "case2", "--no-figures", "--quiet", "--out", out],
+                    {**os.environ, "UUV_CACHE_DIR": str(cache)},
+                )
+            )
+        warm = min(_uuv(["run", "case2", "--no-figures", "--quiet", "--out", out]) for _ in range(2))
+        figures = min(_uuv(["run", "case2", "--quiet", "--out", out]) for _ in range(2))
+    return {
+        "cold_no_figures_s": min(colds),
+        "warm_no_figures_s": warm,
+        "warm_with_figures_s": figures,
+        "figures_over_no_figures": figures / warm,
+        "cold_over_warm": min(colds) / warm,
+    }
+
+
+def nmpc_transcriptions(duration: float) -> dict[str, Any]:
+    """The ``mpc`` baseline on the first ``duration`` s of case1 with each transcription: per-step
+    solve time (ms), ipopt iterations, and the largest position difference between the two runs."""
+    out: dict[str, Any] = {}
+    runs = {}
+    for transcription in ("multiple-shooting", "collocation"):
+        r = simulate(
+            load_config("case1", {"controller": "mpc", "duration": duration, "nmpc.transcription": transcription})
+        )
+        runs[transcription] = r
+        ms = r.log.scalars["solve_ms_H"][: r.log.n]
+        out[transcription] = {
+            "status": r.status,
+            "median_ms": float(np.median(ms)),
+            "mean_ms": float(np.mean(ms)),
+            "mean_iterations": float(np.nanmean(r.log.scalars["iter_H"][: r.log.n])),
+            "build_time_s": r.metrics["build_time_s"],
+        }
+    a, b = runs.values()
+    n = min(a.log.n, b.log.n)
+    out["max_position_difference_m"] = float(np.abs(a.log.x[:n, :3] - b.log.x[:n, :3]).max())
+    out["speedup_median"] = out["multiple-shooting"]["median_ms"] / out["collocation"]["median_ms"]
+    out["speedup_mean"] = out["multiple-shooting"]["mean_ms"] / out["collocation"]["mean_ms"]
+    return out
+
+
+def comparisons() -> dict[str, float]:
+    """Wall time (s) of ``uuv compare case1`` and ``uuv compare case2`` with the defaults."""
+    with tempfile.TemporaryDirectory() as tmp:
+        return {
+            f"compare_{case}_s": _uuv(["compare", case, "--quiet", "--out", f"{tmp}/{case}"])
+            for case in ("case1", "case2")
+        }
+
+
+def workflow(quick: bool = False, compare: bool = False) -> dict[str, Any]:
+    """The figures of issue 10, measured in one run."""
+    out = {
+        "case2_fast_path": fast_path(repeats=3),
+        "uuv_run_case2": cli_runs(),
+        "mpc_per_step": nmpc_transcriptions(duration=0.3 if quick else 1.0),
+    }
+    if compare:
+        out["uuv_compare"] = comparisons()
+    return out
+
+
 def run_benchmarks(quick: bool = False) -> dict[str, Any]:
     steps = step_times(states=60 if quick else 300)
     ratio = {
@@ -114,4 +217,5 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
         "per_step_speed_ratio": ratio,
         "controllers_case1": controller_steps(duration=1.0 if quick else 3.0),
         "runs": whole_runs(),
+        "workflow": workflow(quick=quick),
     }

@@ -167,10 +167,12 @@ def native_stdout_to_stderr() -> Iterator[None]:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from app.bench import run_benchmarks
+    from app.bench import run_benchmarks, workflow
 
     with native_stdout_to_stderr():
-        figures = run_benchmarks(quick=args.quick)
+        figures = (
+            workflow(quick=args.quick, compare=args.compare) if args.workflow else run_benchmarks(quick=args.quick)
+        )
     print(json.dumps(figures, indent=2))
     return 0
 
@@ -227,6 +229,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="print speed figures as JSON")
     bench.add_argument("--quick", action="store_true", help="fewer repetitions")
+    bench.add_argument(
+        "--workflow",
+        action="store_true",
+        help="only the workflow's figures (issue 10: fast path, cold/warm uuv run, figures, mpc per step)",
+    )
+    bench.add_argument("--compare", action="store_true", help="with --workflow: also time uuv compare case1 and case2")
     bench.set_defaults(func=cmd_bench)
     return parser
 

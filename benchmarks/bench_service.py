@@ -1,6 +1,7 @@
 """Benchmark of the job service; prints JSON.
 
 - jobs per minute for short runs with 1 and 2 local workers (warm workers, figures off);
+- jobs per minute of a 24-job Monte Carlo sweep of whole case2 runs with 2 workers (target >= 600);
 - websocket fan-out: 20 clients on one job, frames per second per client and lag
   (receipt time minus the frame's ``wall`` time stamp from the worker);
 - the service's overhead: submit-to-ended latency of a job against a bare ``simulate`` +
@@ -75,6 +76,33 @@ def jobs_per_minute(workers: int, n: int, duration: float) -> dict[str, Any]:
         "duration_s": duration,
         "elapsed_s": round(elapsed, 3),
         "jobs_per_minute": round(60 * n / elapsed, 1),
+    }
+
+
+def sweep_jobs_per_minute(workers: int, samples: int) -> dict[str, Any]:
+    """A Monte Carlo sweep of whole case2 runs (the initial x drawn in +-0.5 m) through the service:
+    jobs per minute from submitting the sweep to its last job's end (warm workers, figures off)."""
+    body = {
+        "preset": "case2",
+        "mode": "monte_carlo",
+        "parameters": [{"field": "initial.eta0[0]", "low": -0.5, "high": 0.5}],
+        "samples": samples,
+    }
+    with serve(workers) as base, httpx.Client(base_url=base, timeout=30) as client:
+        run_batch(client, workers, 21.0)  # warm every worker on the same shape
+        start = time.perf_counter()
+        sweep = client.post("/api/sweeps", json=body).json()
+        while (state := client.get(f"/api/sweeps/{sweep['id']}").json())["status"] != "done":
+            time.sleep(0.01)
+        elapsed = time.perf_counter() - start
+    failed = [row["job_id"] for row in state["table"]["rows"] if row["status"] != "succeeded"]
+    if failed:
+        raise RuntimeError(f"sweep jobs failed: {failed}")
+    return {
+        "workers": workers,
+        "jobs": samples,
+        "elapsed_s": round(elapsed, 3),
+        "jobs_per_minute": round(60 * samples / elapsed, 1),
     }
 
 
@@ -204,10 +232,15 @@ def overhead(duration: float, repeats: int) -> dict[str, Any]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer jobs and repetitions")
+    parser.add_argument("--sweep-only", action="store_true", help="only the 24-job case2 sweep with 2 workers")
     args = parser.parse_args()
+    if args.sweep_only:
+        print(json.dumps({"case2_sweep": sweep_jobs_per_minute(2, 24)}, indent=2))
+        return
     n, repeats = (4, 5) if args.quick else (10, 9)
     report = {
         "jobs_per_minute": [jobs_per_minute(w, n, 0.5) for w in (1, 2)],
+        "case2_sweep": sweep_jobs_per_minute(2, 24),
         "websocket_fan_out": fan_out(20, 25.0, 60.0),
         "overhead": overhead(5.0, repeats),
     }
