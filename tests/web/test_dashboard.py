@@ -107,7 +107,9 @@ def test_jobs_list_fits_the_page(app, page, shots, width):
         "() => [...document.querySelectorAll('#jobs th')].filter((th) => th.offsetParent && th.scrollWidth > th.clientWidth).map((th) => th.textContent)"
     )
     assert clipped == [], f"clipped column headers: {clipped}"
-    hidden = page.evaluate("() => [...document.querySelectorAll('.table-wrap')].map((w) => w.scrollWidth - w.clientWidth)")
+    hidden = page.evaluate(
+        "() => [...document.querySelectorAll('.table-wrap')].map((w) => w.scrollWidth - w.clientWidth)"
+    )
     assert all(h <= 0 for h in hidden), f"a table is wider than its card by {hidden} px"
     page.screenshot(path=shots / f"dashboard-jobs-{width}.png", full_page=True)
     assert_not_blank(shots / f"dashboard-jobs-{width}.png")
@@ -165,7 +167,10 @@ def test_monte_carlo_sweep_over_a_vector_entry(app, page, shots):
     page.wait_for_url("**/#/sweeps/*", timeout=10_000)
     page.wait_for_function("() => document.querySelector('.sub').textContent.endsWith('· done')", timeout=150_000)
     assert "Monte Carlo" in page.locator(".sub").inner_text()
-    assert "disturbance.amplitude[1] (N)" in page.locator("#sweep-table thead").text_content()
+    header = page.locator("#sweep-table thead").text_content().replace("\u200b", "")
+    assert "disturbance.amplitude[1] (N)" in header, header
+    assert page.input_value("#sw-metric") == "final_error_m", "the first measure the points have a value for"
+    assert page.locator("#plot-sweep .scatterlayer .point").count() == 3, "one marker per point"
     page.wait_for_timeout(500)
     ticks = page.locator("#plot-sweep .xtick text").all_text_contents()
     assert ticks and all(t.endswith(" N") for t in ticks), f"the x-axis is in newtons: {ticks}"

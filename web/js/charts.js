@@ -36,7 +36,7 @@ function baseLayout(yTitle) {
     font: { family: "Inter, Segoe UI, DejaVu Sans, sans-serif", size: 12, color: "#3a4356" },
     paper_bgcolor: "#fff", plot_bgcolor: "#fff",
     xaxis: { title: { text: "time (s)", standoff: 4 }, gridcolor: "#eef1f6", zeroline: false },
-    yaxis: { title: { text: yTitle }, gridcolor: "#eef1f6", zerolinecolor: "#d8dde7" },
+    yaxis: { title: { text: yTitle }, gridcolor: "#eef1f6", zerolinecolor: "#d8dde7", automargin: true },
     legend: { orientation: "h", y: -0.24, yanchor: "top", x: 0, xanchor: "left", font: { size: 11 } },
     showlegend: true,
     uirevision: "keep",

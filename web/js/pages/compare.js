@@ -141,7 +141,7 @@ export async function comparisonPage(view, signal, id) {
   view.append(el("div", { class: "row" }, el("h1", {}, "Comparison ", el("span", { class: "mono" }, shortId(id))), el("div", { class: "spacer" }), replay),
     el("section", { class: "card" }, el("div", { class: "table-wrap" }, el("table", {}, el("thead", {}, el("tr", {}, ["Controller", "Job", "Status", "Progress"].map((h) => el("th", {}, h)))), jobs))),
     el("div", { style: "margin-top:18px" }, plot), results);
-  const chart = new Chart(plot.querySelector(".plot-area"), "Overall position error, controllers overlaid", "error (m)", { yaxis: { type: "log", title: { text: "‖p − p_d‖ (m)" }, gridcolor: "#eef1f6" } });
+  const chart = new Chart(plot.querySelector(".plot-area"), "Overall position error, controllers overlaid", "error (m)", { yaxis: { type: "log", title: { text: "‖p − p_d‖ (m)" }, gridcolor: "#eef1f6", automargin: true } });
   let drawn = false;
 
   async function refresh() {

@@ -41,19 +41,21 @@ function plotCard(id) {
 
 const deg = (a) => a.map((v) => (v === null || v === undefined ? null : v * DEG));
 
-/** Angles (rad) as a continuous curve in degrees: no jump of 360 where they wrap at ±180. */
+/** Angles (rad) as a continuous curve in degrees (no jump of 360 where they wrap at ±180), shifted
+ * by whole turns to start nearest ``near`` (the curve it is drawn against). */
 function unwrapped(a, near = null) {
   const out = [];
   let prev = null;
-  for (let k = 0; k < a.length; k++) {
-    if (a[k] === null || a[k] === undefined) { out.push(null); continue; }
-    let v = a[k] * DEG;
-    const ref = near && near[k] !== null && near[k] !== undefined ? near[k] : prev;
-    if (ref !== null) v += 360 * Math.round((ref - v) / 360);
+  for (const value of a) {
+    if (value === null || value === undefined) { out.push(null); continue; }
+    let v = value * DEG;
+    if (prev !== null) v += 360 * Math.round((prev - v) / 360);
     out.push(v);
     prev = v;
   }
-  return out;
+  const k = near ? out.findIndex((v, i) => v !== null && near[i] !== null && near[i] !== undefined) : -1;
+  const shift = k < 0 ? 0 : 360 * Math.round((near[k] - out[k]) / 360);
+  return shift ? out.map((v) => (v === null ? null : v + shift)) : out;
 }
 
 class JobCharts {
@@ -67,7 +69,7 @@ class JobCharts {
     this.velocity = chart("plot-velocity", "Body velocities", "velocity (m/s)");
     this.heading = chart("plot-heading", "Heading ψ against the path tangent", "heading (deg)");
     this.iterations = chart("plot-iterations", "Solver iterations per step", "iterations");
-    this.weight = chart("plot-wh", "HMPC weight w_H (Eq. 29)", "w_H", { yaxis: { range: [-0.05, 1.05], gridcolor: "#eef1f6", title: { text: "w_H (-)" } } });
+    this.weight = chart("plot-wh", "HMPC weight w_H (Eq. 29)", "w_H", { yaxis: { range: [-0.05, 1.05], gridcolor: "#eef1f6", title: { text: "w_H (-)" }, automargin: true } });
     this.tau = chart("plot-tau", "Control force τ on one axis", "force (N)");
     this.disturbance = chart("plot-disturbance", "Disturbance estimate against the truth", "force (N)");
   }

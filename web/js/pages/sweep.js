@@ -29,6 +29,7 @@ function sweepable(fields) {
 }
 
 const shownUnit = (unit) => (unit && unit !== "-" ? unit : "");
+const breakable = (name) => name.replace(/([._])/g, "$1\u200b"); // a long dotted name may wrap after . or _
 
 /** Field name to unit, from the config schema (the same for every preset). */
 async function unitsOf(presetName) {
@@ -139,20 +140,28 @@ export async function sweepPage(view, signal, id) {
     chart.layout.xaxis = { ...chart.layout.xaxis, ticksuffix: unit ? ` ${unit}` : "", title: { text: unit ? `${f} (${unit})` : f } };
     chart.layout.yaxis = { ...chart.layout.yaxis, title: { text: m } };
     const mode = last.mode === "grid" ? "lines+markers" : "markers";
-    chart.update([{ x: ok.map((r) => r.values[f]), y: ok.map((r) => r.metrics[m]), type: "scatter", mode, name: m, marker: { size: 9, color: PALETTE[0] }, line: { color: PALETTE[0] } }]);
+    const y = ok.map((r) => r.metrics[m]);
+    chart.setNote(ok.length && y.every((v) => v === null) ? `No point has a value of ${m} (a run too short to settle has none, for example).` : "");
+    chart.update([{ x: ok.map((r) => r.values[f]), y, type: "scatter", mode, name: m, marker: { size: 9, color: PALETTE[0] }, line: { color: PALETTE[0] } }]);
   }
-  picker.addEventListener("change", draw);
+  picker.addEventListener("change", () => { picker.dataset.chosen = "1"; draw(); });
 
   async function refresh() {
     const sw = await api(`/api/sweeps/${id}`);
     last = sw;
     head.textContent = `${sw.mode === "grid" ? "Grid" : "Monte Carlo"} over ${sw.fields.join(", ")} · ${sw.done} of ${sw.count} done · ${sw.status}`;
-    if (!picker.options.length) sw.table.metrics.forEach((m) => picker.append(el("option", { value: m }, m)));
+    if (!picker.options.length || (!picker.dataset.chosen && sw.status === "done")) {
+      // the first measure that some point has a value for (a short run has no settling time)
+      const valued = sw.table.metrics.find((m) => sw.table.rows.some((r) => r.metrics[m] !== null)) || sw.table.metrics[0];
+      picker.replaceChildren(...sw.table.metrics.map((m) => el("option", { value: m, selected: m === valued }, m)));
+      if (sw.status === "done") picker.dataset.chosen = "1";
+    }
     const f = sw.table.fields;
-    const shownMetrics = sw.table.metrics.slice(0, 3);
+    const valued = (m) => sw.table.rows.some((r) => r.metrics[m] !== null);
+    const shownMetrics = [...sw.table.metrics.filter(valued), ...sw.table.metrics.filter((m) => !valued(m))].slice(0, 3);
     const withUnit = (x) => (units.get(x) ? `${x} (${units.get(x)})` : x);
     table.replaceChildren(el("table", { id: "sweep-table" },
-      el("thead", {}, el("tr", {}, f.map((x) => el("th", { class: "num wrap keep-case" }, withUnit(x))), el("th", {}, "Job"), el("th", {}, "Status"), shownMetrics.map((m) => el("th", { class: "num wrap keep-case" }, m)))),
+      el("thead", {}, el("tr", {}, f.map((x) => el("th", { class: "num wrap keep-case" }, breakable(withUnit(x)))), el("th", {}, "Job"), el("th", {}, "Status"), shownMetrics.map((m) => el("th", { class: "num wrap keep-case" }, breakable(m))))),
       el("tbody", {}, sw.table.rows.map((r) => el("tr", {}, f.map((x) => el("td", { class: "num" }, num(r.values[x]))), el("td", {}, el("a", { href: `#/jobs/${r.job_id}`, class: "mono" }, shortId(r.job_id))), el("td", {}, badge(r.status)), shownMetrics.map((m) => el("td", { class: "num" }, num(r.metrics[m]))))),
         el("tr", {}, el("td", { colspan: f.length + 2 }, el("b", {}, "mean ± std")), shownMetrics.map((m) => el("td", { class: "num" }, `${num(sw.table.summary[m].mean)} ± ${num(sw.table.summary[m].std)}`))))));
     draw();
