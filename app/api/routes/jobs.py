@@ -32,6 +32,7 @@ from app.config.loader import validate
 from app.config.schema import RunConfig
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
+MAX_OFFSET = 2**62  # SQLite holds 64-bit integers: a larger offset is a 422, not a database overflow
 
 
 def public(row: JobRow, manager: JobManager) -> JobPublic:
@@ -53,7 +54,7 @@ def list_jobs(
     manager: ManagerDep,
     status_: Annotated[JobStatus | None, Query(alias="status", description="Only jobs in this state")] = None,
     standalone: Annotated[bool, Query(description="Only jobs outside any comparison or sweep")] = False,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=MAX_OFFSET, description="Jobs to skip (newest first)")] = 0,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
 ) -> JobsPublic:
     """Jobs, newest first, a page at a time."""
