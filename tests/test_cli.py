@@ -2,17 +2,12 @@ import csv
 import json
 
 from app.cli import main
+from app.report.figures import FIGURES
 
 COLUMNS = (
     "t,x,y,z,phi,theta,psi,u,v,w,p,q,r,x_d,y_d,z_d,"
-    + ",".join(f"tau_{i}" for i in range(1, 7))
-    + ","
-    + ",".join(f"tau_d_{i}" for i in range(1, 7))
-    + ","
-    + ",".join(f"tau_d_hat_{i}" for i in range(1, 7))
-    + ","
-    + ",".join(f"nu_r_{i}" for i in range(1, 7))
-    + ",w_H,phase,iter_H,iter_S,solve_ms_H,solve_ms_S"
+    + ",".join(f"{prefix}_{i}" for prefix in ("tau", "tau_cmd", "tau_d", "tau_d_hat", "nu_r") for i in range(1, 7))
+    + ",theta_path,psi_path,w_H,phase,iter_H,iter_S,solve_ms_H,solve_ms_S,step_ms"
 ).split(",")
 
 
@@ -35,6 +30,9 @@ def test_run_writes_every_promised_file(tmp_path, capsys):
         "observer_rms_error",
         "transition_duration_s",
         "infeasible_events",
+        "tau_peak",
+        "saturation_fraction",
+        "median_surge_after_mps",
         "build_time_s",
         "wall_time_s",
         "real_time_factor",
@@ -47,7 +45,7 @@ def test_run_writes_every_promised_file(tmp_path, capsys):
     assert config["version"]
     assert (out / "timeseries.parquet").stat().st_size > 0
     figures = sorted(p.name for p in (out / "figures").iterdir())
-    assert len(figures) == 9 and all(name.endswith(".png") for name in figures)
+    assert figures == sorted(f"{name}.png" for name in FIGURES), figures
 
 
 def test_bad_input_is_a_clear_error_and_nonzero_exit(tmp_path, capsys):

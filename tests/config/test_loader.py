@@ -44,7 +44,8 @@ def test_dotted_overrides_and_units():
         ({"duration": float("nan")}, "duration", "finite"),
         ({"pmpc.foo": 1}, "pmpc.foo", "unknown field"),
         ({"allocator.k_T1": 1700}, "allocator", "k_T2 (1600) must not be before k_T1 (1700)"),
-        ({"fttsmc.r_e": 1.5}, "fttsmc.r_e[0]", "less than 1"),
+        ({"fttsmc.r_e": 1.5}, "fttsmc.r_e", "less than 1"),  # a scalar: one error, not six
+        ({"fttsmc.r_e": [0.5, 1.5, 0.5, 0.5, 0.5, 0.5]}, "fttsmc.r_e[1]", "less than 1"),
         ({"solver.name": "cplex"}, "solver.name", "daqp"),
         ({"pmpc.Np": "many"}, "pmpc.Np", "integer"),
     ],
