@@ -146,9 +146,8 @@ class SceneNodes:
         self.following = False
         self.signal_range: IcosphereHandle | None = None
 
-    def draw_world(self, cfg: RunConfig) -> NDArray[np.float64]:
-        """The reference path and the sea surface of ``cfg``, the vehicle at its initial pose; returns
-        the centre of the path (3,), where a camera should look."""
+    def draw_world(self, cfg: RunConfig) -> None:
+        """The reference path, the sea surface and the floor of ``cfg``, the vehicle at its initial pose."""
         self.reference = reference_path(cfg)
         lo, hi = self.reference.min(axis=0), self.reference.max(axis=0)
         centre, size = (lo + hi) / 2, float(max(hi[0] - lo[0], hi[1] - lo[1])) + 12.0
@@ -180,7 +179,6 @@ class SceneNodes:
         self.set_switching(cfg.allocator.k_T1, cfg.allocator.k_T2)
         self.pose(np.asarray(cfg.initial.eta0))
         self.clear_trail()
-        return centre
 
     def set_switching(self, k_T1: int, k_T2: int) -> float:
         """Redraw the phases of the path for ``k_T1``, ``k_T2``; returns the signal-range radius (m)."""

@@ -55,6 +55,7 @@ class Session:
         self.replay: list[tuple[Track, Vehicle]] = []  # what the time slider moves
         self.overlay: OverlayCharts | None = None  # the charts of a comparison replay
         self.trail_at = 0.0  # when the replay's trails were last redrawn
+        self.last_eta = np.zeros(6)  # the pose of the (first) vehicle on screen, for the follow camera
         self.playing = False
         names = jobs.presets()
         self.preset_name = DEFAULT_PRESET if DEFAULT_PRESET in names else names[0]
@@ -85,17 +86,23 @@ class Session:
 
     def show_config(self, cfg: RunConfig) -> None:
         """Draw ``cfg``'s world and look at it from the side and above (unless following the vehicle)."""
-        centre = self.nodes.draw_world(cfg)
+        self.nodes.draw_world(cfg)
+        self.last_eta = np.asarray(cfg.initial.eta0, dtype=np.float64)
         self.charts.set_bounds(_bounds(cfg.constraints.search), _bounds(cfg.constraints.docking))
         if not self.following:
-            reference = self.nodes.reference
-            diagonal = float(np.linalg.norm(reference.max(axis=0) - reference.min(axis=0)))
-            direction = OVERVIEW_DIRECTION / np.linalg.norm(OVERVIEW_DIRECTION)
-            position = centre + OVERVIEW_DISTANCE * max(diagonal, OVERVIEW_LEAST) * direction
-            position[2] = min(position[2], -SURFACE_CLEARANCE)  # look at the dive from under the sea surface
-            with self.client.atomic():
-                self.client.camera.position = tuple(position)
-                self.client.camera.look_at = tuple(centre)
+            self._overview()
+
+    def _overview(self) -> None:
+        """The camera on the whole path, from the side and above but under the sea surface."""
+        reference = self.nodes.reference
+        lo, hi = reference.min(axis=0), reference.max(axis=0)
+        centre = (lo + hi) / 2
+        direction = OVERVIEW_DIRECTION / np.linalg.norm(OVERVIEW_DIRECTION)
+        position = centre + OVERVIEW_DISTANCE * max(float(np.linalg.norm(hi - lo)), OVERVIEW_LEAST) * direction
+        position[2] = min(position[2], -SURFACE_CLEARANCE)  # look at the dive from under the sea surface
+        with self.client.atomic():
+            self.client.camera.position = tuple(position)
+            self.client.camera.look_at = tuple(centre)
 
     def notify(self, title: str, body: str, color: str = "blue") -> None:
         self.client.add_notification(title, body, auto_close_seconds=6.0, color=color)  # type: ignore[call-overload]
@@ -196,8 +203,13 @@ class Session:
             self.nodes.set_switching(k_T1, k_T2)
 
     def set_follow(self, on: bool) -> None:
+        """Follow the (first) vehicle from where it is now, or go back to the overview."""
         self.following = on
         self.nodes.set_follow(on)
+        if on:
+            self._camera(self.last_eta)
+        else:
+            self._overview()
 
     # following a job
 
@@ -223,6 +235,7 @@ class Session:
         if not np.all(np.isfinite(eta)):
             return
         self.nodes.pose(eta)
+        self.last_eta = eta
         self.nodes.add_trail(eta[:3])
         self.charts.push(frame)
         self.panel.progress.value = min(100.0, 100.0 * frame["t"] / duration)
@@ -251,9 +264,9 @@ class Session:
         offset = np.array(
             [c * FOLLOW_OFFSET[0] - s * FOLLOW_OFFSET[1], s * FOLLOW_OFFSET[0] + c * FOLLOW_OFFSET[1], FOLLOW_OFFSET[2]]
         )
-        with self.client.atomic():
-            self.client.camera.look_at = tuple(eta[:3])
+        with self.client.atomic():  # position first: viser keeps the orientation when it moves the camera
             self.client.camera.position = tuple(eta[:3] + offset)
+            self.client.camera.look_at = tuple(eta[:3])
 
     # replay of a finished job or comparison
 
@@ -375,8 +388,9 @@ class Session:
                 vehicle.set_trail(track.path_until(t), REPLAY_TRAIL)
         charts = self.overlay or self.charts
         charts.move_cursor(t, force=not self.playing)
+        self.last_eta = replay[0][0].eta_at(t)
         if self.following:
-            self._camera(replay[0][0].eta_at(t))
+            self._camera(self.last_eta)
 
     def toggle_play(self) -> None:
         with self.lock:
