@@ -12,9 +12,11 @@ benchmarks/bench_service.py.
 from __future__ import annotations
 
 import os
+import resource
 import subprocess
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -114,23 +116,36 @@ def fast_path(repeats: int = 3) -> dict[str, Any]:
     """case2 on the fast path (daqp), step by step and fused: the best real-time factor of ``repeats`` runs."""
     out: dict[str, Any] = {}
     for label, overrides in (("step_by_step", {}), ("fused", {"solver.fused": True})):
-        runs = [simulate(load_config("case2", overrides)) for _ in range(repeats)]
+        runs, cpu = [], []
+        for _ in range(repeats):
+            start = time.process_time()
+            runs.append(simulate(load_config("case2", overrides)))
+            cpu.append(time.process_time() - start)
         best = min(runs, key=lambda r: r.metrics["wall_time_s"])
         out[label] = {
             "best_real_time_factor": best.metrics["real_time_factor"],
+            "best_cpu_real_time_factor": best.log.n * best.config.T / min(cpu),  # whole run's CPU time: steadier here
             "us_per_step": best.metrics["wall_time_s"] / best.log.n * 1e6,
             "build_time_s": [r.metrics["build_time_s"] for r in runs],  # the first builds, the rest reuse
         }
     return out
 
 
-def _uuv(args: list[str], env: dict[str, str] | None = None, timeout: float = 1800) -> float:
-    """Wall time (s) of one ``uuv`` process, interpreter start included; raises if it fails."""
+def _uuv(args: list[str], env: dict[str, str] | None = None, timeout: float = 1800) -> tuple[float, float]:
+    """Wall time and CPU time (s, user + system) of one ``uuv`` process and its children,
+    interpreter start included; raises if it fails. On a shared machine the CPU time is the steadier one."""
     from app.api.probe import uuv_command
 
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     subprocess.run([*uuv_command(), *args], check=True, capture_output=True, env=env, timeout=timeout)
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def _best(runs: list[tuple[float, float]]) -> dict[str, float]:
+    return {"wall_s": min(w for w, _ in runs), "cpu_s": min(c for _, c in runs)}
 
 
 def cli_runs() -> dict[str, Any]:
@@ -138,23 +153,23 @@ def cli_runs() -> dict[str, Any]:
     without figures, and warm with figures (best of 2 each)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = str(Path(tmp) / "run")
-        colds = []
-        for i in range(2):
-            cache = Path(tmp) / f"cache{i}"
-            colds.append(
+        cold = _best(
+            [
                 _uuv(
                     ["run", "case2", "--no-figures", "--quiet", "--out", out],
-                    {**os.environ, "UUV_CACHE_DIR": str(cache)},
+                    {**os.environ, "UUV_CACHE_DIR": str(Path(tmp) / f"cache{i}")},
                 )
-            )
-        warm = min(_uuv(["run", "case2", "--no-figures", "--quiet", "--out", out]) for _ in range(2))
-        figures = min(_uuv(["run", "case2", "--quiet", "--out", out]) for _ in range(2))
+                for i in range(2)
+            ]
+        )
+        warm = _best([_uuv(["run", "case2", "--no-figures", "--quiet", "--out", out]) for _ in range(2)])
+        figures = _best([_uuv(["run", "case2", "--quiet", "--out", out]) for _ in range(2)])
     return {
-        "cold_no_figures_s": min(colds),
-        "warm_no_figures_s": warm,
-        "warm_with_figures_s": figures,
-        "figures_over_no_figures": figures / warm,
-        "cold_over_warm": min(colds) / warm,
+        "cold_no_figures": cold,
+        "warm_no_figures": warm,
+        "warm_with_figures": figures,
+        "figures_over_no_figures_wall": figures["wall_s"] / warm["wall_s"],
+        "cold_over_warm_wall": cold["wall_s"] / warm["wall_s"],
     }
 
 
@@ -164,15 +179,18 @@ def nmpc_transcriptions(duration: float) -> dict[str, Any]:
     out: dict[str, Any] = {}
     runs = {}
     for transcription in ("multiple-shooting", "collocation"):
-        r = simulate(
-            load_config("case1", {"controller": "mpc", "duration": duration, "nmpc.transcription": transcription})
-        )
+        cfg = load_config("case1", {"controller": "mpc", "duration": duration, "nmpc.transcription": transcription})
+        simulate(replace(cfg, duration=cfg.T))  # build the NLP before the clock starts
+        cpu = time.process_time()
+        r = simulate(cfg)
+        cpu = time.process_time() - cpu
         runs[transcription] = r
         ms = r.log.scalars["solve_ms_H"][: r.log.n]
         out[transcription] = {
             "status": r.status,
             "median_ms": float(np.median(ms)),
             "mean_ms": float(np.mean(ms)),
+            "cpu_ms_per_step": cpu / r.log.n * 1e3,
             "mean_iterations": float(np.nanmean(r.log.scalars["iter_H"][: r.log.n])),
             "build_time_s": r.metrics["build_time_s"],
         }
@@ -181,15 +199,15 @@ def nmpc_transcriptions(duration: float) -> dict[str, Any]:
     out["max_position_difference_m"] = float(np.abs(a.log.x[:n, :3] - b.log.x[:n, :3]).max())
     out["speedup_median"] = out["multiple-shooting"]["median_ms"] / out["collocation"]["median_ms"]
     out["speedup_mean"] = out["multiple-shooting"]["mean_ms"] / out["collocation"]["mean_ms"]
+    out["speedup_cpu"] = out["multiple-shooting"]["cpu_ms_per_step"] / out["collocation"]["cpu_ms_per_step"]
     return out
 
 
-def comparisons() -> dict[str, float]:
-    """Wall time (s) of ``uuv compare case1`` and ``uuv compare case2`` with the defaults."""
+def comparisons() -> dict[str, Any]:
+    """Wall and CPU time of ``uuv compare case1`` and ``uuv compare case2`` with the defaults."""
     with tempfile.TemporaryDirectory() as tmp:
         return {
-            f"compare_{case}_s": _uuv(["compare", case, "--quiet", "--out", f"{tmp}/{case}"])
-            for case in ("case1", "case2")
+            case: _best([_uuv(["compare", case, "--quiet", "--out", f"{tmp}/{case}"])]) for case in ("case1", "case2")
         }
 
 
