@@ -331,11 +331,13 @@ class Session:
             self.notify("Not finished yet", f"comparison {comparison_id[:8]} is {comparison['status']}", "yellow")
             return False
         loaded: list[tuple[RunConfig, Track, str]] = []
+        missing: list[str] = []  # jobs without a stored run (interrupted, cancelled early) have no vehicle
         for i, job in enumerate(comparison["jobs"]):
             try:
                 cfg, track, _ = self._track(job)
             except (JobError, ConfigError):
-                continue  # a job without a stored run (cancelled before its first sample) has no vehicle
+                missing.append(f"{job['controller']} ({job['status']})")
+                continue
             if len(track.t):
                 loaded.append((cfg, track, PALETTE[i % len(PALETTE)]))
         if not loaded:
@@ -358,6 +360,7 @@ class Session:
             self.panel.replay_status.content = self.panel.status.content = (
                 f"Replay of comparison `{comparison_id[:8]}` ({cfg.name}): "
                 f"{len(loaded)} vehicles ({labels}), {end:.1f} s"
+                + (f"; no stored run for {', '.join(missing)}" if missing else "")
             )
         self.seek(0.0)
         return True
