@@ -40,6 +40,14 @@ def test_live_frames_then_final(client):
     assert times == sorted(times) and len(set(times)) == len(times), "frames must move forward in time"
     assert times[-1] == pytest.approx(19.99), "the last sample must be streamed"
     assert len(frames[-1]["eta"]) == 6 and len(frames[-1]["p_d"]) == 3 and frames[-1]["error"] >= 0
+    truth = client.get(f"/api/jobs/{job['id']}/timeseries").json()["data"]
+    live = [f for f in frames if f["wall"] is not None]  # built in the worker from its run log
+    assert len(live) > 10, f"only {len(live)} live frames of a paced job"
+    for frame in live[:: max(1, len(live) // 10)]:
+        k = round(frame["t"] / 0.01)
+        for name in ("tau_d", "tau_cmd", "tau"):
+            assert frame[name] == pytest.approx([truth[f"{name}_{j}"][k] for j in range(1, 7)]), (name, k)
+        assert frame["psi_path"] == pytest.approx(truth["psi_path"][k]), k
     # at most about rate x wall time live frames, plus a replay of what ran before we connected and of
     # what came after the last live frame (each at most `replay`, default 500)
     assert len(frames) <= 50 * elapsed + 2 * 500 + 5, f"{len(frames)} frames in {elapsed:.2f} s at rate 50"
@@ -64,11 +72,6 @@ def test_fast_job_reaches_a_client_from_the_start_whole(client):
     for name in ("tau_d", "tau_cmd"):
         assert frames[-1][name] == pytest.approx([truth[f"{name}_{j}"][k] for j in range(1, 7)]), name
     assert frames[-1]["psi_path"] == pytest.approx(truth["psi_path"][k])
-    live = next((f for f in frames if f["wall"] is not None), None)  # built in the worker from its run log
-    assert live is not None, "no frame came from the running job"
-    k = round(live["t"] / 0.01)
-    assert live["tau_d"] == pytest.approx([truth[f"tau_d_{j}"][k] for j in range(1, 7)]), "tau_d is the truth"
-    assert live["psi_path"] == pytest.approx(truth["psi_path"][k])
 
 
 def test_late_joiner_gets_replay_then_final(client):
