@@ -29,7 +29,7 @@ from typing import Any
 import httpx
 import websockets
 
-from app.api.probe import ServiceProcess
+from app.api.probe import ServiceProcess, wait_until
 from app.messages import ENDED
 
 
@@ -45,13 +45,14 @@ def scenario(duration: float) -> dict[str, Any]:
 
 
 def wait_ended(client: httpx.Client, job_id: str, timeout: float = 600) -> dict[str, Any]:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        job = client.get(f"/api/jobs/{job_id}").json()
-        if job["status"] in ENDED:
-            return job
-        time.sleep(0.01)
-    raise TimeoutError(job_id)
+    """The job once ended, polled every 10 ms (the batch timings below depend on noticing at once)."""
+
+    def ended() -> dict[str, Any] | None:
+        job: dict[str, Any] = client.get(f"/api/jobs/{job_id}").json()
+        return job if job["status"] in ENDED else None
+
+    result: dict[str, Any] = wait_until(ended, timeout, f"job {job_id} to end", poll=0.01)
+    return result
 
 
 def run_batch(client: httpx.Client, n: int, duration: float) -> float:

@@ -16,17 +16,10 @@ from app.api.probe import LONG, SHORT, ServiceProcess, sha256_tree, wait_until
 from app.api.settings import Settings
 from app.api.worker import JobSpec, run_and_write
 from app.config.loader import apply_overrides, config_to_dict, get_preset
+from tests.support import wait_ended
 
 pytestmark = pytest.mark.timeout(150)
 MEDIUM = {**SHORT, "overrides": {"duration": 3.0}}
-
-
-def wait_ended(client: TestClient, job_id: str, timeout: float = 60.0) -> dict:
-    def ended() -> dict | None:
-        job = client.get(f"/api/jobs/{job_id}").json()
-        return job if job["status"] not in ("queued", "running") else None
-
-    return wait_until(ended, timeout, f"job {job_id} to end")
 
 
 def test_killed_worker_fails_its_job_and_the_other_carries_on(tmp_path):
