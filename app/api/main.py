@@ -49,7 +49,7 @@ def create_app(settings: Settings) -> FastAPI:
         version=code_version(),
         description="Run PMPC-FTTSMC simulations as jobs, stream them live, compare controllers, sweep parameters.",
         lifespan=lifespan,
-        docs_url=None,  # served by app.api.web from the swagger-ui-bundle wheel, not from a CDN
+        docs_url=None,  # served by app.api.web from the fastapi-offline wheel, not from a CDN
         redoc_url=None,
     )
     add_error_handlers(app)

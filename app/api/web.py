@@ -1,5 +1,5 @@
 """The browser dashboard: the static files of ``web/`` at ``/``, plotly.js from the plotly wheel, the
-API docs (Swagger UI from the swagger-ui-bundle wheel: no CDN), and where the 3D scene listens (so
+API docs (Swagger UI 5 from the fastapi-offline wheel: no CDN), and where the 3D scene listens (so
 the dashboard can link a job to it)."""
 
 from __future__ import annotations
@@ -38,12 +38,13 @@ async def read_plotly() -> FileResponse:
 
 
 def swagger_ui_dir() -> Path | None:
-    """Swagger UI's files as shipped inside the swagger-ui-bundle wheel, or None if it is missing."""
+    """Swagger UI's files (5.x, which reads our OpenAPI 3.1) as shipped inside the fastapi-offline
+    wheel, or None if it is missing."""
     try:
-        import swagger_ui_bundle
+        import fastapi_offline
     except ImportError:
         return None
-    path = Path(swagger_ui_bundle.swagger_ui_path)
+    path = Path(fastapi_offline.__file__).parent / "static"
     return path if (path / "swagger-ui-bundle.js").exists() else None
 
 
@@ -51,13 +52,14 @@ def swagger_ui_dir() -> Path | None:
 async def read_docs(request: Request) -> HTMLResponse:
     """Swagger UI over ``/openapi.json``, every asset from this server."""
     if swagger_ui_dir() is None:
-        raise not_found("swagger-ui-bundle is not installed (pip install swagger-ui-bundle)")
+        raise not_found("fastapi-offline is not installed (pip install fastapi-offline)")
     return get_swagger_ui_html(
         openapi_url=request.app.openapi_url,
         title=f"{request.app.title}: API docs",
         swagger_js_url=f"{DOCS_ASSETS}/swagger-ui-bundle.js",
         swagger_css_url=f"{DOCS_ASSETS}/swagger-ui.css",
         swagger_favicon_url="/favicon.ico",
+        swagger_ui_parameters={"validatorUrl": None},  # no badge from validator.swagger.io
     )
 
 

@@ -5,6 +5,7 @@ comparison beside the paper's numbers, and a Monte Carlo sweep."""
 from __future__ import annotations
 
 import time
+from urllib.parse import urlparse
 
 import httpx
 import pytest
@@ -176,4 +177,18 @@ def test_monte_carlo_sweep_over_a_vector_entry(app, page, shots):
     assert ticks and all(t.endswith(" N") for t in ticks), f"the x-axis is in newtons: {ticks}"
     page.screenshot(path=shots / "dashboard-sweep.png", full_page=True)
     assert_not_blank(shots / "dashboard-sweep.png")
+    assert page.errors == [], page.errors
+
+
+def test_api_docs_render_from_this_server(app, page, shots):
+    """/docs draws every route with Swagger UI, and nothing is fetched from another host."""
+    hosts: list[str] = []
+    page.on("request", lambda request: hosts.append(urlparse(request.url).netloc))
+    page.goto(app.base + "/docs")
+    page.locator(".opblock").first.wait_for(timeout=20_000)
+    routes = sum(len(methods) for methods in app.get("/openapi.json")["paths"].values())
+    assert page.locator(".opblock").count() >= routes, "a block per route (one under each of its tags)"
+    assert set(hosts) == {urlparse(app.base).netloc}, f"requests to other hosts: {sorted(set(hosts))}"
+    page.screenshot(path=shots / "docs.png")
+    assert_not_blank(shots / "docs.png")
     assert page.errors == [], page.errors
