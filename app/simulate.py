@@ -16,6 +16,7 @@ from app.control.compound import PMPCFTTSMC
 from app.control.fused import FusedStep
 from app.control.live import classify_changes
 from app.control.registry import build_controller
+from app.messages import RunStatus
 from app.sim.disturbance import disturbance_series
 from app.sim.metrics import compute_metrics
 from app.sim.model import VehicleModel
@@ -41,7 +42,7 @@ class RunResult:
     log: RunLog
     metrics: dict[str, Any]
     events: list[Event]
-    status: str  # "succeeded", "failed" or "cancelled"
+    status: RunStatus
     reason: str
     version: str
 

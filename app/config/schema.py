@@ -280,9 +280,12 @@ class ObserverConfig:
     width_nu: Vec6Pos = param((20.0,) * 6, "m/s, rad/s", "Gaussian width in the nu input (sigma in Eq. 33)")
 
 
+SolverName = Literal["daqp", "qpoases", "osqp", "ipopt"]
+
+
 @dataclass(frozen=True, config=STRICT)
 class SolverConfig:
-    name: Literal["daqp", "qpoases", "osqp", "ipopt"] = param(
+    name: SolverName = param(
         "daqp", "-", "MPC solver: a QP solver through CasADi (fast path) or ipopt (paper-faithful iterations)"
     )
     max_iter: int = param(1000, "-", "Iteration limit per solve", ge=1, le=100000)

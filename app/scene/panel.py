@@ -10,9 +10,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from viser import ClientHandle, GuiInputHandle
+
+if TYPE_CHECKING:
+    from viser._gui_handles import _GuiInputHandle  # the base of every input handle, for typing
 
 from app.config.loader import ConfigError, apply_overrides, lookup, validate
 from app.scene.fields import (
@@ -29,6 +32,16 @@ from app.scene.nodes import legend_html
 
 Edit = Callable[[dict[str, Any]], None]  # called with the dotted overrides of one edit
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "5x", "10x")
+
+
+T = TypeVar("T")
+
+
+def assign(handle: _GuiInputHandle[T], value: T) -> None:
+    """``handle.value = value`` for any input or progress bar, in one place: viser 1.1.1 declares the
+    ``value`` setter apart from its getter (a method stands between them), which mypy reads as a
+    read-only property."""
+    handle.value = value  # type: ignore[misc]
 
 
 @dataclass
@@ -164,7 +177,7 @@ class Panel:
         self.loading = True
         try:
             for name, value in restored.items():
-                self.shown[name].value = value
+                assign(self.shown[name], value)
             self._show_transition()
         finally:
             self.loading = False
@@ -244,13 +257,15 @@ class Panel:
         try:
             self.T = float(config["T"])
             steps = round(config["duration"] / config["T"])
-            self.duration.value = float(config["duration"])
+            assign(self.duration, float(config["duration"]))
             self.k_T1.max = self.k_T2.max = steps
-            self.k_T1.value, self.k_T2.value = config["allocator"]["k_T1"], config["allocator"]["k_T2"]
-            self.controller.value, self.solver.value = config["controller"], config["solver"]["name"]
-            self.amplitude.value = float(max(lookup(config, AMPLITUDE)))
+            assign(self.k_T1, config["allocator"]["k_T1"])
+            assign(self.k_T2, config["allocator"]["k_T2"])
+            assign(self.controller, config["controller"])
+            assign(self.solver, config["solver"]["name"])
+            assign(self.amplitude, float(max(lookup(config, AMPLITUDE))))
             for name, handle in self.inputs.items():
-                handle.value = to_panel(self.specs[name], lookup(config, name))
+                assign(handle, to_panel(self.specs[name], lookup(config, name)))
             self._show_transition()
         finally:
             self.loading = False

@@ -26,7 +26,7 @@ from app.messages import FinalMessage, Frame
 from app.scene.charts import LiveCharts, OverlayCharts
 from app.scene.client import JobError, JobService
 from app.scene.nodes import PALETTE, SceneNodes, Vehicle, hex_rgb, legend_html
-from app.scene.panel import Actions, Panel
+from app.scene.panel import Actions, Panel, assign
 from app.scene.replay import Track, track_from_series
 
 DEFAULT_PRESET = "case2"
@@ -139,7 +139,7 @@ class Session:
             generation = self.generation
             self.show_config(cfg)
             self.charts.clear()
-            self.panel.progress.value = 0.0
+            assign(self.panel.progress, 0.0)
             self.panel.keep(list(overrides))
             self.panel.status.content = f"Running job `{job_id[:8]}` ({cfg.controller}, {cfg.solver.name})"
         threading.Thread(
@@ -162,7 +162,7 @@ class Session:
             self.panel.load(self.preset)
             self.show_config(self.config())
             self.charts.clear()
-            self.panel.progress.value = 0.0
+            assign(self.panel.progress, 0.0)
             self.panel.status.content = "Ready."
 
     def edit(self, overrides: dict[str, Any]) -> None:
@@ -238,7 +238,7 @@ class Session:
         self.last_eta = eta
         self.nodes.add_trail(eta[:3])
         self.charts.push(frame)
-        self.panel.progress.value = min(100.0, 100.0 * frame["t"] / duration)
+        assign(self.panel.progress, min(100.0, 100.0 * frame["t"] / duration))
         if self.following:
             self._camera(eta)
 
@@ -255,8 +255,8 @@ class Session:
                 self.job_id = None
             self.panel.status.content = text
             if final["status"] == "succeeded":
-                self.panel.progress.value = 100.0
-            self.panel.replay_id.value = job_id
+                assign(self.panel.progress, 100.0)
+            assign(self.panel.replay_id, job_id)
 
     def _camera(self, eta: np.ndarray) -> None:
         psi = eta[5]
@@ -308,7 +308,7 @@ class Session:
             for frame in frames_from_columns(data):
                 self.charts.push(frame)
             self.charts.draw()
-            self.panel.replay_id.value = job_id
+            assign(self.panel.replay_id, job_id)
             self.panel.replay_status.content = self.panel.status.content = (
                 f"Replay of job `{job_id[:8]}` ({cfg.name}, {cfg.controller}): {track.end:.1f} s"
             )
@@ -354,7 +354,7 @@ class Session:
                     self.client.gui, [t for _, t, _ in loaded], [c for _, _, c in loaded], self.charts.bounds
                 )
             self.panel.legend.content = legend_html([(track.label, hex_rgb(color)) for _, track, color in loaded])
-            self.panel.replay_id.value = comparison_id
+            assign(self.panel.replay_id, comparison_id)
             labels = ", ".join(track.label for _, track, _ in loaded)
             end = max(track.end for _, track, _ in loaded)
             self.panel.replay_status.content = self.panel.status.content = (
@@ -373,7 +373,7 @@ class Session:
         self.replay = replay
         self.panel.loading = True
         self.panel.replay_time.max = max(track.end for track, _ in replay) or 1.0
-        self.panel.replay_time.value = 0.0
+        assign(self.panel.replay_time, 0.0)
         self.panel.loading = False
         self.panel.replay_time.disabled = self.panel.replay_button.disabled = False
 
@@ -420,7 +420,7 @@ class Session:
             t = min(end, t + (now - last) * self.panel.speed())
             last = now
             self.panel.loading = True
-            self.panel.replay_time.value = t
+            assign(self.panel.replay_time, t)
             self.panel.loading = False
             self.seek(t)
         self.playing = False

@@ -15,6 +15,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from app.messages import RunStatus
 from app.sim.plant import Plant
 
 DIVERGENCE_LIMIT = 1e6  # |state| beyond this (m, rad, m/s, rad/s) is a diverged run
@@ -116,7 +117,7 @@ class RunLog:
 @dataclass
 class LoopOutcome:
     log: RunLog
-    status: str  # "succeeded", "failed" or "cancelled"
+    status: RunStatus
     reason: str
     wall_time_s: float
     events: list[Event]
@@ -138,7 +139,8 @@ def run_closed_loop(
 
     ``fused``, built on ``controller`` and ``plant``, advances both in one call per sample."""
     events: list[Event] = []
-    status, reason = "succeeded", ""
+    status: RunStatus = "succeeded"
+    reason = ""
     steps = log.t.size
     start = time.perf_counter()
     for k in range(steps):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from app.config.loader import load_config
-from app.config.schema import AttitudeBounds, SolverConfig
+from app.config.schema import AttitudeBounds, SolverConfig, SolverName
 from app.control.ltv import linearisation_function
 from app.control.mpc import KinematicMPC, MPCSolution, Weights, checkpoints, condensed_qp, ltv_qp
 from app.control.pmpc import solve_hard
@@ -90,7 +90,7 @@ def test_ltv_with_the_velocity_held_at_rest_equals_the_frozen_qp(soft):
     assert np.abs(b_f - b_l[:n_rows]).max() < 1e-12
 
 
-def _ltv_mpc(soft: bool, solver: str, tol: float = 1e-8) -> KinematicMPC:
+def _ltv_mpc(soft: bool, solver: SolverName, tol: float = 1e-8) -> KinematicMPC:
     p = load_config("case1-ltv").pmpc
     mpc = KinematicMPC(soft=soft, T=T, Np=Np, Nc=Nc, solver=SolverConfig(name=solver, tol=tol), prediction="ltv")
     mpc.set_input_bounds(p.u_min, p.u_max)
@@ -135,7 +135,8 @@ class _Stub:
     """A sub-problem that answers with a fixed success (for the fallback chain)."""
 
     def __init__(self, success: bool, name: str) -> None:
-        self.success, self.solver_name, self.nominal, self.calls = success, name, np.zeros(6 * Nc), []
+        self.success, self.solver_name, self.nominal = success, name, np.zeros(6 * Nc)
+        self.calls: list[object] = []
 
     def solve(self, eta, nu_prev, p_ref, nominal=None):
         self.calls.append(nominal)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from app.config.loader import load_config
-from app.config.schema import AttitudeBounds, SolverConfig
+from app.config.schema import AttitudeBounds, SolverConfig, SolverName
 from app.control.mpc import KinematicMPC, Weights
 from app.control.pmpc import PMPC
 from app.sim.trajectory import run_reference
@@ -23,7 +23,7 @@ def visited_states():
     return [(k, run.log.x[k, :6], run.log.x[k - 1, 6:], run.log.p_d) for k in ks]
 
 
-def _mpc(soft: bool, solver: str, tol: float = 1e-8) -> KinematicMPC:
+def _mpc(soft: bool, solver: SolverName, tol: float = 1e-8) -> KinematicMPC:
     p = cfg.pmpc
     mpc = KinematicMPC(soft=soft, T=cfg.T, Np=p.Np, Nc=p.Nc, solver=SolverConfig(name=solver, tol=tol))
     mpc.set_input_bounds(p.u_min, p.u_max)

@@ -46,7 +46,10 @@ def test_closed_form_qp_equals_the_rolled_out_prediction_cost():
         poses = np.asarray(predict(eta, nu_prev, U))
         U0 = np.zeros((6, Nc))
         poses0 = np.asarray(predict(eta, nu_prev, U0))
-        cost = lambda P, U_: np.sum(Q[:, None] * (P[:3] - p_ref.T) ** 2) + np.sum(R[:, None] * U_**2)
+
+        def cost(P, U_, Q=Q, R=R, p_ref=p_ref):
+            return np.sum(Q[:, None] * (P[:3] - p_ref.T) ** 2) + np.sum(R[:, None] * U_**2)
+
         quad = 0.5 * x @ H @ x + g.ravel() @ x
         assert np.isclose(cost(poses, U) - cost(poses0, U0), quad, rtol=1e-9, atol=1e-9)
         columns = [0, 1, 2, Np - 1]
