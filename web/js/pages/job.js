@@ -23,13 +23,13 @@ const PLOTS = ["plot-error", "plot-attitude", "plot-velocity", "plot-heading", "
 
 // What each event kind means, in words (the kinds are recorded by app/control and app/simulate).
 const EVENT_WORDS = {
-  hmpc_infeasible: "HMPC had no solution within the hard attitude bounds at this sample; its exact-penalty (soft) form was solved instead",
+  hmpc_infeasible: "HMPC had no solution within the hard attitude bounds; its exact-penalty (soft) form was solved instead",
   fallback_retried: "the exact-penalty fallback failed and was retried with another solver",
   fallback_failed: "the fallback failed too; the previous velocity command was held",
   smpc_failed: "SMPC found no solution; the previous velocity command was held",
   nmpc_failed: "the mpc baseline's NLP did not converge; the previous plan was reused",
-  config_updated: "a live edit took effect from this sample",
-  update_rejected: "a live edit was refused (invalid at this sample)",
+  config_updated: "a live edit took effect from here",
+  update_rejected: "a live edit was refused (invalid when it arrived)",
   update_needs_restart: "a live edit was refused: these fields cannot change mid-run",
   cancelled: "the run was stopped on request",
   failed: "the run failed",
