@@ -36,6 +36,9 @@ from types import ModuleType
 
 import casadi as ca
 
+# -O1: the 16-sub-step plant compiles in 2.3 s of CPU instead of 3.0 s (-O2) and runs as fast (5.7 us
+# per call); both keep IEEE arithmetic (no -ffast-math, no FMA on baseline x86-64), so results are equal.
+CFLAGS = ("-O1", "-shared", "-fPIC")
 _LOCKS: dict[str, threading.Lock] = {}
 _LOCKS_GUARD = threading.Lock()
 _LOADED: dict[str, ca.Function] = {}  # library path -> loaded function, for this process
@@ -78,13 +81,13 @@ def compiled(
     first use), or the plain function when it cannot be compiled."""
     if isinstance(fn, ca.Function):
         graph = fn
-        name, digest = fn.name(), hashlib.sha256(fn.serialize().encode()).hexdigest()[:20]
+        name, digest = fn.name(), hashlib.sha256(f"{fn.serialize()};{CFLAGS}".encode()).hexdigest()[:20]
         GRAPHS[name] += 1  # the caller built it to call us
         make: Callable[[], ca.Function] = lambda: graph
     else:
         if build is None or key is None:
             raise TypeError("compiled(name, build, key) needs the builder and the key")
-        name, digest, make = fn, hashlib.sha256(f"{fn};{key}".encode()).hexdigest()[:20], _counted(fn, build)
+        name, digest, make = fn, hashlib.sha256(f"{fn};{key};{CFLAGS}".encode()).hexdigest()[:20], _counted(fn, build)
     compiler = _compiler()
     if compiler is None:
         return make()
@@ -128,7 +131,7 @@ def _build(fn: ca.Function, name: str, library: Path, compiler: str) -> None:
         generator.generate(f"{tmp}/")
         partial = Path(tmp) / library.name
         subprocess.run(
-            [compiler, "-O2", "-shared", "-fPIC", "-o", str(partial), str(source), "-lm"],
+            [compiler, *CFLAGS, "-o", str(partial), str(source), "-lm"],
             check=True,
             capture_output=True,
             timeout=300,
