@@ -272,6 +272,8 @@ def run_comparison(
     workers' native libraries print goes to ``out_dir/native.log``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     order = by_speed(controllers)
+    for name in order:  # compile each library once, here, before the workers are forked from this process
+        prepare(replace(cfg, controller=name))
     results: dict[str, RunResult] = {}
     report: dict[str, Any] = {}
     with contextlib.ExitStack() as stack:
