@@ -16,6 +16,7 @@ from app.api.probe import LONG, SHORT, ServiceProcess, sha256_tree, wait_until
 from app.api.settings import Settings
 from app.api.worker import JobSpec, run_and_write
 from app.config.loader import apply_overrides, config_to_dict, get_preset
+from app.report.figures import FIGURES
 from tests.support import wait_ended
 
 pytestmark = pytest.mark.timeout(150)
@@ -49,6 +50,8 @@ def test_kill_9_the_server_and_restart(tmp_path):
         finished = [server.submit({**SHORT, "figures": True}), server.submit(SHORT)]
         for job in finished:
             assert server.wait_ended(job["id"], 90)["status"] == "succeeded"
+        figures = data / "jobs" / finished[0]["id"] / "figures"  # rendered after the job succeeded
+        wait_until(lambda: len(list(figures.glob("*.png"))) == len(FIGURES), 90, "the figures")
         hashes = {job["id"]: sha256_tree(data / "jobs" / job["id"]) for job in finished}
         assert any(name.startswith("figures/") for name in hashes[finished[0]["id"]]), "figures were written"
         records = {job["id"]: server.job(job["id"]) for job in finished}
