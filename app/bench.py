@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from app.bench_readings import prediction_readings
 from app.config.loader import load_config
 from app.control.mpc import QP_SOLVERS
 from app.control.pmpc import PMPC
@@ -236,4 +237,5 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
         "controllers_case1": controller_steps(duration=1.0 if quick else 3.0),
         "runs": whole_runs(),
         "workflow": workflow(quick=quick),
+        "readings": prediction_readings(repeats=1 if quick else 3),
     }

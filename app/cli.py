@@ -135,18 +135,17 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from app.report.reproduce import reproduce
+    from app.report.reproduce import EXPERIMENTS, reproduce
 
     overrides = _parse_sets(args.set)
     out = Path(args.out)
-    with tqdm(total=4, unit="experiment", desc="reproducing section 4", disable=args.quiet) as bar:
-        reproduce(
-            out,
-            solver=args.solver,
-            workers=args.workers,
-            overrides=overrides,
-            on_step=lambda name: (bar.set_postfix_str(name), bar.update(1)),
-        )
+    with tqdm(total=len(EXPERIMENTS), unit="experiment", desc="reproducing section 4", disable=args.quiet) as bar:
+
+        def done(name: str) -> None:
+            bar.set_postfix_str(name)
+            bar.update(1)
+
+        reproduce(out, solver=args.solver, workers=args.workers, overrides=overrides, on_step=done)
     print(f"report in {out / 'report.md'} and {out / 'report.html'}", file=sys.stderr)
     return 0
 

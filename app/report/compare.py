@@ -9,12 +9,12 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from app.config.loader import apply_overrides
 from app.config.schema import RunConfig
 from app.prepare import prepare
 from app.report.figures import save_figure, shade_phases
@@ -272,8 +272,9 @@ def run_comparison(
     workers' native libraries print goes to ``out_dir/native.log``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     order = by_speed(controllers)
+    configs = {name: apply_overrides(cfg, {"controller": name}) for name in order}  # validated names
     for name in order:  # compile each library once, here, before the workers are forked from this process
-        prepare(replace(cfg, controller=name))
+        prepare(configs[name])
     results: dict[str, RunResult] = {}
     report: dict[str, Any] = {}
     with contextlib.ExitStack() as stack:
@@ -285,7 +286,7 @@ def run_comparison(
                 initargs=(str(out_dir / NATIVE_LOG),),
             )
         )
-        futures = {pool.submit(_run_one, replace(cfg, controller=name), out_dir, queue): name for name in order}
+        futures = {pool.submit(_run_one, configs[name], out_dir, queue): name for name in order}
         pending = set(futures)
         while pending:
             done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
@@ -293,11 +294,11 @@ def run_comparison(
             for future in done:
                 name = futures[future]
                 results[name] = future.result()
-                report = write_summary(cfg, {n: results[n] for n in order if n in results}, out_dir)
+                report = write_summary(cfg, {n: results[n] for n in controllers if n in results}, out_dir)
                 if on_done:
                     on_done(name)
         _drain(queue, on_progress)
-    overlay_figures({n: results[n] for n in order}, out_dir)
+    overlay_figures({n: results[n] for n in controllers}, out_dir)  # tables and figures in the order asked
     return report
 
 

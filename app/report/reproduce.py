@@ -23,6 +23,7 @@ from app.report.writer import atomic_write, write_run
 from app.simulate import RunResult, simulate
 
 BASELINES = ("pmpc-fttsmc", "mpc-smc", "mpc")
+EXPERIMENTS = ("case1 comparison", "case2", "observers", "large disturbance", "literal against LTV")  # in order
 CASE2_FIGURES = ("path_3d", "errors", "tau", "attitude", "increments", "iterations", "weights", "disturbance")
 
 
@@ -108,7 +109,7 @@ def reproduce(
 
     case1 = load_config("case1", common)
     comparison = run_comparison(case1, BASELINES, out / "case1", workers=workers)
-    step("case1 comparison")
+    step(EXPERIMENTS[0])
     lines += [
         "## Case 1: spiral, three controllers (Figs. 4-9)",
         "",
@@ -118,14 +119,14 @@ def reproduce(
     lines += [f"![{name}](case1/{name}.png)" for name in ("paths_3d", "profiles", "iterations", "errors")] + [""]
 
     case2 = simulate(load_config("case2", common))
-    step("case2")
+    step(EXPERIMENTS[1])
     lines += _run_section(case2, out / "case2", "Case 2: search and docking (Figs. 10-18)", CASE2_FIGURES)
 
     observers = {
         kind: simulate(replace(case2.config, observer=replace(case2.config.observer, kind=kind)))
         for kind in ("finite-time", "asymptotic")
     }
-    step("observers")
+    step(EXPERIMENTS[2])
     observer_figure(observers, out / "observers" / "observer_errors.png")
     lines += [
         "## Observers: finite-time against asymptotic (Figs. 19-20)",
@@ -146,7 +147,7 @@ def reproduce(
     ]
 
     large = simulate(load_config("case2-large-disturbance", common))
-    step("large disturbance")
+    step(EXPERIMENTS[3])
     lines += _run_section(
         large,
         out / "case2-large-disturbance",
@@ -155,7 +156,7 @@ def reproduce(
     )
 
     readings, reading_metrics = readings_section(out / "readings", common)
-    step("literal against LTV")
+    step(EXPERIMENTS[4])
     lines += readings
 
     text = "\n".join(lines)
