@@ -78,8 +78,14 @@ def readings_section(out: Path, common: Mapping[str, Any]) -> tuple[list[str], d
     """Run the readings and the REMUS spiral into ``out``; the report lines and the metrics."""
     readings = {label: simulate(load_config(preset, common)) for label, preset in READINGS.items()}
     remus = {label: simulate(load_config("remus-spiral", {**common, **o})) for label, o in REMUS_RUNS.items()}
+    folders = {label: label.replace(", ", "-").replace(" ", "-") for label in (*readings, *remus)}
     for label, result in {**readings, **remus}.items():
-        write_run(result, out / label.replace(", ", "-").replace(" ", "-"), figures=False)
+        write_run(result, out / folders[label], figures=label in readings)
+    figures = [
+        f"![{name}, {label}]({out.name}/{folders[label]}/figures/{name}.png)"
+        for name in ("heading", "velocities")
+        for label in ("case1, literal", "case1, LTV")
+    ]
     lines = [
         "## The literal reading against the LTV reading (beyond the paper, SPEC 3b)",
         "",
@@ -91,6 +97,10 @@ def readings_section(out: Path, common: Mapping[str, Any]) -> tuple[list[str], d
         ),
         "",
         *_rows(readings),
+        "",
+        "Case 1 under each reading: the heading against the path tangent, and the body velocities.",
+        "",
+        *figures,
         "",
         "### The spiral at REMUS speed, with and without actuator limits",
         "",
