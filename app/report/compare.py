@@ -7,7 +7,7 @@ import ctypes
 import multiprocessing
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
@@ -232,6 +232,32 @@ def by_speed(controllers: Sequence[str]) -> list[str]:
     return sorted(controllers, key=lambda name: rank.get(name, len(SPEED_ORDER) - 1))
 
 
+@contextlib.contextmanager
+def _native_output_to(log_path: Path) -> Iterator[None]:
+    """For the block, what this process prints (file descriptors 1 and 2, and Python's
+    ``sys.stdout``/``sys.stderr``) goes to ``log_path``; restored afterwards."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved_fds, saved_streams = (os.dup(1), os.dup(2)), (sys.stdout, sys.stderr)
+    fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    try:
+        os.dup2(fd, 1)
+        os.dup2(fd, 2)
+        with open(1, "w", buffering=1, closefd=False) as stream:
+            sys.stdout = sys.stderr = stream
+            try:
+                yield
+            finally:
+                ctypes.CDLL(None).fflush(None)
+                stream.flush()
+    finally:
+        sys.stdout, sys.stderr = saved_streams
+        for target, saved in zip((1, 2), saved_fds, strict=True):
+            os.dup2(saved, target)
+            os.close(saved)
+        os.close(fd)
+
+
 def _quiet_worker(log_path: str) -> None:
     """Send what this worker prints to ``log_path``: file descriptors 1 and 2 (C code) and Python's
     ``sys.stdout``/``sys.stderr`` (CasADi prints through them)."""
@@ -273,8 +299,9 @@ def run_comparison(
     out_dir.mkdir(parents=True, exist_ok=True)
     order = by_speed(controllers)
     configs = {name: apply_overrides(cfg, {"controller": name}) for name in order}  # validated names
-    for name in order:  # compile each library once, here, before the workers are forked from this process
-        prepare(configs[name])
+    with _native_output_to(out_dir / NATIVE_LOG):  # compile each library once, before the workers fork
+        for name in order:
+            prepare(configs[name])
     results: dict[str, RunResult] = {}
     report: dict[str, Any] = {}
     with contextlib.ExitStack() as stack:

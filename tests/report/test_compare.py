@@ -4,6 +4,8 @@ and each case set only beside what the paper reports for it."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 from app.config.loader import load_config
@@ -43,5 +45,18 @@ def test_each_controller_is_written_as_it_finishes(tmp_path: Path):
     assert seen == {"mpc-smc": {"mpc-smc"}, "pmpc-fttsmc": {"mpc-smc", "pmpc-fttsmc"}}, seen
     assert progress == {"mpc-smc": cfg.steps, "pmpc-fttsmc": cfg.steps}, progress
     assert set(report["controllers"]) == {"mpc-smc", "pmpc-fttsmc"} and report["paper"] is None
-    assert "qpOASES" in (tmp_path / NATIVE_LOG).read_text(), "qpOASES' banner belongs in the native log"
     assert (tmp_path / "errors.png").is_file()
+
+
+def test_native_output_goes_to_the_log_not_the_terminal(tmp_path: Path):
+    """In a fresh process (qpOASES prints its banner once per process, on first use): the banner
+    lands in native.log, and nothing native reaches the terminal that shows the progress bars."""
+    script = (
+        "from pathlib import Path; from app.config.loader import load_config; "
+        "from app.report.compare import run_comparison; "
+        "cfg = load_config('case2', {'duration': 0.1, 'solver.name': 'qpoases'}); "
+        f"run_comparison(cfg, ['mpc-smc'], Path({str(tmp_path)!r}), workers=1)"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, check=True)
+    assert "qpOASES" not in done.stdout + done.stderr, done.stdout + done.stderr
+    assert "qpOASES" in (tmp_path / NATIVE_LOG).read_text(), "qpOASES' banner belongs in the native log"
