@@ -11,8 +11,10 @@ arrays, so a live edit applies from the next sample exactly as on the step-by-st
 
 What it gives up: a solve's own wall time (only the whole step is timed, as ``step_ms``). The
 success of a solve is the test the step-by-step path makes for daqp, in the graph: the returned
-point satisfies every bound to ``FEASIBILITY_TOL``. tests/control/test_fused.py holds the two
-paths to 1e-9 (they agree to the bit), live edits included.
+point satisfies every bound to ``FEASIBILITY_TOL``; for the second solver of the fallback chain
+(qpOASES) the step-by-step path reads the solver's own status instead, so the two paths could
+part on a sample where they disagree (none in the tests). tests/control/test_fused.py holds the
+two paths to 1e-9 (they agree to the bit), live edits included.
 """
 
 from __future__ import annotations
