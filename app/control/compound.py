@@ -37,9 +37,6 @@ class PMPCFTTSMC:
         self._tau_max = None if cfg.vehicle.tau_max is None else np.asarray(cfg.vehicle.tau_max)
         self._no_estimate = np.zeros(6)
 
-    def record_event(self, k: int, kind: str, detail: str) -> None:
-        self.events.append(Event(k, k * self.T, kind, detail))
-
     def update(self, cfg: RunConfig) -> None:
         """Apply the live-editable fields of ``cfg`` (app.control.live) from the next sample on."""
         self.pmpc.configure(cfg)

@@ -225,14 +225,14 @@ class FusedStep:
         )
         s_ran, s_ok, h_ran, h_ok, r_ran, r_ok, b_ran, b_ok = record[18:26]
         if s_ran and not s_ok:
-            ctrl.record_event(k, "smpc_failed", "SMPC infeasible or failed (daqp); velocity held")
+            ctrl.pmpc.record(k, "smpc_failed", "SMPC infeasible or failed (daqp); velocity held")
         if h_ran and not h_ok:
-            ctrl.record_event(k, "hmpc_infeasible", "HMPC infeasible (daqp); exact-penalty fallback")
+            ctrl.pmpc.record(k, "hmpc_infeasible", "HMPC infeasible (daqp); exact-penalty fallback")
         if r_ran and not r_ok:
             backup = self.mpcs["backup"].solver_name
-            ctrl.record_event(k, "fallback_retried", f"fallback infeasible (daqp); retried with {backup}")
+            ctrl.pmpc.record(k, "fallback_retried", f"fallback infeasible (daqp); retried with {backup}")
         if b_ran and not b_ok:
-            ctrl.record_event(k, "fallback_failed", "fallback infeasible; velocity held")
+            ctrl.pmpc.record(k, "fallback_failed", "fallback infeasible; velocity held")
         inputs["carry"][:] = carry
         self.plant.x[:] = carry[parts["x"].slice]
         return info, carry[parts["tau_prev"].slice].copy()

@@ -68,7 +68,7 @@ class PMPC:
             if smpc.success:
                 O_p += (1.0 - w_H) * smpc.u0
             else:
-                self._record(k, "smpc_failed", f"SMPC {smpc.status}; velocity held")
+                self.record(k, "smpc_failed", f"SMPC {smpc.status}; velocity held")
         if w_H > 0.0:
             hmpc = solve_hard(
                 self.hmpc,
@@ -76,13 +76,14 @@ class PMPC:
                 eta,
                 nu_prev,
                 p_ref,
-                lambda kind, detail: self._record(k, kind, detail),
+                lambda kind, detail: self.record(k, kind, detail),
             )
             if hmpc.success:
                 O_p += w_H * hmpc.u0
         return PMPCOutput(O_p, w_H, hmpc, smpc)
 
-    def _record(self, k: int, kind: str, detail: str) -> None:
+    def record(self, k: int, kind: str, detail: str) -> None:
+        """An event at sample ``k`` in the controller's list."""
         self._events.append(Event(k, k * self.T, kind, detail))
 
 
@@ -148,7 +149,8 @@ def solve_hard(
     iterations and time. When every fallback fails, ``success`` is False: hold the velocity.
     LTV: the fallbacks are linearised where HMPC was, around the shifted previous solution.
     """
-    nominal = hmpc.nominal.copy()  # a failed solve resets HMPC's warm start
+    # LTV: a failed solve resets HMPC's warm start, which the fallbacks must linearise around
+    nominal = hmpc.nominal.copy() if hmpc.prediction == "ltv" else None
     sol = hmpc.solve(eta, nu_prev, p_ref)
     if sol.success:
         return sol

@@ -136,6 +136,7 @@ class _Stub:
 
     def __init__(self, success: bool, name: str) -> None:
         self.success, self.solver_name, self.nominal = success, name, np.zeros(6 * Nc)
+        self.prediction = "ltv"
         self.calls: list[object] = []
 
     def solve(self, eta, nu_prev, p_ref, nominal=None):
