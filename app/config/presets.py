@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import Literal, TypedDict
+from typing import TypedDict
 
 from app.config.schema import (
     AllocatorConfig,
@@ -13,6 +13,7 @@ from app.config.schema import (
     DisturbanceConfig,
     InitialConfig,
     PMPCConfig,
+    Prediction,
     RunConfig,
     TrajectoryConfig,
 )
@@ -78,7 +79,7 @@ CASE2_LARGE_DISTURBANCE = replace(
 class _LTVFields(TypedDict):
     """The :class:`PMPCConfig` fields the LTV presets set."""
 
-    prediction: Literal["frozen-J", "ltv"]
+    prediction: Prediction
     sway_max: float
     heave_max: float
     velocity_bound_penalty: float

@@ -155,7 +155,7 @@ class PMPCConfig:
     infeasible_penalty: float = param(
         1e4, "1/rad", "Slack weight of the exact-penalty fallback when HMPC is infeasible", gt=0.0, le=1e10
     )
-    prediction: Literal["frozen-J", "ltv"] = param(
+    prediction: Prediction = param(
         "frozen-J",
         "-",
         "frozen-J: J(eta) frozen over the horizon, the paper's Eq. 21 (the vehicle crabs); ltv: beyond the "
@@ -280,6 +280,7 @@ class ObserverConfig:
     width_nu: Vec6Pos = param((20.0,) * 6, "m/s, rad/s", "Gaussian width in the nu input (sigma in Eq. 33)")
 
 
+Prediction = Literal["frozen-J", "ltv"]  # the paper's kinematic prediction, or the LTV one (SPEC 3b)
 SolverName = Literal["daqp", "qpoases", "osqp", "ipopt"]
 
 

@@ -32,13 +32,13 @@ import math
 import time
 from dataclasses import dataclass
 from functools import cache
-from typing import Any, Generic, TypeVar
+from typing import Any, Generic, TypeVar, get_args
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.config.schema import AttitudeBounds, SolverConfig
+from app.config.schema import AttitudeBounds, Prediction, SolverConfig
 from app.control.ltv import rollout
 from app.sim.buffered import BufferedFunction
 from app.sim.compiled import compiled
@@ -53,7 +53,7 @@ COUNTING_SOLVERS = ("qpoases", "osqp", "ipopt")  # their statistics are read aft
 # variants: the solutions daqp reports as solved violate their bounds by at most 7e-4 (its own
 # tolerances are relative), those it reports as failed by at least 1.7.
 FEASIBILITY_TOL = 1e-2
-PREDICTIONS = ("frozen-J", "ltv")
+PREDICTIONS = get_args(Prediction)
 BOUNDED_VELOCITIES = (1, 2)  # sway v and heave w: the soft speed bounds of the LTV reading
 
 
@@ -112,6 +112,19 @@ class CondensedQP(Generic[Sym]):
     rows_per_state: int  # constraint rows per bounded state (roll, pitch, depth)
 
 
+def soft_state_slacks(n: int) -> ca.DM:
+    """Columns of the slacks ``s_roll, s_pitch, s_z`` in the soft form's state rows (roll upper,
+    roll lower, pitch upper, pitch lower, depth upper; ``n`` rows each): one slack serves both sides."""
+    one, zero = ca.DM.ones(n, 1), ca.DM.zeros(n, 1)
+    return ca.vertcat(
+        ca.horzcat(-one, zero, zero),
+        ca.horzcat(one, zero, zero),
+        ca.horzcat(zero, -one, zero),
+        ca.horzcat(zero, one, zero),
+        ca.horzcat(zero, zero, -one),
+    )
+
+
 def condensed_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP[ca.SX]:
     """Eq. 27 (``soft=False``) or the soft form (``soft=True``) written in closed form.
 
@@ -159,20 +172,12 @@ def condensed_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP[ca.SX
             b=ca.vertcat(b_roll, b_pitch, b_z),
             rows_per_state=n,
         )
-    one, zero = ca.DM.ones(n, 1), ca.DM.zeros(n, 1)
-    slack_cols = [
-        ca.horzcat(-one, zero, zero),
-        ca.horzcat(one, zero, zero),
-        ca.horzcat(zero, -one, zero),
-        ca.horzcat(zero, one, zero),
-        ca.horzcat(zero, zero, -one),
-    ]  # s_roll, s_pitch, s_z
     A_u = ca.vertcat(A_roll, A_roll, A_pitch, A_pitch, A_z)
     return CondensedQP(
         p=ca.vertcat(*params, P),
         H=ca.diagcat(P[0] * H_track + P[1] * H_effort, 2 * SLACK_REGULARIZATION * ca.DM.eye(3)),
         g=ca.vertcat(P[0] * g_track, P[2:5]),
-        A=ca.horzcat(A_u, ca.vertcat(*slack_cols)),
+        A=ca.horzcat(A_u, soft_state_slacks(n)),
         b=ca.vertcat(b_roll, b_roll, b_pitch, b_pitch, b_z),
         rows_per_state=n,
     )
@@ -248,21 +253,13 @@ def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP[ca.MX]:
             b=ca.vertcat(b_roll, b_pitch, b_z, b_speed_rows),
             rows_per_state=n,
         )
-    one, none = ca.DM.ones(n, 1), ca.DM.zeros(n, 1)
-    state_slacks = ca.vertcat(
-        ca.horzcat(-one, none, none),
-        ca.horzcat(one, none, none),
-        ca.horzcat(none, -one, none),
-        ca.horzcat(none, one, none),
-        ca.horzcat(none, none, -one),
-    )  # s_roll, s_pitch, s_z
     A_states = ca.vertcat(A_roll, A_roll, A_pitch, A_pitch, A_z)
     return CondensedQP(
         p=ca.vertcat(*params),
         H=ca.diagcat(P[0] * H_track + P[1] * H_effort, reg * ca.DM.eye(3 + n_vs)),
         g=ca.vertcat(P[0] * g_track, P[2:5], ca.repmat(velocity_penalty, n_vs, 1)),
         A=ca.vertcat(
-            ca.horzcat(A_states, state_slacks, ca.DM.zeros(5 * n, n_vs)),
+            ca.horzcat(A_states, soft_state_slacks(n), ca.DM.zeros(5 * n, n_vs)),
             ca.horzcat(A_speed_rows, ca.DM.zeros(4 * Nc, 3), speed_slacks),
         ),
         b=ca.vertcat(b_roll, b_roll, b_pitch, b_pitch, b_z, b_speed_rows),
