@@ -200,24 +200,16 @@ class OverlayCharts:
             + [limits[:, 2], limits[:, 3]],
         }
         bound_series = (_series("min (bound)", BOUND_COLOR, True), _series("max (bound)", BOUND_COLOR, True))
+        charts = {
+            "error": ("Overall error (m)", ()),
+            "roll": ("Roll vs bounds (deg)", bound_series),
+            "pitch": ("Pitch vs bounds (deg)", bound_series),
+        }
         self.charts = {
-            "error": gui.add_uplot(
-                self._data("error"), (x, *lines, CURSOR_SERIES), title="Overall error (m)", aspect=2.0, scales=SCALES
-            ),
-            "roll": gui.add_uplot(
-                self._data("roll"),
-                (x, *lines, *bound_series, CURSOR_SERIES),
-                title="Roll vs bounds (deg)",
-                aspect=2.0,
-                scales=SCALES,
-            ),
-            "pitch": gui.add_uplot(
-                self._data("pitch"),
-                (x, *lines, *bound_series, CURSOR_SERIES),
-                title="Pitch vs bounds (deg)",
-                aspect=2.0,
-                scales=SCALES,
-            ),
+            name: gui.add_uplot(
+                self._data(name), (x, *lines, *bounds, CURSOR_SERIES), title=title, aspect=2.0, scales=SCALES
+            )
+            for name, (title, bounds) in charts.items()
         }
 
     def _data(self, name: str) -> tuple[NDArray[np.float64], ...]:
