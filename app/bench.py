@@ -5,7 +5,8 @@ states visited by a real case2 run, and whole-run wall time and real-time factor
 on the fast path and with ipopt, with the largest position difference between the two paths; the
 workflow (issue 10): case2's fast path best of 3, ``uuv run case2`` cold (empty cache) and warm,
 with and without figures, the ``mpc`` baseline per step with each NMPC transcription, and with
-``--compare`` the wall time of ``uuv compare case1`` and ``case2``. The service's sweep rate is in
+``--compare`` the wall time of ``uuv compare case1`` and ``case2``; the two readings of the
+kinematic prediction and the fused step per step. The service's sweep rate is in
 benchmarks/bench_service.py.
 """
 
@@ -14,6 +15,7 @@ from __future__ import annotations
 import os
 import resource
 import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import replace
@@ -22,12 +24,11 @@ from typing import Any
 
 import numpy as np
 
-from app.bench_readings import prediction_readings
 from app.config.loader import load_config
 from app.control.mpc import QP_SOLVERS
 from app.control.pmpc import PMPC
 from app.sim.trajectory import run_reference
-from app.simulate import simulate
+from app.simulate import RunResult, simulate
 
 
 def _percentiles_us(samples: list[float]) -> dict[str, float]:
@@ -113,22 +114,77 @@ def controller_steps(duration: float) -> dict[str, Any]:
     return out
 
 
+def best_of(preset: str, overrides: dict[str, Any], repeats: int) -> tuple[RunResult, float, list[float]]:
+    """``repeats`` runs of ``preset``: the one with the shortest loop (its wall time excludes the
+    build), the least CPU time of a whole run, and every run's build time (the first builds, the
+    rest reuse)."""
+    runs, cpu = [], []
+    for _ in range(repeats):
+        start = time.process_time()
+        runs.append(simulate(load_config(preset, overrides)))
+        cpu.append(time.process_time() - start)
+    return min(runs, key=lambda r: r.metrics["wall_time_s"]), min(cpu), [r.metrics["build_time_s"] for r in runs]
+
+
+def _us_per_step(run: RunResult) -> float:
+    return float(run.metrics["wall_time_s"] / run.log.n * 1e6)
+
+
 def fast_path(repeats: int = 3) -> dict[str, Any]:
     """case2 on the fast path (daqp), step by step and fused: the best real-time factor of ``repeats`` runs."""
     out: dict[str, Any] = {}
     for label, overrides in (("step_by_step", {}), ("fused", {"solver.fused": True})):
-        runs, cpu = [], []
-        for _ in range(repeats):
-            start = time.process_time()
-            runs.append(simulate(load_config("case2", overrides)))
-            cpu.append(time.process_time() - start)
-        best = min(runs, key=lambda r: r.metrics["wall_time_s"])
+        best, cpu, builds = best_of("case2", overrides, repeats)
         out[label] = {
             "best_real_time_factor": best.metrics["real_time_factor"],
-            "best_cpu_real_time_factor": best.log.n * best.config.T / min(cpu),  # whole run's CPU time: steadier here
-            "us_per_step": best.metrics["wall_time_s"] / best.log.n * 1e6,
-            "build_time_s": [r.metrics["build_time_s"] for r in runs],  # the first builds, the rest reuse
+            "best_cpu_real_time_factor": best.log.n * best.config.T / cpu,  # whole run's CPU time: steadier here
+            "us_per_step": _us_per_step(best),
+            "build_time_s": builds,
         }
+    return out
+
+
+COLD_LTV = (
+    "from app.config.presets import PRESETS; from app.control.pmpc import kinematic_mpc; "
+    "[kinematic_mpc(PRESETS['case2-ltv'], soft) for soft in (False, True)]"
+)
+
+
+def cold_ltv_compile_s() -> float:
+    """Seconds to build and compile the LTV HMPC and SMPC into an empty cache, in a fresh process."""
+    with tempfile.TemporaryDirectory() as cache:
+        start = time.perf_counter()
+        subprocess.run(
+            [sys.executable, "-c", COLD_LTV],
+            env={**os.environ, "UUV_CACHE_DIR": cache},
+            check=True,
+            capture_output=True,
+        )
+        return time.perf_counter() - start
+
+
+def prediction_readings(repeats: int = 3) -> dict[str, Any]:
+    """The two readings of the kinematic prediction (SPEC 3b) and the fused step: the best per-step
+    cost of ``repeats`` runs of case1 and case2 each way, and the cold compile of the LTV problems."""
+    out: dict[str, Any] = {}
+    for case in ("case1", "case2"):
+        T = load_config(case).T
+        row = {
+            label: _us_per_step(best_of(preset, overrides, repeats)[0])
+            for label, preset, overrides in (
+                ("frozen-J", case, {}),
+                ("ltv", f"{case}-ltv", {}),
+                ("frozen-J fused", case, {"solver.fused": True}),
+                ("ltv fused", f"{case}-ltv", {"solver.fused": True}),
+            )
+        }
+        out[case] = {
+            "us_per_step": row,
+            "real_time_factor": {k: T * 1e6 / v for k, v in row.items()},
+            "ltv_over_frozen": row["ltv"] / row["frozen-J"],
+            "step_by_step_over_fused": row["frozen-J"] / row["frozen-J fused"],
+        }
+    out["cold_ltv_compile_s"] = cold_ltv_compile_s()
     return out
 
 
