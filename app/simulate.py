@@ -103,6 +103,7 @@ def simulate(
     x0 = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
     plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max)
     controller = build_controller(cfg, model, reference)
+    fused = FusedStep(controller, plant) if cfg.solver.fused and isinstance(controller, PMPCFTTSMC) else None
     build_time = time.perf_counter() - build_start
     live = LiveConfig(cfg, controller, log)
 
@@ -114,8 +115,7 @@ def simulate(
         return True
 
     watched = watch if (callback is not None or updates is not None) else None
-    fused = FusedStep(controller, plant) if cfg.solver.fused and isinstance(controller, PMPCFTTSMC) else None
-    outcome = run_closed_loop(controller, plant, log, callback=watched, callback_every=callback_every, fused=fused)
+    outcome = run_closed_loop(controller, plant, log, callback=watched, callback_every=callback_every, stepper=fused)
     log = outcome.log if outcome.log.n == steps else outcome.log.truncated()
     cfg = live.cfg
     events = sorted(outcome.events + live.events, key=lambda e: e.k)

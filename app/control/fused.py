@@ -1,20 +1,26 @@
-"""One compiled call per closed-loop step of the PMPC-FTTSMC (``solver.fused``, daqp only).
+"""The closed loop of the PMPC-FTTSMC as one native call per batch of samples (``solver.fused``, daqp only).
 
-Algorithm 1 as one CasADi function: the weight allocator's choice of sub-problems, SMPC and HMPC
-with the exact-penalty fallback chain (SPEC section 3), the observer (Eq. 32-34), the FTTSMC
-(Eq. 41), the actuator limits and the plant (Eqs. 1-2), evaluated in CasADi's virtual machine
-around the same compiled pieces and QP solvers as the step-by-step path, called through one
-buffer. Sub-problems whose weight is zero, and fallbacks whose predecessor succeeded, are
-skipped (``Function.conditional``). Warm starts (Remark 6) and every other state travel in one
-carried vector; gains, weights and bounds are read in place from the component objects' own
-arrays, so a live edit applies from the next sample exactly as on the step-by-step path.
+Algorithm 1 as one CasADi function of a sample: the weight allocator's choice of sub-problems,
+SMPC and HMPC with the exact-penalty fallback chain (SPEC section 3), the observer (Eq. 32-34),
+the FTTSMC (Eq. 41), the actuator limits and the plant (Eqs. 1-2), around the same compiled pieces
+and QP solvers as the step-by-step path. Sub-problems whose weight is zero, and fallbacks whose
+predecessor succeeded, are skipped (``Function.conditional``). Warm starts (Remark 6) and every
+other state travel in one carried vector; gains, weights and bounds are read in place from the
+component objects' own arrays, so a live edit applies from the next batch, which starts right
+after the callback that brought it (the runner ends a batch at every callback sample).
 
-What it gives up: a solve's own wall time (only the whole step is timed, as ``step_ms``). The
-success of a solve is the test the step-by-step path makes for daqp, in the graph: the returned
-point satisfies every bound to ``FEASIBILITY_TOL``; for the second solver of the fallback chain
-(qpOASES) the step-by-step path reads the solver's own status instead, so the two paths could
-part on a sample where they disagree (none in the tests). tests/control/test_fused.py holds the
-two paths to 1e-9 (they agree to the bit), live edits included.
+:data:`BATCH` samples are chained in one function, generated as C with daqp and linked against the
+pieces' libraries (app.sim.compiled). The last link of the fallback chain, the second QP solver
+(qpOASES), cannot be generated: the native batch reports a sample that needs it, and the batch
+is run again sample by sample in CasADi's virtual machine with the whole chain, which is also the
+path without a C compiler and the one that locates a sample whose evaluation raised.
+
+What it gives up: a solve's own wall time and iterations (``step_ms`` is the batch's wall time
+per sample). The success of a solve is the test the step-by-step path makes for daqp, in the
+graph: the returned point satisfies every bound to ``FEASIBILITY_TOL``; for qpOASES the
+step-by-step path reads the solver's own status instead, so the two paths could part on a sample
+where they disagree (none in the tests). tests/control/test_fused.py holds the two paths to 1e-9
+(they agree to the bit), live edits included.
 """
 
 from __future__ import annotations
@@ -30,13 +36,16 @@ from numpy.typing import NDArray
 from app.control.compound import PMPCFTTSMC
 from app.control.mpc import FEASIBILITY_TOL, KinematicMPC
 from app.sim.buffered import BufferedFunction
+from app.sim.compiled import compiled
 from app.sim.plant import Plant
-from app.sim.runner import StepInfo
+from app.sim.runner import RunLog, diverged
+
+BATCH = 10  # samples per native call (a callback every 10 samples, the service's, ends none early)
 
 
 @dataclass(frozen=True)
 class _Part:
-    """A slice of the carried state vector."""
+    """A slice of a flat vector."""
 
     start: int
     size: int
@@ -61,6 +70,12 @@ class _Layout:
 
     def join(self, values: dict[str, ca.MX]) -> ca.MX:
         return ca.vertcat(*[values[name] for name in self.parts])
+
+
+# What a sample leaves in the log: its state, the force commanded and applied, the estimate, the
+# reference velocity, the HMPC weight, and for each sub-problem whether it ran and succeeded.
+FLAGS = ("s_ran", "s_ok", "h_ran", "h_ok", "r_ran", "r_ok", "b_ran", "b_ok")
+RECORD = _Layout({"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_r": 6, "w_H": 1, **dict.fromkeys(FLAGS, 1)})
 
 
 def _solve_block(mpc: KinematicMPC, label: str) -> ca.Function:
@@ -94,10 +109,10 @@ def _solve_block(mpc: KinematicMPC, label: str) -> ca.Function:
 
 
 class FusedStep:
-    """The closed-loop step of a :class:`~app.control.compound.PMPCFTTSMC` and its plant as one call.
+    """The closed loop of a :class:`~app.control.compound.PMPCFTTSMC` and its plant, a batch per call.
 
     Built from the step-by-step objects, whose arrays keep holding the live parameters; its
-    :meth:`step` replaces ``controller.step`` followed by ``plant.step``.
+    :meth:`advance` replaces ``controller.step`` followed by ``plant.step`` sample after sample.
     """
 
     def __init__(self, controller: PMPCFTTSMC, plant: Plant) -> None:
@@ -105,7 +120,6 @@ class FusedStep:
         pmpc = controller.pmpc
         self.mpcs = {"smpc": pmpc.smpc, "hmpc": pmpc.hmpc, "rescue": pmpc.rescue, "backup": pmpc.backup}
         observer = controller.observer
-        T, Np = controller.T, controller.Np
         n_W = observer.weights.size if observer is not None else 0
         carry_sizes = {
             "x": 12, "nu_prev": 6, "tau_prev": 6, "z": 6, "W": n_W, "tau_d_hat_prev": 6, "int_e": 6, "int_sig": 6,
@@ -113,17 +127,41 @@ class FusedStep:
         for name, mpc in self.mpcs.items():
             carry_sizes.update({f"{name}_x0": mpc.n_x, f"{name}_lam_x0": mpc.n_x, f"{name}_lam_g0": mpc.n_g})
         self.layout = _Layout(carry_sizes)
+        self._bound: dict[str, tuple[ca.MX, NDArray[np.float64]]] = {}  # parameters read in place (live edits)
+        exact = BufferedFunction(self._batch_function(self._sample_function(with_backup=True)))
+        fast = compiled(self._batch_function(self._sample_function(with_backup=False)))
+        self._exact = exact
+        self._fast = BufferedFunction(fast) if fast.class_name() == "External" else None
+        for call in (exact, self._fast):
+            if call is None:
+                continue
+            for name, (_, array) in self._bound.items():
+                call.bind_input(name, array)
+            limit = plant.tau_max
+            call.inputs["tau_max"][:] = math.inf if limit is None else limit
+        self._carry = np.zeros(self.layout.size)
+        self._load_state()
+
+    @property
+    def native(self) -> bool:
+        """Whether batches run as generated C (otherwise in CasADi's virtual machine)."""
+        return self._fast is not None
+
+    def _parameter(self, name: str, array: NDArray[np.float64]) -> ca.MX:
+        """A symbol read in place from ``array`` at every call (one per name, shared by both functions)."""
+        if name not in self._bound:
+            self._bound[name] = (ca.MX.sym(name, array.size), array)
+        return self._bound[name][0]
+
+    def _sample_function(self, with_backup: bool) -> ca.Function:
+        """``(carry, p_ref, tau_d, w_H, tau_max, *parameters) -> (carry', record)``: one sample of
+        Algorithm 1 and the plant; ``with_backup=False`` leaves out the second QP solver of the
+        fallback chain (its ``b_ran`` flag still says when a sample needed it)."""
+        controller, pmpc, observer = self.controller, self.controller.pmpc, self.controller.observer
         carry_in = ca.MX.sym("carry", self.layout.size)
         c = self.layout.split(carry_in)
-        p_ref, tau_d, w_H = ca.MX.sym("p_ref", 3 * Np), ca.MX.sym("tau_d", 6), ca.MX.sym("w_H")
+        p_ref, tau_d, w_H = ca.MX.sym("p_ref", 3 * controller.Np), ca.MX.sym("tau_d", 6), ca.MX.sym("w_H")
         tau_max = ca.MX.sym("tau_max", 6)
-        self._bound: list[tuple[ca.MX, NDArray[np.float64]]] = []  # parameters read in place (live edits)
-
-        def bound(name: str, array: NDArray[np.float64]) -> ca.MX:
-            sym = ca.MX.sym(name, array.size)
-            self._bound.append((sym, array))
-            return sym
-
         eta, nu = c["x"][:6], c["x"][6:]
         carried: dict[str, ca.MX] = {}
 
@@ -134,7 +172,7 @@ class FusedStep:
             arrays = mpc.arrays
             u0, ok, x0_next, lam_x, lam_g = block(
                 condition, eta, c["nu_prev"], p_ref, nominal,
-                *(bound(f"{name}_{key}", arrays[key]) for key in ("p", "lbx", "ubx", "lbg", "ubg")),
+                *(self._parameter(f"{name}_{key}", arrays[key]) for key in ("p", "lbx", "ubx", "lbg", "ubg")),
                 x0, lam_x0, lam_g0,
             )  # fmt: skip
             carried[f"{name}_x0"] = ca.if_else(condition, x0_next, x0)
@@ -150,7 +188,11 @@ class FusedStep:
         r_ran = h_ran * (1 - h_ok)
         u_R, r_ok = run("rescue", r_ran, nominal)
         b_ran = r_ran * (1 - r_ok)
-        u_B, b_ok = run("backup", b_ran, nominal)
+        if with_backup:
+            u_B, b_ok = run("backup", b_ran, nominal)
+        else:  # the native batch: a sample with b_ran is run again in the virtual machine
+            u_B, b_ok = ca.MX.zeros(6), ca.MX(0)
+            carried.update({name: c[name] for name in ("backup_x0", "backup_lam_x0", "backup_lam_g0")})
         hard_ok = ca.fmax(h_ok, ca.fmax(r_ok, b_ok))
         u_hard = ca.if_else(h_ok, u_H, ca.if_else(r_ok, u_R, u_B))
         O_p = (1 - w_H) * s_ok * u_S + w_H * hard_ok * u_hard  # Eq. 23 (a failed solve holds the velocity)
@@ -161,44 +203,64 @@ class FusedStep:
             out = fn(
                 nu=nu, nu_prev=c["nu_prev"], tau_prev=c["tau_prev"], tau_d_hat_prev=c["tau_d_hat_prev"],
                 z=c["z"], W=ca.reshape(c["W"], fn.size_in("W")),
-                **{k: ca.reshape(bound(f"observer_{k}", v), fn.size_in(k)) for k, v in inputs.items()},
+                **{k: ca.reshape(self._parameter(f"observer_{k}", v), fn.size_in(k)) for k, v in inputs.items()},
             )  # fmt: skip
             tau_d_hat, z_next, W_next = out["tau_d_hat"], out["z_next"], ca.vec(out["W_next"])
         else:
             tau_d_hat, z_next, W_next = ca.MX.zeros(6), c["z"], c["W"]
         fttsmc = controller.fttsmc
         out = fttsmc.function(
-            nu=nu, nu_r=nu_r, nu_r_dot=O_p / T, tau_d_hat=tau_d_hat, int_e=c["int_e"], int_sig=c["int_sig"],
-            **{k: bound(f"fttsmc_{k}", v) for k, v in fttsmc.parameters.items()},
+            nu=nu, nu_r=nu_r, nu_r_dot=O_p / controller.T, tau_d_hat=tau_d_hat, int_e=c["int_e"],
+            int_sig=c["int_sig"], **{k: self._parameter(f"fttsmc_{k}", v) for k, v in fttsmc.parameters.items()},
         )  # fmt: skip
         tau_cmd = out["tau"]
         tau = ca.fmin(ca.fmax(tau_cmd, -tau_max), tau_max)  # the actuators (vehicle.tau_max)
-        x_next = plant.function(x=c["x"], tau=tau, tau_d=tau_d)["x_next"]
+        x_next = self.plant.function(x=c["x"], tau=tau, tau_d=tau_d)["x_next"]
         carried.update(
             {
                 "x": x_next, "nu_prev": nu, "tau_prev": tau, "z": z_next, "W": W_next,
                 "tau_d_hat_prev": tau_d_hat, "int_e": out["int_e_next"], "int_sig": out["int_sig_next"],
             }
         )  # fmt: skip
-        record = ca.vertcat(tau_cmd, tau_d_hat, nu_r, s_ran, s_ok, h_ran, h_ok, r_ran, r_ok, b_ran, b_ok)
-        bound_names = [sym.name() for sym, _ in self._bound]
-        fn = ca.Function(
-            "fused_step",
-            [carry_in, p_ref, tau_d, w_H, tau_max, *(sym for sym, _ in self._bound)],
-            [self.layout.join(carried), record],
-            ["carry", "p_ref", "tau_d", "w_H", "tau_max", *bound_names],
-            ["carry_next", "record"],
+        flags = dict(zip(FLAGS, (s_ran, s_ok, h_ran, h_ok, r_ran, r_ok, b_ran, b_ok), strict=True))
+        record = RECORD.join(
+            {"x": c["x"], "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_r": nu_r, "w_H": w_H, **flags}
         )
-        self._call = BufferedFunction(fn)
-        for name, (_, array) in zip(bound_names, self._bound, strict=True):
-            self._call.bind_input(name, array)
-        limit = plant.tau_max
-        self._call.inputs["tau_max"][:] = math.inf if limit is None else limit
-        self._load_state()
+        parameters = [sym for sym, _ in self._bound.values()]
+        return ca.Function(
+            "fused_sample",
+            [carry_in, p_ref, tau_d, w_H, tau_max, *parameters],
+            [self.layout.join(carried), record],
+        )
+
+    def _batch_function(self, sample: ca.Function) -> ca.Function:
+        """``BATCH`` samples chained: ``(carry, reference, tau_d, w_H, n, tau_max, *parameters) ->
+        (carry after n samples, records)``; sample ``j`` runs if ``j < n``, on the reference rows
+        ``j + 1 .. j + Np`` of the window (``(BATCH + Np, 3)`` row-major)."""
+        Np = self.controller.Np
+        carry_in = ca.MX.sym("carry", self.layout.size)
+        window, tau_d = ca.MX.sym("reference", 3, BATCH + Np), ca.MX.sym("tau_d", 6, BATCH)
+        w_H, n, tau_max = ca.MX.sym("w_H", BATCH), ca.MX.sym("n"), ca.MX.sym("tau_max", 6)
+        parameters = [sym for sym, _ in self._bound.values()]
+        passed = sample.mx_in()
+        skip = ca.Function("skip_sample", passed, [passed[0], ca.MX.zeros(RECORD.size)])
+        maybe = ca.Function.conditional("maybe_sample", [skip], sample)  # 0: skip; otherwise the sample
+        carry, records = carry_in, []
+        for j in range(BATCH):
+            p_ref = ca.vec(window[:, j + 1 : j + 1 + Np])
+            carry, record = maybe(j < n, carry, p_ref, tau_d[:, j], w_H[j], tau_max, *parameters)
+            records.append(record)
+        return ca.Function(
+            "fused_batch",
+            [carry_in, window, tau_d, w_H, n, tau_max, *parameters],
+            [carry, ca.horzcat(*records)],
+            ["carry", "reference", "tau_d", "w_H", "n", "tau_max", *(sym.name() for sym in parameters)],
+            ["carry_next", "records"],
+        )
 
     def _load_state(self) -> None:
         """The carried vector from the step-by-step objects' current state."""
-        ctrl, parts, carry = self.controller, self.layout.parts, self._call.inputs["carry"]
+        ctrl, parts, carry = self.controller, self.layout.parts, self._carry
         values = {"x": self.plant.x, "nu_prev": ctrl.nu_prev, "tau_prev": ctrl.tau_prev}
         if ctrl.observer is not None:
             values.update(ctrl.observer.state)
@@ -208,31 +270,82 @@ class FusedStep:
         for name, value in values.items():
             carry[parts[name].slice] = value
 
-    def step(self, k: int, tau_d: NDArray[np.float64]) -> tuple[StepInfo, NDArray[np.float64]]:
-        """Sample ``k``: the controller's record and the force applied; the plant's state advances."""
-        ctrl, call, parts = self.controller, self._call, self.layout.parts
-        inputs = call.inputs
-        inputs["p_ref"][:] = ctrl.reference[k + 1 : k + 1 + ctrl.Np].ravel()  # (Np, 3) row-major: (3, Np)
-        inputs["tau_d"][:] = tau_d
-        w_H = ctrl.pmpc.weight(k)
-        inputs["w_H"][0] = w_H
-        start = time.perf_counter()
+    def advance(self, start: int, stop: int, log: RunLog) -> None:
+        """Samples ``start .. stop - 1`` into ``log`` and the plant; stops after a sample whose
+        successor state diverged (the runner reads it from the plant)."""
+        for first in range(start, stop, BATCH):
+            n = min(BATCH, stop - first)
+            began = time.perf_counter()
+            records = self._run(first, n, log)
+            if self._store(first, records, log, (time.perf_counter() - began) * 1e3 / n) < n:
+                return
+
+    def _run(self, first: int, n: int, log: RunLog) -> NDArray[np.float64]:
+        """The records of samples ``first .. first + n - 1`` (``(n, RECORD.size)``); the carried
+        state advances. Natively when it can; sample by sample in the virtual machine when a sample
+        needs the backup solver, when the native batch returned an error, or without a native batch."""
+        if self._fast is not None:
+            records = self._call(self._fast, first, n, log)
+            if self._fast.ret() == 0 and not records[:, RECORD.parts["b_ran"].start].any():
+                self._carry[:] = self._fast.outputs["carry_next"]
+                return records
+        rows = []
+        for k in range(first, first + n):
+            try:
+                rows.append(self._call(self._exact, k, 1, log).copy())  # the buffer is reused
+            except RuntimeError:
+                if rows:
+                    self._store(first, np.vstack(rows), log, math.nan)
+                raise
+            self._carry[:] = self._exact.outputs["carry_next"]
+        return np.vstack(rows)
+
+    def _call(self, call: BufferedFunction, first: int, n: int, log: RunLog) -> NDArray[np.float64]:
+        """Evaluate ``call`` on samples ``first .. first + n - 1`` from the carried state."""
+        ctrl, inputs = self.controller, call.inputs
+        inputs["carry"][:] = self._carry
+        window = ctrl.reference[first : first + n + ctrl.Np]
+        inputs["reference"][: window.size] = window.ravel()  # (rows, 3) row-major: (3, rows)
+        inputs["tau_d"][: 6 * n] = log.tau_d[first : first + n].ravel()
+        w_H = inputs["w_H"]
+        for j in range(n):
+            w_H[j] = ctrl.pmpc.weight(first + j)
+        inputs["n"][0] = n
         call()
-        step_ms = (time.perf_counter() - start) * 1e3
-        record, carry = call.outputs["record"], call.outputs["carry_next"]
-        info = StepInfo(
-            tau=record[:6].copy(), tau_d_hat=record[6:12].copy(), nu_r=record[12:18].copy(), w_H=w_H, step_ms=step_ms
+        return call.outputs["records"].reshape(BATCH, RECORD.size)[:n]
+
+    def _store(self, first: int, records: NDArray[np.float64], log: RunLog, step_ms: float) -> int:
+        """Rows ``first ..`` of ``log`` and the plant's state from ``records``, up to and including
+        the first sample whose successor state diverged; its events. Returns the samples kept."""
+        parts = RECORD.parts
+        n = records.shape[0]
+        successors = np.vstack([records[1:, parts["x"].slice], self._carry[None, self.layout.parts["x"].slice]])
+        bad = diverged(successors)
+        kept = int(np.argmax(bad)) + 1 if bad.any() else n
+        rows = slice(first, first + kept)
+        for name in ("x", "tau_cmd", "tau", "tau_d_hat", "nu_r"):
+            getattr(log, name)[rows] = records[:kept, parts[name].slice]
+        log.scalars["w_H"][rows] = records[:kept, parts["w_H"].start]
+        log.scalars["step_ms"][rows] = step_ms
+        log.n = first + kept
+        self.plant.x[:] = successors[kept - 1]
+        self._record_events(first, records[:kept])
+        return kept
+
+    def _record_events(self, first: int, records: NDArray[np.float64]) -> None:
+        """The controller's events of these samples, in the order the step-by-step path records them."""
+        parts = RECORD.parts
+        failed = np.column_stack(
+            [records[:, parts[f"{s}_ran"].start] * (1 - records[:, parts[f"{s}_ok"].start]) for s in "shrb"]
         )
-        s_ran, s_ok, h_ran, h_ok, r_ran, r_ok, b_ran, b_ok = record[18:26]
-        if s_ran and not s_ok:
-            ctrl.pmpc.record(k, "smpc_failed", "SMPC infeasible or failed (daqp); velocity held")
-        if h_ran and not h_ok:
-            ctrl.pmpc.record(k, "hmpc_infeasible", "HMPC infeasible (daqp); exact-penalty fallback")
-        if r_ran and not r_ok:
-            backup = self.mpcs["backup"].solver_name
-            ctrl.pmpc.record(k, "fallback_retried", f"fallback infeasible (daqp); retried with {backup}")
-        if b_ran and not b_ok:
-            ctrl.pmpc.record(k, "fallback_failed", "fallback infeasible; velocity held")
-        inputs["carry"][:] = carry
-        self.plant.x[:] = carry[parts["x"].slice]
-        return info, carry[parts["tau_prev"].slice].copy()
+        backup = self.mpcs["backup"].solver_name
+        events = (
+            ("smpc_failed", "SMPC infeasible or failed (daqp); velocity held"),
+            ("hmpc_infeasible", "HMPC infeasible (daqp); exact-penalty fallback"),
+            ("fallback_retried", f"fallback infeasible (daqp); retried with {backup}"),
+            ("fallback_failed", "fallback infeasible; velocity held"),
+        )
+        for j in np.flatnonzero(failed.any(axis=1)):
+            for (kind, detail), happened in zip(events, failed[j], strict=True):
+                if happened:
+                    self.controller.pmpc.record(first + int(j), kind, detail)

@@ -23,6 +23,8 @@ class _Buffer(Protocol):
 
     def stats(self) -> dict[str, Any]: ...
 
+    def ret(self) -> int: ...
+
 
 class BufferedFunction:
     """Owns one float64 array per input and output of ``fn``; ``__call__`` evaluates in place.
@@ -58,6 +60,10 @@ class BufferedFunction:
             self.inputs[name][:] = value
         self._eval()
         return self.outputs
+
+    def ret(self) -> int:
+        """The return code of the last evaluation (0: success)."""
+        return self._buffer.ret()
 
     def stats(self) -> dict[str, Any]:
         """Solver statistics of the last evaluation (for solver functions)."""

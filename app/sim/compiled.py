@@ -13,6 +13,14 @@ Two ways to name a library:
   ``build()`` runs only when the library is missing or compilation is unavailable. Use this one.
 - ``compiled(fn)``: keyed by a hash of the built graph itself (the graph is built every time).
 
+A graph may call libraries loaded here (its ``External`` functions: the generated C calls them by
+name and the library is linked against them) and daqp (``conic(..., "daqp")``: CasADi generates its
+call, linked with the static daqp that ships with CasADi). A daqp solve that fails returns its point
+and lets the function go on, as in CasADi's virtual machine with ``error_on_fail=False`` (the
+generated caller would otherwise end the whole function on the solver's non-fatal -1 and leave its
+outputs unwritten). Any other solver in the graph (qpOASES, ipopt) cannot be generated; the build
+fails and the graph runs uncompiled, with a warning.
+
 A loaded library is kept for the process, so later runs in a worker, a sweep or ``uuv compare``
 load nothing again. Different libraries build concurrently (one lock per library); gcc runs in a
 subprocess, so a thread pool compiles them in parallel (see app/prepare.py).
@@ -22,6 +30,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -79,9 +88,14 @@ def compiled(
 ) -> ca.Function:
     """``compiled(name, build, key)`` or ``compiled(fn)``: the function as a native library (built on
     first use), or the plain function when it cannot be compiled."""
+    links: tuple[str, ...] = ()
     if isinstance(fn, ca.Function):
         graph = fn
-        name, digest = fn.name(), hashlib.sha256(f"{fn.serialize()};{CFLAGS}".encode()).hexdigest()[:20]
+        links = _links(fn)
+        name, digest = (
+            fn.name(),
+            hashlib.sha256(f"{fn.serialize()};{CFLAGS};{links};{_DAQP_FAILURE.pattern}".encode()).hexdigest()[:20],
+        )
         GRAPHS[name] += 1  # the caller built it to call us
         make: Callable[[], ca.Function] = lambda: graph
     else:
@@ -99,7 +113,7 @@ def compiled(
         try:
             if not library.exists():
                 built = make()
-                _build(built, name, library, compiler)
+                _build(built, name, library, compiler, links)
             loaded = ca.external(name, str(library))
         except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
             warnings.warn(f"running {name} uncompiled (slower): {exc}", RuntimeWarning, stacklevel=2)
@@ -121,7 +135,32 @@ def _lock(path: str) -> threading.Lock:
         return _LOCKS.setdefault(path, threading.Lock())
 
 
-def _build(fn: ca.Function, name: str, library: Path, compiler: str) -> None:
+_CASADI_DIR = Path(ca.__file__).parent
+
+
+def _links(fn: ca.Function) -> tuple[str, ...]:
+    """What the C of ``fn`` is linked with: the libraries of the loaded functions it calls, and
+    CasADi's static daqp (with its headers) when it embeds a daqp solver."""
+    library_of = {hash(loaded): path for path, loaded in _LOADED.items()}
+    called = fn.find_functions()
+    libraries = sorted({library_of[hash(f)] for f in called if hash(f) in library_of})
+    if any(f.class_name() == "DaqpInterface" for f in called):
+        libraries += [f"-I{_CASADI_DIR / 'include'}", str(_CASADI_DIR / "libdaqpstat.a")]
+    return tuple(libraries)
+
+
+_DAQP_FAILURE = re.compile(r"if \(!d_qp\.success\) \{\s*return -1;\s*\}")
+
+
+def _continue_after_failed_solves(source: Path) -> None:
+    """Drop the generated ``return -1`` after a failed daqp solve (see the module docstring)."""
+    text, count = _DAQP_FAILURE.subn("", source.read_text())
+    if count == 0:
+        raise RuntimeError("no daqp failure return found in the generated code (CasADi changed its codegen?)")
+    source.write_text(text)
+
+
+def _build(fn: ca.Function, name: str, library: Path, compiler: str, links: tuple[str, ...] = ()) -> None:
     LIBRARIES[name] += 1
     library.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
@@ -129,9 +168,11 @@ def _build(fn: ca.Function, name: str, library: Path, compiler: str) -> None:
         generator = ca.CodeGenerator(source.name, {"with_header": False})
         generator.add(fn)
         generator.generate(f"{tmp}/")
+        if any(link.endswith("libdaqpstat.a") for link in links):
+            _continue_after_failed_solves(source)
         partial = Path(tmp) / library.name
         subprocess.run(
-            [compiler, *CFLAGS, "-o", str(partial), str(source), "-lm"],
+            [compiler, *CFLAGS, "-o", str(partial), str(source), *links, "-lm"],
             check=True,
             capture_output=True,
             timeout=300,

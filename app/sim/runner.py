@@ -1,8 +1,9 @@
 """The closed loop: a controller and the plant, sample by sample, into preallocated arrays.
 
 The runner knows nothing of which controller it runs (any object with the :class:`Controller`
-step interface) nor of who watches it: a callback sees the log as it grows (progress bars, live
-frames, cancellation).
+step interface, advanced sample by sample, or a :class:`Stepper` that advances it with its plant
+several samples at a time) nor of who watches it: a callback sees the log as it grows (progress
+bars, live frames, cancellation), and a stepper's batch ends at every callback sample.
 """
 
 from __future__ import annotations
@@ -21,6 +22,12 @@ from app.sim.plant import Plant
 DIVERGENCE_LIMIT = 1e6  # |state| beyond this (m, rad, m/s, rad/s) is a diverged run
 
 
+def diverged(x: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Whether the state (the last axis of ``x``) is non-finite or beyond :data:`DIVERGENCE_LIMIT`."""
+    inside: NDArray[np.bool_] = np.all(np.abs(x) < DIVERGENCE_LIMIT, axis=-1)  # NaN compares false
+    return ~inside
+
+
 @dataclass(slots=True)
 class StepInfo:
     """What a controller reports for one sample; NaN where a sub-controller did not run."""
@@ -33,7 +40,7 @@ class StepInfo:
     iter_S: float = np.nan
     solve_ms_H: float = np.nan
     solve_ms_S: float = np.nan
-    step_ms: float = np.nan  # wall time of a fused step (app.control.fused), which times no single solve
+    step_ms: float = np.nan  # wall time per sample of a fused batch (app.control.fused), which times no solve
 
 
 @dataclass(frozen=True)
@@ -44,12 +51,6 @@ class Event:
     t: float
     kind: str
     detail: str
-
-
-class FusedStepper(Protocol):
-    """A controller and its plant advanced together by one call (app.control.fused)."""
-
-    def step(self, k: int, tau_d: NDArray[np.float64]) -> tuple[StepInfo, NDArray[np.float64]]: ...
 
 
 class Controller(Protocol):
@@ -123,7 +124,38 @@ class LoopOutcome:
     events: list[Event]
 
 
+class Stepper(Protocol):
+    """Advances a controller and its plant over samples ``start .. stop - 1``, filling their rows of
+    the log; it stops after a sample whose successor state diverged (left in the plant), and on a
+    controller error raises with ``log.n`` at the sample that failed."""
+
+    def advance(self, start: int, stop: int, log: RunLog) -> None: ...
+
+
+class StepByStep:
+    """The controller's own step, then the plant's, sample after sample."""
+
+    def __init__(self, controller: Controller, plant: Plant) -> None:
+        self.controller, self.plant = controller, plant
+
+    def advance(self, start: int, stop: int, log: RunLog) -> None:
+        plant = self.plant
+        for k in range(start, stop):
+            x = plant.x
+            info = self.controller.step(k, x)
+            tau = plant.saturate(info.tau)
+            log.record(k, x, info, tau)
+            plant.step(tau, log.tau_d[k])
+            if diverged(plant.x):
+                return
+
+
 Callback = Callable[[RunLog], bool]  # called every few samples; return False to stop the run
+
+
+def _callback_samples(steps: int, every: int) -> list[int]:
+    """The samples after which the callback runs: every ``every``-th and the last."""
+    return sorted({*range(0, steps, every), steps - 1})
 
 
 def run_closed_loop(
@@ -133,36 +165,31 @@ def run_closed_loop(
     *,
     callback: Callback | None = None,
     callback_every: int = 10,
-    fused: FusedStepper | None = None,
+    stepper: Stepper | None = None,
 ) -> LoopOutcome:
     """Run every sample of ``log``; stop early on divergence, a controller error, or the callback.
 
-    ``fused``, built on ``controller`` and ``plant``, advances both in one call per sample."""
+    ``stepper`` (by default :class:`StepByStep`), built on ``controller`` and ``plant``, advances
+    both from one callback sample to the next."""
+    stepper = stepper or StepByStep(controller, plant)
     events: list[Event] = []
     status: RunStatus = "succeeded"
     reason = ""
     steps = log.t.size
     start = time.perf_counter()
-    for k in range(steps):
-        x = plant.x if fused is None else plant.x.copy()
+    ends = _callback_samples(steps, callback_every) if callback is not None else [steps - 1]
+    for end in ends:
         try:
-            if fused is None:
-                info = controller.step(k, x)
-                tau = plant.saturate(info.tau)
-            else:
-                info, tau = fused.step(k, log.tau_d[k])  # the plant too
+            stepper.advance(log.n, end + 1, log)
         except (RuntimeError, ValueError, FloatingPointError) as exc:
-            status, reason = "failed", f"controller failed at t = {log.t[k]:.2f} s: {exc}"
+            status, reason = "failed", f"controller failed at t = {log.t[log.n]:.2f} s: {exc}"
             break
-        log.record(k, x, info, tau)
-        if fused is None:
-            plant.step(tau, log.tau_d[k])
-        if not np.all(np.abs(plant.x) < DIVERGENCE_LIMIT):  # also catches NaN
+        if diverged(plant.x):
             status = "failed"
-            reason = f"state diverged (non-finite or beyond {DIVERGENCE_LIMIT:g}) after t = {log.t[k]:.2f} s"
+            reason = f"state diverged (non-finite or beyond {DIVERGENCE_LIMIT:g}) after t = {log.t[log.n - 1]:.2f} s"
             break
-        if callback is not None and (k % callback_every == 0 or k == steps - 1) and not callback(log):
-            status, reason = "cancelled", f"stopped at t = {log.t[k]:.2f} s"
+        if callback is not None and not callback(log):
+            status, reason = "cancelled", f"stopped at t = {log.t[log.n - 1]:.2f} s"
             break
     wall = time.perf_counter() - start
     if status != "succeeded":

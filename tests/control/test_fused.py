@@ -4,6 +4,12 @@ import numpy as np
 import pytest
 
 from app.config.loader import ConfigError, load_config
+from app.control.fused import FusedStep
+from app.control.registry import build_controller
+from app.sim.model import VehicleModel
+from app.sim.params import VEHICLES
+from app.sim.plant import Plant
+from app.sim.trajectory import run_reference
 from app.simulate import RunResult, simulate
 
 
@@ -62,3 +68,37 @@ def test_fused_needs_the_fast_path():
         load_config("case2", {"solver.fused": True, "solver.name": "ipopt"})
     with pytest.raises(ConfigError, match="solver.fused"):
         load_config("case2", {"solver.fused": True, "controller": "mpc-smc"})
+
+
+def test_the_batch_is_native_and_a_sample_needing_the_backup_solver_is_rerun_exactly():
+    """case2 has a sample whose exact-penalty fallback fails under daqp: the native batch, which
+    has no qpOASES, hands that batch to the virtual machine, and the run still equals the loop."""
+    cfg = load_config("case2", {"solver.fused": True})
+    run = simulate(cfg)
+    assert "fallback_retried" in {e.kind for e in run.events}, "the test needs a sample that uses the backup"
+    model = VehicleModel(VEHICLES[cfg.vehicle.params])
+    plant = Plant(model, cfg.T, cfg.vehicle.substeps, np.zeros(12), cfg.vehicle.tau_max)
+    step = FusedStep(build_controller(cfg, model, run_reference(cfg)), plant)
+    assert step.native, "expected the batch as a native library (a C compiler is on this machine)"
+
+
+def test_a_run_diverging_inside_a_batch_stops_where_the_loop_stops():
+    overrides = {"duration": 2.0, "fttsmc.C1": 1e4, "fttsmc.C2": 1e4}
+    step_by_step = simulate(load_config("case2", overrides))
+    fused = simulate(load_config("case2", {**overrides, "solver.fused": True}))
+    assert step_by_step.status == fused.status == "failed"
+    assert fused.reason == step_by_step.reason and "diverged" in fused.reason
+    assert fused.log.n == step_by_step.log.n and fused.log.n % 10 != 0, "the divergence falls inside a batch"
+    assert np.array_equal(fused.log.x, step_by_step.log.x)
+    assert [(e.k, e.kind) for e in fused.events] == [(e.k, e.kind) for e in step_by_step.events]
+
+
+def test_without_a_compiler_the_batch_runs_in_the_virtual_machine(monkeypatch):
+    overrides = {"duration": 15.0}  # into the transition: both sub-problems and the fallbacks
+    step_by_step = simulate(load_config("case2", overrides))
+    monkeypatch.setenv("UUV_NO_COMPILE", "1")  # the pieces stay native (loaded already); the batch does not
+    cfg = load_config("case2", {**overrides, "solver.fused": True})
+    model = VehicleModel(VEHICLES[cfg.vehicle.params])
+    plant = Plant(model, cfg.T, cfg.vehicle.substeps, np.zeros(12), cfg.vehicle.tau_max)
+    assert not FusedStep(build_controller(cfg, model, run_reference(cfg)), plant).native
+    assert_same_run(step_by_step, simulate(cfg))
