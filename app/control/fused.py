@@ -36,11 +36,13 @@ from numpy.typing import NDArray
 from app.control.compound import PMPCFTTSMC
 from app.control.mpc import FEASIBILITY_TOL, KinematicMPC
 from app.sim.buffered import BufferedFunction
-from app.sim.compiled import compiled
+from app.sim.compiled import can_compile, compiled
 from app.sim.plant import Plant
 from app.sim.runner import RunLog, diverged
 
-BATCH = 10  # samples per native call (a callback every 10 samples, the service's, ends none early)
+BATCH = 25  # samples per native call at most (a batch also ends at every callback sample)
+MPC_ARRAYS = ("p", "lbx", "ubx", "lbg", "ubg")  # a kinematic MPC's parameter and bound arrays
+_FUNCTIONS: dict[tuple[object, ...], tuple[ca.Function, ca.Function]] = {}  # built batches, per graph
 
 
 @dataclass(frozen=True)
@@ -76,6 +78,10 @@ class _Layout:
 # reference velocity, the HMPC weight, and for each sub-problem whether it ran and succeeded.
 FLAGS = ("s_ran", "s_ok", "h_ran", "h_ok", "r_ran", "r_ok", "b_ran", "b_ok")
 RECORD = _Layout({"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_r": 6, "w_H": 1, **dict.fromkeys(FLAGS, 1)})
+_X, _W_H = RECORD.parts["x"].slice, RECORD.parts["w_H"].start
+_LOGGED = [(name, RECORD.parts[name].slice) for name in ("x", "tau_cmd", "tau", "tau_d_hat", "nu_r")]
+_RAN = [RECORD.parts[name].start for name in FLAGS[0::2]]  # columns of s_ran, h_ran, r_ran, b_ran
+_OK = [RECORD.parts[name].start for name in FLAGS[1::2]]
 
 
 def _solve_block(mpc: KinematicMPC, label: str) -> ca.Function:
@@ -127,15 +133,14 @@ class FusedStep:
         for name, mpc in self.mpcs.items():
             carry_sizes.update({f"{name}_x0": mpc.n_x, f"{name}_lam_x0": mpc.n_x, f"{name}_lam_g0": mpc.n_g})
         self.layout = _Layout(carry_sizes)
-        self._bound: dict[str, tuple[ca.MX, NDArray[np.float64]]] = {}  # parameters read in place (live edits)
-        exact = BufferedFunction(self._batch_function(self._sample_function(with_backup=True)))
-        fast = compiled(self._batch_function(self._sample_function(with_backup=False)))
-        self._exact = exact
-        self._fast = BufferedFunction(fast) if fast.class_name() == "External" else None
-        for call in (exact, self._fast):
+        self.parameters = self._parameter_arrays()  # read in place at every call (live edits)
+        exact_fn, fast_fn = self._functions()
+        self._exact = BufferedFunction(exact_fn)
+        self._fast = BufferedFunction(fast_fn) if fast_fn.class_name() == "External" else None
+        for call in (self._exact, self._fast):
             if call is None:
                 continue
-            for name, (_, array) in self._bound.items():
+            for name, array in self.parameters.items():
                 call.bind_input(name, array)
             limit = plant.tau_max
             call.inputs["tau_max"][:] = math.inf if limit is None else limit
@@ -147,13 +152,39 @@ class FusedStep:
         """Whether batches run as generated C (otherwise in CasADi's virtual machine)."""
         return self._fast is not None
 
-    def _parameter(self, name: str, array: NDArray[np.float64]) -> ca.MX:
-        """A symbol read in place from ``array`` at every call (one per name, shared by both functions)."""
-        if name not in self._bound:
-            self._bound[name] = (ca.MX.sym(name, array.size), array)
-        return self._bound[name][0]
+    def _parameter_arrays(self) -> dict[str, NDArray[np.float64]]:
+        """The components' parameter arrays (gains, weights, bounds) by input name, in input order."""
+        ctrl = self.controller
+        arrays = {f"{name}_{key}": mpc.arrays[key] for name, mpc in self.mpcs.items() for key in MPC_ARRAYS}
+        if ctrl.observer is not None:
+            arrays.update({f"observer_{k}": v for k, v in ctrl.observer.parameters.items()})
+        arrays.update({f"fttsmc_{k}": v for k, v in ctrl.fttsmc.parameters.items()})
+        return arrays
 
-    def _sample_function(self, with_backup: bool) -> ca.Function:
+    def _functions(self) -> tuple[ca.Function, ca.Function]:
+        """The batch with the whole fallback chain (virtual machine) and the native batch without its
+        last link; built once per process for each graph (the pieces are memoised, so their
+        identities, with the sizes, say which graph)."""
+        ctrl = self.controller
+        pieces = [mpc.solver.fn for mpc in self.mpcs.values()] + [ctrl.fttsmc.function, self.plant.function]
+        if ctrl.observer is not None:
+            pieces.append(ctrl.observer.function)
+        key = (
+            tuple(hash(f) for f in pieces),
+            tuple(self.layout.parts.items()),
+            tuple((name, a.size) for name, a in self.parameters.items()),
+            tuple((mpc.prediction, mpc.Nc, mpc.Np) for mpc in self.mpcs.values()),
+            ctrl.T,
+            can_compile(),
+        )
+        if key not in _FUNCTIONS:
+            symbols = {name: ca.MX.sym(name, a.size) for name, a in self.parameters.items()}
+            exact = self._batch_function(self._sample_function(symbols, with_backup=True), symbols)
+            fast = compiled(self._batch_function(self._sample_function(symbols, with_backup=False), symbols))
+            _FUNCTIONS[key] = exact, fast
+        return _FUNCTIONS[key]
+
+    def _sample_function(self, symbols: dict[str, ca.MX], with_backup: bool) -> ca.Function:
         """``(carry, p_ref, tau_d, w_H, tau_max, *parameters) -> (carry', record)``: one sample of
         Algorithm 1 and the plant; ``with_backup=False`` leaves out the second QP solver of the
         fallback chain (its ``b_ran`` flag still says when a sample needed it)."""
@@ -169,10 +200,9 @@ class FusedStep:
             mpc = self.mpcs[name]
             block = ca.Function.conditional(f"{name}_if", _solve_block(mpc, f"{name}_block"))
             x0, lam_x0, lam_g0 = c[f"{name}_x0"], c[f"{name}_lam_x0"], c[f"{name}_lam_g0"]
-            arrays = mpc.arrays
             u0, ok, x0_next, lam_x, lam_g = block(
                 condition, eta, c["nu_prev"], p_ref, nominal,
-                *(self._parameter(f"{name}_{key}", arrays[key]) for key in ("p", "lbx", "ubx", "lbg", "ubg")),
+                *(symbols[f"{name}_{key}"] for key in MPC_ARRAYS),
                 x0, lam_x0, lam_g0,
             )  # fmt: skip
             carried[f"{name}_x0"] = ca.if_else(condition, x0_next, x0)
@@ -199,11 +229,11 @@ class FusedStep:
         nu_r = c["nu_prev"] + O_p  # Eq. 37
 
         if observer is not None:
-            fn, inputs = observer.function, observer.parameters
+            fn = observer.function
             out = fn(
                 nu=nu, nu_prev=c["nu_prev"], tau_prev=c["tau_prev"], tau_d_hat_prev=c["tau_d_hat_prev"],
                 z=c["z"], W=ca.reshape(c["W"], fn.size_in("W")),
-                **{k: ca.reshape(self._parameter(f"observer_{k}", v), fn.size_in(k)) for k, v in inputs.items()},
+                **{k: ca.reshape(symbols[f"observer_{k}"], fn.size_in(k)) for k in observer.parameters},
             )  # fmt: skip
             tau_d_hat, z_next, W_next = out["tau_d_hat"], out["z_next"], ca.vec(out["W_next"])
         else:
@@ -211,7 +241,7 @@ class FusedStep:
         fttsmc = controller.fttsmc
         out = fttsmc.function(
             nu=nu, nu_r=nu_r, nu_r_dot=O_p / controller.T, tau_d_hat=tau_d_hat, int_e=c["int_e"],
-            int_sig=c["int_sig"], **{k: self._parameter(f"fttsmc_{k}", v) for k, v in fttsmc.parameters.items()},
+            int_sig=c["int_sig"], **{k: symbols[f"fttsmc_{k}"] for k in fttsmc.parameters},
         )  # fmt: skip
         tau_cmd = out["tau"]
         tau = ca.fmin(ca.fmax(tau_cmd, -tau_max), tau_max)  # the actuators (vehicle.tau_max)
@@ -226,14 +256,14 @@ class FusedStep:
         record = RECORD.join(
             {"x": c["x"], "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_r": nu_r, "w_H": w_H, **flags}
         )
-        parameters = [sym for sym, _ in self._bound.values()]
+        parameters = list(symbols.values())
         return ca.Function(
             "fused_sample",
             [carry_in, p_ref, tau_d, w_H, tau_max, *parameters],
             [self.layout.join(carried), record],
         )
 
-    def _batch_function(self, sample: ca.Function) -> ca.Function:
+    def _batch_function(self, sample: ca.Function, symbols: dict[str, ca.MX]) -> ca.Function:
         """``BATCH`` samples chained: ``(carry, reference, tau_d, w_H, n, tau_max, *parameters) ->
         (carry after n samples, records)``; sample ``j`` runs if ``j < n``, on the reference rows
         ``j + 1 .. j + Np`` of the window (``(BATCH + Np, 3)`` row-major)."""
@@ -241,7 +271,7 @@ class FusedStep:
         carry_in = ca.MX.sym("carry", self.layout.size)
         window, tau_d = ca.MX.sym("reference", 3, BATCH + Np), ca.MX.sym("tau_d", 6, BATCH)
         w_H, n, tau_max = ca.MX.sym("w_H", BATCH), ca.MX.sym("n"), ca.MX.sym("tau_max", 6)
-        parameters = [sym for sym, _ in self._bound.values()]
+        parameters = list(symbols.values())
         passed = sample.mx_in()
         skip = ca.Function("skip_sample", passed, [passed[0], ca.MX.zeros(RECORD.size)])
         maybe = ca.Function.conditional("maybe_sample", [skip], sample)  # 0: skip; otherwise the sample
@@ -254,7 +284,7 @@ class FusedStep:
             "fused_batch",
             [carry_in, window, tau_d, w_H, n, tau_max, *parameters],
             [carry, ca.horzcat(*records)],
-            ["carry", "reference", "tau_d", "w_H", "n", "tau_max", *(sym.name() for sym in parameters)],
+            ["carry", "reference", "tau_d", "w_H", "n", "tau_max", *symbols],
             ["carry_next", "records"],
         )
 
@@ -286,7 +316,7 @@ class FusedStep:
         needs the backup solver, when the native batch returned an error, or without a native batch."""
         if self._fast is not None:
             records = self._call(self._fast, first, n, log)
-            if self._fast.ret() == 0 and not records[:, RECORD.parts["b_ran"].start].any():
+            if self._fast.ret() == 0 and not records[:, _RAN[-1]].any():
                 self._carry[:] = self._fast.outputs["carry_next"]
                 return records
         rows = []
@@ -317,27 +347,25 @@ class FusedStep:
     def _store(self, first: int, records: NDArray[np.float64], log: RunLog, step_ms: float) -> int:
         """Rows ``first ..`` of ``log`` and the plant's state from ``records``, up to and including
         the first sample whose successor state diverged; its events. Returns the samples kept."""
-        parts = RECORD.parts
         n = records.shape[0]
-        successors = np.vstack([records[1:, parts["x"].slice], self._carry[None, self.layout.parts["x"].slice]])
-        bad = diverged(successors)
-        kept = int(np.argmax(bad)) + 1 if bad.any() else n
+        states = records[:, _X]
+        bad = np.flatnonzero(diverged(states[1:]))
+        kept = int(bad[0]) + 1 if bad.size else n
         rows = slice(first, first + kept)
-        for name in ("x", "tau_cmd", "tau", "tau_d_hat", "nu_r"):
-            getattr(log, name)[rows] = records[:kept, parts[name].slice]
-        log.scalars["w_H"][rows] = records[:kept, parts["w_H"].start]
+        for name, columns in _LOGGED:
+            getattr(log, name)[rows] = records[:kept, columns]
+        log.scalars["w_H"][rows] = records[:kept, _W_H]
         log.scalars["step_ms"][rows] = step_ms
         log.n = first + kept
-        self.plant.x[:] = successors[kept - 1]
-        self._record_events(first, records[:kept])
+        self.plant.x[:] = states[kept] if kept < n else self._carry[self.layout.parts["x"].slice]
+        failed = records[:kept, _RAN] > records[:kept, _OK]  # ran and did not succeed
+        if failed.any():
+            self._record_events(first, failed)
         return kept
 
-    def _record_events(self, first: int, records: NDArray[np.float64]) -> None:
-        """The controller's events of these samples, in the order the step-by-step path records them."""
-        parts = RECORD.parts
-        failed = np.column_stack(
-            [records[:, parts[f"{s}_ran"].start] * (1 - records[:, parts[f"{s}_ok"].start]) for s in "shrb"]
-        )
+    def _record_events(self, first: int, failed: NDArray[np.bool_]) -> None:
+        """The controller's events of these samples (``failed``: per sample, which of SMPC, HMPC, the
+        fallback and its retry failed), in the order the step-by-step path records them."""
         backup = self.mpcs["backup"].solver_name
         events = (
             ("smpc_failed", "SMPC infeasible or failed (daqp); velocity held"),

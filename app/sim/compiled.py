@@ -60,6 +60,11 @@ def cache_dir() -> Path:
     return Path(os.environ.get("UUV_CACHE_DIR", Path.home() / ".cache" / "uuv-docking"))
 
 
+def can_compile() -> bool:
+    """Whether :func:`compiled` builds native libraries here (a C compiler, ``UUV_NO_COMPILE`` unset)."""
+    return _compiler() is not None
+
+
 def _compiler() -> str | None:
     if os.environ.get("UUV_NO_COMPILE") == "1":
         return None
