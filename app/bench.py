@@ -131,7 +131,8 @@ def _us_per_step(run: RunResult) -> float:
 
 
 def fast_path(repeats: int = 3) -> dict[str, Any]:
-    """case2 on the fast path (daqp), step by step and fused: the best real-time factor of ``repeats`` runs."""
+    """case2 on the fast path (daqp), step by step and fused (native batches, app.control.fused): the
+    best real-time factor of ``repeats`` runs each, and their ratio."""
     out: dict[str, Any] = {}
     for label, overrides in (("step_by_step", {}), ("fused", {"solver.fused": True})):
         best, cpu, builds = best_of("case2", overrides, repeats)
@@ -141,6 +142,9 @@ def fast_path(repeats: int = 3) -> dict[str, Any]:
             "us_per_step": _us_per_step(best),
             "build_time_s": builds,
         }
+    out["fused_over_step_by_step"] = (
+        out["fused"]["best_real_time_factor"] / out["step_by_step"]["best_real_time_factor"]
+    )
     return out
 
 
