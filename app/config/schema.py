@@ -294,8 +294,8 @@ class SolverConfig:
     fused: bool = param(
         False,
         "-",
-        "pmpc-fttsmc with daqp: run each closed-loop step as one compiled call (about twice as fast; only the "
-        "whole step is timed, as step_ms, not each solve)",
+        "pmpc-fttsmc with daqp: run the closed loop as native batches of up to 25 samples, equal to the bit "
+        "(about twice as fast; each sample's mean time is recorded as step_ms, not each solve's time or iterations)",
     )
 
 
