@@ -26,6 +26,7 @@ where they disagree (none in the tests). tests/control/test_fused.py holds the t
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass
 
@@ -43,6 +44,9 @@ from app.sim.runner import RunLog, diverged
 BATCH = 25  # samples per native call at most (a batch also ends at every callback sample)
 MPC_ARRAYS = ("p", "lbx", "ubx", "lbg", "ubg")  # a kinematic MPC's parameter and bound arrays
 _FUNCTIONS: dict[tuple[object, ...], tuple[ca.Function, ca.Function]] = {}  # built batches, per graph
+# The generated code checks its solvers' memory out of static pools without a lock: one native
+# batch at a time per process (a Dask worker runs jobs in threads).
+_NATIVE = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -341,7 +345,11 @@ class FusedStep:
         for j in range(n):
             w_H[j] = ctrl.pmpc.weight(first + j)
         inputs["n"][0] = n
-        call()
+        if call is self._fast:
+            with _NATIVE:
+                call()
+        else:
+            call()
         return call.outputs["records"].reshape(BATCH, RECORD.size)[:n]
 
     def _store(self, first: int, records: NDArray[np.float64], log: RunLog, step_ms: float) -> int:
