@@ -11,9 +11,11 @@ from tests.support import LONG, SHORT, make_client, submit, wait_ended, wait_pro
 pytestmark = pytest.mark.timeout(150)
 
 
-def test_live_edit_applies_and_is_recorded(tmp_path):
+@pytest.mark.parametrize("fused", [False, True], ids=["step-by-step", "fused"])
+def test_live_edit_applies_and_is_recorded(tmp_path, fused):
     with make_client(tmp_path, workers=1) as client:
-        job = submit(client, {**LONG, "overrides": {"duration": 30.0, "allocator.k_T1": 2400, "allocator.k_T2": 2800}})
+        overrides = {"duration": 30.0, "allocator.k_T1": 2400, "allocator.k_T2": 2800, "solver.fused": fused}
+        job = submit(client, {**LONG, "overrides": overrides})
         wait_progress(client, job["id"])
         answer = client.post(
             f"/api/jobs/{job['id']}/updates", json={"overrides": {"fttsmc.k1": 0.5, "allocator.k_T1": 2500}}
