@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import struct
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 
@@ -10,7 +12,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import TightLayoutEngine
 from numpy.typing import NDArray
 
 from app.report.files import atomic_write
@@ -23,6 +27,7 @@ PHASE_COLOURS = {Phase.SEARCH: "#2ca02c", Phase.TRANSITION: "#ff9f1c", Phase.DOC
 PHASE_SHADES = {Phase.SEARCH: "#e5f5e0", Phase.TRANSITION: "#fff1d6", Phase.DOCKING: "#deebf7"}
 AXES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 FORCE_UNITS = ("N", "N", "N", "N m", "N m", "N m")
+DPI = 110
 
 
 def shade_phases(ax: plt.Axes, t: NDArray[np.float64], phase: NDArray[np.int8]) -> None:
@@ -35,12 +40,40 @@ def shade_phases(ax: plt.Axes, t: NDArray[np.float64], phase: NDArray[np.int8]) 
         ax.axvspan(t[s], t[e], color=PHASE_SHADES[Phase(int(phase[s]))], zorder=0, lw=0)
 
 
+SERIES_BINS = 600  # at least the pixel columns of any time axes here (at most about 510)
+
+
+def envelope(t: NDArray[np.float64], y: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``t, y`` kept at both ends and at the least and the greatest sample of each run of
+    ``ceil(len(y) / SERIES_BINS)`` samples, a run narrower than a pixel: drawn, the line reaches the
+    same extremes, spikes and chattering included, through half the points or fewer once a run holds
+    three samples or more. A series with a gap (NaN) is kept whole, gaps and all."""
+    per_bin = -(-y.size // SERIES_BINS)
+    if per_bin < 3 or not np.isfinite(y).all():
+        return t, y
+    whole = y.size - y.size % per_bin
+    starts = np.arange(0, whole, per_bin)
+    runs = y[:whole].reshape(-1, per_bin)
+    keep = np.unique(
+        np.concatenate([[0, y.size - 1], starts + runs.argmin(1), starts + runs.argmax(1), np.arange(whole, y.size)])
+    )
+    return t[keep], y[keep]
+
+
 def _time_axes(nrows: int, ncols: int, result: RunResult, title: str, height: float = 2.0) -> tuple[Figure, np.ndarray]:
     fig, axes = plt.subplots(nrows, ncols, figsize=(5.5 * ncols, height * nrows + 0.8), sharex=True, squeeze=False)
     log = result.log
     for ax in axes.flat:
         shade_phases(ax, log.t[: log.n], log.phase[: log.n])
         ax.grid(alpha=0.3)
+        # out of the tight layout's measuring, which works out an axis's ticks anew for each part it
+        # measures, what cannot move a margin: the ticks of the left spine lie within the tick
+        # labels, the right and top spines have none, and the shared x axes above the bottom row
+        # show no labels (the bottom spines stay: below an upper row, their ticks set the gap)
+        for side in ("left", "right", "top"):
+            ax.spines[side].set_in_layout(False)
+    for ax in axes[:-1].flat:
+        ax.xaxis.set_in_layout(False)
     for ax in axes[-1]:
         ax.set_xlabel("t (s)")
     fig.suptitle(f"{title} - {result.config.name}, {result.config.controller}")
@@ -91,10 +124,10 @@ def fig_errors(result: RunResult) -> Figure:
     fig, axes = _time_axes(2, 1, result, "Tracking error", height=2.6)
     err = log.x[:n, :3] - log.p_d[:n]
     for i, name in enumerate(("x", "y", "z")):
-        axes[0, 0].plot(t, err[:, i], lw=1, label=f"{name} - {name}_d")
+        axes[0, 0].plot(*envelope(t, err[:, i]), lw=1, label=f"{name} - {name}_d")
     axes[0, 0].set_ylabel("error (m)")
     axes[0, 0].legend(fontsize=8, ncol=3)
-    axes[1, 0].semilogy(t, np.maximum(position_error(log), 1e-6), color="k", lw=1.2, label="||p - p_d||")
+    axes[1, 0].semilogy(*envelope(t, np.maximum(position_error(log), 1e-6)), color="k", lw=1.2, label="||p - p_d||")
     settle = result.metrics.get("settling_time_s")
     band = result.metrics.get("settling_band_m")
     if band:
@@ -115,10 +148,12 @@ def fig_attitude(result: RunResult) -> Figure:
         (axes[0, 0], 3, "roll", "roll_min", "roll_max"),
         (axes[1, 0], 4, "pitch", "pitch_min", "pitch_max"),
     ):
-        ax.plot(t, np.degrees(log.x[:n, idx]), color="k", lw=1.2, label=name)
+        ax.plot(*envelope(t, np.degrees(log.x[:n, idx])), color="k", lw=1.2, label=name)
         for bound in (lo, hi):
             line = np.where(docking, getattr(cfg.constraints.docking, bound), getattr(cfg.constraints.search, bound))
-            ax.plot(t, np.degrees(line), color="#d62728", ls="--", lw=1, label="bound" if bound == lo else None)
+            ax.plot(
+                *envelope(t, np.degrees(line)), color="#d62728", ls="--", lw=1, label="bound" if bound == lo else None
+            )
         ax.set_ylabel(f"{name} (deg)")
         ax.legend(fontsize=8)
     return fig
@@ -135,7 +170,7 @@ def fig_increments(result: RunResult) -> Figure:
     units = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s")
     for i in range(6):
         ax = axes[i % 3, i // 3]
-        ax.plot(t, increments[:, i], lw=1, color="k")
+        ax.plot(*envelope(t, increments[:, i]), lw=1, color="k")
         ax.axhline(cfg.pmpc.u_max[i], color="#d62728", ls="--", lw=1)
         ax.axhline(cfg.pmpc.u_min[i], color="#d62728", ls="--", lw=1)
         ax.set_ylabel(f"d{('u', 'v', 'w', 'p', 'q', 'r')[i]} ({units[i]})")
@@ -145,7 +180,7 @@ def fig_increments(result: RunResult) -> Figure:
 def fig_weights(result: RunResult) -> Figure:
     log = result.log
     fig, axes = _time_axes(1, 1, result, "HMPC weight w_H (Fig. 18)", height=2.8)
-    axes[0, 0].plot(log.t[: log.n], log.scalars["w_H"][: log.n], color="k", lw=1.5)
+    axes[0, 0].plot(*envelope(log.t[: log.n], log.scalars["w_H"][: log.n]), color="k", lw=1.5)
     axes[0, 0].set_ylabel("w_H")
     axes[0, 0].set_ylim(-0.05, 1.05)
     return fig
@@ -158,9 +193,9 @@ def fig_iterations(result: RunResult) -> Figure:
     for key, label, colour in (("H", "HMPC", "#1f77b4"), ("S", "SMPC", "#2ca02c")):
         iters, ms = log.scalars[f"iter_{key}"][:n], log.scalars[f"solve_ms_{key}"][:n]
         if np.isfinite(iters).any():
-            axes[0, 0].plot(t, iters, lw=1, color=colour, label=label)
+            axes[0, 0].plot(*envelope(t, iters), lw=1, color=colour, label=label)
         if np.isfinite(ms).any():
-            axes[1, 0].plot(t, ms, lw=0.8, color=colour, label=label)
+            axes[1, 0].plot(*envelope(t, ms), lw=0.8, color=colour, label=label)
     if not np.isfinite(np.r_[log.scalars["iter_H"][:n], log.scalars["iter_S"][:n]]).any():
         axes[0, 0].text(
             0.5,
@@ -184,7 +219,7 @@ def _six_axes(result: RunResult, title: str, series: list[tuple[NDArray[np.float
     for i in range(6):
         ax = axes[i % 3, i // 3]
         for values, label, style in series:
-            ax.plot(t, values[:n, i], label=label, **style)
+            ax.plot(*envelope(t, values[:n, i]), label=label, **style)
         ax.set_ylabel(f"{AXES[i]} ({FORCE_UNITS[i]})")
     axes[0, 0].legend(fontsize=8)
     return fig
@@ -223,7 +258,7 @@ def fig_velocities(result: RunResult) -> Figure:
         (axes[1, 0], 7, "sway v", p.sway_max),
         (axes[2, 0], 8, "heave w", p.heave_max),
     ):
-        ax.plot(t, log.x[:n, idx], color="k", lw=1, label=name)
+        ax.plot(*envelope(t, log.x[:n, idx]), color="k", lw=1, label=name)
         if bound is not None:
             for sign in (-1, 1):
                 ax.axhline(sign * bound, color="#d62728", ls="--", lw=1, label="soft bound" if sign > 0 else None)
@@ -238,12 +273,12 @@ def fig_heading(result: RunResult) -> Figure:
     n, t = log.n, log.t[: log.n]
     fig, axes = _time_axes(3, 1, result, "Heading and pitch against the path tangent", height=2.0)
     for ax, state, column, name in ((axes[0, 0], 5, 1, "heading psi"), (axes[2, 0], 4, 0, "pitch theta")):
-        ax.plot(t, np.degrees(log.path_attitude[:n, column]), color="#999999", lw=2, label="path tangent")
-        ax.plot(t, np.degrees(log.x[:n, state]), color="k", lw=1, label=name)
+        ax.plot(*envelope(t, np.degrees(log.path_attitude[:n, column])), color="#999999", lw=2, label="path tangent")
+        ax.plot(*envelope(t, np.degrees(log.x[:n, state])), color="k", lw=1, label=name)
         ax.set_ylabel(f"{name.split()[0]} (deg)")
         ax.legend(fontsize=8, loc="upper right")
     off = np.degrees(np.angle(np.exp(1j * (log.x[:n, 5] - log.path_attitude[:n, 1]))))
-    axes[1, 0].plot(t, off, color="k", lw=1)
+    axes[1, 0].plot(*envelope(t, off), color="k", lw=1)
     axes[1, 0].set_ylabel("heading off\ntangent (deg)")
     axes[1, 0].set_ylim(-185, 185)
     return fig
@@ -276,9 +311,47 @@ FIGURES: dict[str, Callable[[RunResult], Figure]] = {
 }
 
 
+def write_png(path: Path, rgb: NDArray[np.uint8], dpi: float) -> None:
+    """``rgb`` (height, width, 3) as an 8-bit RGB PNG: every row Up-filtered (minus the row above,
+    modulo 256) and deflated at zlib's fastest level, a few times quicker than Pillow's encoder,
+    which tries all five filters on every row, for a file of much the same size."""
+    height, width, _ = rgb.shape
+    rows = rgb.reshape(height, 3 * width)
+    filtered = np.empty((height, 1 + 3 * width), np.uint8)
+    filtered[:, 0] = 2  # the filter type Up
+    filtered[0, 1:] = rows[0]
+    np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])
+    per_metre = round(dpi / 0.0254)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    path.write_bytes(
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))
+        + chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1))
+        + chunk(b"IDAT", zlib.compress(filtered.tobytes(), 1))
+        + chunk(b"IEND", b"")
+    )
+
+
 def save_figure(fig: Figure, path: Path) -> None:
-    fig.tight_layout()
-    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    """Lay ``fig`` out, draw it once at :data:`DPI` and write it to ``path`` as PNG atomically; close it.
+
+    The layout is matplotlib's tight layout, executed once rather than set on the figure (savefig
+    would then lay it out again in a draw of its own), at the resolution drawn, so that the draw
+    finds the text it measured in its renderer's cache. The alpha channel is dropped: figures have
+    an opaque white face."""
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    fig.set_dpi(DPI)
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        if legend is not None and legend.get_bbox_to_anchor() is ax.bbox:  # within its axes: no margin to make
+            legend.set_in_layout(False)  # nor its best place to find twice
+    TightLayoutEngine().execute(fig)
+    canvas.draw()
+    rgb = np.asarray(canvas.buffer_rgba())[..., :3]
+    atomic_write(path, lambda tmp: write_png(tmp, rgb, DPI))
     plt.close(fig)
 
 

@@ -2,8 +2,9 @@
 
 - :func:`render_later`: one background thread per process renders, figure after figure, while
   the process goes on (a service worker takes its next job); a job is complete without them.
-- :class:`FigurePool`: worker processes for ``uuv run``, forked before the simulation so that
-  matplotlib is imported while it runs; each renders a share of the figures.
+- :class:`FigurePool`: processes for ``uuv run``: one, forked before the simulation, imports
+  matplotlib while it runs; given the result, it forks the others, and each takes the next figure
+  (dearest first) until none is left.
 
 Every PNG is written atomically (app.report.figures.save_figure): a reader sees a figure whole or
 not at all. A figure that fails to render is reported on stderr and skipped.
@@ -11,6 +12,9 @@ not at all. A figure that fails to render is reported on stderr and skipped.
 
 from __future__ import annotations
 
+import gc
+import multiprocessing
+import os
 import sys
 import traceback
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
@@ -47,11 +51,61 @@ def render_later(result: RunResult, out_dir: Path) -> Future[list[Path]]:
 def _warm_up() -> None:
     import app.report.figures  # noqa: F401 - matplotlib imported while the simulation runs
 
+    gc.freeze()  # all loaded so far stays: the collector scans only the figures' objects, here and in forks
 
-def _render_share(result: RunResult, out_dir: Path, share: int, shares: int) -> list[Path]:
+
+# the figures dearest first, as measured on case2 (tau costs about six times weights): taken in
+# this order, the processes finish about together (a figure not listed goes first)
+DEAREST_FIRST = (
+    "tau",
+    "increments",
+    "disturbance",
+    "errors",
+    "profiles",
+    "path_3d",
+    "velocities",
+    "heading",
+    "attitude",
+    "iterations",
+    "weights",
+)
+
+
+def _render_taken(result: RunResult, out_dir: Path, names: list[str], todo: int) -> list[Path]:
+    """Render ``names[i]`` for each byte ``i`` this process reads off the pipe ``todo``, until it is empty."""
+    written = []
+    while taken := os.read(todo, 1):  # a pipe hands each byte to one reader
+        written += render(result, out_dir, [names[taken[0]]])
+    return written
+
+
+def _render_forked(result: RunResult, out_dir: Path, processes: int) -> list[Path]:
+    """Every figure of ``result``, rendered by this process and ``processes - 1`` forks of it."""
     from app.report.figures import FIGURES
 
-    return render(result, out_dir, list(FIGURES)[share::shares])
+    names = sorted(FIGURES, key=lambda name: DEAREST_FIRST.index(name) if name in DEAREST_FIRST else -1)
+    todo, feed = os.pipe()
+    os.write(feed, bytes(range(len(names))))
+    os.close(feed)
+    context = multiprocessing.get_context("fork")
+    forks = []
+    for _ in range(processes - 1):
+        receive, send = context.Pipe(duplex=False)
+        fork = context.Process(target=lambda send=send: send.send(_render_taken(result, out_dir, names, todo)))
+        fork.start()
+        send.close()  # the fork's copy alone: if it dies, receiving ends
+        forks.append((fork, receive))
+    written = _render_taken(result, out_dir, names, todo)
+    os.close(todo)
+    for fork, receive in forks:
+        try:
+            written += receive.recv()
+        except EOFError:  # it died before sending: its exit code tells
+            pass
+        fork.join()
+        if fork.exitcode:
+            raise ChildProcessError(f"a process rendering the figures of {out_dir} exited with {fork.exitcode}")
+    return written
 
 
 class FigurePool:
@@ -59,9 +113,8 @@ class FigurePool:
 
     def __init__(self, workers: int = 2) -> None:
         self.workers = workers
-        self._pool = ProcessPoolExecutor(max_workers=workers)
-        for _ in range(workers):
-            self._pool.submit(_warm_up)
+        self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
+        self._pool.submit(_warm_up)
 
     def __enter__(self) -> Self:
         return self
@@ -70,5 +123,5 @@ class FigurePool:
         self._pool.shutdown(wait=True)
 
     def submit(self, result: RunResult, out_dir: Path) -> list[Future[list[Path]]]:
-        """Start rendering every figure of ``result`` into ``out_dir``, a share per worker."""
-        return [self._pool.submit(_render_share, result, out_dir, i, self.workers) for i in range(self.workers)]
+        """Start rendering every figure of ``result`` into ``out_dir``."""
+        return [self._pool.submit(_render_forked, result, out_dir, self.workers)]
