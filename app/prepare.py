@@ -17,6 +17,7 @@ from app.control.fttsmc import fttsmc_step
 from app.control.mpc import kinematic_solver
 from app.control.mpc_smc import smc_step
 from app.control.observer import observer_step
+from app.sim.compiled import casadi_graphs
 from app.sim.params import VEHICLES, VehicleParams
 from app.sim.plant import plant_step
 
@@ -68,5 +69,11 @@ def prepare_shape(shape: Shape) -> None:
     """:func:`prepare` for one shape (memoised)."""
     tasks = native_tasks(shape)
     with ThreadPoolExecutor(max_workers=len(tasks)) as pool:
-        for future in [pool.submit(task) for task in tasks]:
+        for future in [pool.submit(_holding_casadi, task) for task in tasks]:
             future.result()
+
+
+def _holding_casadi(task: Callable[[], object]) -> None:
+    """``task`` with the CasADi lock, which the compiler's wait lets go (app.sim.compiled)."""
+    with casadi_graphs():
+        task()

@@ -17,6 +17,7 @@ from app.control.fused import FusedStep
 from app.control.live import classify_changes
 from app.control.registry import build_controller
 from app.messages import RunStatus
+from app.sim.compiled import casadi_graphs
 from app.sim.disturbance import disturbance_series
 from app.sim.metrics import compute_metrics
 from app.sim.model import VehicleModel
@@ -99,11 +100,12 @@ def simulate(
         phase=phase_series(steps, cfg.allocator.k_T1, cfg.allocator.k_T2),
         path_attitude=path_attitude(reference[:steps], cfg.T),
     )
-    model = VehicleModel(VEHICLES[cfg.vehicle.params])
-    x0 = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
-    plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max)
-    controller = build_controller(cfg, model, reference)
-    fused = FusedStep(controller, plant) if cfg.solver.fused and isinstance(controller, PMPCFTTSMC) else None
+    with casadi_graphs():  # a Dask worker builds runs in threads
+        model = VehicleModel(VEHICLES[cfg.vehicle.params])
+        x0 = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
+        plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max)
+        controller = build_controller(cfg, model, reference)
+        fused = FusedStep(controller, plant) if cfg.solver.fused and isinstance(controller, PMPCFTTSMC) else None
     build_time = time.perf_counter() - build_start
     live = LiveConfig(cfg, controller, log)
 

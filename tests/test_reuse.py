@@ -67,12 +67,24 @@ def test_a_second_run_in_the_process_is_identical_and_builds_nothing(controller)
         np.testing.assert_array_equal(getattr(second.log, column), getattr(first.log, column), err_msg=column)
 
 
-def test_prepare_builds_every_library_a_run_loads(tmp_path, monkeypatch):
-    """After prepare, the run itself compiles nothing."""
+MEMOS = (plant_step, kinematic_solver, fttsmc_step, observer_step, prepare_shape)
+
+
+@pytest.fixture
+def fresh_process(tmp_path, monkeypatch):
+    """As in a fresh process with an empty cache; the memoised builders are cleared again after the
+    test, so that later tests do not call libraries this one loaded outside the process's record."""
     monkeypatch.setenv("UUV_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(native, "_LOADED", {})
-    for memo in (plant_step, kinematic_solver, fttsmc_step, observer_step, prepare_shape):  # as in a fresh process
+    for memo in MEMOS:
         memo.cache_clear()
+    yield
+    for memo in MEMOS:
+        memo.cache_clear()
+
+
+def test_prepare_builds_every_library_a_run_loads(tmp_path, fresh_process):
+    """After prepare, the run itself compiles nothing."""
     cfg = load_config("case2", {"duration": 0.1})
     assert len(native_tasks(Shape.of(cfg))) == 5, "plant, observer, two QPs' data, FTTSMC"
     prepare(cfg)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import struct
-import zlib
 from collections.abc import Callable
 from pathlib import Path
 
@@ -16,6 +14,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.layout_engine import TightLayoutEngine
 from numpy.typing import NDArray
+from PIL import Image
 
 from app.report.files import atomic_write
 from app.sim.metrics import position_error
@@ -312,27 +311,9 @@ FIGURES: dict[str, Callable[[RunResult], Figure]] = {
 
 
 def write_png(path: Path, rgb: NDArray[np.uint8], dpi: float) -> None:
-    """``rgb`` (height, width, 3) as an 8-bit RGB PNG: every row Up-filtered (minus the row above,
-    modulo 256) and deflated at zlib's fastest level, a few times quicker than Pillow's encoder,
-    which tries all five filters on every row, for a file of much the same size."""
-    height, width, _ = rgb.shape
-    rows = rgb.reshape(height, 3 * width)
-    filtered = np.empty((height, 1 + 3 * width), np.uint8)
-    filtered[:, 0] = 2  # the filter type Up
-    filtered[0, 1:] = rows[0]
-    np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])
-    per_metre = round(dpi / 0.0254)
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
-
-    path.write_bytes(
-        b"\x89PNG\r\n\x1a\n"
-        + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))
-        + chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1))
-        + chunk(b"IDAT", zlib.compress(filtered.tobytes(), 1))
-        + chunk(b"IEND", b"")
-    )
+    """``rgb`` (height, width, 3) as an 8-bit RGB PNG by Pillow at zlib's fastest level (the
+    figures are flat colours: the file is barely larger, and written several times sooner)."""
+    Image.fromarray(rgb, "RGB").save(path, format="PNG", compress_level=1, dpi=(dpi, dpi))
 
 
 def save_figure(fig: Figure, path: Path) -> None:

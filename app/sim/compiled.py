@@ -22,8 +22,10 @@ outputs unwritten). Any other solver in the graph (qpOASES, ipopt) cannot be gen
 fails and the graph runs uncompiled, with a warning.
 
 A loaded library is kept for the process, so later runs in a worker, a sweep or ``uuv compare``
-load nothing again. Different libraries build concurrently (one lock per library); gcc runs in a
-subprocess, so a thread pool compiles them in parallel (see app/prepare.py).
+load nothing again. CasADi releases the GIL and its graphs are not thread-safe: a thread that
+builds or loads graphs holds :func:`casadi_graphs`, and lets it go while gcc compiles (a
+subprocess), so a thread pool compiles different libraries in parallel (one lock per library; see
+app/prepare.py) and a Dask worker's threads build their runs one at a time.
 """
 
 from __future__ import annotations
@@ -38,7 +40,8 @@ import tempfile
 import threading
 import warnings
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 from types import ModuleType
@@ -96,7 +99,11 @@ def compiled(
     links: tuple[str, ...] = ()
     if isinstance(fn, ca.Function):
         graph = fn
-        links = _links(fn)
+        try:
+            links = _links(fn)
+        except LookupError as exc:
+            warnings.warn(f"running {fn.name()} uncompiled (slower): {exc}", RuntimeWarning, stacklevel=2)
+            return fn
         name, digest = (
             fn.name(),
             hashlib.sha256(f"{fn.serialize()};{CFLAGS};{links};{_DAQP_FAILURE.pattern}".encode()).hexdigest()[:20],
@@ -111,7 +118,10 @@ def compiled(
     if compiler is None:
         return make()
     library = cache_dir() / f"{name}_{digest}.so"
-    with _lock(str(library)):
+    library_lock = _lock(str(library))
+    with _outside_casadi():  # never wait for a library while holding CasADi: its holder may need CasADi
+        library_lock.acquire()
+    try:
         if (loaded := _LOADED.get(str(library))) is not None:
             return loaded
         built: ca.Function | None = None
@@ -125,6 +135,41 @@ def compiled(
             return built if built is not None else make()
         _LOADED[str(library)] = loaded
         return loaded
+    finally:
+        library_lock.release()
+
+
+_CASADI = threading.Lock()
+_HOLDING = threading.local()
+
+
+@contextmanager
+def casadi_graphs() -> Iterator[None]:
+    """Hold the process's CasADi lock while building or loading graphs (re-entrant per thread)."""
+    if getattr(_HOLDING, "held", False):
+        yield
+        return
+    with _CASADI:
+        _HOLDING.held = True
+        try:
+            yield
+        finally:
+            _HOLDING.held = False
+
+
+@contextmanager
+def _outside_casadi() -> Iterator[None]:
+    """Let other threads use CasADi meanwhile, if this one holds it."""
+    if not getattr(_HOLDING, "held", False):
+        yield
+        return
+    _HOLDING.held = False
+    _CASADI.release()
+    try:
+        yield
+    finally:
+        _CASADI.acquire()
+        _HOLDING.held = True
 
 
 def _counted(name: str, build: Callable[[], ca.Function]) -> Callable[[], ca.Function]:
@@ -146,12 +191,15 @@ _CASADI_DIR = Path(ca.__file__).parent
 def _links(fn: ca.Function) -> tuple[str, ...]:
     """What the C of ``fn`` is linked with: the libraries of the loaded functions it calls, and
     CasADi's static daqp (with its headers) when it embeds a daqp solver."""
-    library_of = {hash(loaded): path for path, loaded in _LOADED.items()}
+    library_of = {hash(loaded): path for path, loaded in tuple(_LOADED.items())}  # others may be loading
     called = fn.find_functions()
-    libraries = sorted({library_of[hash(f)] for f in called if hash(f) in library_of})
+    external = [f for f in called if f.class_name() == "External"]
+    if unknown := [f.name() for f in external if hash(f) not in library_of]:
+        raise LookupError(f"calls {', '.join(unknown)}, not loaded by compiled() in this process")
+    libraries = sorted({library_of[hash(f)] for f in external})
     if any(f.class_name() == "DaqpInterface" for f in called):
         libraries += [f"-I{_CASADI_DIR / 'include'}", str(_CASADI_DIR / "libdaqpstat.a")]
-    return tuple(libraries)
+    return (*libraries, "-Wl,-z,defs") if libraries else ()  # a symbol left undefined fails the link, not a call
 
 
 _DAQP_FAILURE = re.compile(r"if \(!d_qp\.success\) \{\s*return -1;\s*\}")
@@ -176,10 +224,11 @@ def _build(fn: ca.Function, name: str, library: Path, compiler: str, links: tupl
         if any(link.endswith("libdaqpstat.a") for link in links):
             _continue_after_failed_solves(source)
         partial = Path(tmp) / library.name
-        subprocess.run(
-            [compiler, *CFLAGS, "-o", str(partial), str(source), *links, "-lm"],
-            check=True,
-            capture_output=True,
-            timeout=300,
-        )
+        with _outside_casadi():
+            subprocess.run(
+                [compiler, *CFLAGS, "-o", str(partial), str(source), *links, "-lm"],
+                check=True,
+                capture_output=True,
+                timeout=300,
+            )
         os.replace(partial, library)  # atomic: concurrent processes never load a half-written library

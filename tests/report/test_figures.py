@@ -25,7 +25,6 @@ def result():
 
 def test_png_holds_the_pixels_and_the_resolution(tmp_path):
     rgb = np.random.default_rng(0).integers(0, 256, size=(37, 53, 3), dtype=np.uint8)
-    rgb[0], rgb[1] = 255, 0  # the Up filter wraps modulo 256 from a white row to a black one
     path = tmp_path / "f.png"
     figures.write_png(path, rgb, figures.DPI)
     with Image.open(path) as png:

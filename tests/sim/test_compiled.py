@@ -4,6 +4,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from app.sim import compiled as native
 from app.sim.compiled import compiled
 from app.sim.model import VehicleModel
 from app.sim.params import PAPER_REMUS
@@ -30,3 +31,19 @@ def test_unbuildable_falls_back_with_a_warning(tmp_path, monkeypatch):
     fn = ca.Function("square", [x], [x**2])
     with pytest.warns(RuntimeWarning, match="uncompiled"):
         assert compiled(fn) is fn
+
+
+def test_a_graph_calling_a_library_unknown_here_runs_uncompiled(tmp_path, monkeypatch):
+    """The generated C calls a library's function by name: unless this process loaded that library
+    (and so knows which file to link), the graph is not compiled, rather than failing at its call."""
+    monkeypatch.setenv("UUV_CACHE_DIR", str(tmp_path))
+    x = ca.SX.sym("x")
+    inner = compiled(ca.Function("cube", [x], [x**3]))
+    assert inner.class_name() == "External"
+    y = ca.MX.sym("y")
+    outer = ca.Function("cube_plus_one", [y], [inner(y) + 1])
+    linked = compiled(outer)
+    assert linked.class_name() == "External" and float(linked(2.0)) == 9.0
+    monkeypatch.setattr(native, "_LOADED", {})  # as if another process had loaded `cube`
+    with pytest.warns(RuntimeWarning, match="cube, not loaded"):
+        assert compiled(ca.Function("cube_plus_two", [y], [inner(y) + 2])).class_name() == "MXFunction"
