@@ -319,7 +319,8 @@ class FusedStep:
         state advances. Natively when it can; sample by sample in the virtual machine when a sample
         needs the backup solver, when the native batch returned an error, or without a native batch."""
         if self._fast is not None:
-            records = self._call(self._fast, first, n, log)
+            with _NATIVE:
+                records = self._call(self._fast, first, n, log)
             if self._fast.ret() == 0 and not records[:, _RAN[-1]].any():
                 self._carry[:] = self._fast.outputs["carry_next"]
                 return records
@@ -345,11 +346,7 @@ class FusedStep:
         for j in range(n):
             w_H[j] = ctrl.pmpc.weight(first + j)
         inputs["n"][0] = n
-        if call is self._fast:
-            with _NATIVE:
-                call()
-        else:
-            call()
+        call()
         return call.outputs["records"].reshape(BATCH, RECORD.size)[:n]
 
     def _store(self, first: int, records: NDArray[np.float64], log: RunLog, step_ms: float) -> int:
