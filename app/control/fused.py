@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from app.control.compound import PMPCFTTSMC
 from app.control.mpc import FEASIBILITY_TOL, KinematicMPC
+from app.control.pmpc import EVENT_DETAILS
 from app.sim.buffered import BufferedFunction
 from app.sim.compiled import can_compile, compiled
 from app.sim.plant import Plant
@@ -372,13 +373,13 @@ class FusedStep:
         """The controller's events of these samples (``failed``: per sample, which of SMPC, HMPC, the
         fallback and its retry failed), in the order the step-by-step path records them."""
         backup = self.mpcs["backup"].solver_name
-        events = (
-            ("smpc_failed", "SMPC infeasible or failed (daqp); velocity held"),
-            ("hmpc_infeasible", "HMPC infeasible (daqp); exact-penalty fallback"),
-            ("fallback_retried", f"fallback infeasible (daqp); retried with {backup}"),
-            ("fallback_failed", "fallback infeasible; velocity held"),
+        events = (  # the fused graph knows a failure, not its solver status: daqp's bound test failed
+            ("smpc_failed", {"status": "infeasible or failed (daqp)"}),
+            ("hmpc_infeasible", {"status": "infeasible (daqp)"}),
+            ("fallback_retried", {"status": "infeasible (daqp)", "backup": backup}),
+            ("fallback_failed", {"status": "infeasible"}),
         )
         for j in np.flatnonzero(failed.any(axis=1)):
-            for (kind, detail), happened in zip(events, failed[j], strict=True):
+            for (kind, fields), happened in zip(events, failed[j], strict=True):
                 if happened:
-                    self.controller.pmpc.record(first + int(j), kind, detail)
+                    self.controller.pmpc.record(first + int(j), kind, EVENT_DETAILS[kind].format(**fields))

@@ -30,6 +30,15 @@ class PMPCOutput:
     smpc: MPCSolution | None
 
 
+# What an event of the PMPC says, by kind (the step-by-step path and the fused batches record alike)
+EVENT_DETAILS = {
+    "smpc_failed": "SMPC {status}; velocity held",
+    "hmpc_infeasible": "HMPC {status}; exact-penalty fallback",
+    "fallback_retried": "fallback {status}; retried with {backup}",
+    "fallback_failed": "fallback {status}; velocity held",
+}
+
+
 class PMPC:
     """``O_p(k) = w_H O_H(k) + w_S O_S(k)`` for the pose ``eta(k)`` and the velocity ``nu(k-1)``."""
 
@@ -68,7 +77,7 @@ class PMPC:
             if smpc.success:
                 O_p += (1.0 - w_H) * smpc.u0
             else:
-                self.record(k, "smpc_failed", f"SMPC {smpc.status}; velocity held")
+                self.record(k, "smpc_failed", EVENT_DETAILS["smpc_failed"].format(status=smpc.status))
         if w_H > 0.0:
             hmpc = solve_hard(
                 self.hmpc,
@@ -154,17 +163,20 @@ def solve_hard(
     sol = hmpc.solve(eta, nu_prev, p_ref)
     if sol.success:
         return sol
-    record("hmpc_infeasible", f"HMPC {sol.status}; exact-penalty fallback")
+    record("hmpc_infeasible", EVENT_DETAILS["hmpc_infeasible"].format(status=sol.status))
     iterations, solve_ms = sol.iterations, sol.solve_ms
     for attempt, fallback in enumerate(fallbacks):
         if attempt:
-            record("fallback_retried", f"fallback {sol.status}; retried with {fallback.solver_name}")
+            record(
+                "fallback_retried",
+                EVENT_DETAILS["fallback_retried"].format(status=sol.status, backup=fallback.solver_name),
+            )
         sol = fallback.solve(eta, nu_prev, p_ref, nominal)
         iterations, solve_ms = _add(iterations, sol.iterations), solve_ms + sol.solve_ms
         if sol.success:
             break
     else:
-        record("fallback_failed", f"fallback {sol.status}; velocity held")
+        record("fallback_failed", EVENT_DETAILS["fallback_failed"].format(status=sol.status))
     return MPCSolution(sol.u0, sol.success, sol.status, iterations, solve_ms)
 
 
