@@ -295,7 +295,7 @@ class SolverConfig:
         False,
         "-",
         "pmpc-fttsmc with daqp: run the closed loop as native batches of up to 25 samples, equal to the bit "
-        "(about twice as fast; each sample's mean time is recorded as step_ms, not each solve's time or iterations)",
+        "(about twice as fast; each sample's mean time is recorded as step_ms, not each solve's time)",
     )
 
 
