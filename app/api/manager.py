@@ -9,6 +9,7 @@ here (in submission order), so a cancelled queued job never reaches a worker.
 from __future__ import annotations
 
 import asyncio
+import math
 import time
 import uuid
 from collections import deque
@@ -33,7 +34,8 @@ from app.control.live import classify_changes
 from app.messages import ACTIVE, JobStatus, Metrics, Outcome, WorkerMessage, final_message
 
 PROGRESS_SAVE_S = 1.0  # a running job's progress is written to the database at most this often
-UPDATE_LEAD = 50  # samples a live edit may take to reach the worker; k_T1/k_T2 closer than this need a restart
+UPDATE_LEAD = 50  # fewest samples promised for a live edit to reach the worker (k_T1/k_T2 closer need a restart)
+EDIT_REACH_S = 0.5  # wall-clock time budgeted for it to get there: a fast job's lead is what it runs meanwhile
 INTERRUPTED = "the server stopped while the job was running; POST /api/jobs/{id}/rerun runs it again"
 RETRY_AFTER_S = 5  # what a 429 tells the client to wait before trying again (s)
 
@@ -206,8 +208,9 @@ class JobManager:
         except ConfigError as exc:
             raise InvalidFields([(("overrides", field), msg) for field, msg in exc.errors], "config_error") from None
         stream = self.streams.get(job_id)
-        last_t = stream.history[-1]["t"] if stream is not None and stream.history else 0.0
-        k_next = round(last_t / current.T) + 1 + UPDATE_LEAD
+        last_t, pace, age = stream.position() if stream is not None else (0.0, 0.0, 0.0)
+        k_now = round((last_t + pace * age) / current.T) + 1  # where the job is by now, at its recent pace
+        k_next = k_now + max(UPDATE_LEAD, math.ceil(pace * EDIT_REACH_S / current.T))
         live, restart = classify_changes(current, new, k_next)
         if restart:
             return LiveUpdate(False, live, restart, k_next)

@@ -203,9 +203,10 @@ class LiveUpdatePublic(BaseModel):
     live: list[str] = Field(description="Changed fields a running job can take")
     restart: list[str] = Field(description="Changed fields that need a restart (nothing was sent)")
     k_next: int = Field(
-        description="The sample the edit was judged against (k_T1/k_T2 must lie after it): the last sample "
-        "streamed, plus a lead of 50 for the edit to reach the job. The job takes it at or before this sample; "
-        "its config_updated event records the exact one"
+        description="The sample the edit was judged against (k_T1/k_T2 must lie after it): where the job is "
+        "now (its last streamed sample, moved on at its recent pace), plus a lead for the edit to reach it: "
+        "50 samples, or what the job runs in 0.5 s if more. The job takes it at or before this sample; its "
+        "config_updated event records the exact one"
     )
 
 

@@ -65,13 +65,15 @@ def simulate_job(
     send({"kind": "started", "job": spec.job_id})
     min_gap = 1.0 / spec.frame_hz
     last_sent = -1.0
-    started = time.perf_counter()
+    paced_from: float | None = None  # when sample 0 ran, as if at `pace`; set once the run is built
     sample_time = float(spec.config["T"])
 
     def callback(log: RunLog) -> bool:
-        nonlocal last_sent
-        if spec.pace is not None:  # hold the run back to `pace` times real time
-            ahead = log.n * sample_time / spec.pace - (time.perf_counter() - started)
+        nonlocal last_sent, paced_from
+        if spec.pace is not None:  # hold the run back to `pace` times real time, from its first samples
+            if paced_from is None:  # not from the submission: a run that compiled first must not sprint after
+                paced_from = time.perf_counter() - log.n * sample_time / spec.pace
+            ahead = log.n * sample_time / spec.pace - (time.perf_counter() - paced_from)
             if ahead > 0:
                 time.sleep(ahead)
         now = time.perf_counter()

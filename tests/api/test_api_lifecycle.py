@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import io
 import math
+import time
 
 import pyarrow.parquet as pq
 import pytest
 
 from app.api.probe import wait_until
+from app.api.worker import JobSpec, simulate_job
+from app.config.loader import config_to_dict, load_config
 from tests.support import SHORT, submit, wait_ended
 
 pytestmark = pytest.mark.timeout(120)
@@ -109,3 +112,23 @@ def test_paced_job_runs_no_faster_than_asked(client):
     assert done["run_s"] >= 0.25, f"ran in {done['run_s']:.3f} s, faster than 4x real time"
     bad = client.post("/api/jobs", json={**body, "pace": 0})
     assert bad.status_code == 422 and "pace" in str(bad.json()["detail"])
+
+
+def test_pace_holds_from_the_first_sample_after_a_slow_build(monkeypatch):
+    """A paced run that compiled for a while first must not sprint to catch up with its submission
+    time: live edits rely on its pace (the second of simulation below lasts at least 0.25 s)."""
+    monkeypatch.setattr("app.api.worker.prepare", lambda cfg: time.sleep(1.0))
+    frames: list[tuple[float, float]] = []
+
+    def send(message):
+        if message["kind"] == "progress":
+            frames.append((time.perf_counter(), message["frame"]["t"]))
+
+    config = config_to_dict(load_config("case2", {"duration": 1.0}))
+    spec = JobSpec("paced", config, out_dir="unused", figures=False, frame_hz=1000.0, pace=4.0)
+    result = simulate_job(spec, send, cancelled=lambda: False)
+    assert not isinstance(result, dict) and result.status == "succeeded", result
+    (first_at, first_t), (last_at, last_t) = frames[0], frames[-1]
+    assert last_at - first_at >= (last_t - first_t) / 4.0 * 0.95, (
+        f"{last_t - first_t:.2f} s in {last_at - first_at:.3f} s"
+    )

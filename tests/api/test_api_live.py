@@ -45,11 +45,14 @@ def test_live_edit_applies_and_is_recorded(tmp_path, fused):
         assert ended.status_code == 409, ended.text
 
 
-def test_live_edit_replies_agree_with_the_events(tmp_path):
-    """The reply's k_next bounds the sample of the config_updated event; an edit that comes with a
-    cancel never runs and is not recorded as applied; a job answered as running has started."""
+@pytest.mark.parametrize("pace", [6.0, 24.0])
+def test_live_edit_replies_agree_with_the_events(tmp_path, pace):
+    """The reply's k_next bounds the sample of the config_updated event, at a pace whose lead is the
+    50-sample floor (6x) and at one that runs more than that while the edit travels (24x: 120
+    samples in 0.5 s); an edit that comes with a cancel never runs and is not recorded as applied; a
+    job answered as running has started."""
     with make_client(tmp_path, workers=1) as client:
-        job = submit(client, {**LONG, "overrides": {"duration": 30.0}})
+        job = submit(client, {**LONG, "overrides": {"duration": 5.0 * pace}, "pace": pace})
         assert job["status"] == "running" and job["started_at"] is not None, job
         queued = submit(client, SHORT)
         assert queued["status"] == "queued" and queued["started_at"] is None, queued

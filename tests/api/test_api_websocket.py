@@ -121,3 +121,24 @@ def test_slow_subscriber_holds_one_frame():
     assert len(stream.history) <= 100 and stream.history[0]["t"] == 0.0 and stream.history[-1]["t"] == 9999.0
     stream.close({"type": "final", "status": "succeeded"})
     assert slow.final == fast.final == {"type": "final", "status": "succeeded"}
+
+
+def test_position_moves_on_at_the_jobs_recent_pace(monkeypatch):
+    """What a live edit's k_next rests on: the newest frame's time, the simulated seconds per wall-clock
+    second over the last RATE_WINDOW_S, and how long ago that frame came."""
+    clock = [100.0]
+    monkeypatch.setattr("app.api.streams.time.monotonic", lambda: clock[0])
+    stream = JobStream(history_limit=100)
+    assert stream.position() == (0.0, 0.0, 0.0)
+    stream.publish({"type": "frame", "t": 0.0})
+    assert stream.position() == (0.0, 0.0, 0.0)  # one frame: no pace yet
+    for _ in range(30):  # slow at first (1 s of simulation per wall-clock second), then 20x
+        clock[0] += 0.1
+        stream.publish({"type": "frame", "t": stream.position()[0] + 0.1})
+    for _ in range(10):
+        clock[0] += 0.1
+        stream.publish({"type": "frame", "t": stream.position()[0] + 2.0})
+    clock[0] += 0.25
+    t, pace, age = stream.position()
+    assert t == pytest.approx(23.0) and age == pytest.approx(0.25)
+    assert pace == pytest.approx(20.0), "the pace is measured over the last second only"
