@@ -134,7 +134,7 @@ def fast_path(repeats: int = 3) -> dict[str, Any]:
     """case2 on the fast path (daqp), step by step and fused (native batches, app.control.fused): the
     best real-time factor of ``repeats`` runs each, and their ratio."""
     out: dict[str, Any] = {}
-    for label, overrides in (("step_by_step", {}), ("fused", {"solver.fused": True})):
+    for label, overrides in (("step_by_step", {"solver.fused": "off"}), ("fused", {"solver.fused": "on"})):
         best, cpu, builds = best_of("case2", overrides, repeats)
         out[label] = {
             "best_real_time_factor": best.metrics["real_time_factor"],
@@ -176,10 +176,10 @@ def prediction_readings(repeats: int = 3) -> dict[str, Any]:
         row = {
             label: _us_per_step(best_of(preset, overrides, repeats)[0])
             for label, preset, overrides in (
-                ("frozen-J", case, {}),
-                ("ltv", f"{case}-ltv", {}),
-                ("frozen-J fused", case, {"solver.fused": True}),
-                ("ltv fused", f"{case}-ltv", {"solver.fused": True}),
+                ("frozen-J", case, {"solver.fused": "off"}),
+                ("ltv", f"{case}-ltv", {"solver.fused": "off"}),
+                ("frozen-J fused", case, {"solver.fused": "on"}),
+                ("ltv fused", f"{case}-ltv", {"solver.fused": "on"}),
             )
         }
         out[case] = {

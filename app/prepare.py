@@ -1,8 +1,9 @@
 """Cold start: build the native libraries a run needs, concurrently, before the run builds them.
 
 Each library is compiled by gcc in a subprocess, so a thread pool compiles them in parallel; the
-run's constructors then load them from the process cache (app.sim.compiled). Once per shape and
-process: a worker prepares each kind of job once.
+run's constructors then load them from the process cache (app.sim.compiled). The native batches
+(app.control.fused), linked against the others, are built last. Once per shape and process: a
+worker prepares each kind of job once.
 """
 
 from __future__ import annotations
@@ -17,9 +18,12 @@ from app.control.fttsmc import fttsmc_step
 from app.control.mpc import kinematic_solver
 from app.control.mpc_smc import smc_step
 from app.control.observer import observer_step
+from app.sim.clock import native_clock
 from app.sim.compiled import casadi_graphs
 from app.sim.params import VEHICLES, VehicleParams
 from app.sim.plant import plant_step
+from app.sim.trajectory import run_reference
+from app.simulate import build_loop
 
 
 @dataclass(frozen=True)
@@ -35,13 +39,15 @@ class Shape:
     prediction: str  # the kinematic MPC's reading of J (pmpc.prediction)
     solver: SolverConfig
     neurons: int | None  # None: no observer
+    fused: bool  # the closed loop runs as native batches (RunConfig.fused)
 
     @classmethod
     def of(cls, cfg: RunConfig) -> Shape:
         neurons = cfg.observer.neurons if cfg.observer.kind != "none" else None
         params = VEHICLES[cfg.vehicle.params]
         p = cfg.pmpc
-        return cls(cfg.controller, params, cfg.T, cfg.vehicle.substeps, p.Np, p.Nc, p.prediction, cfg.solver, neurons)
+        shaping = (cfg.controller, params, cfg.T, cfg.vehicle.substeps, p.Np, p.Nc, p.prediction, cfg.solver)
+        return cls(*shaping, neurons, cfg.fused)
 
 
 def native_tasks(s: Shape) -> list[Callable[[], object]]:
@@ -56,12 +62,22 @@ def native_tasks(s: Shape) -> list[Callable[[], object]]:
         tasks.append(partial(fttsmc_step, s.params, s.T))
     if s.controller == "mpc-smc":
         tasks.append(partial(smc_step, s.params, s.T))
+    if s.fused:
+        tasks.append(native_clock)
     return tasks
 
 
 def prepare(cfg: RunConfig) -> None:
-    """Build every native library a run of ``cfg`` needs, in parallel; once per shape and process."""
-    prepare_shape(Shape.of(cfg))
+    """Build every native library a run of ``cfg`` needs, in parallel, then its native batches;
+    once per shape and process."""
+    shape = Shape.of(cfg)
+    prepare_shape(shape)
+    if shape.fused and shape not in _BATCHES_BUILT:
+        build_loop(cfg, run_reference(cfg))  # the batch graph is kept for the process (app.control.fused)
+        _BATCHES_BUILT.add(shape)
+
+
+_BATCHES_BUILT: set[Shape] = set()
 
 
 @cache

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol, cast
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.config.loader import ConfigError, apply_overrides
 from app.config.schema import RunConfig
@@ -46,6 +47,17 @@ class RunResult:
     status: RunStatus
     reason: str
     version: str
+
+
+def build_loop(cfg: RunConfig, reference: NDArray[np.float64]) -> tuple[Plant, Controller, FusedStep | None]:
+    """The plant at the initial state, the controller, and its native batches if ``cfg`` runs them."""
+    with casadi_graphs():  # a Dask worker builds runs in threads
+        model = VehicleModel(VEHICLES[cfg.vehicle.params])
+        x0 = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
+        plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max)
+        controller = build_controller(cfg, model, reference)
+        fused = FusedStep(controller, plant) if cfg.fused and isinstance(controller, PMPCFTTSMC) else None
+    return plant, controller, fused
 
 
 class LiveConfig:
@@ -100,12 +112,7 @@ def simulate(
         phase=phase_series(steps, cfg.allocator.k_T1, cfg.allocator.k_T2),
         path_attitude=path_attitude(reference[:steps], cfg.T),
     )
-    with casadi_graphs():  # a Dask worker builds runs in threads
-        model = VehicleModel(VEHICLES[cfg.vehicle.params])
-        x0 = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
-        plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max)
-        controller = build_controller(cfg, model, reference)
-        fused = FusedStep(controller, plant) if cfg.solver.fused and isinstance(controller, PMPCFTTSMC) else None
+    plant, controller, fused = build_loop(cfg, reference)
     build_time = time.perf_counter() - build_start
     live = LiveConfig(cfg, controller, log)
 

@@ -5,6 +5,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from app import prepare as preparing
 from app.config.loader import load_config
 from app.control.fttsmc import fttsmc_step
 from app.control.mpc import kinematic_solver
@@ -76,6 +77,7 @@ def fresh_process(tmp_path, monkeypatch):
     test, so that later tests do not call libraries this one loaded outside the process's record."""
     monkeypatch.setenv("UUV_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(native, "_LOADED", {})
+    monkeypatch.setattr(preparing, "_BATCHES_BUILT", set())
     for memo in MEMOS:
         memo.cache_clear()
     yield
@@ -86,9 +88,9 @@ def fresh_process(tmp_path, monkeypatch):
 def test_prepare_builds_every_library_a_run_loads(tmp_path, fresh_process):
     """After prepare, the run itself compiles nothing."""
     cfg = load_config("case2", {"duration": 0.1})
-    assert len(native_tasks(Shape.of(cfg))) == 5, "plant, observer, two QPs' data, FTTSMC"
+    assert len(native_tasks(Shape.of(cfg))) == 6, "plant, observer, two QPs' data, FTTSMC, the clock"
     prepare(cfg)
     compiled_before = native.LIBRARIES.copy()
     assert simulate(cfg).status == "succeeded"
     assert native.LIBRARIES == compiled_before, f"the run compiled {dict(native.LIBRARIES - compiled_before)}"
-    assert len(list(tmp_path.glob("*.so"))) == 5
+    assert len(list(tmp_path.glob("*.so"))) == 7, "and the native batch, built after them"

@@ -281,6 +281,12 @@ class ObserverConfig:
 
 
 Prediction = Literal["frozen-J", "ltv"]  # the paper's kinematic prediction, or the LTV one (SPEC 3b)
+# whether pmpc-fttsmc with daqp runs as native batches (app.control.fused); true and false, as this
+# field once was, mean on and off
+Fused: TypeAlias = Annotated[
+    Literal["auto", "on", "off"],
+    BeforeValidator(lambda v: ("on" if v else "off") if isinstance(v, bool) else v),
+]
 SolverName = Literal["daqp", "qpoases", "osqp", "ipopt"]
 
 
@@ -291,11 +297,12 @@ class SolverConfig:
     )
     max_iter: int = param(1000, "-", "Iteration limit per solve", ge=1, le=100000)
     tol: float = param(1e-8, "-", "Convergence tolerance (ipopt and osqp)", gt=0.0, le=1e-2)
-    fused: bool = param(
-        False,
+    fused: Fused = param(
+        "auto",
         "-",
-        "pmpc-fttsmc with daqp: run the closed loop as native batches of up to 25 samples, equal to the bit "
-        "(about twice as fast; each sample's mean time is recorded as step_ms, not each solve's time)",
+        "Run the closed loop of pmpc-fttsmc with daqp as native batches of up to 25 samples: equal to the "
+        "bit, about twice as fast, every solve still timed. auto: wherever that applies; on: required; off: "
+        "step by step",
     )
 
 
@@ -342,11 +349,18 @@ class RunConfig:
         """Prescribed transition time ``T~ = T k_T2 - T k_T1`` (Eq. 31)."""
         return self.T * (self.allocator.k_T2 - self.allocator.k_T1)
 
+    @property
+    def fused(self) -> bool:
+        """Whether the closed loop runs as native batches (``solver.fused``; app.control.fused)."""
+        applies = self.controller == "pmpc-fttsmc" and self.solver.name == "daqp"
+        return applies and self.solver.fused != "off"  # "on" where it does not apply is refused below
+
     @model_validator(mode="after")
     def _consistent(self) -> RunConfig:
-        if self.solver.fused and (self.controller != "pmpc-fttsmc" or self.solver.name != "daqp"):
+        if self.solver.fused == "on" and not self.fused:
             raise ValueError(
-                f"solver.fused needs controller pmpc-fttsmc and solver daqp (got {self.controller}, {self.solver.name})"
+                "solver.fused = on needs controller pmpc-fttsmc and solver daqp "
+                f"(got {self.controller}, {self.solver.name}; auto runs the others step by step)"
             )
         if self.steps < 1:
             raise ValueError(f"duration ({self.duration} s) must cover at least one sample of T ({self.T} s)")

@@ -15,8 +15,10 @@ pieces' libraries (app.sim.compiled). The last link of the fallback chain, the s
 is run again sample by sample in CasADi's virtual machine with the whole chain, which is also the
 path without a C compiler and the one that locates a sample whose evaluation raised.
 
-What it gives up: a solve's own wall time and iterations (``step_ms`` is the batch's wall time
-per sample). The success of a solve is the test the step-by-step path makes for daqp, in the
+Each solve is timed inside the graph (app.sim.clock: the solver's own call, without the Python
+around it that the step-by-step path times as well; NaN where nothing can be compiled), and
+``step_ms`` is the batch's wall time per sample. What it gives up is nothing daqp reports: its
+iterations (NaN on both paths). The success of a solve is the test the step-by-step path makes for daqp, in the
 graph: the returned point satisfies every bound to ``FEASIBILITY_TOL``; for qpOASES the
 step-by-step path reads the solver's own status instead, so the two paths could part on a sample
 where they disagree (none in the tests). tests/control/test_fused.py holds the two paths to 1e-9
@@ -38,6 +40,7 @@ from app.control.compound import PMPCFTTSMC
 from app.control.mpc import FEASIBILITY_TOL, KinematicMPC
 from app.control.pmpc import EVENT_DETAILS
 from app.sim.buffered import BufferedFunction
+from app.sim.clock import native_clock
 from app.sim.compiled import can_compile, compiled
 from app.sim.plant import Plant
 from app.sim.runner import RunLog, diverged
@@ -80,19 +83,27 @@ class _Layout:
 
 
 # What a sample leaves in the log: its state, the force commanded and applied, the estimate, the
-# reference velocity, the HMPC weight, and for each sub-problem whether it ran and succeeded.
+# reference velocity, the HMPC weight, the solve times of SMPC and of HMPC with its fallbacks (as
+# the step-by-step path sums them), and for each sub-problem whether it ran and succeeded.
 FLAGS = ("s_ran", "s_ok", "h_ran", "h_ok", "r_ran", "r_ok", "b_ran", "b_ok")
-RECORD = _Layout({"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_r": 6, "w_H": 1, **dict.fromkeys(FLAGS, 1)})
+SOLVE_TIMES = ("solve_ms_S", "solve_ms_H")
+RECORD = _Layout(
+    {"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_r": 6, "w_H": 1, **dict.fromkeys(SOLVE_TIMES + FLAGS, 1)}
+)
 _X, _W_H = RECORD.parts["x"].slice, RECORD.parts["w_H"].start
+_TIMED = [
+    (name, RECORD.parts[name].start, RECORD.parts[ran].start) for name, ran in zip(SOLVE_TIMES, ("s_ran", "h_ran"))
+]
 _LOGGED = [(name, RECORD.parts[name].slice) for name in ("x", "tau_cmd", "tau", "tau_d_hat", "nu_r")]
 _RAN = [RECORD.parts[name].start for name in FLAGS[0::2]]  # columns of s_ran, h_ran, r_ran, b_ran
 _OK = [RECORD.parts[name].start for name in FLAGS[1::2]]
 
 
-def _solve_block(mpc: KinematicMPC, label: str) -> ca.Function:
-    """``(eta, nu_prev, p_ref, nominal, p, lbx, ubx, lbg, ubg, x0, lam_x0, lam_g0) -> (u0, ok, x0',
-    lam_x', lam_g')``: one sub-problem solved as :meth:`KinematicMPC.solve` does, with its warm
-    start updated (shifted on success, reset on failure, Remark 6)."""
+def _solve_block(mpc: KinematicMPC, label: str, clock: ca.Function | None) -> ca.Function:
+    """``(eta, nu_prev, p_ref, nominal, p, lbx, ubx, lbg, ubg, x0, lam_x0, lam_g0) -> (u0, ok,
+    solve_ms, x0', lam_x', lam_g')``: one sub-problem solved as :meth:`KinematicMPC.solve` does,
+    with its warm start updated (shifted on success, reset on failure, Remark 6), and the solve's
+    wall time read by ``clock`` (app.sim.clock; NaN without one)."""
     fn = mpc.solver.fn
     eta, nu_prev, nominal = ca.MX.sym("eta", 6), ca.MX.sym("nu_prev", 6), ca.MX.sym("nominal", 6 * mpc.Nc)
     p_ref = ca.MX.sym("p_ref", 3 * mpc.Np)
@@ -103,15 +114,25 @@ def _solve_block(mpc: KinematicMPC, label: str) -> ca.Function:
     parts = [eta, nu_prev, p_ref, p_buf[mpc.weights_slice]]
     if mpc.prediction == "ltv":
         parts += [nominal, p_buf[mpc.ltv_weights_slice]]
-    sol = fn(x0=x0, p=ca.vertcat(*parts), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, lam_x0=lam_x0, lam_g0=lam_g0)
+    p = ca.vertcat(*parts)
+    if clock is not None:  # read before the solve (it takes the passed-through p[0]) and after (x[0])
+        started, p_first = clock(p[0])
+        p = ca.vertcat(p_first, p[1:])
+    sol = fn(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, lam_x0=lam_x0, lam_g0=lam_g0)
     x = sol["x"]
+    if clock is not None:
+        ended, x_first = clock(x[0])
+        u0, solve_ms = ca.vertcat(x_first, x[1:6]), 1e3 * (ended - started)
+    else:
+        u0, solve_ms = x[:6], ca.MX(math.nan)
     ok = sol["violation"] <= FEASIBILITY_TOL  # NaN compares false
     n_u = 6 * mpc.Nc
     shifted = ca.vertcat(x[6:n_u], ca.MX.zeros(6), x[n_u:])
     inputs = [eta, nu_prev, p_ref, nominal, p_buf, lbx, ubx, lbg, ubg, x0, lam_x0, lam_g0]
     outputs = [
-        x[:6],
+        u0,
         ok,
+        solve_ms,
         ca.if_else(ok, shifted, ca.MX.zeros(mpc.n_x)),
         ca.if_else(ok, sol["lam_x"], lam_x0),
         ca.if_else(ok, sol["lam_g"], lam_g0),
@@ -138,6 +159,7 @@ class FusedStep:
         for name, mpc in self.mpcs.items():
             carry_sizes.update({f"{name}_x0": mpc.n_x, f"{name}_lam_x0": mpc.n_x, f"{name}_lam_g0": mpc.n_g})
         self.layout = _Layout(carry_sizes)
+        self.clock = native_clock()
         self.parameters = self._parameter_arrays()  # read in place at every call (live edits)
         exact_fn, fast_fn = self._functions()
         self._exact = BufferedFunction(exact_fn)
@@ -181,6 +203,7 @@ class FusedStep:
             tuple((mpc.prediction, mpc.Nc, mpc.Np) for mpc in self.mpcs.values()),
             ctrl.T,
             can_compile(),
+            self.clock is not None,
         )
         if key not in _FUNCTIONS:
             symbols = {name: ca.MX.sym(name, a.size) for name, a in self.parameters.items()}
@@ -201,11 +224,11 @@ class FusedStep:
         eta, nu = c["x"][:6], c["x"][6:]
         carried: dict[str, ca.MX] = {}
 
-        def run(name: str, condition: ca.MX, nominal: ca.MX) -> tuple[ca.MX, ca.MX]:
+        def run(name: str, condition: ca.MX, nominal: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX]:
             mpc = self.mpcs[name]
-            block = ca.Function.conditional(f"{name}_if", _solve_block(mpc, f"{name}_block"))
+            block = ca.Function.conditional(f"{name}_if", _solve_block(mpc, f"{name}_block", self.clock))
             x0, lam_x0, lam_g0 = c[f"{name}_x0"], c[f"{name}_lam_x0"], c[f"{name}_lam_g0"]
-            u0, ok, x0_next, lam_x, lam_g = block(
+            u0, ok, solve_ms, x0_next, lam_x, lam_g = block(
                 condition, eta, c["nu_prev"], p_ref, nominal,
                 *(symbols[f"{name}_{key}"] for key in MPC_ARRAYS),
                 x0, lam_x0, lam_g0,
@@ -213,20 +236,20 @@ class FusedStep:
             carried[f"{name}_x0"] = ca.if_else(condition, x0_next, x0)
             carried[f"{name}_lam_x0"] = ca.if_else(condition, lam_x, lam_x0)
             carried[f"{name}_lam_g0"] = ca.if_else(condition, lam_g, lam_g0)
-            return u0, ok * condition
+            return u0, ok * condition, solve_ms  # 0 where it did not run
 
         # Algorithm 1: only the sub-controllers with a nonzero weight are solved; then the fallbacks
         s_ran, h_ran = w_H < 1, w_H > 0
-        u_S, s_ok = run("smpc", s_ran, c["smpc_x0"][: 6 * pmpc.smpc.Nc])
+        u_S, s_ok, ms_S = run("smpc", s_ran, c["smpc_x0"][: 6 * pmpc.smpc.Nc])
         nominal = c["hmpc_x0"][: 6 * pmpc.hmpc.Nc]  # the fallbacks linearise where HMPC did
-        u_H, h_ok = run("hmpc", h_ran, nominal)
+        u_H, h_ok, ms_H = run("hmpc", h_ran, nominal)
         r_ran = h_ran * (1 - h_ok)
-        u_R, r_ok = run("rescue", r_ran, nominal)
+        u_R, r_ok, ms_R = run("rescue", r_ran, nominal)
         b_ran = r_ran * (1 - r_ok)
         if with_backup:
-            u_B, b_ok = run("backup", b_ran, nominal)
+            u_B, b_ok, ms_B = run("backup", b_ran, nominal)
         else:  # the native batch: a sample with b_ran is run again in the virtual machine
-            u_B, b_ok = ca.MX.zeros(6), ca.MX(0)
+            u_B, b_ok, ms_B = ca.MX.zeros(6), ca.MX(0), ca.MX(0)
             carried.update({name: c[name] for name in ("backup_x0", "backup_lam_x0", "backup_lam_g0")})
         hard_ok = ca.fmax(h_ok, ca.fmax(r_ok, b_ok))
         u_hard = ca.if_else(h_ok, u_H, ca.if_else(r_ok, u_R, u_B))
@@ -259,8 +282,11 @@ class FusedStep:
         )  # fmt: skip
         flags = dict(zip(FLAGS, (s_ran, s_ok, h_ran, h_ok, r_ran, r_ok, b_ran, b_ok), strict=True))
         record = RECORD.join(
-            {"x": c["x"], "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_r": nu_r, "w_H": w_H, **flags}
-        )
+            {
+                "x": c["x"], "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_r": nu_r, "w_H": w_H,
+                "solve_ms_S": ms_S, "solve_ms_H": ms_H + ms_R + ms_B, **flags,
+            }
+        )  # fmt: skip
         parameters = list(symbols.values())
         return ca.Function(
             "fused_sample",
@@ -361,6 +387,8 @@ class FusedStep:
         for name, columns in _LOGGED:
             getattr(log, name)[rows] = records[:kept, columns]
         log.scalars["w_H"][rows] = records[:kept, _W_H]
+        for name, column, ran in _TIMED:  # NaN where the sub-problem did not run, as step by step
+            log.scalars[name][rows] = np.where(records[:kept, ran] > 0, records[:kept, column], math.nan)
         log.scalars["step_ms"][rows] = step_ms
         log.n = first + kept
         self.plant.x[:] = states[kept] if kept < n else self._carry[self.layout.parts["x"].slice]

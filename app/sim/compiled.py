@@ -117,22 +117,51 @@ def compiled(
     compiler = _compiler()
     if compiler is None:
         return make()
-    library = cache_dir() / f"{name}_{digest}.so"
+    built: list[ca.Function] = []  # the graph, once made (what runs if the library cannot be made)
+
+    def generate(library: Path) -> None:
+        built.append(make())
+        _build(built[0], name, library, compiler, links)
+
+    loaded = _library(name, cache_dir() / f"{name}_{digest}.so", generate)
+    return loaded if loaded is not None else (built[0] if built else make())
+
+
+def compiled_source(name: str, source: str) -> ca.Function | None:
+    """Hand-written C ``source`` defining ``name`` through CasADi's external API, as a native
+    library (built on first use and linkable into generated graphs like any other here); None
+    without a C compiler or when the build fails (with a warning)."""
+    compiler = _compiler()
+    if compiler is None:
+        return None
+    digest = hashlib.sha256(f"{source};{CFLAGS}".encode()).hexdigest()[:20]
+
+    def write(library: Path) -> None:
+        LIBRARIES[name] += 1
+        with _building(library) as tmp:
+            path = tmp / f"{name}.c"
+            path.write_text(source)
+            _compile(compiler, path, tmp / library.name)
+
+    return _library(name, cache_dir() / f"{name}_{digest}.so", write)
+
+
+def _library(name: str, library: Path, build: Callable[[Path], None]) -> ca.Function | None:
+    """The loaded ``library`` (made by ``build(library)`` when missing; loaded once per process);
+    None, with a warning, when it cannot be made or loaded."""
     library_lock = _lock(str(library))
     with _outside_casadi():  # never wait for a library while holding CasADi: its holder may need CasADi
         library_lock.acquire()
     try:
         if (loaded := _LOADED.get(str(library))) is not None:
             return loaded
-        built: ca.Function | None = None
         try:
             if not library.exists():
-                built = make()
-                _build(built, name, library, compiler, links)
+                build(library)
             loaded = ca.external(name, str(library))
         except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
-            warnings.warn(f"running {name} uncompiled (slower): {exc}", RuntimeWarning, stacklevel=2)
-            return built if built is not None else make()
+            warnings.warn(f"running {name} uncompiled (slower): {exc}", RuntimeWarning, stacklevel=3)
+            return None
         _LOADED[str(library)] = loaded
         return loaded
     finally:
@@ -215,20 +244,31 @@ def _continue_after_failed_solves(source: Path) -> None:
 
 def _build(fn: ca.Function, name: str, library: Path, compiler: str, links: tuple[str, ...] = ()) -> None:
     LIBRARIES[name] += 1
-    library.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
-        source = Path(tmp) / f"{name}.c"
+    with _building(library) as tmp:
+        source = tmp / f"{name}.c"
         generator = ca.CodeGenerator(source.name, {"with_header": False})
         generator.add(fn)
         generator.generate(f"{tmp}/")
         if any(link.endswith("libdaqpstat.a") for link in links):
             _continue_after_failed_solves(source)
-        partial = Path(tmp) / library.name
-        with _outside_casadi():
-            subprocess.run(
-                [compiler, *CFLAGS, "-o", str(partial), str(source), *links, "-lm"],
-                check=True,
-                capture_output=True,
-                timeout=300,
-            )
-        os.replace(partial, library)  # atomic: concurrent processes never load a half-written library
+        _compile(compiler, source, tmp / library.name, links)
+
+
+@contextmanager
+def _building(library: Path) -> Iterator[Path]:
+    """A scratch folder beside ``library``; the library compiled in it replaces ``library`` atomically
+    (concurrent processes never load a half-written library)."""
+    library.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
+        yield Path(tmp)
+        os.replace(Path(tmp) / library.name, library)
+
+
+def _compile(compiler: str, source: Path, output: Path, links: tuple[str, ...] = ()) -> None:
+    with _outside_casadi():
+        subprocess.run(
+            [compiler, *CFLAGS, "-o", str(output), str(source), *links, "-lm"],
+            check=True,
+            capture_output=True,
+            timeout=300,
+        )

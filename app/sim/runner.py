@@ -40,7 +40,7 @@ class StepInfo:
     iter_S: float = np.nan
     solve_ms_H: float = np.nan
     solve_ms_S: float = np.nan
-    step_ms: float = np.nan  # wall time per sample of a fused batch (app.control.fused), which times no solve
+    step_ms: float = np.nan  # wall time per sample of a fused batch (app.control.fused): control and plant
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from tests.support import LONG, SHORT, make_client, submit, wait_ended, wait_pro
 pytestmark = pytest.mark.timeout(150)
 
 
-@pytest.mark.parametrize("fused", [False, True], ids=["step-by-step", "fused"])
+@pytest.mark.parametrize("fused", ["off", "on"], ids=["step-by-step", "fused"])
 def test_live_edit_applies_and_is_recorded(tmp_path, fused):
     with make_client(tmp_path, workers=1) as client:
         overrides = {"duration": 30.0, "allocator.k_T1": 2400, "allocator.k_T2": 2800, "solver.fused": fused}

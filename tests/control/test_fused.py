@@ -12,6 +12,8 @@ from app.sim.plant import Plant
 from app.sim.trajectory import run_reference
 from app.simulate import RunResult, simulate
 
+OFF, ON = {"solver.fused": "off"}, {"solver.fused": "on"}
+
 
 def assert_same_run(a: RunResult, b: RunResult) -> None:
     assert a.status == b.status == "succeeded", (a.reason, b.reason)
@@ -20,6 +22,17 @@ def assert_same_run(a: RunResult, b: RunResult) -> None:
         diff = np.abs(getattr(a.log, name) - getattr(b.log, name)).max()
         assert diff <= 1e-9, f"{name} differs by {diff:.2e}"
     assert [(e.k, e.kind) for e in a.events] == [(e.k, e.kind) for e in b.events]
+
+
+def assert_timed_alike(step_by_step: RunResult, fused: RunResult) -> None:
+    """Each solve timed in the native batch where the loop timed it, and nowhere else."""
+    n = fused.log.n
+    for name in ("solve_ms_S", "solve_ms_H"):
+        loop, batch = step_by_step.log.scalars[name][:n], fused.log.scalars[name][:n]
+        assert np.array_equal(np.isnan(loop), np.isnan(batch)), f"{name} is timed on other samples"
+        timed = batch[~np.isnan(batch)]
+        assert ((timed > 0) & (timed < 1e3)).all(), f"{name}: {timed.min()}..{timed.max()} ms"
+    assert not np.isnan(fused.log.scalars["solve_ms_S"][:n]).all(), "SMPC runs from the first sample"
 
 
 @pytest.mark.parametrize(
@@ -34,10 +47,11 @@ def assert_same_run(a: RunResult, b: RunResult) -> None:
     ids=["case2", "case2-ltv", "case1", "tau_max", "no-observer"],
 )
 def test_fused_step_equals_the_step_by_step_loop(preset, overrides):
-    step_by_step = simulate(load_config(preset, overrides))
-    fused = simulate(load_config(preset, {**overrides, "solver.fused": True}))
+    step_by_step = simulate(load_config(preset, {**overrides, **OFF}))
+    fused = simulate(load_config(preset, {**overrides, **ON}))
     assert_same_run(step_by_step, fused)
-    assert np.isfinite(fused.log.scalars["step_ms"]).all() and np.isnan(fused.log.scalars["solve_ms_H"]).all()
+    assert_timed_alike(step_by_step, fused)
+    assert np.isfinite(fused.log.scalars["step_ms"]).all()
 
 
 def test_a_live_edit_applies_from_the_next_sample_in_both_loops():
@@ -55,25 +69,30 @@ def test_a_live_edit_applies_from_the_next_sample_in_both_loops():
 
         return poll
 
-    cfg = load_config("case2")
-    runs = [simulate(c, updates=updates_once()) for c in (cfg, load_config("case2", {"solver.fused": True}))]
+    runs = [simulate(load_config("case2", mode), updates=updates_once()) for mode in (OFF, ON)]
     assert [e.kind for e in runs[1].events if e.kind.startswith("config")] == ["config_updated"]
     assert_same_run(*runs)
-    unedited = simulate(load_config("case2", {"solver.fused": True}))
+    unedited = simulate(load_config("case2", ON))
     assert np.abs(unedited.log.x - runs[1].log.x).max() > 1e-3, "the edit must change the run"
 
 
-def test_fused_needs_the_fast_path():
-    with pytest.raises(ConfigError, match="solver.fused needs controller pmpc-fttsmc and solver daqp"):
-        load_config("case2", {"solver.fused": True, "solver.name": "ipopt"})
+def test_fused_applies_where_it_can_and_on_requires_it():
+    assert load_config("case2").fused, "auto, the default, runs pmpc-fttsmc with daqp as native batches"
+    for other in ({"solver.name": "ipopt"}, {"controller": "mpc-smc"}):
+        assert not load_config("case2", other).fused, f"auto runs {other} step by step"
+        with pytest.raises(ConfigError, match="solver.fused = on needs controller pmpc-fttsmc and solver daqp"):
+            load_config("case2", {**other, **ON})
+    assert not load_config("case2", OFF).fused
+    assert load_config("case2", {"solver.fused": True}).solver.fused == "on", "the field's old booleans still read"
+    assert load_config("case2", {"solver.fused": False}).solver.fused == "off"
     with pytest.raises(ConfigError, match="solver.fused"):
-        load_config("case2", {"solver.fused": True, "controller": "mpc-smc"})
+        load_config("case2", {"solver.fused": "sometimes"})
 
 
 def test_the_batch_is_native_and_a_sample_needing_the_backup_solver_is_rerun_exactly():
     """case2 has a sample whose exact-penalty fallback fails under daqp: the native batch, which
     has no qpOASES, hands that batch to the virtual machine, and the run still equals the loop."""
-    cfg = load_config("case2", {"solver.fused": True})
+    cfg = load_config("case2", ON)
     run = simulate(cfg)
     assert "fallback_retried" in {e.kind for e in run.events}, "the test needs a sample that uses the backup"
     model = VehicleModel(VEHICLES[cfg.vehicle.params])
@@ -84,8 +103,8 @@ def test_the_batch_is_native_and_a_sample_needing_the_backup_solver_is_rerun_exa
 
 def test_a_run_diverging_inside_a_batch_stops_where_the_loop_stops():
     overrides = {"duration": 2.0, "fttsmc.C1": 1e4, "fttsmc.C2": 1e4}
-    step_by_step = simulate(load_config("case2", overrides))
-    fused = simulate(load_config("case2", {**overrides, "solver.fused": True}))
+    step_by_step = simulate(load_config("case2", {**overrides, **OFF}))
+    fused = simulate(load_config("case2", {**overrides, **ON}))
     assert step_by_step.status == fused.status == "failed"
     assert fused.reason == step_by_step.reason and "diverged" in fused.reason
     assert fused.log.n == step_by_step.log.n and fused.log.n % 10 != 0, "the divergence falls inside a batch"
@@ -95,10 +114,12 @@ def test_a_run_diverging_inside_a_batch_stops_where_the_loop_stops():
 
 def test_without_a_compiler_the_batch_runs_in_the_virtual_machine(monkeypatch):
     overrides = {"duration": 15.0}  # into the transition: both sub-problems and the fallbacks
-    step_by_step = simulate(load_config("case2", overrides))
+    step_by_step = simulate(load_config("case2", {**overrides, **OFF}))
     monkeypatch.setenv("UUV_NO_COMPILE", "1")  # the pieces stay native (loaded already); the batch does not
-    cfg = load_config("case2", {**overrides, "solver.fused": True})
+    cfg = load_config("case2", {**overrides, **ON})
     model = VehicleModel(VEHICLES[cfg.vehicle.params])
     plant = Plant(model, cfg.T, cfg.vehicle.substeps, np.zeros(12), cfg.vehicle.tau_max)
     assert not FusedStep(build_controller(cfg, model, run_reference(cfg)), plant).native
-    assert_same_run(step_by_step, simulate(cfg))
+    fused = simulate(cfg)
+    assert_same_run(step_by_step, fused)
+    assert np.isnan(fused.log.scalars["solve_ms_S"]).all(), "no clock can be compiled: no solve is timed"

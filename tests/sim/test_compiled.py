@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from app.sim import compiled as native
+from app.sim.clock import native_clock
 from app.sim.compiled import compiled
 from app.sim.model import VehicleModel
 from app.sim.params import PAPER_REMUS
@@ -47,3 +48,24 @@ def test_a_graph_calling_a_library_unknown_here_runs_uncompiled(tmp_path, monkey
     monkeypatch.setattr(native, "_LOADED", {})  # as if another process had loaded `cube`
     with pytest.warns(RuntimeWarning, match="cube, not loaded"):
         assert compiled(ca.Function("cube_plus_two", [y], [inner(y) + 2])).class_name() == "MXFunction"
+
+
+def test_the_clock_times_what_runs_between_its_readings_in_generated_code(tmp_path, monkeypatch):
+    """A reading fed the value it passed on follows the work on it, in the VM and as generated C
+    linked against the clock's library; without a compiler there is no clock."""
+    monkeypatch.setenv("UUV_CACHE_DIR", str(tmp_path))
+    clock = native_clock()
+    assert clock is not None and clock.class_name() == "External"
+    x = ca.MX.sym("x")
+    started, y = clock(x)
+    for _ in range(3000):  # some microseconds of work on the passed-on value
+        y = ca.sin(y) + ca.cos(y)
+    ended, z = clock(y)
+    graph = ca.Function("timed", [x], [z, ended - started])
+    generated = compiled(graph)
+    assert generated.class_name() == "External", "linked against the clock's library"
+    for fn in (graph, generated):
+        value, elapsed = (float(v) for v in fn(0.3))
+        assert value == pytest.approx(float(graph(0.3)[0]), abs=0) and 0 < elapsed < 1.0, (fn.class_name(), elapsed)
+    monkeypatch.setenv("UUV_NO_COMPILE", "1")
+    assert native_clock() is None
