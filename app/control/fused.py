@@ -17,9 +17,9 @@ path without a C compiler and the one that locates a sample whose evaluation rai
 
 Each solve is timed inside the graph (app.sim.clock: the solver's own call, without the Python
 around it that the step-by-step path times as well; NaN where nothing can be compiled), and
-``step_ms`` is the batch's wall time per sample. What it gives up is nothing daqp reports: its
-iterations (NaN on both paths). The success of a solve is the test the step-by-step path makes for daqp, in the
-graph: the returned point satisfies every bound to ``FEASIBILITY_TOL``; for qpOASES the
+``step_ms`` is the batch's wall time per sample; daqp reports no iterations on either path. The
+success of a solve is the test the step-by-step path makes for daqp, in the graph: the returned
+point satisfies every bound to ``FEASIBILITY_TOL``; for qpOASES the
 step-by-step path reads the solver's own status instead, so the two paths could part on a sample
 where they disagree (none in the tests). tests/control/test_fused.py holds the two paths to 1e-9
 (they agree to the bit), live edits included.

@@ -13,7 +13,8 @@ Two ways to name a library:
   ``build()`` runs only when the library is missing or compilation is unavailable. Use this one.
 - ``compiled(fn)``: keyed by a hash of the built graph itself (the graph is built every time).
 
-A graph may call libraries loaded here (its ``External`` functions: the generated C calls them by
+``compiled_source(name, source)`` builds hand-written C in CasADi's external-function API the same
+way (app.sim.clock). A graph may call libraries loaded here (its ``External`` functions: the generated C calls them by
 name and the library is linked against them) and daqp (``conic(..., "daqp")``: CasADi generates its
 call, linked with the static daqp that ships with CasADi). A daqp solve that fails returns its point
 and lets the function go on, as in CasADi's virtual machine with ``error_on_fail=False`` (the
@@ -123,7 +124,7 @@ def compiled(
         built.append(make())
         _build(built[0], name, library, compiler, links)
 
-    loaded = _library(name, cache_dir() / f"{name}_{digest}.so", generate)
+    loaded = _library(name, cache_dir() / f"{name}_{digest}.so", generate, "running it uncompiled (slower)")
     return loaded if loaded is not None else (built[0] if built else make())
 
 
@@ -143,12 +144,12 @@ def compiled_source(name: str, source: str) -> ca.Function | None:
             path.write_text(source)
             _compile(compiler, path, tmp / library.name)
 
-    return _library(name, cache_dir() / f"{name}_{digest}.so", write)
+    return _library(name, cache_dir() / f"{name}_{digest}.so", write, "going without it")
 
 
-def _library(name: str, library: Path, build: Callable[[Path], None]) -> ca.Function | None:
+def _library(name: str, library: Path, build: Callable[[Path], None], instead: str) -> ca.Function | None:
     """The loaded ``library`` (made by ``build(library)`` when missing; loaded once per process);
-    None, with a warning, when it cannot be made or loaded."""
+    None when it cannot be made or loaded, with a warning saying what happens ``instead``."""
     library_lock = _lock(str(library))
     with _outside_casadi():  # never wait for a library while holding CasADi: its holder may need CasADi
         library_lock.acquire()
@@ -160,7 +161,7 @@ def _library(name: str, library: Path, build: Callable[[Path], None]) -> ca.Func
                 build(library)
             loaded = ca.external(name, str(library))
         except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
-            warnings.warn(f"running {name} uncompiled (slower): {exc}", RuntimeWarning, stacklevel=3)
+            warnings.warn(f"no native {name}, {instead}: {exc}", RuntimeWarning, stacklevel=3)
             return None
         _LOADED[str(library)] = loaded
         return loaded
