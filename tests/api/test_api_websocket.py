@@ -3,10 +3,12 @@ replay, bounded fan-out."""
 
 from __future__ import annotations
 
+import asyncio
 import time
 
 import pytest
 
+from app.api.routes.ws import _send_live
 from app.api.streams import JobStream
 from tests.support import LONG, SHORT, submit, wait_ended, wait_progress
 
@@ -142,3 +144,34 @@ def test_position_moves_on_at_the_jobs_recent_pace(monkeypatch):
     t, pace, age = stream.position()
     assert t == pytest.approx(23.0) and age == pytest.approx(0.25)
     assert pace == pytest.approx(20.0), "the pace is measured over the last second only"
+
+
+def test_frames_that_came_before_the_first_live_one_are_caught_up_in_order():
+    """A sender that wakes only after many frames (a fast job on a busy server) first sends those
+    the slot dropped, from the stream's history, then goes live: no gap after the replay."""
+    class Socket:
+        def __init__(self) -> None:
+            self.sent: list[float] = []
+
+        async def send_json(self, frame: dict) -> None:
+            self.sent.append(frame["t"])
+
+    async def scenario() -> list[float]:
+        stream = JobStream(history_limit=1000)
+        stream.publish({"type": "frame", "t": 0.0})
+        subscriber, history = stream.subscribe()  # the replay holds t = 0
+        for k in range(1, 71):  # computed before the sender wakes: the slot keeps only t = 0.7
+            stream.publish({"type": "frame", "t": k / 100})
+        socket = Socket()
+        sending = asyncio.create_task(_send_live(socket, stream, subscriber, 1000.0, 20, history[-1]["t"]))
+        await asyncio.sleep(0.05)
+        stream.publish({"type": "frame", "t": 0.8})
+        await asyncio.sleep(0.05)
+        stream.close({"type": "final", "status": "succeeded"})
+        assert await sending == 0.8
+        return socket.sent
+
+    sent = asyncio.run(scenario())
+    assert sent == sorted(sent) and len(set(sent)) == len(sent), sent
+    assert sent[0] == 0.01 and sent[-2:] == [0.7, 0.8], sent
+    assert len(sent) == 20 + 2, "the caught-up frames are decimated to the replay budget"

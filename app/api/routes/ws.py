@@ -1,5 +1,6 @@
-"""WS /ws/jobs/{id}: a replay of what was computed so far, live frames at the client's rate, what the
-client missed at the end, then the final message.
+"""WS /ws/jobs/{id}: a replay of what was computed so far, live frames at the client's rate (after
+catching up with any that came before the first), what the client missed at the end, then the final
+message.
 
 The stream goes one way; the only message a client may send is ``{"type": "ping"}`` (answered with
 ``{"type": "pong"}``). Anything else closes the socket with 1008 (1003 for binary data) and a reason.
@@ -19,7 +20,7 @@ from app.api.db import Database, JobRow
 from app.api.frames import decimate, frames_from_columns
 from app.api.manager import JobManager
 from app.api.storage import JOB_ID, ResultStore
-from app.api.streams import Subscriber
+from app.api.streams import JobStream, Subscriber
 from app.decimation import spread
 from app.messages import Frame, final_message
 
@@ -80,7 +81,9 @@ async def _stream(websocket: WebSocket, job_id: str, rate: float, replay: int) -
         try:
             replayed = decimate(history, replay)
             await _send_all(websocket, replayed)
-            last_t = await _send_live(websocket, subscriber, rate, replayed[-1]["t"] if replayed else None)
+            last_t = await _send_live(
+                websocket, stream, subscriber, rate, replay, replayed[-1]["t"] if replayed else None
+            )
         finally:
             stream.unsubscribe(subscriber)
         missed = await asyncio.to_thread(_stored_frames, app.state.store, job_id, replay, last_t)
@@ -164,14 +167,20 @@ async def _send_all(websocket: WebSocket, frames: list[Frame]) -> None:
         await websocket.send_json(frame)
 
 
-async def _send_live(websocket: WebSocket, subscriber: Subscriber, rate: float, after_t: float | None) -> float | None:
+async def _send_live(
+    websocket: WebSocket, stream: JobStream, subscriber: Subscriber, rate: float, replay: int, after_t: float | None
+) -> float | None:
     """Send the newest frame at most ``rate`` times a second until the job ends; the time of the last
     frame sent (``after_t`` if none).
 
     Frames that arrive while this client waits out its interval replace each other in its one slot;
-    the final message cuts the wait short (the frame then in the slot is left to the caller).
+    the final message cuts the wait short (the frame then in the slot is left to the caller). Those
+    that replaced each other before the first live frame (a fast job, a sender that woke late) are
+    caught up from the stream's history first, decimated to ``replay``, so that what the client
+    sees starts where its replay ended.
     """
     interval = 1.0 / rate
+    caught_up = False
     while True:
         await subscriber.wake.wait()
         subscriber.wake.clear()
@@ -179,6 +188,10 @@ async def _send_live(websocket: WebSocket, subscriber: Subscriber, rate: float, 
             return after_t
         frame, subscriber.latest = subscriber.latest, None
         if frame is not None and (after_t is None or _after(frame, after_t)):
+            if not caught_up and subscriber.dropped:
+                gap = [f for f in stream.history if (after_t is None or _after(f, after_t)) and f["t"] < frame["t"]]
+                await _send_all(websocket, decimate(gap, replay))
+            caught_up = True
             await websocket.send_json(frame)
             after_t = frame["t"]
         with contextlib.suppress(TimeoutError):
