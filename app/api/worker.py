@@ -4,7 +4,9 @@ The worker reports through ``send`` (the typed dicts of :mod:`app.messages`, so 
 multiprocessing pipe or a Dask event topic alike), learns of a cancellation through ``cancelled``
 and of live config edits through ``updates`` (dotted overrides, or None; see
 :func:`app.simulate.simulate`): a :class:`~app.messages.Started`, then :class:`~app.messages.Progress`
-at most ``frame_hz`` times a second, and it returns the :class:`~app.messages.Outcome`.
+at most ``frame_hz`` times a second, and at every 1/:data:`PROGRESS_FRAMES` of the run however fast
+it computes (the stream's history, a late joiner's replay, then covers a run that took 30 ms), and it
+returns the :class:`~app.messages.Outcome`.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from app.simulate import RunResult, UpdateSource, simulate
 
 Send = Callable[[WorkerMessage], None]
 CALLBACK_EVERY = 10  # samples between progress callbacks
+PROGRESS_FRAMES = 100  # a frame at least at every 1/100 of a run: at most 100 more a job than frame_hz sends
 PARTIAL = ".partial"  # a job folder being written (see app/api/storage.py); renamed when complete
 ORPHAN_POLL_S = 0.2  # how often a local worker checks that the server that started it is alive
 
@@ -64,27 +67,28 @@ def simulate_job(
     """Run the job's simulation with live progress; a failure outcome instead if it cannot start."""
     send({"kind": "started", "job": spec.job_id})
     min_gap = 1.0 / spec.frame_hz
-    last_sent = -1.0
+    last_sent: float | None = None  # when the last frame went out, and the samples run then
+    sent_n = 0
     paced_from: float | None = None  # when sample 0 ran, as if at `pace`; set once the run is built
     sample_time = float(spec.config["T"])
 
     def callback(log: RunLog) -> bool:
-        nonlocal last_sent, paced_from
+        nonlocal last_sent, sent_n, paced_from
         if spec.pace is not None:  # hold the run back to `pace` times real time, from its first samples
             if paced_from is None:  # not from the submission: a run that compiled first must not sprint after
                 paced_from = time.perf_counter() - log.n * sample_time / spec.pace
             ahead = log.n * sample_time / spec.pace - (time.perf_counter() - paced_from)
             if ahead > 0:
                 time.sleep(ahead)
-        now = time.perf_counter()
-        done = log.n == log.t.size
-        if done or now - last_sent >= min_gap:
-            last_sent = now
+        now, total = time.perf_counter(), log.t.size
+        due = last_sent is None or now - last_sent >= min_gap or PROGRESS_FRAMES * (log.n - sent_n) >= total
+        if due or log.n == total:
+            last_sent, sent_n = now, log.n
             send(
                 {
                     "kind": "progress",
                     "job": spec.job_id,
-                    "progress": log.n / log.t.size,
+                    "progress": log.n / total,
                     "frame": frame_from_log(log, log.n - 1),
                 }
             )

@@ -6,6 +6,7 @@ import io
 import math
 import time
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
@@ -132,3 +133,21 @@ def test_pace_holds_from_the_first_sample_after_a_slow_build(monkeypatch):
     assert last_at - first_at >= (last_t - first_t) / 4.0 * 0.95, (
         f"{last_t - first_t:.2f} s in {last_at - first_at:.3f} s"
     )
+
+
+def test_a_fast_run_still_streams_a_frame_at_every_percent():
+    """frame_hz bounds the frames a second; a run that computes in milliseconds still sends one at
+    every 1/PROGRESS_FRAMES of it, so that its stream's history (a late joiner's replay) covers it."""
+    progress: list[float] = []
+
+    def send(message):
+        if message["kind"] == "progress":
+            progress.append(message["progress"])
+
+    config = config_to_dict(load_config("case1", {"duration": 20.0}))  # 2000 samples, a callback every 10
+    spec = JobSpec("fast", config, out_dir="unused", figures=False, frame_hz=1e-3)  # one a 1000 s: none by time
+    result = simulate_job(spec, send, cancelled=lambda: False)
+    assert not isinstance(result, dict) and result.status == "succeeded", result
+    steps = np.diff(progress)
+    assert 100 <= len(progress) <= 102 and progress[-1] == 1.0, progress
+    assert steps.max() <= 0.01 + 1e-12, "no gap wider than a percent"

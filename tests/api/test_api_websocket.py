@@ -149,6 +149,7 @@ def test_position_moves_on_at_the_jobs_recent_pace(monkeypatch):
 def test_frames_that_came_before_the_first_live_one_are_caught_up_in_order():
     """A sender that wakes only after many frames (a fast job on a busy server) first sends those
     the slot dropped, from the stream's history, then goes live: no gap after the replay."""
+
     class Socket:
         def __init__(self) -> None:
             self.sent: list[float] = []
@@ -156,7 +157,7 @@ def test_frames_that_came_before_the_first_live_one_are_caught_up_in_order():
         async def send_json(self, frame: dict) -> None:
             self.sent.append(frame["t"])
 
-    async def scenario() -> list[float]:
+    async def scenario():
         stream = JobStream(history_limit=1000)
         stream.publish({"type": "frame", "t": 0.0})
         subscriber, history = stream.subscribe()  # the replay holds t = 0
