@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import ctypes
 import json
 import os
 import sys
@@ -56,6 +57,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     cfg = load_config(args.source, run_overrides(args))
     out = Path(args.out or f"runs/{cfg.name}-{cfg.controller}")
     with contextlib.ExitStack() as stack:
+        stack.enter_context(native_stdout_to_stderr())
         pool = None if args.no_figures else stack.enter_context(FigurePool(FIGURE_WORKERS))
         if pool and not args.quiet:
             print(
@@ -153,13 +155,14 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 @contextlib.contextmanager
 def native_stdout_to_stderr() -> Iterator[None]:
     """Send what native libraries print to file descriptor 1 (qpOASES' banner) to stderr, so that
-    stdout carries only our JSON."""
+    stdout carries only our JSON (C's buffered output is flushed before stdout is given back)."""
     sys.stdout.flush()
     saved = os.dup(1)
     os.dup2(2, 1)
     try:
         yield
     finally:
+        ctypes.CDLL(None).fflush(None)
         sys.stdout.flush()
         os.dup2(saved, 1)
         os.close(saved)

@@ -1,6 +1,8 @@
 import csv
 import json
+import subprocess
 
+from app.api.probe import uuv_command
 from app.cli import main
 from app.report.figures import FIGURES
 
@@ -62,3 +64,15 @@ def test_presets_command(capsys):
     assert main(["presets"]) == 0
     out = capsys.readouterr().out
     assert "case2-literal" in out and "Eq. 57" in out
+
+
+def test_run_prints_only_its_json_summary_on_stdout(tmp_path):
+    """qpOASES prints a licence banner from C on its first solve: it goes to stderr, so that stdout
+    parses as the run's JSON summary (``uuv run ... | jq``)."""
+    command = [*uuv_command(), "run", "case2", "--set", "duration=0.2", "--solver", "qpoases", "--no-figures"]
+    done = subprocess.run(
+        [*command, "--quiet", "--out", str(tmp_path / "run")], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["status"] == "succeeded", done.stdout
+    assert "qpOASES" in done.stderr, "the banner still reaches the user, on stderr"
