@@ -32,6 +32,13 @@ class Iterations(TypedDict):
     S: float | None
 
 
+class SolveTimes(TypedDict):
+    """Solve wall time of one sample (ms): HMPC with its fallbacks (``H``) and SMPC (``S``); null where none ran."""
+
+    H: float | None
+    S: float | None
+
+
 class Frame(TypedDict):
     """One sample of a run for a live client (SI units, radians; NaN sent as null)."""
 
@@ -48,6 +55,7 @@ class Frame(TypedDict):
     w_H: float | None  # HMPC weight, Eq. 38
     phase: int  # app.sim.phases.Phase
     iterations: Iterations
+    solve_ms: SolveTimes
     error: float | None  # ||p - p_d|| (m)
     wall: float | None  # Unix time the worker computed it (null in a replay from files)
 

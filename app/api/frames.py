@@ -49,6 +49,8 @@ def make_frame(
     phase: int,
     iter_H: float | None,
     iter_S: float | None,
+    solve_ms_H: float | None,
+    solve_ms_S: float | None,
     wall: float | None = None,
 ) -> Frame:
     """The frame of one sample; ``error`` is the position error ``||p - p_d||`` (m), NaN as null.
@@ -75,6 +77,7 @@ def make_frame(
         "w_H": _num(w_H),
         "phase": int(phase),
         "iterations": {"H": _num(iter_H), "S": _num(iter_S)},
+        "solve_ms": {"H": _num(solve_ms_H), "S": _num(solve_ms_S)},
         "error": _num(error),
         "wall": wall,
     }
@@ -97,6 +100,8 @@ def frame_from_log(log: RunLog, k: int) -> Frame:
         log.phase[k],
         s["iter_H"][k],
         s["iter_S"][k],
+        s["solve_ms_H"][k],
+        s["solve_ms_S"][k],
         time.time(),
     )
 
@@ -128,6 +133,8 @@ def frames_from_columns(cols: Mapping[str, Sequence[Any]]) -> list[Frame]:
             cols["phase"][i],
             cols["iter_H"][i],
             cols["iter_S"][i],
+            cols["solve_ms_H"][i] if "solve_ms_H" in cols else None,
+            cols["solve_ms_S"][i] if "solve_ms_S" in cols else None,
         )
         for i in range(len(cols["t"]))
     ]

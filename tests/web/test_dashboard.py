@@ -44,6 +44,10 @@ def test_case2_runs_to_the_end_with_plots(app, page, shots):
     traces = page.locator("#plots .js-plotly-plot .scatterlayer .trace").count()
     assert page.locator("#plots .js-plotly-plot .main-svg").count() >= 6, "six plotly charts"
     assert traces >= 10, f"only {traces} plotted traces"
+    timed = page.evaluate(
+        "() => document.querySelector('#plot-solve').data.map((d) => d.y.filter((v) => v > 0).length)"
+    )
+    assert timed[1] >= 100, f"SMPC's solve times are drawn on most of the 200 samples: {timed}"
     assert app.get(f"/api/jobs/{job_id}")["status"] == "succeeded"
     assert page.locator("#open-scene").get_attribute("href").endswith(f"?job={job_id}")
     page.wait_for_timeout(500)

@@ -11,7 +11,7 @@ export class Series {
 
   clear() {
     this.t = []; this.error = []; this.roll = []; this.pitch = []; this.psi = []; this.psiPath = [];
-    this.wH = []; this.phase = []; this.iterH = []; this.iterS = [];
+    this.wH = []; this.phase = []; this.iterH = []; this.iterS = []; this.solveH = []; this.solveS = [];
     this.nu = Array.from({ length: AXES }, () => []);
     this.tau = Array.from({ length: AXES }, () => []);
     this.tauCmd = Array.from({ length: AXES }, () => []);
@@ -33,6 +33,8 @@ export class Series {
     put(this.phase, frame.phase);
     put(this.iterH, frame.iterations.H);
     put(this.iterS, frame.iterations.S);
+    put(this.solveH, frame.solve_ms ? frame.solve_ms.H : null);
+    put(this.solveS, frame.solve_ms ? frame.solve_ms.S : null);
     for (let j = 0; j < AXES; j++) {
       put(this.nu[j], frame.nu[j]);
       put(this.tau[j], frame.tau[j]);
@@ -48,6 +50,7 @@ export class Series {
     const or = (name) => c[name] || c.t.map(() => null);
     this.t = c.t; this.roll = c.phi; this.pitch = c.theta; this.psi = c.psi; this.psiPath = or("psi_path");
     this.wH = c.w_H; this.phase = c.phase; this.iterH = c.iter_H; this.iterS = c.iter_S;
+    this.solveH = or("solve_ms_H"); this.solveS = or("solve_ms_S");
     this.error = c.t.map((_, k) => Math.hypot(c.x[k] - c.x_d[k], c.y[k] - c.y_d[k], c.z[k] - c.z_d[k]));
     const NU = ["u", "v", "w", "p", "q", "r"];
     for (let j = 0; j < AXES; j++) {

@@ -19,7 +19,7 @@ const HEADLINE = [
   ["chattering_N", "Chattering, total variation of τ (N)"], ["wall_time_s", "Wall time (s)"],
   ["real_time_factor", "Real-time factor"],
 ];
-const PLOTS = ["plot-error", "plot-attitude", "plot-velocity", "plot-heading", "plot-iterations", "plot-wh", "plot-tau", "plot-disturbance"];
+const PLOTS = ["plot-error", "plot-attitude", "plot-velocity", "plot-heading", "plot-iterations", "plot-solve", "plot-wh", "plot-tau", "plot-disturbance"];
 
 // What each event kind means, in words (the kinds are recorded by app/control and app/simulate).
 const EVENT_WORDS = {
@@ -69,6 +69,7 @@ class JobCharts {
     this.velocity = chart("plot-velocity", "Body velocities", "velocity (m/s)");
     this.heading = chart("plot-heading", "Heading ψ against the path tangent", "heading (deg)");
     this.iterations = chart("plot-iterations", "Solver iterations per step", "iterations");
+    this.solve = chart("plot-solve", "Solve time per step", "solve time (ms)");
     this.weight = chart("plot-wh", "HMPC weight w_H (Eq. 29)", "w_H", { yaxis: { range: [-0.05, 1.05], gridcolor: "#eef1f6", title: { text: "w_H (-)" }, automargin: true } });
     this.tau = chart("plot-tau", "Control force τ on one axis", "force (N)");
     this.disturbance = chart("plot-disturbance", "Disturbance estimate against the truth", "force (N)");
@@ -106,6 +107,8 @@ class JobCharts {
     this.iterations.setNote(counted || !t.length ? ""
       : `No counts to plot: ${this.solver} reports no iteration count through CasADi. Run with solver ipopt (field solver.name) to count iterations, as the paper's Figs. 6-7 do.`);
     this.iterations.update([line(t, s.iterH, "HMPC", PALETTE[3]), line(t, s.iterS, "SMPC", PALETTE[2])], shapes);
+    this.solve.setNote(s.has(s.solveH) || s.has(s.solveS) || !t.length ? "" : "This run timed no solve (no C compiler for the native batches, or a run stored before solve times were streamed).");
+    this.solve.update([line(t, s.solveH, "HMPC (with its fallbacks)", PALETTE[3]), line(t, s.solveS, "SMPC", PALETTE[2])], shapes);
     this.weight.update([line(t, s.wH, "w_H", PALETTE[4], { width: 2.4 })], shapes);
 
     const i = Number(this.axisPicker.value);
