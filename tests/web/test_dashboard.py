@@ -60,6 +60,7 @@ def test_case2_runs_to_the_end_with_plots(app, page, shots):
 
 
 CHART_RANGES = "() => [...document.querySelectorAll('#plots .js-plotly-plot')].map((n) => n._fullLayout.xaxis.range[1])"
+JOB_CHARTS = 9  # web/js/pages/job.js PLOTS
 
 
 def test_live_charts_rescale_during_a_paced_run(app, page, shots):
@@ -77,11 +78,11 @@ def test_live_charts_rescale_during_a_paced_run(app, page, shots):
         reached: list[float] = []
         while time.monotonic() - started < 6.0:
             reached = page.evaluate(CHART_RANGES)
-            if len(reached) == 8 and min(reached) > 3.0:
+            if len(reached) == JOB_CHARTS and min(reached) > 3.0:
                 break
             page.wait_for_timeout(100)
         elapsed = time.monotonic() - started
-        assert len(reached) == 8 and min(reached) > 3.0, f"x-ranges end at {reached} after {elapsed:.1f} s"
+        assert len(reached) == JOB_CHARTS and min(reached) > 3.0, f"x-ranges end at {reached} after {elapsed:.1f} s"
         page.screenshot(path=shots / "dashboard-job-running.png", full_page=True)
         assert_not_blank(shots / "dashboard-job-running.png")
     finally:
