@@ -25,15 +25,8 @@ RunStatus = Literal["succeeded", "failed", "cancelled"]  # how a simulation itse
 Metrics = dict[str, Any]  # the measures of a run (app.report.writer.result_summary): nested, JSON-ready
 
 
-class Iterations(TypedDict):
-    """Solver iterations of one sample: HMPC (``H``) and SMPC (``S``); null where none ran."""
-
-    H: float | None
-    S: float | None
-
-
-class SolveTimes(TypedDict):
-    """Solve wall time of one sample (ms): HMPC with its fallbacks (``H``) and SMPC (``S``); null where none ran."""
+class BySubproblem(TypedDict):
+    """A value of one sample for HMPC with its fallbacks (``H``) and SMPC (``S``); null where none ran."""
 
     H: float | None
     S: float | None
@@ -54,8 +47,8 @@ class Frame(TypedDict):
     tau_d_hat: list[float | None]  # (6,) estimated disturbance (N, N m)
     w_H: float | None  # HMPC weight, Eq. 38
     phase: int  # app.sim.phases.Phase
-    iterations: Iterations
-    solve_ms: SolveTimes
+    iterations: BySubproblem  # solver iterations
+    solve_ms: BySubproblem  # solve wall time (ms)
     error: float | None  # ||p - p_d|| (m)
     wall: float | None  # Unix time the worker computed it (null in a replay from files)
 

@@ -19,10 +19,10 @@ Each solve is timed inside the graph (app.sim.clock: the solver's own call, with
 around it that the step-by-step path times as well; NaN where nothing can be compiled), and
 ``step_ms`` is the batch's wall time per sample; daqp reports no iterations on either path. The
 success of a solve is the test the step-by-step path makes for daqp, in the graph: the returned
-point satisfies every bound to ``FEASIBILITY_TOL``; for qpOASES the
-step-by-step path reads the solver's own status instead, so the two paths could part on a sample
-where they disagree (none in the tests). tests/control/test_fused.py holds the two paths to 1e-9
-(they agree to the bit), live edits included.
+point satisfies every bound to ``FEASIBILITY_TOL``; for qpOASES the step-by-step path reads the
+solver's own status instead, so the two paths could part on a sample where they disagree (none in
+the tests). tests/control/test_fused.py holds the two paths to 1e-9 (they agree to the bit), live
+edits included.
 """
 
 from __future__ import annotations

@@ -14,8 +14,8 @@ Two ways to name a library:
 - ``compiled(fn)``: keyed by a hash of the built graph itself (the graph is built every time).
 
 ``compiled_source(name, source)`` builds hand-written C in CasADi's external-function API the same
-way (app.sim.clock). A graph may call libraries loaded here (its ``External`` functions: the generated C calls them by
-name and the library is linked against them) and daqp (``conic(..., "daqp")``: CasADi generates its
+way (app.sim.clock). A graph may call libraries loaded here (its ``External`` functions: the
+generated C calls them by name and the library is linked against them) and daqp (``conic(..., "daqp")``: CasADi generates its
 call, linked with the static daqp that ships with CasADi). A daqp solve that fails returns its point
 and lets the function go on, as in CasADi's virtual machine with ``error_on_fail=False`` (the
 generated caller would otherwise end the whole function on the solver's non-fatal -1 and leave its
@@ -138,7 +138,6 @@ def compiled_source(name: str, source: str) -> ca.Function | None:
     digest = hashlib.sha256(f"{source};{CFLAGS}".encode()).hexdigest()[:20]
 
     def write(library: Path) -> None:
-        LIBRARIES[name] += 1
         with _building(library) as tmp:
             path = tmp / f"{name}.c"
             path.write_text(source)
@@ -158,6 +157,7 @@ def _library(name: str, library: Path, build: Callable[[Path], None], instead: s
             return loaded
         try:
             if not library.exists():
+                LIBRARIES[name] += 1
                 build(library)
             loaded = ca.external(name, str(library))
         except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
@@ -244,7 +244,6 @@ def _continue_after_failed_solves(source: Path) -> None:
 
 
 def _build(fn: ca.Function, name: str, library: Path, compiler: str, links: tuple[str, ...] = ()) -> None:
-    LIBRARIES[name] += 1
     with _building(library) as tmp:
         source = tmp / f"{name}.c"
         generator = ca.CodeGenerator(source.name, {"with_header": False})
