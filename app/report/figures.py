@@ -75,7 +75,7 @@ def _time_axes(nrows: int, ncols: int, result: RunResult, title: str, height: fl
         ax.xaxis.set_in_layout(False)
     for ax in axes[-1]:
         ax.set_xlabel("t (s)")
-    fig.suptitle(f"{title} - {result.config.name}, {result.config.controller}")
+    fig.suptitle(f"{title} - {result.config.name}, {result.config.controller}", wrap=True)  # narrow figures: two lines
     return fig, axes
 
 

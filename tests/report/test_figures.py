@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures.process import BrokenProcessPool
+from dataclasses import replace
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -77,6 +78,27 @@ def test_what_the_layout_leaves_out_moves_no_margin(result):
             laid_out.append((p.left, p.right, p.top, p.bottom, p.wspace, p.hspace))
             plt.close(fig)
         assert laid_out[0] == pytest.approx(laid_out[1], abs=1e-9), name
+
+
+def test_every_title_fits_its_figure(result, tmp_path, monkeypatch):
+    """A long title on a one-column figure wraps instead of running off both edges (the longest
+    preset name)."""
+    result = replace(result, config=replace(result.config, name="case2-large-disturbance"))
+    drawn = []
+    monkeypatch.setattr(figures.plt, "close", drawn.append)  # keep each figure after it is saved
+    for name, make in figures.FIGURES.items():
+        figures.save_figure(make(result), tmp_path / f"{name}.png")
+        fig = drawn[-1]
+        renderer = fig.canvas.get_renderer()
+        width = fig.bbox.width
+        titles = [fig._suptitle] if fig._suptitle is not None else []
+        titles += [ax.title for ax in fig.axes if ax.get_title()]
+        for title in titles:
+            box = title.get_window_extent(renderer)
+            assert box.x0 >= 0 and box.x1 <= width, (
+                f"{name}: {title.get_text()!r} spans {box.x0:.0f}..{box.x1:.0f} of {width:.0f}"
+            )
+        plt.close(fig)
 
 
 def test_the_processes_render_each_figure_once(result, tmp_path, monkeypatch):
