@@ -45,6 +45,7 @@ class JobRow(Base):
     sweep_id: Mapped[str | None] = mapped_column(ForeignKey("sweeps.id", ondelete="SET NULL"), index=True)
     point: Mapped[dict[str, Any] | None]  # a sweep job's parameter values
     position: Mapped[int] = mapped_column(default=0)  # order within its comparison or sweep
+    rerun_of: Mapped[str | None] = mapped_column(ForeignKey("jobs.id", ondelete="SET NULL"), index=True)
     events: Mapped[list[EventRow]] = relationship(
         back_populates="job", cascade="all, delete-orphan", order_by="EventRow.k", passive_deletes=True
     )
