@@ -1,6 +1,8 @@
 """The job service's database: jobs, their events, comparisons and sweeps (SQLAlchemy 2 ORM).
 
-SQLite in the data dir by default; any SQLAlchemy URL (``postgresql://...``) works the same.
+SQLite in the data dir by default, or PostgreSQL (``postgresql://`` or ``postgresql+psycopg://``,
+both through psycopg 3); see docs/database.md. The schema is made and upgraded by the revisions in
+:mod:`app.api.migrations`, never by ``create_all``.
 """
 
 from __future__ import annotations
@@ -9,7 +11,7 @@ from datetime import UTC, datetime
 from typing import Any, ClassVar
 
 from sqlalchemy import JSON, ForeignKey, String, create_engine, event
-from sqlalchemy.engine import Engine
+from sqlalchemy.engine import URL, Connection, Engine, make_url
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, relationship, sessionmaker
 
 from app.messages import JobStatus
@@ -90,17 +92,18 @@ class SweepRow(Base):
 
 
 class Database:
-    """An engine and its session factory; tables are created on :meth:`create_all`."""
+    """An engine and its session factory; :meth:`upgrade` brings the schema to this code's revision."""
 
     def __init__(self, url: str) -> None:
-        sqlite = url.startswith("sqlite")
-        self.engine: Engine = create_engine(url, connect_args={"check_same_thread": False} if sqlite else {})
-        if sqlite:
-            event.listen(self.engine, "connect", _sqlite_pragmas)
+        self.url = url
+        self.engine: Engine = make_engine(url)
         self.sessions = sessionmaker(self.engine, expire_on_commit=False)
 
-    def create_all(self) -> None:
-        Base.metadata.create_all(self.engine)
+    def upgrade(self) -> tuple[str | None, str]:
+        """Create or migrate the schema (see :func:`app.api.migrations.upgrade`); revisions before and after."""
+        from app.api.migrations import upgrade  # the migrations import this module's models
+
+        return upgrade(self.url)
 
     def session(self) -> Session:
         return self.sessions()
@@ -109,9 +112,41 @@ class Database:
         self.engine.dispose()
 
 
-def _sqlite_pragmas(connection: Any, _record: Any) -> None:
+def engine_url(url: str) -> URL:
+    """``url`` as SQLAlchemy reads it; a plain ``postgresql://`` goes through psycopg 3 (SQLAlchemy's
+    default for it is psycopg2, not installed)."""
+    parsed = make_url(url)
+    return parsed.set(drivername="postgresql+psycopg") if parsed.drivername == "postgresql" else parsed
+
+
+def make_engine(url: str, migrating: bool = False) -> Engine:
+    """An engine for ``url``. With ``migrating``, a SQLite transaction takes the write lock at its
+    start (BEGIN IMMEDIATE: no other writer interleaves, and the DDL is inside it) with foreign keys
+    off (a table copied by a migration is dropped without cascading; see app.api.migrations)."""
+    parsed = engine_url(url)
+    if parsed.get_backend_name() != "sqlite":
+        return create_engine(parsed, pool_pre_ping=True)  # a restarted server's dead connections are replaced
+    engine = create_engine(parsed, connect_args={"check_same_thread": False})
+    if migrating:
+        event.listen(engine, "connect", _sqlite_migration_pragmas)
+        event.listen(engine, "begin", _sqlite_begin_immediate)
+    else:
+        event.listen(engine, "connect", _sqlite_pragmas)
+    return engine
+
+
+def _sqlite_pragmas(connection: Any, _record: Any, foreign_keys: str = "ON") -> None:
     cursor = connection.cursor()
     cursor.execute("PRAGMA journal_mode=WAL")
-    cursor.execute("PRAGMA foreign_keys=ON")
+    cursor.execute(f"PRAGMA foreign_keys={foreign_keys}")
     cursor.execute("PRAGMA busy_timeout=5000")
     cursor.close()
+
+
+def _sqlite_migration_pragmas(connection: Any, record: Any) -> None:
+    connection.isolation_level = None  # pysqlite would begin only at the first INSERT, after the DDL
+    _sqlite_pragmas(connection, record, foreign_keys="OFF")
+
+
+def _sqlite_begin_immediate(connection: Connection) -> None:
+    connection.exec_driver_sql("BEGIN IMMEDIATE")

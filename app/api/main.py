@@ -30,7 +30,7 @@ def create_app(settings: Settings) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         db = Database(settings.resolved_database_url)
-        db.create_all()
+        db.upgrade()
         store = ResultStore(settings.jobs_dir)
         manager = JobManager(settings, db, store, make_executor(settings))
         app.state.settings, app.state.db, app.state.store, app.state.manager = settings, db, store, manager
