@@ -33,6 +33,19 @@ CHROMIUM_ARGS = [
 ]
 
 
+DATABASES = ("sqlite", "postgresql")  # what the storage tests run on (see tests/conftest.py)
+
+
+def new_database_url(request: pytest.FixtureRequest, kind: str) -> str | None:
+    """A fresh database of ``kind``: ``None`` (SQLite in the data dir), or a new PostgreSQL database
+    in the session's throwaway cluster."""
+    if kind == "sqlite":
+        return None
+    cluster = request.getfixturevalue("postgres_cluster")
+    url: str = cluster.create_database()
+    return url
+
+
 def make_client(data_dir: Path, **settings: Any) -> TestClient:
     """A client of a fresh app on ``data_dir``; use it as a context manager so the lifespan runs."""
     return TestClient(create_app(Settings(data_dir=data_dir, **{"workers": 2, **settings})))

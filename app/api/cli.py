@@ -113,5 +113,35 @@ def serve_command(args: argparse.Namespace) -> int:
         )
     elif settings.api_token is not None:
         print("API token required on /api and /ws (health excepted)", file=sys.stderr)
+    problem = upgrade_database(settings)
+    if problem is not None:
+        print(f"error: {problem}", file=sys.stderr)
+        return 1
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, ws_max_size=settings.max_body_bytes)
     return 0
+
+
+def upgrade_database(settings: Settings) -> str | None:
+    """Create or migrate the database before serving (the app's start does it again, a no-op then);
+    what stands in the way, in words, or None."""
+    from sqlalchemy.exc import SQLAlchemyError
+
+    from app.api.db import Database, engine_url
+    from app.api.migrations import SchemaTooNew
+
+    url = settings.resolved_database_url
+    try:
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        db = Database(url)
+        try:
+            before, after = db.upgrade()
+        finally:
+            db.dispose()
+    except SchemaTooNew as exc:
+        return str(exc)
+    except (SQLAlchemyError, ModuleNotFoundError, OSError) as exc:
+        where = engine_url(url).render_as_string(hide_password=True) if "://" in url else url
+        return f"cannot open the database {where}: {str(exc).splitlines()[0]}"
+    if before != after:
+        print(f"database schema upgraded from revision {before or '(none)'} to {after}", file=sys.stderr)
+    return None

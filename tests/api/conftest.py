@@ -1,4 +1,5 @@
-"""The real job service (lifespan, worker processes, SQLite file) on a temporary data dir."""
+"""The real job service (lifespan, worker processes, database) on a temporary data dir, once on
+SQLite and once on PostgreSQL (see tests/conftest.py)."""
 
 from __future__ import annotations
 
@@ -7,11 +8,14 @@ from collections.abc import Iterator
 import pytest
 from fastapi.testclient import TestClient
 
-from tests.support import make_client
+from tests.support import make_client, new_database_url
 
 
 @pytest.fixture(scope="module")
-def client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
+def client(
+    request: pytest.FixtureRequest, database: str, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[TestClient]:
     """One service shared by the tests of a module (starting workers costs a few seconds)."""
-    with make_client(tmp_path_factory.mktemp("data")) as c:
+    url = new_database_url(request, database)
+    with make_client(tmp_path_factory.mktemp("data"), database_url=url) as c:
         yield c

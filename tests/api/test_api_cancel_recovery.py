@@ -1,4 +1,5 @@
-"""Cancelling, restart recovery (interrupted and queued jobs), re-running, and a worker that dies."""
+"""Cancelling, restart recovery (interrupted and queued jobs), re-running, and a worker that dies,
+on SQLite and on PostgreSQL."""
 
 from __future__ import annotations
 
@@ -6,16 +7,17 @@ import os
 import signal
 
 import pytest
-from sqlalchemy import create_engine, update
+from sqlalchemy import update
 
-from app.api.db import JobRow
+from app.api.db import JobRow, make_engine
+from app.api.settings import Settings
 from tests.support import LONG, SHORT, make_client, submit, wait_ended, wait_progress, wait_until
 
 pytestmark = pytest.mark.timeout(150)
 
 
-def test_cancel_running_and_queued(tmp_path):
-    with make_client(tmp_path, workers=1) as client:
+def test_cancel_running_and_queued(tmp_path, database_url):
+    with make_client(tmp_path, workers=1, database_url=database_url) as client:
         running = submit(client, LONG)
         queued = submit(client, SHORT)
         wait_progress(client, running["id"])
@@ -37,20 +39,20 @@ def test_cancel_running_and_queued(tmp_path):
         assert wait_ended(client, submit(client, SHORT)["id"])["status"] == "succeeded"
 
 
-def test_restart_recovery(tmp_path):
-    with make_client(tmp_path, workers=1) as client:
+def test_restart_recovery(tmp_path, database_url):
+    with make_client(tmp_path, workers=1, database_url=database_url) as client:
         running = submit(client, LONG)
         queued = submit(client, SHORT)
         wait_progress(client, running["id"])
     # a graceful stop marks the running job interrupted; leave it "running", as a killed server would
-    engine = create_engine(f"sqlite:///{tmp_path / 'jobs.db'}")
+    engine = make_engine(Settings(data_dir=tmp_path, database_url=database_url).resolved_database_url)
     with engine.begin() as conn:
         rows = {r.id: r for r in conn.execute(JobRow.__table__.select())}
         assert rows[running["id"]].status == "interrupted" and rows[queued["id"]].status == "queued"
         conn.execute(update(JobRow).where(JobRow.id == running["id"]).values(status="running", reason=""))
     engine.dispose()
 
-    with make_client(tmp_path, workers=1) as client:
+    with make_client(tmp_path, workers=1, database_url=database_url) as client:
         job = client.get(f"/api/jobs/{running['id']}").json()
         assert job["status"] == "interrupted" and "rerun" in job["reason"], job
         assert wait_ended(client, queued["id"])["status"] == "succeeded", "a queued job runs after a restart"
@@ -63,8 +65,8 @@ def test_restart_recovery(tmp_path):
         assert done["metrics"]["samples"] == 6000
 
 
-def test_worker_crash_fails_only_its_job(tmp_path):
-    with make_client(tmp_path, workers=1) as client:
+def test_worker_crash_fails_only_its_job(tmp_path, database_url):
+    with make_client(tmp_path, workers=1, database_url=database_url) as client:
         victim = submit(client, LONG)
         wait_progress(client, victim["id"])
         executor = client.app.state.manager.executor
@@ -77,8 +79,8 @@ def test_worker_crash_fails_only_its_job(tmp_path):
         assert wait_ended(client, submit(client, SHORT)["id"])["status"] == "succeeded"
 
 
-def test_full_queue_answers_429(tmp_path):
-    with make_client(tmp_path, workers=1, max_queue=1) as client:
+def test_full_queue_answers_429(tmp_path, database_url):
+    with make_client(tmp_path, workers=1, max_queue=1, database_url=database_url) as client:
         running = submit(client, LONG)
         queued = submit(client, SHORT)
         full = client.post("/api/jobs", json=SHORT)

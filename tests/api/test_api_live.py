@@ -12,8 +12,8 @@ pytestmark = pytest.mark.timeout(150)
 
 
 @pytest.mark.parametrize("fused", ["off", "on"], ids=["step-by-step", "fused"])
-def test_live_edit_applies_and_is_recorded(tmp_path, fused):
-    with make_client(tmp_path, workers=1) as client:
+def test_live_edit_applies_and_is_recorded(tmp_path, fused, database_url):
+    with make_client(tmp_path, workers=1, database_url=database_url) as client:
         overrides = {"duration": 30.0, "allocator.k_T1": 2400, "allocator.k_T2": 2800, "solver.fused": fused}
         job = submit(client, {**LONG, "overrides": overrides})
         wait_progress(client, job["id"])
@@ -46,12 +46,12 @@ def test_live_edit_applies_and_is_recorded(tmp_path, fused):
 
 
 @pytest.mark.parametrize("pace", [6.0, 24.0])
-def test_live_edit_replies_agree_with_the_events(tmp_path, pace):
+def test_live_edit_replies_agree_with_the_events(tmp_path, pace, database_url):
     """The reply's k_next bounds the sample of the config_updated event, at a pace whose lead is the
     50-sample floor (6x) and at one that runs more than that while the edit travels (24x: 120
     samples in 0.5 s); an edit that comes with a cancel never runs and is not recorded as applied; a
     job answered as running has started."""
-    with make_client(tmp_path, workers=1) as client:
+    with make_client(tmp_path, workers=1, database_url=database_url) as client:
         job = submit(client, {**LONG, "overrides": {"duration": 5.0 * pace}, "pace": pace})
         assert job["status"] == "running" and job["started_at"] is not None, job
         queued = submit(client, SHORT)

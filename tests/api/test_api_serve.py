@@ -14,8 +14,11 @@ from tests.support import SHORT
 pytestmark = pytest.mark.timeout(90)
 
 
-def test_serve_runs_a_job_and_stops_cleanly(tmp_path):
-    server = ServiceProcess(tmp_path / "data", workers=1, scene=True)
+def test_serve_runs_a_job_and_stops_cleanly(tmp_path, database_url):
+    # PostgreSQL by a plain postgresql:// URL here (the other tests pass postgresql+psycopg://)
+    plain = database_url and database_url.replace("postgresql+psycopg://", "postgresql://")
+    extra = ["--database-url", plain] if plain else []
+    server = ServiceProcess(tmp_path / "data", workers=1, scene=True, extra=extra)
     with server:
         assert server.http.get("/docs").status_code == 200
         job = server.submit(SHORT)
@@ -26,7 +29,8 @@ def test_serve_runs_a_job_and_stops_cleanly(tmp_path):
         assert messages[-1]["status"] == "succeeded" and len(messages) > 1
         code = server.stop()
     assert code == 0, server.log()
-    assert (tmp_path / "data" / "jobs.db").is_file()
+    assert (tmp_path / "data" / "jobs.db").is_file() == (database_url is None), "the database is where it was asked"
+    assert (tmp_path / "data" / "jobs" / job["id"] / "timeseries.parquet").is_file()
 
 
 def test_serve_rejects_dask_without_scheduler(tmp_path):

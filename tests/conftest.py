@@ -1,0 +1,40 @@
+"""The two databases the service runs on: SQLite in the data dir, and PostgreSQL in a throwaway
+cluster this test session starts (app/api/pgcluster.py: Debian's binaries, a free loopback port,
+run as the ``postgres`` system user when the tests run as root) and stops at its end.
+
+A test asks for ``database_url`` (a fresh, empty database of each kind in turn: ``None`` means the
+default SQLite file of the data dir); a module-scoped fixture asks for ``database`` and calls
+:func:`tests.support.new_database_url` itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import pytest
+
+from app.api.pgcluster import NOT_INSTALLED, ThrowawayCluster
+from tests.support import DATABASES, missing, new_database_url
+
+
+@pytest.fixture(scope="session")
+def postgres_cluster() -> Iterator[ThrowawayCluster]:
+    try:
+        cluster = ThrowawayCluster()
+    except FileNotFoundError:
+        missing(NOT_INSTALLED)
+    with cluster:
+        yield cluster
+
+
+@pytest.fixture(scope="module", params=DATABASES)
+def database(request: pytest.FixtureRequest) -> str:
+    """``sqlite`` or ``postgresql``: a module's tests run on each in turn."""
+    kind: str = request.param
+    return kind
+
+
+@pytest.fixture()
+def database_url(request: pytest.FixtureRequest, database: str) -> str | None:
+    """A fresh database of the kind under test (``None``: SQLite in the test's data dir)."""
+    return new_database_url(request, database)
