@@ -24,9 +24,16 @@ install: $(VENV)/.installed
 
 install-test: $(VENV)/.installed-test
 
-# Debian's chromium drives the browser tests (Playwright never downloads a browser here).
+# Debian's chromium drives the browser tests (Playwright never downloads a browser here); Debian's
+# postgresql gives the binaries of the throwaway clusters the tests start (app/api/pgcluster.py).
+# postgresql-common comes first, told to create no cluster of its own: nothing is left running.
+PG_INITDB := $(wildcard /usr/lib/postgresql/*/bin/initdb)
 system-test-deps:
 	@command -v chromium >/dev/null 2>&1 || { apt-get update && apt-get install -y --no-install-recommends chromium; }
+	@test -n "$(PG_INITDB)" || { apt-get update \
+		&& apt-get install -y --no-install-recommends postgresql-common \
+		&& sed -ri 's/^#?\s*create_main_cluster\b.*/create_main_cluster = false/' /etc/postgresql-common/createcluster.conf \
+		&& apt-get install -y --no-install-recommends postgresql; }
 
 # Style (ruff) and types (mypy: strict on app/sim, app/control and app/config; see pyproject.toml).
 lint: install-test

@@ -71,7 +71,9 @@ class ThrowawayCluster:
             f"-c listen_addresses=127.0.0.1 -p {self.port} -k {self.root} "
             "-c fsync=off -c synchronous_commit=off -c full_page_writes=off -c max_connections=200"
         )
-        self._run("pg_ctl", "-D", str(data), "-l", str(self.root / "server.log"), "-o", options, "-w", "-t", "60", "start")
+        self._run(
+            "pg_ctl", "-D", str(data), "-l", str(self.root / "server.log"), "-o", options, "-w", "-t", "60", "start"
+        )
 
     def stop(self) -> None:
         if self.root is None:
@@ -90,7 +92,7 @@ class ThrowawayCluster:
         """A new, empty database; its SQLAlchemy URL (``postgresql+psycopg://``)."""
         name = f"uuv_{uuid.uuid4().hex[:12]}"
         with psycopg.connect(self.url(driver="postgresql"), autocommit=True) as connection:
-            connection.execute(f'CREATE DATABASE "{name}"')  # type: ignore[arg-type]  # a name, not data
+            connection.execute(f'CREATE DATABASE "{name}"')  # a generated name, not data
         return self.url(name)
 
     def log(self) -> str:

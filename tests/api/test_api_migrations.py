@@ -65,7 +65,7 @@ def copy_schema_v0(data_dir: Path, database_url: str | None) -> str:
     """The fixture's data dir at ``data_dir``; on PostgreSQL its tables and rows moved into the empty
     database at ``database_url``, as schema-v0 made them (no alembic_version). The URL of its database."""
     shutil.copytree(SCHEMA_V0, data_dir)
-    sqlite_url = Settings(data_dir=data_dir).resolved_database_url
+    sqlite_url = Settings.model_validate({"data_dir": data_dir}).resolved_database_url
     if database_url is None:
         return sqlite_url
     source, target = make_engine(sqlite_url), make_engine(database_url)
@@ -115,7 +115,9 @@ def test_a_schema_v0_data_dir_is_upgraded_with_everything_kept(tmp_path, databas
             assert (job["status"], job["reason"], job["metrics"]) == (old["status"], old["reason"], old["metrics"])
             events = client.get(f"/api/jobs/{old['id']}/events").json()["data"]
             stored = [e for e in before["events"] if e["job_id"] == old["id"]]
-            assert [(e["k"], e["kind"], e["detail"]) for e in events] == [(e["k"], e["kind"], e["detail"]) for e in stored]
+            assert [(e["k"], e["kind"], e["detail"]) for e in events] == [
+                (e["k"], e["kind"], e["detail"]) for e in stored
+            ]
             assert client.get(f"/api/jobs/{old['id']}/timeseries", params={"every": 10}).status_code == 200
         with_figures = [j for j in before["jobs"] if j["figures"]]
         assert with_figures and client.get(f"/api/jobs/{with_figures[0]['id']}/figures").json()["count"] > 0
@@ -153,7 +155,9 @@ def test_servers_starting_together_migrate_once(tmp_path, database_url):
         thread.start()
     for thread in threads:
         thread.join(60)
-    assert Counter(outcomes) == {(None, head()): 1, (head(), head()): 2}, "one migrates, the others wait and find it done"
+    assert Counter(outcomes) == {(None, head()): 1, (head(), head()): 2}, (
+        "one migrates, the others wait and find it done"
+    )
     assert differences(url) == []
 
 

@@ -42,9 +42,9 @@ def test_killed_worker_fails_its_job_and_the_other_carries_on(tmp_path):
 
 
 @pytest.mark.slow
-def test_kill_9_the_server_and_restart(tmp_path):
+def test_kill_9_the_server_and_restart(tmp_path, database_url):
     data = tmp_path / "data"
-    server = ServiceProcess(data, workers=1)
+    server = ServiceProcess(data, workers=1, extra=["--database-url", database_url] if database_url else [])
     try:
         server.start()
         finished = [server.submit({**SHORT, "figures": True}), server.submit(SHORT)]

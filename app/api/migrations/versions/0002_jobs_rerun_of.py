@@ -26,5 +26,6 @@ def upgrade() -> None:
         batch.create_foreign_key("fk_jobs_rerun_of", "jobs", ["rerun_of"], ["id"], ondelete="SET NULL")
         batch.create_index("ix_jobs_rerun_of", ["rerun_of"])
 
+
 def downgrade() -> None:
     raise NotImplementedError("the service never downgrades; restore the backup taken before the upgrade")
