@@ -171,7 +171,7 @@ def test_a_database_newer_than_the_code_is_refused(tmp_path, database_url):
     engine.dispose()
 
     db = Database(url)
-    with pytest.raises(SchemaTooNew, match=f"schema revision 9999.*its newest is {head()}"):
+    with pytest.raises(SchemaTooNew, match=rf"schema revision 9999, which .* \(its newest is {head()}\)"):
         db.upgrade()
     db.dispose()
     extra = ["--database-url", database_url] if database_url else []

@@ -63,9 +63,9 @@ def upgrade(url: str) -> tuple[str | None, str]:
             if before is not None and before not in known:
                 raise SchemaTooNew(
                     f"the database {engine.url.render_as_string(hide_password=True)} is at schema revision "
-                    f"{before}, newer than this version of the service knows (its newest is {head()}): "
-                    "upgrade the service (pip install -U, or git pull and make install), or point "
-                    "--database-url / --data-dir at another database"
+                    f"{before}, which this version of uuv does not know (its newest is {head()}): a newer "
+                    "uuv upgraded it. Run that version (git pull, make install), or point --database-url "
+                    "or --data-dir at another database"
                 )
             if before is None and inspect(connection).has_table("jobs"):
                 command.stamp(config, BASELINE)
