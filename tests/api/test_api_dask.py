@@ -21,8 +21,10 @@ def cluster() -> Iterator[Any]:
         yield local
 
 
-def test_dask_jobs_stream_and_cancel(cluster, tmp_path):
-    with make_client(tmp_path, executor="dask", scheduler=cluster.scheduler_address, workers=2) as client:
+def test_dask_jobs_stream_and_cancel(cluster, tmp_path, database_url):
+    with make_client(
+        tmp_path, executor="dask", scheduler=cluster.scheduler_address, workers=2, database_url=database_url
+    ) as client:
         assert client.get("/api/health").json()["executor"] == "dask"
         job = submit(client, SHORT)
         with client.websocket_connect(f"/ws/jobs/{job['id']}") as ws:
@@ -42,8 +44,10 @@ def test_dask_jobs_stream_and_cancel(cluster, tmp_path):
         assert stopped["status"] == "cancelled" and 0 < stopped["progress"] < 1, stopped
 
 
-def test_dask_sweep(cluster, tmp_path):
-    with make_client(tmp_path, executor="dask", scheduler=cluster.scheduler_address, workers=2) as client:
+def test_dask_sweep(cluster, tmp_path, database_url):
+    with make_client(
+        tmp_path, executor="dask", scheduler=cluster.scheduler_address, workers=2, database_url=database_url
+    ) as client:
         body = {
             "preset": "case2",
             "overrides": {"duration": 0.3},
