@@ -71,6 +71,13 @@ class EventRecord(TypedDict):
     detail: str
 
 
+class EditRecord(TypedDict):
+    """An edit a run applied before sample ``k`` (fields of :class:`app.config.schema.Edit`)."""
+
+    k: int
+    overrides: dict[str, Any]
+
+
 StreamMessage = Frame | FinalMessage  # what a job's websocket sends
 
 
@@ -82,6 +89,7 @@ class Outcome(TypedDict):
     metrics: Metrics | None
     events: list[EventRecord]
     version: str | None
+    edits: list[EditRecord] | None  # the run's edit schedule, live edits included (None: it never ran)
 
 
 class Started(TypedDict):
@@ -107,7 +115,7 @@ WorkerMessage = Started | Progress | Finished
 
 def failure(reason: str) -> Outcome:
     """The outcome of a job that failed before it produced results."""
-    return {"status": "failed", "reason": reason, "metrics": None, "events": [], "version": None}
+    return {"status": "failed", "reason": reason, "metrics": None, "events": [], "version": None, "edits": None}
 
 
 def final_message(status: JobStatus, reason: str, metrics: Metrics | None) -> FinalMessage:

@@ -5,17 +5,17 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Protocol, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
+from app.config.live import classify_changes
 from app.config.loader import ConfigError, apply_overrides
-from app.config.schema import RunConfig
+from app.config.schema import Edit, RunConfig
 from app.control.compound import PMPCFTTSMC
 from app.control.fused import FusedStep
-from app.control.live import classify_changes
 from app.control.registry import build_controller
 from app.messages import RunStatus
 from app.sim.compiled import casadi_graphs
@@ -40,7 +40,8 @@ class LiveUpdatable(Protocol):
 
 @dataclass
 class RunResult:
-    config: RunConfig  # the config in force at the end (live updates are events)
+    config: RunConfig  # the run's record: the config it started from and every edit it applied (its schedule)
+    in_force: RunConfig  # the config in force at the end (the edits applied, no schedule)
     log: RunLog
     metrics: dict[str, Any]
     events: list[Event]
@@ -61,11 +62,14 @@ def build_loop(cfg: RunConfig, reference: NDArray[np.float64]) -> tuple[Plant, C
 
 
 class LiveConfig:
-    """Applies edits to a running simulation from the next sample, or records why it cannot."""
+    """Applies edits to a running simulation from the next sample, or records why it cannot; the
+    edits applied are the run's schedule (``applied``), which repeats the run when given as
+    ``RunConfig.edits``."""
 
     def __init__(self, cfg: RunConfig, controller: Controller, log: RunLog) -> None:
         self.cfg, self.controller, self.log = cfg, controller, log
         self.events: list[Event] = []
+        self.applied: list[Edit] = []
 
     def apply(self, overrides: Mapping[str, Any]) -> None:
         k = self.log.n  # the next sample to run
@@ -86,6 +90,7 @@ class LiveConfig:
         self.log.phase[later] = phase_series(self.log.t.size, new.allocator.k_T1, new.allocator.k_T2)[later]
         self.log.tau_d[later] = disturbance_series(new.disturbance, self.log.t[later])
         self.events.append(Event(k, t, "config_updated", json.dumps(dict(overrides))))
+        self.applied.append(Edit(k=k, overrides=dict(overrides)))
         self.cfg = new
 
 
@@ -97,11 +102,14 @@ def simulate(
 ) -> RunResult:
     """Run ``cfg`` to the end (or until the callback stops it); never raises for a bad run.
 
-    ``updates``, polled as often as ``callback``, may return dotted overrides to apply from the
-    next sample (app.control.live says which fields can change mid-run; the others are refused
-    with an ``update_needs_restart`` event, and the caller decides whether to restart).
+    The edits of ``cfg.edits`` apply exactly before their samples. ``updates``, polled as often as
+    ``callback``, may return dotted overrides to apply from the next sample (app.config.live says
+    which fields can change mid-run; the others are refused with an ``update_needs_restart`` event,
+    and the caller decides whether to restart). The result's ``config`` records both as its schedule.
     """
     build_start = time.perf_counter()
+    submitted, cfg = cfg, replace(cfg, edits=())
+    scheduled = list(submitted.edits)
     steps = cfg.steps
     reference = run_reference(cfg)
     t = np.arange(steps, dtype=np.float64) * cfg.T
@@ -119,12 +127,22 @@ def simulate(
     def watch(current: RunLog) -> bool:
         if callback is not None and not callback(current):
             return False  # stopping: an edit that came with the cancel never runs, so it is not applied
+        while scheduled and scheduled[0].k == current.n:
+            live.apply(scheduled.pop(0).overrides)
         if updates is not None and (overrides := updates()):
             live.apply(overrides)
         return True
 
-    watched = watch if (callback is not None or updates is not None) else None
-    outcome = run_closed_loop(controller, plant, log, callback=watched, callback_every=callback_every, stepper=fused)
+    polled = callback is not None or updates is not None
+    outcome = run_closed_loop(
+        controller,
+        plant,
+        log,
+        callback=watch if polled or scheduled else None,
+        callback_every=callback_every if polled else None,
+        stops=[edit.k for edit in scheduled],
+        stepper=fused,
+    )
     log = outcome.log if outcome.log.n == steps else outcome.log.truncated()
     cfg = live.cfg
     events = sorted(outcome.events + live.events, key=lambda e: e.k)
@@ -137,4 +155,5 @@ def simulate(
             "real_time_factor": (log.n * cfg.T) / outcome.wall_time_s if outcome.wall_time_s > 0 else None,
         }
     )
-    return RunResult(cfg, log, metrics, events, outcome.status, outcome.reason, code_version())
+    record = replace(submitted, edits=(*live.applied, *scheduled))  # those not reached (a cancelled run) kept
+    return RunResult(record, cfg, log, metrics, events, outcome.status, outcome.reason, code_version())

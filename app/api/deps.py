@@ -9,10 +9,10 @@ from fastapi import Depends, Path, Request
 from sqlalchemy.orm import Session
 
 from app.api.db import Database, JobRow
-from app.api.errors import not_found
+from app.api.lookup import find
 from app.api.manager import JobManager
 from app.api.settings import Settings
-from app.api.storage import JOB_ID, ResultStore
+from app.api.storage import ResultStore
 
 
 def get_settings(request: Request) -> Settings:
@@ -45,12 +45,11 @@ StoreDep = Annotated[ResultStore, Depends(get_store)]
 SessionDep = Annotated[Session, Depends(get_session)]
 
 
-def get_job(session: SessionDep, job_id: Annotated[str, Path(description="Job id")]) -> JobRow:
+def get_job(
+    session: SessionDep, job_id: Annotated[str, Path(description="Job id, or 8 or more of its first characters")]
+) -> JobRow:
     """The job named in the path, or 404."""
-    row = session.get(JobRow, job_id) if JOB_ID.match(job_id) else None
-    if row is None:
-        raise not_found(f"no job {job_id!r}")
-    return row
+    return find(session, JobRow, job_id, "job")
 
 
 JobDep = Annotated[JobRow, Depends(get_job)]

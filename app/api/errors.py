@@ -9,7 +9,7 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
 
-from app.api.exceptions import InvalidFields, JobConflict, JobNotFound, QueueFull, ServiceError
+from app.api.exceptions import InvalidFields, JobConflict, NotFound, QueueFull, ServiceError
 from app.config.loader import ConfigError
 
 
@@ -43,7 +43,7 @@ def http_error(exc: ServiceError) -> ApiError:
         return field_errors(422, exc.errors, exc.kind)
     if isinstance(exc, QueueFull):
         return ApiError(429, str(exc), {"Retry-After": str(exc.retry_after_s)})
-    if isinstance(exc, JobNotFound):
+    if isinstance(exc, NotFound):
         return not_found(str(exc))
     if isinstance(exc, JobConflict):
         return ApiError(409, str(exc))

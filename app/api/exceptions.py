@@ -12,8 +12,8 @@ class ServiceError(Exception):
     """A request the job manager or a sweep refuses; ``str(exc)`` says why."""
 
 
-class JobNotFound(ServiceError):
-    """No job has this id."""
+class NotFound(ServiceError):
+    """No job, comparison or sweep has this id (or the start of it given names several)."""
 
 
 class JobConflict(ServiceError):

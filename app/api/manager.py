@@ -22,15 +22,15 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.api.db import ComparisonRow, Database, EventRow, JobRow, SweepRow, utcnow
-from app.api.exceptions import InvalidFields, JobConflict, JobNotFound, QueueFull
+from app.api.exceptions import InvalidFields, JobConflict, NotFound, QueueFull
 from app.api.executors import Executor
 from app.api.settings import Settings
 from app.api.storage import ResultStore
 from app.api.streams import JobStream
 from app.api.worker import JobSpec
-from app.config.loader import ConfigError, apply_overrides, config_to_dict, validate
+from app.config.live import classify_changes
+from app.config.loader import ConfigError, apply_overrides, config_to_dict, in_force, validate
 from app.config.schema import RunConfig
-from app.control.live import classify_changes
 from app.messages import ACTIVE, JobStatus, Metrics, Outcome, WorkerMessage, final_message
 
 PROGRESS_SAVE_S = 1.0  # a running job's progress is written to the database at most this often
@@ -48,6 +48,7 @@ class NewJob:
     request: dict[str, Any]
     figures: bool
     point: dict[str, float] | None = None
+    rerun_of: str | None = None
 
 
 @dataclass(frozen=True)
@@ -132,6 +133,7 @@ class JobManager:
                 config=config_to_dict(job.config),
                 figures=job.figures,
                 point=job.point,
+                rerun_of=job.rerun_of,
                 comparison_id=group.id if isinstance(group, ComparisonRow) else None,
                 sweep_id=group.id if isinstance(group, SweepRow) else None,
                 position=position,
@@ -167,19 +169,14 @@ class JobManager:
         return row
 
     def rerun(self, job_id: str, client: str = "unknown") -> JobRow:
-        """Run an ended job again under the same id (its old results are removed)."""
-        self._require_room(1, client)
-        with self.db.session() as session, session.begin():
-            row = self._get(session, job_id)
-            if row.status in ACTIVE:
-                raise JobConflict(f"job {job_id} is {row.status}; only an ended job can be re-run")
-            self.store.remove(job_id)
-            row.events.clear()
-            row.status, row.progress, row.reason, row.metrics, row.version = "queued", 0.0, "", None, None
-            row.created_at, row.started_at, row.finished_at = utcnow(), None, None
-        self.owners[job_id] = client
-        self._enqueue(job_id)
-        self._dispatch()
+        """A new job that runs an ended one again: the same config, edit schedule and options, and
+        ``rerun_of`` naming it; the original is left as it was."""
+        with self.db.session() as session:
+            original = self._get(session, job_id)
+            if original.status in ACTIVE:
+                raise JobConflict(f"job {job_id} is {original.status}; only an ended job can be re-run")
+            again = NewJob(validate(original.config), original.request, original.figures, rerun_of=original.id)
+        (row,) = self.create([again], client=client)
         return row
 
     def delete(self, job_id: str) -> None:
@@ -195,22 +192,24 @@ class JobManager:
         """Send dotted overrides to a running job, if it can take them from its next samples.
 
         :class:`InvalidFields` naming the fields if they are invalid, :class:`JobConflict` if the job
-        is not running. Edits that need
-        a restart (see :func:`app.control.live.classify_changes`) are not sent; the answer lists them.
+        is not running. Edits that need a restart (see :func:`app.config.live.classify_changes`) are
+        not sent; the answer lists them. The run applies what is sent at its next callback and
+        records it in its edit schedule (``edits`` of its config, stored when it ends).
         """
         with self.db.session() as session:
             row = self._get(session, job_id)
             if job_id not in self.running:
                 raise JobConflict(f"job {job_id} is {row.status}; only a running job takes live edits")
-            current = self.live_configs.get(job_id) or validate(row.config)
+            submitted = validate(row.config)
+        stream = self.streams.get(job_id)
+        last_t, pace, age = stream.position() if stream is not None else (0.0, 0.0, 0.0)
+        k_now = round((last_t + pace * age) / submitted.T) + 1  # where the job is by now, at its recent pace
+        k_next = k_now + max(UPDATE_LEAD, math.ceil(pace * EDIT_REACH_S / submitted.T))
+        current = self.live_configs.get(job_id) or in_force(submitted, before=k_next)  # its schedule so far
         try:
             new = apply_overrides(current, overrides)
         except ConfigError as exc:
             raise InvalidFields([(("overrides", field), msg) for field, msg in exc.errors], "config_error") from None
-        stream = self.streams.get(job_id)
-        last_t, pace, age = stream.position() if stream is not None else (0.0, 0.0, 0.0)
-        k_now = round((last_t + pace * age) / current.T) + 1  # where the job is by now, at its recent pace
-        k_next = k_now + max(UPDATE_LEAD, math.ceil(pace * EDIT_REACH_S / current.T))
         live, restart = classify_changes(current, new, k_next)
         if restart:
             return LiveUpdate(False, live, restart, k_next)
@@ -226,7 +225,7 @@ class JobManager:
     def _get(session: Session, job_id: str) -> JobRow:
         row = session.get(JobRow, job_id)
         if row is None:
-            raise JobNotFound(f"no job {job_id!r}")
+            raise NotFound(f"no job {job_id!r}")
         return row
 
     def _require_room(self, n: int, client: str) -> None:
@@ -319,6 +318,8 @@ class JobManager:
                 row.status, row.reason, row.metrics = outcome["status"], outcome["reason"], outcome["metrics"]
                 row.version, row.progress, row.finished_at = outcome["version"], progress, utcnow()
                 row.events = [EventRow(**event) for event in outcome["events"]]
+                if outcome["edits"] is not None:  # the config as submitted, with the schedule it ran
+                    row.config = {**row.config, "edits": outcome["edits"]}
         self._close_stream(job_id, outcome["status"], outcome["reason"], outcome["metrics"])
         self._dispatch()
 

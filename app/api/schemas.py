@@ -8,7 +8,7 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 from app.api.db import JobRow
-from app.config.loader import validate
+from app.config.loader import in_force, validate
 from app.messages import ENDED, JOB_STATUSES, JobStatus
 
 GroupStatus = Literal["queued", "running", "done"]
@@ -142,6 +142,12 @@ def solver_label(config: dict[str, Any]) -> str:
     return "ipopt" if config["controller"] == "mpc" else config["solver"]["name"]
 
 
+class EditPublic(BaseModel):
+    k: int = Field(description="The sample from which it applies")
+    t: float = Field(description="Its time, k T (s)")
+    overrides: dict[str, Any] = Field(description="The dotted fields it set and their values")
+
+
 class JobPublic(BaseModel):
     id: str
     status: JobStatus
@@ -149,7 +155,9 @@ class JobPublic(BaseModel):
     scenario: str
     controller: str
     solver: str = Field(description="The solver its MPC runs (ipopt for the mpc baseline)")
-    prescribed_transition_s: float = Field(description="T (k_T2 - k_T1), Eq. 31 (s)")
+    prescribed_transition_s: float = Field(
+        description="T (k_T2 - k_T1), Eq. 31 (s), with the values in force at the end"
+    )
     created_at: UtcTime
     started_at: UtcTime | None
     finished_at: UtcTime | None
@@ -161,13 +169,20 @@ class JobPublic(BaseModel):
     comparison_id: str | None
     sweep_id: str | None
     point: dict[str, float] | None
+    rerun_of: str | None = Field(description="The job this one re-runs (same config and edit schedule)")
+    reruns: list[str] = Field(description="The jobs that re-run this one, oldest first")
+    edits: list[EditPublic] = Field(
+        description="The edit schedule: the edits it was submitted with and the live edits it applied, in "
+        "sample order (its config's `edits`; live edits join when the job ends)"
+    )
 
     @classmethod
-    def from_row(cls, row: JobRow, progress: float | None = None) -> JobPublic:
+    def from_row(cls, row: JobRow, reruns: list[str], progress: float | None = None) -> JobPublic:
         def span(a: datetime | None, b: datetime | None) -> float | None:
             return (b - a).total_seconds() if a and b else None
 
         cfg = row.config
+        config = validate(cfg)
         return cls(
             id=row.id,
             status=row.status,
@@ -175,7 +190,7 @@ class JobPublic(BaseModel):
             scenario=cfg["name"],
             controller=cfg["controller"],
             solver=solver_label(cfg),
-            prescribed_transition_s=validate(cfg).prescribed_transition_s,
+            prescribed_transition_s=in_force(config).prescribed_transition_s,
             created_at=row.created_at,
             started_at=row.started_at,
             finished_at=row.finished_at,
@@ -187,6 +202,9 @@ class JobPublic(BaseModel):
             comparison_id=row.comparison_id,
             sweep_id=row.sweep_id,
             point=row.point,
+            rerun_of=row.rerun_of,
+            reruns=reruns,
+            edits=[EditPublic(k=e.k, t=e.k * config.T, overrides=e.overrides) for e in config.edits],
         )
 
 
@@ -350,6 +368,23 @@ class ComparisonPublic(BaseModel):
     )
 
 
+class ComparisonSummary(BaseModel):
+    """A comparison in a list: what it compared and how far it is."""
+
+    id: str
+    created_at: UtcTime
+    status: GroupStatus
+    scenario: str
+    controllers: list[str]
+    count: int = Field(description="Its jobs")
+    done: int = Field(description="Its jobs that have ended")
+
+
+class ComparisonsPublic(BaseModel):
+    data: list[ComparisonSummary]
+    count: int = Field(description="Comparisons matching the filter (all pages)")
+
+
 class SweepParameter(BaseModel):
     model_config = REQUEST
 
@@ -416,3 +451,21 @@ class SweepPublic(BaseModel):
     count: int
     done: int
     table: SweepTable
+
+
+class SweepListItem(BaseModel):
+    """A sweep in a list: what it varied and how far it is."""
+
+    id: str
+    created_at: UtcTime
+    status: GroupStatus
+    scenario: str
+    mode: str
+    fields: list[str]
+    count: int = Field(description="Its jobs")
+    done: int = Field(description="Its jobs that have ended")
+
+
+class SweepsPublic(BaseModel):
+    data: list[SweepListItem]
+    count: int = Field(description="Sweeps matching the filter (all pages)")

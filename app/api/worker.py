@@ -23,7 +23,7 @@ from typing import Any
 
 from app.api.frames import frame_from_log
 from app.config.loader import validate
-from app.messages import EventRecord, Outcome, WorkerMessage, failure
+from app.messages import EditRecord, EventRecord, Outcome, WorkerMessage, failure
 from app.prepare import prepare
 from app.report.files import FIGURES_DIR
 from app.report.render import render_later
@@ -58,6 +58,7 @@ def outcome_of(result: RunResult) -> Outcome:
         "metrics": result_summary(result),
         "events": [EventRecord(k=e.k, t=e.t, kind=e.kind, detail=e.detail) for e in result.events],
         "version": result.version,
+        "edits": [EditRecord(k=e.k, overrides=e.overrides) for e in result.config.edits],
     }
 
 

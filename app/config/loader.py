@@ -9,13 +9,14 @@ import json
 import math
 import re
 from collections.abc import Mapping
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
 import yaml
 from pydantic import TypeAdapter, ValidationError
 
+from app.config.live import classify_changes
 from app.config.presets import PRESETS
 from app.config.schema import RunConfig
 
@@ -39,11 +40,34 @@ def config_to_dict(cfg: RunConfig) -> dict[str, Any]:
 
 
 def validate(data: Mapping[str, Any]) -> RunConfig:
-    """Build a :class:`RunConfig` from a plain mapping, or raise :class:`ConfigError`."""
+    """Build a :class:`RunConfig` from a plain mapping, or raise :class:`ConfigError` (an edit of its
+    schedule that could not apply mid-run included)."""
     try:
-        return _ADAPTER.validate_python(dict(data))
+        cfg = _ADAPTER.validate_python(dict(data))
     except ValidationError as exc:
         raise ConfigError(_broadcast_once(_without_echoes(exc.errors()), data)) from None
+    if cfg.edits:
+        in_force(cfg)
+    return cfg
+
+
+def in_force(cfg: RunConfig, before: int | None = None) -> RunConfig:
+    """The config in force once the edits of ``cfg``'s schedule before sample ``before`` (every one by
+    default) have applied, without the schedule; :class:`ConfigError` naming an edit that could not
+    apply at its sample (an invalid value, or a field a running simulation cannot take)."""
+    current = replace(cfg, edits=())
+    for i, edit in enumerate(cfg.edits):
+        if before is not None and edit.k >= before:
+            break
+        try:
+            new = apply_overrides(current, edit.overrides)
+        except ConfigError as exc:
+            raise ConfigError([(f"edits[{i}].overrides.{field}", message) for field, message in exc.errors]) from None
+        _, restart = classify_changes(current, new, edit.k)
+        if restart:
+            raise ConfigError([(f"edits[{i}]", f"cannot change during a run at k = {edit.k}: {', '.join(restart)}")])
+        current = new
+    return current
 
 
 def _without_echoes(errors: list[Any]) -> list[tuple[str, str]]:
@@ -123,6 +147,8 @@ def load_file(path: Path) -> RunConfig:
         raise ConfigError([(str(path), f"not valid {path.suffix.lstrip('.').upper()}: {exc}")]) from None
     if not isinstance(data, dict):
         raise ConfigError([(str(path), "must hold a mapping of config fields")])
+    if set(data) in ({"config"}, {"config", "version"}) and isinstance(data["config"], dict):
+        data = data["config"]  # a run's config.json: the config it ran (edits included) and its code version
     preset = data.pop("preset", None)
     if preset is None:
         return validate(data)

@@ -317,6 +317,15 @@ class MetricsConfig:
 
 
 @dataclass(frozen=True, config=STRICT)
+class Edit:
+    """One entry of a run's edit schedule: dotted overrides that take effect before sample ``k`` runs,
+    as a live edit would (app.config.live says which fields may change mid-run)."""
+
+    k: int = param(..., "-", "Sample from which the overrides apply", ge=1)
+    overrides: dict[str, Any] = param(..., "-", 'Dotted fields and their new values, e.g. {"fttsmc.k1": 0.5}')
+
+
+@dataclass(frozen=True, config=STRICT)
 class RunConfig:
     name: str = param("custom", "-", "Scenario name", min_length=1, max_length=100)
     description: str = param("", "-", "What this scenario shows", max_length=2000)
@@ -338,6 +347,12 @@ class RunConfig:
     smc: SMCConfig = param(SMCConfig(), "-", "Sliding-mode velocity controller of the mpc-smc baseline")
     nmpc: NMPCConfig = param(NMPCConfig(), "-", "Nonlinear MPC of the mpc baseline")
     metrics: MetricsConfig = param(MetricsConfig(), "-", "Measures")
+    edits: tuple[Edit, ...] = param(
+        (),
+        "-",
+        "Edit schedule: overrides applied at given samples, in order (a live-edited run records its edits "
+        "here, so that running its config again repeats it to the bit)",
+    )
 
     @property
     def steps(self) -> int:
@@ -364,4 +379,9 @@ class RunConfig:
             )
         if self.steps < 1:
             raise ValueError(f"duration ({self.duration} s) must cover at least one sample of T ({self.T} s)")
+        samples = [edit.k for edit in self.edits]
+        if samples != sorted(samples) or (samples and samples[-1] >= self.steps):
+            raise ValueError(
+                f"edits: the samples k must be in order and below the run's {self.steps} samples (got {samples})"
+            )
         return self

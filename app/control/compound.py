@@ -38,7 +38,7 @@ class PMPCFTTSMC:
         self._no_estimate = np.zeros(6)
 
     def update(self, cfg: RunConfig) -> None:
-        """Apply the live-editable fields of ``cfg`` (app.control.live) from the next sample on."""
+        """Apply the live-editable fields of ``cfg`` (app.config.live) from the next sample on."""
         self.pmpc.configure(cfg)
         self.fttsmc.set_gains(cfg.fttsmc)
         if self.observer:

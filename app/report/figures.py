@@ -139,7 +139,7 @@ def fig_errors(result: RunResult) -> Figure:
 
 
 def fig_attitude(result: RunResult) -> Figure:
-    log, cfg = result.log, result.config
+    log, cfg = result.log, result.in_force
     n, t = log.n, log.t[: log.n]
     fig, axes = _time_axes(2, 1, result, "Attitude against its bounds", height=2.6)
     docking = log.phase[:n] != Phase.SEARCH
@@ -160,7 +160,7 @@ def fig_attitude(result: RunResult) -> Figure:
 
 def fig_increments(result: RunResult) -> Figure:
     """Velocity increments ``O_p(k) = nu_r(k) - nu(k-1)`` against ``u_min``/``u_max`` (Figs. 15-16)."""
-    log, cfg = result.log, result.config
+    log, cfg = result.log, result.in_force
     n, t = log.n, log.t[: log.n]
     nu = log.x[:n, 6:]
     nu_prev = np.vstack([np.asarray(cfg.initial.nu0)[None, :], nu[:-1]])
@@ -249,7 +249,7 @@ def fig_tau(result: RunResult) -> Figure:
 def fig_velocities(result: RunResult) -> Figure:
     """Body velocities surge, sway, heave: a torpedo runs forward with little sway and heave; the
     frozen-J reading crabs (SPEC 3b). The LTV soft bounds ``pmpc.sway_max``/``heave_max`` where set."""
-    log, p = result.log, result.config.pmpc
+    log, p = result.log, result.in_force.pmpc
     n, t = log.n, log.t[: log.n]
     fig, axes = _time_axes(3, 1, result, "Body velocities", height=1.9)
     for ax, idx, name, bound in (

@@ -9,7 +9,7 @@ bars, live frames, cancellation), and a stepper's batch ends at every callback s
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -153,9 +153,11 @@ class StepByStep:
 Callback = Callable[[RunLog], bool]  # called every few samples; return False to stop the run
 
 
-def _callback_samples(steps: int, every: int) -> list[int]:
-    """The samples after which the callback runs: every ``every``-th and the last."""
-    return sorted({*range(0, steps, every), steps - 1})
+def _callback_samples(steps: int, every: int | None, stops: Sequence[int]) -> list[int]:
+    """The samples after which the callback runs: every ``every``-th (none if None), the one before
+    each of ``stops``, and the last."""
+    periodic = range(0, steps, every) if every else range(0)
+    return sorted({*periodic, *(k - 1 for k in stops if 0 < k < steps), steps - 1})
 
 
 def run_closed_loop(
@@ -164,20 +166,23 @@ def run_closed_loop(
     log: RunLog,
     *,
     callback: Callback | None = None,
-    callback_every: int = 10,
+    callback_every: int | None = 10,
+    stops: Sequence[int] = (),
     stepper: Stepper | None = None,
 ) -> LoopOutcome:
     """Run every sample of ``log``; stop early on divergence, a controller error, or the callback.
 
+    The callback runs every ``callback_every`` samples (None: only at ``stops`` and the end) and
+    exactly before each sample of ``stops`` (where an edit of the run's schedule applies).
     ``stepper`` (by default :class:`StepByStep`), built on ``controller`` and ``plant``, advances
-    both from one callback sample to the next."""
+    both from one callback sample to the next, so its batches end there."""
     stepper = stepper or StepByStep(controller, plant)
     events: list[Event] = []
     status: RunStatus = "succeeded"
     reason = ""
     steps = log.t.size
     start = time.perf_counter()
-    ends = _callback_samples(steps, callback_every) if callback is not None else [steps - 1]
+    ends = _callback_samples(steps, callback_every, stops) if callback is not None else [steps - 1]
     for end in ends:
         try:
             stepper.advance(log.n, end + 1, log)

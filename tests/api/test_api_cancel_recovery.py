@@ -57,10 +57,14 @@ def test_restart_recovery(tmp_path):
 
         rerun = client.post(f"/api/jobs/{running['id']}/rerun")
         assert rerun.status_code == 202, rerun.text
-        assert client.post(f"/api/jobs/{running['id']}/rerun").status_code == 409, "an active job cannot be re-run"
-        done = wait_ended(client, running["id"])
+        again = rerun.json()
+        assert again["id"] != running["id"] and again["rerun_of"] == running["id"], again
+        assert client.post(f"/api/jobs/{again['id']}/rerun").status_code == 409, "an active job cannot be re-run"
+        done = wait_ended(client, again["id"])
         assert done["status"] == "succeeded" and done["progress"] == 1.0, done
         assert done["metrics"]["samples"] == 6000
+        original = client.get(f"/api/jobs/{running['id']}").json()
+        assert original["status"] == "interrupted" and original["reruns"] == [again["id"]], original
 
 
 def test_worker_crash_fails_only_its_job(tmp_path):

@@ -9,6 +9,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Query, Response, status
 from fastapi.responses import FileResponse
 from sqlalchemy import func, select
+from sqlalchemy.orm import Session
 
 from app.api.db import JobRow
 from app.api.deps import ClientDep, JobDep, ManagerDep, SessionDep, StoreDep
@@ -28,6 +29,7 @@ from app.api.schemas import (
     errors,
 )
 from app.api.storage import table_to_columns, table_to_csv, table_to_parquet
+from app.api.views import job_publics
 from app.config.loader import validate
 from app.config.schema import RunConfig
 
@@ -35,17 +37,20 @@ router = APIRouter(prefix="/jobs", tags=["jobs"])
 MAX_OFFSET = 2**62  # SQLite holds 64-bit integers: a larger offset is a 422, not a database overflow
 
 
-def public(row: JobRow, manager: JobManager) -> JobPublic:
-    return JobPublic.from_row(row, manager.live_progress(row.id))
+def public(session: Session, row: JobRow, manager: JobManager) -> JobPublic:
+    (job,) = job_publics(session, [row], manager)
+    return job
 
 
 @router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic, responses=errors(429))
-async def create_job(body: JobCreate, manager: ManagerDep, client: ClientDep, response: Response) -> JobPublic:
+async def create_job(
+    body: JobCreate, session: SessionDep, manager: ManagerDep, client: ClientDep, response: Response
+) -> JobPublic:
     """Queue one run; the answer's ``id`` names the job everywhere after."""
     cfg = resolve(body, body.controller)
     (row,) = manager.create([NewJob(cfg, body.model_dump(mode="json"), body.figures)], client=client)
     response.headers["Location"] = f"/api/jobs/{row.id}"
-    return public(row, manager)
+    return public(session, row, manager)
 
 
 @router.get("", response_model=JobsPublic)
@@ -65,28 +70,29 @@ def list_jobs(
         query = query.where(JobRow.comparison_id.is_(None), JobRow.sweep_id.is_(None))
     count = session.scalar(select(func.count()).select_from(query.subquery())) or 0
     rows = session.scalars(query.order_by(JobRow.created_at.desc(), JobRow.id).offset(offset).limit(limit))
-    return JobsPublic(data=[public(row, manager) for row in rows], count=count)
+    return JobsPublic(data=job_publics(session, list(rows), manager), count=count)
 
 
 @router.get("/{job_id}", response_model=JobPublic, responses=errors(404))
-async def read_job(job: JobDep, manager: ManagerDep) -> JobPublic:
-    return public(job, manager)
+def read_job(job: JobDep, session: SessionDep, manager: ManagerDep) -> JobPublic:
+    return public(session, job, manager)
 
 
 @router.post(
     "/{job_id}/cancel", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic, responses=errors(404, 409)
 )
-async def cancel_job(job: JobDep, manager: ManagerDep) -> JobPublic:
+async def cancel_job(job: JobDep, session: SessionDep, manager: ManagerDep) -> JobPublic:
     """A queued job is cancelled at once; a running one stops within a few samples."""
-    return public(manager.cancel(job.id), manager)
+    return public(session, manager.cancel(job.id), manager)
 
 
 @router.post(
     "/{job_id}/rerun", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic, responses=errors(404, 409, 429)
 )
-async def rerun_job(job: JobDep, manager: ManagerDep, client: ClientDep) -> JobPublic:
-    """Run an ended job (interrupted, failed, cancelled or succeeded) again, same id and config."""
-    return public(manager.rerun(job.id, client), manager)
+async def rerun_job(job: JobDep, session: SessionDep, manager: ManagerDep, client: ClientDep) -> JobPublic:
+    """Run an ended job (interrupted, failed, cancelled or succeeded) again as a new job: the same config,
+    edit schedule and options, ``rerun_of`` naming the original, which stays as it was."""
+    return public(session, manager.rerun(job.id, client), manager)
 
 
 @router.delete("/{job_id}", status_code=status.HTTP_204_NO_CONTENT, response_class=Response, responses=errors(404, 409))
@@ -98,7 +104,8 @@ async def delete_job(job: JobDep, manager: ManagerDep) -> Response:
 
 @router.get("/{job_id}/config", response_model=RunConfig, responses=errors(404))
 async def read_config(job: JobDep) -> RunConfig:
-    """The full config the job runs with (as submitted: live edits are in its events)."""
+    """The full config the job runs with: as submitted, with its edit schedule (``edits``: those it was
+    submitted with, and the live edits it applied, once it has ended). Running it again repeats the run."""
     return validate(job.config)
 
 

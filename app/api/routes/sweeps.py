@@ -3,18 +3,20 @@
 from __future__ import annotations
 
 import uuid
+from typing import Annotated
 
-from fastapi import APIRouter, Response, status
+from fastapi import APIRouter, Query, Response, status
 from sqlalchemy import select
 
 from app.api.db import JobRow, SweepRow, utcnow
 from app.api.deps import ClientDep, ManagerDep, SessionDep, SettingsDep
-from app.api.errors import not_found
+from app.api.lookup import find
 from app.api.manager import NewJob
 from app.api.scenarios import resolve, with_overrides
-from app.api.schemas import SweepCreate, SweepPublic, errors
+from app.api.schemas import GroupStatus, SweepCreate, SweepListItem, SweepPublic, SweepsPublic, errors
 from app.api.sweeps import check_fields, point_overrides, sweep_points
 from app.api.tables import HEADLINE_METRICS, group_status, sweep_table
+from app.api.views import group_page
 from app.messages import ENDED
 
 router = APIRouter(prefix="/sweeps", tags=["sweeps"])
@@ -59,10 +61,23 @@ async def create_sweep(
     return public(row, rows)
 
 
+@router.get("", response_model=SweepsPublic)
+def list_sweeps(
+    session: SessionDep,
+    status_: Annotated[GroupStatus | None, Query(alias="status", description="Only sweeps in this state")] = None,
+    scenario: Annotated[str | None, Query(description="Only sweeps of this scenario (its name)")] = None,
+    offset: Annotated[int, Query(ge=0, le=2**62, description="Sweeps to skip (newest first)")] = 0,
+    limit: Annotated[int, Query(ge=1, le=500)] = 50,
+) -> SweepsPublic:
+    """Sweeps, newest first, a page at a time."""
+    page, count = group_page(session, SweepRow, status_, scenario, offset, limit)
+    data = [SweepListItem(**group.summary(row), mode=row.request["mode"], fields=row.fields) for row, group in page]
+    return SweepsPublic(data=data, count=count)
+
+
 @router.get("/{sweep_id}", response_model=SweepPublic, responses=errors(404))
 def read_sweep(sweep_id: str, session: SessionDep) -> SweepPublic:
-    row = session.get(SweepRow, sweep_id)
-    if row is None:
-        raise not_found(f"no sweep {sweep_id!r}")
+    """The sweep and its table so far; the id may be its first 8 characters or more."""
+    row = find(session, SweepRow, sweep_id, "sweep")
     jobs = list(session.scalars(select(JobRow).where(JobRow.sweep_id == row.id).order_by(JobRow.position)))
     return public(row, jobs)

@@ -1,7 +1,7 @@
 """Edits to a running simulation: live fields apply from the next sample, others need a restart."""
 
+from app.config.live import classify_changes
 from app.config.loader import load_config
-from app.control.live import classify_changes
 from app.simulate import simulate
 
 
@@ -38,4 +38,5 @@ def test_live_update_applies_from_the_next_sample():
     assert len(applied) == 1 and applied[0].k == 21, kinds
     k = applied[0].k
     assert abs(run.log.tau_d[k - 1]).max() > 1.0 and abs(run.log.tau_d[k:]).max() == 0.0
-    assert run.config.fttsmc.k1 == (2.0,) * 6 and run.config.pmpc.Np == cfg.pmpc.Np
+    assert run.in_force.fttsmc.k1 == (2.0,) * 6 and run.in_force.pmpc.Np == cfg.pmpc.Np
+    assert [(e.k, e.overrides) for e in run.config.edits] == [(21, {"disturbance.amplitude": 0.0, "fttsmc.k1": 2.0})]

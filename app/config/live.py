@@ -8,7 +8,9 @@ duration, initial state, observer kind and size) needs a restart.
 
 from __future__ import annotations
 
-from app.config.loader import config_to_dict, flatten
+from dataclasses import fields, is_dataclass
+from typing import Any
+
 from app.config.schema import RunConfig
 
 LIVE_GROUPS = ("constraints.", "fttsmc.", "disturbance.", "metrics.")
@@ -22,8 +24,19 @@ SWITCHING = ("allocator.k_T1", "allocator.k_T2")
 
 
 def changed_fields(old: RunConfig, new: RunConfig) -> list[str]:
-    a, b = flatten(config_to_dict(old)), flatten(config_to_dict(new))
-    return sorted(key for key in a if a[key] != b[key])
+    """The dotted names of the leaf fields whose values differ."""
+
+    def walk(a: Any, b: Any, prefix: str) -> list[str]:
+        changed = []
+        for f in fields(a):
+            x, y = getattr(a, f.name), getattr(b, f.name)
+            if is_dataclass(x) and is_dataclass(y):
+                changed += walk(x, y, f"{prefix}{f.name}.")
+            elif x != y:
+                changed.append(f"{prefix}{f.name}")
+        return changed
+
+    return sorted(walk(old, new, ""))
 
 
 def classify_changes(old: RunConfig, new: RunConfig, k_next: int) -> tuple[list[str], list[str]]:
