@@ -1,9 +1,10 @@
 """Speed figures of the simulation core, measured in one run so they compare as ratios.
 
-Printed by ``uuv bench`` as JSON: the per-step wall time of each PMPC sub-problem per solver on
+Printed by ``uuv bench`` as JSON (and with ``--markdown`` written as docs/performance.md, with the
+machine named): the per-step wall time of each PMPC sub-problem per solver on
 states visited by a real case2 run, and whole-run wall time and real-time factor of case1 and case2
 on the fast path and with ipopt, with the largest position difference between the two paths; the
-workflow (issue 10): case2's fast path best of 3, ``uuv run case2`` cold (empty cache) and warm,
+workflow: case2's fast path best of 3, ``uuv run case2`` cold (empty cache) and warm,
 with and without figures, the ``mpc`` baseline per step with each NMPC transcription, and with
 ``--compare`` the wall time of ``uuv compare case1`` and ``case2``; the two readings of the
 kinematic prediction and the fused step per step. The service's sweep rate is in
@@ -12,7 +13,9 @@ benchmarks/bench_service.py.
 
 from __future__ import annotations
 
+import importlib.metadata
 import os
+import platform
 import resource
 import subprocess
 import sys
@@ -29,6 +32,26 @@ from app.control.mpc import QP_SOLVERS
 from app.control.pmpc import PMPC
 from app.sim.trajectory import run_reference
 from app.simulate import RunResult, simulate
+
+
+def machine() -> dict[str, str]:
+    """What the figures were measured on: the CPU (as lscpu names it), cores, memory, Python, CasADi."""
+    cpu = {}
+    try:
+        lscpu = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        cpu = dict(line.split(":", 1) for line in lscpu.splitlines() if ":" in line)
+    except (OSError, subprocess.CalledProcessError):
+        pass
+    memory_gib = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30
+    return {
+        "CPU": " ".join(cpu.get(k, "").strip() for k in ("Vendor ID", "Model name")).strip() or platform.processor(),
+        "cores": str(os.cpu_count()),
+        "memory": f"{memory_gib:.0f} GiB",
+        "load average when it started": " ".join(f"{v:.1f}" for v in os.getloadavg()),
+        "Python": platform.python_version(),
+        "CasADi": importlib.metadata.version("casadi"),
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+    }
 
 
 def _percentiles_us(samples: list[float]) -> dict[str, float]:
@@ -273,7 +296,7 @@ def comparisons() -> dict[str, Any]:
 
 
 def workflow(quick: bool = False, compare: bool = False) -> dict[str, Any]:
-    """The figures of issue 10, measured in one run."""
+    """What a user waits for (the fast path, ``uuv run``, the ``mpc`` baseline), measured in one run."""
     out = {
         "case2_fast_path": fast_path(repeats=3),
         "uuv_run_case2": cli_runs(),

@@ -169,13 +169,20 @@ def native_stdout_to_stderr() -> Iterator[None]:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from app.bench import run_benchmarks, workflow
+    from app.bench import machine, run_benchmarks, workflow
+    from app.report.performance import performance_page
 
+    on = machine()
     with native_stdout_to_stderr():
         figures = (
-            workflow(quick=args.quick, compare=args.compare) if args.workflow else run_benchmarks(quick=args.quick)
+            {"workflow": workflow(quick=args.quick, compare=args.compare)}
+            if args.workflow
+            else run_benchmarks(quick=args.quick)
         )
-    print(json.dumps(figures, indent=2))
+    print(json.dumps({"machine": on, **figures}, indent=2))
+    if args.markdown:
+        command = " ".join(["uuv bench", *sys.argv[2:]]) if sys.argv[1:2] == ["bench"] else "uuv bench"
+        Path(args.markdown).write_text(performance_page(figures, on, command))
     return 0
 
 
@@ -229,13 +236,14 @@ def build_parser() -> argparse.ArgumentParser:
     add_serve_arguments(serve)
     serve.set_defaults(func=serve_command)
 
-    bench = sub.add_parser("bench", help="print speed figures as JSON")
+    bench = sub.add_parser("bench", help="print speed figures as JSON, with the machine they were measured on")
     bench.add_argument("--quick", action="store_true", help="fewer repetitions")
     bench.add_argument(
         "--workflow",
         action="store_true",
-        help="only the workflow's figures (issue 10: fast path, cold/warm uuv run, figures, mpc per step)",
+        help="only what a user waits for: the fast path, cold/warm uuv run, figures, mpc per step",
     )
+    bench.add_argument("--markdown", metavar="PATH", help="also write the figures as a page (docs/performance.md)")
     bench.add_argument("--compare", action="store_true", help="with --workflow: also time uuv compare case1 and case2")
     bench.set_defaults(func=cmd_bench)
     return parser
