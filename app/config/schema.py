@@ -281,12 +281,7 @@ class ObserverConfig:
 
 
 Prediction = Literal["frozen-J", "ltv"]  # the paper's kinematic prediction, or the LTV one (SPEC 3b)
-# whether pmpc-fttsmc with daqp runs as native batches (app.control.fused); true and false, as this
-# field once was, mean on and off
-Fused: TypeAlias = Annotated[
-    Literal["auto", "on", "off"],
-    BeforeValidator(lambda v: ("on" if v else "off") if isinstance(v, bool) else v),
-]
+Fused = Literal["auto", "on", "off"]  # whether pmpc-fttsmc with daqp runs as native batches (app.control.fused)
 SolverName = Literal["daqp", "qpoases", "osqp", "ipopt"]
 
 

@@ -85,8 +85,6 @@ def test_fused_applies_where_it_can_and_on_requires_it():
         with pytest.raises(ConfigError, match="solver.fused = on needs controller pmpc-fttsmc and solver daqp"):
             load_config("case2", {**other, **ON})
     assert not load_config("case2", OFF).fused
-    assert load_config("case2", {"solver.fused": True}).solver.fused == "on", "the field's old booleans still read"
-    assert load_config("case2", {"solver.fused": False}).solver.fused == "off"
     with pytest.raises(ConfigError, match="solver.fused"):
         load_config("case2", {"solver.fused": "sometimes"})
 
