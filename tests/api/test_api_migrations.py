@@ -126,12 +126,16 @@ def test_a_schema_v0_data_dir_is_upgraded_with_everything_kept(tmp_path, databas
         sweep = client.get(f"/api/sweeps/{before['sweeps'][0]['id']}").json()
         assert (sweep["status"], sweep["count"], sweep["done"]) == ("done", 2, 2), sweep
 
-        # the upgraded database takes new work: a job with events, deleted again
-        failed = [j for j in before["jobs"] if j["status"] == "failed"]
-        assert client.post(f"/api/jobs/{failed[0]['id']}/rerun").status_code == 202
-        again = wait_ended(client, failed[0]["id"], 90)
-        assert again["status"] == "failed" and client.get(f"/api/jobs/{failed[0]['id']}/events").json()["count"] > 0
-
+        # the upgraded database takes new work: a rerun of the failed job, recorded as one
+        (failed,) = [j for j in before["jobs"] if j["status"] == "failed"]
+        answer = client.post(f"/api/jobs/{failed['id']}/rerun")
+        assert answer.status_code == 202, answer.text
+        again = wait_ended(client, answer.json()["id"], 90)
+        assert again["status"] == "failed" and again["rerun_of"] == failed["id"], again
+        assert client.get(f"/api/jobs/{again['id']}/events").json()["count"] > 0
+        assert client.get(f"/api/jobs/{failed['id']}").json()["reruns"] == [again["id"]]
+        assert client.delete(f"/api/jobs/{failed['id']}").status_code == 204
+        assert client.get(f"/api/jobs/{again['id']}").json()["rerun_of"] is None, "ON DELETE SET NULL"
 
 def test_models_and_migrations_agree(tmp_path, database_url):
     url = database_url or Settings(data_dir=tmp_path).resolved_database_url

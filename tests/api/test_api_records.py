@@ -52,8 +52,8 @@ def assert_same_series(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> No
         assert np.array_equal(values, b[name], equal_nan=True), f"{name} differs"
 
 
-def test_a_rerun_is_a_new_job_and_the_original_stays_as_it_was(tmp_path):
-    with make_client(tmp_path, workers=1) as client:
+def test_a_rerun_is_a_new_job_and_the_original_stays_as_it_was(tmp_path, database_url):
+    with make_client(tmp_path, workers=1, database_url=database_url) as client:
         original = wait_ended(client, submit(client, {**SHORT, "figures": True})["id"])
         assert original["status"] == "succeeded", original
         wait_figures(client, original["id"])
@@ -78,9 +78,9 @@ def test_a_rerun_is_a_new_job_and_the_original_stays_as_it_was(tmp_path):
 
 
 @pytest.mark.parametrize("fused", ["on", "off"])
-def test_a_live_edited_run_is_repeated_to_the_bit_by_its_rerun(tmp_path, fused):
+def test_a_live_edited_run_is_repeated_to_the_bit_by_its_rerun(tmp_path, fused, database_url):
     edit = {"allocator.k_T1": 1100, "fttsmc.k1": 0.9}
-    with make_client(tmp_path, workers=1) as client:
+    with make_client(tmp_path, workers=1, database_url=database_url) as client:
         overrides = {"duration": 16.0, "solver.fused": fused}
         job = submit(client, {"preset": "case2", "overrides": overrides, "figures": False, "pace": 8.0})
         wait_progress(client, job["id"])
@@ -105,8 +105,8 @@ def test_a_live_edited_run_is_repeated_to_the_bit_by_its_rerun(tmp_path, fused):
         ] == events
 
 
-def test_comparisons_and_sweeps_are_listed_and_found_by_their_short_ids(tmp_path):
-    with make_client(tmp_path, workers=2) as client:
+def test_comparisons_and_sweeps_are_listed_and_found_by_their_short_ids(tmp_path, database_url):
+    with make_client(tmp_path, workers=2, database_url=database_url) as client:
         short = {"preset": "case1", "overrides": {"duration": 0.3}, "figures": False}
         comparison = client.post("/api/comparisons", json={**short, "controllers": ["pmpc-fttsmc", "mpc-smc"]}).json()
         sweep = client.post(
@@ -141,8 +141,8 @@ def test_comparisons_and_sweeps_are_listed_and_found_by_their_short_ids(tmp_path
         assert client.get(f"/api/jobs/{job['id'][:8]}/metrics").status_code == 200
 
 
-def test_a_short_id_that_names_none_or_several_is_a_404_saying_so(tmp_path):
-    with make_client(tmp_path, workers=1) as client:
+def test_a_short_id_that_names_none_or_several_is_a_404_saying_so(tmp_path, database_url):
+    with make_client(tmp_path, workers=1, database_url=database_url) as client:
         with client.app.state.db.session() as session, session.begin():
             for _ in range(2):  # two sweeps whose ids share their first 8 characters
                 session.add(
