@@ -137,6 +137,7 @@ def test_a_schema_v0_data_dir_is_upgraded_with_everything_kept(tmp_path, databas
         assert client.delete(f"/api/jobs/{failed['id']}").status_code == 204
         assert client.get(f"/api/jobs/{again['id']}").json()["rerun_of"] is None, "ON DELETE SET NULL"
 
+
 def test_models_and_migrations_agree(tmp_path, database_url):
     url = database_url or Settings(data_dir=tmp_path).resolved_database_url
     assert upgrade(url) == (None, head())
