@@ -55,7 +55,13 @@ class ThrowawayCluster:
         """A PostgreSQL program, as the cluster's owner; its output in the error if it fails."""
         extra: dict[str, Any] = {"user": self.user.pw_uid, "group": self.user.pw_gid} if self.user else {}
         done = subprocess.run(
-            [str(self.bin / args[0]), *args[1:]], capture_output=True, text=True, timeout=120, check=False, **extra
+            [str(self.bin / args[0]), *args[1:]],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+            cwd=self.root,  # its own folder: the caller's may be closed to the postgres user
+            **extra,
         )
         if done.returncode != 0:
             raise RuntimeError(f"{args[0]} failed ({done.returncode}): {done.stdout}{done.stderr}")

@@ -20,8 +20,9 @@ def burst(server: ServiceProcess, n: int) -> list[httpx.Response]:
         return list(pool.map(lambda _: http.post("/api/jobs", json=TINY), range(n)))
 
 
-def test_burst_of_200_submissions(tmp_path):
-    with ServiceProcess(tmp_path / "data", workers=2, extra=["--max-queue", "40"]) as server:
+def test_burst_of_200_submissions(tmp_path, database_url):
+    extra = ["--max-queue", "40", *(["--database-url", database_url] if database_url else [])]
+    with ServiceProcess(tmp_path / "data", workers=2, extra=extra) as server:
         answers = burst(server, 200)
         codes = [a.status_code for a in answers]
         accepted = [a.json()["id"] for a in answers if a.status_code == 202]
