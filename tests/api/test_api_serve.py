@@ -8,7 +8,7 @@ import subprocess
 import pytest
 from websockets.sync.client import connect
 
-from app.api.probe import ServiceProcess, uuv_command
+from app.api.probe import ServiceProcess, free_port, uuv_command
 from tests.support import SHORT
 
 pytestmark = pytest.mark.timeout(90)
@@ -42,3 +42,17 @@ def test_serve_rejects_dask_without_scheduler(tmp_path):
         check=False,
     )
     assert done.returncode == 2 and "--scheduler" in done.stdout + done.stderr
+
+
+def test_serve_says_when_the_database_cannot_be_opened(tmp_path):
+    url = f"postgresql://uuv:s3cret-word@127.0.0.1:{free_port()}/uuv"  # nothing listens there
+    done = subprocess.run(
+        [*uuv_command(), "serve", "--no-scene", "--data-dir", str(tmp_path), "--database-url", url],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert "error: cannot open the database postgresql+psycopg://uuv:***@127.0.0.1" in done.stderr, done.stderr
+    assert "s3cret-word" not in done.stdout + done.stderr and "Traceback" not in done.stderr
