@@ -295,7 +295,7 @@ class JobManager:
             self._save(job_id, started_at=utcnow())
         elif message["kind"] == "progress":
             self.progress[job_id] = message["progress"]
-            self.streams[job_id].publish(message["frame"])
+            self.streams[job_id].publish(message["frame"], message["progress"])
             now = time.monotonic()
             if now - self._saved_at.get(job_id, 0.0) >= PROGRESS_SAVE_S:
                 self._saved_at[job_id] = now

@@ -1,6 +1,5 @@
-"""WS /ws/jobs/{id}: a replay of what was computed so far, live frames at the client's rate (after
-catching up with any that came before the first), what the client missed at the end, then the final
-message.
+"""WS /ws/jobs/{id}: a replay of what was computed so far, live frames at the client's rate (each after
+the frames its rate skipped), the rest of the run from the stored series, then the final message.
 
 The stream goes one way; the only message a client may send is ``{"type": "ping"}`` (answered with
 ``{"type": "pong"}``). Anything else closes the socket with 1008 (1003 for binary data) and a reason.
@@ -17,11 +16,10 @@ import pyarrow.compute as pc
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from app.api.db import Database, JobRow
-from app.api.frames import decimate, frames_from_columns
+from app.api.frames import frames_from_columns
 from app.api.manager import JobManager
 from app.api.storage import JOB_ID, ResultStore
-from app.api.streams import JobStream, Subscriber
-from app.decimation import spread
+from app.api.streams import JobStream, ReplayBudget, Subscriber, evenly
 from app.messages import Frame, final_message
 
 router = APIRouter(tags=["ws"])
@@ -37,9 +35,11 @@ async def job_frames(websocket: WebSocket, job_id: str) -> None:
     ``replay`` (most frames in the replay, 0..100000, default 500); a bad one closes the socket with
     1008 and a reason naming it (checked after the handshake, so that the client can read why).
 
-    Frames always move forward in time. When a job ends, the client first gets the stored samples
-    after the last frame it was sent, decimated to ``replay``: a job that ran faster than ``rate``
-    (a 4 s case in a fraction of a second) still reaches every client whole."""
+    Frames always move forward in time and cover the whole run: besides the live frames, the client
+    gets at most ``replay`` frames spread over the run (the replay of what came before it, those its
+    rate skipped, from the stream's history), and once the run's last sample is computed, the stored
+    samples after its last frame: a job that ran faster than ``rate`` (a 4 s case in a fraction of a
+    second) reaches every client whole, decimated to ``replay``, whenever it connected."""
     await websocket.accept()
     try:
         rate = _number(websocket, "rate", 25.0, float, 0.0, 1000.0, low_open=True)
@@ -77,20 +77,18 @@ async def _stream(websocket: WebSocket, job_id: str, rate: float, replay: int) -
     manager: JobManager = app.state.manager
     stream = manager.streams.get(job_id)
     if stream is not None:
-        subscriber, history = stream.subscribe()
+        budget = ReplayBudget(replay)
+        subscriber = stream.subscribe()
         try:
-            replayed = decimate(history, replay)
-            await _send_all(websocket, replayed)
-            last_t = await _send_live(
-                websocket, stream, subscriber, rate, replay, replayed[-1]["t"] if replayed else None
-            )
+            last_t = await _follow(websocket, stream, subscriber, rate, budget)
         finally:
             stream.unsubscribe(subscriber)
-        missed = await asyncio.to_thread(_stored_frames, app.state.store, job_id, replay, last_t)
-        if missed is None:  # no stored series (a run that failed to start): the newest frame, if not sent
-            latest = subscriber.latest
-            missed = [latest] if latest is not None and (last_t is None or _after(latest, last_t)) else []
-        await _send_all(websocket, missed)
+        limit = budget.rest()
+        rest = await asyncio.to_thread(_stored_frames, app.state.store, job_id, limit, last_t)
+        if rest is None:  # no stored series (a run that failed): what the stream's history holds
+            after = stream.between(last_t, math.inf)
+            rest = [after[i] for i in evenly(len(after), limit, last_t is None, True)]
+        await _send_all(websocket, rest)
         await websocket.send_json(subscriber.final)
         return None
     row = await asyncio.to_thread(_ended_job, app.state.db, job_id)
@@ -149,17 +147,13 @@ def _ended_job(db: Database, job_id: str) -> JobRow | None:
 
 def _stored_frames(store: ResultStore, job_id: str, limit: int, after_t: float | None = None) -> list[Frame] | None:
     """At most ``limit`` frames of the job's stored samples (those after ``after_t`` if given), evenly
-    spread, the last one kept; None if the job has no stored time series."""
+    spread, the last one kept (and the first if no ``after_t``); None if the job has no stored time series."""
     table = store.timeseries(job_id)
     if table is None:
         return None
     if after_t is not None:
         table = table.filter(pc.greater(table.column("t"), after_t))
-    return frames_from_columns(table.take(spread(table.num_rows, limit)).to_pydict())
-
-
-def _after(frame: Frame, t: float) -> bool:
-    return frame["t"] is not None and frame["t"] > t
+    return frames_from_columns(table.take(evenly(table.num_rows, limit, after_t is None, True)).to_pydict())
 
 
 async def _send_all(websocket: WebSocket, frames: list[Frame]) -> None:
@@ -167,32 +161,34 @@ async def _send_all(websocket: WebSocket, frames: list[Frame]) -> None:
         await websocket.send_json(frame)
 
 
-async def _send_live(
-    websocket: WebSocket, stream: JobStream, subscriber: Subscriber, rate: float, replay: int, after_t: float | None
+async def _follow(
+    websocket: WebSocket, stream: JobStream, subscriber: Subscriber, rate: float, budget: ReplayBudget
 ) -> float | None:
-    """Send the newest frame at most ``rate`` times a second until the job ends; the time of the last
-    frame sent (``after_t`` if none).
+    """Send a running job's frames until its final message, or until its last sample is computed;
+    the time of the last frame sent (None if none).
 
-    Frames that arrive while this client waits out its interval replace each other in its one slot;
-    the final message cuts the wait short (the frame then in the slot is left to the caller). Those
-    that replaced each other before the first live frame (a fast job, a sender that woke late) are
-    caught up from the stream's history first, decimated to ``replay``, so that what the client
-    sees starts where its replay ended.
+    First the history (what was computed before the client came), then the newest frame at most
+    ``rate`` times a second, each after the frames of the history it skipped, all within ``budget``:
+    the client sees the run from its start, however fast it computes. Frames that arrive while the
+    client waits out its interval replace each other in its one slot. Once the run's last sample is
+    in, the sender waits for the final message: the caller sends the rest from the stored series, so
+    a job faster than ``rate`` reaches the client whole, whenever it connected.
     """
     interval = 1.0 / rate
-    caught_up = False
-    while True:
-        await subscriber.wake.wait()
-        subscriber.wake.clear()
-        if subscriber.final is not None:
-            return after_t
-        frame, subscriber.latest = subscriber.latest, None
-        if frame is not None and (after_t is None or _after(frame, after_t)):
-            if not caught_up and subscriber.dropped:
-                gap = [f for f in stream.history if (after_t is None or _after(f, after_t)) and f["t"] < frame["t"]]
-                await _send_all(websocket, decimate(gap, replay))
-            caught_up = True
+    last_t: float | None = None
+    frame = stream.history[-1] if stream.history else None  # the history up to it is the replay
+    while subscriber.final is None:
+        if stream.computed:
+            await subscriber.ended.wait()
+            break
+        if frame is not None and (last_t is None or frame["t"] > last_t):
+            gap = stream.between(last_t, frame["t"])
+            await _send_all(websocket, budget.take(gap, stream.progress, last_t is None))
             await websocket.send_json(frame)
-            after_t = frame["t"]
+            last_t = frame["t"]
         with contextlib.suppress(TimeoutError):
             await asyncio.wait_for(subscriber.ended.wait(), interval)
+        await subscriber.wake.wait()
+        subscriber.wake.clear()
+        frame, subscriber.latest = subscriber.latest, None
+    return last_t
