@@ -7,7 +7,18 @@ from collections.abc import Iterator
 import pytest
 from fastapi.testclient import TestClient
 
+from app.config.loader import load_config
+from app.prepare import prepare
 from tests.support import make_client
+
+
+@pytest.fixture(scope="session", autouse=True)
+def native_libraries() -> None:
+    """The native libraries of the scenarios these tests run, compiled into the disk cache before
+    any test waits for a job: a cold compile took 36 s on a loaded 2-core AMD EPYC, most of the 60 s
+    a test gives a job to make progress; the workers then load them."""
+    for preset in ("case2", "case1"):
+        prepare(load_config(preset))
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ import pytest
 
 from tests.support import SHORT, submit, wait_ended
 
-pytestmark = pytest.mark.timeout(90)
+pytestmark = pytest.mark.timeout(180)  # above the longest wait inside (120 s)
 
 
 @pytest.fixture(scope="module")

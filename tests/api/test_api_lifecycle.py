@@ -89,12 +89,15 @@ def test_job_lifecycle(client):
 
 
 def test_several_jobs_at_once(client):
-    jobs = [submit(client, {**SHORT, "overrides": {"duration": 0.3 + 0.1 * i}}) for i in range(4)]
+    """Four jobs on two workers; the first held to a tenth of real time (at least 3 s of wall time,
+    however fast the machine), so the second worker's job runs within its span."""
+    held = submit(client, {**SHORT, "overrides": {"duration": 0.3}, "pace": 0.1})
+    jobs = [held, *(submit(client, {**SHORT, "overrides": {"duration": 0.3 + 0.1 * i}}) for i in range(1, 4))]
     done = [wait_ended(client, job["id"], timeout=90) for job in jobs]
     assert [d["status"] for d in done] == ["succeeded"] * 4, [d["reason"] for d in done]
     assert [d["metrics"]["samples"] for d in done] == [30, 40, 50, 60]
-    spans = sorted((d["started_at"], d["finished_at"]) for d in done)
-    assert any(spans[i + 1][0] < spans[i][1] for i in range(3)), f"two workers should overlap jobs: {spans}"
+    (held_from, held_to), (other_from, other_to) = ((d["started_at"], d["finished_at"]) for d in done[:2])
+    assert held_from < other_to and other_from < held_to, f"two workers should overlap jobs: {done[:2]}"
 
 
 def test_pagination(client):

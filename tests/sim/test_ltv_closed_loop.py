@@ -1,5 +1,7 @@
 """Closed-loop runs under the LTV reading (SPEC section 3b) and with actuator limits, with the
-tolerance bands of issue 9 (a prototype's figures on this machine, with margin)."""
+tolerance bands of issue 9 (a prototype's figures on the Intel machine of issues 1-15, with margin; the LTV
+runs are not chaotic: runs started 1e-12 to 1e-7 m apart on the AMD EPYC of issue 16 give the same
+measures to the digits these bands need)."""
 
 import math
 
