@@ -15,7 +15,8 @@ def test_a_succeeded_jobs_figures_appear_later(client):
     job = submit(client, {"preset": "case2", "overrides": {"duration": 0.3}, "figures": True})
     assert wait_ended(client, job["id"], timeout=90)["status"] == "succeeded"
     url = f"/api/jobs/{job['id']}/figures"
-    listed = wait_until(lambda: (f := client.get(url).json())["count"] == len(figures.FIGURES) and f, 60, "figures")
+    # a hang detector, not a speed limit: the 11 figures took 30 s to come on a loaded 2-core AMD EPYC
+    listed = wait_until(lambda: (f := client.get(url).json())["count"] == len(figures.FIGURES) and f, 180, "figures")
     assert sorted(listed["data"]) == sorted(figures.FIGURES)
     png = client.get(f"{url}/{listed['data'][0]}.png")
     assert png.status_code == 200 and png.content[:8] == b"\x89PNG\r\n\x1a\n"
