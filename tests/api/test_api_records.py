@@ -82,10 +82,10 @@ def test_a_live_edited_run_is_repeated_to_the_bit_by_its_rerun(tmp_path, fused):
     edit = {"allocator.k_T1": 1100, "fttsmc.k1": 0.9}
     with make_client(tmp_path, workers=1) as client:
         overrides = {"duration": 16.0, "solver.fused": fused}
-        job = submit(client, {"preset": "case2", "overrides": overrides, "figures": False, "pace": 8.0})
+        job = submit(client, {"preset": "case2", "overrides": overrides, "figures": False, "pace": 2.0})
         wait_progress(client, job["id"])
         reply = client.post(f"/api/jobs/{job['id']}/updates", json={"overrides": edit}).json()
-        assert reply["sent"], reply
+        assert reply["sent"], f"at pace 2 the edit has 5 s to arrive before k_T1 = 1100 passes: {reply}"
         edited = wait_ended(client, job["id"], timeout=120)
         assert edited["status"] == "succeeded", edited
         (applied,) = edited["edits"]
