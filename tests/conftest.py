@@ -4,7 +4,8 @@ run as the ``postgres`` system user when the tests run as root) and stops at its
 
 A test asks for ``database_url`` (a fresh, empty database of each kind in turn: ``None`` means the
 default SQLite file of the data dir); a module-scoped fixture asks for ``database`` and calls
-:func:`tests.support.new_database_url` itself.
+:func:`tests.support.new_database_url` itself. Only the modules that set ``ON_BOTH_DATABASES``
+run on PostgreSQL too.
 """
 
 from __future__ import annotations
@@ -27,9 +28,18 @@ def postgres_cluster() -> Iterator[ThrowawayCluster]:
         yield cluster
 
 
-@pytest.fixture(scope="module", params=DATABASES)
+def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
+    """A module whose tests are about what is stored (``ON_BOTH_DATABASES = True``) runs on each
+    database in turn; the others on SQLite only (PostgreSQL would double their time and test nothing
+    more)."""
+    if "database" in metafunc.fixturenames:
+        kinds = DATABASES if getattr(metafunc.module, "ON_BOTH_DATABASES", False) else DATABASES[:1]
+        metafunc.parametrize("database", kinds, indirect=True, scope="module")
+
+
+@pytest.fixture(scope="module")
 def database(request: pytest.FixtureRequest) -> str:
-    """``sqlite`` or ``postgresql``: a module's tests run on each in turn."""
+    """``sqlite`` or ``postgresql``: a module's tests run on each in turn (see above)."""
     kind: str = request.param
     return kind
 

@@ -14,6 +14,7 @@ from app.api.settings import Settings
 from tests.support import LONG, SHORT, make_client, submit, wait_ended, wait_progress, wait_until
 
 pytestmark = pytest.mark.timeout(150)
+ON_BOTH_DATABASES = True  # what is stored: on SQLite and on PostgreSQL (tests/conftest.py)
 
 
 def test_cancel_running_and_queued(tmp_path, database_url):

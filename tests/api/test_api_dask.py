@@ -11,6 +11,7 @@ from tests.support import LONG, SHORT, make_client, submit, wait_ended, wait_pro
 
 distributed = pytest.importorskip("distributed")
 pytestmark = pytest.mark.timeout(180)
+ON_BOTH_DATABASES = True  # what is stored: on SQLite and on PostgreSQL (tests/conftest.py)
 
 
 @pytest.fixture(scope="module")

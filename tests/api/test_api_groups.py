@@ -8,6 +8,7 @@ from app.control.registry import CONTROLLERS
 from tests.support import wait_until
 
 pytestmark = pytest.mark.timeout(150)
+ON_BOTH_DATABASES = True  # what is stored: on SQLite and on PostgreSQL (tests/conftest.py)
 SCENARIO = {"preset": "case2", "overrides": {"duration": 0.4}}
 
 

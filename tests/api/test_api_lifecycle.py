@@ -16,6 +16,7 @@ from app.config.loader import config_to_dict, load_config
 from tests.support import SHORT, submit, wait_ended
 
 pytestmark = pytest.mark.timeout(120)
+ON_BOTH_DATABASES = True  # what is stored: on SQLite and on PostgreSQL (tests/conftest.py)
 
 
 def test_health_and_presets(client):

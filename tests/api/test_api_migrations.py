@@ -23,6 +23,7 @@ from app.api.settings import Settings
 from tests.support import make_client, wait_ended
 
 pytestmark = pytest.mark.timeout(120)
+ON_BOTH_DATABASES = True  # what is stored: on SQLite and on PostgreSQL (tests/conftest.py)
 SCHEMA_V0 = Path(__file__).parent / "fixtures" / "schema-v0"
 TABLES = ("comparisons", "sweeps", "jobs", "events")  # parents first
 

@@ -17,6 +17,7 @@ from app.report.figures import FIGURES
 from tests.support import SHORT, make_client, submit, wait_ended, wait_progress, wait_until
 
 pytestmark = pytest.mark.timeout(240)
+ON_BOTH_DATABASES = True  # what is stored: on SQLite and on PostgreSQL (tests/conftest.py)
 TIMINGS = ("solve_ms_H", "solve_ms_S", "step_ms")  # wall-clock measures: the only columns a repeat may change
 
 

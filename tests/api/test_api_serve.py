@@ -12,6 +12,7 @@ from app.api.probe import ServiceProcess, free_port, uuv_command
 from tests.support import SHORT
 
 pytestmark = pytest.mark.timeout(90)
+ON_BOTH_DATABASES = True  # what is stored: on SQLite and on PostgreSQL (tests/conftest.py)
 
 
 def test_serve_runs_a_job_and_stops_cleanly(tmp_path, database_url):

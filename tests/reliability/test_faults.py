@@ -20,6 +20,7 @@ from app.report.figures import FIGURES
 from tests.support import wait_ended
 
 pytestmark = pytest.mark.timeout(150)
+ON_BOTH_DATABASES = True  # what is stored: on SQLite and on PostgreSQL (tests/conftest.py)
 MEDIUM = {**SHORT, "overrides": {"duration": 3.0}}
 
 

@@ -12,6 +12,7 @@ import pytest
 from app.api.probe import SHORT, ServiceProcess, follow
 
 pytestmark = [pytest.mark.timeout(150), pytest.mark.slow]
+ON_BOTH_DATABASES = True  # what is stored: on SQLite and on PostgreSQL (tests/conftest.py)
 TINY = {**SHORT, "overrides": {"duration": 0.2}}
 
 
