@@ -3,7 +3,8 @@
 Plain ``TypedDict``s, so that a message is an ordinary dict on the way (a multiprocessing pipe, a
 Dask event topic, a websocket's JSON) and a typed one in the code on either side:
 
-- a worker reports :class:`Started`, then :class:`Progress` (with a :class:`Frame`) at most
+- a worker reports :class:`Started`, :class:`Compiling` while it builds the run's native code (a
+  shape's first run in a process), then :class:`Progress` (with a :class:`Frame`) at most
   ``frame_hz`` times a second, and its executor reports :class:`Finished` with the :class:`Outcome`;
 - a websocket client receives :class:`Frame`\\ s, then one :class:`FinalMessage`;
 - a job is in one of :data:`JOB_STATUSES`; :data:`ENDED` are those it never leaves (``GET /api/health``
@@ -42,6 +43,8 @@ class Frame(TypedDict):
     p_d: list[float | None]  # (3,) desired position (m)
     psi_path: float | None  # heading of the path tangent (rad; null for a run stored without it)
     tau: list[float | None]  # (6,) applied force (N, N m)
+    tau_min: list[float | None]  # (6,) least applied force over the samples since the previous frame (N, N m)
+    tau_max: list[float | None]  # (6,) greatest applied force over them (N, N m)
     tau_cmd: list[float | None]  # (6,) force the controller commanded, before vehicle.tau_max (N, N m)
     tau_d: list[float | None]  # (6,) the true disturbance of the sample, Eq. 54 (N, N m)
     tau_d_hat: list[float | None]  # (6,) estimated disturbance (N, N m)
@@ -89,6 +92,19 @@ class Started(TypedDict):
     job: str
 
 
+class CompileStatus(TypedDict):
+    """How far the native code of a run is built, before its first sample (app.prepare)."""
+
+    built: int  # native libraries ready
+    total: int  # native libraries the run needs
+
+
+class Compiling(TypedDict):
+    kind: Literal["compiling"]
+    job: str
+    status: CompileStatus
+
+
 class Progress(TypedDict):
     kind: Literal["progress"]
     job: str
@@ -102,7 +118,7 @@ class Finished(TypedDict):
     outcome: Outcome
 
 
-WorkerMessage = Started | Progress | Finished
+WorkerMessage = Started | Compiling | Progress | Finished
 
 
 def failure(reason: str) -> Outcome:

@@ -9,9 +9,9 @@ worker prepares each kind of job once.
 from __future__ import annotations
 
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
-from functools import cache, partial
+from functools import partial
 
 from app.config.schema import RunConfig, SolverConfig
 from app.control.fttsmc import fttsmc_step
@@ -67,26 +67,43 @@ def native_tasks(s: Shape) -> list[Callable[[], object]]:
     return tasks
 
 
-def prepare(cfg: RunConfig) -> None:
+Report = Callable[[int, int], None]  # (libraries ready, libraries needed), as the build goes
+
+
+def prepare(cfg: RunConfig, report: Report | None = None) -> None:
     """Build every native library a run of ``cfg`` needs, in parallel, then its native batches;
-    once per shape and process."""
+    once per shape and process. ``report(ready, total)`` hears when the build starts and as each
+    library is ready (nothing when the shape was prepared before)."""
     shape = Shape.of(cfg)
-    prepare_shape(shape)
-    if shape.fused and shape not in _BATCHES_BUILT:
+    if shape in _BATCHES_BUILT or (not shape.fused and shape in _SHAPES_BUILT):
+        return
+    total = len(native_tasks(shape)) + shape.fused
+    tell = report or (lambda ready, total: None)
+    tell(0, total)
+    prepare_shape(shape, lambda ready: tell(ready, total))
+    if shape.fused:
         build_loop(cfg, run_reference(cfg))  # the batch graph is kept for the process (app.control.fused)
         _BATCHES_BUILT.add(shape)
+        tell(total, total)
 
 
 _BATCHES_BUILT: set[Shape] = set()
+_SHAPES_BUILT: set[Shape] = set()
 
 
-@cache
-def prepare_shape(shape: Shape) -> None:
-    """:func:`prepare` for one shape (memoised)."""
+def prepare_shape(shape: Shape, report: Callable[[int], None] | None = None) -> None:
+    """The libraries of :func:`prepare` for one shape, once per process; ``report(ready)`` as each
+    one is."""
+    if shape in _SHAPES_BUILT:
+        return
     tasks = native_tasks(shape)
     with ThreadPoolExecutor(max_workers=len(tasks)) as pool:
-        for future in [pool.submit(_holding_casadi, task) for task in tasks]:
+        futures = [pool.submit(_holding_casadi, task) for task in tasks]
+        for ready, future in enumerate(as_completed(futures), 1):
             future.result()
+            if report is not None:
+                report(ready)
+    _SHAPES_BUILT.add(shape)
 
 
 def _holding_casadi(task: Callable[[], object]) -> None:

@@ -11,7 +11,7 @@ from app.control.fttsmc import fttsmc_step
 from app.control.mpc import kinematic_solver
 from app.control.nmpc import nmpc_solver
 from app.control.observer import observer_step
-from app.prepare import Shape, native_tasks, prepare, prepare_shape
+from app.prepare import Shape, native_tasks, prepare
 from app.sim import compiled as native
 from app.sim.plant import plant_step
 from app.simulate import simulate
@@ -68,7 +68,7 @@ def test_a_second_run_in_the_process_is_identical_and_builds_nothing(controller)
         np.testing.assert_array_equal(getattr(second.log, column), getattr(first.log, column), err_msg=column)
 
 
-MEMOS = (plant_step, kinematic_solver, fttsmc_step, observer_step, prepare_shape)
+MEMOS = (plant_step, kinematic_solver, fttsmc_step, observer_step)
 
 
 @pytest.fixture
@@ -80,9 +80,11 @@ def fresh_process(tmp_path, monkeypatch):
     monkeypatch.setattr(preparing, "_BATCHES_BUILT", set())
     for memo in MEMOS:
         memo.cache_clear()
+    preparing._SHAPES_BUILT.clear()
     yield
     for memo in MEMOS:
         memo.cache_clear()
+    preparing._SHAPES_BUILT.clear()
 
 
 def test_prepare_builds_every_library_a_run_loads(tmp_path, fresh_process):

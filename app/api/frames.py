@@ -3,12 +3,17 @@
 Built in the worker from the growing :class:`~app.sim.runner.RunLog`, and from a finished job's
 time series (the server's replay for a late joiner, the 3D scene's replay); all go through
 :func:`make_frame`. The :class:`~app.messages.Frame` type is declared in :mod:`app.messages`.
+
+A live frame stands for every sample since the previous one (a 100 Hz run streamed at 25 Hz skips
+three in four): its ``tau_min``/``tau_max`` are the least and greatest applied force over them, so a
+live chart draws the force's envelope (its per-sample chattering) and not a zigzag through samples.
 """
 
 from __future__ import annotations
 
 import math
 import time
+import weakref
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -52,6 +57,8 @@ def make_frame(
     solve_ms_H: float | None,
     solve_ms_S: float | None,
     wall: float | None = None,
+    tau_min: Values | None = None,
+    tau_max: Values | None = None,
 ) -> Frame:
     """The frame of one sample; ``error`` is the position error ``||p - p_d||`` (m), NaN as null.
 
@@ -59,7 +66,8 @@ def make_frame(
     the actuator limits (``tau`` is the applied one); both are null for a run stored without them.
 
     ``wall`` is the Unix time at which a live frame was computed (null in a replay from files), so
-    a client can measure its lag."""
+    a client can measure its lag. ``tau_min``/``tau_max`` bound ``tau`` over the samples the frame
+    stands for (``tau`` itself when it stands for one)."""
     p_wanted = _vec(p_d)
     known = [v for v in (*_vec(eta[:3]), *p_wanted) if v is not None]
     error = math.dist(known[:3], known[3:]) if len(known) == 6 else None
@@ -71,6 +79,8 @@ def make_frame(
         "p_d": p_wanted,
         "psi_path": _num(psi_path),
         "tau": _vec(tau),
+        "tau_min": _vec(tau if tau_min is None else tau_min),
+        "tau_max": _vec(tau if tau_max is None else tau_max),
         "tau_cmd": _vec(tau_cmd),
         "tau_d": _vec(tau_d),
         "tau_d_hat": _vec(tau_d_hat),
@@ -83,9 +93,25 @@ def make_frame(
     }
 
 
+_FRAMED: dict[int, tuple[weakref.ref[RunLog], int]] = {}  # id(log) -> (the log, row of its last frame)
+
+
+def _rows_since_last_frame(log: RunLog, k: int) -> slice:
+    """The rows the frame of row ``k`` stands for: those after the previous frame of ``log`` (row k
+    alone for the first), remembered for the log's lifetime."""
+    key = id(log)
+    known = _FRAMED.get(key)
+    last = known[1] if known is not None and known[0]() is log and known[1] < k else k - 1
+    _FRAMED[key] = (weakref.ref(log, lambda _: _FRAMED.pop(key, None)), k)
+    return slice(last + 1, k + 1)
+
+
 def frame_from_log(log: RunLog, k: int) -> Frame:
-    """The live frame of row ``k`` of a (growing) run log."""
+    """The live frame of row ``k`` of a (growing) run log, with the force's envelope over the rows
+    since the previous frame of this log."""
     s = log.scalars
+    span = log.tau[_rows_since_last_frame(log, k)]
+    known = bool(np.isfinite(span).all())  # else the frame's own force stands for its envelope
     return make_frame(
         log.t[k],
         log.x[k, :6],
@@ -103,6 +129,8 @@ def frame_from_log(log: RunLog, k: int) -> Frame:
         s["solve_ms_H"][k],
         s["solve_ms_S"][k],
         time.time(),
+        span.min(axis=0) if known else None,
+        span.max(axis=0) if known else None,
     )
 
 

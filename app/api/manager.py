@@ -31,7 +31,7 @@ from app.api.worker import JobSpec
 from app.config.loader import ConfigError, apply_overrides, config_to_dict, validate
 from app.config.schema import RunConfig
 from app.control.live import classify_changes
-from app.messages import ACTIVE, JobStatus, Metrics, Outcome, WorkerMessage, final_message
+from app.messages import ACTIVE, CompileStatus, JobStatus, Metrics, Outcome, WorkerMessage, final_message
 
 PROGRESS_SAVE_S = 1.0  # a running job's progress is written to the database at most this often
 UPDATE_LEAD = 50  # fewest samples promised for a live edit to reach the worker (k_T1/k_T2 closer need a restart)
@@ -71,6 +71,7 @@ class JobManager:
         self.pending: deque[str] = deque()
         self.running: set[str] = set()
         self.progress: dict[str, float] = {}
+        self.compiling: dict[str, CompileStatus] = {}  # a running job still building its native code
         self.streams: dict[str, JobStream] = {}
         self._saved_at: dict[str, float] = {}
         self.live_configs: dict[str, RunConfig] = {}  # a running job's config with the live edits sent so far
@@ -293,7 +294,10 @@ class JobManager:
             return  # a late message about a job that ended already
         if message["kind"] == "started":
             self._save(job_id, started_at=utcnow())
+        elif message["kind"] == "compiling":
+            self.compiling[job_id] = message["status"]
         elif message["kind"] == "progress":
+            self.compiling.pop(job_id, None)
             self.progress[job_id] = message["progress"]
             self.streams[job_id].publish(message["frame"])
             now = time.monotonic()
@@ -325,6 +329,7 @@ class JobManager:
     def _close_stream(self, job_id: str, status: JobStatus, reason: str, metrics: Metrics | None) -> None:
         self.owners.pop(job_id, None)
         self.progress.pop(job_id, None)
+        self.compiling.pop(job_id, None)
         self._saved_at.pop(job_id, None)
         self.live_configs.pop(job_id, None)
         stream = self.streams.pop(job_id, None)

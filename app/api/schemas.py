@@ -9,7 +9,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validat
 
 from app.api.db import JobRow
 from app.config.loader import validate
-from app.messages import ENDED, JOB_STATUSES, JobStatus
+from app.messages import ENDED, JOB_STATUSES, CompileStatus, JobStatus
 
 GroupStatus = Literal["queued", "running", "done"]
 REQUEST = ConfigDict(extra="forbid", allow_inf_nan=False)
@@ -142,6 +142,13 @@ def solver_label(config: dict[str, Any]) -> str:
     return "ipopt" if config["controller"] == "mpc" else config["solver"]["name"]
 
 
+class CompilePublic(BaseModel):
+    """How far a job's native code is built (app.messages.CompileStatus)."""
+
+    built: int = Field(description="Native libraries ready")
+    total: int = Field(description="Native libraries the run needs")
+
+
 class JobPublic(BaseModel):
     id: str
     status: JobStatus
@@ -161,9 +168,14 @@ class JobPublic(BaseModel):
     comparison_id: str | None
     sweep_id: str | None
     point: dict[str, float] | None
+    compiling: CompilePublic | None = Field(
+        None,
+        description="While a running job builds its native code, before its first sample (a configuration's "
+        "first run in a worker): libraries built of those it needs; null otherwise",
+    )
 
     @classmethod
-    def from_row(cls, row: JobRow, progress: float | None = None) -> JobPublic:
+    def from_row(cls, row: JobRow, progress: float | None = None, compiling: CompileStatus | None = None) -> JobPublic:
         def span(a: datetime | None, b: datetime | None) -> float | None:
             return (b - a).total_seconds() if a and b else None
 
@@ -187,6 +199,7 @@ class JobPublic(BaseModel):
             comparison_id=row.comparison_id,
             sweep_id=row.sweep_id,
             point=row.point,
+            compiling=None if compiling is None else CompilePublic(**compiling),
         )
 
 

@@ -19,6 +19,7 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
 from app.report.files import FIGURES_DIR
+from app.report.writer import labelled, read_timeseries
 
 FIGURE_NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 JOB_ID = re.compile(r"^[0-9a-f]{32}$")
@@ -59,23 +60,25 @@ class ResultStore:
         return sorted(p.stem for p in folder.glob("*.png")) if folder.is_dir() else []
 
     def timeseries(self, job_id: str, every: int = 1) -> pa.Table | None:
-        """Every ``every``-th row of the job's time series, or None when it has none."""
+        """Every ``every``-th row of the job's time series (``phase`` as codes), or None when it has none."""
         path = self._inside(self.job_dir(job_id) / "timeseries.parquet")
         if path is None:
             return None
-        table = pq.read_table(path)
+        table = read_timeseries(path)
         return table.take(pa.array(range(0, table.num_rows, every))) if every > 1 else table
 
 
 def table_to_csv(table: pa.Table) -> bytes:
+    """The table as timeseries.csv has it (``phase`` by name)."""
     buffer = io.BytesIO()
-    pacsv.write_csv(table, buffer)
+    pacsv.write_csv(labelled(table), buffer)
     return buffer.getvalue()
 
 
 def table_to_parquet(table: pa.Table) -> bytes:
+    """The table as timeseries.parquet has it (``phase`` a dictionary column of names)."""
     buffer = io.BytesIO()
-    pq.write_table(table, buffer)
+    pq.write_table(labelled(table), buffer)
     return buffer.getvalue()
 
 

@@ -16,7 +16,7 @@ from app.api.schemas import ScenePublic
 
 WEB_DIR = Path(__file__).resolve().parents[2] / "web"
 DOCS_ASSETS = "/vendor/swagger-ui"
-router = APIRouter(tags=["web"])
+router = APIRouter()  # no tag of its own: /api/scene is listed once, under "scene"
 
 
 def plotly_js() -> Path | None:

@@ -96,7 +96,12 @@ def simulate_job(
 
     try:
         cfg = validate(spec.config)
-        prepare(cfg)  # the run's native libraries, compiled in parallel when missing (once per shape)
+        prepare(  # the run's native libraries, compiled in parallel when missing (once per shape)
+            cfg,
+            lambda ready, total: send(
+                {"kind": "compiling", "job": spec.job_id, "status": {"built": ready, "total": total}}
+            ),
+        )
         return simulate(cfg, callback=callback, callback_every=CALLBACK_EVERY, updates=updates)
     except Exception as exc:  # noqa: BLE001 - any error of a run is reported as that job's failure
         traceback.print_exc()

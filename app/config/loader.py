@@ -6,7 +6,6 @@ Every failure is a :class:`ConfigError` naming the field, the value and the reas
 from __future__ import annotations
 
 import json
-import math
 import re
 from collections.abc import Mapping
 from dataclasses import asdict
@@ -20,7 +19,6 @@ from app.config.presets import PRESETS
 from app.config.schema import RunConfig
 
 _ADAPTER = TypeAdapter(RunConfig)
-_DEGREES = re.compile(r"^\s*(-?[0-9.eE+-]+)\s*deg\s*$")
 _INDEXED = re.compile(r"^(?P<path>[^\[]+)(\[(?P<index>\d+)\])?$")
 
 
@@ -78,10 +76,8 @@ def _describe(err: Mapping[str, Any]) -> tuple[str, str]:
 
 
 def parse_value(text: str) -> Any:
-    """A command-line value: JSON (numbers, lists, null, true) or ``<number>deg``, else a string."""
-    match = _DEGREES.match(text)
-    if match:
-        return math.radians(float(match.group(1)))
+    """A command-line value: JSON (numbers, lists, null, true), else the string itself (an angle's
+    ``3deg`` is read by the config validation, app.config.units, as in every other entry point)."""
     try:
         return json.loads(text)
     except json.JSONDecodeError:

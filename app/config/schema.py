@@ -14,6 +14,8 @@ from typing import Annotated, Any, Literal, TypeAlias
 from pydantic import BeforeValidator, ConfigDict, Field, model_validator
 from pydantic.dataclasses import dataclass
 
+from app.config.units import Angle, angle
+
 STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 MAX_DURATION_S = 600.0
@@ -51,6 +53,9 @@ Vec6Nonneg: TypeAlias = Annotated[
 ]
 Vec6Neg: TypeAlias = Annotated[
     tuple[Annotated[float, Field(lt=0.0)], ...], Field(min_length=6, max_length=6), BeforeValidator(_broadcast(6))
+]
+Vec6Angle: TypeAlias = Annotated[  # rad; each entry, or one for all, may be given as "30deg"
+    tuple[Angle, ...], Field(min_length=6, max_length=6), BeforeValidator(_broadcast(6)), BeforeValidator(angle)
 ]
 Vec6Fraction: TypeAlias = Annotated[
     tuple[Annotated[float, Field(gt=0.0, lt=1.0)], ...],
@@ -100,7 +105,7 @@ class DisturbanceConfig:
     kind: Literal["sinusoidal", "none"] = param("sinusoidal", "-", "Eq. 54 sinusoids, or no disturbance")
     amplitude: Vec6Nonneg = param((10.0,) * 6, "N, N m", "Amplitude per axis (Eq. 54: 10; doubled: 20)")
     frequency: float = param(1.0, "rad/s", "Angular frequency (Eq. 54: x = t)", ge=0.0, le=1000.0)
-    phases: Vec6 = param(
+    phases: Vec6Angle = param(
         (0.0, math.pi / 2, math.pi / 3, math.pi / 3 + math.pi / 2, math.pi / 6, math.pi / 6 + math.pi / 2),
         "rad",
         "Phase per axis of tau_d = A sin(w t + phase); Eq. 54's cosines are phases + pi/2",
@@ -109,10 +114,10 @@ class DisturbanceConfig:
 
 @dataclass(frozen=True, config=STRICT)
 class AttitudeBounds:
-    roll_min: float = param(-math.pi / 36, "rad", "Lower roll bound", ge=-math.pi / 2, le=math.pi / 2)
-    roll_max: float = param(math.pi / 36, "rad", "Upper roll bound", ge=-math.pi / 2, le=math.pi / 2)
-    pitch_min: float = param(-math.pi / 9, "rad", "Lower pitch bound", gt=-math.pi / 2, lt=math.pi / 2)
-    pitch_max: float = param(math.pi / 9, "rad", "Upper pitch bound", gt=-math.pi / 2, lt=math.pi / 2)
+    roll_min: Angle = param(-math.pi / 36, "rad", "Lower roll bound", ge=-math.pi / 2, le=math.pi / 2)
+    roll_max: Angle = param(math.pi / 36, "rad", "Upper roll bound", ge=-math.pi / 2, le=math.pi / 2)
+    pitch_min: Angle = param(-math.pi / 9, "rad", "Lower pitch bound", gt=-math.pi / 2, lt=math.pi / 2)
+    pitch_max: Angle = param(math.pi / 9, "rad", "Upper pitch bound", gt=-math.pi / 2, lt=math.pi / 2)
 
     @model_validator(mode="after")
     def _ordered(self) -> AttitudeBounds:

@@ -1,7 +1,9 @@
 """Writing a run's results to a folder: config, metrics, events, time series and figures.
 
 Every file is written to a temporary name and renamed into place, so a reader never sees a
-half-written result.
+half-written result. The ``phase`` column is named in the files (``search``, ``transition``,
+``docking``: text in the CSV, a dictionary column in the Parquet); :func:`read_timeseries` gives it
+back as the codes of :class:`~app.sim.phases.Phase`, from new files and from those written before.
 """
 
 from __future__ import annotations
@@ -18,8 +20,11 @@ from numpy.typing import NDArray
 
 from app.config.loader import config_to_dict
 from app.report.files import FIGURES_DIR, STATE_NAMES, atomic_write
+from app.sim.phases import Phase
 from app.sim.runner import RunLog
 from app.simulate import RunResult
+
+PHASE_NAMES = tuple(phase.name.lower() for phase in Phase)  # the phase column's labels, by code
 
 
 def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
@@ -56,17 +61,42 @@ def _json_default(value: Any) -> Any:
 
 def write_csv(path: Path, columns: dict[str, NDArray[Any]]) -> None:
     names = list(columns)
-    table = np.column_stack([np.asarray(columns[c], dtype=float) for c in names])
+    text = {c: np.char.mod("%.10g", np.asarray(columns[c], dtype=float)) for c in names if c != "phase"}
+    if "phase" in columns:
+        text["phase"] = np.asarray(PHASE_NAMES)[np.asarray(columns["phase"], dtype=np.int64)]
+    rows = np.column_stack([text[c] for c in names])
 
     def write(tmp: Path) -> None:
-        np.savetxt(tmp, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+        np.savetxt(tmp, rows, delimiter=",", header=",".join(names), comments="", fmt="%s")
 
     atomic_write(path, write)
 
 
 def write_parquet(path: Path, columns: dict[str, NDArray[Any]]) -> None:
-    table = pa.table({name: pa.array(values) for name, values in columns.items()})
+    table = labelled(pa.table({name: pa.array(values) for name, values in columns.items()}))
     atomic_write(path, lambda tmp: pq.write_table(table, tmp))
+
+
+def labelled(table: pa.Table) -> pa.Table:
+    """``table`` with its ``phase`` codes as a dictionary column of :data:`PHASE_NAMES` (as stored)."""
+    if "phase" not in table.column_names or pa.types.is_dictionary(table.schema.field("phase").type):
+        return table
+    codes = table.column("phase").combine_chunks().cast(pa.int8())
+    column = pa.DictionaryArray.from_arrays(codes, pa.array(PHASE_NAMES))
+    return table.set_column(table.schema.get_field_index("phase"), "phase", column)
+
+
+def read_timeseries(path: Path) -> pa.Table:
+    """A stored ``timeseries.parquet`` with ``phase`` as integer codes (stored as a dictionary column
+    of names, or as the codes themselves by runs written before)."""
+    table = pq.read_table(path)
+    if "phase" not in table.column_names or not pa.types.is_dictionary(table.schema.field("phase").type):
+        return table
+    phase = table.column("phase").combine_chunks()
+    names = phase.dictionary.to_pylist()
+    lookup = pa.array([PHASE_NAMES.index(name) for name in names], pa.int64())
+    codes = lookup.take(phase.indices)
+    return table.set_column(table.schema.get_field_index("phase"), "phase", codes)
 
 
 def result_summary(result: RunResult) -> dict[str, Any]:

@@ -9,7 +9,7 @@ import { sweepFormPage, sweepPage } from "./pages/sweep.js";
 
 const ROUTES = [
   [/^#\/jobs\/([^/]+)$/, jobPage, "jobs"],
-  [/^#\/compare$/, compareFormPage, "compare"],
+  [/^#\/compare(?:\?preset=([^&]+))?$/, compareFormPage, "compare"],
   [/^#\/comparisons\/([^/]+)$/, comparisonPage, "compare"],
   [/^#\/sweep$/, sweepFormPage, "sweep"],
   [/^#\/sweeps\/([^/]+)$/, sweepPage, "sweep"],
@@ -32,7 +32,7 @@ async function render() {
   const [pattern, page, nav] = ROUTES.find(([re]) => re.test(hash)) || [/.*/, notFoundPage, null];
   document.querySelectorAll("[data-nav]").forEach((a) => a.classList.toggle("active", a.dataset.nav === nav));
   try {
-    await page(view, current.signal, ...(hash.match(pattern) || []).slice(1).map(decodeURIComponent));
+    await page(view, current.signal, ...(hash.match(pattern) || []).slice(1).map((p) => (p === undefined ? undefined : decodeURIComponent(p))));
   } catch (err) {
     if (err instanceof ApiError && err.status === 404) {
       view.replaceChildren(el("h1", {}, "Not found"), el("div", { class: "notice", id: "not-found" }, `${err.message}. `, el("a", { href: "#/" }, "Back to the jobs")));

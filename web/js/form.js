@@ -1,8 +1,17 @@
 // The new-run form, built from a preset's field list (GET /api/presets/{name}: every leaf of the
 // config tree with its value, unit, bounds, choices and description). Only changed fields are sent,
 // as dotted overrides; the server's validation messages are shown beside the fields they name.
+// Angles (unit rad) are shown and typed in degrees and sent as "<number>deg", which the config
+// validation reads (app/config/units.py): stored in radians, never converted here.
 
+import { DEG } from "./charts.js";
 import { el, num } from "./format.js";
+
+/** Whether a field holds angles (shown in degrees). */
+export const isAngle = (f) => f.unit === "rad";
+
+/** An angle (rad) in degrees as a person reads it: -5, not -5.000000000000001. */
+export const degrees = (radians) => Number((radians * DEG).toPrecision(10));
 
 const GROUP_TITLES = {
   "": "Run", solver: "Solver", allocator: "Switching (k_T1, k_T2)", pmpc: "PMPC (kinematics)",
@@ -14,24 +23,30 @@ const OPEN = new Set(["", "allocator"]);
 const HIDDEN = new Set(["name", "description"]);
 
 function boundsText(f) {
-  const lo = f.minimum ?? f.exclusive_minimum;
-  const hi = f.maximum ?? f.exclusive_maximum;
+  const scale = (v) => (v === null || v === undefined || !isAngle(f) ? v : degrees(v));
+  const lo = scale(f.minimum ?? f.exclusive_minimum);
+  const hi = scale(f.maximum ?? f.exclusive_maximum);
   const left = f.minimum !== null && f.minimum !== undefined ? "[" : "(";
   const right = f.maximum !== null && f.maximum !== undefined ? "]" : ")";
   if (lo === null && hi === null) return "";
   return `${left}${lo === null || lo === undefined ? "−∞" : num(lo)}, ${hi === null || hi === undefined ? "∞" : num(hi)}${right}`;
 }
 
-function shown(value) {
-  if (Array.isArray(value)) return value.map((v) => num(v, 4)).join(", ");
+/** A config value as the form shows it (angles in degrees). */
+export function shown(field, value) {
+  const one = (v) => (isAngle(field) && typeof v === "number" ? degrees(v) : v);
+  if (Array.isArray(value)) return value.map((v) => (isAngle(field) ? String(one(v)) : num(v, 4))).join(", ");
   if (value === null) return "";
-  return typeof value === "number" ? String(value) : String(value);
+  return String(one(value));
 }
 
-function parse(field, text) {
+/** What the form's text means as a config value (angles as "<number>deg" strings). */
+export function parse(field, text) {
   const t = text.trim();
   if (t === "" && field.value === null) return null;
-  if (field.type === "array") return t.split(/[,\s]+/).filter(Boolean).map(Number);
+  const angle = (part) => (/^[-+.\d]/.test(part) ? `${part}deg` : part);
+  if (field.type === "array") return t.split(/[,\s]+/).filter(Boolean).map(isAngle(field) ? angle : Number);
+  if (isAngle(field)) return t === "" ? "" : angle(t);
   if (field.type === "number" || field.type === "integer") return t === "" ? NaN : Number(t);
   if (field.type === "boolean") return t === "true";
   return t;
@@ -66,11 +81,11 @@ export class RunForm {
     if (f.choices) {
       input = el("select", { id, name: f.field }, f.choices.map((c) => el("option", { value: c, selected: c === f.value }, c)));
     } else if (f.type === "number" || f.type === "integer") {
-      input = el("input", { id, name: f.field, type: "number", step: f.type === "integer" ? "1" : "any", value: shown(f.value) });
+      input = el("input", { id, name: f.field, type: "number", step: f.type === "integer" ? "1" : "any", value: shown(f, f.value) });
     } else {
-      input = el("input", { id, name: f.field, type: "text", value: shown(f.value), placeholder: f.value === null ? "none" : "" });
+      input = el("input", { id, name: f.field, type: "text", value: shown(f, f.value), placeholder: f.value === null ? "none" : "" });
     }
-    const unit = f.unit && f.unit !== "-" ? f.unit : "";
+    const unit = isAngle(f) ? "deg" : (f.unit && f.unit !== "-" ? f.unit : "");
     const label = group ? f.field.slice(group.length + 1) : f.field;
     const hint = [boundsText(f), f.length ? `${f.length} values` : ""].filter(Boolean).join(" · ");
     const error = el("div", { class: "error" });
@@ -79,7 +94,7 @@ export class RunForm {
       input,
       el("div", { class: "hint" }, [hint, f.description].filter(Boolean).join(" — ")),
       error);
-    input.addEventListener("input", () => node.classList.toggle("changed", input.value !== shown(f.value)));
+    input.addEventListener("input", () => node.classList.toggle("changed", input.value !== shown(f, f.value)));
     this.inputs.set(f.field, { field: f, input, node, error });
     return node;
   }
@@ -88,7 +103,7 @@ export class RunForm {
   overrides() {
     const out = {};
     for (const [name, { field, input }] of this.inputs) {
-      if (input.value !== shown(field.value)) out[name] = parse(field, input.value);
+      if (input.value !== shown(field, field.value)) out[name] = parse(field, input.value);
     }
     return out;
   }
@@ -96,8 +111,8 @@ export class RunForm {
   set(name, value) {
     const entry = this.inputs.get(name);
     if (!entry) return;
-    entry.input.value = shown(value);
-    entry.node.classList.toggle("changed", entry.input.value !== shown(entry.field.value));
+    entry.input.value = shown(entry.field, value);
+    entry.node.classList.toggle("changed", entry.input.value !== shown(entry.field, entry.field.value));
   }
 
   /** Show the server's messages: each beside its field, the rest on top. */

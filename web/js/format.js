@@ -41,3 +41,13 @@ export function progressBar(fraction) {
 }
 
 export const shortId = (id) => id.slice(0, 8);
+
+/** What a job is doing, in words: building its native code before its first sample (a
+ * configuration's first run in a worker, JobPublic.compiling), or how far it ran. */
+export function jobState(job) {
+  if (job.status === "running" && job.compiling) {
+    return `compiling native code for this configuration (first run only): ${job.compiling.built} of ${job.compiling.total} libraries ready`;
+  }
+  if (job.status === "running") return `${Math.round(job.progress * 100)} %`;
+  return "";
+}

@@ -14,6 +14,8 @@ export class Series {
     this.wH = []; this.phase = []; this.iterH = []; this.iterS = []; this.solveH = []; this.solveS = [];
     this.nu = Array.from({ length: AXES }, () => []);
     this.tau = Array.from({ length: AXES }, () => []);
+    this.tauMin = Array.from({ length: AXES }, () => []); // the envelope of tau over the samples a live frame stands for
+    this.tauMax = Array.from({ length: AXES }, () => []);
     this.tauCmd = Array.from({ length: AXES }, () => []);
     this.tauHat = Array.from({ length: AXES }, () => []);
     this.tauD = Array.from({ length: AXES }, () => []);
@@ -38,6 +40,8 @@ export class Series {
     for (let j = 0; j < AXES; j++) {
       put(this.nu[j], frame.nu[j]);
       put(this.tau[j], frame.tau[j]);
+      put(this.tauMin[j], frame.tau_min ? frame.tau_min[j] : null);
+      put(this.tauMax[j], frame.tau_max ? frame.tau_max[j] : null);
       put(this.tauCmd[j], frame.tau_cmd ? frame.tau_cmd[j] : null);
       put(this.tauHat[j], frame.tau_d_hat[j]);
       put(this.tauD[j], frame.tau_d[j]);
@@ -56,6 +60,7 @@ export class Series {
     for (let j = 0; j < AXES; j++) {
       this.nu[j] = c[NU[j]];
       this.tau[j] = c[`tau_${j + 1}`];
+      this.tauMin[j] = []; this.tauMax[j] = []; // every sample is drawn: the series is its own envelope
       this.tauCmd[j] = or(`tau_cmd_${j + 1}`);
       this.tauHat[j] = c[`tau_d_hat_${j + 1}`];
       this.tauD[j] = c[`tau_d_${j + 1}`];

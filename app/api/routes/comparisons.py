@@ -30,7 +30,7 @@ def public(
         created_at=row.created_at,
         status=state,
         controllers=row.controllers,
-        jobs=[JobPublic.from_row(job, manager.live_progress(job.id)) for job in jobs],
+        jobs=[JobPublic.from_row(job, manager.live_progress(job.id), manager.compiling.get(job.id)) for job in jobs],
         table=comparison_table(jobs, row.metrics) if state == "done" else None,
         paper=paper_comparison(jobs, store) if state == "done" and store is not None else None,
     )

@@ -36,7 +36,7 @@ MAX_OFFSET = 2**62  # SQLite holds 64-bit integers: a larger offset is a 422, no
 
 
 def public(row: JobRow, manager: JobManager) -> JobPublic:
-    return JobPublic.from_row(row, manager.live_progress(row.id))
+    return JobPublic.from_row(row, manager.live_progress(row.id), manager.compiling.get(row.id))
 
 
 @router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=JobPublic, responses=errors(429))

@@ -4,13 +4,14 @@
 
 import { api, ApiError, sceneUrl } from "../api.js";
 import { Chart, line, PALETTE } from "../charts.js";
-import { badge, el, num, progressBar, shortId } from "../format.js";
+import { badge, el, jobState, num, progressBar, shortId } from "../format.js";
+import { pastGroups } from "../groups.js";
 
 const POLL_MS = 1000;
 
-export async function compareFormPage(view) {
+export async function compareFormPage(view, signal, wanted = "case1") {
   const presets = (await api("/api/presets")).data;
-  const preset = el("select", { id: "cmp-preset" }, presets.map((p) => el("option", { value: p.name, selected: p.name === "case1" }, p.name)));
+  const preset = el("select", { id: "cmp-preset" }, presets.map((p) => el("option", { value: p.name, selected: p.name === wanted }, p.name)));
   const description = el("p", { class: "hint" });
   const duration = el("input", { id: "cmp-duration", type: "number", step: "any" });
   const solver = el("select", { id: "cmp-solver" });
@@ -28,7 +29,7 @@ export async function compareFormPage(view) {
     solver.replaceChildren(...solverField.choices.map((c) => el("option", { value: c, selected: c === solverField.value }, c)));
     solverHint.textContent = solverField.description;
     const chosen = new Set([...checks.querySelectorAll("input:checked")].map((i) => i.value));
-    checks.replaceChildren(...field("controller").choices.map((c) => el("label", {}, el("input", { type: "checkbox", value: c, checked: chosen.size ? chosen.has(c) : c !== "mpc" }), c)));
+    checks.replaceChildren(...field("controller").choices.map((c) => el("label", {}, el("input", { type: "checkbox", value: c, checked: chosen.size ? chosen.has(c) : true }), c)));
   }
   preset.addEventListener("change", () => load(preset.value));
   await load(preset.value);
@@ -52,7 +53,10 @@ export async function compareFormPage(view) {
         el("div", { class: "hint" }, "The preset's own duration: settling and the error after settling need the whole run.")),
       el("div", { class: "field" }, el("label", { for: "cmp-solver" }, "MPC solver (solver.name)"), solver, solverHint,
         el("div", { class: "hint" }, "The paper's iteration comparison (Figs. 6-7) needs counts: the QP solvers report none through CasADi, ipopt does. The mpc baseline always uses ipopt.")),
-      el("div", { class: "field" }, el("label", {}, "Controllers"), checks), error, go));
+      el("div", { class: "field" }, el("label", {}, "Controllers"), checks,
+        el("div", { class: "hint", id: "cmp-mpc-note" }, "The paper compares all three. mpc (the nonlinear MPC baseline) takes minutes on the whole run, the others seconds: the comparison page shows a progress bar per controller.")),
+      error, go),
+    await pastGroups("comparisons"));
 }
 
 const PAPER_MEASURES = {
@@ -67,6 +71,18 @@ const PAPER_CLAIMS = {
   case2: "For the search-and-docking mission (Case 2) the paper gives no numbers: it reports small overshoots, reduced chattering, attitude kept within the docking bounds (see phases.docking.max_roll_excess_rad and max_pitch_excess_rad, which should be 0), and accurate disturbance estimates.",
 };
 
+// Where we give no number beside the paper's, why (the frozen-J reading never settles: SPEC 3b).
+const NOT_REACHED = {
+  settling_time_s: "not reached",
+  settling_reduction_pct: "not reached",
+};
+
+function ours(row) {
+  if (row.ours !== null || row.paper === null || !NOT_REACHED[row.measure]) return num(row.ours);
+  return el("span", { class: "not-reached" }, `${NOT_REACHED[row.measure]} `,
+    el("a", { href: "#/compare?preset=case1-ltv", title: "The paper's reading of Eq. 17 (frozen-J) makes the vehicle crab and never settle on Case 1; the LTV reading (SPEC 3b, preset case1-ltv) settles" }, "(why: SPEC 3b)"));
+}
+
 function paperTable(paper) {
   const controllers = [...new Set(paper.rows.map((r) => r.controller))];
   const measures = [...new Set(paper.rows.map((r) => r.measure))];
@@ -76,7 +92,7 @@ function paperTable(paper) {
     el("tbody", {}, measures.map((m) => el("tr", {}, el("td", {}, PAPER_MEASURES[m] || m),
       controllers.map((c) => {
         const r = cell(m, c);
-        return el("td", { class: "num" }, r ? [el("span", { class: "paper" }, num(r.paper)), " / ", num(r.ours)] : "");
+        return el("td", { class: "num" }, r ? [el("span", { class: "paper" }, num(r.paper)), " / ", ours(r)] : "");
       }))))));
 }
 
@@ -85,7 +101,9 @@ function paperCard(cmp) {
   const noCounts = cmp.paper && cmp.paper.rows.some((r) => r.measure === "mean_iterations" && r.ours === null);
   return el("section", { class: "card" }, el("h2", {}, "Beside the paper"),
     cmp.paper ? [paperTable(cmp.paper),
-      el("p", { class: "hint" }, el("span", { class: "paper" }, "Purple"), ": reported in the paper for Case 1; ours as measured on this run, whether or not they agree; – where either gives none."),
+      el("p", { class: "hint" }, el("span", { class: "paper" }, "Purple"), ": reported in the paper for Case 1; ours as measured on this run, whether or not they agree; – where either gives none. ",
+        el("b", {}, "not reached"), ": the error never stays within the settling band here. Read literally (pmpc.prediction = frozen-J), the paper's prediction model makes the vehicle crab and never settle on Case 1 (SPEC section 3b); ",
+        el("a", { href: "#/compare?preset=case1-ltv" }, "compare case1-ltv"), ", the LTV reading, which settles."),
       noCounts ? el("p", { class: "hint" }, "A controller without iteration counts ran a solver that reports none through CasADi: compare with solver ipopt to fill in the paper's iteration claim.") : null]
       : el("p", { class: "hint", id: "paper-none" }, PAPER_CLAIMS[scenario] || `The paper reports no numbers for ${scenario}; its Case 1 numbers are not set beside other scenarios.`));
 }
@@ -141,13 +159,13 @@ export async function comparisonPage(view, signal, id) {
   view.append(el("div", { class: "row" }, el("h1", {}, "Comparison ", el("span", { class: "mono" }, shortId(id))), el("div", { class: "spacer" }), replay),
     el("section", { class: "card" }, el("div", { class: "table-wrap" }, el("table", {}, el("thead", {}, el("tr", {}, ["Controller", "Job", "Status", "Progress"].map((h) => el("th", {}, h)))), jobs))),
     el("div", { style: "margin-top:18px" }, plot), results);
-  const chart = new Chart(plot.querySelector(".plot-area"), "Overall position error, controllers overlaid", "error (m)", { yaxis: { type: "log", title: { text: "‖p − p_d‖ (m)" }, gridcolor: "#eef1f6", automargin: true } });
+  const chart = new Chart(plot.querySelector(".plot-area"), "Overall position error, controllers overlaid", "error (m)", { yaxis: { type: "log", dtick: 1, exponentformat: "power", title: { text: "‖p − p_d‖ (m), log scale" }, gridcolor: "#eef1f6", automargin: true } });
   let drawn = false;
 
   async function refresh() {
     const cmp = await api(`/api/comparisons/${id}`);
     jobs.replaceChildren(...cmp.jobs.map((j) => el("tr", {}, el("td", {}, j.controller, el("div", { class: "hint" }, j.solver)), el("td", {}, el("a", { href: `#/jobs/${j.id}`, class: "mono" }, shortId(j.id))),
-      el("td", { class: "reason" }, badge(j.status), j.reason && j.status !== "succeeded" ? el("div", { class: "hint" }, j.reason) : null), el("td", {}, progressBar(j.progress)))));
+      el("td", { class: "reason" }, badge(j.status), j.reason && j.status !== "succeeded" ? el("div", { class: "hint" }, j.reason) : null), el("td", {}, progressBar(j.progress), el("div", { class: "hint" }, jobState(j))))));
     if (cmp.status !== "done" || drawn) return cmp.status === "done";
     drawn = true;
     const traces = [];

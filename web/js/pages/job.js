@@ -3,7 +3,9 @@
 
 import { api, ApiError, jobStatuses, sceneUrl, streamJob } from "../api.js";
 import { Chart, DEG, hline, line, PALETTE, phaseShapes } from "../charts.js";
-import { badge, el, num, progressBar, shortId } from "../format.js";
+import { isAngle, shown } from "../form.js";
+import { badge, el, jobState, num, progressBar, shortId } from "../format.js";
+import { inForce, liveEditPanel, valueAt } from "../live.js";
 import { Series } from "../series.js";
 
 const AXIS_NAMES = ["surge X (N)", "sway Y (N)", "heave Z (N)", "roll K (N m)", "pitch M (N m)", "yaw N (N m)"];
@@ -11,6 +13,7 @@ const VELOCITY_NAMES = ["surge u", "sway v", "heave w"];
 const MAX_POINTS = 2500;
 const FIGURE_POLL_MS = 1000;
 const FIGURE_QUIET_POLLS = 8; // no new figure for this many polls: rendering is over
+const STATE_POLL_MS = 1000;
 const HEADLINE = [
   ["settling_time_s", "Settling time (s)"], ["rms_error_after_settling_m", "RMS error after settling (m)"],
   ["max_error_after_settling_m", "Max error after settling (m)"], ["final_error_m", "Final error (m)"],
@@ -107,13 +110,27 @@ class JobCharts {
     this.iterations.setNote(counted || !t.length ? ""
       : `No counts to plot: ${this.solver} reports no iteration count through CasADi. Run with solver ipopt (field solver.name) to count iterations, as the paper's Figs. 6-7 do.`);
     this.iterations.update([line(t, s.iterH, "HMPC", PALETTE[3]), line(t, s.iterS, "SMPC", PALETTE[2])], shapes);
-    this.solve.setNote(s.has(s.solveH) || s.has(s.solveS) || !t.length ? "" : "This run timed no solve (no C compiler for the native batches, or a run stored before solve times were streamed).");
-    this.solve.update([line(t, s.solveH, "HMPC (with its fallbacks)", PALETTE[3]), line(t, s.solveS, "SMPC", PALETTE[2])], shapes);
+    const untimed = s.has(s.solveH) || s.has(s.solveS) || !t.length ? "" : "This run timed no solve (no C compiler for the native batches, or a run stored before solve times were streamed).";
+    const robust = robustRange([...s.solveH, ...s.solveS]);
+    const solve = [line(t, s.solveH, "HMPC (with its fallbacks)", PALETTE[3]), line(t, s.solveS, "SMPC", PALETTE[2])];
+    this.solve.layout.yaxis = { ...this.solve.layout.yaxis, range: robust ? [0, robust.top] : undefined, autorange: !robust };
+    if (robust && robust.spikes) {
+      const spikes = [s.solveH, s.solveS].flatMap((y) => y.map((v, k) => [t[k], v]).filter(([, v]) => v > robust.top));
+      solve.push({ x: spikes.map(([x]) => x), y: spikes.map(() => robust.top), text: spikes.map(([, v]) => `${num(v)} ms`), type: "scatter", mode: "markers",
+        name: `spikes above ${num(robust.top)} ms (hover for each)`, marker: { symbol: "triangle-up", size: 8, color: PALETTE[1] }, hovertemplate: "t = %{x} s: %{text}<extra></extra>", cliponaxis: false });
+    }
+    this.solve.setNote(untimed || (robust && robust.spikes ? `Axis up to 1.5 × the 99th percentile (${num(robust.p99)} ms); ${robust.spikes} spikes above it, the largest ${num(robust.max)} ms, marked ▲ at the top.` : ""));
+    this.solve.update(solve, shapes);
     this.weight.update([line(t, s.wH, "w_H", PALETTE[4], { width: 2.4 })], shapes);
 
     const i = Number(this.axisPicker.value);
     const unit = i < 3 ? "force (N)" : "moment (N m)";
-    const tau = [line(t, s.tau[i], `τ applied, ${AXIS_NAMES[i].split(" (")[0]}`, PALETTE[i])];
+    const tau = [];
+    if (s.has(s.tauMin[i]) && s.tauMin[i].length === t.length) {
+      tau.push(line(t, s.tauMin[i], "", PALETTE[i], { width: 0, showlegend: false, hoverinfo: "skip" }),
+        line(t, s.tauMax[i], "τ envelope (min–max between frames)", PALETTE[i], { width: 0, fill: "tonexty", fillcolor: "rgba(31,95,191,0.22)", hoverinfo: "skip" }));
+    }
+    tau.push(line(t, s.tau[i], `τ applied, ${AXIS_NAMES[i].split(" (")[0]}`, PALETTE[i]));
     if (s.has(s.tauCmd[i])) tau.push(line(t, s.tauCmd[i], "τ commanded", "#444", { dash: "dot", width: 1.4 }));
     const limit = this.cfg.vehicle.tau_max ? this.cfg.vehicle.tau_max[i] : null;
     if (limit !== null && t.length) tau.push(hline(t0, t1, limit, `actuator limit ±${num(limit)}`, PALETTE[1]), hline(t0, t1, -limit, "", PALETTE[1], { showlegend: false }));
@@ -128,6 +145,18 @@ class JobCharts {
       line(t, s.tauHat[i], "estimate τ̂_d", PALETTE[1]),
     ], shapes);
   }
+}
+
+/** The solve-time axis: up to 1.5 × the 99th percentile when single spikes would squash the
+ * typical solves (the largest more than 3 × p99), with how many lie above; null: autorange. */
+export function robustRange(values) {
+  const v = values.filter((x) => x !== null && x !== undefined && Number.isFinite(x)).sort((a, b) => a - b);
+  if (v.length < 20) return null;
+  const p99 = v[Math.min(v.length - 1, Math.floor(0.99 * v.length))];
+  const max = v[v.length - 1];
+  if (!(p99 > 0) || max <= 3 * p99) return null;
+  const top = 1.5 * p99;
+  return { p99, max, top, spikes: v.filter((x) => x > top).length };
 }
 
 function metricsList(metrics) {
@@ -191,36 +220,123 @@ function notFound(view, jobId) {
     el("div", { class: "notice", id: "not-found" }, `There is no job ${jobId}: it may have been deleted. `, el("a", { href: "#/" }, "Back to the jobs")));
 }
 
-export async function jobPage(view, signal, jobId) {
+const jobLink = (id) => el("a", { href: `#/jobs/${id}`, class: "mono" }, shortId(id));
+
+/** Where the job comes from and what came of it: re-run of / re-run as, its comparison or sweep. */
+function lineage(job) {
+  const parts = [];
+  if (job.rerun_of) parts.push(el("span", { id: "rerun-of" }, "re-run of ", jobLink(job.rerun_of)));
+  if (job.reruns && job.reruns.length) parts.push(el("span", { id: "reruns" }, "re-run as ", job.reruns.flatMap((id, i) => (i ? [", ", jobLink(id)] : [jobLink(id)]))));
+  if (job.comparison_id) parts.push(el("span", { id: "in-group" }, "one of ", el("a", { href: `#/comparisons/${job.comparison_id}` }, `comparison ${shortId(job.comparison_id)}`)));
+  if (job.sweep_id) parts.push(el("span", { id: "in-group" }, "a point of ", el("a", { href: `#/sweeps/${job.sweep_id}` }, `sweep ${shortId(job.sweep_id)}`),
+    job.point ? ` (${Object.entries(job.point).map(([f, v]) => `${f} = ${num(v)}`).join(", ")})` : ""));
+  return el("p", { class: "lineage", hidden: !parts.length }, parts.flatMap((p, i) => (i ? [" · ", p] : [p])));
+}
+
+/** The values the edits changed: as submitted, in force now, and when each change took effect. */
+function editsTable(config, edits, fields) {
+  const info = new Map(fields.map((f) => [f.field, f]));
+  const changes = new Map();
+  for (const edit of edits) {
+    for (const [field, value] of Object.entries(edit.overrides)) {
+      if (!changes.has(field)) changes.set(field, []);
+      changes.get(field).push({ ...edit, value });
+    }
+  }
+  const text = (field, value) => { const f = info.get(field) || { field, unit: "" }; return `${shown(f, value)}${isAngle(f) ? " deg" : ""}`; };
+  return el("div", { class: "table-wrap" }, el("table", { id: "edits" },
+    el("thead", {}, el("tr", {}, el("th", {}, "Field"), el("th", { class: "num" }, "Submitted"), el("th", { class: "num" }, "In force now"), el("th", {}, "Changed at"))),
+    el("tbody", {}, [...changes].map(([field, list]) => el("tr", {}, el("td", { class: "mono" }, field),
+      el("td", { class: "num" }, text(field, valueAt(config, field))), el("td", { class: "num" }, text(field, list[list.length - 1].value)),
+      el("td", {}, list.map((c) => `t = ${num(c.t)} s (sample ${c.k}): ${text(field, c.value)}`).join("; ")))))));
+}
+
+function editsCard(config, edits, fields) {
+  return el("section", { class: "card", id: "edits-card" }, el("h2", {}, "Values in force"),
+    edits.length ? [editsTable(config, edits, fields), el("p", { class: "hint" }, "The edit schedule of this run: a re-run applies the same edits at the same samples.")]
+      : el("p", { class: "hint" }, "No edit: the config as submitted is in force."));
+}
+
+function confirmDelete(job, anchor) {
+  const box = el("div", { class: "confirm", id: "confirm-delete", role: "alertdialog" },
+    `Delete job ${shortId(job.id)}, its events and its files? This cannot be undone. `,
+    el("button", { class: "danger", id: "confirm-delete-yes", onclick: async () => {
+      try { await api(`/api/jobs/${job.id}`, { method: "DELETE" }); location.hash = "#/"; }
+      catch (err) { box.replaceChildren(`Not deleted: ${err.message}`); }
+    } }, "Delete"), " ",
+    el("button", { class: "secondary", onclick: () => box.remove() }, "Keep it"));
+  anchor.after(box);
+}
+
+export async function jobPage(view, signal, wanted) {
   let job;
   let cfg;
   try {
-    const path = `/api/jobs/${encodeURIComponent(jobId)}`;
-    [job, cfg] = await Promise.all([api(path), api(`${path}/config`)]);
+    job = await api(`/api/jobs/${encodeURIComponent(wanted)}`);
+    cfg = await api(`/api/jobs/${job.id}/config`);
   } catch (err) {
-    if (err instanceof ApiError && err.status === 404) { notFound(view, jobId); return; }
+    if (err instanceof ApiError && err.status === 404) { notFound(view, wanted); return; }
     throw err;
   }
-  const { ended } = await jobStatuses();
+  const jobId = job.id; // the full id, whatever prefix the URL gave
+  const [{ ended }, fields] = await Promise.all([jobStatuses(), api("/api/presets").then((p) => api(`/api/presets/${p.data[0].name}`)).then((p) => p.fields)]);
   const status = el("span", {}, badge(job.status));
   const bar = el("div", { style: "width:220px" }, progressBar(job.progress));
-  const cancel = el("button", { class: "secondary", onclick: () => api(`/api/jobs/${jobId}/cancel`, { method: "POST" }) }, "Cancel");
+  const compiling = el("div", { class: "notice compiling", id: "compiling", hidden: true });
+  const rerun = async () => {
+    try { location.hash = `#/jobs/${(await api(`/api/jobs/${jobId}/rerun`, { method: "POST" })).id}`; }
+    catch (err) { notice.textContent = `Not re-run: ${err.message}`; notice.hidden = false; }
+  };
+  const cancel = el("button", { class: "secondary", id: "cancel-job", onclick: () => api(`/api/jobs/${jobId}/cancel`, { method: "POST" }) }, "Cancel");
+  const rerunButton = el("button", { class: "secondary", id: "rerun-job", title: "A new job with the same config and edit schedule; this one stays as it is", onclick: rerun }, "Rerun");
+  const deleteButton = el("button", { class: "secondary danger-outline", id: "delete-job", onclick: () => { if (!document.getElementById("confirm-delete")) confirmDelete(job, header); } }, "Delete");
   const sceneLink = el("a", { class: "button secondary", target: "_blank", rel: "noopener", id: "open-scene", hidden: true }, "Open in 3D scene ↗");
   const downloads = el("div", { class: "row" },
     el("a", { class: "button secondary", href: `/api/jobs/${jobId}/timeseries?format=csv`, download: `${jobId}.csv` }, "CSV"),
     el("a", { class: "button secondary", href: `/api/jobs/${jobId}/timeseries?format=parquet`, download: `${jobId}.parquet` }, "Parquet"),
     el("a", { class: "button secondary", href: `/api/jobs/${jobId}/config`, download: `${jobId}-config.json` }, "Config"));
-  const notice = el("div", { class: "notice", hidden: !job.reason }, job.reason);
+  const notice = el("div", { class: "notice", id: "job-notice", hidden: !job.reason });
+  const showReason = (reason, state) => {
+    const offer = state === "interrupted" ? [" ", el("button", { class: "secondary", id: "rerun-interrupted", onclick: rerun }, "Re-run it")] : [];
+    notice.replaceChildren(reason.replace(/; POST \/api\/jobs\/\S+\/rerun runs it again/, ""), ...offer);
+    notice.hidden = !reason;
+  };
+  showReason(job.reason, job.status);
+  const setButtons = (state) => {
+    const over = ended.includes(state);
+    cancel.hidden = over; rerunButton.hidden = !over; deleteButton.hidden = !over;
+  };
+  setButtons(job.status);
   const axisPicker = el("select", { id: "force-axis", "aria-label": "force axis" }, AXIS_NAMES.map((n, i) => el("option", { value: i }, n)));
   const grid = el("div", { class: "grid plots", id: "plots" }, PLOTS.map(plotCard));
   const summary = el("section", { class: "card" }, el("h2", {}, "Measures"), el("p", { class: "hint" }, "Shown when the job ends."));
   const forces = el("section", { class: "card", id: "forces-card" }, el("h2", {}, "Forces in context"), el("p", { class: "hint" }, "Shown when the job ends."));
   const figures = el("section", { class: "card", id: "figures" }, el("h2", {}, "Figures"), el("p", { class: "hint" }, "Rendered when the job ends."));
   const events = el("section", { class: "card" }, el("h2", {}, "Events"), el("p", { class: "hint" }, "–"));
-  view.append(
-    el("div", { class: "row" }, el("h1", {}, "Job ", el("span", { class: "mono" }, shortId(jobId))), status, bar, el("div", { class: "spacer" }), sceneLink, cancel),
-    el("p", { class: "sub" }, `${cfg.name} · ${job.controller} · ${job.solver} · ${cfg.duration} s · k_T1 = ${cfg.allocator.k_T1}, k_T2 = ${cfg.allocator.k_T2} (prescribed transition ${num(job.prescribed_transition_s)} s)`),
-    notice,
+  const subtitle = el("p", { class: "sub" });
+  const lineageLine = el("div");
+  const records = el("div", { class: "grid two", style: "margin-bottom:18px" });
+  const header = el("div", { class: "row" }, el("h1", {}, "Job ", el("span", { class: "mono", title: jobId }, shortId(jobId))), status, bar, el("div", { class: "spacer" }), sceneLink, rerunButton, deleteButton, cancel);
+
+  /** The header, the lineage and the values in force, from the job's current state. */
+  function showRecord(j) {
+    const now = inForce(cfg, j.edits);
+    const edited = (j.edits || []).some((e) => Object.keys(e.overrides).some((f) => f.startsWith("allocator.")));
+    subtitle.textContent = `${cfg.name} · ${j.controller} · ${j.solver} · ${cfg.duration} s · k_T1 = ${now.allocator.k_T1}, k_T2 = ${now.allocator.k_T2}${edited ? " (in force now)" : ""} (prescribed transition ${num(j.prescribed_transition_s)} s)`;
+    lineageLine.replaceChildren(lineage(j));
+    const editsNode = editsCard(cfg, j.edits || [], fields);
+    editsNode.hidden = !(j.edits || []).length && ended.includes(j.status);
+    const old = records.querySelector("#edits-card");
+    if (old) old.replaceWith(editsNode); else records.prepend(editsNode);
+    records.hidden = editsNode.hidden && !records.querySelector("#live-edit");
+    compiling.hidden = !(j.status === "running" && j.compiling);
+    if (!compiling.hidden) {
+      compiling.replaceChildren(el("div", {}, jobState(j)), progressBar(j.compiling.total ? j.compiling.built / j.compiling.total : 0));
+    }
+  }
+  showRecord(job);
+  if (!ended.includes(job.status)) records.append(liveEditPanel(jobId, inForce(cfg, job.edits), fields));
+  view.append(header, subtitle, lineageLine, notice, compiling, records,
     el("div", { class: "row toolbar" }, el("div", { class: "legend-phases" }, el("span", { class: "s" }, "search"), el("span", { class: "t" }, "transition"), el("span", { class: "d" }, "docking")),
       el("div", { class: "spacer" }), el("label", { class: "hint", for: "force-axis" }, "force axis "), axisPicker, downloads),
     grid,
@@ -235,9 +351,13 @@ export async function jobPage(view, signal, jobId) {
 
   async function showEnded(final) {
     status.replaceChildren(badge(final.status));
-    bar.replaceChildren(progressBar(final.status === "succeeded" ? 1 : (await api(`/api/jobs/${jobId}`)).progress));
-    cancel.hidden = true;
-    if (final.reason) { notice.textContent = final.reason; notice.hidden = false; }
+    const latest = await api(`/api/jobs/${jobId}`);
+    job = latest;
+    bar.replaceChildren(progressBar(final.status === "succeeded" ? 1 : latest.progress));
+    setButtons(final.status);
+    showRecord(latest);
+    records.querySelector("#live-edit")?.remove();
+    showReason(final.reason || "", final.status);
     const table = await api(`/api/jobs/${jobId}/timeseries?format=json&every=${Math.max(1, Math.ceil(cfg.duration / cfg.T / MAX_POINTS))}`).catch(() => null);
     if (table) { series.load(table); charts.draw(series); }
     if (final.metrics) summary.replaceChildren(el("h2", {}, "Measures"), metricsList(final.metrics));
@@ -249,20 +369,17 @@ export async function jobPage(view, signal, jobId) {
 
   // Figures render after the job ends, one by one: poll until none has come for a while.
   async function showFigures() {
-    let shown = -1;
+    let count = -1;
     let quiet = 0;
     while (!signal.aborted) {
       const names = (await api(`/api/jobs/${jobId}/figures`)).data;
       const rendering = job.figures && quiet < FIGURE_QUIET_POLLS;
-      if (names.length !== shown) {
-        shown = names.length;
+      if (names.length !== count) {
+        count = names.length;
         quiet = 0;
-        figures.replaceChildren(el("h2", {}, "Figures"), names.length
-          ? el("div", { class: "figures" }, names.map((n) => {
-            const src = `/api/jobs/${jobId}/figures/${n}.png`;
-            return el("figure", {}, el("a", { href: src, onclick: (e) => { e.preventDefault(); lightbox(src, n); } }, el("img", { src, alt: n })), el("figcaption", {}, n));
-          }))
-          : el("p", { class: "hint", id: "no-figures" }, job.figures ? "Rendering…" : "No figures for this job (it was run without them)."));
+        figures.replaceChildren(el("h2", {}, "Figures"), ...(names.length
+          ? [el("p", { class: "hint" }, "Each at its own size; click one to see it whole."), el("div", { class: "figures" }, names.map((n) => figureCard(jobId, n)))]
+          : [el("p", { class: "hint", id: "no-figures" }, job.figures ? "Rendering…" : "No figures for this job (it was run without them).")]));
       } else {
         quiet += 1;
       }
@@ -278,14 +395,30 @@ export async function jobPage(view, signal, jobId) {
     await showEnded({ status: job.status, reason: job.reason, metrics: job.metrics });
     return;
   }
+  // While it runs: its state (compiling, the edits in force) every second, its frames as they come.
+  let framed = false;
+  const poll = setInterval(async () => {
+    const latest = await api(`/api/jobs/${jobId}`).catch(() => null);
+    if (latest && !ended.includes(latest.status)) showRecord(framed ? { ...latest, compiling: null } : latest);
+  }, STATE_POLL_MS);
   const close = streamJob(jobId, {
     onFrame: (frame) => {
+      framed = true;
+      compiling.hidden = true;
       series.push(frame);
       bar.replaceChildren(progressBar(Math.min(1, frame.t / cfg.duration)));
       status.replaceChildren(badge("running"));
       charts.draw(series);
     },
-    onFinal: (final) => { showEnded(final); },
+    onFinal: (final) => { clearInterval(poll); showEnded(final); },
   });
-  signal.addEventListener("abort", close);
+  signal.addEventListener("abort", () => { clearInterval(poll); close(); });
+}
+
+/** A figure at its own size, one pixel per pixel (web/css/style.css: never wider than the page), in a
+ * card as wide as it; opened whole on click. */
+function figureCard(jobId, name) {
+  const src = `/api/jobs/${jobId}/figures/${name}.png`;
+  const img = el("img", { src, alt: name });
+  return el("figure", {}, el("a", { href: src, title: "Click to enlarge", onclick: (e) => { e.preventDefault(); lightbox(src, name); } }, img), el("figcaption", {}, name));
 }

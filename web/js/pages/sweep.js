@@ -4,9 +4,45 @@
 import { api, ApiError } from "../api.js";
 import { Chart, PALETTE } from "../charts.js";
 import { badge, el, num, shortId } from "../format.js";
+import { pastGroups } from "../groups.js";
 
 const POLL_MS = 1000;
 const MAX_PARAMETERS = 4;
+const TABLE_MEASURES = 6; // measures in the table: those that vary most across the points first
+const ORDERED = [["allocator.k_T1", "allocator.k_T2"]]; // the first must not exceed the second (Eq. 29)
+
+/** A measure's unit from its name (app/sim/metrics.py names them so: settling_time_s, chattering_N...). */
+const METRIC_UNITS = [["_pct", "%"], ["_Ns", "N s"], ["_ms", "ms"], ["_rad", "rad"], ["_s", "s"], ["_m", "m"], ["_N", "N"], ["_mps", "m/s"]];
+export function metricLabel(name) {
+  const unit = name.startsWith("solve_time_ms.") ? "ms" : (METRIC_UNITS.find(([suffix]) => name.endsWith(suffix)) || [null, ""])[1];
+  const bare = unit && !name.startsWith("solve_time_ms.") ? name.slice(0, name.lastIndexOf("_")) : name;
+  return { text: bare.replaceAll("_", " "), unit: unit || (name.startsWith("iterations.") ? "iterations" : name.endsWith("events") ? "count" : "") };
+}
+const labelled = (name) => { const l = metricLabel(name); return l.unit ? `${l.text} (${l.unit})` : l.text; };
+
+/** How much a measure varies over the points: its range relative to its typical size (0: flat). */
+export function spread(summary) {
+  if (!summary || summary.count < 2 || summary.min === null || summary.max === null) return -1;
+  const scale = Math.max(Math.abs(summary.max), Math.abs(summary.min), 1e-12);
+  return (summary.max - summary.min) / scale;
+}
+
+/** The default range of a swept field: +-20 % of its value (whole numbers for an integer field),
+ * kept on its side of a field it must not pass (k_T1 <= k_T2), so that the defaults submit. */
+export function defaultRange(choice, choices) {
+  const v = choice.value;
+  const round = (x) => (choice.integer ? Math.round(x) : Number(num(x, 4)));
+  let lo = round(v * 0.8);
+  let hi = round(v * 1.2);
+  if (v < 0) [lo, hi] = [hi, lo];
+  for (const [first, second] of ORDERED) {
+    const other = choices.find((c) => c.name === (choice.name === first ? second : first));
+    if (!other || (choice.name !== first && choice.name !== second)) continue;
+    if (choice.name === first) hi = Math.min(hi, other.value);
+    else lo = Math.max(lo, other.value);
+  }
+  return [lo, hi];
+}
 
 /** The unit of entry ``index`` of a field ("N, N m" over 6 entries: N for the forces, N m for the moments). */
 function entryUnit(field, index) {
@@ -19,7 +55,7 @@ function entryUnit(field, index) {
 function sweepable(fields) {
   const out = [];
   for (const f of fields) {
-    if (f.type === "number" || f.type === "integer") out.push({ name: f.field, unit: f.unit, label: f.field, value: f.value });
+    if (f.type === "number" || f.type === "integer") out.push({ name: f.field, unit: f.unit, label: f.field, value: f.value, integer: f.type === "integer" });
     else if (f.type === "array" && Array.isArray(f.value) && f.value.length && f.value.every((v) => typeof v === "number")) {
       out.push({ name: f.field, unit: f.unit, label: `${f.field} (every entry)`, value: f.value[0] });
       f.value.forEach((v, i) => out.push({ name: `${f.field}[${i}]`, unit: entryUnit(f, i), label: `${f.field}[${i}]`, value: v }));
@@ -63,15 +99,20 @@ export async function sweepFormPage(view) {
     const fill = () => {
       const c = choices.find((x) => x.name === field.value);
       const v = c ? c.value : 0;
-      values.value = [0.8, 0.9, 1, 1.1, 1.2].map((f) => num(v * f, 4)).join(", ");
-      low.value = num(v * 0.8, 4); high.value = num(v * 1.2, 4);
-      hint.textContent = c ? `now ${num(v, 4)}${shownUnit(c.unit) ? ` ${shownUnit(c.unit)}` : ""}` : "";
+      const [lo, hi] = c ? defaultRange(c, choices) : [0, 0];
+      const grid = [0, 0.25, 0.5, 0.75, 1].map((f) => lo + f * (hi - lo)).map((x) => (c && c.integer ? Math.round(x) : Number(num(x, 4))));
+      values.value = [...new Set(grid)].join(", ");
+      low.value = String(lo); high.value = String(hi);
+      const bound = ORDERED.flat().includes(c ? c.name : "") ? " (kept within k_T1 ≤ k_T2)" : "";
+      hint.textContent = c ? `now ${num(v, 4)}${shownUnit(c.unit) ? ` ${shownUnit(c.unit)}` : ""}${bound}` : "";
     };
     field.addEventListener("change", fill);
     fill();
     const node = el("div", { class: "sw-parameter" }, field,
       el("span", { class: "grid-only" }, values), el("span", { class: "mc-only" }, low, " to ", high), remove, hint);
     remove.addEventListener("click", () => { if (rows.children.length > 1) node.remove(); });
+    node.range = () => (mode.value === "grid" ? `${field.value} = ${values.value}` : `${field.value} from ${low.value} to ${high.value}`);
+    node.field = () => field.value;
     node.read = () => (mode.value === "grid"
       ? { field: field.value, values: values.value.split(/[,\s]+/).filter(Boolean).map(Number) }
       : { field: field.value, low: Number(low.value), high: Number(high.value) });
@@ -104,7 +145,7 @@ export async function sweepFormPage(view) {
       const row = await api("/api/sweeps", { method: "POST", json: body });
       location.hash = `#/sweeps/${row.id}`;
     } catch (err) {
-      error.textContent = err instanceof ApiError ? Object.entries(err.fieldErrors()).map(([f, m]) => (f ? `${f}: ${m}` : m)).join("; ") : String(err);
+      error.textContent = err instanceof ApiError ? refusal(err, [...rows.children]) : String(err);
     }
   });
   view.append(el("h1", {}, "Parameter sweep"), el("p", { class: "sub" }, "One job per point; the measures aggregated over the points."),
@@ -115,8 +156,22 @@ export async function sweepFormPage(view) {
       mcOnly,
       el("div", { class: "field" }, el("label", { for: "sw-duration" }, "Duration (s)"), duration,
         el("div", { class: "hint" }, "The preset's own duration by default.")),
-      error, go));
+      error, go),
+    await pastGroups("sweeps"));
   await load(preset.value);
+}
+
+/** The server's refusal in words, naming the range to change when a point of the sweep is invalid
+ * (loc ["points", i, ...]: the point's config broke a rule, e.g. k_T2 before k_T1). */
+function refusal(err, parameterRows) {
+  const list = Array.isArray(err.detail) ? err.detail : [{ loc: [], msg: String(err.detail) }];
+  return list.map((e) => {
+    const loc = (e.loc || []).filter((p) => p !== "body");
+    if (loc[0] !== "points") return loc.length ? `${loc.join(".")}: ${e.msg}` : e.msg;
+    const named = parameterRows.filter((r) => e.msg.includes(r.field().split(".").pop()));
+    const culprits = named.length ? named : parameterRows;
+    return `point ${Number(loc[1]) + 1} of the sweep is invalid (${loc.slice(2).join(".") || "config"}: ${e.msg}): change the range ${culprits.map((r) => r.range()).join(" or ")}`;
+  }).join("; ");
 }
 
 export async function sweepPage(view, signal, id) {
@@ -137,12 +192,12 @@ export async function sweepPage(view, signal, id) {
     const m = picker.value;
     const unit = units.get(f) || "";
     const ok = last.table.rows.filter((r) => r.status === "succeeded").sort((a, b) => a.values[f] - b.values[f]);
-    chart.layout.xaxis = { ...chart.layout.xaxis, ticksuffix: unit ? ` ${unit}` : "", title: { text: unit ? `${f} (${unit})` : f } };
-    chart.layout.yaxis = { ...chart.layout.yaxis, title: { text: m } };
+    chart.layout.xaxis = { ...chart.layout.xaxis, ticksuffix: "", title: { text: unit ? `${f} (${unit})` : f } };
+    chart.layout.yaxis = { ...chart.layout.yaxis, title: { text: labelled(m) } };
     const mode = last.mode === "grid" ? "lines+markers" : "markers";
     const y = ok.map((r) => r.metrics[m]);
     chart.setNote(ok.length && y.every((v) => v === null) ? `No point has a value of ${m} (a run too short to settle has none, for example).` : "");
-    chart.update([{ x: ok.map((r) => r.values[f]), y, type: "scatter", mode, name: m, marker: { size: 9, color: PALETTE[0] }, line: { color: PALETTE[0] } }]);
+    chart.update([{ x: ok.map((r) => r.values[f]), y, type: "scatter", mode, name: labelled(m), marker: { size: 9, color: PALETTE[0] }, line: { color: PALETTE[0] } }]);
   }
   picker.addEventListener("change", () => { picker.dataset.chosen = "1"; draw(); });
 
@@ -150,20 +205,27 @@ export async function sweepPage(view, signal, id) {
     const sw = await api(`/api/sweeps/${id}`);
     last = sw;
     head.textContent = `${sw.mode === "grid" ? "Grid" : "Monte Carlo"} over ${sw.fields.join(", ")} · ${sw.done} of ${sw.count} done · ${sw.status}`;
+    // the measures that vary most across the points lead; the flat ones and those no point has follow
+    const ranked = [...sw.table.metrics].sort((a, b) => spread(sw.table.summary[b]) - spread(sw.table.summary[a]));
     if (!picker.options.length || (!picker.dataset.chosen && sw.status === "done")) {
-      // the first measure that some point has a value for (a short run has no settling time)
-      const valued = sw.table.metrics.find((m) => sw.table.rows.some((r) => r.metrics[m] !== null)) || sw.table.metrics[0];
-      picker.replaceChildren(...sw.table.metrics.map((m) => el("option", { value: m, selected: m === valued }, m)));
+      picker.replaceChildren(...ranked.map((m) => el("option", { value: m, selected: m === ranked[0] }, labelled(m))));
       if (sw.status === "done") picker.dataset.chosen = "1";
     }
     const f = sw.table.fields;
-    const valued = (m) => sw.table.rows.some((r) => r.metrics[m] !== null);
-    const shownMetrics = [...sw.table.metrics.filter(valued), ...sw.table.metrics.filter((m) => !valued(m))].slice(0, 3);
+    const shownMetrics = ranked.slice(0, TABLE_MEASURES);
+    const flat = sw.table.metrics.filter((m) => spread(sw.table.summary[m]) === 0);
     const withUnit = (x) => (units.get(x) ? `${x} (${units.get(x)})` : x);
+    const rows = [...sw.table.rows].sort((a, b) => f.reduce((d, x) => d || a.values[x] - b.values[x], 0));
+    const stat = (m, key) => el("td", { class: "num" }, num(sw.table.summary[m] ? sw.table.summary[m][key] : null));
     table.replaceChildren(el("table", { id: "sweep-table" },
-      el("thead", {}, el("tr", {}, f.map((x) => el("th", { class: "num wrap keep-case" }, breakable(withUnit(x)))), el("th", {}, "Job"), el("th", {}, "Status"), shownMetrics.map((m) => el("th", { class: "num wrap keep-case" }, breakable(m))))),
-      el("tbody", {}, sw.table.rows.map((r) => el("tr", {}, f.map((x) => el("td", { class: "num" }, num(r.values[x]))), el("td", {}, el("a", { href: `#/jobs/${r.job_id}`, class: "mono" }, shortId(r.job_id))), el("td", {}, badge(r.status)), shownMetrics.map((m) => el("td", { class: "num" }, num(r.metrics[m]))))),
-        el("tr", {}, el("td", { colspan: f.length + 2 }, el("b", {}, "mean ± std")), shownMetrics.map((m) => el("td", { class: "num" }, `${num(sw.table.summary[m].mean)} ± ${num(sw.table.summary[m].std)}`))))));
+      el("thead", {}, el("tr", {}, f.map((x) => el("th", { class: "num wrap keep-case" }, breakable(withUnit(x)))), el("th", {}, "Job"), el("th", {}, "Status"),
+        shownMetrics.map((m) => el("th", { class: "num wrap keep-case", "data-metric": m }, breakable(labelled(m)))))),
+      el("tbody", {}, rows.map((r) => el("tr", {}, f.map((x) => el("td", { class: "num" }, num(r.values[x]))), el("td", {}, el("a", { href: `#/jobs/${r.job_id}`, class: "mono" }, shortId(r.job_id))), el("td", {}, badge(r.status)), shownMetrics.map((m) => el("td", { class: "num" }, num(r.metrics[m]))))),
+        el("tr", { class: "summary" }, el("td", { colspan: f.length + 2 }, el("b", {}, "min – max")), shownMetrics.map((m) => el("td", { class: "num" }, `${num(sw.table.summary[m] && sw.table.summary[m].min)} – ${num(sw.table.summary[m] && sw.table.summary[m].max)}`))),
+        el("tr", { class: "summary" }, el("td", { colspan: f.length + 2 }, el("b", {}, "mean ± std")), shownMetrics.map((m) => el("td", { class: "num" }, `${num(sw.table.summary[m] && sw.table.summary[m].mean)} ± ${num(sw.table.summary[m] && sw.table.summary[m].std)}`))),
+        el("tr", { class: "summary" }, el("td", { colspan: f.length + 2 }, el("b", {}, "points with a value")), shownMetrics.map((m) => stat(m, "count"))))),
+      el("p", { class: "hint", id: "sweep-order" }, `Rows sorted by ${f.join(", then ")}; the ${shownMetrics.length} measures that vary most across the points lead (pick any in the chart's list).`,
+        flat.length ? ` Flat over this sweep: ${flat.map(labelled).join(", ")}.` : ""));
     draw();
     return sw.status === "done";
   }
