@@ -61,7 +61,22 @@ class ScenarioRequest(BaseModel):
         return self
 
 
+def examples(*bodies: dict[str, Any]) -> ConfigDict:
+    """A request model's config with example bodies that run as they are (Swagger's "Try it out"
+    starts from the first)."""
+    return ConfigDict(**REQUEST, json_schema_extra={"examples": list(bodies)})
+
+
 class JobCreate(ScenarioRequest):
+    model_config = examples(
+        {"preset": "case1", "overrides": {"duration": 2}, "figures": False},
+        {
+            "config": {"name": "my-run", "duration": 2, "constraints": {"docking": {"roll_max": "2deg"}}},
+            "controller": "mpc-smc",
+            "figures": False,
+        },
+    )
+
     controller: str | None = Field(None, description="Shorthand for overrides['controller']")
     figures: bool = Field(True, description="Also render the PNG figures (a few seconds per job)")
     pace: float | None = Field(
@@ -204,7 +219,7 @@ class JobPublic(BaseModel):
 
 
 class LiveUpdateCreate(BaseModel):
-    model_config = REQUEST
+    model_config = examples({"overrides": {"fttsmc.k1": 0.5, "constraints.docking.roll_max": "2deg"}})
 
     overrides: dict[str, Any] = Field(min_length=1, description='Dotted fields, e.g. {"fttsmc.k1": 0.5}')
 
@@ -322,6 +337,11 @@ class MetricsTable(BaseModel):
 
 
 class ComparisonCreate(ScenarioRequest):
+    model_config = examples(
+        {"preset": "case1", "controllers": ["pmpc-fttsmc", "mpc-smc"], "overrides": {"duration": 2}},
+        {"config": {"name": "my-comparison", "duration": 2}, "controllers": ["pmpc-fttsmc", "mpc-smc", "mpc"]},
+    )
+
     controllers: list[str] = Field(min_length=1, max_length=8, description="One job per controller")
     metrics: list[str] | None = Field(None, max_length=100, description="Rows of the table (dotted metric names)")
     figures: bool = False
@@ -376,6 +396,23 @@ class SweepParameter(BaseModel):
 
 
 class SweepCreate(ScenarioRequest):
+    model_config = examples(
+        {
+            "preset": "case2",
+            "mode": "grid",
+            "parameters": [{"field": "allocator.k_T1", "values": [1200, 1400, 1600]}],
+            "overrides": {"duration": 2},
+        },
+        {
+            "preset": "case2",
+            "mode": "monte_carlo",
+            "parameters": [{"field": "fttsmc.k1", "low": 0.5, "high": 2.0}],
+            "samples": 4,
+            "seed": 0,
+            "overrides": {"duration": 2},
+        },
+    )
+
     controller: str | None = None
     mode: Literal["grid", "monte_carlo"]
     parameters: list[SweepParameter] = Field(min_length=1, max_length=8)

@@ -127,6 +127,10 @@ def test_comparison_shows_metrics_beside_the_paper(app, page, shots):
     page.wait_for_function("() => document.querySelector('#cmp-duration').value !== ''")
     assert page.input_value("#cmp-duration") == "20", "the duration defaults to the preset's (case1: 20 s)"
     assert "ipopt" in page.locator("#cmp-solver").inner_text(), "the solver is a choice"
+    ticked = page.eval_on_selector_all(".checks input:checked", "(boxes) => boxes.map((b) => b.value)")
+    assert sorted(ticked) == ["mpc", "mpc-smc", "pmpc-fttsmc"], f"the paper's three controllers by default: {ticked}"
+    assert "takes minutes" in page.inner_text("#cmp-mpc-note")
+    page.uncheck(".checks input[value=mpc]")  # minutes of NLPs: this test is about the paper's numbers
     page.fill("#cmp-duration", "2")
     page.click("#start-comparison")
     page.wait_for_url("**/#/comparisons/*", timeout=10_000)
@@ -150,6 +154,7 @@ def test_case2_comparison_sets_no_case1_numbers_beside_it(app, page):
     page.locator("#cmp-duration").wait_for(timeout=20_000)
     page.select_option("#cmp-preset", "case2")
     page.wait_for_function("() => document.querySelector('#cmp-duration').value === '21'")
+    page.uncheck(".checks input[value=mpc]")
     page.fill("#cmp-duration", "0.5")
     page.click("#start-comparison")
     page.wait_for_url("**/#/comparisons/*", timeout=10_000)
@@ -175,11 +180,15 @@ def test_monte_carlo_sweep_over_a_vector_entry(app, page, shots):
     assert "Monte Carlo" in page.locator(".sub").inner_text()
     header = page.locator("#sweep-table thead").text_content().replace("\u200b", "")
     assert "disturbance.amplitude[1] (N)" in header, header
-    assert page.input_value("#sw-metric") == "final_error_m", "the first measure the points have a value for"
+    first = page.get_attribute("#sweep-table thead th[data-metric]", "data-metric")
+    assert page.input_value("#sw-metric") == first, "the chart starts on the measure the table leads with"
     assert page.locator("#plot-sweep .scatterlayer .point").count() == 3, "one marker per point"
     page.wait_for_timeout(500)
     ticks = page.locator("#plot-sweep .xtick text").all_text_contents()
-    assert ticks and all(t.endswith(" N") for t in ticks), f"the x-axis is in newtons: {ticks}"
+    numbers = [float(t.replace("\u2212", "-")) for t in ticks]  # a tick such as "10 N" raises here
+    assert len(numbers) >= 2, ticks
+    title = page.locator("#plot-sweep .g-xtitle").text_content()
+    assert title == "disturbance.amplitude[1] (N)", f"the unit is in the axis title, the ticks are numbers: {title}"
     page.screenshot(path=shots / "dashboard-sweep.png", full_page=True)
     assert_not_blank(shots / "dashboard-sweep.png")
     assert page.errors == [], page.errors

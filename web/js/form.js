@@ -45,7 +45,10 @@ export function parse(field, text) {
   const t = text.trim();
   if (t === "" && field.value === null) return null;
   const angle = (part) => (/^[-+.\d]/.test(part) ? `${part}deg` : part);
-  if (field.type === "array") return t.split(/[,\s]+/).filter(Boolean).map(isAngle(field) ? angle : Number);
+  if (field.type === "array") { // one value for every entry is given as a scalar (the server broadcasts it)
+    const list = t.split(/[,\s]+/).filter(Boolean).map(isAngle(field) ? angle : Number);
+    return list.length === 1 ? list[0] : list;
+  }
   if (isAngle(field)) return t === "" ? "" : angle(t);
   if (field.type === "number" || field.type === "integer") return t === "" ? NaN : Number(t);
   if (field.type === "boolean") return t === "true";

@@ -76,7 +76,9 @@ export function liveEditPanel(jobId, config, fields) {
       el("div", { class: "fields" }, chosen.map((f) => {
         const entry = { ...f, value: valueAt(config, f.field) };
         const id = `live-${f.field.replaceAll(".", "-")}`;
-        const input = el("input", { id, type: f.type === "array" || entry.value === null ? "text" : "number", step: "any", value: shown(entry, entry.value) });
+        const input = f.choices
+          ? el("select", { id }, f.choices.map((c) => el("option", { value: c, selected: c === entry.value }, c)))
+          : el("input", { id, type: f.type === "array" || entry.value === null ? "text" : "number", step: "any", value: shown(entry, entry.value) });
         kept.set(f.field, input.value);
         input.addEventListener("change", () => send(entry, input));
         const unit = isAngle(f) ? "deg" : (f.unit && f.unit !== "-" ? f.unit : "");

@@ -14,6 +14,7 @@ const MAX_POINTS = 2500;
 const FIGURE_POLL_MS = 1000;
 const FIGURE_QUIET_POLLS = 8; // no new figure for this many polls: rendering is over
 const STATE_POLL_MS = 1000;
+const LIVE_DRAW_MS = 250;
 const HEADLINE = [
   ["settling_time_s", "Settling time (s)"], ["rms_error_after_settling_m", "RMS error after settling (m)"],
   ["max_error_after_settling_m", "Max error after settling (m)"], ["final_error_m", "Final error (m)"],
@@ -401,18 +402,22 @@ export async function jobPage(view, signal, wanted) {
     const latest = await api(`/api/jobs/${jobId}`).catch(() => null);
     if (latest && !ended.includes(latest.status)) showRecord(framed ? { ...latest, compiling: null } : latest);
   }, STATE_POLL_MS);
+  let drawing = null; // nine charts redrawn at most every LIVE_DRAW_MS, not on every frame: the page stays responsive
   const close = streamJob(jobId, {
     onFrame: (frame) => {
+      if (!framed) status.replaceChildren(badge("running"));
       framed = true;
       compiling.hidden = true;
       series.push(frame);
-      bar.replaceChildren(progressBar(Math.min(1, frame.t / cfg.duration)));
-      status.replaceChildren(badge("running"));
-      charts.draw(series);
+      drawing = drawing || setTimeout(() => {
+        drawing = null;
+        bar.replaceChildren(progressBar(Math.min(1, series.t[series.t.length - 1] / cfg.duration)));
+        charts.draw(series);
+      }, LIVE_DRAW_MS);
     },
-    onFinal: (final) => { clearInterval(poll); showEnded(final); },
+    onFinal: (final) => { clearInterval(poll); clearTimeout(drawing); showEnded(final); },
   });
-  signal.addEventListener("abort", () => { clearInterval(poll); close(); });
+  signal.addEventListener("abort", () => { clearInterval(poll); clearTimeout(drawing); close(); });
 }
 
 /** A figure at its own size, one pixel per pixel (web/css/style.css: never wider than the page), in a
