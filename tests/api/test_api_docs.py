@@ -98,3 +98,50 @@ def test_docs_load_everything_from_this_server(client):
         answer = client.get(url)
         assert answer.status_code == 200 and answer.content, (url, answer.status_code)
     assert client.get("/favicon.ico").headers["content-type"].startswith("image/")
+
+
+def test_every_operation_is_listed_once(openapi):
+    """Swagger UI lists an operation under each of its tags: one tag each, and no operation id twice."""
+    operations = [(path, method, op) for path, item in openapi["paths"].items() for method, op in item.items()]
+    ids = [op["operationId"] for _, _, op in operations]
+    assert len(ids) == len(set(ids)), f"duplicate operation ids: {sorted(i for i in ids if ids.count(i) > 1)}"
+    tagged = {
+        f"{method.upper()} {path}": op.get("tags") for path, method, op in operations if len(op.get("tags", [])) != 1
+    }
+    assert tagged == {}, f"operations without exactly one tag: {tagged}"
+
+
+def request_examples(openapi: dict, method: str, path: str) -> list[dict]:
+    schema = openapi["paths"][path][method]["requestBody"]["content"]["application/json"]["schema"]
+    return openapi["components"]["schemas"][schema["$ref"].rsplit("/", 1)[-1]]["examples"]
+
+
+def test_the_job_examples_run_as_swagger_sends_them(client, openapi):
+    """Swagger's "Try it out" starts from the first example: a preset body; the second is a config body."""
+    bodies = request_examples(openapi, "post", "/api/jobs")
+    assert [("preset" in b, "config" in b) for b in bodies] == [(True, False), (False, True)], bodies
+    for body in bodies:
+        answer = client.post("/api/jobs", json=body)
+        assert answer.status_code == 202, (body, answer.text)
+        assert wait_ended(client, answer.json()["id"], timeout=120)["status"] == "succeeded", body
+
+
+@pytest.mark.parametrize("path", ["/api/comparisons", "/api/sweeps"])
+def test_the_group_examples_are_accepted(client, openapi, path):
+    for body in request_examples(openapi, "post", path):
+        answer = client.post(path, json=body)
+        assert answer.status_code == 202, (body, answer.text)
+        for job in answer.json().get("jobs", []) or []:
+            client.post(f"/api/jobs/{job['id']}/cancel")
+        if path == "/api/sweeps":
+            for point in answer.json()["table"]["rows"]:
+                client.post(f"/api/jobs/{point['job_id']}/cancel")
+
+
+def test_the_live_edit_example_is_a_valid_edit(openapi):
+    from app.api.schemas import LiveUpdateCreate
+    from app.config.loader import apply_overrides
+    from app.config.presets import PRESETS
+
+    (body,) = request_examples(openapi, "post", "/api/jobs/{job_id}/updates")
+    apply_overrides(PRESETS["case2"], LiveUpdateCreate.model_validate(body).overrides)
