@@ -27,11 +27,11 @@ export async function pastGroups(kind) {
     return card;
   }
   card.append(el("div", { class: "table-wrap" }, el("table", {},
-    el("thead", {}, el("tr", {}, ["Id", "Scenario", "What", "Status", "Done", "Created"].map((h) => el("th", {}, h)))),
+    el("thead", {}, el("tr", {}, ["Id", "Scenario", "What", "Status", "Done", "Created"].map((h) => el("th", { class: h === "Done" ? "num" : null }, h)))),
     el("tbody", {}, list.data.map((g) => el("tr", { class: "clickable", "data-group": g.id, onclick: () => { location.hash = `#/${route}/${g.id}`; } },
       el("td", {}, el("a", { href: `#/${route}/${shortId(g.id)}`, class: "mono" }, shortId(g.id))),
       el("td", {}, g.scenario), el("td", {}, what(g)), el("td", {}, badge(g.status)),
-      el("td", { class: "num" }, `${g.done} of ${g.count}`), el("td", {}, ago(g.created_at))))))),
-  list.count > list.data.length ? el("p", { class: "hint" }, `The newest ${list.data.length} of ${list.count}.`) : null);
+      el("td", { class: "num" }, `${g.done} of ${g.count}`), el("td", {}, ago(g.created_at))))))));
+  if (list.count > list.data.length) card.append(el("p", { class: "hint" }, `The newest ${list.data.length} of ${list.count}.`));
   return card;
 }

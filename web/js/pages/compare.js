@@ -177,7 +177,7 @@ export async function comparisonPage(view, signal, id) {
     chart.update(traces);
     results.replaceChildren(el("section", { class: "card" }, el("h2", {}, "Measures"), metricsTable(cmp.table)),
       el("div", { class: "stack" }, paperCard(cmp), await forcesCard(cmp)));
-    const url = await sceneUrl(null, { comparison: id }).catch(() => null);
+    const url = await sceneUrl(null, { comparison: cmp.id }).catch(() => null); // the full id: the URL may give a prefix
     if (url) { replay.href = url; replay.hidden = false; }
     return true;
   }

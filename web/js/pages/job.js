@@ -244,7 +244,10 @@ function editsTable(config, edits, fields) {
       changes.get(field).push({ ...edit, value });
     }
   }
-  const text = (field, value) => { const f = info.get(field) || { field, unit: "" }; return `${shown(f, value)}${isAngle(f) ? " deg" : ""}`; };
+  const text = (field, value) => { // as given ("2deg") or a config value (angles shown in degrees)
+    const f = info.get(field) || { field, unit: "" };
+    return typeof value === "string" ? value : `${shown(f, value)}${isAngle(f) ? " deg" : ""}`;
+  };
   return el("div", { class: "table-wrap" }, el("table", { id: "edits" },
     el("thead", {}, el("tr", {}, el("th", {}, "Field"), el("th", { class: "num" }, "Submitted"), el("th", { class: "num" }, "In force now"), el("th", {}, "Changed at"))),
     el("tbody", {}, [...changes].map(([field, list]) => el("tr", {}, el("td", { class: "mono" }, field),
