@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 import pyarrow as pa
@@ -86,10 +86,10 @@ def labelled(table: pa.Table) -> pa.Table:
     return table.set_column(table.schema.get_field_index("phase"), "phase", column)
 
 
-def read_timeseries(path: Path) -> pa.Table:
-    """A stored ``timeseries.parquet`` with ``phase`` as integer codes (stored as a dictionary column
-    of names, or as the codes themselves by runs written before)."""
-    table = pq.read_table(path)
+def read_timeseries(source: Path | BinaryIO) -> pa.Table:
+    """A ``timeseries.parquet`` (a file, or its bytes as served) with ``phase`` as integer codes
+    (stored as a dictionary column of names, or as the codes themselves by runs written before)."""
+    table = pq.read_table(source)
     if "phase" not in table.column_names or not pa.types.is_dictionary(table.schema.field("phase").type):
         return table
     phase = table.column("phase").combine_chunks()

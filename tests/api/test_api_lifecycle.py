@@ -118,7 +118,7 @@ def test_paced_job_runs_no_faster_than_asked(client):
 def test_pace_holds_from_the_first_sample_after_a_slow_build(monkeypatch):
     """A paced run that compiled for a while first must not sprint to catch up with its submission
     time: live edits rely on its pace (the second of simulation below lasts at least 0.25 s)."""
-    monkeypatch.setattr("app.api.worker.prepare", lambda cfg: time.sleep(1.0))
+    monkeypatch.setattr("app.api.worker.prepare", lambda cfg, report=None: time.sleep(1.0))
     frames: list[tuple[float, float]] = []
 
     def send(message):

@@ -9,11 +9,11 @@ import io
 import uuid
 
 import numpy as np
-import pyarrow.parquet as pq
 import pytest
 
 from app.api.db import SweepRow, utcnow
 from app.report.figures import FIGURES
+from app.report.writer import read_timeseries
 from tests.support import SHORT, make_client, submit, wait_ended, wait_progress, wait_until
 
 pytestmark = pytest.mark.timeout(240)
@@ -42,7 +42,7 @@ def record(client, job_id: str) -> dict:
 def physics(client, job_id: str) -> dict[str, np.ndarray]:
     """The job's time series but its wall-clock columns."""
     body = client.get(f"/api/jobs/{job_id}/timeseries", params={"format": "parquet"}).content
-    table = pq.read_table(io.BytesIO(body)).drop_columns(list(TIMINGS))
+    table = read_timeseries(io.BytesIO(body)).drop_columns(list(TIMINGS))  # phase as codes
     return {name: table.column(name).to_numpy() for name in table.column_names}
 
 
