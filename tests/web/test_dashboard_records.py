@@ -74,10 +74,10 @@ def test_the_sweep_defaults_submit_and_the_table_leads_with_what_varies(app, pag
     shown = page.eval_on_selector_all(
         "#sweep-table thead th[data-metric]", "(ths) => ths.map((th) => th.dataset.metric)"
     )
-    spreads = [spread(m) for m in shown]
-    assert spreads == sorted(spreads, reverse=True), f"measures led by their spread: {list(zip(shown, spreads))}"
-    best = max(spread(m) for m in sweep["table"]["metrics"])
-    assert spreads[0] == best, f"the measure that varies most leads: {shown[0]} ({spreads[0]}) vs {best}"
+    timing = ("wall_time", "build_time", "real_time_factor", "solve_time_ms.")  # vary with the load
+    expected = sorted(sweep["table"]["metrics"], key=lambda m: (m.startswith(timing), -spread(m)))
+    assert shown == expected[: len(shown)], f"led by spread, computing times last: {[(m, spread(m)) for m in shown]}"
+    assert not shown[0].startswith(timing), shown
     k = [
         float(t)
         for t in page.eval_on_selector_all(

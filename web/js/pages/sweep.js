@@ -27,6 +27,15 @@ export function spread(summary) {
   return (summary.max - summary.min) / scale;
 }
 
+/** Computing times, which vary with the machine's load rather than with the swept values. */
+const isTiming = (name) => /^(wall_time|build_time|real_time_factor|solve_time_ms\.)/.test(name);
+
+/** The measures in the order the table shows them: those that vary most across the points first,
+ * computing times after every measure of the run itself. */
+export function rank(metrics, summary) {
+  return [...metrics].sort((a, b) => (isTiming(a) - isTiming(b)) || (spread(summary[b]) - spread(summary[a])));
+}
+
 /** The default range of a swept field: +-20 % of its value (whole numbers for an integer field),
  * kept on its side of a field it must not pass (k_T1 <= k_T2), so that the defaults submit. */
 export function defaultRange(choice, choices) {
@@ -180,8 +189,8 @@ export async function sweepPage(view, signal, id) {
   const plot = el("div", { class: "card plot" }, el("div", { class: "plot-area", id: "plot-sweep" }));
   const head = el("p", { class: "sub" });
   view.append(el("h1", {}, "Sweep ", el("span", { class: "mono" }, shortId(id))), head,
-    el("div", { class: "grid two" }, el("section", { class: "card" }, el("h2", {}, "Points"), table),
-      el("div", {}, el("div", { class: "row", style: "margin-bottom:8px" }, el("label", { for: "sw-metric" }, "Measure "), picker), plot)));
+    el("section", { class: "card" }, el("h2", {}, "Points"), table),
+    el("div", { class: "sweep-chart" }, el("div", { class: "row", style: "margin-bottom:8px" }, el("label", { for: "sw-metric" }, "Measure "), picker), plot));
   const chart = new Chart(plot.querySelector(".plot-area"), "Measure against the swept value", "");
   const units = await unitsOf((await api("/api/presets")).data[0].name);
   let last = null;
@@ -206,7 +215,7 @@ export async function sweepPage(view, signal, id) {
     last = sw;
     head.textContent = `${sw.mode === "grid" ? "Grid" : "Monte Carlo"} over ${sw.fields.join(", ")} · ${sw.done} of ${sw.count} done · ${sw.status}`;
     // the measures that vary most across the points lead; the flat ones and those no point has follow
-    const ranked = [...sw.table.metrics].sort((a, b) => spread(sw.table.summary[b]) - spread(sw.table.summary[a]));
+    const ranked = rank(sw.table.metrics, sw.table.summary);
     if (!picker.options.length || (!picker.dataset.chosen && sw.status === "done")) {
       picker.replaceChildren(...ranked.map((m) => el("option", { value: m, selected: m === ranked[0] }, labelled(m))));
       if (sw.status === "done") picker.dataset.chosen = "1";
@@ -224,7 +233,7 @@ export async function sweepPage(view, signal, id) {
         el("tr", { class: "summary" }, el("td", { colspan: f.length + 2 }, el("b", {}, "min – max")), shownMetrics.map((m) => el("td", { class: "num" }, `${num(sw.table.summary[m] && sw.table.summary[m].min)} – ${num(sw.table.summary[m] && sw.table.summary[m].max)}`))),
         el("tr", { class: "summary" }, el("td", { colspan: f.length + 2 }, el("b", {}, "mean ± std")), shownMetrics.map((m) => el("td", { class: "num" }, `${num(sw.table.summary[m] && sw.table.summary[m].mean)} ± ${num(sw.table.summary[m] && sw.table.summary[m].std)}`))),
         el("tr", { class: "summary" }, el("td", { colspan: f.length + 2 }, el("b", {}, "points with a value")), shownMetrics.map((m) => stat(m, "count"))))),
-      el("p", { class: "hint", id: "sweep-order" }, `Rows sorted by ${f.join(", then ")}; the ${shownMetrics.length} measures that vary most across the points lead (pick any in the chart's list).`,
+      el("p", { class: "hint", id: "sweep-order" }, `Rows sorted by ${f.join(", then ")}; the ${shownMetrics.length} measures that vary most across the points lead, computing times last (they vary with the machine's load); pick any in the chart's list.`,
         flat.length ? ` Flat over this sweep: ${flat.map(labelled).join(", ")}.` : ""));
     draw();
     return sw.status === "done";
