@@ -224,3 +224,23 @@ def test_past_comparisons_and_sweeps_are_listed_and_open_by_short_id(app, page, 
         "a job links to its comparison"
     )
     assert page.errors == [], page.errors
+
+
+def test_a_sweep_over_an_angle_is_typed_and_shown_in_degrees(app, page):
+    page.goto(app.base + "/#/sweep")
+    page.locator(".sw-field").first.wait_for(timeout=20_000)
+    page.select_option(".sw-field", "constraints.docking.roll_max")
+    assert "now 3 deg" in page.inner_text(".sw-parameter .hint"), "case2's docking roll bound pi/60 in degrees"
+    page.fill(".sw-values", "2, 4")
+    page.fill("#sw-duration", "0.2")
+    page.click("#start-sweep")
+    page.wait_for_url("**/#/sweeps/*", timeout=10_000)
+    sweep = app.get(f"/api/sweeps/{page.url.rsplit('/', 1)[-1]}")
+    stored = sorted(r["values"]["constraints.docking.roll_max"] for r in sweep["table"]["rows"])
+    assert stored == pytest.approx([math.radians(2), math.radians(4)], rel=1e-12), stored
+    page.locator("#sweep-table tbody tr").first.wait_for(timeout=20_000)
+    shown = page.eval_on_selector_all(
+        "#sweep-table tbody tr:not(.summary) td:first-child", "(tds) => tds.map((td) => td.textContent)"
+    )
+    assert shown == ["2", "4"], f"the table reads in degrees: {shown}"
+    assert "(deg)" in page.inner_text("#sweep-table thead")

@@ -2,7 +2,8 @@
 // entry of a vector); the table of points and a chart of a measure against the first field.
 
 import { api, ApiError } from "../api.js";
-import { Chart, PALETTE } from "../charts.js";
+import { Chart, DEG, PALETTE } from "../charts.js";
+import { degrees } from "../form.js";
 import { badge, el, num, shortId } from "../format.js";
 import { pastGroups } from "../groups.js";
 
@@ -60,14 +61,20 @@ function entryUnit(field, index) {
   return parts[Math.min(parts.length - 1, Math.floor((index * parts.length) / field.length))];
 }
 
+/** One sweepable field as the page shows it: an angle (rad) in degrees, converted back by ``toConfig``. */
+function choice(name, unit, label, value, integer = false) {
+  const angle = unit === "rad";
+  return { name, label, integer, angle, unit: angle ? "deg" : unit, value: angle ? degrees(value) : value, toConfig: (x) => (angle ? x / DEG : x) };
+}
+
 /** Every sweepable choice of a preset's fields: numeric scalars, whole vectors and vector entries. */
 function sweepable(fields) {
   const out = [];
   for (const f of fields) {
-    if (f.type === "number" || f.type === "integer") out.push({ name: f.field, unit: f.unit, label: f.field, value: f.value, integer: f.type === "integer" });
+    if (f.type === "number" || f.type === "integer") out.push(choice(f.field, f.unit, f.field, f.value, f.type === "integer"));
     else if (f.type === "array" && Array.isArray(f.value) && f.value.length && f.value.every((v) => typeof v === "number")) {
-      out.push({ name: f.field, unit: f.unit, label: `${f.field} (every entry)`, value: f.value[0] });
-      f.value.forEach((v, i) => out.push({ name: `${f.field}[${i}]`, unit: entryUnit(f, i), label: `${f.field}[${i}]`, value: v }));
+      out.push(choice(f.field, f.unit, `${f.field} (every entry)`, f.value[0]));
+      f.value.forEach((v, i) => out.push(choice(`${f.field}[${i}]`, entryUnit(f, i), `${f.field}[${i}]`, v)));
     }
   }
   return out;
@@ -76,10 +83,10 @@ function sweepable(fields) {
 const shownUnit = (unit) => (unit && unit !== "-" ? unit : "");
 const breakable = (name) => name.replace(/([._])/g, "$1\u200b"); // a long dotted name may wrap after . or _
 
-/** Field name to unit, from the config schema (the same for every preset). */
-async function unitsOf(presetName) {
+/** Field name to its sweepable choice (unit, degrees), from the config schema (the same for every preset). */
+async function choicesOf(presetName) {
   const fields = (await api(`/api/presets/${presetName}`)).fields;
-  return new Map(sweepable(fields).map((c) => [c.name, shownUnit(c.unit)]));
+  return new Map(sweepable(fields).map((c) => [c.name, c]));
 }
 
 export async function sweepFormPage(view) {
@@ -122,9 +129,13 @@ export async function sweepFormPage(view) {
     remove.addEventListener("click", () => { if (rows.children.length > 1) node.remove(); });
     node.range = () => (mode.value === "grid" ? `${field.value} = ${values.value}` : `${field.value} from ${low.value} to ${high.value}`);
     node.field = () => field.value;
-    node.read = () => (mode.value === "grid"
-      ? { field: field.value, values: values.value.split(/[,\s]+/).filter(Boolean).map(Number) }
-      : { field: field.value, low: Number(low.value), high: Number(high.value) });
+    node.read = () => { // in the config's units (radians for an angle typed in degrees)
+      const c = choices.find((x) => x.name === field.value);
+      const to = (x) => (c ? c.toConfig(Number(x)) : Number(x));
+      return mode.value === "grid"
+        ? { field: field.value, values: values.value.split(/[,\s]+/).filter(Boolean).map(to) }
+        : { field: field.value, low: to(low.value), high: to(high.value) };
+    };
     return node;
   }
 
@@ -192,7 +203,9 @@ export async function sweepPage(view, signal, id) {
     el("section", { class: "card" }, el("h2", {}, "Points"), table),
     el("div", { class: "sweep-chart" }, el("div", { class: "row", style: "margin-bottom:8px" }, el("label", { for: "sw-metric" }, "Measure "), picker), plot));
   const chart = new Chart(plot.querySelector(".plot-area"), "Measure against the swept value", "");
-  const units = await unitsOf((await api("/api/presets")).data[0].name);
+  const known = await choicesOf((await api("/api/presets")).data[0].name);
+  const units = new Map([...known].map(([name, c]) => [name, shownUnit(c.unit)]));
+  const shownValue = (field, v) => (known.get(field) && known.get(field).angle ? degrees(v) : v); // angles in degrees
   let last = null;
 
   function draw() {
@@ -206,7 +219,7 @@ export async function sweepPage(view, signal, id) {
     const mode = last.mode === "grid" ? "lines+markers" : "markers";
     const y = ok.map((r) => r.metrics[m]);
     chart.setNote(ok.length && y.every((v) => v === null) ? `No point has a value of ${m} (a run too short to settle has none, for example).` : "");
-    chart.update([{ x: ok.map((r) => r.values[f]), y, type: "scatter", mode, name: labelled(m), marker: { size: 9, color: PALETTE[0] }, line: { color: PALETTE[0] } }]);
+    chart.update([{ x: ok.map((r) => shownValue(f, r.values[f])), y, type: "scatter", mode, name: labelled(m), marker: { size: 9, color: PALETTE[0] }, line: { color: PALETTE[0] } }]);
   }
   picker.addEventListener("change", () => { picker.dataset.chosen = "1"; draw(); });
 
@@ -229,7 +242,7 @@ export async function sweepPage(view, signal, id) {
     table.replaceChildren(el("table", { id: "sweep-table" },
       el("thead", {}, el("tr", {}, f.map((x) => el("th", { class: "num wrap keep-case" }, breakable(withUnit(x)))), el("th", {}, "Job"), el("th", {}, "Status"),
         shownMetrics.map((m) => el("th", { class: "num wrap keep-case", "data-metric": m }, breakable(labelled(m)))))),
-      el("tbody", {}, rows.map((r) => el("tr", {}, f.map((x) => el("td", { class: "num" }, num(r.values[x]))), el("td", {}, el("a", { href: `#/jobs/${r.job_id}`, class: "mono" }, shortId(r.job_id))), el("td", {}, badge(r.status)), shownMetrics.map((m) => el("td", { class: "num" }, num(r.metrics[m]))))),
+      el("tbody", {}, rows.map((r) => el("tr", {}, f.map((x) => el("td", { class: "num" }, num(shownValue(x, r.values[x])))), el("td", {}, el("a", { href: `#/jobs/${r.job_id}`, class: "mono" }, shortId(r.job_id))), el("td", {}, badge(r.status)), shownMetrics.map((m) => el("td", { class: "num" }, num(r.metrics[m]))))),
         el("tr", { class: "summary" }, el("td", { colspan: f.length + 2 }, el("b", {}, "min – max")), shownMetrics.map((m) => el("td", { class: "num" }, `${num(sw.table.summary[m] && sw.table.summary[m].min)} – ${num(sw.table.summary[m] && sw.table.summary[m].max)}`))),
         el("tr", { class: "summary" }, el("td", { colspan: f.length + 2 }, el("b", {}, "mean ± std")), shownMetrics.map((m) => el("td", { class: "num" }, `${num(sw.table.summary[m] && sw.table.summary[m].mean)} ± ${num(sw.table.summary[m] && sw.table.summary[m].std)}`))),
         el("tr", { class: "summary" }, el("td", { colspan: f.length + 2 }, el("b", {}, "points with a value")), shownMetrics.map((m) => stat(m, "count"))))),
