@@ -11,9 +11,10 @@ const PAGE = 20;
 function jobRow(job) {
   const m = job.metrics || {};
   const group = job.comparison_id ? "comparison" : job.sweep_id ? "sweep" : null;
+  const groupLink = group && el("a", { href: `#/${group === "comparison" ? "comparisons" : "sweeps"}/${job.comparison_id || job.sweep_id}`, onclick: (e) => e.stopPropagation() }, `in a ${group}`);
   return el("tr", { class: "clickable", "data-job": job.id, onclick: () => { location.hash = `#/jobs/${job.id}`; } },
     el("td", {}, el("a", { href: `#/jobs/${job.id}`, class: "mono" }, shortId(job.id)), el("div", { class: "hint" }, job.scenario)),
-    el("td", {}, job.controller, el("div", { class: "hint" }, job.solver, group ? ` · in a ${group}` : "")),
+    el("td", {}, job.controller, el("div", { class: "hint" }, job.solver, group ? " · " : "", groupLink, job.rerun_of ? " · a re-run" : "")),
     el("td", { class: "reason" }, badge(job.status), job.status === "running" ? progressBar(job.progress) : null,
       job.reason && job.status !== "succeeded" ? el("div", { class: "hint", title: job.reason }, job.reason) : null),
     el("td", { class: "num hide-narrow" }, num(m.settling_time_s)),
