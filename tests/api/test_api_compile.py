@@ -14,10 +14,11 @@ from app.api.settings import Settings
 from app.api.storage import ResultStore
 from app.api.worker import JobSpec, simulate_job
 from app.config.loader import config_to_dict, load_config
+from app.messages import WorkerMessage
 
 
-def run(cfg: Any) -> list[dict[str, Any]]:
-    sent: list[dict[str, Any]] = []
+def run(cfg: Any) -> list[WorkerMessage]:
+    sent: list[WorkerMessage] = []
     simulate_job(JobSpec("job", config_to_dict(cfg), "/nowhere", False, 100.0), sent.append, lambda: False)
     return sent
 
@@ -43,7 +44,7 @@ def test_the_manager_shows_the_build_until_the_first_frame(tmp_path):
     settings = Settings(data_dir=tmp_path)
     db = Database(f"sqlite:///{tmp_path / 'jobs.db'}")
     db.create_all()
-    manager = JobManager(settings, db, ResultStore(tmp_path / "jobs"), executor=None)  # type: ignore[arg-type]
+    manager = JobManager(settings, db, ResultStore(tmp_path / "jobs"), executor=None)
     cfg = config_to_dict(load_config("case1", {"duration": 0.05}))
     row = JobRow(
         id="a" * 32,
