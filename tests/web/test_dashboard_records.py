@@ -244,3 +244,18 @@ def test_a_sweep_over_an_angle_is_typed_and_shown_in_degrees(app, page):
     )
     assert shown == ["2", "4"], f"the table reads in degrees: {shown}"
     assert "(deg)" in page.inner_text("#sweep-table thead")
+
+
+def test_the_solve_time_axis_is_robust_to_single_spikes(app, page):
+    """Typical solves of 0.1 ms stay visible beside two spikes of 40 and 80 ms: the axis runs to
+    1.5 x p99 and the spikes are counted (web/js/pages/job.js robustRange); without spikes, autorange."""
+    page.goto(app.base + "/")
+    page.locator("#jobs").wait_for(timeout=20_000)
+    spiky, calm = page.evaluate(
+        """async () => { const { robustRange } = await import('/js/pages/job.js');
+        const typical = Array.from({ length: 400 }, (_, i) => 0.1 + 0.01 * (i % 5));
+        return [robustRange([...typical, 40, 80]), robustRange(typical)]; }"""
+    )
+    assert spiky["spikes"] == 2 and spiky["max"] == 80, spiky
+    assert 0.14 < spiky["top"] < 0.22, f"the axis ends near the typical solves, not at the spikes: {spiky}"
+    assert calm is None, calm
