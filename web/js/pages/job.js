@@ -255,10 +255,11 @@ function editsTable(config, edits, fields) {
       el("td", {}, list.map((c) => `t = ${num(c.t)} s (sample ${c.k}): ${text(field, c.value)}`).join("; ")))))));
 }
 
-function editsCard(config, edits, fields) {
+function editsCard(config, edits, fields, running) {
+  const later = running ? " Live edits join the schedule when the job ends (the panel shows each reply meanwhile)." : "";
   return el("section", { class: "card", id: "edits-card" }, el("h2", {}, "Values in force"),
-    edits.length ? [editsTable(config, edits, fields), el("p", { class: "hint" }, "The edit schedule of this run: a re-run applies the same edits at the same samples.")]
-      : el("p", { class: "hint" }, "No edit: the config as submitted is in force."));
+    edits.length ? [editsTable(config, edits, fields), el("p", { class: "hint" }, `The edit schedule of this run: a re-run applies the same edits at the same samples.${later}`)]
+      : el("p", { class: "hint" }, `No edit: the config as submitted is in force.${later}`));
 }
 
 function confirmDelete(job, anchor) {
@@ -328,7 +329,7 @@ export async function jobPage(view, signal, wanted) {
     const edited = (j.edits || []).some((e) => Object.keys(e.overrides).some((f) => f.startsWith("allocator.")));
     subtitle.textContent = `${cfg.name} · ${j.controller} · ${j.solver} · ${cfg.duration} s · k_T1 = ${now.allocator.k_T1}, k_T2 = ${now.allocator.k_T2}${edited ? " (in force now)" : ""} (prescribed transition ${num(j.prescribed_transition_s)} s)`;
     lineageLine.replaceChildren(lineage(j));
-    const editsNode = editsCard(cfg, j.edits || [], fields);
+    const editsNode = editsCard(cfg, j.edits || [], fields, !ended.includes(j.status));
     editsNode.hidden = !(j.edits || []).length && ended.includes(j.status);
     const old = records.querySelector("#edits-card");
     if (old) old.replaceWith(editsNode); else records.prepend(editsNode);
