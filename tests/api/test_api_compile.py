@@ -43,7 +43,7 @@ def test_the_worker_reports_its_native_build_before_the_first_frame(monkeypatch)
 def test_the_manager_shows_the_build_until_the_first_frame(tmp_path):
     settings = Settings(data_dir=tmp_path)
     db = Database(f"sqlite:///{tmp_path / 'jobs.db'}")
-    db.create_all()
+    db.upgrade()
     manager = JobManager(settings, db, ResultStore(tmp_path / "jobs"), executor=None)
     cfg = config_to_dict(load_config("case1", {"duration": 0.05}))
     row = JobRow(
