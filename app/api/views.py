@@ -23,7 +23,10 @@ def job_publics(session: Session, rows: Sequence[JobRow], manager: JobManager) -
     query = select(JobRow.rerun_of, JobRow.id).where(JobRow.rerun_of.in_([row.id for row in rows]))
     for original, rerun in session.execute(query.order_by(JobRow.created_at, JobRow.id)):
         reruns[str(original)].append(rerun)
-    return [JobPublic.from_row(row, reruns[row.id], manager.live_progress(row.id)) for row in rows]
+    return [
+        JobPublic.from_row(row, reruns[row.id], manager.live_progress(row.id), manager.compiling.get(row.id))
+        for row in rows
+    ]
 
 
 class _Group:
