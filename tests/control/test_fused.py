@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from app.config.loader import ConfigError, load_config
+from app.control import pmpc as pmpc_module
 from app.control.fused import FusedStep
+from app.control.mpc import KinematicMPC
 from app.control.registry import build_controller
 from app.sim.model import VehicleModel
 from app.sim.params import VEHICLES
@@ -89,12 +91,37 @@ def test_fused_applies_where_it_can_and_on_requires_it():
         load_config("case2", {"solver.fused": "sometimes"})
 
 
-def test_the_batch_is_native_and_a_sample_needing_the_backup_solver_is_rerun_exactly():
-    """case2 has a sample whose exact-penalty fallback fails under daqp: the native batch, which
-    has no qpOASES, hands that batch to the virtual machine, and the run still equals the loop."""
-    cfg = load_config("case2", ON)
-    run = simulate(cfg)
-    assert "fallback_retried" in {e.kind for e in run.events}, "the test needs a sample that uses the backup"
+def infeasible(mpc: KinematicMPC) -> None:
+    """Make ``mpc``'s problem infeasible by construction: every variable pinned to 0 and every
+    constraint row asked to reach 5 (rad, or m of depth). At ``x = 0`` the rows are the predicted
+    roll, pitch and depth with no increments, far below 5 on this run, so any point a solver returns
+    violates a bound by more than FEASIBILITY_TOL: the solve fails whatever the solver does."""
+    arrays = mpc.arrays
+    arrays["lbx"][:] = arrays["ubx"][:] = 0.0
+    arrays["lbg"][:], arrays["ubg"][:] = 5.0, np.inf
+
+
+def test_the_batch_is_native_and_a_sample_needing_the_backup_solver_is_rerun_exactly(monkeypatch):
+    """From k_T1 on, HMPC and its daqp fallback are infeasible by construction, so every such sample
+    needs the backup solver (qpOASES), which the native batch does not have: the batch holding k_T1
+    is run again in the virtual machine with the whole chain, and the run equals the loop (the native
+    batch alone would hold the velocity there and record ``fallback_failed``)."""
+    configure = pmpc_module.configure_hard
+
+    def configure_failing(hmpc, fallbacks, *args):
+        configure(hmpc, fallbacks, *args)
+        for mpc in (hmpc, fallbacks[0]):  # the backup keeps the true problem
+            infeasible(mpc)
+
+    monkeypatch.setattr(pmpc_module, "configure_hard", configure_failing)
+    overrides = {"duration": 2.0, "allocator.k_T1": 110, "allocator.k_T2": 160}  # k_T1 inside a batch
+    step_by_step = simulate(load_config("case2", {**overrides, **OFF}))
+    cfg = load_config("case2", {**overrides, **ON})
+    fused = simulate(cfg)
+    assert_same_run(step_by_step, fused)
+    retried = [e.k for e in fused.events if e.kind == "fallback_retried"]
+    assert retried == list(range(111, cfg.steps)), "every sample with an HMPC weight (w_H(k_T1) = 0) needs the backup"
+    assert not [e for e in fused.events if e.kind == "fallback_failed"], "and the backup solves it"
     model = VehicleModel(VEHICLES[cfg.vehicle.params])
     plant = Plant(model, cfg.T, cfg.vehicle.substeps, np.zeros(12), cfg.vehicle.tau_max)
     step = FusedStep(build_controller(cfg, model, run_reference(cfg)), plant)
