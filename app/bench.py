@@ -45,7 +45,7 @@ def step_times(states: int) -> dict[str, Any]:
     reference = run_reference(cfg)
     out: dict[str, Any] = {}
     for solver in (*QP_SOLVERS, "ipopt"):
-        pmpc = PMPC(load_config("case2", {"solver.name": solver}), events=[])
+        pmpc = PMPC(load_config("case2", {"solver.name": solver}))
         per_problem = {}
         for label, mpc in (("hmpc", pmpc.hmpc), ("smpc", pmpc.smpc)):
             times, iters = [], []

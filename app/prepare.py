@@ -1,9 +1,10 @@
 """Cold start: build the native libraries a run needs, concurrently, before the run builds them.
 
 Each library is compiled by gcc in a subprocess, so a thread pool compiles them in parallel; the
-run's constructors then load them from the process cache (app.sim.compiled). The native batches
-(app.control.fused), linked against the others, are built last. Once per shape and process: a
-worker prepares each kind of job once.
+run's constructors then load them from the process cache (app.sim.cache). Each controller declares
+its own pieces (``pieces(cfg)``, beside its class in the registry). The native batches
+(app.control.fused), linked against the others, are built last. Once per shape while the cache
+keeps it: a worker prepares each kind of job once.
 """
 
 from __future__ import annotations
@@ -11,13 +12,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from functools import cache, partial
+from functools import partial
 
 from app.config.schema import RunConfig, SolverConfig
-from app.control.fttsmc import fttsmc_step
-from app.control.mpc import kinematic_solver
-from app.control.mpc_smc import smc_step
-from app.control.observer import observer_step
+from app.control.registry import CONTROLLERS
+from app.sim.cache import CACHE
 from app.sim.clock import native_clock
 from app.sim.compiled import casadi_graphs
 from app.sim.params import VEHICLES, VehicleParams
@@ -28,7 +27,7 @@ from app.simulate import build_loop
 
 @dataclass(frozen=True)
 class Shape:
-    """What decides which libraries a run loads (hashable)."""
+    """What decides which libraries a run loads (hashable): the key of a prepared shape."""
 
     controller: str
     params: VehicleParams
@@ -50,43 +49,32 @@ class Shape:
         return cls(*shaping, neurons, cfg.fused)
 
 
-def native_tasks(s: Shape) -> list[Callable[[], object]]:
-    """One zero-argument builder per native library a run of shape ``s`` loads, slowest first."""
-    tasks: list[Callable[[], object]] = [partial(plant_step, s.params, s.T, s.substeps)]
-    if s.controller == "pmpc-fttsmc" and s.neurons is not None:
-        tasks.append(partial(observer_step, s.params, s.T, s.neurons, s.substeps))
-    if s.controller in ("pmpc-fttsmc", "mpc-smc") and s.solver.name != "ipopt":
-        for soft in (True, False):
-            tasks.append(partial(kinematic_solver, s.prediction, soft, s.T, s.Np, s.Nc, s.solver))
-    if s.controller == "pmpc-fttsmc":
-        tasks.append(partial(fttsmc_step, s.params, s.T))
-    if s.controller == "mpc-smc":
-        tasks.append(partial(smc_step, s.params, s.T))
-    if s.fused:
+def native_tasks(cfg: RunConfig) -> list[Callable[[], object]]:
+    """One zero-argument builder per native library a run of ``cfg`` loads: the plant's, those its
+    controller declares (``pieces``), and the clock of the native batches."""
+    tasks: list[Callable[[], object]] = [
+        partial(plant_step, VEHICLES[cfg.vehicle.params], cfg.T, cfg.vehicle.substeps),
+        *CONTROLLERS[cfg.controller].pieces(cfg),
+    ]
+    if cfg.fused:
         tasks.append(native_clock)
     return tasks
 
 
 def prepare(cfg: RunConfig) -> None:
     """Build every native library a run of ``cfg`` needs, in parallel, then its native batches;
-    once per shape and process."""
+    once per shape while the process's cache (app.sim.cache) keeps it."""
     shape = Shape.of(cfg)
-    prepare_shape(shape)
-    if shape.fused and shape not in _BATCHES_BUILT:
-        build_loop(cfg, run_reference(cfg))  # the batch graph is kept for the process (app.control.fused)
-        _BATCHES_BUILT.add(shape)
+    CACHE.get_or_build(("prepared", shape), partial(_build_all, native_tasks(cfg)))
+    if shape.fused:  # the batch graph is kept in the cache too (app.control.fused)
+        CACHE.get_or_build(("prepared batches", shape), partial(build_loop, cfg, run_reference(cfg)))
 
 
-_BATCHES_BUILT: set[Shape] = set()
-
-
-@cache
-def prepare_shape(shape: Shape) -> None:
-    """:func:`prepare` for one shape (memoised)."""
-    tasks = native_tasks(shape)
+def _build_all(tasks: list[Callable[[], object]]) -> bool:
     with ThreadPoolExecutor(max_workers=len(tasks)) as pool:
         for future in [pool.submit(_holding_casadi, task) for task in tasks]:
             future.result()
+    return True
 
 
 def _holding_casadi(task: Callable[[], object]) -> None:

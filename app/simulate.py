@@ -13,9 +13,9 @@ from numpy.typing import NDArray
 
 from app.config.loader import ConfigError, apply_overrides
 from app.config.schema import RunConfig
-from app.control.compound import PMPCFTTSMC
 from app.control.fused import FusedStep
 from app.control.live import classify_changes
+from app.control.numeric import Composed, SampleBySample
 from app.control.registry import build_controller
 from app.messages import RunStatus
 from app.sim.compiled import casadi_graphs
@@ -25,7 +25,7 @@ from app.sim.model import VehicleModel
 from app.sim.params import VEHICLES
 from app.sim.phases import phase_series
 from app.sim.plant import Plant
-from app.sim.runner import Callback, Controller, Event, RunLog, run_closed_loop
+from app.sim.runner import Callback, Controller, Event, RunLog, Stepper, run_closed_loop
 from app.sim.trajectory import path_attitude, run_reference
 from app.version import code_version
 
@@ -49,15 +49,16 @@ class RunResult:
     version: str
 
 
-def build_loop(cfg: RunConfig, reference: NDArray[np.float64]) -> tuple[Plant, Controller, FusedStep | None]:
-    """The plant at the initial state, the controller, and its native batches if ``cfg`` runs them."""
+def build_loop(cfg: RunConfig, reference: NDArray[np.float64]) -> tuple[Plant, Composed, Stepper]:
+    """The plant at the initial state, the controller, and what advances them: the controller's
+    composition of a sample as native batches if ``cfg`` runs them, else sample by sample on numbers."""
     with casadi_graphs():  # a Dask worker builds runs in threads
         model = VehicleModel(VEHICLES[cfg.vehicle.params])
         x0 = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
         plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max)
         controller = build_controller(cfg, model, reference)
-        fused = FusedStep(controller, plant) if cfg.fused and isinstance(controller, PMPCFTTSMC) else None
-    return plant, controller, fused
+        stepper: Stepper = FusedStep(controller, plant) if cfg.fused else SampleBySample(controller, plant)
+    return plant, controller, stepper
 
 
 class LiveConfig:
@@ -112,7 +113,7 @@ def simulate(
         phase=phase_series(steps, cfg.allocator.k_T1, cfg.allocator.k_T2),
         path_attitude=path_attitude(reference[:steps], cfg.T),
     )
-    plant, controller, fused = build_loop(cfg, reference)
+    plant, controller, stepper = build_loop(cfg, reference)
     build_time = time.perf_counter() - build_start
     live = LiveConfig(cfg, controller, log)
 
@@ -124,7 +125,7 @@ def simulate(
         return True
 
     watched = watch if (callback is not None or updates is not None) else None
-    outcome = run_closed_loop(controller, plant, log, callback=watched, callback_every=callback_every, stepper=fused)
+    outcome = run_closed_loop(controller, plant, log, callback=watched, callback_every=callback_every, stepper=stepper)
     log = outcome.log if outcome.log.n == steps else outcome.log.truncated()
     cfg = live.cfg
     events = sorted(outcome.events + live.events, key=lambda e: e.k)

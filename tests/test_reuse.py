@@ -5,15 +5,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from app import prepare as preparing
 from app.config.loader import load_config
-from app.control.fttsmc import fttsmc_step
-from app.control.mpc import kinematic_solver
-from app.control.nmpc import nmpc_solver
-from app.control.observer import observer_step
-from app.prepare import Shape, native_tasks, prepare, prepare_shape
+from app.prepare import native_tasks, prepare
 from app.sim import compiled as native
-from app.sim.plant import plant_step
+from app.sim.cache import CACHE, ProcessCache
 from app.simulate import simulate
 
 
@@ -24,7 +19,7 @@ def _square() -> ca.Function:
 
 def test_keyed_library_is_built_once_and_loaded_without_the_graph(tmp_path, monkeypatch):
     monkeypatch.setenv("UUV_CACHE_DIR", str(tmp_path))
-    monkeypatch.setattr(native, "_LOADED", {})
+    monkeypatch.setattr(native, "CACHE", ProcessCache())
     builds = []
 
     def build() -> ca.Function:
@@ -34,7 +29,7 @@ def test_keyed_library_is_built_once_and_loaded_without_the_graph(tmp_path, monk
     fn = native.compiled("square", build, "v1")
     assert fn.class_name() != _square().class_name(), "expected a loaded native library"
     assert float(fn(3.0)) == 9.0
-    monkeypatch.setattr(native, "_LOADED", {})  # a new process: only the disk cache is left
+    monkeypatch.setattr(native, "CACHE", ProcessCache())  # a new process: only the disk cache is left
     native.compiled("square", build, "v1")
     assert len(builds) == 1, "the graph was built again although its library exists"
     native.compiled("square", build, "v2")
@@ -60,35 +55,28 @@ def test_a_second_run_in_the_process_is_identical_and_builds_nothing(controller)
     no NLP, and logs bit for bit the same."""
     cfg = load_config("case2", {"duration": 0.3 if controller == "mpc" else 2.0, "controller": controller})
     first = simulate(cfg)
-    graphs, solvers = native.GRAPHS.copy(), nmpc_solver.cache_info().misses
+    graphs, builds = native.GRAPHS.copy(), CACHE.builds.copy()
     second = simulate(cfg)
     assert native.GRAPHS == graphs, f"built again: {dict(native.GRAPHS - graphs)}"
-    assert nmpc_solver.cache_info().misses == solvers, "the NMPC's NLP was built again"
+    assert CACHE.builds == builds, f"built again: {dict(CACHE.builds - builds)}"
     for column in ("x", "tau", "nu_r", "tau_d_hat"):
         np.testing.assert_array_equal(getattr(second.log, column), getattr(first.log, column), err_msg=column)
 
 
-MEMOS = (plant_step, kinematic_solver, fttsmc_step, observer_step, prepare_shape)
-
-
 @pytest.fixture
 def fresh_process(tmp_path, monkeypatch):
-    """As in a fresh process with an empty cache; the memoised builders are cleared again after the
-    test, so that later tests do not call libraries this one loaded outside the process's record."""
+    """As in a fresh process with an empty cache; the process's cache is cleared again after the
+    test, so that later tests do not call libraries this one loaded from a folder that is gone."""
     monkeypatch.setenv("UUV_CACHE_DIR", str(tmp_path))
-    monkeypatch.setattr(native, "_LOADED", {})
-    monkeypatch.setattr(preparing, "_BATCHES_BUILT", set())
-    for memo in MEMOS:
-        memo.cache_clear()
+    CACHE.clear()
     yield
-    for memo in MEMOS:
-        memo.cache_clear()
+    CACHE.clear()
 
 
 def test_prepare_builds_every_library_a_run_loads(tmp_path, fresh_process):
     """After prepare, the run itself compiles nothing."""
     cfg = load_config("case2", {"duration": 0.1})
-    assert len(native_tasks(Shape.of(cfg))) == 6, "plant, observer, two QPs' data, FTTSMC, the clock"
+    assert len(native_tasks(cfg)) == 6, "plant, observer, two QPs' data, FTTSMC, the clock"
     prepare(cfg)
     compiled_before = native.LIBRARIES.copy()
     assert simulate(cfg).status == "succeeded"

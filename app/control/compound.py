@@ -1,21 +1,28 @@
 """PMPC-FTTSMC (Algorithm 1): the paper's compound controller.
 
 Kinematics loop: the PMPC gives the velocity increment ``O_p(k)``; dynamics loop: the FTTSMC with
-the RBF observer tracks ``nu_r(k) = nu(k-1) + O_p(k)``, ``nu_r_dot(k) = O_p(k) / T`` (Eq. 37).
+the RBF observer tracks ``nu_r(k) = nu(k-1) + O_p(k)``, ``nu_r_dot(k) = O_p(k) / T`` (Eq. 37). The
+sample is composed once (app.control.algorithm1.pmpc_fttsmc_sample) and evaluated step by step
+(app.control.numeric) or as native batches (app.control.fused).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 from numpy.typing import NDArray
 
 from app.config.schema import RunConfig
-from app.control.fttsmc import FTTSMC
-from app.control.observer import RBFObserver
-from app.control.pmpc import PMPC
+from app.control.algorithm1 import pmpc_fttsmc_sample
+from app.control.fttsmc import FTTSMC, fttsmc_step
+from app.control.numeric import Block, Sample
+from app.control.observer import RBFObserver, observer_step
+from app.control.pmpc import PMPC, kinematic_pieces
 from app.sim.model import VehicleModel
-from app.sim.plant import saturate
-from app.sim.runner import Event, StepInfo
+from app.sim.params import VEHICLES
+from app.sim.runner import Event
 
 
 class PMPCFTTSMC:
@@ -26,16 +33,46 @@ class PMPCFTTSMC:
         self.events: list[Event] = []
         self.T, self.Np = cfg.T, cfg.pmpc.Np
         self.reference = reference
-        self.pmpc = PMPC(cfg, self.events)
+        self.pmpc = PMPC(cfg)
         self.fttsmc = FTTSMC(model, cfg.T, cfg.fttsmc)
         nu0 = np.asarray(cfg.initial.nu0, dtype=float)
         self.observer = (
             RBFObserver(model, cfg.T, cfg.vehicle.substeps, cfg.observer, nu0) if cfg.observer.kind != "none" else None
         )
+        self.mpcs = self.pmpc.mpcs
+        self.blocks: dict[str, Block] = {"fttsmc": self.fttsmc}
+        if self.observer is not None:
+            self.blocks["observer"] = self.observer
         self.nu_prev = nu0.copy()  # nu(k-1)
         self.tau_prev = np.zeros(6)  # tau(k-1) as applied
-        self._tau_max = None if cfg.vehicle.tau_max is None else np.asarray(cfg.vehicle.tau_max)
-        self._no_estimate = np.zeros(6)
+
+    @staticmethod
+    def pieces(cfg: RunConfig) -> list[Callable[[], object]]:
+        """The builders of its native libraries, slowest first (app.prepare)."""
+        params = VEHICLES[cfg.vehicle.params]
+        tasks: list[Callable[[], object]] = []
+        if cfg.observer.kind != "none":
+            tasks.append(partial(observer_step, params, cfg.T, cfg.observer.neurons, cfg.vehicle.substeps))
+        return [*tasks, *kinematic_pieces(cfg), partial(fttsmc_step, params, cfg.T)]
+
+    @property
+    def sample(self) -> Sample:
+        return pmpc_fttsmc_sample
+
+    def carried(self) -> dict[str, NDArray[np.float64]]:
+        state = {"nu_prev": self.nu_prev, "tau_prev": self.tau_prev}
+        if self.observer is not None:
+            state.update(self.observer.state)
+        state.update(self.fttsmc.state)
+        for name, mpc in self.mpcs.items():
+            state.update({f"{name}_{key}": value for key, value in mpc.warm_start.items()})
+        return state
+
+    def weight(self, k: int) -> float:
+        return self.pmpc.weight(k)
+
+    def before(self, k: int) -> None:
+        """Nothing: the PMPC's bounds change only by a live edit."""
 
     def update(self, cfg: RunConfig) -> None:
         """Apply the live-editable fields of ``cfg`` (app.control.live) from the next sample on."""
@@ -43,23 +80,3 @@ class PMPCFTTSMC:
         self.fttsmc.set_gains(cfg.fttsmc)
         if self.observer:
             self.observer.set_gains(cfg.observer)
-
-    def step(self, k: int, x: NDArray[np.float64]) -> StepInfo:
-        eta, nu = x[:6], x[6:]
-        out = self.pmpc.step(k, eta, self.nu_prev, self.reference[k + 1 : k + 1 + self.Np])
-        nu_r = self.nu_prev + out.O_p
-        tau_d_hat = self.observer.step(nu, self.tau_prev) if self.observer else self._no_estimate
-        tau = self.fttsmc.step(nu, nu_r, out.O_p / self.T, tau_d_hat)
-        self.nu_prev[:] = nu
-        self.tau_prev[:] = saturate(tau, self._tau_max)  # the observer's input is the force applied
-        h, s = out.hmpc, out.smpc
-        return StepInfo(
-            tau=tau,
-            tau_d_hat=tau_d_hat,
-            nu_r=nu_r,
-            w_H=out.w_H,
-            iter_H=h.iterations if h else np.nan,
-            iter_S=s.iterations if s else np.nan,
-            solve_ms_H=h.solve_ms if h else np.nan,
-            solve_ms_S=s.solve_ms if s else np.nan,
-        )

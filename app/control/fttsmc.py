@@ -6,8 +6,6 @@ Discrete form of Eq. 38 with both integrals as ``T * sum`` (SPEC section 4; Eq. 
 
 from __future__ import annotations
 
-from functools import cache
-
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
@@ -41,9 +39,8 @@ def fttsmc_function(model: VehicleModel, T: float) -> ca.Function:
     )
 
 
-@cache
 def fttsmc_step(params: VehicleParams, T: float) -> ca.Function:
-    """:func:`fttsmc_function` compiled, built once per process and only when its library is missing."""
+    """:func:`fttsmc_function` compiled, built only when its library is missing (kept in app.sim.cache)."""
     key = shape_key(("app.control.fttsmc", "app.control.sig", "app.sim.model"), params=params, T=T)
     return compiled("fttsmc", lambda: fttsmc_function(VehicleModel(params), T), key)
 
@@ -56,8 +53,9 @@ class FTTSMC:
         self.set_gains(cfg)
 
     @property
-    def function(self) -> ca.Function:
-        return self._step.fn
+    def buffer(self) -> BufferedFunction:
+        """Eq. 41 for one sample, with its buffers (app.control.algorithm1 composes it)."""
+        return self._step
 
     @property
     def parameters(self) -> dict[str, NDArray[np.float64]]:

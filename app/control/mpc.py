@@ -31,7 +31,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from functools import cache
 from typing import Any, Generic, TypeVar, get_args
 
 import casadi as ca
@@ -39,8 +38,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.config.schema import AttitudeBounds, Prediction, SolverConfig
+from app.control.algorithm1 import next_warm_start
+from app.control.arithmetic import NUMBERS
 from app.control.ltv import rollout
 from app.sim.buffered import BufferedFunction
+from app.sim.cache import cached
 from app.sim.compiled import compiled
 from app.sim.model import J
 
@@ -328,12 +330,13 @@ def solver_function(qp: CondensedQP[Sym], cfg: SolverConfig, label: str) -> ca.F
     )
 
 
-@cache
+@cached
 def kinematic_solver(
     prediction: str, soft: bool, T: float, Np: int, Nc: int, solver: SolverConfig
 ) -> tuple[ca.Function, int]:
-    """The solver function of one kinematic MPC and its rows per bounded state; built once per
-    process for each shape (a function serves any number of buffers, each with its own memory)."""
+    """The solver function of one kinematic MPC and its rows per bounded state; kept in the process's
+    cache (app.sim.cache) for each shape (a function serves any number of buffers, each with its
+    own memory)."""
     label = "smpc" if soft else "hmpc"
     if prediction == "frozen-J":
         frozen = condensed_qp(soft=soft, T=T, Np=Np, Nc=Nc)
@@ -440,22 +443,22 @@ class KinematicMPC:
         """The increments the LTV prediction is linearised around: the shifted previous solution."""
         return self._x0[: 6 * self.Nc]
 
-    def solve(
-        self,
-        eta: NDArray[np.float64],
-        nu_prev: NDArray[np.float64],
-        p_ref: NDArray[np.float64],
-        nominal: NDArray[np.float64] | None = None,
-    ) -> MPCSolution:
-        """Solve for the pose ``eta`` (6,), previous velocity ``nu_prev`` (6,) and ``p_ref`` (Np, 3).
-
-        LTV only: ``nominal`` (6 Nc,) replaces this problem's own warm start as the increments
-        the prediction is linearised around (the fallback linearises where HMPC did)."""
-        self._p[:6] = eta
-        self._p[6:12] = nu_prev
-        self._p[self._p_ref_slice] = p_ref.ravel()  # (Np, 3) row-major == (3, Np) column-major
+    def fill_parameters(self, p: Any, eta: Any, nu_prev: Any, p_ref: Any, nominal: Any) -> Any:
+        """``p`` (the parameter vector: this problem's array, written in place, or a symbol, of which
+        a copy is returned) with the sample's pose, previous velocity, ``p_ref`` (3 Np,: (Np, 3)
+        row-major) and, under LTV, the increments the prediction is linearised around; the weights
+        stay as :meth:`set_weights` left them."""
+        p[:6], p[6:12], p[self._p_ref_slice] = eta, nu_prev, p_ref
         if self.prediction == "ltv":
-            self._p[self._nominal_slice] = self.nominal if nominal is None else nominal
+            p[self._nominal_slice] = nominal
+        return p
+
+    def evaluate(
+        self, eta: NDArray[np.float64], nu_prev: NDArray[np.float64], p_ref: NDArray[np.float64], nominal: Any
+    ) -> tuple[bool, str, float, float]:
+        """One solve from the current warm start, which it leaves as it is: ``(success, status,
+        iterations, solve_ms)``; the point and multipliers are in :attr:`solution`. ``p_ref`` (3 Np,)."""
+        self.fill_parameters(self._p, eta, nu_prev, p_ref, nominal)
         start = time.perf_counter()
         self._solve()
         solve_ms = (time.perf_counter() - start) * 1e3
@@ -464,36 +467,41 @@ class KinematicMPC:
             success = bool(stats.get("success", False)) and bool(np.all(np.isfinite(self._x_opt)))
             status, iterations = str(stats.get("return_status", "unknown")), stats.get("iter_count", -1)
         else:
-            success = self._primal_feasible()
+            success = bool(feasible(self._violation[0]))
             status, iterations = ("solved" if success else "infeasible"), -1
-        u0 = self._x_opt[:6].copy()
-        if success:
-            self._shift_warm_start()
-            self._solve.inputs["lam_x0"][:] = self._solve.outputs["lam_x"]
-            self._solve.inputs["lam_g0"][:] = self._solve.outputs["lam_g"]
-        else:
-            self.reset_warm_start()
-        return MPCSolution(
-            u0=u0,
-            success=success,
-            status=status,
-            iterations=float(iterations) if iterations >= 0 else math.nan,
-            solve_ms=solve_ms,
+        return success, status, float(iterations) if iterations >= 0 else math.nan, solve_ms
+
+    @property
+    def solution(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The point and multipliers of the last solve (the solver's output buffers)."""
+        outputs = self._solve.outputs
+        return self._x_opt, outputs["lam_x"], outputs["lam_g"]
+
+    def solve(
+        self,
+        eta: NDArray[np.float64],
+        nu_prev: NDArray[np.float64],
+        p_ref: NDArray[np.float64],
+        nominal: NDArray[np.float64] | None = None,
+    ) -> MPCSolution:
+        """Solve for the pose ``eta`` (6,), previous velocity ``nu_prev`` (6,) and ``p_ref`` (Np, 3),
+        and warm start the next solve (Remark 6).
+
+        LTV only: ``nominal`` (6 Nc,) replaces this problem's own warm start as the increments
+        the prediction is linearised around (the fallback linearises where HMPC did)."""
+        success, status, iterations, solve_ms = self.evaluate(
+            eta, nu_prev, p_ref.ravel(), self.nominal if nominal is None else nominal
         )
+        u0 = self._x_opt[:6].copy()
+        warm = self.warm_start
+        x, lam_x, lam_g = self.solution
+        for name, value in zip(warm, next_warm_start(NUMBERS, True, success, x, lam_x, lam_g, warm, 6 * self.Nc)):
+            warm[name][:] = value
+        return MPCSolution(u0=u0, success=success, status=status, iterations=iterations, solve_ms=solve_ms)
 
-    def _primal_feasible(self) -> bool:
-        """The returned point satisfies every bound to ``FEASIBILITY_TOL`` (NaN fails): daqp's
-        success test. daqp is a dual active-set method, primal feasible only at its optimum; this
-        spares the solver-statistics call (about 15 us) on every solve, and is the same test the
-        fused step (app.control.fused) makes inside its graph."""
-        return bool(self._violation[0] <= FEASIBILITY_TOL)
 
-    def _shift_warm_start(self) -> None:
-        """Remark 6: the rest of the previous solution is the next initial guess."""
-        n_u = 6 * self.Nc
-        self._x0[: n_u - 6] = self._x_opt[6:n_u]
-        self._x0[n_u - 6 : n_u] = 0.0
-        self._x0[n_u:] = self._x_opt[n_u:]  # the slacks cover the whole horizon: kept
-
-    def reset_warm_start(self) -> None:
-        self._x0[:] = 0.0
+def feasible(violation: Any) -> Any:
+    """daqp's success test, on a number or in a graph: the returned point satisfies every bound to
+    ``FEASIBILITY_TOL`` (NaN fails). daqp is a dual active-set method, primal feasible only at its
+    optimum; the test spares the solver-statistics call (about 15 us) on every solve."""
+    return violation <= FEASIBILITY_TOL

@@ -6,7 +6,7 @@ the search bounds before ``k_T1``, the docking bounds from ``k_T1`` on. Without 
 is no transition to blend over, so the bounds switch in one step at the start of the transition,
 the earliest sample at which the mission asks for the docking bounds (the measures hold the
 transition and the docking phase to the docking bounds). An infeasible HMPC falls back to the
-exact-penalty form with the current bounds, exactly as in the PMPC (:func:`app.control.pmpc.solve_hard`).
+exact-penalty form with the current bounds, exactly as in the PMPC (:func:`app.control.algorithm1.hard_chain`).
 
 Dynamics loop: the same coupling as the PMPC-FTTSMC, ``nu_r(k) = nu(k-1) + O_H(k)``,
 ``nu_r_dot(k) = O_H(k) / T`` (Eq. 37), tracked by a conventional sliding-mode controller with a
@@ -27,20 +27,23 @@ so inside the layer the switching term is the linear gain ``K / (M phi) = 1 / (2
 
 from __future__ import annotations
 
-from functools import cache, partial
+from collections.abc import Callable
+from functools import partial
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
 from app.config.schema import RunConfig, SMCConfig
+from app.control.algorithm1 import mpc_smc_sample
+from app.control.numeric import Block, Sample
 from app.control.phase_bounds import PhaseBounds
-from app.control.pmpc import backup_solver, configure_hard, kinematic_mpc, solve_hard
+from app.control.pmpc import backup_solver, configure_hard, kinematic_mpc, kinematic_pieces
 from app.sim.buffered import BufferedFunction
 from app.sim.compiled import compiled, shape_key
 from app.sim.model import VehicleModel, internal_forces
-from app.sim.params import VehicleParams
-from app.sim.runner import Event, StepInfo
+from app.sim.params import VEHICLES, VehicleParams
+from app.sim.runner import Event
 
 
 def smc_function(model: VehicleModel, T: float) -> ca.Function:
@@ -59,9 +62,8 @@ def smc_function(model: VehicleModel, T: float) -> ca.Function:
     )
 
 
-@cache
 def smc_step(params: VehicleParams, T: float) -> ca.Function:
-    """:func:`smc_function` compiled, built once per process and only when its library is missing."""
+    """:func:`smc_function` compiled, built only when its library is missing (kept in app.sim.cache)."""
     key = shape_key(("app.control.mpc_smc", "app.sim.model"), params=params, T=T)
     return compiled("smc", lambda: smc_function(VehicleModel(params), T), key)
 
@@ -73,6 +75,20 @@ class SMC:
         self._step = BufferedFunction(smc_step(model.params, T))
         for name in ("lam", "K", "phi"):
             self._step.inputs[name][:] = getattr(cfg, name)
+
+    @property
+    def buffer(self) -> BufferedFunction:
+        """The SMC for one sample, with its buffers (app.control.algorithm1 composes it)."""
+        return self._step
+
+    @property
+    def parameters(self) -> dict[str, NDArray[np.float64]]:
+        return {name: self._step.inputs[name] for name in ("lam", "K", "phi")}
+
+    @property
+    def state(self) -> dict[str, NDArray[np.float64]]:
+        """The surface integral carried from sample to sample."""
+        return {"int_e": self._step.inputs["int_e"]}
 
     def step(
         self, nu: NDArray[np.float64], nu_r: NDArray[np.float64], nu_r_dot: NDArray[np.float64]
@@ -92,36 +108,35 @@ class MPCSMC:
         p = cfg.pmpc
         self.T, self.Np = cfg.T, p.Np
         self.reference = reference
-        self.hmpc = kinematic_mpc(cfg, soft=False)
-        self.fallbacks = (kinematic_mpc(cfg, soft=True), kinematic_mpc(cfg, True, backup_solver(cfg.solver)))
+        hmpc, rescue = kinematic_mpc(cfg, soft=False), kinematic_mpc(cfg, soft=True)
+        self.mpcs = {"hmpc": hmpc, "rescue": rescue, "backup": kinematic_mpc(cfg, True, backup_solver(cfg.solver))}
         self._cfg = cfg
         self._bounds = PhaseBounds(cfg.constraints, cfg.allocator.k_T1)
         self.smc = SMC(model, cfg.T, cfg.smc)
+        self.blocks: dict[str, Block] = {"smc": self.smc}
         self._nu_prev = np.asarray(cfg.initial.nu0, dtype=float).copy()
-        self._no_estimate = np.full(6, np.nan)
 
-    def _phase_bounds(self, k: int) -> None:
+    @staticmethod
+    def pieces(cfg: RunConfig) -> list[Callable[[], object]]:
+        """The builders of its native libraries, slowest first (app.prepare)."""
+        return [*kinematic_pieces(cfg), partial(smc_step, VEHICLES[cfg.vehicle.params], cfg.T)]
+
+    @property
+    def sample(self) -> Sample:
+        return mpc_smc_sample
+
+    def carried(self) -> dict[str, NDArray[np.float64]]:
+        state = {"nu_prev": self._nu_prev, **self.smc.state}
+        for name, mpc in self.mpcs.items():
+            state.update({f"{name}_{key}": value for key, value in mpc.warm_start.items()})
+        return state
+
+    def weight(self, k: int) -> float:
+        """1: HMPC alone."""
+        return 1.0
+
+    def before(self, k: int) -> None:
         """Search bounds before ``k_T1``, docking bounds from it on (hard in HMPC and its fallbacks)."""
         if (bounds := self._bounds.changed(k)) is not None:
-            configure_hard(self.hmpc, self.fallbacks, self._cfg, bounds)
-
-    def _record(self, k: int, kind: str, detail: str) -> None:
-        self.events.append(Event(k, k * self.T, kind, detail))
-
-    def step(self, k: int, x: NDArray[np.float64]) -> StepInfo:
-        eta, nu = x[:6], x[6:]
-        self._phase_bounds(k)
-        p_ref = self.reference[k + 1 : k + 1 + self.Np]
-        sol = solve_hard(self.hmpc, self.fallbacks, eta, self._nu_prev, p_ref, partial(self._record, k))
-        O_H = sol.u0 if sol.success else np.zeros(6)
-        nu_r = self._nu_prev + O_H  # Eq. 37
-        tau = self.smc.step(nu, nu_r, O_H / self.T)
-        self._nu_prev[:] = nu
-        return StepInfo(
-            tau=tau,
-            tau_d_hat=self._no_estimate,
-            nu_r=nu_r,
-            w_H=1.0,
-            iter_H=sol.iterations,
-            solve_ms_H=sol.solve_ms,
-        )
+            hmpc, *fallbacks = self.mpcs.values()
+            configure_hard(hmpc, fallbacks, self._cfg, bounds)

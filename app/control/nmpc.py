@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import math
 import time
-from functools import cache
+from collections.abc import Callable
 from typing import Any, Literal
 
 import casadi as ca
@@ -54,12 +54,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.config.schema import RunConfig
+from app.control.algorithm1 import nmpc_sample
+from app.control.mpc import KinematicMPC
+from app.control.numeric import Block, Sample
 from app.control.phase_bounds import PhaseBounds
 from app.sim.buffered import BufferedFunction
+from app.sim.cache import cached
 from app.sim.model import VehicleModel, mass_matrix, state_derivative
 from app.sim.params import VehicleParams
 from app.sim.plant import rk4
-from app.sim.runner import Event, StepInfo
+from app.sim.runner import Event
 
 N_X = 12  # state [eta, nu]
 N_TAU = 6
@@ -107,7 +111,7 @@ def _collocation(par: VehicleParams, T: float, x0: ca.SX, X: ca.SX, taus: list[c
     return equations
 
 
-@cache
+@cached
 def nmpc_solver(
     par: VehicleParams,
     T: float,
@@ -118,7 +122,7 @@ def nmpc_solver(
     tol: float,
     transcription: Transcription = "collocation",
 ) -> ca.Function:
-    """The NLP as one ipopt function, built once per process and shape.
+    """The NLP as one ipopt function, kept in the process's cache (app.sim.cache) for each shape.
 
     Decision vector ``[vec(W) (6 Nc), vec(X) (12 s Np)]`` with ``W`` the scaled forces ``T M^-1 tau``
     and ``X`` the ``s`` predicted states per sample (:func:`states_per_sample`), the last of each
@@ -187,7 +191,9 @@ class NMPC:
         self._bounds = PhaseBounds(cfg.constraints, cfg.allocator.k_T1)
         self._plan = np.zeros(self._opt.size)  # last successful solution
         self._age = 0  # samples since the plan was computed
-        self._no_estimate = np.full(6, np.nan)
+        self.mpcs: dict[str, KinematicMPC] = {}
+        self.blocks: dict[str, Block] = {"nmpc": self}
+        self._k = 0  # the sample being solved (set by before)
         x_init = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
         self._guess[self._n_w :] = np.tile(x_init, self._n_s // N_X * self.Np)
         self._plan[self._n_w :] = self._guess[self._n_w :]
@@ -206,10 +212,49 @@ class NMPC:
         self._solve.inputs["lbx"][self._n_w :] = np.tile(lower, self.Np)
         self._solve.inputs["ubx"][self._n_w :] = np.tile(upper, self.Np)
 
-    def step(self, k: int, x: NDArray[np.float64]) -> StepInfo:
+    @staticmethod
+    def pieces(cfg: RunConfig) -> list[Callable[[], object]]:
+        """None: ipopt's NLP is not compiled (app.prepare)."""
+        return []
+
+    @property
+    def sample(self) -> Sample:
+        return nmpc_sample
+
+    def carried(self) -> dict[str, NDArray[np.float64]]:
+        """Nothing beyond the plant's state: the plan and its warm start stay here."""
+        return {}
+
+    def weight(self, k: int) -> float:
+        """NaN: no weight allocator."""
+        return math.nan
+
+    def before(self, k: int) -> None:
+        """The phase bounds of sample ``k`` (:meth:`_phase_bounds`), and its number for the events."""
         self._phase_bounds(k)
+        self._k = k
+
+    @property
+    def buffer(self) -> NMPC:
+        """The NMPC is its own block: called on ``x`` and ``p_ref`` (app.control.algorithm1.nmpc_sample)."""
+        return self
+
+    @property
+    def fn(self) -> ca.Function:
+        return self._solve.fn
+
+    @property
+    def parameters(self) -> dict[str, NDArray[np.float64]]:
+        return {}
+
+    def __call__(self, x: NDArray[np.float64], p_ref: NDArray[np.float64]) -> dict[str, Any]:
+        """One solve from the state ``x`` (12,) toward ``p_ref`` (3 Np,: (Np, 3) row-major): the force
+        ``tau`` (6,), the velocity the plan predicts for the next sample ``nu_r``, ipopt's
+        ``iterations`` and the ``solve_ms``. A failed solve reuses the last good plan, one sample
+        further on each time, and raises once no plan is left."""
+        k = self._k
         self._p[:N_X] = x
-        self._p[self._p_ref_slice] = self.reference[k + 1 : k + 1 + self.Np].ravel()  # (Np, 3) -> (3, Np) col-major
+        self._p[self._p_ref_slice] = p_ref
         start = time.perf_counter()
         self._solve()
         solve_ms = (time.perf_counter() - start) * 1e3
@@ -233,13 +278,12 @@ class NMPC:
         tau = self._force_scale * self._plan[N_TAU * j : N_TAU * (j + 1)]
         i = min(self._age, self.Np - 1)
         nu_next = self._plan[self._n_w + self._n_s * (i + 1) - 6 : self._n_w + self._n_s * (i + 1)]
-        return StepInfo(
-            tau=tau,
-            tau_d_hat=self._no_estimate,
-            nu_r=nu_next.copy(),  # no dynamics loop: the velocity the plan predicts for the next sample
-            iter_H=float(iterations) if iterations >= 0 else math.nan,
-            solve_ms_H=solve_ms,
-        )
+        return {
+            "tau": tau,
+            "nu_r": nu_next.copy(),  # no dynamics loop: the velocity the plan predicts for the next sample
+            "iterations": float(iterations) if iterations >= 0 else math.nan,
+            "solve_ms": solve_ms,
+        }
 
     def _shift(self, source: NDArray[np.float64]) -> None:
         """Warm start (Remark 6): ``source`` advanced by one sample, its last force and states repeated."""

@@ -17,8 +17,6 @@ axis inertia so that every axis adapts at a similar rate.
 
 from __future__ import annotations
 
-from functools import cache
-
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
@@ -87,9 +85,8 @@ def observer_function(model: VehicleModel, T: float, neurons: int, substeps: int
     )
 
 
-@cache
 def observer_step(params: VehicleParams, T: float, neurons: int, substeps: int) -> ca.Function:
-    """:func:`observer_function` compiled, built once per process and only when its library is missing."""
+    """:func:`observer_function` compiled, built only when its library is missing (kept in app.sim.cache)."""
     modules = ("app.control.observer", "app.control.sig", "app.sim.model", "app.sim.plant")
     key = shape_key(modules, params=params, T=T, neurons=neurons, substeps=substeps)
     return compiled("observer", lambda: observer_function(VehicleModel(params), T, neurons, substeps), key)
@@ -107,12 +104,11 @@ class RBFObserver:
         self._step = BufferedFunction(observer_step(model.params, T, cfg.neurons, substeps))
         self.set_gains(cfg)
         self._step.inputs["z"][:] = nu0
-        self._step.inputs["nu"][:] = nu0
-        self.tau_d_hat = self._step.inputs["tau_d_hat_prev"]
 
     @property
-    def function(self) -> ca.Function:
-        return self._step.fn
+    def buffer(self) -> BufferedFunction:
+        """One observer sample (Eqs. 32-34), with its buffers (app.control.algorithm1 composes it)."""
+        return self._step
 
     @property
     def parameters(self) -> dict[str, NDArray[np.float64]]:
@@ -121,7 +117,7 @@ class RBFObserver:
 
     @property
     def state(self) -> dict[str, NDArray[np.float64]]:
-        """What the observer carries from sample to sample (its ``nu`` is the caller's ``nu(k-1)``)."""
+        """What the observer carries from sample to sample (``nu(k-1)`` and ``tau(k-1)`` are the loop's)."""
         inputs = self._step.inputs
         return {"z": inputs["z"], "W": inputs["W"], "tau_d_hat_prev": inputs["tau_d_hat_prev"]}
 
@@ -145,15 +141,3 @@ class RBFObserver:
             ("mu2", cfg.mu2),
         ):
             self._step.inputs[name][:] = value
-
-    def step(self, nu: NDArray[np.float64], tau_prev: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Estimate for sample k from ``nu(k)`` and the control ``tau(k-1)`` that acted before it."""
-        inputs = self._step.inputs
-        inputs["nu_prev"][:] = inputs["nu"]
-        inputs["nu"][:] = nu
-        inputs["tau_prev"][:] = tau_prev
-        out = self._step()
-        inputs["z"][:] = out["z_next"]
-        inputs["W"][:] = out["W_next"]
-        inputs["tau_d_hat_prev"][:] = out["tau_d_hat"]
-        return out["tau_d_hat"]

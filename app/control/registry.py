@@ -1,8 +1,10 @@
-"""Controllers by name: every one is built from a run config, a vehicle model and the reference."""
+"""Controllers by name: every one is built from a run config, a vehicle model and the reference, and
+composes its sample of Algorithm 1 (app.control.algorithm1)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -11,19 +13,27 @@ from app.config.schema import RunConfig
 from app.control.compound import PMPCFTTSMC
 from app.control.mpc_smc import MPCSMC
 from app.control.nmpc import NMPC
+from app.control.numeric import Composed
 from app.sim.model import VehicleModel
-from app.sim.runner import Controller
 
-ControllerFactory = Callable[[RunConfig, VehicleModel, NDArray[np.float64]], Controller]
 
-CONTROLLERS: dict[str, ControllerFactory] = {
+class ControllerClass(Protocol):
+    """A controller's class: built from the run config, the vehicle model and the reference; it
+    declares the builders of its native libraries (app.prepare)."""
+
+    def __call__(self, cfg: RunConfig, model: VehicleModel, reference: NDArray[np.float64]) -> Composed: ...
+
+    def pieces(self, cfg: RunConfig) -> list[Callable[[], object]]: ...
+
+
+CONTROLLERS: dict[str, ControllerClass] = {
     PMPCFTTSMC.name: PMPCFTTSMC,
     MPCSMC.name: MPCSMC,
     NMPC.name: NMPC,
 }
 
 
-def build_controller(cfg: RunConfig, model: VehicleModel, reference: NDArray[np.float64]) -> Controller:
+def build_controller(cfg: RunConfig, model: VehicleModel, reference: NDArray[np.float64]) -> Composed:
     try:
         factory = CONTROLLERS[cfg.controller]
     except KeyError:

@@ -22,8 +22,8 @@ generated caller would otherwise end the whole function on the solver's non-fata
 outputs unwritten). Any other solver in the graph (qpOASES, ipopt) cannot be generated; the build
 fails and the graph runs uncompiled, with a warning.
 
-A loaded library is kept for the process, so later runs in a worker, a sweep or ``uuv compare``
-load nothing again. CasADi releases the GIL and its graphs are not thread-safe: a thread that
+A loaded library (and, without a compiler, a keyed graph) is kept in the process's bounded cache
+(app.sim.cache), so later runs in a worker, a sweep or ``uuv compare`` load nothing again. CasADi releases the GIL and its graphs are not thread-safe: a thread that
 builds or loads graphs holds :func:`casadi_graphs`, and lets it go while gcc compiles (a
 subprocess), so a thread pool compiles different libraries in parallel (one lock per library; see
 app/prepare.py) and a Dask worker's threads build their runs one at a time.
@@ -46,15 +46,17 @@ from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 from types import ModuleType
+from typing import cast
 
 import casadi as ca
+
+from app.sim.cache import CACHE
 
 # -O1: the 16-sub-step plant compiles in 2.3 s of CPU instead of 3.0 s (-O2) and runs as fast (5.7 us
 # per call); both keep IEEE arithmetic (no -ffast-math, no FMA on baseline x86-64), so results are equal.
 CFLAGS = ("-O1", "-shared", "-fPIC")
 _LOCKS: dict[str, threading.Lock] = {}
 _LOCKS_GUARD = threading.Lock()
-_LOADED: dict[str, ca.Function] = {}  # library path -> loaded function, for this process
 GRAPHS: Counter[str] = Counter()  # graphs built per library name (by compiled's caller in the fn form)
 LIBRARIES: Counter[str] = Counter()  # native libraries compiled per name
 
@@ -117,7 +119,7 @@ def compiled(
         name, digest, make = fn, hashlib.sha256(f"{fn};{key};{CFLAGS}".encode()).hexdigest()[:20], _counted(fn, build)
     compiler = _compiler()
     if compiler is None:
-        return make()
+        return CACHE.get_or_build(("graph", name, digest), make) if build is not None else make()
     built: list[ca.Function] = []  # the graph, once made (what runs if the library cannot be made)
 
     def generate(library: Path) -> None:
@@ -153,8 +155,8 @@ def _library(name: str, library: Path, build: Callable[[Path], None], instead: s
     with _outside_casadi():  # never wait for a library while holding CasADi: its holder may need CasADi
         library_lock.acquire()
     try:
-        if (loaded := _LOADED.get(str(library))) is not None:
-            return loaded
+        if (loaded := CACHE.get(("library", str(library)))) is not None:
+            return cast(ca.Function, loaded)
         try:
             if not library.exists():
                 LIBRARIES[name] += 1
@@ -163,7 +165,7 @@ def _library(name: str, library: Path, build: Callable[[Path], None], instead: s
         except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
             warnings.warn(f"no native {name}, {instead}: {exc}", RuntimeWarning, stacklevel=3)
             return None
-        _LOADED[str(library)] = loaded
+        CACHE.put(("library", str(library)), loaded)
         return loaded
     finally:
         library_lock.release()
@@ -221,7 +223,7 @@ _CASADI_DIR = Path(ca.__file__).parent
 def _links(fn: ca.Function) -> tuple[str, ...]:
     """What the C of ``fn`` is linked with: the libraries of the loaded functions it calls, and
     CasADi's static daqp (with its headers) when it embeds a daqp solver."""
-    library_of = {hash(loaded): path for path, loaded in tuple(_LOADED.items())}  # others may be loading
+    library_of = {hash(loaded): str(key[1]) for key, loaded in CACHE.items() if key[0] == "library"}
     called = fn.find_functions()
     external = [f for f in called if f.class_name() == "External"]
     if unknown := [f.name() for f in external if hash(f) not in library_of]:

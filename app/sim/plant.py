@@ -10,7 +10,6 @@ halving the sub-step changes a closed-loop run by less than its stated tolerance
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import cache
 
 import casadi as ca
 import numpy as np
@@ -50,9 +49,8 @@ def velocity_step_function(model: VehicleModel, T: float, substeps: int) -> ca.F
     return ca.Function("velocity_step", [nu0, tau], [nu], ["nu", "tau"], ["nu_next"])
 
 
-@cache
 def plant_step(params: VehicleParams, T: float, substeps: int) -> ca.Function:
-    """:func:`plant_step_function` compiled, built once per process and only when its library is missing."""
+    """:func:`plant_step_function` compiled, built only when its library is missing (kept in app.sim.cache)."""
     key = shape_key(("app.sim.plant", "app.sim.model"), params=params, T=T, substeps=substeps)
     return compiled("plant_step", lambda: plant_step_function(VehicleModel(params), T, substeps), key)
 
@@ -75,9 +73,14 @@ class Plant:
         self.x = np.array(x0, dtype=float)
 
     @property
-    def function(self) -> ca.Function:
-        """``x(t+T) = F(x, tau, tau_d)``, as the plant calls it."""
-        return self._step.fn
+    def buffer(self) -> BufferedFunction:
+        """``x(t+T) = F(x, tau, tau_d)`` with its buffers, as the plant calls it."""
+        return self._step
+
+    @property
+    def parameters(self) -> dict[str, NDArray[np.float64]]:
+        """None: the vehicle's parameters shape the compiled step."""
+        return {}
 
     @property
     def eta(self) -> NDArray[np.float64]:
@@ -87,18 +90,8 @@ class Plant:
     def nu(self) -> NDArray[np.float64]:
         return self.x[6:]
 
-    def saturate(self, tau: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The force the actuators deliver for the commanded ``tau`` (6,): clipped per axis to
-        ``+-tau_max`` (``vehicle.tau_max``), or ``tau`` itself when unlimited (the paper)."""
-        return saturate(tau, self.tau_max)
-
     def step(self, tau: NDArray[np.float64], tau_d: NDArray[np.float64]) -> NDArray[np.float64]:
         """Apply ``tau + tau_d`` over ``[t, t + T)`` and return the new state (a view on ``self.x``)."""
         out = self._step(x=self.x, tau=tau, tau_d=tau_d)["x_next"]
         self.x[:] = out
         return self.x
-
-
-def saturate(tau: NDArray[np.float64], tau_max: NDArray[np.float64] | None) -> NDArray[np.float64]:
-    """``tau`` clipped per axis to ``+-tau_max`` (None: unlimited)."""
-    return tau if tau_max is None else np.clip(tau, -tau_max, tau_max)

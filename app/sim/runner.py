@@ -1,17 +1,17 @@
 """The closed loop: a controller and the plant, sample by sample, into preallocated arrays.
 
-The runner knows nothing of which controller it runs (any object with the :class:`Controller`
-step interface, advanced sample by sample, or a :class:`Stepper` that advances it with its plant
-several samples at a time) nor of who watches it: a callback sees the log as it grows (progress
-bars, live frames, cancellation), and a stepper's batch ends at every callback sample.
+The runner knows nothing of which controller it runs (a :class:`Stepper` advances a controller
+and its plant over a run of samples: app.control.numeric sample by sample, app.control.fused in
+native batches) nor of who watches it: a callback sees the log as it grows (progress bars, live
+frames, cancellation), and a stepper's batch ends at every callback sample.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,21 +28,6 @@ def diverged(x: NDArray[np.float64]) -> NDArray[np.bool_]:
     return ~inside
 
 
-@dataclass(slots=True)
-class StepInfo:
-    """What a controller reports for one sample; NaN where a sub-controller did not run."""
-
-    tau: NDArray[np.float64]  # control force and moment acting over [t_k, t_k + T) (6,)
-    tau_d_hat: NDArray[np.float64]  # disturbance estimate (6,)
-    nu_r: NDArray[np.float64]  # reference velocity of the dynamics loop (6,)
-    w_H: float = np.nan  # HMPC weight of the allocator
-    iter_H: float = np.nan
-    iter_S: float = np.nan
-    solve_ms_H: float = np.nan
-    solve_ms_S: float = np.nan
-    step_ms: float = np.nan  # wall time per sample of a fused batch (app.control.fused): control and plant
-
-
 @dataclass(frozen=True)
 class Event:
     """Something a run recorded and recovered from (or stopped on), at sample ``k``."""
@@ -54,12 +39,10 @@ class Event:
 
 
 class Controller(Protocol):
-    """The one step interface of every controller: state in, control and its record out."""
+    """What the runner knows of every controller: its name and the events it records."""
 
     name: str
     events: list[Event]
-
-    def step(self, k: int, x: NDArray[np.float64]) -> StepInfo: ...
 
 
 @dataclass
@@ -80,7 +63,7 @@ class RunLog:
     scalars: dict[str, NDArray[np.float64]] = field(init=False)
     n: int = 0
 
-    SCALARS = ("w_H", "iter_H", "iter_S", "solve_ms_H", "solve_ms_S", "step_ms")
+    SCALARS = ("w_H", "iter_H", "iter_S", "solve_ms_H", "solve_ms_S", "step_ms")  # NaN where none
 
     def __post_init__(self) -> None:
         N = self.t.size
@@ -88,15 +71,15 @@ class RunLog:
         self.tau, self.tau_cmd, self.tau_d_hat, self.nu_r = (np.full((N, 6), np.nan) for _ in range(4))
         self.scalars = {name: np.full(N, np.nan) for name in self.SCALARS}
 
-    def record(self, k: int, x: NDArray[np.float64], info: StepInfo, tau_applied: NDArray[np.float64]) -> None:
-        self.x[k] = x
-        self.tau[k] = tau_applied
-        self.tau_cmd[k] = info.tau
-        self.tau_d_hat[k] = info.tau_d_hat
-        self.nu_r[k] = info.nu_r
-        for name in self.SCALARS:
-            self.scalars[name][k] = getattr(info, name)
-        self.n = k + 1
+    VECTORS = ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r")
+
+    def write(self, rows: int | slice, values: Mapping[str, Any]) -> None:
+        """Rows ``rows`` of every series from ``values`` by name (the scalars it holds; others ignored)."""
+        for name in self.VECTORS:
+            getattr(self, name)[rows] = values[name]
+        for name, series in self.scalars.items():
+            if name in values:
+                series[rows] = values[name]
 
     def truncated(self) -> RunLog:
         """A copy holding only the filled rows (for a run that stopped early)."""
@@ -132,24 +115,6 @@ class Stepper(Protocol):
     def advance(self, start: int, stop: int, log: RunLog) -> None: ...
 
 
-class StepByStep:
-    """The controller's own step, then the plant's, sample after sample."""
-
-    def __init__(self, controller: Controller, plant: Plant) -> None:
-        self.controller, self.plant = controller, plant
-
-    def advance(self, start: int, stop: int, log: RunLog) -> None:
-        plant = self.plant
-        for k in range(start, stop):
-            x = plant.x
-            info = self.controller.step(k, x)
-            tau = plant.saturate(info.tau)
-            log.record(k, x, info, tau)
-            plant.step(tau, log.tau_d[k])
-            if diverged(plant.x):
-                return
-
-
 Callback = Callable[[RunLog], bool]  # called every few samples; return False to stop the run
 
 
@@ -165,13 +130,12 @@ def run_closed_loop(
     *,
     callback: Callback | None = None,
     callback_every: int = 10,
-    stepper: Stepper | None = None,
+    stepper: Stepper,
 ) -> LoopOutcome:
     """Run every sample of ``log``; stop early on divergence, a controller error, or the callback.
 
-    ``stepper`` (by default :class:`StepByStep`), built on ``controller`` and ``plant``, advances
-    both from one callback sample to the next."""
-    stepper = stepper or StepByStep(controller, plant)
+    ``stepper``, built on ``controller`` and ``plant``, advances both from one callback sample to
+    the next."""
     events: list[Event] = []
     status: RunStatus = "succeeded"
     reason = ""

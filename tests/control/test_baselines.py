@@ -175,11 +175,17 @@ def test_nmpc_fails_the_run_when_no_plan_is_left():
     cfg = load_config("case1", {"duration": 0.2, "controller": "mpc", "pmpc.Np": 5, "pmpc.Nc": 2})
     nmpc = build_controller(cfg, VehicleModel(VEHICLES[cfg.vehicle.params]), run_reference(cfg))
     x = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
-    nmpc.step(0, x)
+    reference = run_reference(cfg)
+
+    def step(k):
+        nmpc.before(k)
+        return nmpc(x=x, p_ref=reference[k + 1 : k + 1 + cfg.pmpc.Np].ravel())
+
+    step(0)
     x[7] = np.nan
     for k in range(1, cfg.pmpc.Np):
-        assert np.all(np.isfinite(nmpc.step(k, x).tau)), "the last good plan's forces"
+        assert np.all(np.isfinite(step(k)["tau"])), "the last good plan's forces"
     with pytest.raises(RuntimeError, match="no plan left"):
-        nmpc.step(cfg.pmpc.Np, x)
+        step(cfg.pmpc.Np)
     statuses = {e.detail.split(";")[0] for e in nmpc.events}
     assert len(nmpc.events) == cfg.pmpc.Np - 1 and statuses == {"ipopt Invalid_Number_Detected"}, nmpc.events

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from app.config.loader import ConfigError, load_config
+from app.config.presets import PRESETS
 from app.control import pmpc as pmpc_module
 from app.control.fused import FusedStep
 from app.control.mpc import KinematicMPC
@@ -54,6 +55,21 @@ def test_fused_step_equals_the_step_by_step_loop(preset, overrides):
     assert_same_run(step_by_step, fused)
     assert_timed_alike(step_by_step, fused)
     assert np.isfinite(fused.log.scalars["step_ms"]).all()
+
+
+@pytest.mark.parametrize("preset", sorted(PRESETS))
+def test_every_preset_runs_to_the_bit_alike_in_both_evaluations(preset):
+    """Every preset with its transition moved early (SMPC alone, both, HMPC alone within 3 s): the
+    composition evaluated on numbers and as native batches logs the same numbers, to the bit."""
+    overrides = {"duration": 3.0, "allocator.k_T1": 90, "allocator.k_T2": 190}
+    step_by_step = simulate(load_config(preset, {**overrides, **OFF}))
+    fused = simulate(load_config(preset, {**overrides, **ON}))
+    assert step_by_step.status == fused.status == "succeeded", (step_by_step.reason, fused.reason)
+    for name in ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r"):
+        a, b = getattr(step_by_step.log, name), getattr(fused.log, name)
+        assert np.array_equal(a, b), f"{name} differs by {np.abs(a - b).max():.2e}"
+    assert [(e.k, e.kind) for e in step_by_step.events] == [(e.k, e.kind) for e in fused.events]
+    assert_timed_alike(step_by_step, fused)
 
 
 def test_a_live_edit_applies_from_the_next_sample_in_both_loops():

@@ -9,9 +9,11 @@ import pytest
 
 from app.config.loader import load_config
 from app.config.schema import AttitudeBounds, SolverConfig, SolverName
+from app.control import algorithm1
+from app.control.algorithm1 import Solve
+from app.control.arithmetic import Numbers
 from app.control.ltv import linearisation_function
-from app.control.mpc import KinematicMPC, MPCSolution, Weights, checkpoints, condensed_qp, ltv_qp
-from app.control.pmpc import solve_hard
+from app.control.mpc import KinematicMPC, Weights, checkpoints, condensed_qp, ltv_qp
 from app.control.prediction import prediction_function
 from app.sim.model import J
 from app.sim.trajectory import run_reference
@@ -131,45 +133,51 @@ def test_ltv_qp_path_agrees_with_ipopt(soft, solver):
     assert worst < 1e-4, f"{solver} and ipopt first increments differ by {worst:.2e}"
 
 
-class _Stub:
-    """A sub-problem that answers with a fixed success (for the fallback chain)."""
+class _ScriptedSolves(Numbers):
+    """An evaluation whose sub-problems answer with a fixed success (for the fallback chain)."""
 
-    def __init__(self, success: bool, name: str) -> None:
-        self.success, self.solver_name, self.nominal = success, name, np.zeros(6 * Nc)
-        self.prediction = "ltv"
-        self.calls: list[object] = []
+    def __init__(self, success: dict[str, bool]) -> None:
+        super().__init__()
+        self.success = success
+        self.nominals: dict[str, object] = {}
 
-    def solve(self, eta, nu_prev, p_ref, nominal=None):
-        self.calls.append(nominal)
-        return MPCSolution(np.full(6, 0.1), self.success, "ok" if self.success else "failed", 3.0, 0.01)
+    def solve(self, name, ran, eta, nu_prev, p_ref, nominal):
+        if not ran:
+            return Solve(self.zeros(6 * Nc), self.zeros(6 * Nc), self.zeros(1), False, 0.0, 0.0)
+        self.nominals[name] = nominal
+        return Solve(np.full(6 * Nc, 0.1), np.zeros(6 * Nc), np.zeros(1), self.success[name], 0.01, 3.0)
+
+    def call(self, name, **inputs):
+        raise AssertionError(f"the fallback chain calls no component ({name})")
+
+
+def _hard_chain(success: dict[str, bool]) -> tuple[algorithm1.Kinematics, _ScriptedSolves]:
+    ev = _ScriptedSolves(success)
+    state = {"x": np.zeros(12), "nu_prev": np.zeros(6)}
+    for name in algorithm1.HARD:
+        state.update(
+            {f"{name}_x0": np.full(6 * Nc, 0.5), f"{name}_lam_x0": np.zeros(6 * Nc), f"{name}_lam_g0": np.zeros(1)}
+        )
+    shapes = algorithm1.Shapes(n_u=dict.fromkeys(algorithm1.HARD, 6 * Nc), T=T, observer=False)
+    return algorithm1.hard_chain(ev, shapes, True, state, {}, np.zeros(3 * Np)), ev
+
+
+def _events(out: algorithm1.Kinematics) -> list[str]:
+    failed = [bool(out.flags.get(f"{n[0]}_ran")) and not out.flags.get(f"{n[0]}_ok") for n in algorithm1.SUB_PROBLEMS]
+    return [kind for kind, _ in algorithm1.events(failed, dict.fromkeys(algorithm1.SUB_PROBLEMS, "x"), "qpoases")]
 
 
 def test_a_failed_fallback_is_retried_with_the_second_solver_and_recorded():
-    events = []
-    hmpc, rescue, backup = _Stub(False, "daqp"), _Stub(False, "daqp"), _Stub(True, "qpoases")
-    sol = solve_hard(
-        hmpc,
-        (rescue, backup),
-        np.zeros(6),
-        np.zeros(6),
-        np.zeros((Np, 3)),
-        lambda kind, detail: events.append((kind, detail)),
+    out, ev = _hard_chain({"hmpc": False, "rescue": False, "backup": True})
+    assert out.flags["b_ok"] and out.iterations[1] == 9.0, out
+    assert np.array_equal(out.O, np.full(6, 0.1)), "the backup's plan"
+    assert _events(out) == ["hmpc_infeasible", "fallback_retried"]
+    assert all(np.array_equal(ev.nominals[name], np.full(6 * Nc, 0.5)) for name in algorithm1.HARD), (
+        "both fallbacks linearise where HMPC did"
     )
-    assert sol.success and sol.iterations == 9.0, sol
-    assert [kind for kind, _ in events] == ["hmpc_infeasible", "fallback_retried"], events
-    assert "qpoases" in events[1][1]
-    assert rescue.calls and backup.calls, "both fallbacks linearise where HMPC did"
-    events.clear()
-    sol = solve_hard(
-        hmpc,
-        (rescue, _Stub(False, "qpoases")),
-        np.zeros(6),
-        np.zeros(6),
-        np.zeros((Np, 3)),
-        lambda kind, detail: events.append((kind, detail)),
-    )
-    assert not sol.success
-    assert [kind for kind, _ in events] == ["hmpc_infeasible", "fallback_retried", "fallback_failed"]
+    out, _ = _hard_chain({"hmpc": False, "rescue": False, "backup": False})
+    assert not out.flags["b_ok"] and np.array_equal(out.O, np.zeros(6)), "every link failed: the velocity is held"
+    assert _events(out) == ["hmpc_infeasible", "fallback_retried", "fallback_failed"]
 
 
 def test_bounds_kept_at_the_checkpoints_hold_over_the_whole_horizon():

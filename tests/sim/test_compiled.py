@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from app.sim import compiled as native
+from app.sim.cache import ProcessCache
 from app.sim.clock import native_clock
 from app.sim.compiled import compiled
 from app.sim.model import VehicleModel
@@ -45,7 +46,7 @@ def test_a_graph_calling_a_library_unknown_here_runs_uncompiled(tmp_path, monkey
     outer = ca.Function("cube_plus_one", [y], [inner(y) + 1])
     linked = compiled(outer)
     assert linked.class_name() == "External" and float(linked(2.0)) == 9.0
-    monkeypatch.setattr(native, "_LOADED", {})  # as if another process had loaded `cube`
+    monkeypatch.setattr(native, "CACHE", ProcessCache())  # as if another process had loaded `cube`
     with pytest.warns(RuntimeWarning, match="cube, not loaded"):
         assert compiled(ca.Function("cube_plus_two", [y], [inner(y) + 2])).class_name() == "MXFunction"
 

@@ -1,0 +1,264 @@
+"""Algorithm 1, one sample, written once: the compositions of the PMPC-FTTSMC and the MPC-SMC.
+
+A sample is composed of its components' sample functions: the weight allocator's choice of
+sub-problems, the kinematic MPCs with their warm starts (Remark 6) and the fallback chain of SPEC
+section 3, the observer (Eqs. 32-34), the velocity controller (FTTSMC, Eq. 41, or the baseline's
+SMC), the actuator limits and the plant (Eqs. 1-2). The composition never evaluates anything
+itself: an :class:`Evaluation` does, numerically sample by sample (app.control.numeric: numpy
+buffers, the solvers' own statistics) or symbolically into the native batch (app.control.fused:
+CasADi graphs, daqp, generated as C). What differs per sample (a sub-problem skipped, a fallback
+whose predecessor succeeded) is a flag of the composition; the evaluation decides how to skip.
+
+Every value is a number (numpy array, float, bool) or a CasADi symbol, so the same arithmetic
+runs both ways: ``select`` for a choice, products with 0/1 flags for the chain.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+from app.control.arithmetic import Arithmetic, Value
+
+State = Mapping[str, Value]  # what a sample carries to the next, by name (app.control.numeric.carried)
+
+WARM_START = ("x0", "lam_x0", "lam_g0")  # a sub-problem's primal and dual warm start (Remark 6)
+HARD = ("hmpc", "rescue", "backup")  # HMPC and its exact-penalty fallbacks, in the order tried (SPEC 3)
+SUB_PROBLEMS = ("smpc", *HARD)
+FLAGS = tuple(f"{name[0]}_{flag}" for name in SUB_PROBLEMS for flag in ("ran", "ok"))  # s_ran, s_ok, ...
+VECTORS = {"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_r": 6}  # a sample's record: its vectors,
+SCALARS = ("w_H", "solve_ms_S", "solve_ms_H", "iter_S", "iter_H")  # its scalars and its FLAGS
+
+
+@dataclass(frozen=True)
+class Solve:
+    """One sub-problem's outcome in a sample; all zero where it did not run."""
+
+    x: Value  # the solver's point (n_x,)
+    lam_x: Value
+    lam_g: Value
+    ok: Value  # ran and succeeded (1/0)
+    solve_ms: Value
+    iterations: Value  # NaN where the solver reports none (daqp)
+
+
+@dataclass(frozen=True)
+class Inputs:
+    """What a sample reads besides its state: ``p_d(k+1 .. k+Np)`` ((Np, 3) numerically, (3 Np,)
+    column-major symbolically), the disturbance (6,), the HMPC weight and the actuator limit (6,)."""
+
+    p_ref: Value
+    tau_d: Value
+    w_H: Value
+    tau_max: Value
+
+
+class Evaluation(Arithmetic, Protocol):
+    """How a composition is evaluated: on numbers, or on symbols."""
+
+    def solve(self, name: str, ran: Value, eta: Value, nu_prev: Value, p_ref: Value, nominal: Value) -> Solve:
+        """Kinematic MPC ``name`` where ``ran`` (skipped otherwise: a zero :class:`Solve`), warm started
+        from the state (Remark 6), its LTV prediction linearised around ``nominal``."""
+        ...
+
+    def call(self, name: str, **inputs: Value) -> dict[str, Value]:
+        """Block ``name``'s sample function (observer, fttsmc, smc, plant) on ``inputs`` and its
+        parameters (gains, weights: read in place, so a live edit applies from the next sample)."""
+        ...
+
+
+@dataclass(frozen=True)
+class Shapes:
+    """The sizes a composition needs: each kinematic MPC's decision vector and increments."""
+
+    n_u: Mapping[str, int]  # increments per sub-problem, 6 Nc
+    T: float
+    observer: bool
+
+
+def next_warm_start(
+    ops: Arithmetic, ran: Value, ok: Value, x: Value, lam_x: Value, lam_g: Value, warm: Mapping[str, Value], n_u: int
+) -> tuple[Value, Value, Value]:
+    """Remark 6: the next ``(x0, lam_x0, lam_g0)`` of a sub-problem. After a solve that succeeded,
+    the rest of its point ``x`` shifted by one sample (the slacks, which cover the whole horizon,
+    kept) and its multipliers; after one that failed, a cold primal start; where it did not run
+    (``ran`` 0), the ``warm`` start as it was. ``n_u`` = 6 Nc increments lead ``x``."""
+    x0, lam_x0, lam_g0 = warm["x0"], warm["lam_x0"], warm["lam_g0"]
+    shifted = ops.concat(x[6:n_u], ops.zeros(6), x[n_u:])
+    return (
+        ops.select(ran, ops.select(ok, shifted, ops.zeros(x0.shape[0])), x0),
+        ops.select(ok, lam_x, lam_x0),
+        ops.select(ok, lam_g, lam_g0),
+    )
+
+
+def _warm_started(ev: Evaluation, name: str, shapes: Shapes, ran: Value, sol: Solve, state: State) -> dict[str, Value]:
+    """Sub-problem ``name``'s next warm start (:func:`next_warm_start`) as carried state."""
+    warm = {key: state[f"{name}_{key}"] for key in WARM_START}
+    values = next_warm_start(ev, ran, sol.ok, sol.x, sol.lam_x, sol.lam_g, warm, shapes.n_u[name])
+    return {f"{name}_{key}": value for key, value in zip(WARM_START, values, strict=True)}
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """A kinematics loop's outcome: the increment ``O`` (6,) and the record of its solves (SMPC's,
+    then HMPC's with its fallbacks)."""
+
+    O: Value
+    solve_ms: tuple[Value, Value]
+    iterations: tuple[Value, Value]
+    flags: dict[str, Value]
+
+
+def hard_chain(
+    ev: Evaluation, shapes: Shapes, ran: Value, state: State, carried: dict[str, Value], p_ref: Value
+) -> Kinematics:
+    """HMPC (Eq. 27) where ``ran``; if it fails, the exact-penalty fallback (the soft form with the
+    same bounds), then the same problem with the second solver (SPEC section 3); when every one
+    fails, the increment is zero: the velocity is held. Under LTV the fallbacks linearise where
+    HMPC did. Their solve times and iterations add up; their warm starts go into ``carried``."""
+    eta, nu_prev = state["x"][:6], state["nu_prev"]
+    nominal = state["hmpc_x0"][: shapes.n_u["hmpc"]]
+    O, solve_ms, iterations, flags = ev.zeros(6), 0.0, 0.0, {}
+    solves = []
+    for name in HARD:
+        sol = ev.solve(name, ran, eta, nu_prev, p_ref, nominal)
+        carried.update(_warm_started(ev, name, shapes, ran, sol, state))
+        flags.update({f"{name[0]}_ran": ran, f"{name[0]}_ok": sol.ok})
+        solve_ms, iterations = solve_ms + sol.solve_ms, iterations + sol.iterations
+        solves.append(sol)
+        ran = ran * (1 - sol.ok)  # the next link runs where this one ran and failed
+    for sol in reversed(solves):  # the first that succeeded
+        O = ev.select(sol.ok, sol.x[:6], O)
+    return Kinematics(O, (0.0, solve_ms), (0.0, iterations), flags)
+
+
+def pmpc(ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs) -> Kinematics:
+    """The PMPC (Eqs. 23-31): SMPC where ``w_H < 1``, HMPC and its fallbacks where ``w_H > 0``
+    (Algorithm 1), blended ``O_p = w_S O_S + w_H O_H`` (Eq. 23; a failed SMPC holds its share)."""
+    w_H = inputs.w_H
+    s_ran = w_H < 1
+    eta, nu_prev = state["x"][:6], state["nu_prev"]
+    smpc = ev.solve("smpc", s_ran, eta, nu_prev, inputs.p_ref, state["smpc_x0"][: shapes.n_u["smpc"]])
+    carried.update(_warm_started(ev, "smpc", shapes, s_ran, smpc, state))
+    hard = hard_chain(ev, shapes, w_H > 0, state, carried, inputs.p_ref)
+    O_S = ev.select(smpc.ok, smpc.x[:6], ev.zeros(6))
+    O_p = (1 - w_H) * O_S + w_H * hard.O
+    flags = {"s_ran": s_ran, "s_ok": smpc.ok, **hard.flags}
+    solve_ms, iterations = (smpc.solve_ms, hard.solve_ms[1]), (smpc.iterations, hard.iterations[1])
+    return Kinematics(O_p, solve_ms, iterations, flags)
+
+
+def pmpc_fttsmc_sample(
+    ev: Evaluation, shapes: Shapes, state: State, inputs: Inputs
+) -> tuple[dict[str, Value], dict[str, Value]]:
+    """One sample of the PMPC-FTTSMC and the plant: ``(carried state, record)``."""
+    carried: dict[str, Value] = {}
+    kin = pmpc(ev, shapes, state, carried, inputs)
+    x, nu_prev = state["x"], state["nu_prev"]
+    nu = x[6:]
+    nu_r = nu_prev + kin.O  # Eq. 37
+    if shapes.observer:
+        out = ev.call(
+            "observer", nu=nu, nu_prev=nu_prev, tau_prev=state["tau_prev"],
+            tau_d_hat_prev=state["tau_d_hat_prev"], z=state["z"], W=state["W"],
+        )  # fmt: skip
+        tau_d_hat = out["tau_d_hat"]
+        carried.update({"z": out["z_next"], "W": out["W_next"], "tau_d_hat_prev": tau_d_hat})
+    else:
+        tau_d_hat = ev.zeros(6)
+    out = ev.call(
+        "fttsmc", nu=nu, nu_r=nu_r, nu_r_dot=kin.O / shapes.T, tau_d_hat=tau_d_hat,
+        int_e=state["int_e"], int_sig=state["int_sig"],
+    )  # fmt: skip
+    carried.update({"int_e": out["int_e_next"], "int_sig": out["int_sig_next"]})
+    record = _actuated(ev, state, carried, inputs, out["tau"], tau_d_hat, nu_r)
+    carried.update({"nu_prev": nu, "tau_prev": record["tau"]})  # the observer's input: the force applied
+    w_H = inputs.w_H
+    return carried, _record(ev, record, kin, w_H < 1, w_H > 0, w_H)
+
+
+def mpc_smc_sample(
+    ev: Evaluation, shapes: Shapes, state: State, inputs: Inputs
+) -> tuple[dict[str, Value], dict[str, Value]]:
+    """One sample of the MPC-SMC baseline (SPEC section 5) and the plant: HMPC and its fallbacks on
+    every sample, ``nu_r = nu(k-1) + O_H`` (Eq. 37), the SMC, no observer (``tau_d_hat`` NaN)."""
+    carried: dict[str, Value] = {}
+    hard = hard_chain(ev, shapes, 1, state, carried, inputs.p_ref)
+    kin = Kinematics(hard.O, hard.solve_ms, hard.iterations, {"s_ran": 0, "s_ok": 0, **hard.flags})
+    nu_r = state["nu_prev"] + kin.O
+    out = ev.call("smc", nu=state["x"][6:], nu_r=nu_r, nu_r_dot=kin.O / shapes.T, int_e=state["int_e"])
+    carried.update({"int_e": out["int_e_next"], "nu_prev": state["x"][6:]})
+    no_estimate = ev.zeros(6) + math.nan
+    return carried, _record(ev, _actuated(ev, state, carried, inputs, out["tau"], no_estimate, nu_r), kin, 0, 1, 1.0)
+
+
+def nmpc_sample(
+    ev: Evaluation, shapes: Shapes, state: State, inputs: Inputs
+) -> tuple[dict[str, Value], dict[str, Value]]:
+    """One sample of the traditional MPC baseline (SPEC section 5) and the plant: the forces of one
+    NLP over the vehicle model (app.control.nmpc; numbers only), no observer, no weight allocator."""
+    carried: dict[str, Value] = {}
+    out = ev.call("nmpc", x=state["x"], p_ref=inputs.p_ref)
+    nan = math.nan
+    no_estimate = ev.zeros(6) + nan
+    kin = Kinematics(ev.zeros(6), (nan, out["solve_ms"]), (nan, out["iterations"]), dict.fromkeys(FLAGS, 0))
+    return carried, _record(
+        ev, _actuated(ev, state, carried, inputs, out["tau"], no_estimate, out["nu_r"]), kin, 0, 1, nan
+    )
+
+
+def _actuated(
+    ev: Evaluation,
+    state: State,
+    carried: dict[str, Value],
+    inputs: Inputs,
+    tau_cmd: Value,
+    tau_d_hat: Value,
+    nu_r: Value,
+) -> dict[str, Value]:
+    """The actuators (``vehicle.tau_max``) and the plant over the sample (Eqs. 1-2): the state carried on."""
+    x = state["x"]
+    tau = ev.clip(tau_cmd, inputs.tau_max)
+    x_next = ev.call("plant", x=x, tau=tau, tau_d=inputs.tau_d)["x_next"]
+    carried["x"] = x_next
+    return {"x": x, "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_r": nu_r}
+
+
+def _record(
+    ev: Evaluation, vectors: dict[str, Value], kin: Kinematics, s_ran: Value, h_ran: Value, w_H: Value
+) -> dict[str, Value]:
+    """A sample's record: solve times and iterations NaN where the sub-problem did not run."""
+    (ms_S, ms_H), (it_S, it_H), nan = kin.solve_ms, kin.iterations, math.nan
+    return {
+        **vectors,
+        "w_H": w_H,
+        "solve_ms_S": ev.select(s_ran, ms_S, nan),
+        "solve_ms_H": ev.select(h_ran, ms_H, nan),
+        "iter_S": ev.select(s_ran, it_S, nan),
+        "iter_H": ev.select(h_ran, it_H, nan),
+        **kin.flags,
+    }
+
+
+# What an event of the PMPC says, by kind (both evaluations record alike)
+EVENT_DETAILS = {
+    "smpc_failed": "SMPC {status}; velocity held",
+    "hmpc_infeasible": "HMPC {status}; exact-penalty fallback",
+    "fallback_retried": "fallback {status}; retried with {backup}",
+    "fallback_failed": "fallback {status}; velocity held",
+}
+_FAILURE_EVENTS = dict(zip(SUB_PROBLEMS, EVENT_DETAILS, strict=True))  # a failed sub-problem's event
+
+
+def events(failed: Sequence[bool], status: Mapping[str, str], backup: str) -> list[tuple[str, str]]:
+    """The events ``(kind, detail)`` of a sample whose sub-problems ``failed`` (ran and did not
+    succeed; in :data:`SUB_PROBLEMS` order), with each one's solver ``status``."""
+    out = []
+    for name, happened in zip(SUB_PROBLEMS, failed, strict=True):
+        if happened:
+            kind = _FAILURE_EVENTS[name]
+            out.append((kind, EVENT_DETAILS[kind].format(status=status[name], backup=backup)))
+    return out
