@@ -1,9 +1,10 @@
-"""Algorithm 1, one sample, written once: the compositions of the PMPC-FTTSMC and the MPC-SMC.
+"""Algorithm 1, one sample, written once: the compositions of the PMPC-FTTSMC and of the baselines.
 
 A sample is composed of its components' sample functions: the weight allocator's choice of
 sub-problems, the kinematic MPCs with their warm starts (Remark 6) and the fallback chain of SPEC
 section 3, the observer (Eqs. 32-34), the velocity controller (FTTSMC, Eq. 41, or the baseline's
-SMC), the actuator limits and the plant (Eqs. 1-2). The composition never evaluates anything
+SMC), the actuator limits and the plant (Eqs. 1-2); the ``mpc`` baseline's NLP takes the place of
+both loops. The composition never evaluates anything
 itself: an :class:`Evaluation` does, numerically sample by sample (app.control.numeric: numpy
 buffers, the solvers' own statistics) or symbolically into the native batch (app.control.fused:
 CasADi graphs, daqp, generated as C). What differs per sample (a sub-problem skipped, a fallback
@@ -16,9 +17,9 @@ runs both ways: ``select`` for a choice, products with 0/1 flags for the chain.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 from app.control.arithmetic import Arithmetic, Value
 
@@ -27,13 +28,14 @@ State = Mapping[str, Value]  # what a sample carries to the next, by name (app.c
 WARM_START = ("x0", "lam_x0", "lam_g0")  # a sub-problem's primal and dual warm start (Remark 6)
 HARD = ("hmpc", "rescue", "backup")  # HMPC and its exact-penalty fallbacks, in the order tried (SPEC 3)
 SUB_PROBLEMS = ("smpc", *HARD)
-FLAGS = tuple(f"{name[0]}_{flag}" for name in SUB_PROBLEMS for flag in ("ran", "ok"))  # s_ran, s_ok, ...
+RAN_OK = {name: (f"{name[0]}_ran", f"{name[0]}_ok") for name in SUB_PROBLEMS}  # each one's flags in a record
+FLAGS = tuple(flag for pair in RAN_OK.values() for flag in pair)  # s_ran, s_ok, h_ran, ...
+WARM = {name: tuple(f"{name}_{key}" for key in WARM_START) for name in SUB_PROBLEMS}  # its carried warm start
 VECTORS = {"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_r": 6}  # a sample's record: its vectors,
 SCALARS = ("w_H", "solve_ms_S", "solve_ms_H", "iter_S", "iter_H")  # its scalars and its FLAGS
 
 
-@dataclass(frozen=True)
-class Solve:
+class Solve(NamedTuple):
     """One sub-problem's outcome in a sample; all zero where it did not run."""
 
     x: Value  # the solver's point (n_x,)
@@ -42,12 +44,12 @@ class Solve:
     ok: Value  # ran and succeeded (1/0)
     solve_ms: Value
     iterations: Value  # NaN where the solver reports none (daqp)
+    u0: Value  # the first increment u(k|k), x[:6]
 
 
-@dataclass(frozen=True)
-class Inputs:
-    """What a sample reads besides its state: ``p_d(k+1 .. k+Np)`` ((Np, 3) numerically, (3 Np,)
-    column-major symbolically), the disturbance (6,), the HMPC weight and the actuator limit (6,)."""
+class Inputs(NamedTuple):
+    """What a sample reads besides its state: ``p_d(k+1 .. k+Np)`` (3 Np,: x, y, z of each sample in
+    turn), the disturbance (6,), the HMPC weight and the actuator limit (6,; inf where unlimited)."""
 
     p_ref: Value
     tau_d: Value
@@ -68,10 +70,15 @@ class Evaluation(Arithmetic, Protocol):
         parameters (gains, weights: read in place, so a live edit applies from the next sample)."""
         ...
 
+    def where(self, condition: Value, changes: Callable[[], dict[str, Value]]) -> dict[str, Value]:
+        """The carried state's entries ``changes()`` where ``condition`` holds, and as they were
+        elsewhere (numbers: where it does not hold, ``changes`` is not called and nothing changes)."""
+        ...
+
 
 @dataclass(frozen=True)
 class Shapes:
-    """The sizes a composition needs: each kinematic MPC's decision vector and increments."""
+    """What shapes a composition: each kinematic MPC's increments, the sample time, an observer or none."""
 
     n_u: Mapping[str, int]  # increments per sub-problem, 6 Nc
     T: float
@@ -79,30 +86,30 @@ class Shapes:
 
 
 def next_warm_start(
-    ops: Arithmetic, ran: Value, ok: Value, x: Value, lam_x: Value, lam_g: Value, warm: Mapping[str, Value], n_u: int
+    ops: Arithmetic, ok: Value, x: Value, lam_x: Value, lam_g: Value, warm: Mapping[str, Value], n_u: int
 ) -> tuple[Value, Value, Value]:
-    """Remark 6: the next ``(x0, lam_x0, lam_g0)`` of a sub-problem. After a solve that succeeded,
-    the rest of its point ``x`` shifted by one sample (the slacks, which cover the whole horizon,
-    kept) and its multipliers; after one that failed, a cold primal start; where it did not run
-    (``ran`` 0), the ``warm`` start as it was. ``n_u`` = 6 Nc increments lead ``x``."""
+    """Remark 6: the next ``(x0, lam_x0, lam_g0)`` of a sub-problem that ran. After a solve that
+    succeeded, the rest of its point ``x`` shifted by one sample (the slacks, which cover the whole
+    horizon, kept) and its multipliers; after one that failed, a cold primal start and the ``warm``
+    multipliers as they were. ``n_u`` = 6 Nc increments lead ``x``."""
     x0, lam_x0, lam_g0 = warm["x0"], warm["lam_x0"], warm["lam_g0"]
     shifted = ops.concat(x[6:n_u], ops.zeros(6), x[n_u:])
-    return (
-        ops.select(ran, ops.select(ok, shifted, ops.zeros(x0.shape[0])), x0),
-        ops.select(ok, lam_x, lam_x0),
-        ops.select(ok, lam_g, lam_g0),
-    )
+    return ops.select(ok, shifted, ops.zeros(x0.shape[0])), ops.select(ok, lam_x, lam_x0), ops.select(ok, lam_g, lam_g0)
 
 
 def _warm_started(ev: Evaluation, name: str, shapes: Shapes, ran: Value, sol: Solve, state: State) -> dict[str, Value]:
-    """Sub-problem ``name``'s next warm start (:func:`next_warm_start`) as carried state."""
-    warm = {key: state[f"{name}_{key}"] for key in WARM_START}
-    values = next_warm_start(ev, ran, sol.ok, sol.x, sol.lam_x, sol.lam_g, warm, shapes.n_u[name])
-    return {f"{name}_{key}": value for key, value in zip(WARM_START, values, strict=True)}
+    """Sub-problem ``name``'s next warm start (:func:`next_warm_start`) as carried state, where it ran."""
+
+    def changes() -> dict[str, Value]:
+        names = WARM[name]
+        warm = dict(zip(WARM_START, (state[carried] for carried in names), strict=True))
+        values = next_warm_start(ev, sol.ok, sol.x, sol.lam_x, sol.lam_g, warm, shapes.n_u[name])
+        return dict(zip(names, values, strict=True))
+
+    return ev.where(ran, changes)
 
 
-@dataclass(frozen=True)
-class Kinematics:
+class Kinematics(NamedTuple):
     """A kinematics loop's outcome: the increment ``O`` (6,) and the record of its solves (SMPC's,
     then HMPC's with its fallbacks)."""
 
@@ -112,6 +119,9 @@ class Kinematics:
     flags: dict[str, Value]
 
 
+_HARD_SKIPPED = {flag: 0 for name in HARD for flag in RAN_OK[name]}  # the chain's flags where it did not run
+
+
 def hard_chain(
     ev: Evaluation, shapes: Shapes, ran: Value, state: State, carried: dict[str, Value], p_ref: Value
 ) -> Kinematics:
@@ -119,20 +129,27 @@ def hard_chain(
     same bounds), then the same problem with the second solver (SPEC section 3); when every one
     fails, the increment is zero: the velocity is held. Under LTV the fallbacks linearise where
     HMPC did. Their solve times and iterations add up; their warm starts go into ``carried``."""
-    eta, nu_prev = state["x"][:6], state["nu_prev"]
-    nominal = state["hmpc_x0"][: shapes.n_u["hmpc"]]
-    O, solve_ms, iterations, flags = ev.zeros(6), 0.0, 0.0, {}
-    solves = []
-    for name in HARD:
-        sol = ev.solve(name, ran, eta, nu_prev, p_ref, nominal)
-        carried.update(_warm_started(ev, name, shapes, ran, sol, state))
-        flags.update({f"{name[0]}_ran": ran, f"{name[0]}_ok": sol.ok})
-        solve_ms, iterations = solve_ms + sol.solve_ms, iterations + sol.iterations
-        solves.append(sol)
-        ran = ran * (1 - sol.ok)  # the next link runs where this one ran and failed
-    for sol in reversed(solves):  # the first that succeeded
-        O = ev.select(sol.ok, sol.x[:6], O)
-    return Kinematics(O, (0.0, solve_ms), (0.0, iterations), flags)
+    skipped = Kinematics(ev.zeros(6), (0.0, 0.0), (0.0, 0.0), _HARD_SKIPPED)
+
+    def chain() -> Kinematics:
+        link_ran = ran
+        eta, nu_prev = state["x"][:6], state["nu_prev"]
+        nominal = state["hmpc_x0"][: shapes.n_u["hmpc"]]
+        O, solve_ms, iterations, flags = ev.zeros(6), 0.0, 0.0, {}
+        solves = []
+        for name in HARD:
+            sol = ev.solve(name, link_ran, eta, nu_prev, p_ref, nominal)
+            carried.update(_warm_started(ev, name, shapes, link_ran, sol, state))
+            ran_flag, ok_flag = RAN_OK[name]
+            flags[ran_flag], flags[ok_flag] = link_ran, sol.ok
+            solve_ms, iterations = solve_ms + sol.solve_ms, iterations + sol.iterations
+            solves.append(sol)
+            link_ran = link_ran * (1 - sol.ok)  # the next link runs where this one ran and failed
+        for sol in reversed(solves):  # the first that succeeded
+            O = ev.select(sol.ok, sol.u0, O)
+        return Kinematics(O, (0.0, solve_ms), (0.0, iterations), flags)
+
+    return ev.unless_skipped(ran, chain, skipped)
 
 
 def pmpc(ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs) -> Kinematics:
@@ -144,7 +161,7 @@ def pmpc(ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value]
     smpc = ev.solve("smpc", s_ran, eta, nu_prev, inputs.p_ref, state["smpc_x0"][: shapes.n_u["smpc"]])
     carried.update(_warm_started(ev, "smpc", shapes, s_ran, smpc, state))
     hard = hard_chain(ev, shapes, w_H > 0, state, carried, inputs.p_ref)
-    O_S = ev.select(smpc.ok, smpc.x[:6], ev.zeros(6))
+    O_S = ev.select(smpc.ok, smpc.u0, ev.zeros(6))
     O_p = (1 - w_H) * O_S + w_H * hard.O
     flags = {"s_ran": s_ran, "s_ok": smpc.ok, **hard.flags}
     solve_ms, iterations = (smpc.solve_ms, hard.solve_ms[1]), (smpc.iterations, hard.iterations[1])

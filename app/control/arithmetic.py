@@ -3,12 +3,14 @@ on numbers (numpy) and on symbols (CasADi MX): the same expression evaluated bot
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from collections.abc import Callable
+from typing import Any, Protocol, TypeVar
 
 import casadi as ca
 import numpy as np
 
 Value = Any  # an ndarray, float or bool numerically; a casadi.MX symbolically
+T = TypeVar("T")
 
 
 class Arithmetic(Protocol):
@@ -23,6 +25,11 @@ class Arithmetic(Protocol):
     def concat(self, *parts: Value) -> Value: ...
 
     def zeros(self, n: int) -> Value: ...
+
+    def unless_skipped(self, condition: Value, compute: Callable[[], T], skipped: T) -> T:
+        """``compute()``, which equals ``skipped`` where ``condition`` does not hold (numbers: it is not
+        called there; symbols: it is, its own conditionals skipping the work)."""
+        ...
 
 
 class Numbers:
@@ -39,6 +46,9 @@ class Numbers:
 
     def concat(self, *parts: Value) -> Value:
         return np.concatenate(parts)
+
+    def unless_skipped(self, condition: Value, compute: Callable[[], T], skipped: T) -> T:
+        return compute() if condition else skipped
 
     def zeros(self, n: int) -> Value:
         """Zeros (n,), shared: never write into them."""
@@ -62,6 +72,9 @@ class Symbols:
 
     def zeros(self, n: int) -> Value:
         return ca.MX.zeros(n)
+
+    def unless_skipped(self, condition: Value, compute: Callable[[], T], skipped: T) -> T:
+        return compute()
 
 
 NUMBERS = Numbers()

@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
@@ -123,11 +124,15 @@ class SymbolicEvaluation(Symbols):
         mpc = self.mpcs[name]
         if name == "backup" and not self.with_backup:
             zero = ca.MX(0)
-            return Solve(self.zeros(mpc.n_x), self.zeros(mpc.n_x), self.zeros(mpc.n_g), zero, zero, zero)
+            return Solve(self.zeros(mpc.n_x), self.zeros(mpc.n_x), self.zeros(mpc.n_g), zero, zero, zero, self.zeros(6))
         block = ca.Function.conditional(f"{name}_if", _solve_block(mpc, f"{name}_block", self.clock))
         warm = [self.state[f"{name}_{key}"] for key in WARM_START]
         arrays = [self.symbols[f"{name}_{key}"] for key in MPC_ARRAYS]
-        return Solve(*block(ran, eta, nu_prev, p_ref, nominal, *arrays, *warm))
+        x, lam_x, lam_g, ok, solve_ms, iterations = block(ran, eta, nu_prev, p_ref, nominal, *arrays, *warm)
+        return Solve(x, lam_x, lam_g, ok, solve_ms, iterations, x[:6])
+
+    def where(self, condition: ca.MX, changes: Callable[[], dict[str, ca.MX]]) -> dict[str, ca.MX]:
+        return {name: ca.if_else(condition, value, self.state[name]) for name, value in changes().items()}
 
     def call(self, name: str, **inputs: ca.MX) -> dict[str, ca.MX]:
         block = self.blocks[name]

@@ -495,7 +495,7 @@ class KinematicMPC:
         u0 = self._x_opt[:6].copy()
         warm = self.warm_start
         x, lam_x, lam_g = self.solution
-        for name, value in zip(warm, next_warm_start(NUMBERS, True, success, x, lam_x, lam_g, warm, 6 * self.Nc)):
+        for name, value in zip(warm, next_warm_start(NUMBERS, success, x, lam_x, lam_g, warm, 6 * self.Nc)):
             warm[name][:] = value
         return MPCSolution(u0=u0, success=success, status=status, iterations=iterations, solve_ms=solve_ms)
 

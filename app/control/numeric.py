@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.control.algorithm1 import SUB_PROBLEMS, Inputs, Shapes, Solve, events
+from app.control.algorithm1 import RAN_OK, Inputs, Shapes, Solve, events
 from app.control.arithmetic import Numbers, Value
 from app.control.mpc import KinematicMPC
 from app.sim.plant import Plant
@@ -75,6 +75,9 @@ class Composed(Protocol):
         ...
 
 
+_FLAG_PAIRS = tuple(RAN_OK.values())
+
+
 def shapes(controller: Composed) -> Shapes:
     return Shapes(
         n_u={name: 6 * mpc.Nc for name, mpc in controller.mpcs.items()},
@@ -101,19 +104,23 @@ class NumericEvaluation(Numbers):
         self.mpcs, self.blocks = mpcs, blocks
         self.status = dict.fromkeys(mpcs, "")  # each sub-problem's last solver status
         self._skipped = {
-            name: Solve(self.zeros(mpc.n_x), self.zeros(mpc.n_x), self.zeros(mpc.n_g), False, 0.0, 0.0)
+            name: Solve(self.zeros(mpc.n_x), self.zeros(mpc.n_x), self.zeros(mpc.n_g), False, 0.0, 0.0, self.zeros(6))
             for name, mpc in mpcs.items()
         }
+        self._u0 = {name: mpc.solution[0][:6] for name, mpc in mpcs.items()}  # views of each point
 
     def solve(self, name: str, ran: Value, eta: Value, nu_prev: Value, p_ref: Value, nominal: Value) -> Solve:
         if not ran:
             return self._skipped[name]
         mpc = self.mpcs[name]
         ok, self.status[name], iterations, solve_ms = mpc.evaluate(eta, nu_prev, p_ref, nominal)
-        return Solve(*mpc.solution, ok, solve_ms, iterations)
+        return Solve(*mpc.solution, ok, solve_ms, iterations, self._u0[name])
 
     def call(self, name: str, **inputs: Value) -> dict[str, Value]:
         return self.blocks[name](**inputs)
+
+    def where(self, condition: Value, changes: Callable[[], dict[str, Value]]) -> dict[str, Value]:
+        return changes() if condition else {}
 
 
 def record_events(controller: Composed, k: int, failed: list[bool], status: Mapping[str, str]) -> None:
@@ -135,20 +142,22 @@ class SampleBySample:
         self.tau_max = tau_limit(plant)
 
     def advance(self, start: int, stop: int, log: RunLog) -> None:
-        ctrl, ev, plant = self.controller, self.evaluation, self.plant
-        state = carried(ctrl, plant)
+        ctrl, ev, plant, shapes, tau_max = self.controller, self.evaluation, self.plant, self.shapes, self.tau_max
+        state, sample, reference, Np = carried(ctrl, plant), ctrl.sample, ctrl.reference, ctrl.Np
+        x = state["x"]
         for k in range(start, stop):
             ctrl.before(k)
-            inputs = Inputs(ctrl.reference[k + 1 : k + 1 + ctrl.Np].ravel(), log.tau_d[k], ctrl.weight(k), self.tau_max)
-            nxt, record = ctrl.sample(ev, self.shapes, state, inputs)
+            nxt, record = sample(
+                ev, shapes, state, Inputs(reference[k + 1 : k + 1 + Np].ravel(), log.tau_d[k], ctrl.weight(k), tau_max)
+            )
             log.write(k, record)
             log.n = k + 1
-            failed = [bool(record[f"{name[0]}_ran"]) and not record[f"{name[0]}_ok"] for name in SUB_PROBLEMS]
+            failed = [bool(record[ran]) and not record[ok] for ran, ok in _FLAG_PAIRS]
             if any(failed):
                 record_events(ctrl, k, failed, ev.status)
             for name, value in nxt.items():  # the plant's state last: the others may read it
-                if name != "x":
+                if value is not state[name] and name != "x":
                     state[name][:] = value
-            state["x"][:] = nxt["x"]
-            if diverged(plant.x):
+            x[:] = nxt["x"]
+            if diverged(x):
                 return

@@ -56,8 +56,10 @@ class BufferedFunction:
         self._buffer.set_arg(i, array.data)
 
     def __call__(self, **inputs: Any) -> dict[str, NDArray[np.float64]]:
+        own = self.inputs
         for name, value in inputs.items():
-            self.inputs[name][:] = value
+            if value is not own[name]:  # an input handed its own buffer is in place already
+                own[name][:] = value
         self._eval()
         return self.outputs
 

@@ -24,7 +24,7 @@ DIVERGENCE_LIMIT = 1e6  # |state| beyond this (m, rad, m/s, rad/s) is a diverged
 
 def diverged(x: NDArray[np.float64]) -> NDArray[np.bool_]:
     """Whether the state (the last axis of ``x``) is non-finite or beyond :data:`DIVERGENCE_LIMIT`."""
-    inside: NDArray[np.bool_] = np.all(np.abs(x) < DIVERGENCE_LIMIT, axis=-1)  # NaN compares false
+    inside: NDArray[np.bool_] = np.abs(x).max(axis=-1) < DIVERGENCE_LIMIT  # NaN propagates, compares false
     return ~inside
 
 

@@ -143,12 +143,17 @@ class _ScriptedSolves(Numbers):
 
     def solve(self, name, ran, eta, nu_prev, p_ref, nominal):
         if not ran:
-            return Solve(self.zeros(6 * Nc), self.zeros(6 * Nc), self.zeros(1), False, 0.0, 0.0)
+            return Solve(self.zeros(6 * Nc), self.zeros(6 * Nc), self.zeros(1), False, 0.0, 0.0, self.zeros(6))
         self.nominals[name] = nominal
-        return Solve(np.full(6 * Nc, 0.1), np.zeros(6 * Nc), np.zeros(1), self.success[name], 0.01, 3.0)
+        return Solve(
+            np.full(6 * Nc, 0.1), np.zeros(6 * Nc), np.zeros(1), self.success[name], 0.01, 3.0, np.full(6, 0.1)
+        )
 
     def call(self, name, **inputs):
         raise AssertionError(f"the fallback chain calls no component ({name})")
+
+    def where(self, condition, changes):
+        return changes() if condition else {}
 
 
 def _hard_chain(success: dict[str, bool]) -> tuple[algorithm1.Kinematics, _ScriptedSolves]:
