@@ -174,9 +174,8 @@ def pmpc_fttsmc_sample(
     """One sample of the PMPC-FTTSMC and the plant: ``(carried state, record)``."""
     carried: dict[str, Value] = {}
     kin = pmpc(ev, shapes, state, carried, inputs)
-    x, nu_prev = state["x"], state["nu_prev"]
-    nu = x[6:]
-    nu_r = nu_prev + kin.O  # Eq. 37
+    nu, nu_prev = state["x"][6:], state["nu_prev"]
+    nu_r, nu_r_dot = _reference(shapes, state, kin.O)
     if shapes.observer:
         out = ev.call(
             "observer", nu=nu, nu_prev=nu_prev, tau_prev=state["tau_prev"],
@@ -187,7 +186,7 @@ def pmpc_fttsmc_sample(
     else:
         tau_d_hat = ev.zeros(6)
     out = ev.call(
-        "fttsmc", nu=nu, nu_r=nu_r, nu_r_dot=kin.O / shapes.T, tau_d_hat=tau_d_hat,
+        "fttsmc", nu=nu, nu_r=nu_r, nu_r_dot=nu_r_dot, tau_d_hat=tau_d_hat,
         int_e=state["int_e"], int_sig=state["int_sig"],
     )  # fmt: skip
     carried.update({"int_e": out["int_e_next"], "int_sig": out["int_sig_next"]})
@@ -205,8 +204,8 @@ def mpc_smc_sample(
     carried: dict[str, Value] = {}
     hard = hard_chain(ev, shapes, 1, state, carried, inputs.p_ref)
     kin = Kinematics(hard.O, hard.solve_ms, hard.iterations, {"s_ran": 0, "s_ok": 0, **hard.flags})
-    nu_r = state["nu_prev"] + kin.O
-    out = ev.call("smc", nu=state["x"][6:], nu_r=nu_r, nu_r_dot=kin.O / shapes.T, int_e=state["int_e"])
+    nu_r, nu_r_dot = _reference(shapes, state, kin.O)
+    out = ev.call("smc", nu=state["x"][6:], nu_r=nu_r, nu_r_dot=nu_r_dot, int_e=state["int_e"])
     carried.update({"int_e": out["int_e_next"], "nu_prev": state["x"][6:]})
     no_estimate = ev.zeros(6) + math.nan
     return carried, _record(ev, _actuated(ev, state, carried, inputs, out["tau"], no_estimate, nu_r), kin, 0, 1, 1.0)
@@ -225,6 +224,11 @@ def nmpc_sample(
     return carried, _record(
         ev, _actuated(ev, state, carried, inputs, out["tau"], no_estimate, out["nu_r"]), kin, 0, 1, nan
     )
+
+
+def _reference(shapes: Shapes, state: State, O: Value) -> tuple[Value, Value]:
+    """Eq. 37: the dynamics loop's reference ``nu_r(k) = nu(k-1) + O(k)`` and ``nu_r_dot = O(k) / T``."""
+    return state["nu_prev"] + O, O / shapes.T
 
 
 def _actuated(
