@@ -15,6 +15,7 @@ from app.api.storage import ResultStore
 from app.api.worker import JobSpec, simulate_job
 from app.config.loader import config_to_dict, load_config
 from app.messages import WorkerMessage
+from app.sim.cache import ProcessCache
 
 
 def run(cfg: Any) -> list[WorkerMessage]:
@@ -24,8 +25,7 @@ def run(cfg: Any) -> list[WorkerMessage]:
 
 
 def test_the_worker_reports_its_native_build_before_the_first_frame(monkeypatch):
-    monkeypatch.setattr(preparing, "_SHAPES_BUILT", set())  # as in a fresh worker process
-    monkeypatch.setattr(preparing, "_BATCHES_BUILT", set())
+    monkeypatch.setattr(preparing, "CACHE", ProcessCache())  # as in a fresh worker process: nothing prepared
     cfg = load_config("case1", {"duration": 0.05})
     sent = run(cfg)
     kinds = [m["kind"] for m in sent]
@@ -33,7 +33,7 @@ def test_the_worker_reports_its_native_build_before_the_first_frame(monkeypatch)
     assert kinds[0] == "started" and reports, kinds
     last_report = max(i for i, kind in enumerate(kinds) if kind == "compiling")
     assert last_report < kinds.index("progress"), f"every report comes before the first frame: {kinds}"
-    total = len(preparing.native_tasks(preparing.Shape.of(cfg))) + cfg.fused
+    total = len(preparing.native_tasks(cfg)) + cfg.fused
     assert reports[0] == {"built": 0, "total": total} and reports[-1] == {"built": total, "total": total}, reports
     built = [r["built"] for r in reports]
     assert built == sorted(built), f"the count only grows: {built}"

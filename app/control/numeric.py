@@ -1,0 +1,163 @@
+"""A composition of Algorithm 1 (app.control.algorithm1) evaluated on numbers, sample after sample.
+
+Each component is called through its own buffers (app.sim.buffered) and each solve reads the
+solver's own statistics (qpOASES', osqp's and ipopt's status and iterations; daqp's bound test,
+app.control.mpc.feasible) and is timed around the solver's call. The state a sample carries lives
+in the components' own arrays (plant, warm starts, observer, surface integrals), so the objects
+always hold the loop's state, and a live edit of their parameter arrays applies from the next
+sample. The baselines with a kinematic MPC (``mpc-smc``) and the PMPC-FTTSMC run this way, the
+latter also as native batches (app.control.fused) from the same composition.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from typing import Any, Protocol
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from app.control.algorithm1 import RAN_OK, Inputs, Shapes, Solve, events
+from app.control.arithmetic import Numbers, Value
+from app.control.mpc import KinematicMPC
+from app.sim.plant import Plant
+from app.sim.runner import Event, RunLog, diverged
+
+Sample = Callable[[Any, Shapes, Mapping[str, Value], Inputs], tuple[dict[str, Value], dict[str, Value]]]
+
+
+class Evaluable(Protocol):
+    """A sample function called on numbers (a :class:`~app.sim.buffered.BufferedFunction`)."""
+
+    @property
+    def fn(self) -> ca.Function: ...
+
+    def __call__(self, *args: Any, **inputs: Any) -> dict[str, Any]: ...
+
+
+class Block(Protocol):
+    """A component's sample function with its buffers and its parameter inputs (read in place)."""
+
+    @property
+    def buffer(self) -> Evaluable: ...
+
+    @property
+    def parameters(self) -> dict[str, NDArray[np.float64]]: ...
+
+
+class Composed(Protocol):
+    """A controller whose sample is a composition of Algorithm 1 (app.control.algorithm1)."""
+
+    name: str
+    events: list[Event]
+    T: float
+    Np: int
+    reference: NDArray[np.float64]  # p_d at every sample and Np beyond, (steps + Np + 1, 3)
+    mpcs: dict[str, KinematicMPC]  # its kinematic MPCs by name (algorithm1.SUB_PROBLEMS)
+    blocks: dict[str, Block]  # its other components by name (observer, fttsmc, smc)
+
+    @property
+    def sample(self) -> Sample: ...
+
+    def carried(self) -> dict[str, NDArray[np.float64]]:
+        """The state a sample carries to the next, as the components' own arrays (the plant's ``x``
+        is added by the loop)."""
+        ...
+
+    def weight(self, k: int) -> float:
+        """``w_H(k)`` (Eqs. 29-31)."""
+        ...
+
+    def before(self, k: int) -> None:
+        """What changes at sample ``k`` outside the composition (a baseline's phase bounds)."""
+        ...
+
+
+_FLAG_PAIRS = tuple(RAN_OK.values())
+
+
+def shapes(controller: Composed) -> Shapes:
+    return Shapes(
+        n_u={name: 6 * mpc.Nc for name, mpc in controller.mpcs.items()},
+        T=controller.T,
+        observer="observer" in controller.blocks,
+    )
+
+
+def carried(controller: Composed, plant: Plant) -> dict[str, NDArray[np.float64]]:
+    """The loop's carried state: the plant's and the controller's arrays, by name."""
+    return {"x": plant.x, **controller.carried()}
+
+
+def tau_limit(plant: Plant) -> NDArray[np.float64]:
+    """The actuators' limit per axis (inf where unlimited)."""
+    return np.full(6, math.inf) if plant.tau_max is None else plant.tau_max
+
+
+class NumericEvaluation(Numbers):
+    """:class:`~app.control.algorithm1.Evaluation` on numbers: the components' buffers."""
+
+    def __init__(self, mpcs: Mapping[str, KinematicMPC], blocks: Mapping[str, Evaluable]) -> None:
+        super().__init__()
+        self.mpcs, self.blocks = mpcs, blocks
+        self.status = dict.fromkeys(mpcs, "")  # each sub-problem's last solver status
+        self._skipped = {
+            name: Solve(self.zeros(mpc.n_x), self.zeros(mpc.n_x), self.zeros(mpc.n_g), False, 0.0, 0.0, self.zeros(6))
+            for name, mpc in mpcs.items()
+        }
+        self._u0 = {name: mpc.solution[0][:6] for name, mpc in mpcs.items()}  # views of each point
+
+    def solve(self, name: str, ran: Value, eta: Value, nu_prev: Value, p_ref: Value, nominal: Value) -> Solve:
+        if not ran:
+            return self._skipped[name]
+        mpc = self.mpcs[name]
+        ok, self.status[name], iterations, solve_ms = mpc.evaluate(eta, nu_prev, p_ref, nominal)
+        return Solve(*mpc.solution, ok, solve_ms, iterations, self._u0[name])
+
+    def call(self, name: str, **inputs: Value) -> dict[str, Value]:
+        return self.blocks[name](**inputs)
+
+    def where(self, condition: Value, changes: Callable[[], dict[str, Value]]) -> dict[str, Value]:
+        return changes() if condition else {}
+
+
+def record_events(controller: Composed, k: int, failed: list[bool], status: Mapping[str, str]) -> None:
+    """The events of sample ``k``, whose sub-problems ``failed`` (in SUB_PROBLEMS order)."""
+    backup = controller.mpcs["backup"].solver_name
+    for kind, detail in events(failed, status, backup):
+        controller.events.append(Event(k, k * controller.T, kind, detail))
+
+
+class SampleBySample:
+    """The composition of ``controller`` and its ``plant`` evaluated on numbers, sample after sample
+    (a :class:`~app.sim.runner.Stepper`)."""
+
+    def __init__(self, controller: Composed, plant: Plant) -> None:
+        self.controller, self.plant = controller, plant
+        blocks = {name: block.buffer for name, block in controller.blocks.items()}
+        self.evaluation = NumericEvaluation(controller.mpcs, {**blocks, "plant": plant.buffer})
+        self.shapes = shapes(controller)
+        self.tau_max = tau_limit(plant)
+
+    def advance(self, start: int, stop: int, log: RunLog) -> None:
+        ctrl, ev, plant, shapes, tau_max = self.controller, self.evaluation, self.plant, self.shapes, self.tau_max
+        state, sample, reference, Np = carried(ctrl, plant), ctrl.sample, ctrl.reference, ctrl.Np
+        x = state["x"]
+        for k in range(start, stop):
+            ctrl.before(k)
+            nxt, record = sample(
+                ev, shapes, state, Inputs(reference[k + 1 : k + 1 + Np].ravel(), log.tau_d[k], ctrl.weight(k), tau_max)
+            )
+            log.write(k, record)
+            log.n = k + 1
+            failed = [bool(record[ran]) and not record[ok] for ran, ok in _FLAG_PAIRS]
+            if any(failed):
+                record_events(ctrl, k, failed, ev.status)
+            for name, value in nxt.items():  # the plant's state last: the others may read it
+                if value is not state[name] and name != "x":
+                    state[name][:] = value
+            x[:] = nxt["x"]
+            if diverged(x):
+                return
