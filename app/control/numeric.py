@@ -103,10 +103,12 @@ class NumericEvaluation(Numbers):
         super().__init__()
         self.mpcs, self.blocks = mpcs, blocks
         self.status = dict.fromkeys(mpcs, "")  # each sub-problem's last solver status
+        self.failed = False  # whether a sub-problem failed since the loop last cleared it
         self._skipped = {
             name: Solve(self.zeros(mpc.n_x), self.zeros(mpc.n_x), self.zeros(mpc.n_g), False, 0.0, 0.0, self.zeros(6))
             for name, mpc in mpcs.items()
         }
+        self._solution = {name: mpc.solution for name, mpc in mpcs.items()}  # each one's output buffers
         self._u0 = {name: mpc.solution[0][:6] for name, mpc in mpcs.items()}  # views of each point
 
     def solve(self, name: str, ran: Value, eta: Value, nu_prev: Value, p_ref: Value, nominal: Value) -> Solve:
@@ -114,7 +116,10 @@ class NumericEvaluation(Numbers):
             return self._skipped[name]
         mpc = self.mpcs[name]
         ok, self.status[name], iterations, solve_ms = mpc.evaluate(eta, nu_prev, p_ref, nominal)
-        return Solve(*mpc.solution, ok, solve_ms, iterations, self._u0[name])
+        if not ok:
+            self.failed = True
+        x, lam_x, lam_g = self._solution[name]
+        return Solve(x, lam_x, lam_g, ok, solve_ms, iterations, self._u0[name])
 
     def call(self, name: str, **inputs: Value) -> dict[str, Value]:
         return self.blocks[name](**inputs)
@@ -152,9 +157,9 @@ class SampleBySample:
             )
             log.write(k, record)
             log.n = k + 1
-            failed = [bool(record[ran]) and not record[ok] for ran, ok in _FLAG_PAIRS]
-            if any(failed):
-                record_events(ctrl, k, failed, ev.status)
+            if ev.failed:
+                ev.failed = False
+                record_events(ctrl, k, [bool(record[ran]) and not record[ok] for ran, ok in _FLAG_PAIRS], ev.status)
             for name, value in nxt.items():  # the plant's state last: the others may read it
                 if value is not state[name] and name != "x":
                     state[name][:] = value
