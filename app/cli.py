@@ -103,7 +103,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from app.control.registry import CONTROLLERS
-    from app.report.compare import by_speed, run_comparison
+    from app.workflows.compare import by_speed, run_comparison
 
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
     unknown = [c for c in controllers if c not in CONTROLLERS]
@@ -137,7 +137,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from app.report.reproduce import EXPERIMENTS, reproduce
+    from app.workflows.reproduce import EXPERIMENTS, reproduce
 
     overrides = _parse_sets(args.set)
     out = Path(args.out)
@@ -169,8 +169,8 @@ def native_stdout_to_stderr() -> Iterator[None]:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from app.bench import machine, run_benchmarks, workflow
     from app.report.performance import performance_page
+    from app.workflows.bench import machine, run_benchmarks, workflow
 
     on = machine()
     with native_stdout_to_stderr():

@@ -8,7 +8,7 @@
   ``write_run`` of the same scenario in one warm process, and against a cold ``uuv run`` process.
 
 Every server is a real ``serve`` process bound to 127.0.0.1 on a free port, with its own
-temporary data dir. Usage: ``python benchmarks/bench_service.py [--quick]``.
+temporary data dir. Usage, from the repository root: ``.venv/bin/python -m benchmarks.bench_service [--quick]``.
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ from typing import Any
 import httpx
 import websockets
 
-from app.api.probe import ServiceProcess, wait_until
 from app.messages import ENDED
+from tests.probe import ServiceProcess, wait_until
 
 
 @contextlib.contextmanager

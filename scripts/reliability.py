@@ -1,7 +1,7 @@
 """Load, faults and bad input against a real ``uuv serve`` on 127.0.0.1; prints the figures and writes
 docs/reliability.md.
 
-    .venv/bin/python scripts/reliability.py [--out docs/reliability.md]
+    .venv/bin/python -m scripts.reliability [--out docs/reliability.md]   (from the repository root)
 
 Bounded: about two to three minutes on a 2-core machine, loopback only, free ports, a temporary data dir.
 """
@@ -25,8 +25,8 @@ from typing import Any, Self
 import httpx
 import psutil
 
-from app.api.probe import LONG, SHORT, ServiceProcess, follow, sha256_tree, wait_until
 from app.version import code_version
+from tests.probe import LONG, SHORT, ServiceProcess, follow, sha256_tree, wait_until
 
 TINY = {**SHORT, "overrides": {"duration": 0.2}}
 HOLD = {**SHORT, "overrides": {"duration": 300.0}}  # runs long enough to be caught mid-run on a fast machine too

@@ -14,7 +14,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from app.api.pgcluster import NOT_INSTALLED, ThrowawayCluster
+from tests.pgcluster import NOT_INSTALLED, ThrowawayCluster
 from tests.support import DATABASES, missing, new_database_url
 
 

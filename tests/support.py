@@ -16,9 +16,9 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.api.main import create_app
-from app.api.probe import LONG, SHORT, wait_until
 from app.api.settings import Settings
 from app.messages import ACTIVE, ENDED
+from tests.probe import LONG, SHORT, wait_until
 
 __all__ = ["ENDED", "LONG", "SHORT", "make_client", "submit", "wait_ended", "wait_progress", "wait_until"]
 

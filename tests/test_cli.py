@@ -2,8 +2,8 @@ import csv
 import json
 import subprocess
 
-from app.api.probe import uuv_command
 from app.cli import main
+from app.command import uuv_command
 from app.report.figures import FIGURES
 
 COLUMNS = (

@@ -181,16 +181,3 @@ def rollout(eta: ca.MX, nu_prev: ca.MX, U_bar: ca.MX, p_ref: ca.MX, W: ca.MX, T:
         rows=rows,
         offsets=offsets,
     )
-
-
-def linearisation_function(T: float, Np: int, Nc: int) -> ca.Function:
-    """For tests: ``(eta, nu_prev, Ubar (6, Nc)) -> (poses (6, Np), S (6 Np, 6 Nc))``, the
-    predicted poses at ``Ubar`` and their sensitivities, sample-major rows."""
-    eta, nu_prev, U_bar = ca.MX.sym("eta", 6), ca.MX.sym("nu_prev", 6), ca.MX.sym("Ubar", 6, Nc)
-    out = rollout(eta, nu_prev, ca.vec(U_bar), ca.MX.zeros(3, Np), ca.MX.zeros(6), T, Np, Nc)
-    scatter = np.zeros((3 * Nc, 6 * Nc))
-    scatter[np.arange(3 * Nc), angular_columns(Nc)] = 1.0
-    S = ca.vertcat(
-        *[ca.vertcat(sp, ca.mtimes(sa, ca.DM(scatter))) for sp, sa in zip(out.S_pos, out.S_ang, strict=True)]
-    )
-    return ca.Function("ltv_linearisation", [eta, nu_prev, U_bar], [out.poses, S])

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from app.api.probe import wait_until
 from app.api.worker import JobSpec, run_and_write
 from app.config.loader import config_to_dict, load_config
 from app.report import figures, render
+from tests.probe import wait_until
 from tests.support import submit, wait_ended
 
 

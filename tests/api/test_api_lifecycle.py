@@ -10,9 +10,9 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from app.api.probe import wait_until
 from app.api.worker import JobSpec, simulate_job
 from app.config.loader import config_to_dict, load_config
+from tests.probe import wait_until
 from tests.support import SHORT, submit, wait_ended
 
 pytestmark = pytest.mark.timeout(120)

@@ -8,8 +8,8 @@ import socket
 import httpx
 import pytest
 
-from app.api.probe import free_port
 from app.messages import ENDED, JOB_STATUSES
+from tests.probe import free_port
 from tests.support import make_client
 
 pytestmark = pytest.mark.timeout(120)

@@ -18,8 +18,9 @@ from sqlalchemy import MetaData, inspect, select, text
 
 from app.api.db import Base, Database, engine_url, make_engine
 from app.api.migrations import SchemaTooNew, current_revision, head, upgrade
-from app.api.probe import free_port, sha256_tree, uuv_command
 from app.api.settings import Settings
+from app.command import uuv_command
+from tests.probe import free_port, sha256_tree
 from tests.support import make_client, wait_ended
 
 pytestmark = pytest.mark.timeout(120)

@@ -8,7 +8,8 @@ import subprocess
 import pytest
 from websockets.sync.client import connect
 
-from app.api.probe import ServiceProcess, free_port, uuv_command
+from app.command import uuv_command
+from tests.probe import ServiceProcess, free_port
 from tests.support import SHORT
 
 pytestmark = pytest.mark.timeout(90)

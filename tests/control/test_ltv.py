@@ -12,15 +12,28 @@ from app.config.schema import AttitudeBounds, SolverConfig, SolverName
 from app.control import algorithm1
 from app.control.algorithm1 import Solve
 from app.control.arithmetic import Numbers
-from app.control.ltv import linearisation_function
+from app.control.ltv import angular_columns, rollout
 from app.control.mpc import KinematicMPC, Weights, checkpoints, condensed_qp, ltv_qp
-from app.control.prediction import prediction_function
 from app.sim.model import J
 from app.sim.trajectory import run_reference
+from tests.control.prediction import prediction_function
 
 T, Np, Nc = 0.01, 35, 3
 J_numeric = ca.Function("J", [s := ca.SX.sym("eta", 6)], [J(s)])
 rng = np.random.default_rng(7)
+
+
+def linearisation_function(T: float, Np: int, Nc: int) -> ca.Function:
+    """``(eta, nu_prev, Ubar (6, Nc)) -> (poses (6, Np), S (6 Np, 6 Nc))``, the
+    predicted poses at ``Ubar`` and their sensitivities, sample-major rows."""
+    eta, nu_prev, U_bar = ca.MX.sym("eta", 6), ca.MX.sym("nu_prev", 6), ca.MX.sym("Ubar", 6, Nc)
+    out = rollout(eta, nu_prev, ca.vec(U_bar), ca.MX.zeros(3, Np), ca.MX.zeros(6), T, Np, Nc)
+    scatter = np.zeros((3 * Nc, 6 * Nc))
+    scatter[np.arange(3 * Nc), angular_columns(Nc)] = 1.0
+    S = ca.vertcat(
+        *[ca.vertcat(sp, ca.mtimes(sa, ca.DM(scatter))) for sp, sa in zip(out.S_pos, out.S_ang, strict=True)]
+    )
+    return ca.Function("ltv_linearisation", [eta, nu_prev, U_bar], [out.poses, S])
 
 
 def nonlinear_rollout(eta, nu_prev, U):

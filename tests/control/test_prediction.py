@@ -4,10 +4,10 @@ import casadi as ca
 import numpy as np
 
 from app.control.mpc import condensed_qp
-from app.control.prediction import prediction_function
 from app.sim.model import VehicleModel
 from app.sim.params import PAPER_REMUS
 from app.sim.plant import Plant
+from tests.control.prediction import prediction_function
 
 T, Np, Nc = 0.01, 35, 3
 rng = np.random.default_rng(7)

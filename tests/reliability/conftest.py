@@ -6,7 +6,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from app.api.probe import ServiceProcess
+from tests.probe import ServiceProcess
 
 
 @pytest.fixture(scope="module")

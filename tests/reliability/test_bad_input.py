@@ -11,7 +11,7 @@ import pytest
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
-from app.api.probe import SHORT, ServiceProcess
+from tests.probe import SHORT, ServiceProcess
 
 pytestmark = pytest.mark.timeout(120)
 UNKNOWN = "0123456789abcdef0123456789abcdef"

@@ -12,11 +12,11 @@ from fastapi.testclient import TestClient
 
 from app.api import worker
 from app.api.main import create_app
-from app.api.probe import LONG, SHORT, ServiceProcess, sha256_tree, wait_until
 from app.api.settings import Settings
 from app.api.worker import JobSpec, run_and_write
 from app.config.loader import apply_overrides, config_to_dict, get_preset
 from app.report.figures import FIGURES
+from tests.probe import LONG, SHORT, ServiceProcess, sha256_tree, wait_until
 from tests.support import wait_ended
 
 pytestmark = pytest.mark.timeout(150)

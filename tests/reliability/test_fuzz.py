@@ -11,7 +11,7 @@ import schemathesis
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from app.api.probe import SHORT, ServiceProcess
+from tests.probe import SHORT, ServiceProcess
 
 pytestmark = [pytest.mark.timeout(170), pytest.mark.slow]
 EXAMPLES = 25  # per operation and generation mode

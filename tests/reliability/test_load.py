@@ -9,7 +9,7 @@ from concurrent.futures import ThreadPoolExecutor
 import httpx
 import pytest
 
-from app.api.probe import SHORT, ServiceProcess, follow
+from tests.probe import SHORT, ServiceProcess, follow
 
 pytestmark = [pytest.mark.timeout(150), pytest.mark.slow]
 ON_BOTH_DATABASES = True  # what is stored: on SQLite and on PostgreSQL (tests/conftest.py)

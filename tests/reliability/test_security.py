@@ -12,8 +12,8 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 from app.api import cli
-from app.api.probe import SHORT, ServiceProcess
 from app.api.settings import Settings
+from tests.probe import SHORT, ServiceProcess
 
 pytestmark = pytest.mark.timeout(120)
 TOKEN = "s3cret-token-for-tests-0123456789"

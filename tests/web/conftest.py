@@ -12,7 +12,7 @@ from typing import Any
 import httpx
 import pytest
 
-from app.api.probe import ServiceProcess
+from tests.probe import ServiceProcess
 from tests.support import CHROMIUM, CHROMIUM_ARGS, missing
 
 

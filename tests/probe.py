@@ -2,7 +2,8 @@
 the benchmarks and ``scripts/reliability.py`` (start, wait until healthy, kill -9, restart on the
 same data dir, measure).
 
-Nothing here is used by the service itself.
+Test code: nothing in the package uses it (scripts/ and benchmarks/ run as modules from the
+repository's root, ``python -m scripts.reliability``, to import it).
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ import os
 import signal
 import socket
 import subprocess
-import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -24,6 +24,7 @@ import httpx
 import psutil
 import websockets
 
+from app.command import uuv_command
 from app.messages import ENDED
 
 SHORT = {"preset": "case2", "overrides": {"duration": 0.5}, "figures": False}  # about 1 s of work
@@ -36,12 +37,6 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def uuv_command() -> list[str]:
-    """The ``uuv`` entry point of this interpreter's environment (``python -m app.cli`` if not installed)."""
-    script = Path(sys.executable).with_name("uuv")
-    return [str(script)] if script.exists() else [sys.executable, "-m", "app.cli"]
 
 
 def wait_until(predicate: Callable[[], Any], timeout: float, what: str, poll: float = 0.05) -> Any:

@@ -12,10 +12,10 @@ from pathlib import Path
 from typing import Any
 
 from app.config.loader import load_config
-from app.report.compare import fmt
 from app.report.writer import write_run
 from app.sim.params import REMUS100_TAU_MAX
 from app.simulate import RunResult, simulate
+from app.workflows.compare import fmt
 
 AXES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 READINGS = {

@@ -117,7 +117,7 @@ def controller_steps(duration: float) -> dict[str, Any]:
     """Per-step wall time and mean iterations of every controller on case1, with ipopt and with
     the fast path where the controller has one (the traditional MPC is ipopt only)."""
     from app.control.registry import CONTROLLERS
-    from app.report.compare import mean_iterations
+    from app.workflows.compare import mean_iterations
 
     out: dict[str, Any] = {}
     for name in CONTROLLERS:
@@ -218,7 +218,7 @@ def prediction_readings(repeats: int = 3) -> dict[str, Any]:
 def _uuv(args: list[str], env: dict[str, str] | None = None, timeout: float = 1800) -> tuple[float, float]:
     """Wall time and CPU time (s, user + system) of one ``uuv`` process and its children,
     interpreter start included; raises if it fails. On a shared machine the CPU time is the steadier one."""
-    from app.api.probe import uuv_command
+    from app.command import uuv_command
 
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()

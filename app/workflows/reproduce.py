@@ -2,7 +2,7 @@
 
 Case 1 comparison (Figs. 4-9), Case 2 with its three phases (Figs. 10-18), the observer comparison
 (Figs. 19-20), the doubled disturbance (Figs. 21-23) and, beyond the paper, the literal reading
-against the LTV one (app.report.readings), written as ``report.md`` and ``report.html`` with every
+against the LTV one (app.workflows.readings), written as ``report.md`` and ``report.html`` with every
 figure and table.
 """
 
@@ -16,11 +16,11 @@ from typing import Any
 import markdown
 
 from app.config.loader import load_config
-from app.report.compare import comparison_markdown, fmt, run_comparison
 from app.report.figures import save_figure, shade_phases
-from app.report.readings import readings_section
 from app.report.writer import atomic_write, write_run
 from app.simulate import RunResult, simulate
+from app.workflows.compare import comparison_markdown, fmt, run_comparison
+from app.workflows.readings import readings_section
 
 BASELINES = ("pmpc-fttsmc", "mpc-smc", "mpc")
 EXPERIMENTS = ("case1 comparison", "case2", "observers", "large disturbance", "literal against LTV")  # in order

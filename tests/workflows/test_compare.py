@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from app.config.loader import load_config
-from app.report.compare import NATIVE_LOG, by_speed, paper_section, run_comparison
+from app.workflows.compare import NATIVE_LOG, by_speed, paper_section, run_comparison
 
 
 def test_fast_controllers_run_first():
@@ -53,7 +53,7 @@ def test_native_output_goes_to_the_log_not_the_terminal(tmp_path: Path):
     lands in native.log, and nothing native reaches the terminal that shows the progress bars."""
     script = (
         "from pathlib import Path; from app.config.loader import load_config; "
-        "from app.report.compare import run_comparison; "
+        "from app.workflows.compare import run_comparison; "
         "cfg = load_config('case2', {'duration': 0.1, 'solver.name': 'qpoases'}); "
         f"run_comparison(cfg, ['mpc-smc'], Path({str(tmp_path)!r}), workers=1)"
     )

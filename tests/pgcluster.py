@@ -7,7 +7,7 @@ Debian package creates it), which owns the cluster's folder. The server trusts l
 connections of its superuser ``uuv`` (nothing but this machine can reach it). Durability is off
 (fsync, synchronous commit): a test cluster need not survive a power cut, and it is quicker.
 
-Nothing here is used by the service itself.
+Test code: nothing in the package uses it.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from typing import Any, Self
 
 import psycopg
 
-from app.api.probe import free_port
+from tests.probe import free_port
 
 SUPERUSER = "uuv"
 SYSTEM_USER = "postgres"  # who runs the cluster when we are root
