@@ -1,6 +1,7 @@
 """Live charts in a session's panel (uPlot through viser): overall error, roll and pitch against
-their bounds, w_H, and solver iterations, fed frame by frame and redrawn a few times a second;
-during a replay a vertical line marks the replay time. :class:`OverlayCharts` draws the error and
+their bounds, w_H, solve time per step and, for a solver that counts them (ipopt; daqp and the
+other QP solvers report none), solver iterations, fed frame by frame and redrawn a few times a
+second; during a replay a vertical line marks the replay time. :class:`OverlayCharts` draws the error and
 the attitude of several controllers of a comparison on one time base."""
 
 from __future__ import annotations
@@ -28,6 +29,10 @@ X_SERIES: uplot.Series = {"label": "t (s)"}
 BOUND_COLOR = "#7a8294"
 
 Columns = list[NDArray[np.float64]]
+ROW = 13  # t, error, roll, pitch, 4 bounds, w_H, solve ms H and S, iterations H and S
+COUNTS = 11  # where the iteration counts start in a row
+SOLVE_TITLE = "Solve time per step (ms)"
+ROBUST = 99.0  # the solve-time axis ends a little above this percentile: a single spike hides no typical solve
 
 
 def _series(label: str, color: str, dash: bool = False) -> uplot.Series:
@@ -113,22 +118,36 @@ class LiveCharts:
             scales={**SCALES, "y": {"auto": False, "range": (-0.05, 1.05)}},
             aspect=2.4,
         )
-        self.iterations = gui.add_uplot(
+        self.solve = gui.add_uplot(
             _empty(2),
-            (x, _series("HMPC", "#8d5ac9"), _series("SMPC", "#2e9e5b"), CURSOR_SERIES),
-            title="Solver iterations",
+            (x, _series("HMPC (with its fallbacks)", "#8d5ac9"), _series("SMPC", "#2e9e5b"), CURSOR_SERIES),
+            title=SOLVE_TITLE,
             aspect=2.0,
             scales=SCALES,
         )
-        self.handles: tuple[GuiUplotHandle, ...] = (self.error, self.attitude, self.weight, self.iterations)
+        self.iterations = gui.add_uplot(
+            _empty(2),
+            (x, _series("HMPC", "#8d5ac9"), _series("SMPC", "#2e9e5b"), CURSOR_SERIES),
+            title="Solver iterations per step",
+            aspect=2.0,
+            scales=SCALES,
+            visible=False,
+        )
+        self.handles: tuple[GuiUplotHandle, ...] = (self.error, self.attitude, self.weight, self.solve, self.iterations)
+        self.shown = True
 
     def set_bounds(self, search: dict[str, float], docking: dict[str, float]) -> None:
         """Attitude bounds (rad) of the search phase and of the transition and docking phases."""
         self.bounds = bounds_by_phase(search, docking)
 
     def set_visible(self, on: bool) -> None:
+        self.shown = on
         for handle in self.handles:
-            handle.visible = on
+            handle.visible = on and (handle is not self.iterations or self.counted())
+
+    def counted(self) -> bool:
+        """Whether the run reported any iteration count (its solver counts them)."""
+        return any(not math.isnan(row[COUNTS]) or not math.isnan(row[COUNTS + 1]) for row in self.rows)
 
     def clear(self) -> None:
         self.rows = []
@@ -140,7 +159,7 @@ class LiveCharts:
         if self.rows and frame["t"] <= self.rows[-1][0]:
             return
         eta = frame["eta"]
-        it = frame["iterations"]
+        it, ms = frame["iterations"], frame.get("solve_ms") or {"H": None, "S": None}
         b = self.bounds.get(frame["phase"], (math.nan,) * 4)
         self.rows.append(
             (
@@ -150,6 +169,8 @@ class LiveCharts:
                 math.degrees(_f(eta[4])),
                 *b,
                 _f(frame["w_H"]),
+                _f(ms["H"]),
+                _f(ms["S"]),
                 _f(it["H"]),
                 _f(it["S"]),
             )
@@ -165,16 +186,27 @@ class LiveCharts:
 
     def draw(self) -> None:
         self.drawn_at = time.monotonic()
-        data = _thin_rows(np.asarray(self.rows, dtype=np.float64).reshape(-1, 11))
+        data = _thin_rows(np.asarray(self.rows, dtype=np.float64).reshape(-1, ROW))
+        self.iterations.visible = self.shown and self.counted()
         if len(data) < 2:
-            for handle, n in zip(self.handles, (1, 6, 1, 2), strict=True):
+            for handle, n in zip(self.handles, (1, 6, 1, 2, 2), strict=True):
                 handle.data = _empty(n)
+            self.solve.title = SOLVE_TITLE
             return
-        c = [np.ascontiguousarray(data[:, i]) for i in range(11)]
+        c = [np.ascontiguousarray(data[:, i]) for i in range(ROW)]
         self.error.data = with_cursor([c[0], c[1]], self.cursor)
         self.attitude.data = with_cursor([c[0], c[2], c[3], c[4], c[5], c[6], c[7]], self.cursor)
         self.weight.data = with_cursor([c[0], c[8]], self.cursor)
-        self.iterations.data = with_cursor([c[0], c[9], c[10]], self.cursor)
+        solve = np.asarray(self.rows, dtype=np.float64).reshape(-1, ROW)[:, 9:11]  # every sample: spikes too
+        top, largest = solve_range(solve)
+        scales: dict[str, uplot.Scale] = {**SCALES, "y": {"auto": False, "range": (0.0, top)}}
+        title = solve_title(top, largest)
+        if self.solve.title != title:
+            self.solve.title = title
+        if self.solve.scales != scales:
+            self.solve.scales = scales
+        self.solve.data = with_cursor([c[0], np.minimum(c[9], top), np.minimum(c[10], top)], self.cursor)
+        self.iterations.data = with_cursor([c[0], c[11], c[12]], self.cursor)
 
 
 class OverlayCharts:
@@ -225,6 +257,30 @@ class OverlayCharts:
     def remove(self) -> None:
         for chart in self.charts.values():
             chart.remove()
+
+
+def solve_range(solve_ms: NDArray[np.float64]) -> tuple[float, float]:
+    """The top of the solve-time axis (ms) for the solve times (N, 2) of a run, and the largest one.
+
+    The axis ends 1.5 times above the :data:`ROBUST` percentile (at the largest time if that is
+    lower), rounded up to two significant digits, so the typical solves fill the chart; the few
+    spikes above it are drawn at the top."""
+    finite = solve_ms[np.isfinite(solve_ms)]
+    if not len(finite):
+        return 1.0, math.nan
+    largest = float(finite.max())
+    top = min(largest, 1.5 * float(np.percentile(finite, ROBUST)))
+    if top <= 0:
+        return 1.0, largest
+    step = 10.0 ** (math.floor(math.log10(top)) - 1)  # up to two significant digits: the axis moves seldom
+    return math.ceil(top / step - 1e-9) * step, largest
+
+
+def solve_title(top: float, largest: float) -> str:
+    """The solve-time chart's title; it names the largest solve when that is off the axis."""
+    if math.isnan(largest) or largest <= top:
+        return SOLVE_TITLE
+    return f"{SOLVE_TITLE}: spikes to {largest:.3g} ms drawn at the top"
 
 
 def _f(value: float | None) -> float:

@@ -49,6 +49,8 @@ class JobService(Protocol):
 
     def submit(self, preset: str, overrides: dict[str, Any]) -> str: ...
 
+    def rerun(self, job_id: str) -> str: ...
+
     def cancel(self, job_id: str) -> None: ...
 
     def update(self, job_id: str, overrides: dict[str, Any]) -> UpdateAnswer: ...
@@ -98,9 +100,14 @@ class HttpJobService:
         return self._call("GET", f"/api/presets/{name}")
 
     def submit(self, preset: str, overrides: dict[str, Any]) -> str:
-        """A job for the scene: in real time, so that people can watch it and edit it mid-run."""
-        body = {"preset": preset, "overrides": overrides, "figures": False, "pace": SCENE_PACE}
+        """A job for the scene: in real time, so that people can watch it and edit it mid-run; with its
+        figures, as any job."""
+        body = {"preset": preset, "overrides": overrides, "figures": True, "pace": SCENE_PACE}
         return self._call("POST", "/api/jobs", json=body)["id"]
+
+    def rerun(self, job_id: str) -> str:
+        """A new job that re-runs ended job ``job_id`` (its config and edit schedule); the original stays."""
+        return self._call("POST", f"/api/jobs/{job_id}/rerun")["id"]
 
     def cancel(self, job_id: str) -> None:
         try:

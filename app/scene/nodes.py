@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from viser import ClientHandle, IcosphereHandle
 
 from app.config.schema import RunConfig
+from app.scene.camera import View
 from app.scene.geometry import (
     REMUS_LENGTH,
     Dock,
@@ -26,6 +27,7 @@ from app.scene.geometry import (
     torpedo,
     tube,
 )
+from app.scene.labels import FONT_SCALE, label_positions
 from app.sim.trajectory import desired_positions
 
 SEARCH = (46, 158, 91)  # green
@@ -42,7 +44,6 @@ PALETTE = ("#1f5fbf", "#d1495b", "#2e9e5b", "#8d5ac9", "#e8a317", "#00a3a3")
 TUBE_RADIUS = 0.12  # m
 MOST_TRAIL = 4000  # trail points kept on screen
 VEHICLE_SCALE = 3.0  # the 1.6 m vehicle is drawn this much larger, to be seen beside a 20 m path
-LABEL_STEP = 0.55  # m between the name labels of a comparison's vehicles, so they never overlap
 SIGNAL_OPACITY = 0.12  # the signal-range sphere's wireframe stays faint (and hides in the follow view)
 
 
@@ -84,7 +85,8 @@ def _point(p: NDArray[np.float64]) -> tuple[float, float, float]:
 
 
 class Vehicle:
-    """One drawn vehicle (hull, fins, body axes) under ``name``, and its trail."""
+    """One drawn vehicle (hull, fins, body axes) under ``name``, and its trail; with a ``label``,
+    its name, joined to it by a leader line, placed by :meth:`place_label`."""
 
     def __init__(
         self,
@@ -93,30 +95,60 @@ class Vehicle:
         hull_color: tuple[int, int, int],
         trail_color: tuple[int, int, int],
         label: str | None = None,
-        label_height: float = 0.9,
     ) -> None:
         scene = client.scene
         self.client = client
         self.name = name
+        self.text = label
         hull, fins = torpedo()
         self.frame = scene.add_frame(name, show_axes=False)
         scene.add_mesh_simple(f"{name}/hull", *hull, color=hull_color, scale=VEHICLE_SCALE)
         scene.add_mesh_simple(f"{name}/fins", *fins, color=FINS, flat_shading=True, scale=VEHICLE_SCALE)
         scene.add_frame(f"{name}/body_frame", axes_length=0.6, axes_radius=0.015, origin_radius=0.03)
-        self.label_offset = np.array([0.0, 0.0, label_height])  # world up, whatever the attitude
-        self.label = scene.add_label(f"{name}_label", label, anchor="bottom-center") if label else None
+        self.label = (
+            scene.add_label(f"{name}_label", label, anchor="bottom-left", font_screen_scale=FONT_SCALE)
+            if label
+            else None
+        )
+        self.leader = (
+            scene.add_line_segments(
+                f"{name}_leader", np.zeros((1, 2, 3), np.float32), hull_color, thickness=2.0, thickness_units="screen"
+            )
+            if label
+            else None
+        )
         self.trail = scene.add_line_segments(
             f"{name}_trail", np.zeros((0, 2, 3), np.float32), trail_color, thickness=0.09
         )
         self.points: list[NDArray[np.float64]] = []
+        self.eta = np.zeros(6)  # the pose drawn now
+        self.shown = True
+
+    @property
+    def position(self) -> NDArray[np.float64]:
+        return self.eta[:3]
 
     def pose(self, eta: NDArray[np.float64]) -> None:
         """Place the vehicle at ``eta`` = [x, y, z, phi, theta, psi]: its nose (body x) along J1 e_x."""
+        self.eta = np.asarray(eta, dtype=np.float64)
         with self.client.atomic():
             self.frame.position = _point(eta[:3])
             self.frame.wxyz = tuple(euler_to_wxyz(float(eta[3]), float(eta[4]), float(eta[5])))
-            if self.label is not None:
-                self.label.position = _point(eta[:3] + self.label_offset)
+
+    def place_label(self, corner: NDArray[np.float64]) -> None:
+        """The label's lower left corner at ``corner`` (3,), the leader line from the vehicle to it."""
+        if self.label is None or self.leader is None:
+            return
+        with self.client.atomic():
+            self.label.position = _point(corner)
+            self.leader.points = np.array([[self.position, corner]], dtype=np.float32)
+
+    def set_shown(self, on: bool) -> None:
+        """Show or hide the vehicle with its trail, label and leader line."""
+        self.shown = on
+        for node in (self.frame, self.trail, self.label, self.leader):
+            if node is not None:
+                node.visible = on
 
     def show_trail(self, most: int = MOST_TRAIL) -> None:
         self.trail.points = polyline_segments(thin(np.asarray(self.points), most))
@@ -126,10 +158,9 @@ class Vehicle:
         self.show_trail(most)
 
     def remove(self) -> None:
-        self.frame.remove()
-        self.trail.remove()
-        if self.label is not None:
-            self.label.remove()
+        for node in (self.frame, self.trail, self.label, self.leader):
+            if node is not None:
+                node.remove()
 
 
 class SceneNodes:
@@ -239,11 +270,24 @@ class SceneNodes:
         for vehicle in self.fleet:
             vehicle.remove()
         self.fleet = [
-            Vehicle(self.client, f"{self.root}/fleet/{i}", color, color, label, 0.9 + LABEL_STEP * i)
+            Vehicle(self.client, f"{self.root}/fleet/{i}", color, color, label)
             for i, (label, color) in enumerate(vehicles)
         ]
-        self.vehicle.frame.visible = self.vehicle.trail.visible = not self.fleet
+        self.vehicle.set_shown(not self.fleet)
         return self.fleet
+
+    def vehicles(self) -> list[Vehicle]:
+        """The vehicles in the scene: the fleet of a comparison, else the single vehicle."""
+        return list(self.fleet) or [self.vehicle]
+
+    def place_labels(self, view: View) -> None:
+        """The labels of the shown vehicles of the fleet, laid out for ``view`` so that none covers another."""
+        shown = [v for v in self.fleet if v.shown and v.text]
+        if not shown:
+            return
+        corners = label_positions(view, np.array([v.position for v in shown]), [v.text or "" for v in shown])
+        for vehicle, corner in zip(shown, corners, strict=True):
+            vehicle.place_label(corner)
 
 
 @cache

@@ -1,9 +1,12 @@
 """The GUI panel of one session: pickers, the folders of gains and constraints (from the preset's
-schema), k_T1/k_T2 with the prescribed transition time, Run/Stop/Reset, progress, camera follow,
+schema), k_T1/k_T2 with the prescribed transition time, Run/Stop/Reset, progress, the camera (the
+vehicle and the path ahead, the whole path, or following a vehicle), a comparison's vehicles,
 replay controls (first when the tab opens a replay), and the legend of the scene's colours.
 
 The panel remembers the values the job keeps (or, with no job, the next run): an edit that is
-refused, by the panel or by the service, is put back to them on screen."""
+refused, by the panel or by the service, is put back to them on screen. A replayed job's own
+config is shown read-only, with the values in force at the replay time and its edit schedule,
+and a "Run this again" button in place of Run."""
 
 from __future__ import annotations
 
@@ -17,7 +20,7 @@ from viser import ClientHandle, GuiInputHandle
 if TYPE_CHECKING:
     from viser._gui_handles import _GuiInputHandle  # the base of every input handle, for typing
 
-from app.config.loader import ConfigError, apply_overrides, lookup, validate
+from app.config.loader import ConfigError, apply_overrides, config_to_dict, lookup, validate
 from app.scene.fields import (
     AMPLITUDE,
     SWITCHING,
@@ -29,9 +32,14 @@ from app.scene.fields import (
     to_panel,
 )
 from app.scene.nodes import legend_html
+from app.scene.schedule import Schedule
 
 Edit = Callable[[dict[str, Any]], None]  # called with the dotted overrides of one edit
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "5x", "10x")
+CAMERAS = ("Frame vehicle", "Whole path")  # the camera buttons: the vehicle and the path ahead, or all of it
+NOBODY = "nobody"  # the Follow choice that follows no vehicle
+RERUN_BUTTONS = ("Run this again", "Stop", "Reset")  # while a job's own config is shown
+PRESET_SOURCE = "Values of the preset: edit any; Run starts a job with them."
 
 
 T = TypeVar("T")
@@ -57,7 +65,10 @@ class Actions:
     replay_load: Callable[[str], None]
     replay_seek: Callable[[float], None]
     replay_play: Callable[[], None]
-    follow: Callable[[bool], None] = field(default=lambda on: None)
+    follow: Callable[[int | None], None] = field(default=lambda index: None)  # a vehicle's index, or None
+    camera: Callable[[str], None] = field(default=lambda view: None)  # one of CAMERAS
+    show_vehicle: Callable[[int, bool], None] = field(default=lambda index, on: None)
+    rerun: Callable[[], None] = field(default=lambda: None)
 
 
 class Panel:
@@ -87,6 +98,7 @@ class Panel:
         if replay_first:
             self._add_replay(expand=True)
         with gui.add_folder("Run", expand_by_default=not replay_first):
+            self.source = gui.add_markdown(PRESET_SOURCE)
             self.preset = gui.add_dropdown("Preset", presets, initial_value=preset["name"])
             self.controller = gui.add_dropdown(
                 "Controller", info["controller"]["choices"], initial_value=config["controller"]
@@ -105,12 +117,19 @@ class Panel:
                 "k_T2", 0, steps, 10, config["allocator"]["k_T2"], hint="HMPC fully in charge (sample)"
             )
             self.transition = gui.add_markdown("")
-            buttons = gui.add_button_group("", ("Run", "Stop", "Reset"))
+            self.schedule_text = gui.add_markdown("", visible=False)
+            self.buttons = buttons = gui.add_button_group("", ("Run", "Stop", "Reset"))
+            self.job_buttons = gui.add_button_group("", RERUN_BUTTONS, visible=False)
             self.progress = gui.add_progress_bar(0.0, animated=False)
             self.status = gui.add_markdown("Ready.")
         self._show_transition()
         with gui.add_folder("View", expand_by_default=True):
-            self.follow = gui.add_checkbox("Follow vehicle", False, hint="The camera follows the (first) vehicle")
+            self.camera = gui.add_button_group("Camera", CAMERAS)
+            self.follow = gui.add_dropdown(
+                "Follow", (NOBODY, "vehicle"), initial_value=NOBODY, hint="The camera rides behind this vehicle"
+            )
+            self.vehicles_folder = gui.add_folder("Vehicles", visible=False)
+            self.vehicle_toggles: list[GuiInputHandle[bool]] = []
             self.legend = gui.add_html(legend_html())
         for folder, names in folder_fields(list(info)).items():
             with gui.add_folder(folder, expand_by_default=False):
@@ -132,14 +151,18 @@ class Panel:
 
         self.T = float(config["T"])
         buttons.on_click(lambda e: {"Run": actions.run, "Stop": actions.stop, "Reset": actions.reset}[e.target.value]())
-        self.preset.on_update(lambda _: actions.preset(self.preset.value))
+        self.job_buttons.on_click(
+            lambda e: {RERUN_BUTTONS[0]: actions.rerun, "Stop": actions.stop, "Reset": actions.reset}[e.target.value]()
+        )
+        self.camera.on_click(lambda e: self._camera(e.target.value))
+        self.preset.on_update(lambda _: None if self.loading else actions.preset(self.preset.value))
         self.duration.on_update(lambda _: self._duration())
         self.controller.on_update(lambda _: self._edit({"controller": self.controller.value}))
         self.solver.on_update(lambda _: self._edit({"solver.name": self.solver.value}))
         self.k_T1.on_update(lambda _: self._switching(SWITCHING[0]))
         self.k_T2.on_update(lambda _: self._switching(SWITCHING[1]))
         self.amplitude.on_update(lambda _: self._edit({AMPLITUDE: float(self.amplitude.value)}))
-        self.follow.on_update(lambda _: actions.follow(self.follow.value))
+        self.follow.on_update(lambda _: None if self.loading else actions.follow(self._followed()))
         self.shown: dict[str, GuiInputHandle[Any]] = {
             **self.inputs,
             "duration": self.duration,
@@ -151,6 +174,8 @@ class Panel:
         }
         self.kept: dict[str, Any] = {}  # field -> the value shown for what the job (or next run) keeps
         self.keep(list(self.shown))
+        self.schedule: Schedule | None = None  # the shown job's config and edits, while read-only
+        self.in_force = 0  # how many of its edits the values shown include
 
     def _add_replay(self, expand: bool) -> None:
         gui, actions = self.gui, self.actions
@@ -166,6 +191,116 @@ class Panel:
             lambda _: None if self.loading else actions.replay_seek(float(self.replay_time.value))
         )
         self.replay_button.on_click(lambda _: actions.replay_play())
+
+    # the camera and a comparison's vehicles
+
+    def _camera(self, view: str) -> None:
+        self.loading = True
+        try:
+            assign(self.follow, NOBODY)
+        finally:
+            self.loading = False
+        self.actions.camera(view)
+
+    def _followed(self) -> int | None:
+        options = list(self.follow.options)
+        return None if self.follow.value == NOBODY else options.index(self.follow.value) - 1
+
+    def set_vehicles(self, labels: list[str]) -> None:
+        """One show/hide toggle per vehicle of a comparison, and a Follow choice for each; an empty
+        list: the single vehicle of a run (no toggles)."""
+        for toggle in self.vehicle_toggles:
+            toggle.remove()
+        self.vehicle_toggles = []
+        self.loading = True
+        try:
+            assign(self.follow, NOBODY)
+            self.follow.options = (NOBODY, *(labels or ["vehicle"]))
+        finally:
+            self.loading = False
+        with self.vehicles_folder:
+            for i, label in enumerate(labels):
+                toggle = self.gui.add_checkbox(label, True, hint=f"Show {label}'s vehicle, path and label")
+                toggle.on_update(self._toggled(i, toggle))
+                self.vehicle_toggles.append(toggle)
+        self.vehicles_folder.visible = bool(labels)
+
+    def _toggled(self, index: int, toggle: GuiInputHandle[bool]) -> Callable[[Any], None]:
+        return lambda _: self.actions.show_vehicle(index, bool(toggle.value))
+
+    # a job's own config, read-only
+
+    def show_job(self, schedule: Schedule, heading: str, rerun: bool = True) -> None:
+        """Show a stored job's own config read-only, under ``heading``, with its edit schedule; the
+        values shown are those in force at time 0 until :meth:`show_at` moves on. ``rerun``: offer
+        "Run this again" (a comparison's config is shown without it)."""
+        self.schedule, self.in_force = schedule, 0
+        self._show_values(schedule.config)
+        if schedule.config.get("name") in self.preset.options:
+            self.loading = True
+            try:
+                assign(self.preset, schedule.config["name"])
+            finally:
+                self.loading = False
+        self.source.content = heading
+        self._set_readonly(True, rerun)
+        self._show_schedule()
+
+    def show_at(self, t: float) -> None:
+        """The values in force at time ``t`` (s) of the shown job's run."""
+        schedule = self.schedule
+        if schedule is None or not schedule.edits:
+            return
+        count = schedule.in_force(t)
+        if count == self.in_force:
+            return
+        self.in_force = count
+        self._show_values(config_to_dict(schedule.config_after(count)))
+        self._show_schedule()
+
+    def _show_schedule(self) -> None:
+        schedule = self.schedule
+        if schedule is None:
+            return
+        if not schedule.edits:
+            self.schedule_text.content = "**No edits**: these values held for the whole run."
+            return
+        rows = []
+        for i, (edit, changed) in enumerate(schedule.changes()):
+            what = ", ".join(
+                f"{self._name(name)} {self._shown(name, old)} → {self._shown(name, new)}"
+                for name, (old, new) in changed.items()
+            )
+            state = "**in force**" if i < self.in_force else "later"
+            rows.append(f"- t = {edit.t:.2f} s (k = {edit.k}): {what} ({state})")
+        self.schedule_text.content = (
+            f"**Edits during the run** ({len(schedule.edits)}); the values above are those in force at the "
+            "replay time:\n" + "\n".join(rows)
+        )
+
+    def _name(self, field: str) -> str:
+        spec = self.specs.get(field)
+        return spec.label if spec is not None else field.split(".")[-1]
+
+    def _shown(self, field: str, value: Any) -> str:
+        """A config value as the panel shows it (degrees for an attitude bound)."""
+        spec = self.specs.get(field)
+        if spec is None:
+            return f"{value:g}" if isinstance(value, float) else str(value)
+        shown = to_panel(spec, value)
+        text = f"{shown:g}" if isinstance(shown, float) else str(shown)
+        return text + (" deg" if spec.degrees and text else "")
+
+    def _set_readonly(self, on: bool, rerun: bool = True) -> None:
+        for handle in (self.preset, *self.shown.values()):
+            handle.disabled = on
+        self.schedule_text.visible = on
+        self.job_buttons.visible = on and rerun
+        self.buttons.visible = not (on and rerun)
+
+    @property
+    def readonly(self) -> bool:
+        return self.schedule is not None
 
     def keep(self, fields: list[str]) -> None:
         """The values now shown for ``fields`` are what the job keeps (an accepted edit, a run, a preset)."""
@@ -250,8 +385,19 @@ class Panel:
         )
 
     def load(self, preset: dict[str, Any]) -> None:
-        """Show ``preset``'s values (no edits are sent while loading)."""
-        config = preset["config"]
+        """Show ``preset``'s values, editable (no edits are sent while loading)."""
+        self.schedule = None
+        self._show_values(preset["config"])
+        self.loading = True
+        try:
+            assign(self.preset, preset["name"])
+        finally:
+            self.loading = False
+        self.source.content = PRESET_SOURCE
+        self._set_readonly(False)
+
+    def _show_values(self, config: dict[str, Any]) -> None:
+        """Show the values of ``config`` (a full config tree; no edits are sent while showing them)."""
         self.config = validate(config)
         self.loading = True
         try:

@@ -5,8 +5,15 @@ on a thread of its own. Edits during a run go to the job as live updates; when t
 field needs a restart, the session cancels the job and submits a new one with the panel's values,
 and says so in a notification; a refused edit snaps back to the value the job keeps.
 
-A replay shows a finished job, or a finished comparison with one vehicle per controller in its
-own colour, moved together by one time slider.
+A replay shows a finished job, with its own config read-only in the panel (the values in force at
+the replay time, its edit schedule, and "Run this again", which re-runs it as a new job), or a
+finished comparison with one vehicle per controller in its own colour, moved together by one time
+slider, each vehicle labelled (labels laid out so that none covers another), shown or hidden, and
+followed by the camera at will.
+
+The camera starts on the vehicle and the part of the path ahead of it, and moves along with them
+(keeping the viewer's own angle and zoom); "Whole path" shows all of it; Follow rides behind one
+vehicle.
 """
 
 from __future__ import annotations
@@ -23,11 +30,13 @@ from app.api.frames import frames_from_columns
 from app.config.loader import ConfigError, apply_overrides, validate
 from app.config.schema import RunConfig
 from app.messages import FinalMessage, Frame
+from app.scene.camera import DEFAULT_SIZE, DIRECTION, FOV, View, current_part, framed, framing, place, slide
 from app.scene.charts import LiveCharts, OverlayCharts
 from app.scene.client import JobError, JobService
-from app.scene.nodes import PALETTE, SceneNodes, Vehicle, hex_rgb, legend_html
-from app.scene.panel import Actions, Panel, assign
+from app.scene.nodes import PALETTE, SceneNodes, Vehicle, hex_rgb, legend_html, vehicle_reach
+from app.scene.panel import CAMERAS, Actions, Panel, assign
 from app.scene.replay import Track, track_from_series
+from app.scene.schedule import Schedule
 
 DEFAULT_PRESET = "case2"
 TRAIL_EVERY = 10  # frames between trail redraws (software-rendering browsers are slow)
@@ -36,10 +45,8 @@ REPLAY_FPS = 25.0
 REPLAY_TRAIL = 1500  # most trail points per vehicle in a replay
 REPLAY_TRAIL_S = 0.2  # while playing, trails are redrawn at most this often (the poses every frame)
 FOLLOW_OFFSET = np.array([-4.0, -4.0, 2.5])  # camera offset from the vehicle when following (m)
-OVERVIEW_DIRECTION = np.array([0.75, -0.6, 0.28])  # from the path's centre towards the overview camera
-OVERVIEW_DISTANCE = 1.1  # camera distance in path diagonals
-OVERVIEW_LEAST = 14.0  # m: the diagonal used for shorter paths, so the (drawn 4.8 m) vehicles fit in view
-SURFACE_CLEARANCE = 0.5  # m: the overview camera stays this far below the sea surface
+CAMERA_STEP = 0.01  # m: the camera moves along with the vehicle when its aim moved at least this much
+TURNED = 1e-4  # 1 - cos of the angle between the camera's direction and ours: the viewer turned it
 
 
 class Session:
@@ -51,11 +58,15 @@ class Session:
         self.lock = threading.RLock()
         self.job_id: str | None = None
         self.generation = 0  # bumped when the followed job changes: old stream threads stop
-        self.following = False
+        self.camera_mode = CAMERAS[0]  # or CAMERAS[1], the whole path
+        self.followed: int | None = None  # the index of the vehicle the camera rides behind
+        self.k_now = 0  # the sample shown now (the vehicle's), which decides the path's current part
+        self.view = View(np.array([10.0, -10.0, -5.0]), np.zeros(3), np.array([0.0, 0.0, 1.0]), FOV, *DEFAULT_SIZE)
+        self.direction = DIRECTION  # the viewer's angle: ours, until they turn the camera themselves
+        self.shown_job: str | None = None  # the job whose own config the panel shows (read-only)
         self.replay: list[tuple[Track, Vehicle]] = []  # what the time slider moves
         self.overlay: OverlayCharts | None = None  # the charts of a comparison replay
         self.trail_at = 0.0  # when the replay's trails were last redrawn
-        self.last_eta = np.zeros(6)  # the pose of the (first) vehicle on screen, for the follow camera
         self.playing = False
         names = jobs.presets()
         self.preset_name = DEFAULT_PRESET if DEFAULT_PRESET in names else names[0]
@@ -71,11 +82,16 @@ class Session:
             replay_seek=self.seek,
             replay_play=self.toggle_play,
             follow=self.set_follow,
+            camera=self.set_camera,
+            show_vehicle=self.show_vehicle,
+            rerun=self.rerun,
         )
         self.panel = Panel(client, names, self.preset, actions, replay_first=replay_first)
         with self.panel.charts_folder:
             self.charts = LiveCharts(client.gui)
         self.nodes = SceneNodes(client)
+        client.camera.fov = FOV
+        client.camera.on_update(self._camera_moved)
         self.show_config(self.config())
 
     # the config the panel describes
@@ -84,25 +100,99 @@ class Session:
         """The preset with the panel's values; a ConfigError names the field if one is invalid."""
         return apply_overrides(validate(self.preset["config"]), self.panel.overrides())
 
-    def show_config(self, cfg: RunConfig) -> None:
-        """Draw ``cfg``'s world and look at it from the side and above (unless following the vehicle)."""
+    def show_config(self, cfg: RunConfig, replay: list[tuple[Track, Vehicle]] | None = None) -> None:
+        """Draw ``cfg``'s world, the vehicle at its start (each of a ``replay`` at its track's), and aim
+        the camera as chosen."""
         self.nodes.draw_world(cfg)
-        self.last_eta = np.asarray(cfg.initial.eta0, dtype=np.float64)
+        for track, vehicle in replay or []:
+            vehicle.pose(track.eta_at(0.0))
+        self.k_now = 0
         self.charts.set_bounds(_bounds(cfg.constraints.search), _bounds(cfg.constraints.docking))
-        if not self.following:
-            self._overview()
+        if self.followed is None:
+            self._frame(self.camera_mode)
+        self._aim()
 
-    def _overview(self) -> None:
-        """The camera on the whole path, from the side and above but under the sea surface."""
-        reference = self.nodes.reference
-        lo, hi = reference.min(axis=0), reference.max(axis=0)
-        centre = (lo + hi) / 2
-        direction = OVERVIEW_DIRECTION / np.linalg.norm(OVERVIEW_DIRECTION)
-        position = centre + OVERVIEW_DISTANCE * max(float(np.linalg.norm(hi - lo)), OVERVIEW_LEAST) * direction
-        position[2] = min(position[2], -SURFACE_CLEARANCE)  # look at the dive from under the sea surface
-        with self.client.atomic():
-            self.client.camera.position = tuple(position)
-            self.client.camera.look_at = tuple(centre)
+    # the camera
+
+    def _camera_moved(self, camera: Any) -> None:
+        """The browser moved its camera (the viewer, or our own move echoed): remember it and re-lay
+        the labels; if the viewer turned it, their angle is the one the camera keeps from now on."""
+        view = View(
+            np.asarray(camera.position, dtype=np.float64),
+            np.asarray(camera.look_at, dtype=np.float64),
+            np.asarray(camera.up_direction, dtype=np.float64),
+            float(camera.fov),
+            float(camera.image_width) or DEFAULT_SIZE[0],
+            float(camera.image_height) or DEFAULT_SIZE[1],
+        )
+        turned = 1.0 - float(np.dot(view.axes()[0], self.view.axes()[0]))
+        if turned > TURNED and self.followed is None:
+            self.direction = framed(view)[0]
+        self.view = view
+        self.nodes.place_labels(self.view)
+
+    def _set_view(self, view: View) -> None:
+        self.view = view
+        with self.client.atomic():  # position first: viser keeps the orientation when it moves the camera
+            self.client.camera.position = tuple(view.position)
+            self.client.camera.look_at = tuple(view.look_at)
+
+    def _framed_points(self, whole: bool) -> np.ndarray:
+        """What the camera frames: the shown vehicles and the path's current part, or the whole path."""
+        path = self.nodes.reference if whole else current_part(self.nodes.reference, self.k_now)
+        shown = [v.position for v in self.nodes.vehicles() if v.shown]
+        return np.vstack([path, *shown]) if shown else path
+
+    def _frame(self, mode: str) -> None:
+        """Put the camera, from the side and above, on the vehicle and the path ahead, or on the whole path."""
+        self.camera_mode, self.direction = mode, DIRECTION
+        frame = framing(self._framed_points(mode == CAMERAS[1]), vehicle_reach())
+        self._set_view(place(frame, DIRECTION, self.view.fov, self.view.width, self.view.height))
+
+    def _aim(self) -> None:
+        """Move the camera with what it shows (behind the followed vehicle, or along the path's current
+        part), then lay out the vehicles' labels for the view."""
+        vehicles = self.nodes.vehicles()
+        if self.followed is not None and self.followed < len(vehicles):
+            self._chase(vehicles[self.followed].eta)
+        elif self.camera_mode == CAMERAS[0]:
+            centre = framing(self._framed_points(False), vehicle_reach()).centre
+            moved = slide(self.view, centre, self.direction)
+            if np.linalg.norm(moved.look_at - self.view.look_at) >= CAMERA_STEP:
+                self._set_view(moved)
+        self.nodes.place_labels(self.view)
+
+    def _chase(self, eta: np.ndarray) -> None:
+        """The camera behind and above the vehicle at ``eta``, looking at it."""
+        psi = eta[5]
+        c, s = math.cos(psi), math.sin(psi)
+        offset = np.array(
+            [c * FOLLOW_OFFSET[0] - s * FOLLOW_OFFSET[1], s * FOLLOW_OFFSET[0] + c * FOLLOW_OFFSET[1], FOLLOW_OFFSET[2]]
+        )
+        self._set_view(
+            View(eta[:3] + offset, np.asarray(eta[:3]), self.view.up, self.view.fov, self.view.width, self.view.height)
+        )
+
+    def set_camera(self, mode: str) -> None:
+        """A camera button: the vehicle and the path ahead, or the whole path (following nobody)."""
+        self.set_follow(None, frame=False)
+        self._frame(mode)
+        self._aim()
+
+    def set_follow(self, index: int | None, frame: bool = True) -> None:
+        """Ride behind vehicle ``index``, or (None) go back to the chosen camera."""
+        self.followed = index
+        self.nodes.set_follow(index is not None)
+        if index is None and frame:
+            self._frame(self.camera_mode)
+        self._aim()
+
+    def show_vehicle(self, index: int, on: bool) -> None:
+        """A comparison's vehicle ``index`` shown or hidden, with its path and label."""
+        vehicles = self.nodes.fleet
+        if index < len(vehicles):
+            vehicles[index].set_shown(on)
+            self.nodes.place_labels(self.view)
 
     def notify(self, title: str, body: str, color: str = "blue") -> None:
         self.client.add_notification(title, body, auto_close_seconds=6.0, color=color)  # type: ignore[call-overload]
@@ -120,6 +210,13 @@ class Session:
     def run(self) -> None:
         """Submit the panel's config as a new job and follow it."""
         with self.lock:
+            if self.panel.readonly:
+                self.notify(
+                    "The panel shows a stored config",
+                    "Its values are read-only: Reset to edit the preset's values, then Run.",
+                    "yellow",
+                )
+                return
             try:
                 overrides = self.panel.overrides()
                 cfg = apply_overrides(validate(self.preset["config"]), overrides)
@@ -133,15 +230,36 @@ class Session:
             except JobError as exc:
                 self.notify("The job service refused the run", exc.fields(), "red")
                 return
-            self.stop_replay()
-            self.job_id = job_id
-            self.generation += 1
-            generation = self.generation
-            self.show_config(cfg)
-            self.charts.clear()
-            assign(self.panel.progress, 0.0)
             self.panel.keep(list(overrides))
-            self.panel.status.content = f"Running job `{job_id[:8]}` ({cfg.controller}, {cfg.solver.name})"
+            self._start(job_id, cfg)
+
+    def rerun(self) -> None:
+        """Re-run the job whose own config the panel shows, as a new job (the original stays as it was), and follow it."""
+        with self.lock:
+            original = self.shown_job
+            if original is None or self.panel.schedule is None:
+                return
+            if self.job_id is not None:
+                self.jobs.cancel(self.job_id)
+            try:
+                job_id = self.jobs.rerun(original)
+            except JobError as exc:
+                self.notify("Cannot run this again", f"job {original[:8]}: {exc.fields()}", "red")
+                return
+            self.shown_job = job_id
+            self.panel.show_job(self.panel.schedule, job_heading(job_id, self.panel.config.name, rerun_of=original))
+            self._start(job_id, self.panel.schedule.config_after(0))
+
+    def _start(self, job_id: str, cfg: RunConfig) -> None:
+        """Follow the new job ``job_id`` of ``cfg`` on a thread of its own (under the lock)."""
+        self.stop_replay()
+        self.job_id = job_id
+        self.generation += 1
+        generation = self.generation
+        self.show_config(cfg)
+        self.charts.clear()
+        assign(self.panel.progress, 0.0)
+        self.panel.status.content = f"Running job `{job_id[:8]}` ({cfg.controller}, {cfg.solver.name})"
         threading.Thread(
             target=self._follow, args=(job_id, generation, cfg.duration), daemon=True, name=f"scene-job-{job_id[:8]}"
         ).start()
@@ -158,6 +276,7 @@ class Session:
         with self.lock:
             self.generation += 1
             self.job_id = None
+            self.shown_job = None
             self.stop_replay()
             self.panel.load(self.preset)
             self.show_config(self.config())
@@ -202,15 +321,6 @@ class Session:
         if k_T2 >= k_T1:
             self.nodes.set_switching(k_T1, k_T2)
 
-    def set_follow(self, on: bool) -> None:
-        """Follow the (first) vehicle from where it is now, or go back to the overview."""
-        self.following = on
-        self.nodes.set_follow(on)
-        if on:
-            self._camera(self.last_eta)
-        else:
-            self._overview()
-
     # following a job
 
     def _follow(self, job_id: str, generation: int, duration: float) -> None:
@@ -235,12 +345,12 @@ class Session:
         if not np.all(np.isfinite(eta)):
             return
         self.nodes.pose(eta)
-        self.last_eta = eta
         self.nodes.add_trail(eta[:3])
         self.charts.push(frame)
         assign(self.panel.progress, min(100.0, 100.0 * frame["t"] / duration))
-        if self.following:
-            self._camera(eta)
+        self.k_now = round(frame["t"] / self.panel.T)
+        self.panel.show_at(frame["t"])
+        self._aim()
 
     def _finished(self, job_id: str, final: FinalMessage) -> None:
         self.nodes.show_trail()
@@ -257,16 +367,6 @@ class Session:
             if final["status"] == "succeeded":
                 assign(self.panel.progress, 100.0)
             assign(self.panel.replay_id, job_id)
-
-    def _camera(self, eta: np.ndarray) -> None:
-        psi = eta[5]
-        c, s = math.cos(psi), math.sin(psi)
-        offset = np.array(
-            [c * FOLLOW_OFFSET[0] - s * FOLLOW_OFFSET[1], s * FOLLOW_OFFSET[0] + c * FOLLOW_OFFSET[1], FOLLOW_OFFSET[2]]
-        )
-        with self.client.atomic():  # position first: viser keeps the orientation when it moves the camera
-            self.client.camera.position = tuple(eta[:3] + offset)
-            self.client.camera.look_at = tuple(eta[:3])
 
     # replay of a finished job or comparison
 
@@ -289,28 +389,36 @@ class Session:
         if loaded and play and not self.playing:
             self.toggle_play()
 
-    def _track(self, job: dict[str, Any]) -> tuple[RunConfig, Track, dict[str, list[Any]]]:
-        """A finished job's config, its track and its series (thinned to REPLAY_POINTS samples at most)."""
-        cfg = validate(self.jobs.config(job["id"]))
-        every = max(1, math.ceil(cfg.steps / REPLAY_POINTS))
-        data = self.jobs.timeseries(job["id"], every)
-        return cfg, track_from_series(cfg.controller, job["id"], data), data
+    def _track(self, job_id: str, label: str) -> tuple[Schedule, Track, dict[str, list[Any]]]:
+        """A finished job's config and edits, its track and its series (thinned to REPLAY_POINTS samples at most)."""
+        schedule = Schedule.of(self.jobs.config(job_id))
+        every = max(1, math.ceil(schedule.config_after(0).steps / REPLAY_POINTS))
+        data = self.jobs.timeseries(job_id, every)
+        return schedule, track_from_series(label, job_id, data), data
 
     def load_job(self, job_id: str) -> bool:
+        """A finished job into the replay, its own config (read-only) and edit schedule in the panel."""
         try:
-            cfg, track, data = self._track({"id": job_id})
+            job = self.jobs.job(job_id)
+            schedule, track, data = self._track(job["id"], job["controller"])
         except (JobError, ConfigError) as exc:
             self.notify("Cannot replay", f"job {job_id}: {exc}", "red")
             return False
+        cfg = schedule.config_after(0)
         with self.lock:
+            self.stop_replay()
             self._start_replay(cfg, [(track, self.nodes.vehicle)])
+            self.shown_job = job["id"]
+            self.panel.show_job(
+                schedule, job_heading(job["id"], cfg.name, job.get("rerun_of"), job.get("reruns") or [])
+            )
             self.charts.clear()
             for frame in frames_from_columns(data):
                 self.charts.push(frame)
             self.charts.draw()
-            assign(self.panel.replay_id, job_id)
+            assign(self.panel.replay_id, job["id"])
             self.panel.replay_status.content = self.panel.status.content = (
-                f"Replay of job `{job_id[:8]}` ({cfg.name}, {cfg.controller}): {track.end:.1f} s"
+                f"Replay of job `{job['id'][:8]}` ({cfg.name}, {cfg.controller}): {track.end:.1f} s"
             )
         self.seek(0.0)
         return True
@@ -332,21 +440,32 @@ class Session:
             return False
         loaded: list[tuple[RunConfig, Track, str]] = []
         missing: list[str] = []  # jobs without a stored run (interrupted, cancelled early) have no vehicle
+        schedules: list[Schedule] = []
         for i, job in enumerate(comparison["jobs"]):
             try:
-                cfg, track, _ = self._track(job)
+                schedule, track, _ = self._track(job["id"], job["controller"])
             except (JobError, ConfigError):
                 missing.append(f"{job['controller']} ({job['status']})")
                 continue
             if len(track.t):
-                loaded.append((cfg, track, PALETTE[i % len(PALETTE)]))
+                loaded.append((schedule.config_after(0), track, PALETTE[i % len(PALETTE)]))
+                schedules.append(schedule)
         if not loaded:
             self.notify("Cannot replay", f"comparison {comparison_id[:8]} has no stored run", "red")
             return False
         cfg = loaded[0][0]
         with self.lock:
+            self.stop_replay()
             fleet = self.nodes.show_fleet([(track.label, hex_rgb(color)) for _, track, color in loaded])
+            self.panel.set_vehicles([track.label for _, track, _ in loaded])
             self._start_replay(cfg, [(track, vehicle) for (_, track, _), vehicle in zip(loaded, fleet, strict=True)])
+            self.shown_job = None
+            self.panel.show_job(
+                schedules[0],
+                f"**Comparison `{comparison_id[:8]}`: the config of its {loaded[0][1].label} run** "
+                f"({cfg.name}), read-only; the other runs differ in their controller.",
+                rerun=False,
+            )
             self.charts.clear()
             self.charts.set_visible(False)
             with self.panel.charts_folder:
@@ -366,10 +485,10 @@ class Session:
         return True
 
     def _start_replay(self, cfg: RunConfig, replay: list[tuple[Track, Vehicle]]) -> None:
-        """Show ``cfg``'s world and make ``replay`` what the time slider moves (under the lock)."""
+        """Show ``cfg``'s world and make ``replay`` what the time slider moves (under the lock, after
+        :meth:`stop_replay`)."""
         self.generation += 1
-        self.stop_replay()
-        self.show_config(cfg)
+        self.show_config(cfg, replay)
         self.replay = replay
         self.panel.loading = True
         self.panel.replay_time.max = max(track.end for track, _ in replay) or 1.0
@@ -391,9 +510,9 @@ class Session:
                 vehicle.set_trail(track.path_until(t), REPLAY_TRAIL)
         charts = self.overlay or self.charts
         charts.move_cursor(t, force=not self.playing)
-        self.last_eta = replay[0][0].eta_at(t)
-        if self.following:
-            self._camera(self.last_eta)
+        self.k_now = round(t / self.panel.T)
+        self.panel.show_at(t)
+        self._aim()
 
     def toggle_play(self) -> None:
         with self.lock:
@@ -434,6 +553,9 @@ class Session:
             self.overlay.remove()
             self.overlay = None
             self.nodes.show_fleet([])
+            self.panel.set_vehicles([])
+            self.followed = None
+            self.nodes.set_follow(False)
             self.charts.set_visible(True)
             self.panel.legend.content = legend_html()
         self.charts.cursor = None
@@ -443,6 +565,16 @@ class Session:
         """The tab went away: stop following (its job runs on, as any job)."""
         self.generation += 1
         self.playing = False
+
+
+def job_heading(job_id: str, scenario: str, rerun_of: str | None = None, reruns: list[str] | None = None) -> str:
+    """The panel's heading for a stored job's own config, with the jobs it re-runs and that re-run it."""
+    text = f"**Job `{job_id[:8]}`: its own config** ({scenario}), read-only."
+    if rerun_of:
+        text += f" A rerun of `{rerun_of[:8]}`."
+    if reruns:
+        text += f" Run again as {', '.join(f'`{r[:8]}`' for r in reruns)}."
+    return text
 
 
 def _bounds(b: Any) -> dict[str, float]:
