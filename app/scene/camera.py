@@ -128,10 +128,10 @@ def aim(
     direction = np.asarray(direction, dtype=np.float64)
     position = centre + distance * direction / np.linalg.norm(direction)
     if position[2] > -SURFACE_CLEARANCE:  # look at the dive from under the sea surface, as far away
-        position[2] = -SURFACE_CLEARANCE
-        flat = position - centre
-        position = centre + flat * distance / max(float(np.linalg.norm(flat)), 1e-9)
-        position[2] = min(position[2], -SURFACE_CLEARANCE)
+        rise = -SURFACE_CLEARANCE - centre[2]  # the camera's height above the centre at the surface
+        across = np.array([direction[0], direction[1], 0.0])
+        across = across / np.linalg.norm(across) if np.linalg.norm(across) > 1e-9 else np.array([1.0, 0.0, 0.0])
+        position = centre + across * math.sqrt(max(distance**2 - rise**2, 0.0)) + [0.0, 0.0, rise]
     up = np.array([0.0, 0.0, 1.0])
     _, right, _ = View(position, centre, up, fov, width, height).axes()
     shift = panel_shift(right, float(np.linalg.norm(centre - position)), fov, width, height)

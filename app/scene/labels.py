@@ -19,8 +19,8 @@ FONT_SCALE = 1.15  # viser's font_screen_scale for the vehicles' names
 EM_PX = 12.0 * FONT_SCALE  # viser: a screen-sized label's em is 12 CSS px at font_screen_scale 1
 CHAR_EM = 0.62  # a generous average width of a character of the system sans-serif (em)
 HEIGHT_EM = 1.5  # a label's height with its background (em): the line and viser's padding
-GAP_PX = 5.0  # between two labels
-LIFT_PX = (26.0, 46.0)  # where a label's lower left corner sits, right of and above its vehicle (px)
+GAP_PX = 8.0  # between two labels
+LIFT_PX = (30.0, 56.0)  # where a label's lower left corner sits, right of and above its vehicle (px)
 
 
 @dataclass(frozen=True)

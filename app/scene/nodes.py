@@ -112,7 +112,7 @@ class Vehicle:
         )
         self.leader = (
             scene.add_line_segments(
-                f"{name}_leader", np.zeros((1, 2, 3), np.float32), hull_color, thickness=2.0, thickness_units="screen"
+                f"{name}_leader", np.zeros((1, 2, 3), np.float32), hull_color, thickness=3.0, thickness_units="screen"
             )
             if label
             else None

@@ -97,7 +97,7 @@ class Panel:
         )
         if replay_first:
             self._add_replay(expand=True)
-        with gui.add_folder("Run", expand_by_default=not replay_first):
+        with gui.add_folder("Run", expand_by_default=True):  # a replayed job's own config shows here
             self.source = gui.add_markdown(PRESET_SOURCE)
             self.preset = gui.add_dropdown("Preset", presets, initial_value=preset["name"])
             self.controller = gui.add_dropdown(
