@@ -235,11 +235,11 @@ class Panel:
         values shown are those in force at time 0 until :meth:`show_at` moves on. ``rerun``: offer
         "Run this again" (a comparison's config is shown without it)."""
         self.schedule, self.in_force = schedule, 0
-        self._show_values(schedule.config)
-        if schedule.config.get("name") in self.preset.options:
+        self._show_values(config_to_dict(schedule.config_at(0)))
+        if schedule.cfg.name in self.preset.options:
             self.loading = True
             try:
-                assign(self.preset, schedule.config["name"])
+                assign(self.preset, schedule.cfg.name)
             finally:
                 self.loading = False
         self.source.content = heading
@@ -251,11 +251,12 @@ class Panel:
         schedule = self.schedule
         if schedule is None or not schedule.edits:
             return
-        count = schedule.in_force(t)
+        k = round(t / self.T)
+        count = schedule.count_at(k)
         if count == self.in_force:
             return
         self.in_force = count
-        self._show_values(config_to_dict(schedule.config_after(count)))
+        self._show_values(config_to_dict(schedule.config_at(k)))
         self._show_schedule()
 
     def _show_schedule(self) -> None:
@@ -272,7 +273,7 @@ class Panel:
                 for name, (old, new) in changed.items()
             )
             state = "**in force**" if i < self.in_force else "later"
-            rows.append(f"- t = {edit.t:.2f} s (k = {edit.k}): {what} ({state})")
+            rows.append(f"- t = {edit.k * self.T:.2f} s (k = {edit.k}): {what} ({state})")
         self.schedule_text.content = (
             f"**Edits during the run** ({len(schedule.edits)}); the values above are those in force at the "
             "replay time:\n" + "\n".join(rows)

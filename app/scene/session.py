@@ -29,7 +29,7 @@ from viser import ClientHandle
 from app.api.frames import frames_from_columns
 from app.config.loader import ConfigError, apply_overrides, validate
 from app.config.schema import RunConfig
-from app.messages import FinalMessage, Frame
+from app.messages import ACTIVE, FinalMessage, Frame
 from app.scene.camera import DEFAULT_SIZE, DIRECTION, FOV, View, current_part, framed, framing, place, slide
 from app.scene.charts import LiveCharts, OverlayCharts
 from app.scene.client import JobError, JobService
@@ -46,6 +46,7 @@ REPLAY_TRAIL = 1500  # most trail points per vehicle in a replay
 REPLAY_TRAIL_S = 0.2  # while playing, trails are redrawn at most this often (the poses every frame)
 FOLLOW_OFFSET = np.array([-4.0, -4.0, 2.5])  # camera offset from the vehicle when following (m)
 CAMERA_STEP = 0.01  # m: the camera moves along with the vehicle when its aim moved at least this much
+START_POLL_S = 0.5  # how often a job is asked what it waits for, until its first frame
 TURNED = 1e-4  # 1 - cos of the angle between the camera's direction and ours: the viewer turned it
 
 
@@ -248,7 +249,7 @@ class Session:
                 return
             self.shown_job = job_id
             self.panel.show_job(self.panel.schedule, job_heading(job_id, self.panel.config.name, rerun_of=original))
-            self._start(job_id, self.panel.schedule.config_after(0))
+            self._start(job_id, self.panel.schedule.config_at(0))
 
     def _start(self, job_id: str, cfg: RunConfig) -> None:
         """Follow the new job ``job_id`` of ``cfg`` on a thread of its own (under the lock)."""
@@ -259,9 +260,9 @@ class Session:
         self.show_config(cfg)
         self.charts.clear()
         assign(self.panel.progress, 0.0)
-        self.panel.status.content = f"Running job `{job_id[:8]}` ({cfg.controller}, {cfg.solver.name})"
+        self.panel.status.content = running_status(job_id, cfg)
         threading.Thread(
-            target=self._follow, args=(job_id, generation, cfg.duration), daemon=True, name=f"scene-job-{job_id[:8]}"
+            target=self._follow, args=(job_id, generation, cfg), daemon=True, name=f"scene-job-{job_id[:8]}"
         ).start()
 
     def stop(self) -> None:
@@ -323,22 +324,48 @@ class Session:
 
     # following a job
 
-    def _follow(self, job_id: str, generation: int, duration: float) -> None:
+    def _follow(self, job_id: str, generation: int, cfg: RunConfig) -> None:
         count = 0
+        started = threading.Event()  # the first frame came: the job runs its samples
+        threading.Thread(
+            target=self._watch_start,
+            args=(job_id, generation, cfg, started),
+            daemon=True,
+            name=f"scene-start-{job_id[:8]}",
+        ).start()
         try:
             for message in self.jobs.frames(job_id):
                 if generation != self.generation:
                     return
+                if not started.is_set():  # no longer queued or compiling
+                    started.set()
+                    self.panel.status.content = running_status(job_id, cfg)
                 if message["type"] == "final":
                     self._finished(job_id, message)
                     return
-                self.show_frame(message, duration)
+                self.show_frame(message, cfg.duration)
                 count += 1
                 if count % TRAIL_EVERY == 0:
                     self.nodes.show_trail()
         except Exception as exc:  # noqa: BLE001 - a lost stream ends this view of the job, not the session
             if generation == self.generation:
                 self.panel.status.content = f"Lost the job's stream: {exc}"
+        finally:
+            started.set()
+
+    def _watch_start(self, job_id: str, generation: int, cfg: RunConfig, started: threading.Event) -> None:
+        """Until the job's first frame, say what it waits for: a free worker, or its native code
+        being built (JobPublic.compiling: the first run of a configuration in a worker)."""
+        while not started.wait(START_POLL_S) and generation == self.generation:
+            try:
+                job = self.jobs.job(job_id)
+            except JobError:
+                return
+            if job["status"] not in ACTIVE:
+                return
+            text = start_status(job) or running_status(job_id, cfg)
+            if not started.is_set() and generation == self.generation and self.panel.status.content != text:
+                self.panel.status.content = text
 
     def show_frame(self, frame: Frame, duration: float) -> None:
         eta = np.asarray([math.nan if v is None else v for v in frame["eta"]], dtype=np.float64)
@@ -391,8 +418,8 @@ class Session:
 
     def _track(self, job_id: str, label: str) -> tuple[Schedule, Track, dict[str, list[Any]]]:
         """A finished job's config and edits, its track and its series (thinned to REPLAY_POINTS samples at most)."""
-        schedule = Schedule.of(self.jobs.config(job_id))
-        every = max(1, math.ceil(schedule.config_after(0).steps / REPLAY_POINTS))
+        schedule = Schedule(validate(self.jobs.config(job_id)))
+        every = max(1, math.ceil(schedule.cfg.steps / REPLAY_POINTS))
         data = self.jobs.timeseries(job_id, every)
         return schedule, track_from_series(label, job_id, data), data
 
@@ -404,7 +431,7 @@ class Session:
         except (JobError, ConfigError) as exc:
             self.notify("Cannot replay", f"job {job_id}: {exc}", "red")
             return False
-        cfg = schedule.config_after(0)
+        cfg = schedule.config_at(0)
         with self.lock:
             self.stop_replay()
             self._start_replay(cfg, [(track, self.nodes.vehicle)])
@@ -448,7 +475,7 @@ class Session:
                 missing.append(f"{job['controller']} ({job['status']})")
                 continue
             if len(track.t):
-                loaded.append((schedule.config_after(0), track, PALETTE[i % len(PALETTE)]))
+                loaded.append((schedule.config_at(0), track, PALETTE[i % len(PALETTE)]))
                 schedules.append(schedule)
         if not loaded:
             self.notify("Cannot replay", f"comparison {comparison_id[:8]} has no stored run", "red")
@@ -565,6 +592,25 @@ class Session:
         """The tab went away: stop following (its job runs on, as any job)."""
         self.generation += 1
         self.playing = False
+
+
+def start_status(job: dict[str, Any]) -> str | None:
+    """What an active job that has sent no frame yet waits for, for the panel's status: a worker, or
+    its native code; None when it waits for neither."""
+    short = f"`{job['id'][:8]}`"
+    if job["status"] == "queued":
+        return f"Job {short} is queued: it starts when a worker is free."
+    compiling = job.get("compiling")
+    if not compiling:
+        return None
+    return (
+        f"Job {short}: **compiling native code for this configuration (first run only)**, "
+        f"{compiling['built']} of {compiling['total']} libraries built."
+    )
+
+
+def running_status(job_id: str, cfg: RunConfig) -> str:
+    return f"Running job `{job_id[:8]}` ({cfg.controller}, {cfg.solver.name})"
 
 
 def job_heading(job_id: str, scenario: str, rerun_of: str | None = None, reruns: list[str] | None = None) -> str:

@@ -56,7 +56,9 @@ def test_the_default_view_frames_the_vehicle_and_the_path_ahead_big_enough_to_se
         vehicle = reference[k] + np.array([0.4, -0.3, 0.2])  # a little off the path, as a run is
         part = current_part(reference, k)
         view = place(framing(np.vstack([part, vehicle]), vehicle_reach()), DIRECTION, FOV, W, H)
-        ends = vehicle + vehicle_reach() * np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]])
+        ends = vehicle + vehicle_reach() * np.array(
+            [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]]
+        )
         shown = in_view(view, np.vstack([part, ends]))
         assert shown.all(), f"{name} at k={k}: {np.count_nonzero(~shown)} of the framed points out of view"
         length = drawn_length_px(view, vehicle)

@@ -4,106 +4,19 @@ and the schema's fields fill the folders by themselves."""
 
 from __future__ import annotations
 
+import math
 import threading
-from contextlib import contextmanager
 from typing import Any
 
 import pytest
 
-from app.api.routes.presets import config_schema, describe_fields
-from app.config.loader import config_to_dict
+from app.config.loader import apply_overrides, config_to_dict, validate
 from app.config.presets import PRESETS
 from app.scene.client import JobError, UpdateAnswer
 from app.scene.panel import Actions, Panel
+from app.scene.schedule import Schedule
 from app.scene.session import Session
-
-
-class Handle:
-    def __init__(self, value: Any = None) -> None:
-        self._value, self.content = value, ""
-        self.callbacks: list[Any] = []
-
-    @property
-    def value(self) -> Any:
-        return self._value
-
-    @value.setter
-    def value(self, value: Any) -> None:
-        if value != self._value:
-            self._value = value
-            for cb in self.callbacks:
-                cb(None)
-
-    def on_update(self, cb: Any) -> Any:
-        self.callbacks.append(cb)
-        return cb
-
-    on_click = on_update
-
-    def user_sets(self, value: Any) -> None:
-        """What a browser does: the value arrives, then the callbacks run."""
-        self.value = value
-
-
-class Gui:
-    def __init__(self) -> None:
-        self.labels: dict[str, Handle] = {}
-
-    def _add(self, label: str, value: Any = None, content: str = "") -> Handle:
-        handle = Handle(value)
-        handle.content = content
-        self.labels.setdefault(label, handle)
-        return handle
-
-    def configure_theme(self, **_: Any) -> None: ...
-
-    @contextmanager
-    def add_folder(self, label: str, **_: Any):
-        yield self._add(label)
-
-    def add_dropdown(self, label: str, options: Any, initial_value: Any = None, **_: Any) -> Handle:
-        return self._add(label, initial_value)
-
-    def add_number(self, label: str, initial_value: Any, **_: Any) -> Handle:
-        return self._add(label, initial_value)
-
-    def add_slider(self, label: str, min: Any, max: Any, step: Any, initial_value: Any, **_: Any) -> Handle:
-        return self._add(label, initial_value)
-
-    def add_text(self, label: str, initial_value: str, **_: Any) -> Handle:
-        return self._add(label, initial_value)
-
-    def add_checkbox(self, label: str, initial_value: bool, **_: Any) -> Handle:
-        return self._add(label, initial_value)
-
-    def add_markdown(self, content: str, **_: Any) -> Handle:
-        return self._add(f"md:{content}", content=content)
-
-    add_html = add_markdown
-
-    def add_button(self, label: str, **_: Any) -> Handle:
-        return self._add(label)
-
-    def add_button_group(self, label: str, options: Any, **_: Any) -> Handle:
-        return self._add(f"buttons:{label}")
-
-    def add_progress_bar(self, value: float, **_: Any) -> Handle:
-        return self._add("progress", value)
-
-
-class Client:
-    def __init__(self) -> None:
-        self.gui = Gui()
-        self.notes: list[tuple[str, str]] = []
-
-    def add_notification(self, title: str, body: str, **_: Any) -> None:
-        self.notes.append((title, body))
-
-
-def preset(name: str = "case2") -> dict[str, Any]:
-    data = config_to_dict(PRESETS[name])
-    fields = [f.model_dump() for f in describe_fields(config_schema(), data)]
-    return {"name": name, "config": data, "fields": fields, "json_schema": config_schema()}
+from tests.scene.fakes import Client, preset
 
 
 def panel(edits: list[dict[str, Any]] | None = None, name: str = "case2") -> tuple[Panel, Client]:
@@ -165,3 +78,58 @@ def test_every_pmpc_field_of_the_schema_is_in_the_panel(name):
     p, _ = panel(name=name)
     pmpc = {f["field"] for f in preset(name)["fields"] if f["field"].startswith("pmpc.")}
     assert pmpc <= set(p.inputs), f"missing from the panel: {sorted(pmpc - set(p.inputs))}"
+
+
+def edited(name: str, edits: list[dict[str, Any]], **overrides: Any) -> Schedule:
+    """A stored job's schedule: preset ``name`` with ``overrides`` and ``edits``."""
+    return Schedule(validate({**config_to_dict(apply_overrides(PRESETS[name], overrides)), "edits": edits}))
+
+
+def test_a_replayed_jobs_own_config_shows_read_only_with_run_this_again():
+    p, _ = panel(name="case2")  # the panel opened on case2; the job replayed is a case2-ltv one
+    job = edited("case2-ltv", [], duration=12.0)
+    p.show_job(job, "**Job `0ebb994b`: its own config**")
+    ltv = PRESETS["case2-ltv"]
+    assert p.inputs["pmpc.prediction"].value == ltv.pmpc.prediction == "ltv", "the job's prediction, not case2's"
+    assert p.inputs["pmpc.roll_weight"].value == ltv.pmpc.roll_weight != PRESETS["case2"].pmpc.roll_weight
+    assert p.duration.value == 12.0 and p.preset.value == "case2-ltv"
+    assert "0ebb994b" in p.source.content
+    editable = [name for name, handle in p.shown.items() if not handle.disabled]
+    assert editable == [] and p.preset.disabled, f"read-only, yet editable: {editable}"
+    assert p.job_buttons.visible and not p.buttons.visible, "Run this again in place of Run"
+    assert "No edits" in p.schedule_text.content and p.schedule_text.visible
+    p.load(preset("case2"))
+    assert p.inputs["pmpc.prediction"].value == "frozen-J" and p.preset.value == "case2"
+    assert not any(handle.disabled for handle in p.shown.values()) and p.buttons.visible and not p.job_buttons.visible
+
+
+def test_the_values_in_force_follow_the_replay_time_and_the_edit_schedule_says_when_each_changed():
+    p, _ = panel()
+    job = edited(
+        "case2", [{"k": 500, "overrides": {"allocator.k_T1": 1100}}, {"k": 800, "overrides": {"fttsmc.k1": 0.7}}]
+    )
+    p.show_job(job, "job")
+    k1, k1_new = "0.3, 0.3, 0.3, 0.3, 0.3, 0.3", "0.7, 0.7, 0.7, 0.7, 0.7, 0.7"  # a 6-vector, shown as the panel does
+    assert PRESETS["case2"].fttsmc.k1 == (0.3,) * 6
+    assert (p.k_T1.value, p.inputs["fttsmc.k1"].value) == (1400, k1), "as submitted at the start"
+    assert "2.00 s" in p.transition.content
+    p.show_at(5.0)
+    assert (p.k_T1.value, p.inputs["fttsmc.k1"].value) == (1100, k1)
+    assert "5.00 s" in p.transition.content, (
+        f"the prescribed transition uses the values in force: {p.transition.content}"
+    )
+    rows = p.schedule_text.content.splitlines()[1:]
+    assert rows[0] == "- t = 5.00 s (k = 500): k_T1 1400 → 1100 (**in force**)", rows
+    assert rows[1] == f"- t = 8.00 s (k = 800): k1 {k1} → {k1_new} (later)", rows
+    p.show_at(9.0)
+    assert (p.k_T1.value, p.inputs["fttsmc.k1"].value) == (1100, k1_new)
+    p.show_at(0.0)
+    assert (p.k_T1.value, p.inputs["fttsmc.k1"].value) == (1400, k1), "back to the start"
+    assert all(handle.disabled for handle in p.shown.values()), "still read-only"
+
+
+def test_an_edited_attitude_bound_is_listed_in_degrees():
+    p, _ = panel()
+    p.show_job(edited("case2", [{"k": 300, "overrides": {"constraints.docking.roll_max": math.radians(4.0)}}]), "job")
+    (row,) = p.schedule_text.content.splitlines()[1:]
+    assert row.startswith("- t = 3.00 s (k = 300): docking roll_max 3 deg → 4 deg (later)"), row
