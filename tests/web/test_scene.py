@@ -1,7 +1,9 @@
-"""The 3D scene in Debian's chromium: a run started from the panel is an ordinary job; moving the
-k_T1 slider mid-run is applied live (a config_updated event) or restarts the run (a new job); a
-refused k_T1 snaps back; ``?job=`` replays a job at once, ``?comparison=`` replays a comparison
-with one vehicle per controller."""
+"""The 3D scene in Debian's chromium: it opens on the vehicle, Whole path shows all of the path; a
+run started from the panel is an ordinary job that renders its figures; moving the k_T1 slider
+mid-run is applied live (a config_updated event) or restarts the run (a new job); a refused k_T1
+snaps back; ``?job=`` replays a job at once with its own config read-only in the panel, and "Run
+this again" re-runs it as a new job; ``?comparison=`` replays a comparison with one vehicle per
+controller, each with its label, toggle and Follow choice."""
 
 from __future__ import annotations
 
@@ -94,6 +96,7 @@ def test_a_refused_k_T1_snaps_back_mid_run(app, page):
     assert thumb.get_attribute("aria-valuenow") == "1400", thumb.get_attribute("aria-valuenow")
     jobs = scene_jobs(app, known)
     assert len(jobs) == 1, f"a refused edit neither restarts nor adds a job: {[(j['id'], j['status']) for j in jobs]}"
+    assert jobs[0]["figures"] is True, "a run started from the scene renders its figures, as any job"
     events = app.get(f"/api/jobs/{jobs[0]['id']}/events")["data"]
     assert not [e for e in events if e["kind"] == "config_updated"], events
     page.get_by_role("button", name="Stop", exact=True).click()
@@ -106,21 +109,55 @@ def replay_time(page) -> float:
     return float(page.locator("[role=slider]").first.get_attribute("aria-valuenow"))
 
 
-def test_replay_of_a_finished_job_by_url_comes_first_and_plays(app, page, shots):
-    job = httpx_post(app, {"preset": "case2", "overrides": {"duration": 12.0}, "figures": False})
+def test_the_scene_opens_on_the_vehicle_and_whole_path_shows_all_of_it(app, page, shots):
+    page.goto(app.scene + "/")
+    page.get_by_role("button", name="Whole path").wait_for(timeout=30_000)
+    page.wait_for_timeout(2500)
+    page.screenshot(path=shots / "scene-default-view.png", timeout=90_000)
+    assert_not_blank(shots / "scene-default-view.png")
+    page.get_by_role("button", name="Whole path").click(timeout=120_000)
+    page.wait_for_timeout(2500)
+    page.screenshot(path=shots / "scene-whole-path.png", timeout=90_000)
+    assert_not_blank(shots / "scene-whole-path.png")
+    page.get_by_role("button", name="Frame vehicle").click(timeout=120_000)
+    assert page.errors == [], page.errors
+
+
+def test_replay_of_a_finished_job_shows_its_own_config_and_runs_it_again(app, page, shots):
+    job = httpx_post(app, {"preset": "case2-ltv", "overrides": {"duration": 12.0}, "figures": False})
     wait_for(lambda: app.get(f"/api/jobs/{job}")["status"] == "succeeded", 90, "the job to replay")
+    known = {j["id"] for j in scene_jobs(app, set())}
     page.goto(f"{app.scene}/?job={job}")
     page.get_by_text(f"Replay of job {job[:8]}").first.wait_for(timeout=30_000)
     replay = page.get_by_text("Replay", exact=True).first.bounding_box()
     run = page.get_by_text("Run", exact=True).first.bounding_box()
     assert replay["y"] < run["y"], f"the Replay folder (y={replay['y']}) comes before Run (y={run['y']})"
     wait_for(lambda: replay_time(page) > 0.5, 30, "the replay to play without pressing Play (its time is 0 at load)")
-    page.screenshot(path=shots / "scene-replay.png", timeout=90_000)  # software GL, mid-replay
-    assert_not_blank(shots / "scene-replay.png")
-    page.get_by_text("Follow vehicle").click()
+    page.get_by_text(f"Job {job[:8]}: its own config").wait_for(timeout=10_000)
+    assert page.get_by_label("Preset").input_value() == "case2-ltv", "the replayed job's scenario, not the default"
+    assert page.get_by_label("Preset").is_disabled() and page.get_by_label("Duration (s)").is_disabled(), "read-only"
+    assert page.get_by_label("Duration (s)").input_value() == "12"
+    page.get_by_text("PMPC", exact=True).click()
+    prediction = page.get_by_label("prediction", exact=True)
+    prediction.wait_for(timeout=10_000)
+    assert prediction.input_value() == "ltv", f"case2-ltv's own prediction, shown {prediction.input_value()!r}"
+    page.get_by_text("No edits").wait_for(timeout=10_000)
+    page.screenshot(path=shots / "scene-replay-config.png", timeout=90_000)
+    assert_not_blank(shots / "scene-replay-config.png")
+    page.get_by_label("Follow", exact=True).click()
+    page.get_by_role("option", name="vehicle").click()
     page.wait_for_timeout(1500)
     page.screenshot(path=shots / "scene-follow.png", timeout=90_000)
     assert_not_blank(shots / "scene-follow.png")
+
+    page.get_by_role("button", name="Run this again").click(timeout=120_000)
+    wait_for(lambda: scene_jobs(app, known), 30, "the rerun to show up as a job")
+    (rerun,) = scene_jobs(app, known)
+    assert rerun["rerun_of"] == job and rerun["id"] != job, rerun
+    page.get_by_text(f"A rerun of {job[:8]}").first.wait_for(timeout=30_000)
+    original = app.get(f"/api/jobs/{job}")
+    assert original["status"] == "succeeded" and rerun["id"] in original["reruns"], original
+    wait_for(lambda: app.get(f"/api/jobs/{rerun['id']}")["status"] not in ("queued", "running"), 120, "the rerun")
     assert page.errors == [], page.errors
 
 
@@ -138,12 +175,22 @@ def test_comparison_replay_has_one_vehicle_per_controller(app, page, shots):
     for name in controllers:
         legend = page.locator("b").filter(has_text=re.compile(f"^{re.escape(name)}$"))
         assert legend.count() == 1, f"{name}: {legend.count()} legend entries"
-        series = page.locator(".u-label").filter(has_text=name)
-        labels = [series.nth(i).inner_text() for i in range(series.count())]
+        labels = page.locator(".u-label").filter(has_text=name).all_inner_texts()  # at once: charts redraw
         assert labels.count(name) == 3, f"{name} needs a line in the error, roll and pitch charts: {labels}"
     wait_for(lambda: replay_time(page) > 0.5, 30, "the comparison to play without pressing Play")
     page.screenshot(path=shots / "scene-comparison.png", timeout=90_000)
     assert_not_blank(shots / "scene-comparison.png")
+    for name in controllers:  # one show/hide toggle per vehicle, and a Follow choice
+        assert page.get_by_role("checkbox", name=name).is_checked(), f"{name}'s toggle"
+    page.get_by_role("checkbox", name=controllers[1]).uncheck()
+    assert not page.get_by_role("checkbox", name=controllers[1]).is_checked()
+    page.get_by_label("Follow", exact=True).click()
+    options = page.get_by_role("option")
+    assert [options.nth(i).inner_text() for i in range(options.count())] == ["nobody", *controllers]
+    options.filter(has_text=controllers[0]).click()
+    page.wait_for_timeout(1500)
+    page.screenshot(path=shots / "scene-comparison-follow.png", timeout=90_000)
+    assert_not_blank(shots / "scene-comparison-follow.png")
     assert page.errors == [], page.errors
 
 
