@@ -8,6 +8,7 @@ leader line joins the vehicle to its label."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,24 +47,36 @@ def label_size(text: str) -> tuple[float, float]:
     return (len(text) * CHAR_EM + 0.5) * EM_PX, HEIGHT_EM * EM_PX
 
 
-def layout(anchors: NDArray[np.float64], texts: list[str]) -> list[Box]:
+def layout(anchors: NDArray[np.float64], texts: list[str], fixed: Sequence[Box] = ()) -> list[Box]:
     """One box per label for vehicles at pixel ``anchors`` (N, 2): each at :data:`LIFT_PX` from its
-    vehicle, moved up above any label placed before it that it would cover (the lowest first)."""
-    placed: list[tuple[int, Box]] = []
+    vehicle, moved up above any label placed before it that it would cover (the lowest first), and
+    above the ``fixed`` labels (which do not move)."""
+    placed: list[tuple[int, Box]] = [(-1, box) for box in fixed]
     for i in sorted(range(len(texts)), key=lambda i: -anchors[i][1]):
         w, h = label_size(texts[i])
         box = Box(anchors[i][0] + LIFT_PX[0], anchors[i][1] - LIFT_PX[1], w, h)
         while blocking := [b for _, b in placed if box.overlaps(b, GAP_PX)]:  # each move ends above a box
             box = Box(box.x, min(b.y - b.h for b in blocking) - GAP_PX, w, h)
         placed.append((i, box))
-    return [box for _, box in sorted(placed, key=lambda item: item[0])]
+    return [box for i, box in sorted(placed, key=lambda item: item[0]) if i >= 0]
 
 
-def label_positions(view: View, vehicles: NDArray[np.float64], texts: list[str]) -> NDArray[np.float64]:
+def label_positions(
+    view: View,
+    vehicles: NDArray[np.float64],
+    texts: list[str],
+    fixed: Sequence[tuple[NDArray[np.float64], str]] = (),
+) -> NDArray[np.float64]:
     """World positions (N, 3) for the lower left corners of the labels of ``vehicles`` (N, 3) seen
-    in ``view``: each in the plane of its vehicle facing the camera, at its box of :func:`layout`."""
+    in ``view``: each in the plane of its vehicle facing the camera, at its box of :func:`layout`,
+    clear of the ``fixed`` labels (lower left corner (3,) and text) in front of the camera."""
     pixels, depth = view.project(vehicles)
-    boxes = layout(pixels, texts)
+    obstacles = []
+    for corner, text in fixed:
+        (at,), (ahead,) = view.project(np.asarray(corner, dtype=np.float64))
+        if ahead > 0:
+            obstacles.append(Box(at[0], at[1], *label_size(text)))
+    boxes = layout(pixels, texts, obstacles)
     _, right, up = view.axes()
     out = np.empty((len(boxes), 3))
     for i, box in enumerate(boxes):

@@ -44,6 +44,7 @@ PALETTE = ("#1f5fbf", "#d1495b", "#2e9e5b", "#8d5ac9", "#e8a317", "#00a3a3")
 TUBE_RADIUS = 0.12  # m
 MOST_TRAIL = 4000  # trail points kept on screen
 VEHICLE_SCALE = 3.0  # the 1.6 m vehicle is drawn this much larger, to be seen beside a 20 m path
+STATION_LABEL = "docking station"
 SIGNAL_OPACITY = 0.12  # the signal-range sphere's wireframe stays faint (and hides in the follow view)
 
 
@@ -176,6 +177,7 @@ class SceneNodes:
         self.fleet: list[Vehicle] = []  # one vehicle per controller of a comparison replay
         self.following = False
         self.signal_range: IcosphereHandle | None = None
+        self.station_label = np.zeros(3)  # where the docking station's label has its lower left corner
 
     def draw_world(self, cfg: RunConfig) -> None:
         """The reference path, the sea surface and the floor of ``cfg``, the vehicle at its initial pose."""
@@ -239,8 +241,13 @@ class SceneNodes:
             receive_shadow=False,
             visible=not self.following,
         )
+        self.station_label = station.back + [0.0, 0.0, station.radius + 0.4]
         self.scene.add_label(
-            f"{r}/station/label", "docking station", position=tuple(station.back + [0.0, 0.0, station.radius + 0.4])
+            f"{r}/station/label",
+            STATION_LABEL,
+            position=self.station_label,
+            anchor="bottom-left",
+            font_screen_scale=FONT_SCALE,
         )
         return path.signal_radius
 
@@ -285,7 +292,12 @@ class SceneNodes:
         shown = [v for v in self.fleet if v.shown and v.text]
         if not shown:
             return
-        corners = label_positions(view, np.array([v.position for v in shown]), [v.text or "" for v in shown])
+        corners = label_positions(
+            view,
+            np.array([v.position for v in shown]),
+            [v.text or "" for v in shown],
+            [(self.station_label, STATION_LABEL)],
+        )
         for vehicle, corner in zip(shown, corners, strict=True):
             vehicle.place_label(corner)
 

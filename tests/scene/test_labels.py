@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from app.scene.camera import DEFAULT_SIZE, DIRECTION, FOV, aim
-from app.scene.labels import GAP_PX, LIFT_PX, label_positions, label_size, layout
+from app.scene.labels import GAP_PX, LIFT_PX, Box, label_positions, label_size, layout
 
 NAMES = ["pmpc-fttsmc", "mpc-smc", "mpc", "pmpc-fttsmc (rerun)", "a", "mpc-smc 2"]
 
@@ -61,3 +61,18 @@ def test_each_label_is_placed_in_the_world_where_it_shows_at_its_box():
     for box, (x, y) in zip(boxes, shown, strict=True):
         assert np.isclose(x, box.x) and np.isclose(y, box.y), f"drawn at {(x, y)}, laid out at {(box.x, box.y)}"
     assert_apart(boxes)
+
+
+def test_the_vehicles_labels_keep_clear_of_the_docking_stations_label():
+    view = aim(np.array([2.0, 8.0, -6.0]), DIRECTION, 14.0, FOV, *DEFAULT_SIZE)
+    vehicles = np.array([[2.0, 8.0, -6.0], [2.05, 8.0, -6.0]])  # docking, side by side
+    (pixel,), _ = view.project(vehicles[0])
+    station = Box(pixel[0] + LIFT_PX[0] - 10.0, pixel[1] - LIFT_PX[1] + 5.0, *label_size("docking station"))
+    boxes = layout(view.project(vehicles)[0], NAMES[:2], [station])
+    assert_apart([*boxes, station])
+    _, right, up = view.axes()  # the same, in the world: the station's label where it shows at `station`
+    scale = view.metres_per_px(float(view.project(vehicles[0])[1][0]))
+    corner = vehicles[0] + scale * ((station.x - pixel[0]) * right - (station.y - pixel[1]) * up)
+    shown, _ = view.project(label_positions(view, vehicles, NAMES[:2], [(corner, "docking station")]))
+    drawn = [Box(x, y, *label_size(text)) for (x, y), text in zip(shown, NAMES[:2], strict=True)]
+    assert_apart([*drawn, Box(station.x - 1e-6, station.y, station.w, station.h)])

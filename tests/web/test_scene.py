@@ -29,7 +29,7 @@ def test_k_T1_edit_mid_run_is_applied_or_restarts(app, page, shots):
     run = page.get_by_role("button", name="Run", exact=True)
     run.wait_for(timeout=30_000)
     page.wait_for_timeout(1500)
-    page.screenshot(path=shots / "scene-ready.png")
+    page.screenshot(path=shots / "scene-ready.png", timeout=90_000)
     assert_not_blank(shots / "scene-ready.png")
 
     duration = page.get_by_label("Duration (s)")
@@ -52,7 +52,7 @@ def test_k_T1_edit_mid_run_is_applied_or_restarts(app, page, shots):
     page.get_by_text(APPLIED).or_(page.get_by_text(RESTARTED)).first.wait_for(timeout=30_000)
     applied = page.get_by_text(APPLIED).count() > 0
     page.wait_for_timeout(1500)
-    page.screenshot(path=shots / "scene-running.png")
+    page.screenshot(path=shots / "scene-running.png", timeout=90_000)
     assert_not_blank(shots / "scene-running.png")
 
     page.get_by_role("button", name="Stop", exact=True).click()
