@@ -21,6 +21,7 @@ EM_PX = 12.0 * FONT_SCALE  # viser: a screen-sized label's em is 12 CSS px at fo
 CHAR_EM = 0.62  # a generous average width of a character of the system sans-serif (em)
 HEIGHT_EM = 1.5  # a label's height with its background (em): the line and viser's padding
 GAP_PX = 8.0  # between two labels
+CLEAR_PX = 1e-6  # what a moved label keeps clear beyond the gap, against rounding (px)
 LIFT_PX = (30.0, 56.0)  # where a label's lower left corner sits, right of and above its vehicle (px)
 
 
@@ -56,7 +57,9 @@ def layout(anchors: NDArray[np.float64], texts: list[str], fixed: Sequence[Box] 
         w, h = label_size(texts[i])
         box = Box(anchors[i][0] + LIFT_PX[0], anchors[i][1] - LIFT_PX[1], w, h)
         while blocking := [b for _, b in placed if box.overlaps(b, GAP_PX)]:  # each move ends above a box
-            box = Box(box.x, min(b.y - b.h for b in blocking) - GAP_PX, w, h)
+            # a hair more than the gap: the sum back in overlaps() must not round onto the edge, or
+            # the same box would be found blocking again and again
+            box = Box(box.x, min(b.y - b.h for b in blocking) - GAP_PX - CLEAR_PX, w, h)
         placed.append((i, box))
     return [box for i, box in sorted(placed, key=lambda item: item[0]) if i >= 0]
 
