@@ -35,11 +35,13 @@ system-test-deps:
 		&& sed -ri 's/^#?\s*create_main_cluster\b.*/create_main_cluster = false/' /etc/postgresql-common/createcluster.conf \
 		&& apt-get install -y --no-install-recommends postgresql; }
 
-# Style (ruff) and types (mypy: strict on app/sim, app/control and app/config; see pyproject.toml).
+# Style (ruff), types (mypy: strict on app/sim, app/control and app/config) and the direction of
+# imports (import-linter's contracts); each configured in pyproject.toml.
 lint: install-test
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
+	$(BIN)/lint-imports
 
 # `make run SERVE_ARGS="--host 0.0.0.0"` passes options to `uuv serve` (the Dockerfile does).
 run: install

@@ -21,11 +21,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from app.api.frames import frame_from_log
 from app.config.loader import validate
 from app.messages import EditRecord, EventRecord, Outcome, WorkerMessage, failure
 from app.prepare import prepare
 from app.report.files import FIGURES_DIR
+from app.report.frames import frame_from_log
 from app.report.render import render_later
 from app.report.writer import result_summary, write_run
 from app.sim.runner import RunLog

@@ -26,10 +26,10 @@ from typing import Any
 import numpy as np
 from viser import ClientHandle
 
-from app.api.frames import frames_from_columns
 from app.config.loader import ConfigError, apply_overrides, validate
 from app.config.schema import RunConfig
 from app.messages import ACTIVE, FinalMessage, Frame
+from app.report.frames import frames_from_columns
 from app.scene.camera import DEFAULT_SIZE, DIRECTION, FOV, View, current_part, framed, framing, place, slide
 from app.scene.charts import LiveCharts, OverlayCharts
 from app.scene.client import JobError, JobService

@@ -18,7 +18,6 @@ from fastapi import WebSocket
 from hypothesis import given
 from hypothesis import strategies as st
 
-from app.api.frames import frames_from_columns
 from app.api.manager import JobManager
 from app.api.routes.ws import _stream
 from app.api.streams import JobStream, ReplayBudget, evenly
@@ -26,6 +25,7 @@ from app.api.worker import CALLBACK_EVERY
 from app.decimation import spread
 from app.messages import Frame, WorkerMessage, final_message
 from app.report.files import STATE_NAMES
+from app.report.frames import frames_from_columns
 from tests.support import LONG, SHORT, submit, wait_ended, wait_progress, wait_until
 
 pytestmark = pytest.mark.timeout(120)

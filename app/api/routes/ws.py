@@ -16,11 +16,11 @@ import pyarrow.compute as pc
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from app.api.db import Database, JobRow
-from app.api.frames import frames_from_columns
 from app.api.manager import JobManager
 from app.api.storage import JOB_ID, ResultStore
 from app.api.streams import JobStream, ReplayBudget, Subscriber, evenly
 from app.messages import Frame, final_message
+from app.report.frames import frames_from_columns
 
 router = APIRouter(tags=["ws"])
 UNKNOWN_JOB = 4404  # websocket close code for an unknown job id

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.api.frames import frame_from_log, frames_from_columns
+from app.report.frames import frame_from_log, frames_from_columns
 from app.sim.runner import RunLog
 
 
