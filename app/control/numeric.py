@@ -147,22 +147,23 @@ class SampleBySample:
         self.tau_max = tau_limit(plant)
 
     def advance(self, start: int, stop: int, log: RunLog) -> None:
-        ctrl, ev, plant, shapes, tau_max = self.controller, self.evaluation, self.plant, self.shapes, self.tau_max
-        state, sample, reference, Np = carried(ctrl, plant), ctrl.sample, ctrl.reference, ctrl.Np
+        ctrl, ev, shapes, tau_max = self.controller, self.evaluation, self.shapes, self.tau_max
+        state, sample, Np = carried(ctrl, self.plant), ctrl.sample, ctrl.Np
+        before, weight, write, tau_d = ctrl.before, ctrl.weight, log.write, log.tau_d
+        p_ref = ctrl.reference.ravel()  # p_d(k+1 .. k+Np) is p_ref[3 (k+1) : 3 (k+1+Np)]
         x = state["x"]
+        others = [(name, array) for name, array in state.items() if name != "x"]  # the plant's state last
         for k in range(start, stop):
-            ctrl.before(k)
-            nxt, record = sample(
-                ev, shapes, state, Inputs(reference[k + 1 : k + 1 + Np].ravel(), log.tau_d[k], ctrl.weight(k), tau_max)
-            )
-            log.write(k, record)
+            before(k)
+            nxt, record = sample(ev, shapes, state, Inputs(p_ref[3 * k + 3 : 3 * (k + 1 + Np)], tau_d[k], weight(k), tau_max))
+            write(k, record)
             log.n = k + 1
             if ev.failed:
                 ev.failed = False
                 record_events(ctrl, k, [bool(record[ran]) and not record[ok] for ran, ok in _FLAG_PAIRS], ev.status)
-            for name, value in nxt.items():  # the plant's state last: the others may read it
-                if value is not state[name] and name != "x":
-                    state[name][:] = value
+            for name, array in others:
+                if (value := nxt.get(name, array)) is not array:
+                    array[:] = value
             x[:] = nxt["x"]
             if diverged(x):
                 return
