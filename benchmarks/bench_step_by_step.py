@@ -6,7 +6,7 @@ Usage: ``python benchmarks/bench_step_by_step.py [--against DIR ...] [--rounds N
 each round runs every case in a fresh process of each tree in turn (so load on a shared machine
 falls on both alike), ``--repeats`` runs per process after one warm-up; the figure of a case is its
 least CPU time of the closed loop (the build excluded) per sample, over every run. Prints the
-machine (app.bench.machine) and a table of microseconds per sample, as JSON with ``--json``.
+machine (app.workflows.bench.machine) and a table of microseconds per sample, as JSON with ``--json``.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ def worker(labels: list[str], repeats: int) -> dict[str, float]:
         cpu.append((time.process_time() - start) / outcome.log.n)
         return outcome
 
-    simulate_module.run_closed_loop = timed  # type: ignore[assignment]
+    simulate_module.run_closed_loop = timed
     out = {}
     for label in labels:
         preset, overrides = CASES[label]
@@ -84,7 +84,7 @@ def main() -> None:
         print(json.dumps(worker(labels, args.repeats)))
         return
     sys.path.insert(0, str(HERE))
-    from app.bench import machine
+    from app.workflows.bench import machine
 
     trees = {"this": HERE, **{str(tree): tree.resolve() for tree in args.against}}
     best: dict[str, dict[str, float]] = {name: {} for name in trees}

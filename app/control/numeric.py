@@ -155,7 +155,9 @@ class SampleBySample:
         others = [(name, array) for name, array in state.items() if name != "x"]  # the plant's state last
         for k in range(start, stop):
             before(k)
-            nxt, record = sample(ev, shapes, state, Inputs(p_ref[3 * k + 3 : 3 * (k + 1 + Np)], tau_d[k], weight(k), tau_max))
+            nxt, record = sample(
+                ev, shapes, state, Inputs(p_ref[3 * k + 3 : 3 * (k + 1 + Np)], tau_d[k], weight(k), tau_max)
+            )
             write(k, record)
             log.n = k + 1
             if ev.failed:
