@@ -15,6 +15,7 @@ Only the standard library here: the scene, the API, the workers and the test pro
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Final, Literal, TypedDict, get_args
 
 JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled", "interrupted"]
@@ -65,11 +66,13 @@ class FinalMessage(TypedDict):
     metrics: Metrics | None
 
 
-class EventRecord(TypedDict):
-    """Something a run recorded at sample ``k`` (fields of :class:`app.sim.runner.Event`)."""
+@dataclass(frozen=True)
+class Event:
+    """Something a run recorded and recovered from (or stopped on), at sample ``k``: declared once, for
+    the run, the worker's outcome (pickled across a process or Dask), the database row and the API."""
 
     k: int
-    t: float
+    t: float  # s
     kind: str
     detail: str
 
@@ -90,7 +93,7 @@ class Outcome(TypedDict):
     status: JobStatus
     reason: str
     metrics: Metrics | None
-    events: list[EventRecord]
+    events: list[Event]
     version: str | None
     edits: list[EditRecord] | None  # the run's edit schedule, live edits included (None: it never ran)
 

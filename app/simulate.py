@@ -17,7 +17,7 @@ from app.config.schema import Edit, RunConfig
 from app.control.fused import FusedStep
 from app.control.numeric import Composed, SampleBySample
 from app.control.registry import build_controller
-from app.messages import RunStatus
+from app.messages import Event, RunStatus
 from app.sim.compiled import casadi_graphs
 from app.sim.disturbance import disturbance_series
 from app.sim.metrics import compute_metrics
@@ -25,7 +25,7 @@ from app.sim.model import VehicleModel
 from app.sim.params import VEHICLES
 from app.sim.phases import phase_series
 from app.sim.plant import Plant
-from app.sim.runner import Callback, Controller, Event, RunLog, Stepper, run_closed_loop
+from app.sim.runner import Callback, Controller, RunLog, Stepper, run_closed_loop
 from app.sim.trajectory import path_attitude, run_reference
 from app.version import code_version
 

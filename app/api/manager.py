@@ -14,7 +14,7 @@ import time
 import uuid
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from datetime import datetime
 from typing import Any
 
@@ -321,7 +321,7 @@ class JobManager:
             if row is not None:
                 row.status, row.reason, row.metrics = outcome["status"], outcome["reason"], outcome["metrics"]
                 row.version, row.progress, row.finished_at = outcome["version"], progress, utcnow()
-                row.events = [EventRow(**event) for event in outcome["events"]]
+                row.events = [EventRow(**asdict(event)) for event in outcome["events"]]
                 if outcome["edits"] is not None:  # the config as submitted, with the schedule it ran
                     row.config = {**row.config, "edits": outcome["edits"]}
         self._close_stream(job_id, outcome["status"], outcome["reason"], outcome["metrics"])

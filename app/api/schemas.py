@@ -9,7 +9,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validat
 
 from app.api.db import JobRow
 from app.config.loader import in_force, validate
-from app.messages import ENDED, JOB_STATUSES, CompileStatus, JobStatus
+from app.messages import ENDED, JOB_STATUSES, CompileStatus, Event, JobStatus
 
 GroupStatus = Literal["queued", "running", "done"]
 REQUEST = ConfigDict(extra="forbid", allow_inf_nan=False)
@@ -271,15 +271,8 @@ class JobsPublic(BaseModel):
     count: int = Field(description="Jobs matching the filter (all pages)")
 
 
-class EventPublic(BaseModel):
-    k: int
-    t: float
-    kind: str
-    detail: str
-
-
 class EventsPublic(BaseModel):
-    data: list[EventPublic]
+    data: list[Event]
     count: int
 
 

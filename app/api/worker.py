@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from app.config.loader import validate
-from app.messages import EditRecord, EventRecord, Outcome, WorkerMessage, failure
+from app.messages import EditRecord, Outcome, WorkerMessage, failure
 from app.prepare import prepare
 from app.report.files import FIGURES_DIR
 from app.report.frames import frame_from_log
@@ -56,7 +56,7 @@ def outcome_of(result: RunResult) -> Outcome:
         "status": result.status,
         "reason": result.reason,
         "metrics": result_summary(result),
-        "events": [EventRecord(k=e.k, t=e.t, kind=e.kind, detail=e.detail) for e in result.events],
+        "events": list(result.events),
         "version": result.version,
         "edits": [EditRecord(k=e.k, overrides=e.overrides) for e in result.config.edits],
     }

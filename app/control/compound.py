@@ -20,9 +20,9 @@ from app.control.fttsmc import FTTSMC, fttsmc_step
 from app.control.numeric import Block, Sample
 from app.control.observer import RBFObserver, observer_step
 from app.control.pmpc import PMPC, kinematic_pieces
+from app.messages import Event
 from app.sim.model import VehicleModel
 from app.sim.params import VEHICLES
-from app.sim.runner import Event
 
 
 class PMPCFTTSMC:

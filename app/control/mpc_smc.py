@@ -39,11 +39,11 @@ from app.control.algorithm1 import mpc_smc_sample
 from app.control.numeric import Block, Sample
 from app.control.phase_bounds import PhaseBounds
 from app.control.pmpc import backup_solver, configure_hard, kinematic_mpc, kinematic_pieces
+from app.messages import Event
 from app.sim.buffered import BufferedFunction
 from app.sim.compiled import compiled, shape_key
 from app.sim.model import VehicleModel, internal_forces
 from app.sim.params import VEHICLES, VehicleParams
-from app.sim.runner import Event
 
 
 def smc_function(model: VehicleModel, T: float) -> ca.Function:

@@ -58,12 +58,12 @@ from app.control.algorithm1 import nmpc_sample
 from app.control.mpc import KinematicMPC
 from app.control.numeric import Block, Sample
 from app.control.phase_bounds import PhaseBounds
+from app.messages import Event
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import cached
 from app.sim.model import VehicleModel, mass_matrix, state_derivative
 from app.sim.params import VehicleParams
 from app.sim.plant import rk4
-from app.sim.runner import Event
 
 N_X = 12  # state [eta, nu]
 N_TAU = 6

@@ -22,8 +22,9 @@ from numpy.typing import NDArray
 from app.control.algorithm1 import RAN_OK, Inputs, Shapes, Solve, events
 from app.control.arithmetic import Numbers, Value
 from app.control.mpc import KinematicMPC
+from app.messages import Event
 from app.sim.plant import Plant
-from app.sim.runner import Event, RunLog, diverged
+from app.sim.runner import RunLog, diverged
 
 Sample = Callable[[Any, Shapes, Mapping[str, Value], Inputs], tuple[dict[str, Value], dict[str, Value]]]
 

@@ -9,8 +9,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.config.schema import AttitudeBounds, RunConfig
+from app.messages import Event
 from app.sim.phases import Phase
-from app.sim.runner import Event, RunLog
+from app.sim.runner import RunLog
 
 ERROR_LEVELS_M = (0.5, 0.2, 0.1)  # reported: the time after which the error stays below each
 VIOLATION_TOLERANCE = 1e-6  # rad: excess below this is solver tolerance, not a violation

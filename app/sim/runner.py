@@ -16,7 +16,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from app.messages import RunStatus
+from app.messages import Event, RunStatus
 from app.sim.plant import Plant
 
 DIVERGENCE_LIMIT = 1e6  # |state| beyond this (m, rad, m/s, rad/s) is a diverged run
@@ -26,16 +26,6 @@ def diverged(x: NDArray[np.float64]) -> NDArray[np.bool_]:
     """Whether the state (the last axis of ``x``) is non-finite or beyond :data:`DIVERGENCE_LIMIT`."""
     inside: NDArray[np.bool_] = np.abs(x).max(axis=-1) < DIVERGENCE_LIMIT  # NaN propagates, compares false
     return ~inside
-
-
-@dataclass(frozen=True)
-class Event:
-    """Something a run recorded and recovered from (or stopped on), at sample ``k``."""
-
-    k: int
-    t: float
-    kind: str
-    detail: str
 
 
 class Controller(Protocol):

@@ -17,7 +17,6 @@ from app.api.errors import not_found
 from app.api.manager import JobManager, NewJob
 from app.api.scenarios import resolve
 from app.api.schemas import (
-    EventPublic,
     EventsPublic,
     FiguresPublic,
     JobCreate,
@@ -32,6 +31,7 @@ from app.api.storage import table_to_columns, table_to_csv, table_to_parquet
 from app.api.views import job_publics
 from app.config.loader import validate
 from app.config.schema import RunConfig
+from app.messages import Event
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 MAX_OFFSET = 2**62  # SQLite holds 64-bit integers: a larger offset is a 422, not a database overflow
@@ -119,7 +119,7 @@ async def read_metrics(job: JobDep) -> MetricsPublic:
 
 @router.get("/{job_id}/events", response_model=EventsPublic, responses=errors(404))
 def read_events(job: JobDep) -> EventsPublic:
-    data = [EventPublic(k=e.k, t=e.t, kind=e.kind, detail=e.detail) for e in job.events]
+    data = [Event(k=e.k, t=e.t, kind=e.kind, detail=e.detail) for e in job.events]
     return EventsPublic(data=data, count=len(data))
 
 
