@@ -41,7 +41,7 @@ def assert_timed_alike(step_by_step: RunResult, fused: RunResult) -> None:
 @pytest.mark.parametrize(
     "preset, overrides",
     [
-        ("case2", {}),  # search, transition with both sub-problems, docking, 60 fallbacks
+        ("case2", {}),  # search, transition with both sub-problems, docking, the fallbacks (tens of them)
         ("case2-ltv", {}),
         ("case1", {"duration": 16.0}),  # the step switch
         ("case2", {"vehicle.tau_max": 2000, "duration": 4.0}),  # actuator limits
@@ -143,12 +143,14 @@ def test_the_batch_is_native_and_a_sample_needing_the_backup_solver_is_rerun_exa
 
 
 def test_a_run_diverging_inside_a_batch_stops_where_the_loop_stops():
-    overrides = {"duration": 2.0, "fttsmc.C1": 1e4, "fttsmc.C2": 1e4}
+    """Divergence by construction, not by chance: from sample 13 (inside the first 25-sample batch) a
+    disturbance of 1e12 N drives the state past the divergence limit in one sample on any path."""
+    overrides = {"duration": 2.0, "edits": [{"k": 13, "overrides": {"disturbance.amplitude": 1e12}}]}
     step_by_step = simulate(load_config("case2", {**overrides, **OFF}))
     fused = simulate(load_config("case2", {**overrides, **ON}))
     assert step_by_step.status == fused.status == "failed"
     assert fused.reason == step_by_step.reason and "diverged" in fused.reason
-    assert fused.log.n == step_by_step.log.n and fused.log.n % 10 != 0, "the divergence falls inside a batch"
+    assert fused.log.n == step_by_step.log.n == 14, "sample 13 ran, and its successor state diverged"
     assert np.array_equal(fused.log.x, step_by_step.log.x)
     assert [(e.k, e.kind) for e in fused.events] == [(e.k, e.kind) for e in step_by_step.events]
 

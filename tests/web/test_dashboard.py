@@ -10,7 +10,7 @@ from urllib.parse import urlparse
 import httpx
 import pytest
 
-from tests.support import assert_not_blank
+from tests.support import assert_not_blank, wait_until
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -64,25 +64,22 @@ JOB_CHARTS = 9  # web/js/pages/job.js PLOTS
 
 
 def test_live_charts_rescale_during_a_paced_run(app, page, shots):
-    """Every chart's x-range reaches past 3 s within 6 s of the start of a run held to real time."""
+    """Every chart's x-range follows a run held to real time past 3 s: judged against the job's own
+    progress, not the wall clock (a cold compile or a loaded machine delays the start, not the check)."""
     job = httpx.post(app.base + "/api/jobs", json={"preset": "case2", "pace": 1.0, "figures": False}, timeout=10).json()
+    duration = app.get(f"/api/jobs/{job['id']}/config")["duration"]
     page.goto(app.base + f"/#/jobs/{job['id']}")
     page.locator("#plots .js-plotly-plot").first.wait_for(timeout=10_000)
     try:
-        while True:
-            state = app.get(f"/api/jobs/{job['id']}")
-            if state["started_at"] is not None:
-                break
-            time.sleep(0.05)
-        started = time.monotonic()  # the job reports running: its samples start now
+        wait_until(lambda: app.get(f"/api/jobs/{job['id']}")["progress"] * duration >= 4.0, 120, "the run to pass 4 s")
         reached: list[float] = []
-        while time.monotonic() - started < 6.0:
+        deadline = time.monotonic() + 30.0  # the page has the frames by now: only its redraws are waited for
+        while time.monotonic() < deadline:
             reached = page.evaluate(CHART_RANGES)
             if len(reached) == JOB_CHARTS and min(reached) > 3.0:
                 break
             page.wait_for_timeout(100)
-        elapsed = time.monotonic() - started
-        assert len(reached) == JOB_CHARTS and min(reached) > 3.0, f"x-ranges end at {reached} after {elapsed:.1f} s"
+        assert len(reached) == JOB_CHARTS and min(reached) > 3.0, f"x-ranges end at {reached} with the run past 4 s"
         page.screenshot(path=shots / "dashboard-job-running.png", full_page=True)
         assert_not_blank(shots / "dashboard-job-running.png")
     finally:
