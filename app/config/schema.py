@@ -213,6 +213,25 @@ class FTTSMCConfig:
     k2: Vec6Pos = param((0.1,) * 6, "-", "Fractional reaching gain (Eq. 42)")
     r_e: Vec6Fraction = param((0.5,) * 6, "-", "Exponent of sig^r_e in the surface, 0 < r_e < 1 (Eq. 38)")
     r_s: Vec6Fraction = param((0.5,) * 6, "-", "Exponent of sig^r_s in the reaching law, 0 < r_s < 1 (Eq. 42)")
+    discretization: Literal["explicit", "implicit"] = param(
+        "explicit",
+        "-",
+        "explicit: Eqs. 41-42 sampled as printed (a period-2 cycle near the surface); implicit: the reaching law "
+        "and the sig^r_e(e) term solved by implicit Euler per sample (docs/smooth-control.md)",
+    )
+    anti_windup: Literal["none", "conditional", "back-calculation"] = param(
+        "none",
+        "-",
+        "none: the paper; conditional: the surface integrals (Eq. 38) hold while an axis saturates under "
+        "vehicle.tau_max; back-calculation: they bleed back by the clipped force (docs/smooth-control.md)",
+    )
+    back_calculation_gain: float = param(
+        1.0,
+        "-",
+        "Fraction of the clipped force's velocity change removed from the integrals per sample",
+        gt=0.0,
+        le=1.0,
+    )
 
 
 @dataclass(frozen=True, config=STRICT)

@@ -187,7 +187,7 @@ def pmpc_fttsmc_sample(
         tau_d_hat = ev.zeros(6)
     out = ev.call(
         "fttsmc", nu=nu, nu_r=nu_r, nu_r_dot=nu_r_dot, tau_d_hat=tau_d_hat,
-        int_e=state["int_e"], int_sig=state["int_sig"],
+        int_e=state["int_e"], int_sig=state["int_sig"], tau_max=inputs.tau_max,
     )  # fmt: skip
     carried.update({"int_e": out["int_e_next"], "int_sig": out["int_sig_next"]})
     record = _actuated(ev, state, carried, inputs, out["tau"], tau_d_hat, nu_r)

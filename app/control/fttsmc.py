@@ -1,7 +1,10 @@
 """Finite-time terminal sliding-mode velocity controller (Eqs. 35-42).
 
 Discrete form of Eq. 38 with both integrals as ``T * sum`` (SPEC section 4; Eq. 40 drops one
-``T``). The gains are inputs of the compiled step, so they can change between samples.
+``T``). Beyond the paper (SPEC section 4b, docs/smooth-control.md): the reaching law and the
+``sig^r_e(e)`` term solved by implicit Euler (``fttsmc.discretization``), and the integrals held or
+bled back while an axis saturates (``fttsmc.anti_windup``). The gains and both options are inputs
+of the compiled step, so they can change between samples.
 """
 
 from __future__ import annotations
@@ -18,24 +21,67 @@ from app.sim.model import VehicleModel, internal_forces
 from app.sim.params import VehicleParams
 
 GAINS = ("C1", "C2", "k1", "k2", "r_e", "r_s")
+OPTIONS = ("implicit", "anti_windup", "back_gain")  # the discretization and anti-windup options, as numbers
+ANTI_WINDUP = {"none": 0.0, "conditional": 1.0, "back-calculation": 2.0}
+NEWTON_STEPS = 8  # from the upper bracket, within log(2)/r of the root: machine precision (docs/smooth-control.md)
+
+
+def implicit_root(c: ca.SX, a: ca.SX, b: ca.SX, r: ca.SX) -> ca.SX:
+    """The unique ``x`` with ``(1 + a) x + b sig^r(x) = c`` (a, b > 0, 0 < r < 1), elementwise: an
+    implicit-Euler step of ``x' = -(a x + b sig^r(x)) / T``. Closed form for ``r = 1/2`` (a quadratic
+    in ``sqrt|x|``); otherwise Newton on ``z = log|x|``, where the equation is convex and increasing,
+    from the upper bracket, so the iterates fall monotonically onto the root; never below the lower
+    bracket (the safeguard)."""
+    m = ca.fabs(c)
+    half = 2 * m / (b + ca.sqrt(b**2 + 4 * (1 + a) * m))  # sqrt|x|, the root's stable form
+    g = ca.fmax(m, 1e-300)  # log of zero avoided; c = 0 gives x = 0 through sign(c)
+    z_hi = ca.fmin(ca.log(g / (1 + a)), ca.log(g / b) / r)
+    z_lo = ca.fmin(ca.log(g / (2 * (1 + a))), ca.log(g / (2 * b)) / r)
+    z = z_hi
+    for _ in range(NEWTON_STEPS):
+        lin, frac = (1 + a) * ca.exp(z), b * ca.exp(r * z)
+        z = ca.fmax(z - (lin + frac - g) / (lin + r * frac), z_lo)
+    return ca.sign(c) * ca.if_else(r == 0.5, half**2, ca.exp(z))
 
 
 def fttsmc_function(model: VehicleModel, T: float) -> ca.Function:
-    """``(nu, nu_r, nu_r_dot, tau_d_hat, int_e, int_sig, gains) -> (tau, s, int_e, int_sig)``."""
+    """``(nu, nu_r, nu_r_dot, tau_d_hat, int_e, int_sig, tau_max, gains, options) -> (tau, s, int_e,
+    int_sig)``; ``tau`` is the command, ``tau_max`` (6,; inf where unlimited) the actuators' limit."""
     nu, nu_r, nu_r_dot, tau_d_hat = (ca.SX.sym(n, 6) for n in ("nu", "nu_r", "nu_r_dot", "tau_d_hat"))
-    int_e, int_sig = ca.SX.sym("int_e", 6), ca.SX.sym("int_sig", 6)
-    C1, C2, k1, k2, r_e, r_s = (ca.SX.sym(n, 6) for n in ("C1", "C2", "k1", "k2", "r_e", "r_s"))
+    int_e, int_sig, tau_max = ca.SX.sym("int_e", 6), ca.SX.sym("int_sig", 6), ca.SX.sym("tau_max", 6)
+    C1, C2, k1, k2, r_e, r_s = (ca.SX.sym(n, 6) for n in GAINS)
+    implicit, anti_windup, back_gain = (ca.SX.sym(n) for n in OPTIONS)
     e = nu - nu_r  # Eq. 35
+    # explicit (the paper): Eqs. 38/40 and 42 sampled
     int_e_next = int_e + T * e
     int_sig_next = int_sig + T * sig(e, r_e)
     s = e + C1 * int_e_next + C2 * int_sig_next  # Eqs. 38/40
     mu = C1 * e + C2 * sig(e, r_e) + k1 * s + k2 * sig(s, r_s)  # Eq. 42
+    # implicit: s+ = s - T (k1 s+ + k2 sig(s+)), then e+ + I + T (C1 e+ + C2 sig(e+)) = s+ (docs/smooth-control.md)
+    integral = C1 * int_e + C2 * int_sig
+    s_now = e + integral
+    s_plus = implicit_root(s_now, T * k1, T * k2, r_s)
+    e_plus = implicit_root(s_plus - integral, T * C1, T * C2, r_e)
+    int_e_next = ca.if_else(implicit, int_e + T * e_plus, int_e_next)
+    int_sig_next = ca.if_else(implicit, int_sig + T * sig(e_plus, r_e), int_sig_next)
+    s = ca.if_else(implicit, s_now, s)
+    mu = ca.if_else(implicit, (e - e_plus) / T, mu)
     M = np.diag(model.M)
     tau = internal_forces(model.params, nu) - tau_d_hat + M * (nu_r_dot - mu)  # Eq. 41
-    inputs = [nu, nu_r, nu_r_dot, tau_d_hat, int_e, int_sig, C1, C2, k1, k2, r_e, r_s]
-    names = ["nu", "nu_r", "nu_r_dot", "tau_d_hat", "int_e", "int_sig", "C1", "C2", "k1", "k2", "r_e", "r_s"]
+    # anti-windup: the part of the command the actuators clip (vehicle.tau_max)
+    excess = tau - ca.fmin(ca.fmax(tau, -tau_max), tau_max)
+    held = ca.if_else(excess != 0, int_e, int_e_next), ca.if_else(excess != 0, int_sig, int_sig_next)
+    bled = int_e_next + back_gain * excess / (M * k1 * C1)  # the surface's integral gives the excess back
+    int_e_next = ca.if_else(anti_windup == 1, held[0], ca.if_else(anti_windup == 2, bled, int_e_next))
+    int_sig_next = ca.if_else(anti_windup == 1, held[1], int_sig_next)
+    inputs = [nu, nu_r, nu_r_dot, tau_d_hat, int_e, int_sig, tau_max, C1, C2, k1, k2, r_e, r_s]
+    names = ["nu", "nu_r", "nu_r_dot", "tau_d_hat", "int_e", "int_sig", "tau_max", *GAINS]
     return ca.Function(
-        "fttsmc", inputs, [tau, s, int_e_next, int_sig_next], names, ["tau", "s", "int_e_next", "int_sig_next"]
+        "fttsmc",
+        [*inputs, implicit, anti_windup, back_gain],
+        [tau, s, int_e_next, int_sig_next],
+        [*names, *OPTIONS],
+        ["tau", "s", "int_e_next", "int_sig_next"],
     )
 
 
@@ -59,8 +105,8 @@ class FTTSMC:
 
     @property
     def parameters(self) -> dict[str, NDArray[np.float64]]:
-        """The gain arrays of the step, edited in place by :meth:`set_gains`."""
-        return {name: self._step.inputs[name] for name in GAINS}
+        """The gain and option arrays of the step, edited in place by :meth:`set_gains`."""
+        return {name: self._step.inputs[name] for name in (*GAINS, *OPTIONS)}
 
     @property
     def state(self) -> dict[str, NDArray[np.float64]]:
@@ -70,6 +116,9 @@ class FTTSMC:
     def set_gains(self, cfg: FTTSMCConfig) -> None:
         for name in GAINS:
             self._step.inputs[name][:] = getattr(cfg, name)
+        self._step.inputs["implicit"][:] = cfg.discretization == "implicit"
+        self._step.inputs["anti_windup"][:] = ANTI_WINDUP[cfg.anti_windup]
+        self._step.inputs["back_gain"][:] = cfg.back_calculation_gain
 
     def step(
         self,
@@ -77,9 +126,12 @@ class FTTSMC:
         nu_r: NDArray[np.float64],
         nu_r_dot: NDArray[np.float64],
         tau_d_hat: NDArray[np.float64],
+        tau_max: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
-        """The control ``tau`` (6,) of Eq. 41 for this sample; advances the surface integrals."""
-        out = self._step(nu=nu, nu_r=nu_r, nu_r_dot=nu_r_dot, tau_d_hat=tau_d_hat)
+        """The command ``tau`` (6,) of Eq. 41 for this sample (actuators limited to ``tau_max``, none by
+        default); advances the surface integrals."""
+        limit = np.full(6, np.inf) if tau_max is None else tau_max
+        out = self._step(nu=nu, nu_r=nu_r, nu_r_dot=nu_r_dot, tau_d_hat=tau_d_hat, tau_max=limit)
         self._step.inputs["int_e"][:] = out["int_e_next"]
         self._step.inputs["int_sig"][:] = out["int_sig_next"]
         return out["tau"]

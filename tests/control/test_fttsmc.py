@@ -4,14 +4,18 @@ In discrete time "zero" is a band: near e = 0 the sampled term ``T C2 sig^r_e(e)
 the error settles on a period-2 cycle where one step's change ``T C1 |e| + T C2 |e|^(1/2)`` equals
 ``2 |e|`` (for r_e = 1/2), i.e. ``|e| = (T C2 / (2 - T C1))^2``: 4.5 cm/s in surge at the paper's
 T = 0.01 and C2 = 35, 0.03 cm/s at T = 0.001. The test checks both sample times against it.
+
+``fttsmc.discretization = implicit`` (docs/smooth-control.md) removes the cycle: the error falls
+onto zero, to round-off, and stays on one side of it, while the explicit form keeps alternating.
 """
 
+import casadi as ca
 import numpy as np
 import pytest
 from numpy.typing import NDArray
 
 from app.config.schema import FTTSMCConfig
-from app.control.fttsmc import FTTSMC
+from app.control.fttsmc import FTTSMC, implicit_root
 from app.sim.model import VehicleModel
 from app.sim.params import PAPER_REMUS
 from app.sim.plant import Plant
@@ -42,19 +46,26 @@ def discrete_band(cfg: FTTSMCConfig, T: float) -> Vector:
     return (T * C2 / (2 - T * C1)) ** 2
 
 
-@pytest.mark.parametrize("T", [0.01, 0.001])
-def test_velocity_error_reaches_zero_within_the_finite_time_bound(T):
-    cfg = FTTSMCConfig()
+def velocity_errors(cfg: FTTSMCConfig, T: float, duration: float) -> Vector:
+    """``nu - nu_r`` (steps, 6) of the FTTSMC on the plant from rest, to a constant ``nu_r``."""
     model = VehicleModel(PAPER_REMUS)
     nu_r = np.array([1.0, 0.5, -0.3, 0.1, 0.05, -0.1])
     plant = Plant(model, T, 16, np.zeros(12))
     ctrl = FTTSMC(model, T, cfg)
-    steps = round(10.0 / T)
+    steps = round(duration / T)
     errors = np.empty((steps, 6))
     for k in range(steps):
         errors[k] = plant.nu - nu_r
         tau = ctrl.step(plant.nu, nu_r, np.zeros(6), np.zeros(6))
         plant.step(tau, np.zeros(6))
+    return errors
+
+
+@pytest.mark.parametrize("T", [0.01, 0.001])
+def test_velocity_error_reaches_zero_within_the_finite_time_bound(T):
+    cfg = FTTSMCConfig()
+    errors = velocity_errors(cfg, T, 10.0)
+    steps = errors.shape[0]
     e0 = np.abs(errors[0])
     bound = finite_time_bound(cfg, e0)
     band = BAND_MARGIN * discrete_band(cfg, T)
@@ -63,3 +74,39 @@ def test_velocity_error_reaches_zero_within_the_finite_time_bound(T):
         assert outside.size == 0 or outside[-1] + 1 < steps, f"axis {i}: |e| never stayed within {band[i]:.2e}"
         reached = (outside[-1] + 1) * T if outside.size else 0.0
         assert reached <= bound[i], f"axis {i}: |e| within {band[i]:.2e} from {reached:.2f} s, bound {bound[i]:.2f} s"
+
+
+def test_implicit_root_solves_its_monotone_equation():
+    c, a, b, r = (ca.SX.sym(n) for n in "cabr")
+    root = ca.Function("root", [c, a, b, r], [implicit_root(c, a, b, r)])
+    for c_, a_, b_ in (
+        (1e-12, 0.003, 0.001),
+        (1e-6, 0.35, 0.35),
+        (0.3, 0.003, 0.001),
+        (-2.0, 0.0, 5.0),
+        (50.0, 0.3, 0.1),
+    ):
+        for r_ in (0.05, 0.3, 0.5, 0.7, 0.95):
+            x = float(root(c_, a_, b_, r_))
+            residual = (1 + a_) * x + b_ * np.sign(x) * abs(x) ** r_ - c_
+            assert abs(residual) <= 1e-12 * max(1.0, abs(c_)), f"c={c_} a={a_} b={b_} r={r_}: residual {residual:.1e}"
+    assert float(root(0.0, 0.3, 0.1, 0.7)) == 0.0
+    near_half = float(root(0.3, 0.003, 0.001, 0.5 + 1e-12))  # Newton, against the closed form of r = 1/2
+    assert abs(near_half - float(root(0.3, 0.003, 0.001, 0.5))) <= 1e-9
+
+
+def test_implicit_discretization_reaches_the_surface_without_the_period_2_cycle():
+    T = 0.01
+    explicit = velocity_errors(FTTSMCConfig(), T, 10.0)
+    implicit = velocity_errors(FTTSMCConfig(discretization="implicit"), T, 10.0)
+    band = discrete_band(FTTSMCConfig(), T)
+    tail = slice(-100, None)  # the last second
+    cycling = np.diff(np.sign(explicit[tail]), axis=0) != 0
+    assert cycling.all(), "the explicit form should alternate around e = 0 at every sample"
+    assert (np.abs(explicit[tail]) > 0.5 * band).all(), "the explicit cycle should keep its amplitude"
+    final = np.abs(implicit[tail]).max(axis=0)
+    assert (final <= 1e-4 * band).all(), f"implicit: |e| over the last second {final}, explicit band {band}"
+    bound = finite_time_bound(FTTSMCConfig(), np.abs(implicit[0]))
+    for i in range(6):
+        reached = (np.flatnonzero(np.abs(implicit[:, i]) > 1e-3)[-1] + 1) * T
+        assert reached <= bound[i], f"axis {i}: |e| <= 1 mm/s from {reached:.2f} s, bound {bound[i]:.2f} s"
