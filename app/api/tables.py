@@ -27,6 +27,7 @@ HEADLINE_METRICS = (
     "infeasible_events",
     "control_effort_Ns",
     "chattering_N",
+    *(f"smoothness.{name}" for name in ("high_band_rms_N", "variation_by_phase_N.search[0]", "variation_N[0]")),
     "wall_time_s",
 )
 

@@ -333,6 +333,13 @@ class MetricsConfig:
     motion_after: float = param(
         2.0, "s", "Error RMS, sway/heave peaks and median surge are also reported after this time", ge=0.0
     )
+    thruster_bandwidth_hz: float = param(
+        2.0,
+        "Hz",
+        "Cut-off of the smoothness measure: the applied force's power above it (what a thruster cannot follow)",
+        gt=0.0,
+        le=1e4,
+    )
 
 
 @dataclass(frozen=True, config=STRICT)

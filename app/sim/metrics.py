@@ -141,6 +141,33 @@ def motion_measures(log: RunLog, cfg: RunConfig, error: NDArray[np.float64]) -> 
     }
 
 
+def smoothness_measures(log: RunLog, cfg: RunConfig) -> dict[str, Any]:
+    """How rough the applied force is, beside ``chattering_N`` (its total variation): the total
+    variation per axis, over the run and per phase (a sample's change counted in the phase it ends
+    in), and per axis the force's power above ``metrics.thruster_bandwidth_hz`` (N^2, N^2 m^2: its
+    mean square above the cut-off, by Parseval over the run's spectrum), with the root of their sum."""
+    n = log.n
+    tau = log.tau[:n]
+    steps = np.abs(np.diff(tau, axis=0))
+    ends_in = log.phase[1:n]
+    by_phase = {phase.name.lower(): [float(v) for v in steps[ends_in == phase].sum(axis=0)] for phase in Phase}
+    power = np.zeros(6)
+    if n > 1:
+        spectrum = np.abs(np.fft.rfft(tau - tau.mean(axis=0), axis=0)) ** 2
+        one_sided = np.full(spectrum.shape[0], 2.0)
+        one_sided[0] = 1.0
+        if n % 2 == 0:
+            one_sided[-1] = 1.0  # the Nyquist bin has no mirror
+        above = np.fft.rfftfreq(n, cfg.T) > cfg.metrics.thruster_bandwidth_hz
+        power = (one_sided[above, None] * spectrum[above]).sum(axis=0) / n**2
+    return {
+        "variation_N": [float(v) for v in steps.sum(axis=0)],
+        "variation_by_phase_N": by_phase,
+        "high_band_power": [float(v) for v in power],
+        "high_band_rms_N": float(np.sqrt(power.sum())),
+    }
+
+
 def compute_metrics(log: RunLog, cfg: RunConfig, events: list[Event]) -> dict[str, Any]:
     n = log.n
     error = position_error(log)
@@ -170,5 +197,6 @@ def compute_metrics(log: RunLog, cfg: RunConfig, events: list[Event]) -> dict[st
         "infeasible_events": sum(e.kind == "hmpc_infeasible" for e in events),
         "control_effort_Ns": float(np.sum(np.linalg.norm(tau, axis=1)) * cfg.T),
         "chattering_N": float(np.abs(np.diff(tau, axis=0)).sum()) if n > 1 else 0.0,
+        "smoothness": smoothness_measures(log, cfg),
         "samples": int(n),
     }

@@ -110,3 +110,26 @@ def test_implicit_discretization_reaches_the_surface_without_the_period_2_cycle(
     for i in range(6):
         reached = (np.flatnonzero(np.abs(implicit[:, i]) > 1e-3)[-1] + 1) * T
         assert reached <= bound[i], f"axis {i}: |e| <= 1 mm/s from {reached:.2f} s, bound {bound[i]:.2f} s"
+
+
+def test_anti_windup_holds_or_bleeds_the_integrals_of_a_saturated_axis():
+    """The vehicle held off its reference under a limit every command exceeds: without anti-windup
+    the surface integrals grow sample after sample, conditional integration holds them where they
+    started, back-calculation bleeds them back so that the command stays near the limit."""
+    model = VehicleModel(PAPER_REMUS)
+    nu, nu_r = np.zeros(6), np.array([1.0, 0.5, -0.3, 0.1, 0.05, -0.1])
+    limit = np.full(6, 1.0)
+    final: dict[str, tuple[Vector, Vector]] = {}
+    for mode in ("none", "conditional", "back-calculation"):
+        ctrl = FTTSMC(model, 0.01, FTTSMCConfig(discretization="implicit", anti_windup=mode))
+        for _ in range(200):
+            tau = ctrl.step(nu, nu_r, np.zeros(6), np.zeros(6), limit)
+        final[mode] = ctrl.state["int_e"].copy(), np.abs(tau)
+    int_none, tau_none = final["none"]
+    assert (np.abs(int_none) > 0.1 * np.abs(nu_r)).all(), f"without anti-windup the integrals wind up: {int_none}"
+    int_held, _ = final["conditional"]
+    assert np.array_equal(int_held, np.zeros(6)), f"conditional: the integrals move while saturated: {int_held}"
+    _, tau_bled = final["back-calculation"]
+    assert ((tau_bled < tau_none) & (tau_bled < 10 * limit)).all(), (
+        f"back-calculation: |tau_cmd| {tau_bled} against {tau_none} without"
+    )
