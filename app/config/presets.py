@@ -11,6 +11,7 @@ from app.config.schema import (
     AttitudeBounds,
     ConstraintsConfig,
     DisturbanceConfig,
+    FTTSMCConfig,
     InitialConfig,
     PMPCConfig,
     Prediction,
@@ -130,6 +131,21 @@ REMUS_SPIRAL = replace(
     allocator=AllocatorConfig(k_T1=4000, k_T2=4000),
 )
 
+CASE2_SMOOTH = replace(
+    CASE2,
+    name="case2-smooth",
+    description=(
+        "Beyond the paper: Case 2 made smooth (docs/smooth-control.md). fttsmc.discretization = implicit (the "
+        "reaching law and the sig^r_e(e) term by implicit Euler: no period-2 cycle) and SMPC weights P1 = 1, "
+        "P2 = 1 (the velocity increments no longer dead-beat on their bounds). Neither alone suffices: "
+        "chattering_N 7.4e6 (implicit only), 5.0e6 (weights only), 1.3e5 with both, against 1.3e7 for case2 "
+        "and 1.4e5 for mpc-smc. It settles later (14.1 s against 5.3 s), 6 mm RMS after settling."
+    ),
+    pmpc=PMPCConfig(P1=1.0, P2=1.0),
+    fttsmc=FTTSMCConfig(discretization="implicit"),
+)
+
 PRESETS: dict[str, RunConfig] = {
-    p.name: p for p in (CASE1, CASE2, CASE2_LITERAL, CASE2_LARGE_DISTURBANCE, CASE1_LTV, CASE2_LTV, REMUS_SPIRAL)
+    p.name: p
+    for p in (CASE1, CASE2, CASE2_LITERAL, CASE2_LARGE_DISTURBANCE, CASE1_LTV, CASE2_LTV, REMUS_SPIRAL, CASE2_SMOOTH)
 }

@@ -9,11 +9,12 @@ from app.config.presets import PRESETS
 
 def test_presets_are_valid_and_described():
     paper = {"case1", "case2", "case2-literal", "case2-large-disturbance"}
-    beyond = {"case1-ltv", "case2-ltv", "remus-spiral"}
+    beyond = {"case1-ltv", "case2-ltv", "remus-spiral", "case2-smooth"}
+    frozen = paper | {"case2-smooth"}  # the paper's prediction, its FTTSMC and weights changed
     assert set(PRESETS) == paper | beyond
     for name, cfg in PRESETS.items():
         assert cfg.name == name and len(cfg.description) > 40
-        assert (cfg.pmpc.prediction == "frozen-J") == (name in paper), name
+        assert (cfg.pmpc.prediction == "frozen-J") == (name in frozen), name
         assert (name in beyond) == ("beyond the paper" in cfg.description.lower()), name
     assert PRESETS["case2-large-disturbance"].disturbance.amplitude == (20.0,) * 6
     assert PRESETS["case1"].constraints.z_max == 0.0

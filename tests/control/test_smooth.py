@@ -22,3 +22,17 @@ def test_fused_step_equals_the_step_by_step_loop_with_the_smooth_options(anti_wi
     assert_timed_alike(step_by_step, fused)
     saturated = (step_by_step.log.tau_cmd != step_by_step.log.tau).any()
     assert saturated, "the limit must bind for the anti-windup to act"
+
+
+def test_case2_smooth_chatters_no_more_than_mpc_smc_and_tracks_as_case2():
+    """The targets of case2-smooth (docs/smooth-control.md): chattering_N at most the MPC-SMC's on
+    Case 2, RMS error after settling at most 1.2x Case 2's."""
+    smooth = simulate(load_config("case2-smooth")).metrics
+    baseline = simulate(load_config("case2", {"controller": "mpc-smc"})).metrics
+    paper = simulate(load_config("case2")).metrics
+    assert smooth["chattering_N"] <= baseline["chattering_N"], (
+        f"chattering_N {smooth['chattering_N']:.3g} against mpc-smc's {baseline['chattering_N']:.3g}"
+    )
+    rms, rms_paper = smooth["rms_error_after_settling_m"], paper["rms_error_after_settling_m"]
+    assert rms <= 1.2 * rms_paper, f"RMS after settling {rms:.4f} m against case2's {rms_paper:.4f} m"
+    assert smooth["smoothness"]["high_band_rms_N"] < 0.1 * paper["smoothness"]["high_band_rms_N"]
