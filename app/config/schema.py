@@ -228,7 +228,7 @@ class FTTSMCConfig:
     back_calculation_gain: float = param(
         1.0,
         "-",
-        "Fraction of the clipped force's velocity change removed from the integrals per sample",
+        "back-calculation: share of the clipped force the surface integral gives back per sample (1: all)",
         gt=0.0,
         le=1.0,
     )
