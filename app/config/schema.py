@@ -157,6 +157,12 @@ class PMPCConfig:
     u_min: Vec6Neg = param(
         (-0.8, -0.2, -0.2, -0.2, -0.2, -0.2), "m/s, rad/s", "Lower bound of the velocity increment per sample"
     )
+    increment_bounds: Literal["fixed", "actuators"] = param(
+        "fixed",
+        "-",
+        "fixed: u_min/u_max as given; actuators (beyond the paper): each axis also within T tau_max_i / M_ii "
+        "(vehicle.tau_max, added mass included), what the thrusters can change in one sample (docs/smooth-control.md)",
+    )
     infeasible_penalty: float = param(
         1e4, "1/rad", "Slack weight of the exact-penalty fallback when HMPC is infeasible", gt=0.0, le=1e10
     )

@@ -15,9 +15,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 from functools import partial
 
+import numpy as np
+
 from app.config.schema import AttitudeBounds, PMPCConfig, RunConfig, SolverConfig
 from app.control.allocator import hmpc_weight
 from app.control.mpc import KinematicMPC, Weights, kinematic_solver
+from app.sim.model import VehicleModel
+from app.sim.params import VEHICLES
 
 
 class PMPC:
@@ -78,9 +82,20 @@ def ltv_weights(p: PMPCConfig) -> dict[str, float]:
     }
 
 
+def input_bounds(cfg: RunConfig) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """``(u_min, u_max)`` (6,) of every increment: ``pmpc.u_min/u_max``, with ``pmpc.increment_bounds =
+    actuators`` also within ``T tau_max_i / M_ii`` (the velocity change the limited force gives over a
+    sample, added mass included; nothing where ``vehicle.tau_max`` is unset)."""
+    lo, hi = np.asarray(cfg.pmpc.u_min, dtype=float), np.asarray(cfg.pmpc.u_max, dtype=float)
+    if cfg.pmpc.increment_bounds == "actuators" and cfg.vehicle.tau_max is not None:
+        authority = cfg.T * np.asarray(cfg.vehicle.tau_max) / np.diag(VehicleModel(VEHICLES[cfg.vehicle.params]).M)
+        lo, hi = np.maximum(lo, -authority), np.minimum(hi, authority)
+    return tuple(lo.tolist()), tuple(hi.tolist())
+
+
 def configure_common(mpc: KinematicMPC, cfg: RunConfig) -> None:
     """What every sub-problem takes: the input bounds and the LTV speed bounds."""
-    mpc.set_input_bounds(cfg.pmpc.u_min, cfg.pmpc.u_max)
+    mpc.set_input_bounds(*input_bounds(cfg))
     mpc.set_speed_bounds(cfg.pmpc.sway_max, cfg.pmpc.heave_max)
 
 
