@@ -157,6 +157,12 @@ class PMPCConfig:
     u_min: Vec6Neg = param(
         (-0.8, -0.2, -0.2, -0.2, -0.2, -0.2), "m/s, rad/s", "Lower bound of the velocity increment per sample"
     )
+    increment_bounds: Literal["fixed", "actuators"] = param(
+        "fixed",
+        "-",
+        "fixed: u_min/u_max as given; actuators (beyond the paper): each axis also within T tau_max_i / M_ii "
+        "(vehicle.tau_max, added mass included), what the thrusters can change in one sample (docs/smooth-control.md)",
+    )
     infeasible_penalty: float = param(
         1e4, "1/rad", "Slack weight of the exact-penalty fallback when HMPC is infeasible", gt=0.0, le=1e10
     )
@@ -213,6 +219,25 @@ class FTTSMCConfig:
     k2: Vec6Pos = param((0.1,) * 6, "-", "Fractional reaching gain (Eq. 42)")
     r_e: Vec6Fraction = param((0.5,) * 6, "-", "Exponent of sig^r_e in the surface, 0 < r_e < 1 (Eq. 38)")
     r_s: Vec6Fraction = param((0.5,) * 6, "-", "Exponent of sig^r_s in the reaching law, 0 < r_s < 1 (Eq. 42)")
+    discretization: Literal["explicit", "implicit"] = param(
+        "explicit",
+        "-",
+        "explicit: Eqs. 41-42 sampled as printed (a period-2 cycle near the surface); implicit: the reaching law "
+        "and the sig^r_e(e) term solved by implicit Euler per sample (docs/smooth-control.md)",
+    )
+    anti_windup: Literal["none", "conditional", "back-calculation"] = param(
+        "none",
+        "-",
+        "none: the paper; conditional: the surface integrals (Eq. 38) hold while an axis saturates under "
+        "vehicle.tau_max; back-calculation: they bleed back by the clipped force (docs/smooth-control.md)",
+    )
+    back_calculation_gain: float = param(
+        1.0,
+        "-",
+        "back-calculation: share of the clipped force the surface integral gives back per sample (1: all)",
+        gt=0.0,
+        le=1.0,
+    )
 
 
 @dataclass(frozen=True, config=STRICT)
@@ -313,6 +338,13 @@ class MetricsConfig:
     observer_after: float = param(2.0, "s", "Observer RMS error is taken after this time", ge=0.0)
     motion_after: float = param(
         2.0, "s", "Error RMS, sway/heave peaks and median surge are also reported after this time", ge=0.0
+    )
+    thruster_bandwidth_hz: float = param(
+        2.0,
+        "Hz",
+        "Cut-off of the smoothness measure: the applied force's power above it (what a thruster cannot follow)",
+        gt=0.0,
+        le=1e4,
     )
 
 
