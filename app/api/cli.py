@@ -47,6 +47,9 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-jobs-per-client", type=int, help=_help("max_jobs_per_client"))
     parser.add_argument("--max-sweep-jobs", type=int, help=_help("max_sweep_jobs"))
     parser.add_argument(
+        "--keep-days", type=int, metavar="N", help=_help("keep_days", "; checked at start, then hourly")
+    )
+    parser.add_argument(
         "--api-token",
         help=f"{Settings.model_fields['api_token'].description} (Authorization: Bearer TOKEN; websockets "
         f"may use ?token=TOKEN); default: the {TOKEN_ENV} environment variable; "
@@ -80,6 +83,7 @@ OPTIONS = (
     "max_queue",
     "max_jobs_per_client",
     "max_sweep_jobs",
+    "keep_days",
 )
 
 
@@ -90,6 +94,15 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
     if token:
         values["api_token"] = token
     return Settings(**values, scene=not args.no_scene, insecure=args.insecure, cors_origins=tuple(args.cors_origin))
+
+
+def scene_link(settings: Settings) -> str:
+    """The URL that opens the 3D scene: through the API's door, which keeps the token in a cookie
+    (app/api/scene_door.py). The token itself is not printed: logs are read by more people than it is."""
+    host = {"0.0.0.0": "<this host>", "::": "<this host>"}.get(settings.host, settings.host)
+    if ":" in host:
+        host = f"[{host}]"  # an IPv6 literal
+    return f"http://{host}:{settings.port}/scene" + ("?token=<the API token>" if settings.api_token is not None else "")
 
 
 def serve_command(args: argparse.Namespace) -> int:
@@ -113,5 +126,7 @@ def serve_command(args: argparse.Namespace) -> int:
         )
     elif settings.api_token is not None:
         print("API token required on /api and /ws (health excepted)", file=sys.stderr)
+    if settings.scene:
+        print(f"3D scene: open {scene_link(settings)}", file=sys.stderr)
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, ws_max_size=settings.max_body_bytes)
     return 0

@@ -10,6 +10,7 @@ from typing import Any
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 
+from app.api import scene_door
 from app.api.db import Database
 from app.api.errors import add_error_handlers
 from app.api.executors import make_executor
@@ -64,6 +65,7 @@ def create_app(settings: Settings) -> FastAPI:
         allow_headers=["Authorization", "Content-Type"],
     )
     app.include_router(api_router)
+    app.include_router(scene_door.router)
     mount_web(app)
     return app
 
@@ -73,7 +75,7 @@ def start_scene(settings: Settings) -> Any:
     from app.scene.server import SceneServer  # viser is imported only when the scene is wanted
 
     scene = SceneServer(
-        settings.loopback_url, host=settings.scene_host, port=settings.scene_port, api_token=settings.api_token
+        settings.loopback_url, host=settings.scene_bind, port=settings.scene_port, api_token=settings.api_token
     )
     scene.start()
     return scene

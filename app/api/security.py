@@ -11,7 +11,10 @@ route runs:
 - a browser request from a foreign origin (an ``Origin`` header that is neither this server's own,
   as the ``Host`` header names it, nor one given with ``--cors-origin``) may read nothing (CORS) and
   change nothing: unsafe methods get 403 and websockets are closed with 4403. Without this, any web
-  page open on this machine could submit jobs to a loopback server.
+  page open on this machine could submit jobs to a loopback server;
+- the 3D scene's door, :data:`SCENE_DOOR` (``/scene?token=<token>``, app/api/scene_door.py), takes the
+  token as a query parameter too: it is the link a person is given, and it puts the token into the
+  cookie, which the 3D scene checks when its websocket opens (:func:`cookie_token_matches`).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from urllib.parse import parse_qs, unquote
 from starlette.types import ASGIApp, Receive, Scope, Send
 
 OPEN_PATHS = frozenset({"/api/health"})
+SCENE_DOOR = "/scene"  # sets the token cookie from ?token= and sends the browser on to the 3D scene
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 WS_UNAUTHORIZED = 4401  # websocket close code: missing or wrong API token
 WS_FORBIDDEN_ORIGIN = 4403  # websocket close code: a page of another origin
@@ -34,7 +38,27 @@ TOKEN_COOKIE = "uuv_token"  # the dashboard's copy of the API token (web/js/api.
 
 def protected(path: str) -> bool:
     """Whether ``path`` needs the API token when one is configured."""
-    return path not in OPEN_PATHS and (path == "/api" or path.startswith(("/api/", "/ws/")) or path == "/ws")
+    return path not in OPEN_PATHS and (path in ("/api", "/ws", SCENE_DOOR) or path.startswith(("/api/", "/ws/")))
+
+
+def cookie_token(cookie_header: str) -> str | None:
+    """The API token kept in the :data:`TOKEN_COOKIE` of a ``Cookie`` header, or None."""
+    cookie = SimpleCookie()
+    with contextlib.suppress(CookieError):
+        cookie.load(cookie_header)
+    return unquote(cookie[TOKEN_COOKIE].value) if TOKEN_COOKIE in cookie else None
+
+
+def token_matches(candidates: list[str], token: bytes) -> bool:
+    """Whether any candidate is ``token``; every one is compared in constant time (hmac.compare_digest)."""
+    matches = [hmac.compare_digest(c.encode("utf-8", "replace"), token) for c in candidates]
+    return any(matches)
+
+
+def cookie_token_matches(cookie_header: str, token: str) -> bool:
+    """Whether the ``Cookie`` header carries ``token`` (the 3D scene's check of its websocket handshake)."""
+    presented = cookie_token(cookie_header)
+    return presented is not None and token_matches([presented], token.encode())
 
 
 class AccessGuard:
@@ -70,7 +94,7 @@ class AccessGuard:
                 401,
                 WS_UNAUTHORIZED,
                 "missing or invalid API token: send 'Authorization: Bearer <token>'"
-                + (" or ?token=<token>" if kind == "websocket" else ""),
+                + (" or ?token=<token>" if kind == "websocket" or scope["path"] == SCENE_DOOR else ""),
             )
             return
         await self.app(scope, receive, send)
@@ -86,16 +110,12 @@ class AccessGuard:
         assert self.token is not None
         scheme, _, presented = headers.get("authorization", "").partition(" ")
         candidates = [presented.strip()] if scheme.lower() == "bearer" else []
-        if scope["type"] == "websocket":
+        if scope["type"] == "websocket" or scope["path"] == SCENE_DOOR:
             candidates += parse_qs(scope.get("query_string", b"").decode("latin-1")).get("token", [])
-        cookie = SimpleCookie()
-        with contextlib.suppress(CookieError):
-            cookie.load(headers.get("cookie", ""))
-        if TOKEN_COOKIE in cookie:
-            candidates.append(unquote(cookie[TOKEN_COOKIE].value))
-        # compare every candidate in constant time (hmac.compare_digest), not just the first
-        matches = [hmac.compare_digest(c.encode("utf-8", "replace"), self.token) for c in candidates]
-        return any(matches)
+        from_cookie = cookie_token(headers.get("cookie", ""))
+        if from_cookie is not None:
+            candidates.append(from_cookie)
+        return token_matches(candidates, self.token)
 
     @staticmethod
     async def _refuse(kind: str, receive: Receive, send: Send, status: int, ws_code: int, reason: str) -> None:

@@ -18,7 +18,9 @@ class Settings(BaseModel):
     host: str = Field("127.0.0.1", description="Interface the HTTP server binds to")
     port: int = Field(8000, ge=0, le=65535, description="HTTP port")
     scene: bool = Field(False, description="Start the 3D scene server (viser) with the app (`uuv serve` does)")
-    scene_host: str = Field("127.0.0.1", description="Interface the 3D scene server binds to")
+    scene_host: str | None = Field(
+        None, description="Interface the 3D scene server binds to; default: the one --host names"
+    )
     scene_port: int = Field(8080, ge=1, le=65535, description="Port of the 3D scene server")
     data_dir: Path = Field(Path("data"), description="Database file (by default) and job result folders")
     workers: int = Field(
@@ -38,6 +40,9 @@ class Settings(BaseModel):
         None, min_length=12, repr=False, description="Bearer token every /api and /ws route requires (health excepted)"
     )
     insecure: bool = Field(False, description="Allow a non-loopback bind without an API token")
+    keep_days: int | None = Field(
+        None, ge=1, description="Delete ended jobs (records and files) that ended more than N days ago"
+    )
     cors_origins: tuple[str, ...] = Field((), description="Browser origins allowed besides the server's own")
     frame_hz: float = Field(100.0, gt=0, le=1000, description="Most frames per second a running job streams")
     history_frames: int = Field(4000, ge=10, description="Frames kept per running job for late joiners")
@@ -55,12 +60,17 @@ class Settings(BaseModel):
                 f"binding {self.host} (not loopback) needs an API token: --api-token TOKEN or "
                 "UUV_API_TOKEN, or --insecure to serve without one"
             )
-        if self.scene and not is_loopback(self.scene_host) and not self.insecure:
+        if self.scene and not is_loopback(self.scene_bind) and self.api_token is None and not self.insecure:
             raise ValueError(
-                f"the 3D scene server has no authentication: binding it to {self.scene_host} "
-                "(not loopback) needs --insecure"
+                f"binding the 3D scene server to {self.scene_bind} (not loopback) needs an API token "
+                "(--api-token TOKEN or UUV_API_TOKEN), or --insecure to serve it without one"
             )
         return self
+
+    @property
+    def scene_bind(self) -> str:
+        """The interface the 3D scene binds to: ``scene_host``, or the API's own."""
+        return self.scene_host or self.host
 
     @property
     def loopback(self) -> bool:

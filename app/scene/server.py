@@ -3,16 +3,24 @@
 Owned by the job service's lifespan (``create_app``), which starts it after the workers and stops
 it before them. Open ``http://<host>:<port>/?job=<id>`` to replay a finished job at once, and
 ``http://<host>:<port>/?comparison=<id>`` to replay a finished comparison, one vehicle per controller.
+
+With an API token, the scene admits only a browser whose websocket handshake carries it in the
+``uuv_token`` cookie (set by the API's ``/scene?token=`` door or by the dashboard): any other is
+closed with 4401 before a message is exchanged, and gets no panel, so it can start, stop, edit or
+replay nothing (the panel's jobs run with the server's token, on behalf of admitted browsers only).
 """
 
 from __future__ import annotations
 
 import threading
 import traceback
+from functools import partial
+from typing import Any
 
 import viser
 from viser import _messages
 
+from app.api.security import WS_UNAUTHORIZED, cookie_token_matches
 from app.scene.client import HttpJobService, JobService
 from app.scene.session import Session
 
@@ -57,12 +65,20 @@ class SceneServer:
         self.host = host
         self.port = port
         self.jobs = jobs or HttpJobService(api_url, token=api_token)
+        self.token = api_token
+        self.admitted: set[int] = set()  # clients whose handshake carried the token (with a token set)
         self.sessions: dict[int, Session] = {}
         self._lock = threading.Lock()
         self._server: viser.ViserServer | None = None
 
     def start(self) -> None:
         server = viser.ViserServer(host=self.host, port=self.port, label="UUV docking: PMPC-FTTSMC", verbose=False)
+        if self.token is not None:
+            # viser's connection-level hook runs right after the handshake, before any message is sent
+            # or read: its ViserServer-level one comes only after the tab's first camera message
+            sockets = server._websock_server
+            sockets.on_client_connect(partial(self._admit, sockets._live_connections))
+            sockets.on_client_disconnect(lambda c: self.admitted.discard(c.client_id))
         server.on_client_connect(self._connect)
         server.on_client_disconnect(self._disconnect)
         self._server = server
@@ -83,7 +99,22 @@ class SceneServer:
         if isinstance(self.jobs, HttpJobService):
             self.jobs.close()
 
+    async def _admit(self, live: dict[int, Any], connection: Any) -> None:
+        """Admit a client whose handshake (in ``live``, viser's sockets) carried the token in its cookie;
+        close any other (4401)."""
+        assert self.token is not None
+        socket = live.get(connection.client_id)
+        if socket is None:
+            return
+        cookies = "; ".join(socket.request.headers.get_all("Cookie")) if socket.request is not None else ""
+        if cookie_token_matches(cookies, self.token):
+            self.admitted.add(connection.client_id)
+            return
+        await socket.close(WS_UNAUTHORIZED, "the 3D scene needs the API token: open /scene?token=<token> on the API")
+
     def _connect(self, client: viser.ClientHandle) -> None:
+        if self.token is not None and client.client_id not in self.admitted:
+            return  # refused at its handshake; a message it sent before the close builds nothing
         asked = requested_replay(client)
         try:
             session = Session(client, self.jobs, replay_first=bool(asked))

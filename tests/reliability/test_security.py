@@ -53,6 +53,9 @@ def test_other_interfaces_need_a_token_or_insecure(monkeypatch, capsys):
     assert "--api-token" in capsys.readouterr().err and not calls
     with pytest.raises(ValueError, match="--insecure"):
         Settings(host="127.0.0.1", scene=True, scene_host="0.0.0.0")
+    assert Settings(host="0.0.0.0", scene=True, api_token=TOKEN).scene_bind == "0.0.0.0", "the scene follows --host"
+    assert Settings(scene=True, scene_host="0.0.0.0", api_token=TOKEN).scene_bind == "0.0.0.0"
+    assert Settings(scene=True).scene_bind == "127.0.0.1"
 
     assert cli.serve_command(parse("--host", "0.0.0.0", "--no-scene", "--insecure")) == 0
     assert "WARNING" in capsys.readouterr().err and calls[-1]["host"] == "0.0.0.0"
@@ -139,3 +142,12 @@ def test_dashboard_token_cookie(guarded):
     assert guarded.wait_ended(job["id"])["status"] == "succeeded"
     code, _, messages = ws_outcome(f"{guarded.ws_base}/ws/jobs/{job['id']}?replay=5", {"Cookie": f"uuv_token={TOKEN}"})
     assert code == 1000 and messages[-1]["type"] == "final"
+
+
+def test_the_scene_door_needs_the_token(guarded):
+    """``/scene?token=`` is the one HTTP path that takes the token as a query parameter."""
+    assert guarded.http.get("/scene", headers={"Authorization": ""}).status_code == 401
+    wrong = guarded.http.get("/scene", params={"token": TOKEN + "x"}, headers={"Authorization": ""})
+    assert wrong.status_code == 401 and "?token=" in wrong.json()["detail"]
+    right = guarded.http.get("/scene", params={"token": TOKEN}, headers={"Authorization": ""})
+    assert right.status_code == 404 and "--no-scene" in right.json()["detail"], "this server runs no scene"
