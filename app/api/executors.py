@@ -2,7 +2,16 @@
 
 Both report to the job manager through one thread-safe ``report(message)`` call, with the
 messages of :mod:`app.messages`: the worker's, plus a :class:`~app.messages.Finished` per job.
-A local worker that dies (a crash, a kill) has its job finished as failed, and is replaced.
+Worker loss, by a stated rule, recorded as a job event:
+
+- a local worker process that dies (a crash, ``kill -9``, the OOM killer) has its job finished as
+  ``failed``, never re-run (the job may be what killed it; ``POST /api/jobs/{id}/rerun`` runs it
+  again), with a ``worker_lost`` event naming the process, its exit code and the sample reached;
+  the worker is replaced;
+- a Dask worker lost mid-job has its task rescheduled by the Dask scheduler on another worker (up to
+  ``distributed.scheduler.allowed-failures`` times, then the job fails with ``KilledWorker``); each
+  move is recorded as a ``rescheduled`` event naming the worker lost and the one that took it over.
+
 Live config edits of a running job reach a local worker through a one-way pipe of its own; the
 Dask executor does not take them.
 """
@@ -11,23 +20,35 @@ from __future__ import annotations
 
 import asyncio
 import multiprocessing as mp
+import signal
 import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
+from itertools import pairwise
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any, Protocol
 
 from app.api.settings import Settings
-from app.api.worker import JobSpec, exit_with_parent, outcome_of, run_and_write, simulate_job, write_results
-from app.messages import Finished, Outcome, WorkerMessage, failure
+from app.api.worker import (
+    JobSpec,
+    exit_with_parent,
+    outcome_of,
+    run_and_write,
+    simulate_job,
+    write_failure,
+    write_results,
+)
+from app.messages import EventRecord, Finished, Outcome, WorkerMessage, failure
 from app.simulate import RunResult
 
 Report = Callable[[WorkerMessage], None]
 CANCEL_POLL_S = 0.25  # how often a Dask task asks the scheduler whether it was cancelled
 TOPIC = "uuv-jobs"
+PLACED = "placed"  # a Dask task's first message on TOPIC: which worker runs it (kept by the executor)
+STOP_JOIN_S = 5.0  # how long a stopping executor waits for each worker before killing it
 
 
 class Executor(Protocol):
@@ -60,7 +81,12 @@ def _pending_updates(edits: Connection, seq: int) -> dict[str, Any] | None:
 
 
 def _worker_main(conn: Connection, cancel_seq: Any, edits: Connection) -> None:
-    """A local worker process: run job after job received on ``conn`` until it receives None."""
+    """A local worker process: run job after job received on ``conn`` until it receives None.
+
+    Ctrl-C in a terminal reaches the whole process group: the worker ignores it, and the server,
+    which stops its workers itself, marks their jobs interrupted.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     exit_with_parent()
     while (item := conn.recv()) is not None:
         seq, spec = item
@@ -72,6 +98,19 @@ def _worker_main(conn: Connection, cancel_seq: Any, edits: Connection) -> None:
 
 def _is_cancelled(cancel_seq: Any, seq: int) -> bool:
     return bool(cancel_seq.value == seq)
+
+
+def _worker_lost(pid: int | None, code: int | None, last_t: float, sample_time: float) -> EventRecord:
+    """The event of a job whose local worker process died: who, how, and how far the job had got."""
+    how = f"killed by {signal.Signals(-code).name}" if code is not None and code < 0 else f"exit code {code}"
+    k = round(last_t / sample_time) if sample_time > 0 else 0
+    return EventRecord(
+        k=k,
+        t=last_t,
+        kind="worker_lost",
+        detail=f"local worker process {pid} died ({how}) after t = {last_t:.2f} s; the job is failed, not "
+        "re-run (a job may be what killed its worker): POST /api/jobs/{id}/rerun runs it again",
+    )
 
 
 class _Slot:
@@ -91,6 +130,8 @@ class _Slot:
         edits.close()
         self.job: str | None = None
         self.seq = -1
+        self.sample_time = 0.0  # the running job's T (s), and the time of its last frame
+        self.last_t = 0.0
 
 
 class LocalExecutor:
@@ -120,6 +161,7 @@ class LocalExecutor:
                 raise RuntimeError("no idle worker")
             self._seq += 1
             slot.job, slot.seq = spec.job_id, self._seq
+            slot.sample_time, slot.last_t = float(spec.config["T"]), 0.0
             try:
                 slot.conn.send((slot.seq, spec))
             except OSError:
@@ -164,6 +206,8 @@ class LocalExecutor:
             with self._lock:
                 if slot.job == message["job"]:
                     slot.job = None
+        elif message["kind"] == "progress":
+            slot.last_t = message["frame"]["t"]
         self._report(message)
 
     def _replace(self, slot: _Slot) -> None:
@@ -171,18 +215,19 @@ class LocalExecutor:
             if slot not in self._slots:
                 return
             slot.process.join(1.0)  # reap it, so that its exit code is known
-            job, code = slot.job, slot.process.exitcode
+            job, code, pid = slot.job, slot.process.exitcode, slot.process.pid
             slot.conn.close()
             slot.edits.close()
             self._slots[self._slots.index(slot)] = _Slot(self._ctx)
         if job is not None:
-            reason = f"worker process died (exit code {code}) while running the job"
-            self._report(Finished(kind="finished", job=job, outcome=failure(reason)))
+            outcome = failure(f"worker process died (exit code {code}) while running the job")
+            outcome["events"].append(_worker_lost(pid, code, slot.last_t, slot.sample_time))
+            self._report(Finished(kind="finished", job=job, outcome=outcome))
 
     async def stop(self) -> None:
         self._stopping.set()
         if self._thread is not None:
-            await asyncio.to_thread(self._thread.join, 5.0)
+            await asyncio.to_thread(self._thread.join, STOP_JOIN_S)
         await asyncio.to_thread(self._shut_down, list(self._slots))
 
     @staticmethod
@@ -192,8 +237,9 @@ class LocalExecutor:
                 slot.conn.send(None) if slot.job is None else slot.process.terminate()
             except OSError:
                 slot.process.terminate()
+        deadline = time.monotonic() + STOP_JOIN_S  # one wait for them all, not one each
         for slot in slots:
-            slot.process.join(5.0)
+            slot.process.join(max(0.0, deadline - time.monotonic()))
             if slot.process.is_alive():
                 slot.process.kill()
                 slot.process.join(1.0)
@@ -210,6 +256,7 @@ def dask_task(spec: JobSpec) -> RunResult | Outcome:
     from distributed import Event, get_worker
 
     worker = get_worker()
+    worker.log_event(TOPIC, {"kind": PLACED, "job": spec.job_id, "worker": worker.address})
     cancel_event = Event(_cancel_event_name(spec.job_id))
     last_poll, was_cancelled = 0.0, False
 
@@ -236,6 +283,7 @@ class DaskExecutor:
         self.address = address
         self.capacity = capacity
         self._tasks: dict[str, asyncio.Task[None]] = {}
+        self._placed: dict[str, list[str]] = {}  # job -> the workers its task was started on, in order
         self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="uuv-write")
 
     async def start(self, report: Report) -> None:
@@ -243,7 +291,14 @@ class DaskExecutor:
 
         self._report = report
         self._client = await Client(self.address, asynchronous=True)
-        self._client.subscribe_topic(TOPIC, lambda event: report(event[1]))
+        self._client.subscribe_topic(TOPIC, self._on_event)
+
+    def _on_event(self, event: tuple[float, Any]) -> None:
+        message = event[1]
+        if message.get("kind") == PLACED:
+            self._placed.setdefault(message["job"], []).append(message["worker"])
+        else:
+            self._report(message)
 
     def submit(self, spec: JobSpec) -> None:
         future = self._client.submit(
@@ -254,8 +309,14 @@ class DaskExecutor:
     async def _finish(self, spec: JobSpec, future: Any) -> None:
         try:
             outcome = await self._outcome(spec, future)
+            placed = self._placed.get(spec.job_id, [])
+            if future.status == "finished":  # the worker holding the result ran the last attempt
+                holders = (await self._client.who_has([future])).get(future.key, ())
+                placed = placed + [w for w in holders[:1] if not placed or placed[-1] != w]
         finally:
             self._tasks.pop(spec.job_id, None)
+            self._placed.pop(spec.job_id, None)
+        outcome["events"][:0] = [_rescheduled(lost, new) for lost, new in pairwise(placed)]
         self._report(Finished(kind="finished", job=spec.job_id, outcome=outcome))
 
     async def _outcome(self, spec: JobSpec, future: Any) -> Outcome:
@@ -268,7 +329,7 @@ class DaskExecutor:
         try:
             await asyncio.get_running_loop().run_in_executor(self._writer, _write, result, spec)
         except Exception as exc:  # noqa: BLE001 - a run whose files cannot be written has failed
-            return failure(f"writing results failed: {type(exc).__name__}: {exc}")
+            return write_failure(exc, Path(spec.out_dir))
         return outcome_of(result)
 
     def cancel(self, job_id: str) -> None:
@@ -292,6 +353,17 @@ class DaskExecutor:
         await asyncio.gather(*running.values(), return_exceptions=True)
         await self._client.close()
         self._writer.shutdown(wait=True)
+
+
+def _rescheduled(lost: str, new: str) -> EventRecord:
+    """The event of a Dask task moved to another worker: it ran again from its start."""
+    return EventRecord(
+        k=0,
+        t=0.0,
+        kind="rescheduled",
+        detail=f"the Dask worker {lost} running the job was lost; the scheduler rescheduled it on {new}, "
+        "which ran it again from t = 0",
+    )
 
 
 def _write(result: RunResult, spec: JobSpec) -> None:

@@ -11,11 +11,12 @@ from __future__ import annotations
 import asyncio
 import math
 import time
+import traceback
 import uuid
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
-from datetime import datetime
+from datetime import datetime, timedelta
 from typing import Any
 
 from sqlalchemy import select
@@ -31,13 +32,14 @@ from app.api.worker import JobSpec
 from app.config.loader import ConfigError, apply_overrides, config_to_dict, validate
 from app.config.schema import RunConfig
 from app.control.live import classify_changes
-from app.messages import ACTIVE, JobStatus, Metrics, Outcome, WorkerMessage, final_message
+from app.messages import ACTIVE, ENDED, JobStatus, Metrics, Outcome, WorkerMessage, final_message
 
 PROGRESS_SAVE_S = 1.0  # a running job's progress is written to the database at most this often
 UPDATE_LEAD = 50  # fewest samples promised for a live edit to reach the worker (k_T1/k_T2 closer need a restart)
 EDIT_REACH_S = 0.5  # wall-clock time budgeted for it to get there: a fast job's lead is what it runs meanwhile
 INTERRUPTED = "the server stopped while the job was running; POST /api/jobs/{id}/rerun runs it again"
 RETRY_AFTER_S = 5  # what a 429 tells the client to wait before trying again (s)
+PRUNE_EVERY_S = 3600.0  # with --keep-days, how often ended jobs past it are deleted
 
 
 @dataclass(frozen=True)
@@ -76,6 +78,7 @@ class JobManager:
         self.live_configs: dict[str, RunConfig] = {}  # a running job's config with the live edits sent so far
         self.owners: dict[str, str] = {}  # queued or running job -> the client that asked (for its limit)
         self._loop: asyncio.AbstractEventLoop | None = None
+        self._pruner: asyncio.Task[None] | None = None
 
     # lifecycle
 
@@ -85,10 +88,16 @@ class JobManager:
         self._recover()
         await self.executor.start(self.report)
         self._dispatch()
+        if self.settings.keep_days is not None:
+            self._pruner = asyncio.create_task(self._prune_every(PRUNE_EVERY_S, self.settings.keep_days))
 
     async def stop(self) -> None:
-        """Stop the executor; jobs still running are marked interrupted, queued ones stay queued."""
+        """Stop the executor; jobs still running are marked interrupted (their half-written result
+        folders removed), queued ones stay queued."""
+        if self._pruner is not None:
+            self._pruner.cancel()
         await self.executor.stop()
+        self.store.remove_partials()
         with self.db.session() as session, session.begin():
             for job_id in self.running:
                 row = session.get(JobRow, job_id)
@@ -190,6 +199,35 @@ class JobManager:
                 raise JobConflict(f"job {job_id} is {row.status}; cancel it before deleting it")
             session.delete(row)
         self.store.remove(job_id)
+
+    def prune(self, ended_before: datetime) -> int:
+        """Delete the jobs that ended before ``ended_before`` (UTC), their events and files, and the
+        comparisons and sweeps left with no job; how many jobs were deleted."""
+        with self.db.session() as session, session.begin():
+            old = select(JobRow).where(JobRow.status.in_(ENDED), JobRow.finished_at < ended_before)
+            ids = [row.id for row in session.scalars(old)]
+            for job_id in ids:
+                session.delete(session.get(JobRow, job_id))
+            session.flush()
+            for group in (ComparisonRow, SweepRow):
+                column = JobRow.comparison_id if group is ComparisonRow else JobRow.sweep_id
+                empty = select(group).where(
+                    group.created_at < ended_before, ~select(JobRow.id).where(column == group.id).exists()
+                )
+                for row in session.scalars(empty):
+                    session.delete(row)
+        for job_id in ids:
+            self.store.remove(job_id)
+        return len(ids)
+
+    async def _prune_every(self, period_s: float, keep_days: int) -> None:
+        """Prune the jobs older than ``keep_days`` now, then every ``period_s``."""
+        while True:
+            try:
+                self.prune(utcnow() - timedelta(days=keep_days))
+            except Exception:  # noqa: BLE001 - a failed pass (the database busy, the disk full) is retried next time
+                traceback.print_exc()
+            await asyncio.sleep(period_s)
 
     def update(self, job_id: str, overrides: dict[str, Any]) -> LiveUpdate:
         """Send dotted overrides to a running job, if it can take them from its next samples.

@@ -32,7 +32,11 @@ class ResultStore:
         self.root = root
         root.mkdir(parents=True, exist_ok=True)
         self._real_root = root.resolve()
-        for partial in root.glob(f"*{PARTIAL}"):  # left by a server or worker killed while writing
+        self.remove_partials()
+
+    def remove_partials(self) -> None:
+        """Remove the folders of results being written (left by a server or worker killed while writing)."""
+        for partial in self.root.glob(f"*{PARTIAL}"):
             shutil.rmtree(partial, ignore_errors=True)
 
     def _inside(self, path: Path) -> Path | None:

@@ -1,0 +1,91 @@
+"""A full data disk: the data dir on a tiny tmpfs mounted by the test (as root; skipped with the
+reason where mounting is refused). A job whose results cannot be written ends ``failed`` saying "the
+data disk is full" and where the data dir is; the server keeps answering; earlier results stay
+intact; after a DELETE frees space, jobs run again.
+
+The database is kept off the tiny disk (``--database-url``), so that what fills is what this test
+is about, the result files; its own writes on a full disk are not what is tried here.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from app.api.probe import SHORT, ServiceProcess, sha256_tree
+
+pytestmark = pytest.mark.timeout(240)
+DISK = "8m"
+MEDIUM = {**SHORT, "overrides": {"duration": 4.0}}  # about 470 kB of result files
+ROOM = 300 * 1024  # left free once the disk is filled: less than MEDIUM writes
+
+
+@pytest.fixture()
+def tiny_disk(tmp_path: Path) -> Iterator[Path]:
+    if os.geteuid() != 0:
+        pytest.skip("mounting a tmpfs needs root")
+    mount_point = tmp_path / "disk"
+    mount_point.mkdir()
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={DISK}", "tmpfs", str(mount_point)],
+        check=False,
+        capture_output=True,
+        text=True,
+    )
+    if mounted.returncode != 0:
+        pytest.skip(f"mounting a tmpfs was refused: {mounted.stderr.strip()}")
+    try:
+        yield mount_point
+    finally:
+        subprocess.run(["umount", "--lazy", str(mount_point)], check=False)
+
+
+def fill(disk: Path, room: int) -> Path:
+    """Fill ``disk`` to the last byte, then free ``room`` bytes; the filler file."""
+    filler = disk / "filler"
+    with filler.open("wb") as f:
+        try:
+            while True:
+                f.write(b"\0" * 65536)
+                f.flush()
+        except OSError:
+            pass
+    os.truncate(filler, max(0, filler.stat().st_size - room))
+    return filler
+
+
+def test_a_full_data_disk_fails_the_job_in_words_and_keeps_the_rest(tiny_disk, tmp_path):
+    data = tiny_disk / "data"
+    database = f"sqlite:///{tmp_path / 'jobs.db'}"
+    with ServiceProcess(data, workers=1, extra=["--database-url", database]) as server:
+        earlier = server.submit(SHORT)
+        medium = server.submit(MEDIUM)
+        for job in (earlier, medium):
+            assert server.wait_ended(job["id"], 120)["status"] == "succeeded"
+        kept = sha256_tree(data / "jobs" / earlier["id"])
+        record = server.job(earlier["id"])
+
+        fill(tiny_disk, ROOM)
+        victim = server.submit(MEDIUM)
+        failed = server.wait_ended(victim["id"], 120)
+        assert failed["status"] == "failed", failed
+        assert failed["reason"].startswith("the data disk is full"), failed["reason"]
+        assert str(data.resolve()) in failed["reason"] and "Errno 28" in failed["reason"], failed["reason"]
+
+        assert server.http.get("/api/health").json()["status"] == "ok"
+        assert server.http.get("/api/jobs").status_code == 200, "the server keeps answering"
+        assert sha256_tree(data / "jobs" / earlier["id"]) == kept, "earlier results changed"
+        assert server.job(earlier["id"])["metrics"] == record["metrics"]
+        assert server.http.get(f"/api/jobs/{earlier['id']}/timeseries").status_code == 200
+        assert server.http.get(f"/api/jobs/{victim['id']}/timeseries").status_code == 404
+        assert not list((data / "jobs").glob("*.partial")), "a half-written result was left"
+
+        assert server.http.delete(f"/api/jobs/{medium['id']}").status_code == 204, "DELETE frees space"
+        again = server.http.post(f"/api/jobs/{victim['id']}/rerun")
+        assert again.status_code == 202, again.text
+        assert server.wait_ended(victim["id"], 120)["status"] == "succeeded", "jobs run again once space is freed"
+        assert sha256_tree(data / "jobs" / earlier["id"]) == kept
