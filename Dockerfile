@@ -11,4 +11,7 @@ WORKDIR /app
 COPY . .
 RUN make install PYTHON=python3.11
 EXPOSE 8000 8080
-CMD ["make", "run", "PYTHON=python3.11", "SERVE_ARGS=--host 0.0.0.0"]
+# The server itself is the container's first process, so that `docker stop` (SIGTERM) reaches it: its
+# running jobs then end interrupted within 20 s (docs/reliability.md; use `docker stop -t 30`, Docker's
+# default 10 s may cut a slow stop short, which a restart then also marks interrupted).
+CMD [".venv/bin/uuv", "serve", "--host", "0.0.0.0"]

@@ -17,6 +17,9 @@ from pydantic import ValidationError
 from app.api.settings import Settings
 
 TOKEN_ENV = "UUV_API_TOKEN"  # where the API token is read from when --api-token is not given
+# on SIGTERM or Ctrl-C, how long open requests and websockets get before the app stops (its workers
+# then get app.api.executors.STOP_JOIN_S, and their running jobs are marked interrupted)
+STOP_GRACE_S = 5
 
 
 def _default(name: str) -> Any:
@@ -128,5 +131,11 @@ def serve_command(args: argparse.Namespace) -> int:
         print("API token required on /api and /ws (health excepted)", file=sys.stderr)
     if settings.scene:
         print(f"3D scene: open {scene_link(settings)}", file=sys.stderr)
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, ws_max_size=settings.max_body_bytes)
+    uvicorn.run(
+        create_app(settings),
+        host=settings.host,
+        port=settings.port,
+        ws_max_size=settings.max_body_bytes,
+        timeout_graceful_shutdown=STOP_GRACE_S,
+    )
     return 0

@@ -28,12 +28,17 @@ def test_killed_worker_fails_its_job_and_the_other_carries_on(tmp_path):
         victim = client.post("/api/jobs", json=LONG).json()
         other = client.post("/api/jobs", json=MEDIUM).json()
         executor = client.app.state.manager.executor
-        wait_until(lambda: client.get(f"/api/jobs/{victim['id']}").json()["progress"] > 0, 60, "the victim to run")
+        wait_until(lambda: client.get(f"/api/jobs/{victim['id']}").json()["progress"] > 0.02, 60, "the victim to run")
         (slot,) = [s for s in executor._slots if s.job == victim["id"]]
         os.kill(slot.process.pid, signal.SIGKILL)
 
         failed = wait_ended(client, victim["id"], 30)
         assert failed["status"] == "failed" and "worker process died (exit code -9)" in failed["reason"], failed
+        (lost,) = [
+            e for e in client.get(f"/api/jobs/{victim['id']}/events").json()["data"] if e["kind"] == "worker_lost"
+        ]
+        assert f"process {slot.process.pid} died (killed by SIGKILL)" in lost["detail"], lost
+        assert "not re-run" in lost["detail"] and lost["t"] > 0 and lost["k"] > 0, "recorded with how far it got"
         done = wait_ended(client, other["id"], 60)
         assert done["status"] == "succeeded", f"the concurrent job did not carry on: {done}"
         assert client.get(f"/api/jobs/{victim['id']}/timeseries").status_code == 404, "no result of a killed run"
