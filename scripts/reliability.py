@@ -1,9 +1,13 @@
 """Load, faults and bad input against a real ``uuv serve`` on 127.0.0.1; prints the figures and writes
-docs/reliability.md.
+docs/reliability.md (keeping its "Soak" section, which scripts/soak.py writes).
 
     .venv/bin/python scripts/reliability.py [--out docs/reliability.md]
 
-Bounded: about two to three minutes on a 2-core machine, loopback only, free ports, a temporary data dir.
+Faults tried: a local worker killed, results that cannot be written, a diverging state, the server
+killed with -9 and restarted, SIGTERM with jobs running, a Dask worker killed mid-job, a full data
+disk (a tiny tmpfs: as root, where mounting is allowed), and a browser without the token at the 3D
+scene. Bounded: about four to five minutes on a 2-core machine, loopback only, free ports, temporary
+data dirs.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import json
 import os
 import platform
 import signal
+import subprocess
 import sys
 import tempfile
 import threading
@@ -24,8 +29,10 @@ from typing import Any, Self
 
 import httpx
 import psutil
+from soak import keep_section  # scripts/soak.py, beside this script
 
 from app.api.probe import LONG, SHORT, ServiceProcess, follow, sha256_tree, wait_until
+from app.api.security import TOKEN_COOKIE
 from app.version import code_version
 
 TINY = {**SHORT, "overrides": {"duration": 0.2}}
@@ -33,6 +40,9 @@ HOLD = {**SHORT, "overrides": {"duration": 300.0}}  # runs long enough to be cau
 BURST = 200
 QUEUE = 40
 WS_CLIENTS = 50
+TOKEN = "reliability-token-0123456789"
+DISK = "8m"  # the tiny data disk
+MEDIUM = {**SHORT, "overrides": {"duration": 4.0}}  # about 470 kB of result files
 
 
 class PeakMemory:
@@ -213,6 +223,8 @@ def faults(server: ServiceProcess, finished: list[str]) -> dict[str, Any]:
     other = server.submit({**SHORT, "overrides": {"duration": 3.0}})
     os.kill(pid, signal.SIGKILL)
     out["worker_kill"] = {"victim": server.wait_ended(victim["id"]), "other": server.wait_ended(other["id"], 90)}
+    events = server.http.get(f"/api/jobs/{victim['id']}/events").json()["data"]
+    out["worker_kill"]["event"] = next((e["detail"] for e in events if e["kind"] == "worker_lost"), "NONE")
     # results that cannot be written: a file sits where the job's folder must go
     job = server.submit({**SHORT, "overrides": {"duration": 2.0}})
     blocker = server.data_dir / "jobs" / job["id"]
@@ -266,9 +278,132 @@ def faults(server: ServiceProcess, finished: list[str]) -> dict[str, Any]:
     return out
 
 
+def sigterm(tmp: Path) -> dict[str, Any]:
+    """SIGTERM to a server with every worker busy: how long it took to stop, what became of the jobs."""
+    server = ServiceProcess(tmp / "sigterm", workers=2)
+    try:
+        server.start()
+        running = [server.submit(HOLD) for _ in range(2)]
+        for job in running:
+            server.wait_progress(job["id"])
+        assert server.process is not None
+        sent = time.monotonic()
+        server.process.send_signal(signal.SIGTERM)
+        server.process.wait(60)
+        stop_s = time.monotonic() - sent
+        server.process = None
+        jobs_dir = server.data_dir / "jobs"
+        partial = len(list(jobs_dir.glob("*.partial"))) + sum((jobs_dir / j["id"]).exists() for j in running)
+        server.start()
+        return {"stop_s": stop_s, "jobs": [server.job(j["id"]) for j in running], "half_written": partial}
+    finally:
+        server.close()
+
+
+def dask_worker_loss(tmp: Path) -> dict[str, Any]:
+    """A Dask worker (of 2) killed mid-job: the job's end and its rescheduled events."""
+    from distributed import Client, LocalCluster
+
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None, memory_limit="1GiB"
+        ) as cluster,
+        Client(cluster.scheduler_address) as observer,
+    ):
+        extra = ["--executor", "dask", "--scheduler", cluster.scheduler_address]
+        with ServiceProcess(tmp / "dask", workers=2, extra=extra) as server:
+            job = server.submit(LONG)
+            server.wait_progress(job["id"], 120)
+            (lost,) = [w for w, keys in observer.processing().items() if any(job["id"] in str(k) for k in keys)]
+            (nanny,) = [n for n in cluster.workers.values() if n.worker_address == lost]
+            os.kill(nanny.pid, signal.SIGKILL)
+            ended = server.wait_ended(job["id"], 180)
+            events = server.http.get(f"/api/jobs/{job['id']}/events").json()["data"]
+    return {"job": ended, "moves": [e["detail"] for e in events if e["kind"] == "rescheduled"]}
+
+
+def disk_full(tmp: Path) -> dict[str, Any]:
+    """The data dir on a tiny tmpfs, filled: a job that cannot write, earlier results, a DELETE."""
+    mount_point = tmp / "disk"
+    mount_point.mkdir()
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={DISK}", "tmpfs", str(mount_point)],
+        check=False,
+        capture_output=True,
+        text=True,
+    )
+    if mounted.returncode != 0:
+        return {"skipped": mounted.stderr.strip() or f"mount exited {mounted.returncode}"}
+    try:
+        data = mount_point / "data"
+        with ServiceProcess(data, workers=1, extra=["--database-url", f"sqlite:///{tmp / 'disk-jobs.db'}"]) as server:
+            earlier, medium = server.submit(SHORT), server.submit(MEDIUM)
+            for job in (earlier, medium):
+                server.wait_ended(job["id"], 120)
+            kept = sha256_tree(data / "jobs" / earlier["id"])
+            filler = mount_point / "filler"
+            with filler.open("wb") as f:
+                try:
+                    while True:
+                        f.write(b"\0" * 65536)
+                        f.flush()
+                except OSError:
+                    pass
+            os.truncate(filler, max(0, filler.stat().st_size - 300 * 1024))
+            victim = server.submit(MEDIUM)
+            failed = server.wait_ended(victim["id"], 120)
+            answering = server.http.get("/api/jobs").status_code == 200
+            intact = sha256_tree(data / "jobs" / earlier["id"]) == kept
+            deleted = server.http.delete(f"/api/jobs/{medium['id']}").status_code
+            server.http.post(f"/api/jobs/{victim['id']}/rerun")
+            again = server.wait_ended(victim["id"], 120)["status"]
+            partials = len(list((data / "jobs").glob("*.partial")))
+        return {
+            "reason": failed["reason"].replace(str(data.resolve()), "<data dir>"),
+            "status": failed["status"],
+            "answering": answering,
+            "intact": intact,
+            "deleted": deleted,
+            "again": again,
+            "partials": partials,
+        }
+    finally:
+        subprocess.run(["umount", "--lazy", str(mount_point)], check=False)
+
+
+def scene_token(tmp: Path) -> dict[str, Any]:
+    """The 3D scene of a server with a token: a websocket handshake without it, the door, with it."""
+    import viser
+    from websockets.exceptions import ConnectionClosed
+    from websockets.sync.client import connect
+    from websockets.typing import Subprotocol
+
+    def handshake(server: ServiceProcess, cookie: str | None) -> str:
+        url = server.scene_base.replace("http://", "ws://")
+        headers = {"Cookie": cookie} if cookie else None
+        with connect(url, subprotocols=[Subprotocol(f"viser-v{viser.__version__}")], additional_headers=headers) as ws:
+            try:
+                ws.recv(timeout=10)
+                return "served"
+            except ConnectionClosed as closed:
+                return f"closed {closed.rcvd.code}: {closed.rcvd.reason}" if closed.rcvd else "closed"
+
+    with ServiceProcess(tmp / "scene", workers=1, token=TOKEN, scene=True) as server:
+        door = httpx.get(f"{server.base}/scene", params={"token": TOKEN}, follow_redirects=False)
+        wrong = httpx.get(f"{server.base}/scene", params={"token": TOKEN + "x"}, follow_redirects=False)
+        return {
+            "bare": handshake(server, None),
+            "wrong": handshake(server, f"{TOKEN_COOKIE}=not-the-token"),
+            "door": f"{door.status_code} to {door.headers.get('location', '?').replace(server.scene_base, '<scene>')}",
+            "door_cookie": TOKEN_COOKIE in door.headers.get("set-cookie", ""),
+            "door_wrong": wrong.status_code,
+            "with": handshake(server, f"{TOKEN_COOKIE}={TOKEN}"),
+        }
+
+
 def write_report(path: Path, r: dict[str, Any]) -> str:
     load, ws, f, mem = r["load"], r["ws"], r["faults"], r["memory"]
-    k9 = f["kill9"]
+    k9, st, dk, sc = f["kill9"], r["sigterm"], r["dask"], r["scene"]
     lines = [
         "# Reliability: load, faults and bad input",
         "",
@@ -310,7 +445,8 @@ def write_report(path: Path, r: dict[str, Any]) -> str:
         "|---|---|",
         (
             f"| a worker process killed (SIGKILL) mid-run | its job: {f['worker_kill']['victim']['status']} "
-            f"({f['worker_kill']['victim']['reason']}); the concurrent job: {f['worker_kill']['other']['status']} |"
+            f"({f['worker_kill']['victim']['reason']}); the concurrent job: {f['worker_kill']['other']['status']}; "
+            f'its event: worker_lost, "{f["worker_kill"]["event"]}" |'
         ),
         (
             f"| the job's result folder cannot be created | {f['unwritable']['job']['status']} "
@@ -334,6 +470,22 @@ def write_report(path: Path, r: dict[str, Any]) -> str:
             f"{k9['running'][0]['reason'].replace(k9['running'][0]['id'], '{id}')} |"
         ),
         f"| ... the queued jobs | {', '.join(k9['queued'])}; partial result folders left: {k9['partials']} |",
+        (
+            f"| SIGTERM to the server, both workers running a job | it stopped in {st['stop_s']:.1f} s (bound: 20 s); "
+            f"the jobs: {', '.join(j['status'] for j in st['jobs'])}; half-written result folders: {st['half_written']} |"
+        ),
+        (
+            f"| a Dask worker (of 2) killed with -9 mid-job | the job: {dk['job']['status']}; its events: "
+            + ("; ".join(f'rescheduled, "{m}"' for m in dk["moves"]) or "NO rescheduled event")
+            + " |"
+        ),
+        disk_row(r["disk"]),
+        (
+            f"| a browser at the 3D scene of a server with a token | handshake without the cookie: {sc['bare']}; "
+            f"with a wrong one: {sc['wrong']}; `/scene?token=<token>`: {sc['door']}"
+            f"{' setting the cookie' if sc['door_cookie'] else ' WITHOUT the cookie'} (a wrong token: "
+            f"{sc['door_wrong']}); handshake with the cookie: {sc['with']} |"
+        ),
         "",
         "## Bad input tried",
         "",
@@ -357,8 +509,19 @@ def write_report(path: Path, r: dict[str, Any]) -> str:
     ]
     text = "\n".join(lines)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
+    path.write_text(keep_section(path.read_text() if path.exists() else "", text))
     return text
+
+
+def disk_row(d: dict[str, Any]) -> str:
+    if "skipped" in d:
+        return f"| the data disk full (a tiny tmpfs) | not tried: mounting was refused ({d['skipped']}) |"
+    return (
+        f"| the data disk full ({DISK} tmpfs, filled to 300 kB short) | the job that could not write: {d['status']} "
+        f'("{d["reason"][:150]}..."); the server kept answering: {"yes" if d["answering"] else "NO"}; earlier '
+        f"results intact: {'yes' if d['intact'] else 'NO'}; a DELETE ({d['deleted']}) freed space, and the job re-ran: "
+        f"{d['again']}; partial folders left: {d['partials']} |"
+    )
 
 
 def main() -> int:
@@ -386,6 +549,14 @@ def main() -> int:
             lost = len(set(load["ids"]) - {j["id"] for j in listed["data"]})
         finally:
             server.close()
+        print("SIGTERM ...", flush=True)
+        stopped = sigterm(Path(tmp))
+        print("a Dask worker killed ...", flush=True)
+        dask = dask_worker_loss(Path(tmp))
+        print("the data disk full ...", flush=True)
+        disk = disk_full(Path(tmp))
+        print("the 3D scene's token ...", flush=True)
+        scene = scene_token(Path(tmp))
     report = {
         "date": time.strftime("%Y-%m-%d"),
         "version": code_version(),
@@ -395,6 +566,10 @@ def main() -> int:
         "ws": ws,
         "bad": bad,
         "faults": results,
+        "sigterm": stopped,
+        "dask": dask,
+        "disk": disk,
+        "scene": scene,
         "healthy_after": "yes" if healthy else "NO",
         "memory": {"server": memory.peak_server, "workers": memory.peak_workers, "total": memory.peak_total},
         "total_jobs": listed["count"],

@@ -344,6 +344,14 @@ def write_section(out: Path, section: str) -> None:
     out.write_text(text)
 
 
+def keep_section(old: str, new: str) -> str:
+    """``new`` (scripts/reliability.py's page) with the soak section of ``old`` kept at its end."""
+    if START_MARK not in old or END_MARK not in old:
+        return new
+    section = START_MARK + old.split(START_MARK, 1)[1].split(END_MARK, 1)[0] + END_MARK + "\n"
+    return new.rstrip("\n") + "\n\n" + section
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--jobs", type=int, default=1000)
