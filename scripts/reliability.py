@@ -336,7 +336,8 @@ def disk_full(tmp: Path) -> dict[str, Any]:
         return {"skipped": mounted.stderr.strip() or f"mount exited {mounted.returncode}"}
     try:
         data = mount_point / "data"
-        with ServiceProcess(data, workers=1, extra=["--database-url", f"sqlite:///{tmp / 'disk-jobs.db'}"]) as server:
+        extra = ["--database-url", f"sqlite:///{tmp / 'disk-jobs.db'}"]
+        with ServiceProcess(data, workers=1, extra=extra, log_path=tmp / "disk-serve.log") as server:
             earlier, medium = server.submit(SHORT), server.submit(MEDIUM)
             for job in (earlier, medium):
                 server.wait_ended(job["id"], 120)
@@ -355,8 +356,8 @@ def disk_full(tmp: Path) -> dict[str, Any]:
             answering = server.http.get("/api/jobs").status_code == 200
             intact = sha256_tree(data / "jobs" / earlier["id"]) == kept
             deleted = server.http.delete(f"/api/jobs/{medium['id']}").status_code
-            server.http.post(f"/api/jobs/{victim['id']}/rerun")
-            again = server.wait_ended(victim["id"], 120)["status"]
+            rerun = server.wait_ended(server.http.post(f"/api/jobs/{victim['id']}/rerun").json()["id"], 120)
+            again = rerun["status"] if rerun["status"] == "succeeded" else f"{rerun['status']} ({rerun['reason']})"
             partials = len(list((data / "jobs").glob("*.partial")))
         return {
             "reason": failed["reason"].replace(str(data.resolve()), "<data dir>"),
@@ -401,6 +402,55 @@ def scene_token(tmp: Path) -> dict[str, Any]:
         }
 
 
+RULES = [
+    "## The rules behind these results",
+    "",
+    (
+        "- **A local worker process dies** (a crash, `kill -9`, the OOM killer): its job is `failed`, never re-run "
+        "by itself (a job may be what killed its worker, and would kill the next one), with a `worker_lost` event "
+        "naming the process, the signal or exit code and how far the job got; the worker is replaced at once and "
+        "`POST /api/jobs/{id}/rerun` runs the job again."
+    ),
+    (
+        "- **A Dask worker is lost mid-job**: the Dask scheduler reschedules the task on another worker (up to "
+        "`distributed.scheduler.allowed-failures` times, 3 by default; then the job fails with `KilledWorker`); "
+        "each move is a `rescheduled` event naming the worker lost and the one that took over, and the run starts "
+        "again from t = 0."
+    ),
+    (
+        "- **SIGTERM or Ctrl-C to the server**: open requests and websockets get 5 s (uvicorn's graceful "
+        "shutdown), then the workers 5 s together before they are killed; running jobs end `interrupted` (a "
+        "rerun runs them again), queued ones stay queued for the next start, and half-written result folders "
+        "are removed: 20 s at most in all (`tests/reliability/test_worker_loss.py` holds it to that). Workers "
+        "ignore Ctrl-C: the server stops them. In Docker the server is the first process, so `docker stop -t 30` "
+        "reaches it."
+    ),
+    (
+        '- **The data disk is full**: a job whose result files cannot be written ends `failed` with "the data disk '
+        'is full: the results could not be written to the data dir <path>; free space there ..."; nothing '
+        "half-written is left or served, earlier results are untouched, and jobs run again once space is freed. "
+        "When the database itself is on the full disk (the default: SQLite in the data dir), a submission is "
+        'answered 507 in the same words ("the database could not be written"), reads still answer, and it '
+        "ends when space is freed; a job that ends while its record cannot be written stays `running` until "
+        "the server restarts, which marks it `interrupted`."
+    ),
+    (
+        "- **Disk use stays bounded** with `uuv serve --keep-days N`: ended jobs (records, events, files) that ended "
+        "more than N days ago are deleted at start and then hourly, with the comparisons and sweeps left with no "
+        "job; queued and running jobs are never touched (`tests/reliability/test_retention.py`)."
+    ),
+    (
+        "- **The 3D scene with an API token** admits only a browser whose websocket handshake carries the token in "
+        "the `uuv_token` cookie; any other is closed with 4401 before a message is exchanged, so it gets no panel "
+        "and can start, stop, edit or replay nothing. `uuv serve` prints the link, `http://<host>:<port>/scene?"
+        "token=<token>`: the API checks the token, keeps it in the cookie (SameSite=Strict) and redirects to the "
+        "scene, which then may bind where the API does (`--host`) and which the Docker image exposes (8080). "
+        "The dashboard keeps the same cookie, so its links to the scene work as they are."
+    ),
+    "",
+]
+
+
 def write_report(path: Path, r: dict[str, Any]) -> str:
     load, ws, f, mem = r["load"], r["ws"], r["faults"], r["memory"]
     k9, st, dk, sc = f["kill9"], r["sigterm"], r["dask"], r["scene"]
@@ -409,8 +459,9 @@ def write_report(path: Path, r: dict[str, Any]) -> str:
         "",
         (
             f"Written by `scripts/reliability.py` on {r['date']} against a real `uuv serve` on 127.0.0.1 "
-            f"(version {r['version']}, {r['machine']}, {r['workers']} worker processes, queue limit {QUEUE}). "
-            "Re-run it to refresh this page; `tests/reliability/` asserts the same things in CI."
+            f"(version {r['version']}, {r['machine']}, {r['workers']} worker processes, queue limit {QUEUE}, "
+            f"database: {r['database']}). Re-run it to refresh this page (`--database-url` for another database: "
+            "the load, bad input and kill -9 rows then run on it); `tests/reliability/` asserts the same things in CI."
         ),
         "",
         "## Load held",
@@ -506,6 +557,7 @@ def write_report(path: Path, r: dict[str, Any]) -> str:
             f"or served. Totals: {r['total_jobs']} jobs in the database at the end, {r['lost']} lost."
         ),
         "",
+        *RULES,
     ]
     text = "\n".join(lines)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -527,10 +579,14 @@ def disk_row(d: dict[str, Any]) -> str:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("docs/reliability.md"))
+    parser.add_argument(
+        "--database-url", help="the main server's database (e.g. postgresql+psycopg://...); default: SQLite"
+    )
     args = parser.parse_args()
     workers = 2
+    database = ["--database-url", args.database_url] if args.database_url else []
     with tempfile.TemporaryDirectory(prefix="uuv-reliability-") as tmp, PeakMemory() as memory:
-        server = ServiceProcess(Path(tmp) / "data", workers=workers, extra=["--max-queue", str(QUEUE)])
+        server = ServiceProcess(Path(tmp) / "data", workers=workers, extra=["--max-queue", str(QUEUE), *database])
         memory.server = server
         try:
             server.start()
@@ -567,6 +623,7 @@ def main() -> int:
         "bad": bad,
         "faults": results,
         "sigterm": stopped,
+        "database": args.database_url.split("://")[0] if args.database_url else "SQLite",
         "dask": dask,
         "disk": disk,
         "scene": scene,

@@ -12,6 +12,7 @@ from fastapi.middleware.cors import CORSMiddleware
 
 from app.api import scene_door
 from app.api.db import Database
+from app.api.disk import add_disk_full_handler
 from app.api.errors import add_error_handlers
 from app.api.executors import make_executor
 from app.api.limits import BodySizeLimit
@@ -54,6 +55,7 @@ def create_app(settings: Settings) -> FastAPI:
         redoc_url=None,
     )
     add_error_handlers(app)
+    add_disk_full_handler(app, settings.data_dir)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_middleware(AccessGuard, token=settings.api_token, origins=settings.own_origins)
     # outermost, so that preflights (which carry no token) are answered for the allowed origins only

@@ -11,7 +11,6 @@ returns the :class:`~app.messages.Outcome`.
 
 from __future__ import annotations
 
-import errno
 import os
 import shutil
 import threading
@@ -22,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from app.api.disk import disk_full_message, is_disk_full
 from app.api.frames import frame_from_log
 from app.config.loader import validate
 from app.messages import EditRecord, EventRecord, Outcome, WorkerMessage, failure
@@ -37,7 +37,6 @@ CALLBACK_EVERY = 10  # samples between progress callbacks
 PROGRESS_FRAMES = 100  # a frame at least at every 1/100 of a run: at most 100 more a job than frame_hz sends
 PARTIAL = ".partial"  # a job folder being written (see app/api/storage.py); renamed when complete
 ORPHAN_POLL_S = 0.2  # how often a local worker checks that the server that started it is alive
-DISK_FULL = frozenset({errno.ENOSPC, errno.EDQUOT})  # no space left, or over the disk quota
 
 
 @dataclass(frozen=True)
@@ -147,12 +146,8 @@ def write_failure(exc: Exception, out_dir: Path) -> Outcome:
     """The outcome of a run whose files could not be written into ``out_dir``; a full disk is named
     as such, with the data dir it is under (``<data_dir>/jobs/<id>``)."""
     detail = f"{type(exc).__name__}: {exc}"
-    if isinstance(exc, OSError) and exc.errno in DISK_FULL:
-        data_dir = out_dir.resolve().parent.parent
-        return failure(
-            f"the data disk is full: the results could not be written to the data dir {data_dir}; free "
-            f"space there (DELETE old jobs, or start with --keep-days) and re-run the job ({detail})"
-        )
+    if is_disk_full(exc):
+        return failure(f"{disk_full_message(out_dir.parent.parent, 'the results')} ({detail})")
     return failure(f"writing results failed: {detail}")
 
 

@@ -3,8 +3,9 @@ reason where mounting is refused). A job whose results cannot be written ends ``
 data disk is full" and where the data dir is; the server keeps answering; earlier results stay
 intact; after a DELETE frees space, jobs run again.
 
-The database is kept off the tiny disk (``--database-url``), so that what fills is what this test
-is about, the result files; its own writes on a full disk are not what is tried here.
+The first test keeps the database off the tiny disk (``--database-url``), so that what fills is the
+result files; the second leaves it in the data dir, filled to the last byte: a submission is then
+refused with 507 in the same words. The server's log is kept off the tiny disk too (it grows).
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ def fill(disk: Path, room: int) -> Path:
 def test_a_full_data_disk_fails_the_job_in_words_and_keeps_the_rest(tiny_disk, tmp_path):
     data = tiny_disk / "data"
     database = f"sqlite:///{tmp_path / 'jobs.db'}"
-    with ServiceProcess(data, workers=1, extra=["--database-url", database]) as server:
+    with ServiceProcess(data, workers=1, extra=["--database-url", database], log_path=tmp_path / "serve.log") as server:
         earlier = server.submit(SHORT)
         medium = server.submit(MEDIUM)
         for job in (earlier, medium):
@@ -87,5 +88,25 @@ def test_a_full_data_disk_fails_the_job_in_words_and_keeps_the_rest(tiny_disk, t
         assert server.http.delete(f"/api/jobs/{medium['id']}").status_code == 204, "DELETE frees space"
         again = server.http.post(f"/api/jobs/{victim['id']}/rerun")
         assert again.status_code == 202, again.text
-        assert server.wait_ended(victim["id"], 120)["status"] == "succeeded", "jobs run again once space is freed"
+        rerun = server.wait_ended(again.json()["id"], 120)
+        assert rerun["status"] == "succeeded", f"jobs run again once space is freed: {rerun}"
         assert sha256_tree(data / "jobs" / earlier["id"]) == kept
+
+
+def test_a_database_on_the_full_disk_refuses_in_words_and_recovers(tiny_disk, tmp_path):
+    """The default layout, the database in the data dir: when it cannot be written, a submission is
+    answered 507 in the same words (not a bare 500); reads still answer; freeing space ends it."""
+    data = tiny_disk / "data"
+    with ServiceProcess(data, workers=1, log_path=tmp_path / "serve.log") as server:
+        earlier = server.submit(SHORT)
+        assert server.wait_ended(earlier["id"], 120)["status"] == "succeeded"
+        filler = fill(tiny_disk, 0)
+        refused = server.http.post("/api/jobs", json=SHORT)
+        assert refused.status_code == 507, refused.text
+        assert refused.json()["detail"].startswith("the data disk is full: the database could not be written")
+        assert str(data.resolve()) in refused.json()["detail"]
+        assert server.http.get("/api/health").json()["status"] == "ok"
+        assert server.job(earlier["id"])["status"] == "succeeded", "reads still answer"
+
+        filler.unlink()
+        assert server.wait_ended(server.submit(SHORT)["id"], 120)["status"] == "succeeded"

@@ -151,3 +151,14 @@ def test_the_scene_door_needs_the_token(guarded):
     assert wrong.status_code == 401 and "?token=" in wrong.json()["detail"]
     right = guarded.http.get("/scene", params={"token": TOKEN}, headers={"Authorization": ""})
     assert right.status_code == 404 and "--no-scene" in right.json()["detail"], "this server runs no scene"
+
+
+def test_serve_prints_the_scene_link(monkeypatch, capsys):
+    monkeypatch.delenv("UUV_API_TOKEN", raising=False)
+    monkeypatch.setattr("uvicorn.run", lambda app, **kw: None)  # never actually bind
+    assert cli.serve_command(parse("--api-token", TOKEN, "--port", "8123")) == 0
+    printed = capsys.readouterr().err
+    assert "3D scene: open http://127.0.0.1:8123/scene?token=<the API token>" in printed
+    assert TOKEN not in printed, "the token itself is not printed"
+    assert cli.serve_command(parse("--host", "0.0.0.0", "--api-token", TOKEN)) == 0
+    assert "http://<this host>:8000/scene?token=" in capsys.readouterr().err
