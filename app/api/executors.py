@@ -48,7 +48,7 @@ Report = Callable[[WorkerMessage], None]
 CANCEL_POLL_S = 0.25  # how often a Dask task asks the scheduler whether it was cancelled
 TOPIC = "uuv-jobs"
 PLACED = "placed"  # a Dask task's first message on TOPIC: which worker runs it (kept by the executor)
-STOP_JOIN_S = 5.0  # how long a stopping executor waits for each worker before killing it
+STOP_JOIN_S = 5.0  # how long a stopping executor waits for its workers (all together) before killing them
 
 
 class Executor(Protocol):
