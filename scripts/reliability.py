@@ -447,6 +447,13 @@ RULES = [
         "scene, which then may bind where the API does (`--host`) and which the Docker image exposes (8080). "
         "The dashboard keeps the same cookie, so its links to the scene work as they are."
     ),
+    (
+        "- **Memory over a long run** (the Soak section below): the workers' resident memory is flat after warm-up "
+        "(their native libraries are built once per shape, the caches keyed by shape, not by config). The server's "
+        "is not flat by the 10 % rule: it rises over the first few hundred jobs, then stays level; likely (not "
+        "measured) SQLite's page cache filling in each pooled connection (2 MiB each at most) as the database grows, "
+        "and Python's allocator keeping the arenas of the first large listings. The per-tenth row shows where it levels off."
+    ),
     "",
 ]
 

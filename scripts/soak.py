@@ -237,6 +237,7 @@ def summarize(
         return float(statistics.median(values)) if values else 0.0
 
     server_rss = (median([s.server_rss for s in early]), median([s.server_rss for s in late]))
+    tenths = [median([s.server_rss for s in window(samples, i * warm_n, (i + 1) * warm_n)]) for i in range(10)]
     pids = sorted({pid for s in samples for pid in s.workers})
     workers = {
         pid: (
@@ -270,6 +271,7 @@ def summarize(
         "unexpected_n": len(unexpected),
         "lost": len(lost),
         "server_rss": server_rss,
+        "server_rss_tenths": tenths,
         "workers": workers,
         "server_fds": (checkpoints["warm"]["server_fds"], checkpoints["end"]["server_fds"]),
         "server_fds_max": max(s.server_fds for s in samples) if samples else 0,
@@ -303,6 +305,7 @@ def report(s: dict[str, Any], command: str) -> str:
             "server RSS after warm-up -> end (median of samples)",
             f"{mib(s['server_rss'][0])} -> {mib(s['server_rss'][1])} ({growth(*s['server_rss'])})",
         ),
+        ("server RSS over each tenth of the jobs (median)", ", ".join(mib(v) for v in s["server_rss_tenths"])),
     ]
     for i, (pid, (early, late, fds)) in enumerate(sorted(s["workers"].items()), 1):
         rows.append(
