@@ -1,7 +1,7 @@
 """Load, faults and bad input against a real ``uuv serve`` on 127.0.0.1; prints the figures and writes
 docs/reliability.md (keeping its "Soak" section, which scripts/soak.py writes).
 
-    .venv/bin/python scripts/reliability.py [--out docs/reliability.md]
+    .venv/bin/python -m scripts.reliability [--out docs/reliability.md]   (from the repository root)
 
 Faults tried: a local worker killed, results that cannot be written, a diverging state, the server
 killed with -9 and restarted, SIGTERM with jobs running, a Dask worker killed mid-job, a full data
@@ -29,11 +29,11 @@ from typing import Any, Self
 
 import httpx
 import psutil
-from soak import keep_section  # scripts/soak.py, beside this script
 
-from app.api.probe import LONG, SHORT, ServiceProcess, follow, sha256_tree, wait_until
 from app.api.security import TOKEN_COOKIE
 from app.version import code_version
+from scripts.soak import keep_section
+from tests.probe import LONG, SHORT, ServiceProcess, follow, sha256_tree, wait_until
 
 TINY = {**SHORT, "overrides": {"duration": 0.2}}
 HOLD = {**SHORT, "overrides": {"duration": 300.0}}  # runs long enough to be caught mid-run on a fast machine too

@@ -2,7 +2,7 @@
 then what grew. Prints its figures and writes them into docs/reliability.md (the "Soak" section,
 which scripts/reliability.py keeps when it rewrites the rest).
 
-    nice -n 10 .venv/bin/python scripts/soak.py [--jobs 1000] [--out docs/reliability.md]
+    nice -n 10 .venv/bin/python -m scripts.soak [--jobs 1000] [--out docs/reliability.md]   (from the repository root)
 
 The mix, drawn with a fixed seed: plain short runs of every fast preset, runs with config overrides,
 runs failing on purpose (a diverging gain), runs cancelled (queued or mid-run), and paced runs
@@ -31,9 +31,9 @@ from typing import Any
 import httpx
 import psutil
 
-from app.api.probe import ServiceProcess
 from app.messages import ENDED
 from app.version import code_version
+from tests.probe import ServiceProcess
 
 PRESETS = ("case1", "case2", "case2-literal", "case2-large-disturbance", "remus-spiral")
 KINDS = (("plain", 50), ("overrides", 15), ("failing", 10), ("cancelled", 15), ("live", 10))  # kind, weight
@@ -364,7 +364,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.jobs < 10:
         parser.error("--jobs: at least 10 (a tenth is the warm-up)")
     summary = soak(args.jobs, args.seed)
-    command = "nice -n 10 .venv/bin/python scripts/soak.py" + (f" --jobs {args.jobs}" if args.jobs != 1000 else "")
+    command = "nice -n 10 .venv/bin/python -m scripts.soak" + (f" --jobs {args.jobs}" if args.jobs != 1000 else "")
     section = report(summary, command)
     print(section)
     if str(args.out) != "-":

@@ -2,7 +2,7 @@
 
 Fixtures stay in the ``conftest.py`` files and build on this module; tests import from here (never
 from a ``conftest``), so any subset of the suite collects on its own. Servers in subprocesses start
-through :class:`app.api.probe.ServiceProcess`, the one launcher.
+through :class:`tests.probe.ServiceProcess`, the one launcher.
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.api.main import create_app
-from app.api.probe import LONG, SHORT, wait_until
 from app.api.settings import Settings
 from app.messages import ACTIVE, ENDED
+from tests.probe import LONG, SHORT, wait_until
 
 __all__ = ["ENDED", "LONG", "SHORT", "make_client", "submit", "wait_ended", "wait_progress", "wait_until"]
 
@@ -31,6 +31,19 @@ CHROMIUM_ARGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
+
+
+DATABASES = ("sqlite", "postgresql")  # what the storage tests run on (see tests/conftest.py)
+
+
+def new_database_url(request: pytest.FixtureRequest, kind: str) -> str | None:
+    """A fresh database of ``kind``: ``None`` (SQLite in the data dir), or a new PostgreSQL database
+    in the session's throwaway cluster."""
+    if kind == "sqlite":
+        return None
+    cluster = request.getfixturevalue("postgres_cluster")
+    url: str = cluster.create_database()
+    return url
 
 
 def make_client(data_dir: Path, **settings: Any) -> TestClient:

@@ -41,7 +41,8 @@ from app.api.worker import (
     write_failure,
     write_results,
 )
-from app.messages import EventRecord, Finished, Outcome, WorkerMessage, failure
+from app.messages import Event as JobEvent
+from app.messages import Finished, Outcome, WorkerMessage, failure
 from app.simulate import RunResult
 
 Report = Callable[[WorkerMessage], None]
@@ -100,11 +101,11 @@ def _is_cancelled(cancel_seq: Any, seq: int) -> bool:
     return bool(cancel_seq.value == seq)
 
 
-def _worker_lost(pid: int | None, code: int | None, last_t: float, sample_time: float) -> EventRecord:
+def _worker_lost(pid: int | None, code: int | None, last_t: float, sample_time: float) -> JobEvent:
     """The event of a job whose local worker process died: who, how, and how far the job had got."""
     how = f"killed by {signal.Signals(-code).name}" if code is not None and code < 0 else f"exit code {code}"
     k = round(last_t / sample_time) if sample_time > 0 else 0
-    return EventRecord(
+    return JobEvent(
         k=k,
         t=last_t,
         kind="worker_lost",
@@ -355,9 +356,9 @@ class DaskExecutor:
         self._writer.shutdown(wait=True)
 
 
-def _rescheduled(lost: str, new: str) -> EventRecord:
+def _rescheduled(lost: str, new: str) -> JobEvent:
     """The event of a Dask task moved to another worker: it ran again from its start."""
-    return EventRecord(
+    return JobEvent(
         k=0,
         t=0.0,
         kind="rescheduled",

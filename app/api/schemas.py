@@ -9,7 +9,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validat
 
 from app.api.db import JobRow
 from app.config.loader import in_force, validate
-from app.messages import ENDED, JOB_STATUSES, JobStatus
+from app.messages import ENDED, JOB_STATUSES, CompileStatus, Event, JobStatus
 
 GroupStatus = Literal["queued", "running", "done"]
 REQUEST = ConfigDict(extra="forbid", allow_inf_nan=False)
@@ -61,7 +61,22 @@ class ScenarioRequest(BaseModel):
         return self
 
 
+def examples(*bodies: dict[str, Any]) -> ConfigDict:
+    """A request model's config with example bodies that run as they are (Swagger's "Try it out"
+    starts from the first)."""
+    return ConfigDict(**REQUEST, json_schema_extra={"examples": list(bodies)})
+
+
 class JobCreate(ScenarioRequest):
+    model_config = examples(
+        {"preset": "case1", "overrides": {"duration": 2}, "figures": False},
+        {
+            "config": {"name": "my-run", "duration": 2, "constraints": {"docking": {"roll_max": "2deg"}}},
+            "controller": "mpc-smc",
+            "figures": False,
+        },
+    )
+
     controller: str | None = Field(None, description="Shorthand for overrides['controller']")
     figures: bool = Field(True, description="Also render the PNG figures (a few seconds per job)")
     pace: float | None = Field(
@@ -142,6 +157,13 @@ def solver_label(config: dict[str, Any]) -> str:
     return "ipopt" if config["controller"] == "mpc" else config["solver"]["name"]
 
 
+class CompilePublic(BaseModel):
+    """How far a job's native code is built (app.messages.CompileStatus)."""
+
+    built: int = Field(description="Native libraries ready")
+    total: int = Field(description="Native libraries the run needs")
+
+
 class EditPublic(BaseModel):
     k: int = Field(description="The sample from which it applies")
     t: float = Field(description="Its time, k T (s)")
@@ -175,9 +197,16 @@ class JobPublic(BaseModel):
         description="The edit schedule: the edits it was submitted with and the live edits it applied, in "
         "sample order (its config's `edits`; live edits join when the job ends)"
     )
+    compiling: CompilePublic | None = Field(
+        None,
+        description="While a running job builds its native code, before its first sample (a configuration's "
+        "first run in a worker): libraries built of those it needs; null otherwise",
+    )
 
     @classmethod
-    def from_row(cls, row: JobRow, reruns: list[str], progress: float | None = None) -> JobPublic:
+    def from_row(
+        cls, row: JobRow, reruns: list[str], progress: float | None = None, compiling: CompileStatus | None = None
+    ) -> JobPublic:
         def span(a: datetime | None, b: datetime | None) -> float | None:
             return (b - a).total_seconds() if a and b else None
 
@@ -205,11 +234,12 @@ class JobPublic(BaseModel):
             rerun_of=row.rerun_of,
             reruns=reruns,
             edits=[EditPublic(k=e.k, t=e.k * config.T, overrides=e.overrides) for e in config.edits],
+            compiling=None if compiling is None else CompilePublic(**compiling),
         )
 
 
 class LiveUpdateCreate(BaseModel):
-    model_config = REQUEST
+    model_config = examples({"overrides": {"fttsmc.k1": 0.5, "constraints.docking.roll_max": "2deg"}})
 
     overrides: dict[str, Any] = Field(min_length=1, description='Dotted fields, e.g. {"fttsmc.k1": 0.5}')
 
@@ -241,15 +271,8 @@ class JobsPublic(BaseModel):
     count: int = Field(description="Jobs matching the filter (all pages)")
 
 
-class EventPublic(BaseModel):
-    k: int
-    t: float
-    kind: str
-    detail: str
-
-
 class EventsPublic(BaseModel):
-    data: list[EventPublic]
+    data: list[Event]
     count: int
 
 
@@ -327,6 +350,11 @@ class MetricsTable(BaseModel):
 
 
 class ComparisonCreate(ScenarioRequest):
+    model_config = examples(
+        {"preset": "case1", "controllers": ["pmpc-fttsmc", "mpc-smc"], "overrides": {"duration": 2}},
+        {"config": {"name": "my-comparison", "duration": 2}, "controllers": ["pmpc-fttsmc", "mpc-smc", "mpc"]},
+    )
+
     controllers: list[str] = Field(min_length=1, max_length=8, description="One job per controller")
     metrics: list[str] | None = Field(None, max_length=100, description="Rows of the table (dotted metric names)")
     figures: bool = False
@@ -398,6 +426,23 @@ class SweepParameter(BaseModel):
 
 
 class SweepCreate(ScenarioRequest):
+    model_config = examples(
+        {
+            "preset": "case2",
+            "mode": "grid",
+            "parameters": [{"field": "allocator.k_T1", "values": [1200, 1400, 1600]}],
+            "overrides": {"duration": 2},
+        },
+        {
+            "preset": "case2",
+            "mode": "monte_carlo",
+            "parameters": [{"field": "fttsmc.k1", "low": 0.5, "high": 2.0}],
+            "samples": 4,
+            "seed": 0,
+            "overrides": {"duration": 2},
+        },
+    )
+
     controller: str | None = None
     mode: Literal["grid", "monte_carlo"]
     parameters: list[SweepParameter] = Field(min_length=1, max_length=8)

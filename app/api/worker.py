@@ -22,11 +22,11 @@ from pathlib import Path
 from typing import Any
 
 from app.api.disk import disk_full_message, is_disk_full
-from app.api.frames import frame_from_log
 from app.config.loader import validate
-from app.messages import EditRecord, EventRecord, Outcome, WorkerMessage, failure
+from app.messages import EditRecord, Outcome, WorkerMessage, failure
 from app.prepare import prepare
 from app.report.files import FIGURES_DIR
+from app.report.frames import frame_from_log
 from app.report.render import render_later
 from app.report.writer import result_summary, write_run
 from app.sim.runner import RunLog
@@ -57,7 +57,7 @@ def outcome_of(result: RunResult) -> Outcome:
         "status": result.status,
         "reason": result.reason,
         "metrics": result_summary(result),
-        "events": [EventRecord(k=e.k, t=e.t, kind=e.kind, detail=e.detail) for e in result.events],
+        "events": list(result.events),
         "version": result.version,
         "edits": [EditRecord(k=e.k, overrides=e.overrides) for e in result.config.edits],
     }
@@ -98,7 +98,12 @@ def simulate_job(
 
     try:
         cfg = validate(spec.config)
-        prepare(cfg)  # the run's native libraries, compiled in parallel when missing (once per shape)
+        prepare(  # the run's native libraries, compiled in parallel when missing (once per shape)
+            cfg,
+            lambda ready, total: send(
+                {"kind": "compiling", "job": spec.job_id, "status": {"built": ready, "total": total}}
+            ),
+        )
         return simulate(cfg, callback=callback, callback_every=CALLBACK_EVERY, updates=updates)
     except Exception as exc:  # noqa: BLE001 - any error of a run is reported as that job's failure
         traceback.print_exc()

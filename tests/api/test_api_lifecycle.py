@@ -10,12 +10,13 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from app.api.probe import wait_until
 from app.api.worker import JobSpec, simulate_job
 from app.config.loader import config_to_dict, load_config
+from tests.probe import wait_until
 from tests.support import SHORT, submit, wait_ended
 
 pytestmark = pytest.mark.timeout(120)
+ON_BOTH_DATABASES = True  # what is stored: on SQLite and on PostgreSQL (tests/conftest.py)
 
 
 def test_health_and_presets(client):
@@ -121,7 +122,7 @@ def test_paced_job_runs_no_faster_than_asked(client):
 def test_pace_holds_from_the_first_sample_after_a_slow_build(monkeypatch):
     """A paced run that compiled for a while first must not sprint to catch up with its submission
     time: live edits rely on its pace (the second of simulation below lasts at least 0.25 s)."""
-    monkeypatch.setattr("app.api.worker.prepare", lambda cfg: time.sleep(1.0))
+    monkeypatch.setattr("app.api.worker.prepare", lambda cfg, report=None: time.sleep(1.0))
     frames: list[tuple[float, float]] = []
 
     def send(message):

@@ -9,14 +9,15 @@ import io
 import uuid
 
 import numpy as np
-import pyarrow.parquet as pq
 import pytest
 
 from app.api.db import SweepRow, utcnow
 from app.report.figures import FIGURES
+from app.report.writer import read_timeseries
 from tests.support import SHORT, make_client, submit, wait_ended, wait_progress, wait_until
 
 pytestmark = pytest.mark.timeout(240)
+ON_BOTH_DATABASES = True  # what is stored: on SQLite and on PostgreSQL (tests/conftest.py)
 TIMINGS = ("solve_ms_H", "solve_ms_S", "step_ms")  # wall-clock measures: the only columns a repeat may change
 
 
@@ -42,7 +43,7 @@ def record(client, job_id: str) -> dict:
 def physics(client, job_id: str) -> dict[str, np.ndarray]:
     """The job's time series but its wall-clock columns."""
     body = client.get(f"/api/jobs/{job_id}/timeseries", params={"format": "parquet"}).content
-    table = pq.read_table(io.BytesIO(body)).drop_columns(list(TIMINGS))
+    table = read_timeseries(io.BytesIO(body)).drop_columns(list(TIMINGS))  # phase as codes
     return {name: table.column(name).to_numpy() for name in table.column_names}
 
 
@@ -52,8 +53,8 @@ def assert_same_series(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> No
         assert np.array_equal(values, b[name], equal_nan=True), f"{name} differs"
 
 
-def test_a_rerun_is_a_new_job_and_the_original_stays_as_it_was(tmp_path):
-    with make_client(tmp_path, workers=1) as client:
+def test_a_rerun_is_a_new_job_and_the_original_stays_as_it_was(tmp_path, database_url):
+    with make_client(tmp_path, workers=1, database_url=database_url) as client:
         original = wait_ended(client, submit(client, {**SHORT, "figures": True})["id"])
         assert original["status"] == "succeeded", original
         wait_figures(client, original["id"])
@@ -78,9 +79,9 @@ def test_a_rerun_is_a_new_job_and_the_original_stays_as_it_was(tmp_path):
 
 
 @pytest.mark.parametrize("fused", ["on", "off"])
-def test_a_live_edited_run_is_repeated_to_the_bit_by_its_rerun(tmp_path, fused):
+def test_a_live_edited_run_is_repeated_to_the_bit_by_its_rerun(tmp_path, fused, database_url):
     edit = {"allocator.k_T1": 1100, "fttsmc.k1": 0.9}
-    with make_client(tmp_path, workers=1) as client:
+    with make_client(tmp_path, workers=1, database_url=database_url) as client:
         overrides = {"duration": 16.0, "solver.fused": fused}
         job = submit(client, {"preset": "case2", "overrides": overrides, "figures": False, "pace": 2.0})
         wait_progress(client, job["id"])
@@ -105,8 +106,8 @@ def test_a_live_edited_run_is_repeated_to_the_bit_by_its_rerun(tmp_path, fused):
         ] == events
 
 
-def test_comparisons_and_sweeps_are_listed_and_found_by_their_short_ids(tmp_path):
-    with make_client(tmp_path, workers=2) as client:
+def test_comparisons_and_sweeps_are_listed_and_found_by_their_short_ids(tmp_path, database_url):
+    with make_client(tmp_path, workers=2, database_url=database_url) as client:
         short = {"preset": "case1", "overrides": {"duration": 0.3}, "figures": False}
         comparison = client.post("/api/comparisons", json={**short, "controllers": ["pmpc-fttsmc", "mpc-smc"]}).json()
         sweep = client.post(
@@ -141,8 +142,8 @@ def test_comparisons_and_sweeps_are_listed_and_found_by_their_short_ids(tmp_path
         assert client.get(f"/api/jobs/{job['id'][:8]}/metrics").status_code == 200
 
 
-def test_a_short_id_that_names_none_or_several_is_a_404_saying_so(tmp_path):
-    with make_client(tmp_path, workers=1) as client:
+def test_a_short_id_that_names_none_or_several_is_a_404_saying_so(tmp_path, database_url):
+    with make_client(tmp_path, workers=1, database_url=database_url) as client:
         with client.app.state.db.session() as session, session.begin():
             for _ in range(2):  # two sweeps whose ids share their first 8 characters
                 session.add(

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from app.api.probe import SHORT, ServiceProcess, sha256_tree
+from tests.probe import SHORT, ServiceProcess, sha256_tree
 
 pytestmark = pytest.mark.timeout(240)
 DISK = "8m"

@@ -12,14 +12,15 @@ from fastapi.testclient import TestClient
 
 from app.api import worker
 from app.api.main import create_app
-from app.api.probe import LONG, SHORT, ServiceProcess, sha256_tree, wait_until
 from app.api.settings import Settings
 from app.api.worker import JobSpec, run_and_write
 from app.config.loader import apply_overrides, config_to_dict, get_preset
 from app.report.figures import FIGURES
+from tests.probe import LONG, SHORT, ServiceProcess, sha256_tree, wait_until
 from tests.support import wait_ended
 
 pytestmark = pytest.mark.timeout(150)
+ON_BOTH_DATABASES = True  # what is stored: on SQLite and on PostgreSQL (tests/conftest.py)
 MEDIUM = {**SHORT, "overrides": {"duration": 3.0}}
 
 
@@ -47,9 +48,9 @@ def test_killed_worker_fails_its_job_and_the_other_carries_on(tmp_path):
 
 
 @pytest.mark.slow
-def test_kill_9_the_server_and_restart(tmp_path):
+def test_kill_9_the_server_and_restart(tmp_path, database_url):
     data = tmp_path / "data"
-    server = ServiceProcess(data, workers=1)
+    server = ServiceProcess(data, workers=1, extra=["--database-url", database_url] if database_url else [])
     try:
         server.start()
         finished = [server.submit({**SHORT, "figures": True}), server.submit(SHORT)]

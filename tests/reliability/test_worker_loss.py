@@ -14,7 +14,7 @@ from typing import Any
 import psutil
 import pytest
 
-from app.api.probe import LONG, ServiceProcess, wait_until
+from tests.probe import LONG, ServiceProcess, wait_until
 from tests.support import make_client, submit, wait_ended, wait_progress
 
 pytestmark = pytest.mark.timeout(240)

@@ -8,10 +8,10 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 from websockets.typing import Subprotocol
 
-from app.api.probe import free_port, wait_until
 from app.api.security import TOKEN_COOKIE, WS_UNAUTHORIZED
 from app.scene.client import HttpJobService
 from app.scene.server import SceneServer
+from tests.probe import free_port, wait_until
 
 pytestmark = pytest.mark.timeout(60)
 TOKEN = "t0k3n-for-the-scene"

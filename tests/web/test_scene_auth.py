@@ -10,7 +10,7 @@ from collections.abc import Iterator
 import httpx
 import pytest
 
-from app.api.probe import ServiceProcess, wait_until
+from tests.probe import ServiceProcess, wait_until
 from tests.support import assert_not_blank
 
 pytestmark = pytest.mark.timeout(240)
