@@ -33,7 +33,7 @@ def test_without_the_token_no_panel_and_no_job(guarded, page, shots):
     before = job_ids(guarded)
     page.goto(guarded.scene_base + "/")
     page.wait_for_timeout(NO_PANEL_S * 1000)
-    page.screenshot(path=shots / "scene-no-token.png")
+    page.screenshot(path=shots / "scene-no-token.png", timeout=90_000)
     assert page.get_by_role("button", name="Run", exact=True).count() == 0, "a panel without the token"
     assert page.get_by_label("Duration (s)").count() == 0
     assert job_ids(guarded) == before, "a job started without the token"
@@ -54,7 +54,7 @@ def test_with_the_token_link_the_panel_runs_a_job(guarded, page, shots):
     run = page.get_by_role("button", name="Run", exact=True)
     run.wait_for(timeout=30_000)
     page.wait_for_timeout(1500)
-    page.screenshot(path=shots / "scene-with-token.png")
+    page.screenshot(path=shots / "scene-with-token.png", timeout=90_000)  # software GL on a loaded machine
     assert_not_blank(shots / "scene-with-token.png")
 
     duration = page.get_by_label("Duration (s)")
