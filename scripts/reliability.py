@@ -30,7 +30,7 @@ from typing import Any, Self
 import httpx
 import psutil
 
-from app.api.security import TOKEN_COOKIE
+from app.scene.token import TOKEN_COOKIE
 from app.version import code_version
 from scripts.soak import keep_section
 from tests.probe import LONG, SHORT, ServiceProcess, follow, sha256_tree, wait_until

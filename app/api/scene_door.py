@@ -16,7 +16,8 @@ from fastapi import APIRouter, Request
 from fastapi.responses import RedirectResponse
 
 from app.api.errors import not_found
-from app.api.security import SCENE_DOOR, TOKEN_COOKIE, token_matches
+from app.api.security import SCENE_DOOR
+from app.scene.token import TOKEN_COOKIE, token_matches
 
 router = APIRouter(tags=["scene"])
 

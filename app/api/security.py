@@ -14,51 +14,28 @@ route runs:
   page open on this machine could submit jobs to a loopback server;
 - the 3D scene's door, :data:`SCENE_DOOR` (``/scene?token=<token>``, app/api/scene_door.py), takes the
   token as a query parameter too: it is the link a person is given, and it puts the token into the
-  cookie, which the 3D scene checks when its websocket opens (:func:`cookie_token_matches`).
+  cookie, which the 3D scene checks when its websocket opens (:func:`app.scene.token.cookie_token_matches`).
 """
 
 from __future__ import annotations
 
-import contextlib
-import hmac
 import json
-from http.cookies import CookieError, SimpleCookie
-from urllib.parse import parse_qs, unquote
+from urllib.parse import parse_qs
 
 from starlette.types import ASGIApp, Receive, Scope, Send
+
+from app.scene.token import WS_UNAUTHORIZED, cookie_token, token_matches
 
 OPEN_PATHS = frozenset({"/api/health"})
 SCENE_DOOR = "/scene"  # sets the token cookie from ?token= and sends the browser on to the 3D scene
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
-WS_UNAUTHORIZED = 4401  # websocket close code: missing or wrong API token
 WS_FORBIDDEN_ORIGIN = 4403  # websocket close code: a page of another origin
 MAX_CLOSE_REASON = 123  # bytes a websocket close reason may hold (RFC 6455)
-TOKEN_COOKIE = "uuv_token"  # the dashboard's copy of the API token (web/js/api.js)
 
 
 def protected(path: str) -> bool:
     """Whether ``path`` needs the API token when one is configured."""
     return path not in OPEN_PATHS and (path in ("/api", "/ws", SCENE_DOOR) or path.startswith(("/api/", "/ws/")))
-
-
-def cookie_token(cookie_header: str) -> str | None:
-    """The API token kept in the :data:`TOKEN_COOKIE` of a ``Cookie`` header, or None."""
-    cookie = SimpleCookie()
-    with contextlib.suppress(CookieError):
-        cookie.load(cookie_header)
-    return unquote(cookie[TOKEN_COOKIE].value) if TOKEN_COOKIE in cookie else None
-
-
-def token_matches(candidates: list[str], token: bytes) -> bool:
-    """Whether any candidate is ``token``; every one is compared in constant time (hmac.compare_digest)."""
-    matches = [hmac.compare_digest(c.encode("utf-8", "replace"), token) for c in candidates]
-    return any(matches)
-
-
-def cookie_token_matches(cookie_header: str, token: str) -> bool:
-    """Whether the ``Cookie`` header carries ``token`` (the 3D scene's check of its websocket handshake)."""
-    presented = cookie_token(cookie_header)
-    return presented is not None and token_matches([presented], token.encode())
 
 
 class AccessGuard:

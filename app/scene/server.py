@@ -20,9 +20,9 @@ from typing import Any
 import viser
 from viser import _messages
 
-from app.api.security import WS_UNAUTHORIZED, cookie_token_matches
 from app.scene.client import HttpJobService, JobService
 from app.scene.session import Session
+from app.scene.token import WS_UNAUTHORIZED, cookie_token_matches
 
 URL_KEYS = ("job", "comparison")  # the query parameters that open a replay
 URL_TIMEOUT_S = 3.0

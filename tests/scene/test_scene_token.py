@@ -8,9 +8,9 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 from websockets.typing import Subprotocol
 
-from app.api.security import TOKEN_COOKIE, WS_UNAUTHORIZED
 from app.scene.client import HttpJobService
 from app.scene.server import SceneServer
+from app.scene.token import TOKEN_COOKIE, WS_UNAUTHORIZED
 from tests.probe import free_port, wait_until
 
 pytestmark = pytest.mark.timeout(60)
