@@ -1,9 +1,13 @@
 """Load, faults and bad input against a real ``uuv serve`` on 127.0.0.1; prints the figures and writes
-docs/reliability.md.
+docs/reliability.md (keeping its "Soak" section, which scripts/soak.py writes).
 
     .venv/bin/python -m scripts.reliability [--out docs/reliability.md]   (from the repository root)
 
-Bounded: about two to three minutes on a 2-core machine, loopback only, free ports, a temporary data dir.
+Faults tried: a local worker killed, results that cannot be written, a diverging state, the server
+killed with -9 and restarted, SIGTERM with jobs running, a Dask worker killed mid-job, a full data
+disk (a tiny tmpfs: as root, where mounting is allowed), and a browser without the token at the 3D
+scene. Bounded: about four to five minutes on a 2-core machine, loopback only, free ports, temporary
+data dirs.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import json
 import os
 import platform
 import signal
+import subprocess
 import sys
 import tempfile
 import threading
@@ -25,7 +30,9 @@ from typing import Any, Self
 import httpx
 import psutil
 
+from app.scene.token import TOKEN_COOKIE
 from app.version import code_version
+from scripts.soak import keep_section
 from tests.probe import LONG, SHORT, ServiceProcess, follow, sha256_tree, wait_until
 
 TINY = {**SHORT, "overrides": {"duration": 0.2}}
@@ -33,6 +40,9 @@ HOLD = {**SHORT, "overrides": {"duration": 300.0}}  # runs long enough to be cau
 BURST = 200
 QUEUE = 40
 WS_CLIENTS = 50
+TOKEN = "reliability-token-0123456789"
+DISK = "8m"  # the tiny data disk
+MEDIUM = {**SHORT, "overrides": {"duration": 4.0}}  # about 470 kB of result files
 
 
 class PeakMemory:
@@ -213,6 +223,8 @@ def faults(server: ServiceProcess, finished: list[str]) -> dict[str, Any]:
     other = server.submit({**SHORT, "overrides": {"duration": 3.0}})
     os.kill(pid, signal.SIGKILL)
     out["worker_kill"] = {"victim": server.wait_ended(victim["id"]), "other": server.wait_ended(other["id"], 90)}
+    events = server.http.get(f"/api/jobs/{victim['id']}/events").json()["data"]
+    out["worker_kill"]["event"] = next((e["detail"] for e in events if e["kind"] == "worker_lost"), "NONE")
     # results that cannot be written: a file sits where the job's folder must go
     job = server.submit({**SHORT, "overrides": {"duration": 2.0}})
     blocker = server.data_dir / "jobs" / job["id"]
@@ -266,16 +278,197 @@ def faults(server: ServiceProcess, finished: list[str]) -> dict[str, Any]:
     return out
 
 
+def sigterm(tmp: Path) -> dict[str, Any]:
+    """SIGTERM to a server with every worker busy: how long it took to stop, what became of the jobs."""
+    server = ServiceProcess(tmp / "sigterm", workers=2)
+    try:
+        server.start()
+        running = [server.submit(HOLD) for _ in range(2)]
+        for job in running:
+            server.wait_progress(job["id"])
+        assert server.process is not None
+        sent = time.monotonic()
+        server.process.send_signal(signal.SIGTERM)
+        server.process.wait(60)
+        stop_s = time.monotonic() - sent
+        server.process = None
+        jobs_dir = server.data_dir / "jobs"
+        partial = len(list(jobs_dir.glob("*.partial"))) + sum((jobs_dir / j["id"]).exists() for j in running)
+        server.start()
+        return {"stop_s": stop_s, "jobs": [server.job(j["id"]) for j in running], "half_written": partial}
+    finally:
+        server.close()
+
+
+def dask_worker_loss(tmp: Path) -> dict[str, Any]:
+    """A Dask worker (of 2) killed mid-job: the job's end and its rescheduled events."""
+    from distributed import Client, LocalCluster
+
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None, memory_limit="1GiB"
+        ) as cluster,
+        Client(cluster.scheduler_address) as observer,
+    ):
+        extra = ["--executor", "dask", "--scheduler", cluster.scheduler_address]
+        with ServiceProcess(tmp / "dask", workers=2, extra=extra) as server:
+            job = server.submit(LONG)
+            server.wait_progress(job["id"], 120)
+            (lost,) = [w for w, keys in observer.processing().items() if any(job["id"] in str(k) for k in keys)]
+            (nanny,) = [n for n in cluster.workers.values() if n.worker_address == lost]
+            os.kill(nanny.pid, signal.SIGKILL)
+            ended = server.wait_ended(job["id"], 180)
+            events = server.http.get(f"/api/jobs/{job['id']}/events").json()["data"]
+    return {"job": ended, "moves": [e["detail"] for e in events if e["kind"] == "rescheduled"]}
+
+
+def disk_full(tmp: Path) -> dict[str, Any]:
+    """The data dir on a tiny tmpfs, filled: a job that cannot write, earlier results, a DELETE."""
+    mount_point = tmp / "disk"
+    mount_point.mkdir()
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={DISK}", "tmpfs", str(mount_point)],
+        check=False,
+        capture_output=True,
+        text=True,
+    )
+    if mounted.returncode != 0:
+        return {"skipped": mounted.stderr.strip() or f"mount exited {mounted.returncode}"}
+    try:
+        data = mount_point / "data"
+        extra = ["--database-url", f"sqlite:///{tmp / 'disk-jobs.db'}"]
+        with ServiceProcess(data, workers=1, extra=extra, log_path=tmp / "disk-serve.log") as server:
+            earlier, medium = server.submit(SHORT), server.submit(MEDIUM)
+            for job in (earlier, medium):
+                server.wait_ended(job["id"], 120)
+            kept = sha256_tree(data / "jobs" / earlier["id"])
+            filler = mount_point / "filler"
+            with filler.open("wb") as f:
+                try:
+                    while True:
+                        f.write(b"\0" * 65536)
+                        f.flush()
+                except OSError:
+                    pass
+            os.truncate(filler, max(0, filler.stat().st_size - 300 * 1024))
+            victim = server.submit(MEDIUM)
+            failed = server.wait_ended(victim["id"], 120)
+            answering = server.http.get("/api/jobs").status_code == 200
+            intact = sha256_tree(data / "jobs" / earlier["id"]) == kept
+            deleted = server.http.delete(f"/api/jobs/{medium['id']}").status_code
+            rerun = server.wait_ended(server.http.post(f"/api/jobs/{victim['id']}/rerun").json()["id"], 120)
+            again = rerun["status"] if rerun["status"] == "succeeded" else f"{rerun['status']} ({rerun['reason']})"
+            partials = len(list((data / "jobs").glob("*.partial")))
+        return {
+            "reason": failed["reason"].replace(str(data.resolve()), "<data dir>"),
+            "status": failed["status"],
+            "answering": answering,
+            "intact": intact,
+            "deleted": deleted,
+            "again": again,
+            "partials": partials,
+        }
+    finally:
+        subprocess.run(["umount", "--lazy", str(mount_point)], check=False)
+
+
+def scene_token(tmp: Path) -> dict[str, Any]:
+    """The 3D scene of a server with a token: a websocket handshake without it, the door, with it."""
+    import viser
+    from websockets.exceptions import ConnectionClosed
+    from websockets.sync.client import connect
+    from websockets.typing import Subprotocol
+
+    def handshake(server: ServiceProcess, cookie: str | None) -> str:
+        url = server.scene_base.replace("http://", "ws://")
+        headers = {"Cookie": cookie} if cookie else None
+        with connect(url, subprotocols=[Subprotocol(f"viser-v{viser.__version__}")], additional_headers=headers) as ws:
+            try:
+                ws.recv(timeout=10)
+                return "served"
+            except ConnectionClosed as closed:
+                return f"closed {closed.rcvd.code}: {closed.rcvd.reason}" if closed.rcvd else "closed"
+
+    with ServiceProcess(tmp / "scene", workers=1, token=TOKEN, scene=True) as server:
+        door = httpx.get(f"{server.base}/scene", params={"token": TOKEN}, follow_redirects=False)
+        wrong = httpx.get(f"{server.base}/scene", params={"token": TOKEN + "x"}, follow_redirects=False)
+        return {
+            "bare": handshake(server, None),
+            "wrong": handshake(server, f"{TOKEN_COOKIE}=not-the-token"),
+            "door": f"{door.status_code} to {door.headers.get('location', '?').replace(server.scene_base, '<scene>')}",
+            "door_cookie": TOKEN_COOKIE in door.headers.get("set-cookie", ""),
+            "door_wrong": wrong.status_code,
+            "with": handshake(server, f"{TOKEN_COOKIE}={TOKEN}"),
+        }
+
+
+RULES = [
+    "## The rules behind these results",
+    "",
+    (
+        "- **A local worker process dies** (a crash, `kill -9`, the OOM killer): its job is `failed`, never re-run "
+        "by itself (a job may be what killed its worker, and would kill the next one), with a `worker_lost` event "
+        "naming the process, the signal or exit code and how far the job got; the worker is replaced at once and "
+        "`POST /api/jobs/{id}/rerun` runs the job again."
+    ),
+    (
+        "- **A Dask worker is lost mid-job**: the Dask scheduler reschedules the task on another worker (up to "
+        "`distributed.scheduler.allowed-failures` times, 3 by default; then the job fails with `KilledWorker`); "
+        "each move is a `rescheduled` event naming the worker lost and the one that took over, and the run starts "
+        "again from t = 0."
+    ),
+    (
+        "- **SIGTERM or Ctrl-C to the server**: open requests and websockets get 5 s (uvicorn's graceful "
+        "shutdown), then the workers 5 s together before they are killed; running jobs end `interrupted` (a "
+        "rerun runs them again), queued ones stay queued for the next start, and half-written result folders "
+        "are removed: 20 s at most in all (`tests/reliability/test_worker_loss.py` holds it to that). Workers "
+        "ignore Ctrl-C: the server stops them. In Docker the server is the first process, so `docker stop -t 30` "
+        "reaches it."
+    ),
+    (
+        '- **The data disk is full**: a job whose result files cannot be written ends `failed` with "the data disk '
+        'is full: the results could not be written to the data dir <path>; free space there ..."; nothing '
+        "half-written is left or served, earlier results are untouched, and jobs run again once space is freed. "
+        "When the database itself is on the full disk (the default: SQLite in the data dir), a submission is "
+        'answered 507 in the same words ("the database could not be written"), reads still answer, and it '
+        "ends when space is freed; a job that ends while its record cannot be written stays `running` until "
+        "the server restarts, which marks it `interrupted`."
+    ),
+    (
+        "- **Disk use stays bounded** with `uuv serve --keep-days N`: ended jobs (records, events, files) that ended "
+        "more than N days ago are deleted at start and then hourly, with the comparisons and sweeps left with no "
+        "job; queued and running jobs are never touched (`tests/reliability/test_retention.py`)."
+    ),
+    (
+        "- **The 3D scene with an API token** admits only a browser whose websocket handshake carries the token in "
+        "the `uuv_token` cookie; any other is closed with 4401 before a message is exchanged, so it gets no panel "
+        "and can start, stop, edit or replay nothing. `uuv serve` prints the link, `http://<host>:<port>/scene?"
+        "token=<token>`: the API checks the token, keeps it in the cookie (SameSite=Strict) and redirects to the "
+        "scene, which then may bind where the API does (`--host`) and which the Docker image exposes (8080). "
+        "The dashboard keeps the same cookie, so its links to the scene work as they are."
+    ),
+    (
+        "- **Memory over a long run** (the Soak section below): the workers' resident memory is flat after warm-up "
+        "(their native libraries are built once per shape, the caches keyed by shape, not by config). The server's "
+        "is not flat by the 10 % rule: it rises over the first few hundred jobs, then stays level; likely (not "
+        "measured) SQLite's page cache filling in each pooled connection (2 MiB each at most) as the database grows, "
+        "and Python's allocator keeping the arenas of the first large listings. The per-tenth row shows where it levels off."
+    ),
+    "",
+]
+
+
 def write_report(path: Path, r: dict[str, Any]) -> str:
     load, ws, f, mem = r["load"], r["ws"], r["faults"], r["memory"]
-    k9 = f["kill9"]
+    k9, st, dk, sc = f["kill9"], r["sigterm"], r["dask"], r["scene"]
     lines = [
         "# Reliability: load, faults and bad input",
         "",
         (
             f"Written by `scripts/reliability.py` on {r['date']} against a real `uuv serve` on 127.0.0.1 "
-            f"(version {r['version']}, {r['machine']}, {r['workers']} worker processes, queue limit {QUEUE}). "
-            "Re-run it to refresh this page; `tests/reliability/` asserts the same things in CI."
+            f"(version {r['version']}, {r['machine']}, {r['workers']} worker processes, queue limit {QUEUE}, "
+            f"database: {r['database']}). Re-run it to refresh this page (`--database-url` for another database: "
+            "the load, bad input and kill -9 rows then run on it); `tests/reliability/` asserts the same things in CI."
         ),
         "",
         "## Load held",
@@ -310,7 +503,8 @@ def write_report(path: Path, r: dict[str, Any]) -> str:
         "|---|---|",
         (
             f"| a worker process killed (SIGKILL) mid-run | its job: {f['worker_kill']['victim']['status']} "
-            f"({f['worker_kill']['victim']['reason']}); the concurrent job: {f['worker_kill']['other']['status']} |"
+            f"({f['worker_kill']['victim']['reason']}); the concurrent job: {f['worker_kill']['other']['status']}; "
+            f'its event: worker_lost, "{f["worker_kill"]["event"]}" |'
         ),
         (
             f"| the job's result folder cannot be created | {f['unwritable']['job']['status']} "
@@ -334,6 +528,22 @@ def write_report(path: Path, r: dict[str, Any]) -> str:
             f"{k9['running'][0]['reason'].replace(k9['running'][0]['id'], '{id}')} |"
         ),
         f"| ... the queued jobs | {', '.join(k9['queued'])}; partial result folders left: {k9['partials']} |",
+        (
+            f"| SIGTERM to the server, both workers running a job | it stopped in {st['stop_s']:.1f} s (bound: 20 s); "
+            f"the jobs: {', '.join(j['status'] for j in st['jobs'])}; half-written result folders: {st['half_written']} |"
+        ),
+        (
+            f"| a Dask worker (of 2) killed with -9 mid-job | the job: {dk['job']['status']}; its events: "
+            + ("; ".join(f'rescheduled, "{m}"' for m in dk["moves"]) or "NO rescheduled event")
+            + " |"
+        ),
+        disk_row(r["disk"]),
+        (
+            f"| a browser at the 3D scene of a server with a token | handshake without the cookie: {sc['bare']}; "
+            f"with a wrong one: {sc['wrong']}; `/scene?token=<token>`: {sc['door']}"
+            f"{' setting the cookie' if sc['door_cookie'] else ' WITHOUT the cookie'} (a wrong token: "
+            f"{sc['door_wrong']}); handshake with the cookie: {sc['with']} |"
+        ),
         "",
         "## Bad input tried",
         "",
@@ -354,20 +564,36 @@ def write_report(path: Path, r: dict[str, Any]) -> str:
             f"or served. Totals: {r['total_jobs']} jobs in the database at the end, {r['lost']} lost."
         ),
         "",
+        *RULES,
     ]
     text = "\n".join(lines)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
+    path.write_text(keep_section(path.read_text() if path.exists() else "", text))
     return text
+
+
+def disk_row(d: dict[str, Any]) -> str:
+    if "skipped" in d:
+        return f"| the data disk full (a tiny tmpfs) | not tried: mounting was refused ({d['skipped']}) |"
+    return (
+        f"| the data disk full ({DISK} tmpfs, filled to 300 kB short) | the job that could not write: {d['status']} "
+        f'("{d["reason"][:150]}..."); the server kept answering: {"yes" if d["answering"] else "NO"}; earlier '
+        f"results intact: {'yes' if d['intact'] else 'NO'}; a DELETE ({d['deleted']}) freed space, and the job re-ran: "
+        f"{d['again']}; partial folders left: {d['partials']} |"
+    )
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("docs/reliability.md"))
+    parser.add_argument(
+        "--database-url", help="the main server's database (e.g. postgresql+psycopg://...); default: SQLite"
+    )
     args = parser.parse_args()
     workers = 2
+    database = ["--database-url", args.database_url] if args.database_url else []
     with tempfile.TemporaryDirectory(prefix="uuv-reliability-") as tmp, PeakMemory() as memory:
-        server = ServiceProcess(Path(tmp) / "data", workers=workers, extra=["--max-queue", str(QUEUE)])
+        server = ServiceProcess(Path(tmp) / "data", workers=workers, extra=["--max-queue", str(QUEUE), *database])
         memory.server = server
         try:
             server.start()
@@ -386,6 +612,14 @@ def main() -> int:
             lost = len(set(load["ids"]) - {j["id"] for j in listed["data"]})
         finally:
             server.close()
+        print("SIGTERM ...", flush=True)
+        stopped = sigterm(Path(tmp))
+        print("a Dask worker killed ...", flush=True)
+        dask = dask_worker_loss(Path(tmp))
+        print("the data disk full ...", flush=True)
+        disk = disk_full(Path(tmp))
+        print("the 3D scene's token ...", flush=True)
+        scene = scene_token(Path(tmp))
     report = {
         "date": time.strftime("%Y-%m-%d"),
         "version": code_version(),
@@ -395,6 +629,11 @@ def main() -> int:
         "ws": ws,
         "bad": bad,
         "faults": results,
+        "sigterm": stopped,
+        "database": args.database_url.split("://")[0] if args.database_url else "SQLite",
+        "dask": dask,
+        "disk": disk,
+        "scene": scene,
         "healthy_after": "yes" if healthy else "NO",
         "memory": {"server": memory.peak_server, "workers": memory.peak_workers, "total": memory.peak_total},
         "total_jobs": listed["count"],
