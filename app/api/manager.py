@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+import sys
 import time
 import traceback
 import uuid
@@ -20,6 +21,7 @@ from datetime import datetime, timedelta
 from typing import Any
 
 from sqlalchemy import select
+from sqlalchemy.exc import SQLAlchemyError
 from sqlalchemy.orm import Session
 
 from app.api.db import ComparisonRow, Database, EventRow, JobRow, SweepRow, utcnow
@@ -354,16 +356,24 @@ class JobManager:
     def _finish(self, job_id: str, outcome: Outcome) -> None:
         self.running.discard(job_id)
         progress = 1.0 if outcome["status"] == "succeeded" else self.progress.get(job_id, 0.0)
-        with self.db.session() as session, session.begin():
-            row = session.get(JobRow, job_id)
-            if row is not None:
-                row.status, row.reason, row.metrics = outcome["status"], outcome["reason"], outcome["metrics"]
-                row.version, row.progress, row.finished_at = outcome["version"], progress, utcnow()
-                row.events = [EventRow(**asdict(event)) for event in outcome["events"]]
-                if outcome["edits"] is not None:  # the config as submitted, with the schedule it ran
-                    row.config = {**row.config, "edits": outcome["edits"]}
-        self._close_stream(job_id, outcome["status"], outcome["reason"], outcome["metrics"])
-        self._dispatch()
+        try:
+            with self.db.session() as session, session.begin():
+                row = session.get(JobRow, job_id)
+                if row is not None:
+                    row.status, row.reason, row.metrics = outcome["status"], outcome["reason"], outcome["metrics"]
+                    row.version, row.progress, row.finished_at = outcome["version"], progress, utcnow()
+                    row.events = [EventRow(**asdict(event)) for event in outcome["events"]]
+                    if outcome["edits"] is not None:  # the config as submitted, with the schedule it ran
+                        row.config = {**row.config, "edits": outcome["edits"]}
+        except SQLAlchemyError as exc:  # the database refused the write (a full disk): the queue goes on
+            print(
+                f"job {job_id} ended {outcome['status']}, but that could not be stored ({exc}); it stays "
+                "running in the database until a restart marks it interrupted",
+                file=sys.stderr,
+            )
+        finally:
+            self._close_stream(job_id, outcome["status"], outcome["reason"], outcome["metrics"])
+            self._dispatch()
 
     def _close_stream(self, job_id: str, status: JobStatus, reason: str, metrics: Metrics | None) -> None:
         self.owners.pop(job_id, None)
