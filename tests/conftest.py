@@ -10,12 +10,21 @@ run on PostgreSQL too.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 
 import pytest
+from hypothesis import settings
 
 from tests.pgcluster import NOT_INSTALLED, ThrowawayCluster
 from tests.support import DATABASES, missing, new_database_url
+
+# Property tests hold on any machine: no deadline per example (a loaded 2-core machine runs one 5-8x
+# slower than another), and in CI the same examples every run (a failure there is a finding to
+# reproduce, never a draw of luck).
+settings.register_profile("suite", deadline=None)
+settings.register_profile("ci", deadline=None, derandomize=True)
+settings.load_profile("ci" if os.environ.get("CI") else "suite")
 
 
 @pytest.fixture(scope="session")

@@ -417,7 +417,7 @@ def test_evenly_keeps_as_many_as_it_may_and_the_ends_it_must(n, most, first, las
     assert len(chosen) == max(0, min(n, most)), (len(chosen), n, most)
     if chosen and first:
         assert chosen[0] == 0
-    if chosen and last:
+    if chosen and last and not (first and len(chosen) == 1):  # room for one of both ends: the first
         assert chosen[-1] == n - 1
     if first and last:
         assert chosen == list(spread(n, most)), "both ends: the late joiner's decimation"
