@@ -50,7 +50,7 @@ def test_an_end_that_cannot_be_stored_still_reaches_the_clients_and_frees_the_qu
     manager._enqueue(row.id)
     manager.pending.clear()  # it runs: nothing is waiting
     stream = manager.streams[row.id]
-    db.session = Refusing(db)  # type: ignore[method-assign]
+    db.session = Refusing(db)
     manager._finish(row.id, failure("writing results failed: OSError: [Errno 28] No space left on device"))
     assert row.id not in manager.running and row.id not in manager.streams, "the job is no longer tracked"
     assert stream.final is not None and stream.final["status"] == "failed", "its clients get the final message"
