@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from app.config.live import classify_changes
 from app.config.loader import ConfigError, apply_overrides
-from app.config.schema import Edit, RunConfig
+from app.config.schema import CurrentConfig, Edit, RunConfig
 from app.control.fused import FusedStep
 from app.control.numeric import Composed, SampleBySample
 from app.control.registry import build_controller
@@ -21,7 +21,7 @@ from app.messages import RunStatus
 from app.sim.compiled import casadi_graphs
 from app.sim.disturbance import disturbance_series
 from app.sim.metrics import compute_metrics
-from app.sim.model import VehicleModel
+from app.sim.model import VehicleModel, current_velocity
 from app.sim.params import VEHICLES
 from app.sim.phases import phase_series
 from app.sim.plant import Plant
@@ -50,13 +50,21 @@ class RunResult:
     version: str
 
 
+def ocean_current(cfg: CurrentConfig) -> tuple[float, float, float] | None:
+    """The current's velocity in NED (m/s), None where there is none (still water, as in the paper)."""
+    if cfg.speed == 0:
+        return None
+    x, y, z = current_velocity(cfg.speed, cfg.heading)
+    return float(x), float(y), float(z)
+
+
 def build_loop(cfg: RunConfig, reference: NDArray[np.float64]) -> tuple[Plant, Composed, Stepper]:
     """The plant at the initial state, the controller, and what advances them: the controller's
     composition of a sample as native batches if ``cfg`` runs them, else sample by sample on numbers."""
     with casadi_graphs():  # a Dask worker builds runs in threads
         model = VehicleModel(VEHICLES[cfg.vehicle.params])
         x0 = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
-        plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max)
+        plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max, ocean_current(cfg.current))
         controller = build_controller(cfg, model, reference)
         stepper: Stepper = FusedStep(controller, plant) if cfg.fused else SampleBySample(controller, plant)
     return plant, controller, stepper

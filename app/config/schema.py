@@ -113,6 +113,25 @@ class DisturbanceConfig:
 
 
 @dataclass(frozen=True, config=STRICT)
+class CurrentConfig:
+    speed: float = param(0.0, "m/s", "Ocean current speed, constant and irrotational in NED (0: none)", ge=0.0, le=5.0)
+    heading: Angle = param(0.0, "rad", "Direction the current flows to, from north (x) towards east (y)")
+
+
+@dataclass(frozen=True, config=STRICT)
+class NavigationConfig:
+    kind: Literal["perfect", "acoustic"] = param(
+        "perfect", "-", "perfect: the controller sees the true pose; acoustic: USBL fixes, DVL and AHRS (SPEC 4c)"
+    )
+    usbl_rate: float = param(1.0, "Hz", "USBL fix rate (pings per second)", gt=0.0, le=100.0)
+    usbl_range_error: float = param(0.005, "-", "USBL range error, fraction of slant range (1 sigma)", ge=0.0, le=0.5)
+    usbl_bearing_error: Angle = param(math.radians(0.5), "rad", "USBL bearing error (1 sigma)", ge=0.0, le=0.5)
+    dvl_error: float = param(0.01, "m/s", "DVL velocity error per axis (1 sigma)", ge=0.0, le=1.0)
+    ahrs_error: Angle = param(math.radians(0.1), "rad", "AHRS attitude error per angle (1 sigma)", ge=0.0, le=0.5)
+    seed: int = param(0, "-", "Seed of the navigation noise (numpy Generator)", ge=0)
+
+
+@dataclass(frozen=True, config=STRICT)
 class AttitudeBounds:
     roll_min: Angle = param(-math.pi / 36, "rad", "Lower roll bound", ge=-math.pi / 2, le=math.pi / 2)
     roll_max: Angle = param(math.pi / 36, "rad", "Upper roll bound", ge=-math.pi / 2, le=math.pi / 2)
@@ -339,6 +358,8 @@ class RunConfig:
     initial: InitialConfig = param(InitialConfig(), "-", "Initial state")
     trajectory: TrajectoryConfig = param(TrajectoryConfig(), "-", "Desired trajectory")
     disturbance: DisturbanceConfig = param(DisturbanceConfig(), "-", "Ocean disturbance tau_d")
+    current: CurrentConfig = param(CurrentConfig(), "-", "Ocean current (through the relative velocity)")
+    navigation: NavigationConfig = param(NavigationConfig(), "-", "What the controller sees of the pose")
     constraints: ConstraintsConfig = param(ConstraintsConfig(), "-", "State bounds per phase")
     pmpc: PMPCConfig = param(PMPCConfig(), "-", "Parallel MPC (kinematics loop)")
     allocator: AllocatorConfig = param(AllocatorConfig(), "-", "Weight allocator (Eqs. 29-31)")
@@ -377,6 +398,8 @@ class RunConfig:
                 "solver.fused = on needs controller pmpc-fttsmc and solver daqp "
                 f"(got {self.controller}, {self.solver.name}; auto runs the others step by step)"
             )
+        if self.navigation.kind == "acoustic" and self.controller == "mpc":
+            raise ValueError("navigation.kind = acoustic needs a controller with a kinematic MPC (pmpc-fttsmc or mpc-smc)")
         if self.steps < 1:
             raise ValueError(f"duration ({self.duration} s) must cover at least one sample of T ({self.T} s)")
         samples = [edit.k for edit in self.edits]

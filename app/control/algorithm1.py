@@ -31,7 +31,7 @@ SUB_PROBLEMS = ("smpc", *HARD)
 RAN_OK = {name: (f"{name[0]}_ran", f"{name[0]}_ok") for name in SUB_PROBLEMS}  # each one's flags in a record
 FLAGS = tuple(flag for pair in RAN_OK.values() for flag in pair)  # s_ran, s_ok, h_ran, ...
 WARM = {name: tuple(f"{name}_{key}" for key in WARM_START) for name in SUB_PROBLEMS}  # its carried warm start
-VECTORS = {"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_r": 6}  # a sample's record: its vectors,
+VECTORS = {"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_r": 6, "eta_hat": 6}  # a sample's record: its vectors,
 SCALARS = ("w_H", "solve_ms_S", "solve_ms_H", "iter_S", "iter_H")  # its scalars and its FLAGS
 
 
@@ -49,12 +49,14 @@ class Solve(NamedTuple):
 
 class Inputs(NamedTuple):
     """What a sample reads besides its state: ``p_d(k+1 .. k+Np)`` (3 Np,: x, y, z of each sample in
-    turn), the disturbance (6,), the HMPC weight and the actuator limit (6,; inf where unlimited)."""
+    turn), the disturbance (6,), the HMPC weight, the actuator limit (6,; inf where unlimited) and the
+    navigation's noise (app.sim.navigation.NOISE,; empty under perfect navigation)."""
 
     p_ref: Value
     tau_d: Value
     w_H: Value
     tau_max: Value
+    nav: Value
 
 
 class Evaluation(Arithmetic, Protocol):
@@ -78,11 +80,13 @@ class Evaluation(Arithmetic, Protocol):
 
 @dataclass(frozen=True)
 class Shapes:
-    """What shapes a composition: each kinematic MPC's increments, the sample time, an observer or none."""
+    """What shapes a composition: each kinematic MPC's increments, the sample time, an observer or
+    none, a navigation estimate or the true pose."""
 
     n_u: Mapping[str, int]  # increments per sub-problem, 6 Nc
     T: float
     observer: bool
+    navigation: bool = False
 
 
 def next_warm_start(
@@ -123,17 +127,18 @@ _HARD_SKIPPED = {flag: 0 for name in HARD for flag in RAN_OK[name]}  # the chain
 
 
 def hard_chain(
-    ev: Evaluation, shapes: Shapes, ran: Value, state: State, carried: dict[str, Value], p_ref: Value
+    ev: Evaluation, shapes: Shapes, ran: Value, state: State, carried: dict[str, Value], p_ref: Value, eta: Value
 ) -> Kinematics:
     """HMPC (Eq. 27) where ``ran``; if it fails, the exact-penalty fallback (the soft form with the
     same bounds), then the same problem with the second solver (SPEC section 3); when every one
     fails, the increment is zero: the velocity is held. Under LTV the fallbacks linearise where
-    HMPC did. Their solve times and iterations add up; their warm starts go into ``carried``."""
+    HMPC did. Their solve times and iterations add up; their warm starts go into ``carried``. ``eta``
+    is the pose the controller sees (:func:`navigated`)."""
     skipped = Kinematics(ev.zeros(6), (0.0, 0.0), (0.0, 0.0), _HARD_SKIPPED)
 
     def chain() -> Kinematics:
         link_ran = ran
-        eta, nu_prev = state["x"][:6], state["nu_prev"]
+        nu_prev = state["nu_prev"]
         nominal = state["hmpc_x0"][: shapes.n_u["hmpc"]]
         O, solve_ms, iterations, flags = ev.zeros(6), 0.0, 0.0, {}
         solves = []
@@ -152,15 +157,18 @@ def hard_chain(
     return ev.unless_skipped(ran, chain, skipped)
 
 
-def pmpc(ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs) -> Kinematics:
-    """The PMPC (Eqs. 23-31): SMPC where ``w_H < 1``, HMPC and its fallbacks where ``w_H > 0``
-    (Algorithm 1), blended ``O_p = w_S O_S + w_H O_H`` (Eq. 23; a failed SMPC holds its share)."""
+def pmpc(
+    ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs, eta: Value
+) -> Kinematics:
+    """The PMPC (Eqs. 23-31) from the pose ``eta`` the controller sees: SMPC where ``w_H < 1``, HMPC
+    and its fallbacks where ``w_H > 0`` (Algorithm 1), blended ``O_p = w_S O_S + w_H O_H`` (Eq. 23;
+    a failed SMPC holds its share)."""
     w_H = inputs.w_H
     s_ran = w_H < 1
-    eta, nu_prev = state["x"][:6], state["nu_prev"]
+    nu_prev = state["nu_prev"]
     smpc = ev.solve("smpc", s_ran, eta, nu_prev, inputs.p_ref, state["smpc_x0"][: shapes.n_u["smpc"]])
     carried.update(_warm_started(ev, "smpc", shapes, s_ran, smpc, state))
-    hard = hard_chain(ev, shapes, w_H > 0, state, carried, inputs.p_ref)
+    hard = hard_chain(ev, shapes, w_H > 0, state, carried, inputs.p_ref, eta)
     O_S = ev.select(smpc.ok, smpc.u0, ev.zeros(6))
     O_p = (1 - w_H) * O_S + w_H * hard.O
     flags = {"s_ran": s_ran, "s_ok": smpc.ok, **hard.flags}
@@ -173,7 +181,8 @@ def pmpc_fttsmc_sample(
 ) -> tuple[dict[str, Value], dict[str, Value]]:
     """One sample of the PMPC-FTTSMC and the plant: ``(carried state, record)``."""
     carried: dict[str, Value] = {}
-    kin = pmpc(ev, shapes, state, carried, inputs)
+    eta_hat = navigated(ev, shapes, state, carried, inputs)
+    kin = pmpc(ev, shapes, state, carried, inputs, eta_hat)
     nu, nu_prev = state["x"][6:], state["nu_prev"]
     nu_r, nu_r_dot = _reference(shapes, state, kin.O)
     if shapes.observer:
@@ -190,7 +199,7 @@ def pmpc_fttsmc_sample(
         int_e=state["int_e"], int_sig=state["int_sig"],
     )  # fmt: skip
     carried.update({"int_e": out["int_e_next"], "int_sig": out["int_sig_next"]})
-    record = _actuated(ev, state, carried, inputs, out["tau"], tau_d_hat, nu_r)
+    record = _actuated(ev, state, carried, inputs, out["tau"], tau_d_hat, nu_r, eta_hat)
     carried.update({"nu_prev": nu, "tau_prev": record["tau"]})  # the observer's input: the force applied
     w_H = inputs.w_H
     return carried, _record(ev, record, kin, w_H < 1, w_H > 0, w_H)
@@ -202,28 +211,41 @@ def mpc_smc_sample(
     """One sample of the MPC-SMC baseline (SPEC section 5) and the plant: HMPC and its fallbacks on
     every sample, ``nu_r = nu(k-1) + O_H`` (Eq. 37), the SMC, no observer (``tau_d_hat`` NaN)."""
     carried: dict[str, Value] = {}
-    hard = hard_chain(ev, shapes, 1, state, carried, inputs.p_ref)
+    eta_hat = navigated(ev, shapes, state, carried, inputs)
+    hard = hard_chain(ev, shapes, 1, state, carried, inputs.p_ref, eta_hat)
     kin = Kinematics(hard.O, hard.solve_ms, hard.iterations, {"s_ran": 0, "s_ok": 0, **hard.flags})
     nu_r, nu_r_dot = _reference(shapes, state, kin.O)
     out = ev.call("smc", nu=state["x"][6:], nu_r=nu_r, nu_r_dot=nu_r_dot, int_e=state["int_e"])
     carried.update({"int_e": out["int_e_next"], "nu_prev": state["x"][6:]})
     no_estimate = ev.zeros(6) + math.nan
-    return carried, _record(ev, _actuated(ev, state, carried, inputs, out["tau"], no_estimate, nu_r), kin, 0, 1, 1.0)
+    vectors = _actuated(ev, state, carried, inputs, out["tau"], no_estimate, nu_r, eta_hat)
+    return carried, _record(ev, vectors, kin, 0, 1, 1.0)
 
 
 def nmpc_sample(
     ev: Evaluation, shapes: Shapes, state: State, inputs: Inputs
 ) -> tuple[dict[str, Value], dict[str, Value]]:
     """One sample of the traditional MPC baseline (SPEC section 5) and the plant: the forces of one
-    NLP over the vehicle model (app.control.nmpc; numbers only), no observer, no weight allocator."""
+    NLP over the vehicle model (app.control.nmpc; numbers only), no observer, no weight allocator; it
+    sees the true pose."""
     carried: dict[str, Value] = {}
     out = ev.call("nmpc", x=state["x"], p_ref=inputs.p_ref)
     nan = math.nan
     no_estimate = ev.zeros(6) + nan
     kin = Kinematics(ev.zeros(6), (nan, out["solve_ms"]), (nan, out["iterations"]), dict.fromkeys(FLAGS, 0))
     return carried, _record(
-        ev, _actuated(ev, state, carried, inputs, out["tau"], no_estimate, out["nu_r"]), kin, 0, 1, nan
+        ev, _actuated(ev, state, carried, inputs, out["tau"], no_estimate, out["nu_r"], state["x"][:6]), kin, 0, 1, nan
     )
+
+
+def navigated(ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs) -> Value:
+    """The pose the controller sees at this sample (6,): the true one, or the acoustic navigation's
+    estimate (app.sim.navigation), whose state goes into ``carried``."""
+    if not shapes.navigation:
+        return state["x"][:6]
+    out = ev.call("navigation", x=state["x"], noise=inputs.nav, nav=state["nav"])
+    carried["nav"] = out["nav_next"]
+    return out["eta_hat"]
 
 
 def _reference(shapes: Shapes, state: State, O: Value) -> tuple[Value, Value]:
@@ -239,13 +261,15 @@ def _actuated(
     tau_cmd: Value,
     tau_d_hat: Value,
     nu_r: Value,
+    eta_hat: Value,
 ) -> dict[str, Value]:
-    """The actuators (``vehicle.tau_max``) and the plant over the sample (Eqs. 1-2): the state carried on."""
+    """The actuators (``vehicle.tau_max``) and the plant over the sample (Eqs. 1-2): the state carried
+    on; the record's vectors (``eta_hat`` the pose the controller saw)."""
     x = state["x"]
     tau = ev.clip(tau_cmd, inputs.tau_max)
     x_next = ev.call("plant", x=x, tau=tau, tau_d=inputs.tau_d)["x_next"]
     carried["x"] = x_next
-    return {"x": x, "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_r": nu_r}
+    return {"x": x, "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_r": nu_r, "eta_hat": eta_hat}
 
 
 def _record(

@@ -41,11 +41,12 @@ from numpy.typing import NDArray
 from app.control.algorithm1 import FLAGS, SCALARS, SUB_PROBLEMS, VECTORS, WARM_START, Inputs, Solve
 from app.control.arithmetic import Symbols
 from app.control.mpc import KinematicMPC, feasible
-from app.control.numeric import Composed, carried, record_events, shapes, tau_limit
+from app.control.numeric import Composed, carried, navigation_noise, record_events, shapes, tau_limit
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import CACHE
 from app.sim.clock import native_clock
 from app.sim.compiled import can_compile, compiled
+from app.sim.navigation import NOISE
 from app.sim.plant import Plant
 from app.sim.runner import RunLog, diverged
 
@@ -184,6 +185,7 @@ class FusedStep:
         self.state = carried(controller, plant)
         self.layout = _Layout({name: a.size for name, a in self.state.items()})
         self.shapes = shapes(controller)
+        self._noise_columns = NOISE if self.shapes.navigation else 0  # the navigation's per sample
         self.clock = native_clock()
         self.parameters = self._parameter_arrays()  # read in place at every call (live edits)
         exact_fn, fast_fn = self._functions()
@@ -239,30 +241,30 @@ class FusedStep:
         return CACHE.get_or_build(key, build)
 
     def _sample_function(self, symbols: dict[str, ca.MX], with_backup: bool) -> ca.Function:
-        """``(carry, p_ref, tau_d, w_H, tau_max, *parameters) -> (carry', record)``: the controller's
-        composition of one sample, on symbols."""
+        """``(carry, p_ref, tau_d, w_H, tau_max, nav, *parameters) -> (carry', record)``: the
+        controller's composition of one sample, on symbols."""
         ctrl = self.controller
         carry_in = ca.MX.sym("carry", self.layout.size)
         state = self.layout.split(carry_in)
-        p_ref, tau_d, w_H, tau_max = (
-            ca.MX.sym(n, size) for n, size in (("p_ref", 3 * ctrl.Np), ("tau_d", 6), ("w_H", 1), ("tau_max", 6))
-        )
+        sizes = (("p_ref", 3 * ctrl.Np), ("tau_d", 6), ("w_H", 1), ("tau_max", 6), ("nav", self._noise_columns))
+        p_ref, tau_d, w_H, tau_max, nav = (ca.MX.sym(n, size) for n, size in sizes)
         ev = SymbolicEvaluation(ctrl, self.plant, symbols, state, self.clock, with_backup)
-        nxt, record = ctrl.sample(ev, self.shapes, state, Inputs(p_ref, tau_d, w_H, tau_max))
+        nxt, record = ctrl.sample(ev, self.shapes, state, Inputs(p_ref, tau_d, w_H, tau_max, nav))
         nxt = {name: nxt.get(name, value) for name, value in state.items()}  # the rest as it was
         return ca.Function(
             "fused_sample",
-            [carry_in, p_ref, tau_d, w_H, tau_max, *symbols.values()],
+            [carry_in, p_ref, tau_d, w_H, tau_max, nav, *symbols.values()],
             [self.layout.join(nxt), RECORD.join({name: ca.MX(value) for name, value in record.items()})],
         )
 
     def _batch_function(self, sample: ca.Function, symbols: dict[str, ca.MX]) -> ca.Function:
-        """``BATCH`` samples chained: ``(carry, reference, tau_d, w_H, n, tau_max, *parameters) ->
+        """``BATCH`` samples chained: ``(carry, reference, tau_d, w_H, n, tau_max, nav, *parameters) ->
         (carry after n samples, records)``; sample ``j`` runs if ``j < n``, on the reference rows
         ``j + 1 .. j + Np`` of the window (``(BATCH + Np, 3)`` row-major)."""
         Np = self.controller.Np
         carry_in = ca.MX.sym("carry", self.layout.size)
         window, tau_d = ca.MX.sym("reference", 3, BATCH + Np), ca.MX.sym("tau_d", 6, BATCH)
+        nav = ca.MX.sym("nav", self._noise_columns, BATCH)
         w_H, n, tau_max = ca.MX.sym("w_H", BATCH), ca.MX.sym("n"), ca.MX.sym("tau_max", 6)
         parameters = list(symbols.values())
         passed = sample.mx_in()
@@ -271,13 +273,13 @@ class FusedStep:
         carry, records = carry_in, []
         for j in range(BATCH):
             p_ref = ca.vec(window[:, j + 1 : j + 1 + Np])
-            carry, record = maybe(j < n, carry, p_ref, tau_d[:, j], w_H[j], tau_max, *parameters)
+            carry, record = maybe(j < n, carry, p_ref, tau_d[:, j], w_H[j], tau_max, nav[:, j], *parameters)
             records.append(record)
         return ca.Function(
             "fused_batch",
-            [carry_in, window, tau_d, w_H, n, tau_max, *parameters],
+            [carry_in, window, tau_d, w_H, n, tau_max, nav, *parameters],
             [carry, ca.horzcat(*records)],
-            ["carry", "reference", "tau_d", "w_H", "n", "tau_max", *symbols],
+            ["carry", "reference", "tau_d", "w_H", "n", "tau_max", "nav", *symbols],
             ["carry_next", "records"],
         )
 
@@ -327,6 +329,8 @@ class FusedStep:
         window = ctrl.reference[first : first + n + ctrl.Np]
         inputs["reference"][: window.size] = window.ravel()  # (rows, 3) row-major: (3, rows)
         inputs["tau_d"][: 6 * n] = log.tau_d[first : first + n].ravel()
+        noise = navigation_noise(ctrl, log.t.size)
+        inputs["nav"][: noise.shape[1] * n] = noise[first : first + n].ravel()
         w_H = inputs["w_H"]
         for j in range(n):
             w_H[j] = ctrl.weight(first + j)

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from app.control.algorithm1 import RAN_OK, Inputs, Shapes, Solve, events
 from app.control.arithmetic import Numbers, Value
 from app.control.mpc import KinematicMPC
+from app.sim.navigation import Navigation
 from app.sim.plant import Plant
 from app.sim.runner import Event, RunLog, diverged
 
@@ -83,12 +84,20 @@ def shapes(controller: Composed) -> Shapes:
         n_u={name: 6 * mpc.Nc for name, mpc in controller.mpcs.items()},
         T=controller.T,
         observer="observer" in controller.blocks,
+        navigation="navigation" in controller.blocks,
     )
 
 
 def carried(controller: Composed, plant: Plant) -> dict[str, NDArray[np.float64]]:
-    """The loop's carried state: the plant's and the controller's arrays, by name."""
-    return {"x": plant.x, **controller.carried()}
+    """The loop's carried state: the plant's, the controller's and its navigation's arrays, by name."""
+    navigation = controller.blocks.get("navigation")
+    return {"x": plant.x, **controller.carried(), **(navigation.state if isinstance(navigation, Navigation) else {})}
+
+
+def navigation_noise(controller: Composed, steps: int) -> NDArray[np.float64]:
+    """The navigation's noise, one row per sample (``(steps, NOISE)``; no columns under perfect navigation)."""
+    navigation = controller.blocks.get("navigation")
+    return navigation.noise if isinstance(navigation, Navigation) else np.zeros((steps, 0))
 
 
 def tau_limit(plant: Plant) -> NDArray[np.float64]:
@@ -144,12 +153,11 @@ class SampleBySample:
     def advance(self, start: int, stop: int, log: RunLog) -> None:
         ctrl, ev, plant, shapes, tau_max = self.controller, self.evaluation, self.plant, self.shapes, self.tau_max
         state, sample, reference, Np = carried(ctrl, plant), ctrl.sample, ctrl.reference, ctrl.Np
-        x = state["x"]
+        x, noise = state["x"], navigation_noise(ctrl, log.t.size)
         for k in range(start, stop):
             ctrl.before(k)
-            nxt, record = sample(
-                ev, shapes, state, Inputs(reference[k + 1 : k + 1 + Np].ravel(), log.tau_d[k], ctrl.weight(k), tau_max)
-            )
+            p_ref = reference[k + 1 : k + 1 + Np].ravel()
+            nxt, record = sample(ev, shapes, state, Inputs(p_ref, log.tau_d[k], ctrl.weight(k), tau_max, noise[k]))
             log.write(k, record)
             log.n = k + 1
             failed = [bool(record[ran]) and not record[ok] for ran, ok in _FLAG_PAIRS]

@@ -15,6 +15,7 @@ from app.control.mpc_smc import MPCSMC
 from app.control.nmpc import NMPC
 from app.control.numeric import Composed
 from app.sim.model import VehicleModel
+from app.sim.navigation import Navigation, station_position
 
 
 class ControllerClass(Protocol):
@@ -40,4 +41,9 @@ def build_controller(cfg: RunConfig, model: VehicleModel, reference: NDArray[np.
         raise ValueError(
             f"controller {cfg.controller!r} is not available; choose one of {sorted(CONTROLLERS)}"
         ) from None
-    return factory(cfg, model, reference)
+    controller = factory(cfg, model, reference)
+    if cfg.navigation.kind == "acoustic":  # the pose it sees: the acoustic navigation's estimate
+        controller.blocks["navigation"] = Navigation(
+            cfg.navigation, station_position(reference), cfg.T, cfg.steps, np.asarray(cfg.initial.eta0, dtype=float)
+        )
+    return controller

@@ -46,6 +46,7 @@ def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
     cols["phase"] = log.phase[:n].astype(np.int64)
     for name in ("iter_H", "iter_S", "solve_ms_H", "solve_ms_S", "step_ms"):
         cols[name] = log.scalars[name][:n]
+    cols.update({f"eta_hat_{i + 1}": log.eta_hat[:n, i] for i in range(6)})  # the pose the controller saw
     return cols
 
 

@@ -61,11 +61,11 @@ def mass_matrix(par: VehicleParams) -> NDArray[np.float64]:
     )
 
 
-def coriolis(par: VehicleParams, nu: ca.SX) -> ca.SX:
-    """C(nu) = C_RB + C_A, Eqs. 7-8 (added-mass derivatives inside C_A). (6, 6)."""
+def rigid_body_coriolis(par: VehicleParams, nu: ca.SX) -> ca.SX:
+    """C_RB(nu), Eq. 7. (6, 6)."""
     u, v, w, p, q, r = (nu[i] for i in range(6))
     m = par.m
-    C_RB = ca.vertcat(
+    return ca.vertcat(
         ca.horzcat(0, 0, 0, 0, m * w, -m * v),
         ca.horzcat(0, 0, 0, -m * w, 0, m * u),
         ca.horzcat(0, 0, 0, m * v, -m * u, 0),
@@ -73,9 +73,14 @@ def coriolis(par: VehicleParams, nu: ca.SX) -> ca.SX:
         ca.horzcat(-m * w, 0, m * u, -par.I_zz * r, 0, par.I_xx * p),
         ca.horzcat(m * v, -m * u, 0, par.I_yy * q, -par.I_xx * p, 0),
     )
+
+
+def added_mass_coriolis(par: VehicleParams, nu: ca.SX) -> ca.SX:
+    """C_A(nu), Eq. 8 (the added-mass derivatives inside). (6, 6)."""
+    u, v, w, p, q, r = (nu[i] for i in range(6))
     Xu, Yv, Zw = par.X_udot * u, par.Y_vdot * v, par.Z_wdot * w
     Kp, Mq, Nr = par.K_pdot * p, par.M_qdot * q, par.N_rdot * r
-    C_A = ca.vertcat(
+    return ca.vertcat(
         ca.horzcat(0, 0, 0, 0, -Zw, Yv),
         ca.horzcat(0, 0, 0, Zw, 0, -Xu),
         ca.horzcat(0, 0, 0, -Yv, Xu, 0),
@@ -83,7 +88,11 @@ def coriolis(par: VehicleParams, nu: ca.SX) -> ca.SX:
         ca.horzcat(Zw, 0, -Xu, Nr, 0, -Kp),
         ca.horzcat(-Yv, Xu, 0, -Mq, Kp, 0),
     )
-    return C_RB + C_A
+
+
+def coriolis(par: VehicleParams, nu: ca.SX) -> ca.SX:
+    """C(nu) = C_RB + C_A, Eqs. 7-8. (6, 6)."""
+    return rigid_body_coriolis(par, nu) + added_mass_coriolis(par, nu)
 
 
 def damping(par: VehicleParams, nu: ca.SX) -> ca.SX:
@@ -98,12 +107,53 @@ def internal_forces(par: VehicleParams, nu: ca.SX) -> ca.SX:
     return ca.mtimes(coriolis(par, nu) + damping(par, nu), nu)
 
 
-def state_derivative(par: VehicleParams, x: ca.SX, tau: ca.SX, tau_d: ca.SX) -> ca.SX:
-    """Continuous dynamics Eqs. 1-2: ``x_dot = [J(eta) nu, M^-1 (tau + tau_d - C nu - D nu)]``."""
+def added_mass(par: VehicleParams) -> NDArray[np.float64]:
+    """The diagonal of M_A, the added-mass part of M (Eq. 6). (6,)."""
+    return -np.array([par.X_udot, par.Y_vdot, par.Z_wdot, par.K_pdot, par.M_qdot, par.N_rdot])
+
+
+def current_velocity(speed: float, heading: float) -> NDArray[np.float64]:
+    """The current's velocity in NED, horizontal, flowing towards ``heading`` (rad from x to y). (3,)."""
+    return np.array([speed * np.cos(heading), speed * np.sin(heading), 0.0])
+
+
+def relative_velocity(eta: ca.SX, nu: ca.SX, v_c: NDArray[np.float64]) -> tuple[ca.SX, ca.SX]:
+    """``(nu_r, v_c_b)``: the velocity relative to the water ``nu - [R(eta)^T v_c; 0]`` (6,) and the
+    current in the body frame (3,), for a current ``v_c`` (3,) constant in NED."""
+    v_c_b = ca.mtimes(J1(eta).T, ca.DM(v_c))
+    return nu - ca.vertcat(v_c_b, ca.SX.zeros(3)), v_c_b
+
+
+def state_derivative(
+    par: VehicleParams, x: ca.SX, tau: ca.SX, tau_d: ca.SX, v_c: NDArray[np.float64] | None = None
+) -> ca.SX:
+    """Continuous dynamics Eqs. 1-2: ``x_dot = [J(eta) nu, M^-1 (tau + tau_d - C nu - D nu)]``.
+
+    In a current ``v_c`` (3,; NED, constant and irrotational; None: still water) the added-mass
+    Coriolis and the damping act on the relative velocity ``nu_r`` and the added mass on its
+    derivative (Fossen 2011, section 10.3): ``M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r)
+    nu_r + D(nu_r) nu_r = tau + tau_d``, where ``nu_r_dot = nu_dot + [omega x v_c_b; 0]`` since
+    ``v_c_b = R^T v_c`` turns with the body. The kinematics stay on the ground velocity ``nu``."""
     eta, nu = x[:6], x[6:]
     M_inv = 1.0 / np.diag(mass_matrix(par))
-    nu_dot = M_inv * (tau + tau_d - internal_forces(par, nu))
+    if v_c is None:
+        nu_dot = M_inv * (tau + tau_d - internal_forces(par, nu))
+    else:
+        nu_r, v_c_b = relative_velocity(eta, nu, v_c)
+        turning = ca.vertcat(ca.cross(nu[3:], v_c_b), ca.SX.zeros(3))  # nu_r_dot - nu_dot
+        hydrodynamic = ca.mtimes(added_mass_coriolis(par, nu_r) + damping(par, nu_r), nu_r)
+        forces = tau + tau_d - ca.mtimes(rigid_body_coriolis(par, nu), nu) - hydrodynamic
+        nu_dot = M_inv * (forces - added_mass(par) * turning)
     return ca.vertcat(ca.mtimes(J(eta), nu), nu_dot)
+
+
+def current_effect(par: VehicleParams, x: ca.SX, v_c: NDArray[np.float64]) -> ca.SX:
+    """What a current ``v_c`` adds to the still-water model of Eq. 2 as a force: ``M (nu_dot in the
+    current - nu_dot in still water)`` at the state ``x``, the part of the lumped disturbance the
+    observer (Eq. 32), which knows only the still-water model, has to absorb. (6,)."""
+    zero = ca.SX.zeros(6)
+    M = np.diag(mass_matrix(par))
+    return M * (state_derivative(par, x, zero, zero, v_c)[6:] - state_derivative(par, x, zero, zero)[6:])
 
 
 @dataclass(frozen=True)

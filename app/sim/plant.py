@@ -34,10 +34,14 @@ def rk4(f: Callable[[ca.SX], ca.SX], x0: ca.SX, T: float, substeps: int) -> ca.S
     return x
 
 
-def plant_step_function(model: VehicleModel, T: float, substeps: int) -> ca.Function:
-    """``x(t+T) = F(x(t), tau, tau_d)`` with both inputs held over the sample (Eqs. 1-2)."""
+def plant_step_function(
+    model: VehicleModel, T: float, substeps: int, current: tuple[float, float, float] | None = None
+) -> ca.Function:
+    """``x(t+T) = F(x(t), tau, tau_d)`` with both inputs held over the sample (Eqs. 1-2), in the
+    ocean ``current`` (NED, m/s; None: still water)."""
     x0, tau, tau_d = ca.SX.sym("x", 12), ca.SX.sym("tau", 6), ca.SX.sym("tau_d", 6)
-    x = rk4(lambda x: state_derivative(model.params, x, tau, tau_d), x0, T, substeps)
+    v_c = None if current is None else np.asarray(current, dtype=float)
+    x = rk4(lambda x: state_derivative(model.params, x, tau, tau_d, v_c), x0, T, substeps)
     return ca.Function("plant_step", [x0, tau, tau_d], [x], ["x", "tau", "tau_d"], ["x_next"])
 
 
@@ -49,10 +53,15 @@ def velocity_step_function(model: VehicleModel, T: float, substeps: int) -> ca.F
     return ca.Function("velocity_step", [nu0, tau], [nu], ["nu", "tau"], ["nu_next"])
 
 
-def plant_step(params: VehicleParams, T: float, substeps: int) -> ca.Function:
+def plant_step(
+    params: VehicleParams, T: float, substeps: int, current: tuple[float, float, float] | None = None
+) -> ca.Function:
     """:func:`plant_step_function` compiled, built only when its library is missing (kept in app.sim.cache)."""
-    key = shape_key(("app.sim.plant", "app.sim.model"), params=params, T=T, substeps=substeps)
-    return compiled("plant_step", lambda: plant_step_function(VehicleModel(params), T, substeps), key)
+    shaping: dict[str, object] = {"params": params, "T": T, "substeps": substeps}
+    if current is not None:  # still water keeps the key (and the library) it always had
+        shaping["current"] = current
+    key = shape_key(("app.sim.plant", "app.sim.model"), **shaping)
+    return compiled("plant_step", lambda: plant_step_function(VehicleModel(params), T, substeps, current), key)
 
 
 class Plant:
@@ -65,11 +74,13 @@ class Plant:
         substeps: int,
         x0: NDArray[np.float64],
         tau_max: tuple[float, ...] | None = None,
+        current: tuple[float, float, float] | None = None,
     ) -> None:
+        """``current``: the ocean current's velocity in NED (m/s), None in still water."""
         self.model = model
         self.T = T
         self.tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
-        self._step = BufferedFunction(plant_step(model.params, T, substeps))
+        self._step = BufferedFunction(plant_step(model.params, T, substeps, current))
         self.x = np.array(x0, dtype=float)
 
     @property

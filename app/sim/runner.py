@@ -60,6 +60,7 @@ class RunLog:
     tau_cmd: NDArray[np.float64] = field(init=False)  # commanded by the controller
     tau_d_hat: NDArray[np.float64] = field(init=False)
     nu_r: NDArray[np.float64] = field(init=False)
+    eta_hat: NDArray[np.float64] = field(init=False)  # the pose the controller saw (the navigation's estimate)
     scalars: dict[str, NDArray[np.float64]] = field(init=False)
     n: int = 0
 
@@ -68,10 +69,10 @@ class RunLog:
     def __post_init__(self) -> None:
         N = self.t.size
         self.x = np.full((N, 12), np.nan)
-        self.tau, self.tau_cmd, self.tau_d_hat, self.nu_r = (np.full((N, 6), np.nan) for _ in range(4))
+        self.tau, self.tau_cmd, self.tau_d_hat, self.nu_r, self.eta_hat = (np.full((N, 6), np.nan) for _ in range(5))
         self.scalars = {name: np.full(N, np.nan) for name in self.SCALARS}
 
-    VECTORS = ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r")
+    VECTORS = ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r", "eta_hat")
 
     def write(self, rows: int | slice, values: Mapping[str, Any]) -> None:
         """Rows ``rows`` of every series from ``values`` by name (the scalars it holds; others ignored)."""
@@ -92,7 +93,7 @@ class RunLog:
             self.path_attitude[:n].copy(),
         )
         out.x, out.tau, out.tau_cmd = self.x[:n], self.tau[:n], self.tau_cmd[:n]
-        out.tau_d_hat, out.nu_r = self.tau_d_hat[:n], self.nu_r[:n]
+        out.tau_d_hat, out.nu_r, out.eta_hat = self.tau_d_hat[:n], self.nu_r[:n], self.eta_hat[:n]
         out.scalars = {k: v[:n] for k, v in self.scalars.items()}
         out.n = n
         return out

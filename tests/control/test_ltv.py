@@ -164,7 +164,7 @@ def _hard_chain(success: dict[str, bool]) -> tuple[algorithm1.Kinematics, _Scrip
             {f"{name}_x0": np.full(6 * Nc, 0.5), f"{name}_lam_x0": np.zeros(6 * Nc), f"{name}_lam_g0": np.zeros(1)}
         )
     shapes = algorithm1.Shapes(n_u=dict.fromkeys(algorithm1.HARD, 6 * Nc), T=T, observer=False)
-    return algorithm1.hard_chain(ev, shapes, True, state, {}, np.zeros(3 * Np)), ev
+    return algorithm1.hard_chain(ev, shapes, True, state, {}, np.zeros(3 * Np), state["x"][:6]), ev
 
 
 def _events(out: algorithm1.Kinematics) -> list[str]:
