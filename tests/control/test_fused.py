@@ -21,7 +21,7 @@ OFF, ON = {"solver.fused": "off"}, {"solver.fused": "on"}
 def assert_same_run(a: RunResult, b: RunResult) -> None:
     assert a.status == b.status == "succeeded", (a.reason, b.reason)
     assert a.log.n == b.log.n
-    for name in ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r"):
+    for name in ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r", "eta_hat"):
         diff = np.abs(getattr(a.log, name) - getattr(b.log, name)).max()
         assert diff <= 1e-9, f"{name} differs by {diff:.2e}"
     assert [(e.k, e.kind) for e in a.events] == [(e.k, e.kind) for e in b.events]
@@ -46,8 +46,9 @@ def assert_timed_alike(step_by_step: RunResult, fused: RunResult) -> None:
         ("case1", {"duration": 16.0}),  # the step switch
         ("case2", {"vehicle.tau_max": 2000, "duration": 4.0}),  # actuator limits
         ("case2", {"observer.kind": "none", "duration": 4.0}),
+        ("case2", {"current.speed": 0.3, "current.heading": "30deg", "navigation.kind": "acoustic", "duration": 4.0}),
     ],
-    ids=["case2", "case2-ltv", "case1", "tau_max", "no-observer"],
+    ids=["case2", "case2-ltv", "case1", "tau_max", "no-observer", "current-acoustic"],
 )
 def test_fused_step_equals_the_step_by_step_loop(preset, overrides):
     step_by_step = simulate(load_config(preset, {**overrides, **OFF}))
@@ -65,7 +66,7 @@ def test_every_preset_runs_to_the_bit_alike_in_both_evaluations(preset):
     step_by_step = simulate(load_config(preset, {**overrides, **OFF}))
     fused = simulate(load_config(preset, {**overrides, **ON}))
     assert step_by_step.status == fused.status == "succeeded", (step_by_step.reason, fused.reason)
-    for name in ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r"):
+    for name in ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r", "eta_hat"):
         a, b = getattr(step_by_step.log, name), getattr(fused.log, name)
         assert np.array_equal(a, b), f"{name} differs by {np.abs(a - b).max():.2e}"
     assert [(e.k, e.kind) for e in step_by_step.events] == [(e.k, e.kind) for e in fused.events]

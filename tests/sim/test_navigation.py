@@ -1,0 +1,121 @@
+"""Acoustic navigation (SPEC section 4c): the estimator alone on a known track, then in the closed loop."""
+
+import math
+
+import numpy as np
+import pytest
+
+from app.config.loader import ConfigError, load_config
+from app.config.schema import NavigationConfig
+from app.sim.navigation import (
+    SOUND_SPEED,
+    expected_fix_error,
+    initial_state,
+    navigation_noise,
+    navigation_step_function,
+    ping_interval,
+)
+from app.simulate import simulate
+
+T = 0.01
+STATION = np.zeros(3)
+START, VELOCITY = np.array([-30.0, 10.0, -5.0]), np.array([1.0, 0.0, 0.0])  # a straight pass by the station
+
+
+def _track(cfg: NavigationConfig, steps: int):
+    """The true positions, the estimates and the filter's variances along the straight pass."""
+    f = navigation_step_function(cfg, STATION, T)
+    noise = navigation_noise(cfg, steps, T)
+    nav = initial_state(np.r_[START, 0, 0, 0])
+    truth, estimate, variance = np.zeros((steps, 3)), np.zeros((steps, 3)), np.zeros(steps)
+    for k in range(steps):
+        truth[k] = START + VELOCITY * k * T
+        x = np.r_[truth[k], 0, 0, 0, VELOCITY, 0, 0, 0]  # level, heading north: body = NED velocity
+        eta_hat, nav = (np.asarray(v).ravel() for v in f(x, noise[k], nav))
+        estimate[k], variance[k] = eta_hat[:3], np.trace(nav[3:12].reshape(3, 3)) / 3
+    return truth, estimate, variance
+
+
+@pytest.mark.parametrize("dvl_error", [0.01, 0.05])
+def test_the_estimate_error_matches_the_filters_own_variance(dvl_error):
+    """Over 5 seeds of a 40 s pass the error's rms is of the size the Kalman filter expects."""
+    errors, sigmas = [], []
+    for seed in range(5):
+        cfg = NavigationConfig(kind="acoustic", dvl_error=dvl_error, seed=seed)
+        truth, estimate, variance = _track(cfg, 4000)
+        errors.append(np.linalg.norm(estimate - truth, axis=1) ** 2 / 3)
+        sigmas.append(variance)
+    ratio = math.sqrt(np.mean(errors) / np.mean(sigmas))
+    assert 0.2 < ratio < 2.0, f"error rms / filter sigma = {ratio:.2f} (dvl_error {dvl_error} m/s)"
+
+
+def test_fixes_bound_the_dead_reckoning_drift():
+    """With a poor DVL the USBL fixes at 1 Hz keep the error well below dead reckoning's (one fix a minute)."""
+    rms = {}
+    for rate in (1.0, 1 / 60):
+        drift = []
+        for seed in range(3):
+            truth, estimate, _ = _track(NavigationConfig(kind="acoustic", dvl_error=0.3, usbl_rate=rate, seed=seed), 5000)
+            drift.append(np.linalg.norm(estimate - truth, axis=1)[2000:])
+        rms[rate] = float(np.sqrt(np.mean(np.square(drift))))
+    assert rms[1.0] < 0.6 * rms[1 / 60], f"fixed {rms[1.0]:.3f} m rms, dead reckoned {rms[1 / 60]:.3f} m rms"
+    assert rms[1.0] < expected_fix_error(NavigationConfig(kind="acoustic"), 35.0), "worse than a single fix"
+
+
+def test_a_fix_is_measured_at_the_ping_and_applied_when_its_reply_arrives():
+    """Exact dead reckoning (no DVL, AHRS error): the estimate moves off the truth only at the samples
+    ``ping + ceil(2 r / 1500 m/s / T)``."""
+    cfg = NavigationConfig(kind="acoustic", dvl_error=0.0, ahrs_error=0.0, seed=3)
+    steps = 1000
+    truth, estimate, _ = _track(cfg, steps)
+    error = estimate - truth
+    jumps = {int(k) for k in np.flatnonzero(np.abs(np.diff(error, axis=0)).max(axis=1) > 1e-9) + 1}
+    pings = range(0, steps, ping_interval(cfg, T))
+    arrivals = {k + math.ceil(2 * np.linalg.norm(truth[k] - STATION) / SOUND_SPEED / T) for k in pings}
+    assert jumps == {k for k in arrivals if k < steps}, f"corrections at {sorted(jumps)}, replies at {sorted(arrivals)}"
+    assert min(jumps) - 0 == 5, "the first reply (31.6 m away) takes 5 samples"
+
+
+SHORT = {"duration": 4.0, "navigation.kind": "acoustic"}
+
+
+def test_a_seeded_run_repeats_to_the_bit_and_another_seed_differs():
+    first, again = simulate(load_config("case2", SHORT)), simulate(load_config("case2", SHORT))
+    other = simulate(load_config("case2", {**SHORT, "navigation.seed": 1}))
+    for run in (first, again, other):
+        assert run.status == "succeeded", run.reason
+    for name in ("x", "eta_hat", "tau"):
+        a, b = getattr(first.log, name), getattr(again.log, name)
+        assert np.array_equal(a, b), f"{name} differs between two runs of seed 0 by {np.abs(a - b).max():.2e}"
+    assert not np.array_equal(first.log.eta_hat, other.log.eta_hat), "seed 1 navigated as seed 0"
+
+
+def test_the_controller_sees_the_estimate_and_the_metrics_judge_the_truth():
+    """case2 with acoustic fixes from the end of its docking line: the estimate stays within a few cm
+    (one fix at 20 m is 0.27 m, 1 sigma), the controller acts on it, and the position error of the
+    metrics is the true one."""
+    cfg = load_config("case2", {"navigation.kind": "acoustic"})
+    run = simulate(cfg)
+    assert run.status == "succeeded", run.reason
+    log = run.log
+    nav_error = np.linalg.norm(log.eta_hat[:, :3] - log.x[:, :3], axis=1)
+    assert 1e-4 < nav_error.max() < 0.25, f"navigation error up to {nav_error.max():.3f} m"
+    attitude_error = np.abs(log.eta_hat[:, 3:] - log.x[:, 3:6])
+    assert attitude_error.max() < 6 * cfg.navigation.ahrs_error, f"AHRS off by {attitude_error.max():.4f} rad"
+    true_error = np.linalg.norm(log.x[-1, :3] - log.p_d[-1])
+    assert run.metrics["final_error_m"] == pytest.approx(true_error), "the metrics must judge the true pose"
+
+
+def test_perfect_navigation_sees_the_true_pose():
+    run = simulate(load_config("case2", {"duration": 1.0}))
+    assert np.array_equal(run.log.eta_hat, run.log.x[:, :6])
+
+
+def test_mpc_smc_navigates_acoustically_and_the_mpc_baseline_refuses():
+    run = simulate(load_config("case2", {"controller": "mpc-smc", "duration": 2.0, "navigation.kind": "acoustic"}))
+    assert run.status == "succeeded", run.reason
+    assert not np.array_equal(run.log.eta_hat, run.log.x[:, :6])
+    with pytest.raises(ConfigError, match="acoustic"):
+        load_config("case2", {"controller": "mpc", "navigation.kind": "acoustic"})
+    with pytest.raises(ConfigError, match="navigation.usbl_rate"):
+        load_config("case2", {"navigation.usbl_rate": 0})
