@@ -399,7 +399,9 @@ class RunConfig:
                 f"(got {self.controller}, {self.solver.name}; auto runs the others step by step)"
             )
         if self.navigation.kind == "acoustic" and self.controller == "mpc":
-            raise ValueError("navigation.kind = acoustic needs a controller with a kinematic MPC (pmpc-fttsmc or mpc-smc)")
+            raise ValueError(
+                "navigation.kind = acoustic needs a controller with a kinematic MPC (pmpc-fttsmc or mpc-smc)"
+            )
         if self.steps < 1:
             raise ValueError(f"duration ({self.duration} s) must cover at least one sample of T ({self.T} s)")
         samples = [edit.k for edit in self.edits]

@@ -153,7 +153,7 @@ def current_effect(par: VehicleParams, x: ca.SX, v_c: NDArray[np.float64]) -> ca
     observer (Eq. 32), which knows only the still-water model, has to absorb. (6,)."""
     zero = ca.SX.zeros(6)
     M = np.diag(mass_matrix(par))
-    return M * (state_derivative(par, x, zero, zero, v_c)[6:] - state_derivative(par, x, zero, zero)[6:])
+    return ca.DM(M) * (state_derivative(par, x, zero, zero, v_c)[6:] - state_derivative(par, x, zero, zero)[6:])
 
 
 @dataclass(frozen=True)

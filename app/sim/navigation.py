@@ -27,7 +27,9 @@ from app.sim.compiled import compiled, shape_key
 from app.sim.model import J1
 
 SOUND_SPEED = 1500.0  # m/s, the USBL's two-way travel
-NOISE = 10  # a sample's noise row: ping (0/1), range (std normal), azimuth, elevation (rad), DVL (3, m/s), AHRS (3, rad)
+NOISE = (
+    10  # a sample's noise row: ping (0/1), range (std normal), azimuth, elevation (rad), DVL (3, m/s), AHRS (3, rad)
+)
 STATE = 20  # the estimator's carried state: p_hat (3), P (9), pending, countdown, z (3), p_hat at the ping (3)
 P0 = 1e-4  # m^2, the initial position variance per axis (the launch position is known)
 
@@ -108,7 +110,9 @@ def navigation_step_function(cfg: NavigationConfig, station: NDArray[np.float64]
     speed2 = ca.sumsqr(v_true)
     Q = (T**2 * (cfg.dvl_error**2 + speed2 * cfg.ahrs_error**2) + 1e-12) * ca.SX.eye(3)
     nav_next = ca.vertcat(p_hat + T * v_ned, ca.vec(P + Q), pending, countdown - 1, z, p_ping)
-    return ca.Function("navigation_step", [x, noise, nav], [eta_hat, nav_next], ["x", "noise", "nav"], ["eta_hat", "nav_next"])
+    return ca.Function(
+        "navigation_step", [x, noise, nav], [eta_hat, nav_next], ["x", "noise", "nav"], ["eta_hat", "nav_next"]
+    )
 
 
 def navigation_step(cfg: NavigationConfig, station: NDArray[np.float64], T: float) -> ca.Function:

@@ -25,7 +25,9 @@ SPEED, HEADING = 0.2, np.pi / 2
 cfg = load_config("case2", {"current.speed": SPEED, "current.heading": HEADING, "disturbance.kind": "none"})
 result = simulate(cfg)
 x = ca.SX.sym("x", 12)
-effect_fn = ca.Function("effect", [x], [current_effect(VEHICLES[cfg.vehicle.params], x, current_velocity(SPEED, HEADING))])
+effect_fn = ca.Function(
+    "effect", [x], [current_effect(VEHICLES[cfg.vehicle.params], x, current_velocity(SPEED, HEADING))]
+)
 log = result.log
 effect = np.asarray(effect_fn.map(log.n)(log.x.T)).T
 fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
@@ -42,5 +44,7 @@ out = Path(__file__).with_name("observer.png")
 fig.savefig(out, dpi=110)
 after = slice(500, log.n)
 error = log.tau_d_hat[after] - effect[after]
-print(f"{out}: after 5 s, effect {np.sqrt((effect[after] ** 2).sum(1).mean()):.1f} N rms, "
-      f"estimate error {np.sqrt((error ** 2).sum(1).mean()):.1f} N rms")
+print(
+    f"{out}: after 5 s, effect {np.sqrt((effect[after] ** 2).sum(1).mean()):.1f} N rms, "
+    f"estimate error {np.sqrt((error**2).sum(1).mean()):.1f} N rms"
+)

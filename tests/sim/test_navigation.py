@@ -55,7 +55,9 @@ def test_fixes_bound_the_dead_reckoning_drift():
     for rate in (1.0, 1 / 60):
         drift = []
         for seed in range(3):
-            truth, estimate, _ = _track(NavigationConfig(kind="acoustic", dvl_error=0.3, usbl_rate=rate, seed=seed), 5000)
+            truth, estimate, _ = _track(
+                NavigationConfig(kind="acoustic", dvl_error=0.3, usbl_rate=rate, seed=seed), 5000
+            )
             drift.append(np.linalg.norm(estimate - truth, axis=1)[2000:])
         rms[rate] = float(np.sqrt(np.mean(np.square(drift))))
     assert rms[1.0] < 0.6 * rms[1 / 60], f"fixed {rms[1.0]:.3f} m rms, dead reckoned {rms[1 / 60]:.3f} m rms"
