@@ -39,6 +39,7 @@ class Frame(TypedDict):
     type: Literal["frame"]
     t: float  # s
     eta: list[float | None]  # (6,) position (m) and attitude (rad)
+    eta_hat: list[float | None]  # (6,) the pose the controller saw: the navigation's estimate (m, rad)
     nu: list[float | None]  # (6,) body velocities (m/s, rad/s)
     p_d: list[float | None]  # (3,) desired position (m)
     psi_path: float | None  # heading of the path tangent (rad; null for a run stored without it)

@@ -59,6 +59,7 @@ def make_frame(
     wall: float | None = None,
     tau_min: Values | None = None,
     tau_max: Values | None = None,
+    eta_hat: Values | None = None,
 ) -> Frame:
     """The frame of one sample; ``error`` is the position error ``||p - p_d||`` (m), NaN as null.
 
@@ -67,7 +68,8 @@ def make_frame(
 
     ``wall`` is the Unix time at which a live frame was computed (null in a replay from files), so
     a client can measure its lag. ``tau_min``/``tau_max`` bound ``tau`` over the samples the frame
-    stands for (``tau`` itself when it stands for one)."""
+    stands for (``tau`` itself when it stands for one). ``eta_hat`` is the pose the controller saw (the
+    navigation's estimate; null for a run stored without it)."""
     p_wanted = _vec(p_d)
     known = [v for v in (*_vec(eta[:3]), *p_wanted) if v is not None]
     error = math.dist(known[:3], known[3:]) if len(known) == 6 else None
@@ -75,6 +77,7 @@ def make_frame(
         "type": "frame",
         "t": float(t),
         "eta": _vec(eta),
+        "eta_hat": _vec([None] * 6 if eta_hat is None else eta_hat),
         "nu": _vec(nu),
         "p_d": p_wanted,
         "psi_path": _num(psi_path),
@@ -131,6 +134,7 @@ def frame_from_log(log: RunLog, k: int) -> Frame:
         time.time(),
         span.min(axis=0) if known else None,
         span.max(axis=0) if known else None,
+        log.eta_hat[k],
     )
 
 
@@ -146,6 +150,7 @@ def frames_from_columns(cols: Mapping[str, Sequence[Any]]) -> list[Frame]:
     tau_cmd = [f"tau_cmd_{j}" for j in range(1, 7)]
     tau_d = [f"tau_d_{j}" for j in range(1, 7)]
     tau_d_hat = [f"tau_d_hat_{j}" for j in range(1, 7)]
+    eta_hat = [f"eta_hat_{j}" for j in range(1, 7)]
     return [
         make_frame(
             cols["t"][i],
@@ -163,6 +168,7 @@ def frames_from_columns(cols: Mapping[str, Sequence[Any]]) -> list[Frame]:
             cols["iter_S"][i],
             cols["solve_ms_H"][i] if "solve_ms_H" in cols else None,
             cols["solve_ms_S"][i] if "solve_ms_S" in cols else None,
+            eta_hat=row(eta_hat, i) if eta_hat[0] in cols else None,
         )
         for i in range(len(cols["t"]))
     ]

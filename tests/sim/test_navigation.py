@@ -7,6 +7,8 @@ import pytest
 
 from app.config.loader import ConfigError, load_config
 from app.config.schema import NavigationConfig
+from app.report.frames import frame_from_log, frames_from_columns
+from app.report.writer import timeseries_columns
 from app.sim.navigation import (
     SOUND_SPEED,
     expected_fix_error,
@@ -106,6 +108,17 @@ def test_the_controller_sees_the_estimate_and_the_metrics_judge_the_truth():
     assert attitude_error.max() < 6 * cfg.navigation.ahrs_error, f"AHRS off by {attitude_error.max():.4f} rad"
     true_error = np.linalg.norm(log.x[-1, :3] - log.p_d[-1])
     assert run.metrics["final_error_m"] == pytest.approx(true_error), "the metrics must judge the true pose"
+
+
+def test_the_record_keeps_truth_and_estimate():
+    run = simulate(load_config("case2", SHORT))
+    log, k = run.log, 250
+    columns = timeseries_columns(log)
+    assert np.array_equal(np.column_stack([columns[f"eta_hat_{i}"] for i in range(1, 7)]), log.eta_hat)
+    assert np.array_equal(np.column_stack([columns[name] for name in ("x", "y", "z")]), log.x[:, :3])
+    live, stored = frame_from_log(log, k), frames_from_columns(columns)[k]
+    assert live["eta_hat"] == stored["eta_hat"] == list(log.eta_hat[k]), "frames carry the estimate"
+    assert live["eta"] == list(log.x[k, :6]) and live["eta"] != live["eta_hat"]
 
 
 def test_perfect_navigation_sees_the_true_pose():
