@@ -30,7 +30,7 @@ from tests.support import LONG, SHORT, submit, wait_ended, wait_progress, wait_u
 
 pytestmark = pytest.mark.timeout(120)
 FRAME_KEYS = {
-    "type", "t", "eta", "nu", "p_d", "psi_path", "tau", "tau_min", "tau_max", "tau_cmd", "tau_d", "tau_d_hat", "w_H",
+    "type", "t", "eta", "eta_hat", "nu", "p_d", "psi_path", "tau", "tau_min", "tau_max", "tau_cmd", "tau_d", "tau_d_hat", "w_H",
     "phase", "iterations",
     "solve_ms",
     "error", "wall",
