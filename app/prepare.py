@@ -14,7 +14,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from functools import partial
 
-from app.config.schema import RunConfig, SolverConfig
+from app.config.schema import NavigationConfig, RunConfig, SolverConfig
 from app.control.registry import CONTROLLERS
 from app.sim.cache import CACHE
 from app.sim.clock import native_clock
@@ -22,7 +22,7 @@ from app.sim.compiled import casadi_graphs
 from app.sim.params import VEHICLES, VehicleParams
 from app.sim.plant import plant_step
 from app.sim.trajectory import run_reference
-from app.simulate import build_loop
+from app.simulate import build_loop, ocean_current
 
 
 @dataclass(frozen=True)
@@ -39,6 +39,8 @@ class Shape:
     solver: SolverConfig
     neurons: int | None  # None: no observer
     fused: bool  # the closed loop runs as native batches (RunConfig.fused)
+    current: tuple[float, float, float] | None  # the plant's ocean current (NED, m/s), None in still water
+    navigation: NavigationConfig | None  # None: perfect navigation (the estimator's library is shaped by it)
 
     @classmethod
     def of(cls, cfg: RunConfig) -> Shape:
@@ -46,14 +48,15 @@ class Shape:
         params = VEHICLES[cfg.vehicle.params]
         p = cfg.pmpc
         shaping = (cfg.controller, params, cfg.T, cfg.vehicle.substeps, p.Np, p.Nc, p.prediction, cfg.solver)
-        return cls(*shaping, neurons, cfg.fused)
+        navigation = cfg.navigation if cfg.navigation.kind == "acoustic" else None
+        return cls(*shaping, neurons, cfg.fused, ocean_current(cfg.current), navigation)
 
 
 def native_tasks(cfg: RunConfig) -> list[Callable[[], object]]:
     """One zero-argument builder per native library a run of ``cfg`` loads: the plant's, those its
     controller declares (``pieces``), and the clock of the native batches."""
     tasks: list[Callable[[], object]] = [
-        partial(plant_step, VEHICLES[cfg.vehicle.params], cfg.T, cfg.vehicle.substeps),
+        partial(plant_step, VEHICLES[cfg.vehicle.params], cfg.T, cfg.vehicle.substeps, ocean_current(cfg.current)),
         *CONTROLLERS[cfg.controller].pieces(cfg),
     ]
     if cfg.fused:

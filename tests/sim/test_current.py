@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from app.config.loader import ConfigError, load_config
+from app.prepare import Shape
 from app.sim.model import VehicleModel, current_effect, current_velocity, state_derivative
 from app.sim.params import PAPER_REMUS
 from app.sim.plant import Plant
@@ -83,3 +84,11 @@ def test_the_observer_absorbs_the_current_into_the_lumped_disturbance():
     effect_rms, error_rms = np.sqrt((effect**2).sum(1).mean()), np.sqrt((error**2).sum(1).mean())
     assert effect_rms > 100, f"the current's effect is only {effect_rms:.1f} N rms: the test would prove nothing"
     assert error_rms < 0.2 * effect_rms, f"estimate off by {error_rms:.1f} N rms of an effect of {effect_rms:.1f} N"
+
+
+def test_a_current_and_acoustic_navigation_are_shapes_of_their_own_to_prepare():
+    """A worker that prepared still-water case2 has not prepared its plant in a current (app.prepare)."""
+    still = Shape.of(load_config("case2"))
+    assert Shape.of(load_config("case2", {"current.speed": 0.0, "current.heading": 1.0})) == still
+    assert Shape.of(load_config("case2", {"current.speed": 0.2})) != still
+    assert Shape.of(load_config("case2", {"navigation.kind": "acoustic"})) != still
