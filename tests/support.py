@@ -2,7 +2,7 @@
 
 Fixtures stay in the ``conftest.py`` files and build on this module; tests import from here (never
 from a ``conftest``), so any subset of the suite collects on its own. Servers in subprocesses start
-through :class:`app.api.probe.ServiceProcess`, the one launcher.
+through :class:`tests.probe.ServiceProcess`, the one launcher.
 """
 
 from __future__ import annotations

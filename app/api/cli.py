@@ -17,6 +17,9 @@ from pydantic import ValidationError
 from app.api.settings import Settings
 
 TOKEN_ENV = "UUV_API_TOKEN"  # where the API token is read from when --api-token is not given
+# on SIGTERM or Ctrl-C, how long open requests and websockets get before the app stops (its workers
+# then get app.api.executors.STOP_JOIN_S, and their running jobs are marked interrupted)
+STOP_GRACE_S = 5
 
 
 def _default(name: str) -> Any:
@@ -46,6 +49,9 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-queue", type=int, help=_help("max_queue"))
     parser.add_argument("--max-jobs-per-client", type=int, help=_help("max_jobs_per_client"))
     parser.add_argument("--max-sweep-jobs", type=int, help=_help("max_sweep_jobs"))
+    parser.add_argument(
+        "--keep-days", type=int, metavar="N", help=_help("keep_days", "; checked at start, then hourly")
+    )
     parser.add_argument(
         "--api-token",
         help=f"{Settings.model_fields['api_token'].description} (Authorization: Bearer TOKEN; websockets "
@@ -80,6 +86,7 @@ OPTIONS = (
     "max_queue",
     "max_jobs_per_client",
     "max_sweep_jobs",
+    "keep_days",
 )
 
 
@@ -90,6 +97,15 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
     if token:
         values["api_token"] = token
     return Settings(**values, scene=not args.no_scene, insecure=args.insecure, cors_origins=tuple(args.cors_origin))
+
+
+def scene_link(settings: Settings) -> str:
+    """The URL that opens the 3D scene: through the API's door, which keeps the token in a cookie
+    (app/api/scene_door.py). The token itself is not printed: logs are read by more people than it is."""
+    host = {"0.0.0.0": "<this host>", "::": "<this host>"}.get(settings.host, settings.host)
+    if ":" in host:
+        host = f"[{host}]"  # an IPv6 literal
+    return f"http://{host}:{settings.port}/scene" + ("?token=<the API token>" if settings.api_token is not None else "")
 
 
 def serve_command(args: argparse.Namespace) -> int:
@@ -117,7 +133,15 @@ def serve_command(args: argparse.Namespace) -> int:
     if problem is not None:
         print(f"error: {problem}", file=sys.stderr)
         return 1
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, ws_max_size=settings.max_body_bytes)
+    if settings.scene:
+        print(f"3D scene: open {scene_link(settings)}", file=sys.stderr)
+    uvicorn.run(
+        create_app(settings),
+        host=settings.host,
+        port=settings.port,
+        ws_max_size=settings.max_body_bytes,
+        timeout_graceful_shutdown=STOP_GRACE_S,
+    )
     return 0
 
 

@@ -10,7 +10,9 @@ from typing import Any
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 
+from app.api import scene_door
 from app.api.db import Database
+from app.api.disk import add_disk_full_handler
 from app.api.errors import add_error_handlers
 from app.api.executors import make_executor
 from app.api.limits import BodySizeLimit
@@ -53,6 +55,7 @@ def create_app(settings: Settings) -> FastAPI:
         redoc_url=None,
     )
     add_error_handlers(app)
+    add_disk_full_handler(app, settings.data_dir)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_middleware(AccessGuard, token=settings.api_token, origins=settings.own_origins)
     # outermost, so that preflights (which carry no token) are answered for the allowed origins only
@@ -64,6 +67,7 @@ def create_app(settings: Settings) -> FastAPI:
         allow_headers=["Authorization", "Content-Type"],
     )
     app.include_router(api_router)
+    app.include_router(scene_door.router)
     mount_web(app)
     return app
 
@@ -73,7 +77,7 @@ def start_scene(settings: Settings) -> Any:
     from app.scene.server import SceneServer  # viser is imported only when the scene is wanted
 
     scene = SceneServer(
-        settings.loopback_url, host=settings.scene_host, port=settings.scene_port, api_token=settings.api_token
+        settings.loopback_url, host=settings.scene_bind, port=settings.scene_port, api_token=settings.api_token
     )
     scene.start()
     return scene

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from app.api.disk import disk_full_message, is_disk_full
 from app.config.loader import validate
 from app.messages import EditRecord, Outcome, WorkerMessage, failure
 from app.prepare import prepare
@@ -142,8 +143,17 @@ def run_and_write(
         write_results(result, Path(spec.out_dir), spec.figures)
     except Exception as exc:  # noqa: BLE001 - a run whose files cannot be written has failed
         traceback.print_exc()
-        return failure(f"writing results failed: {type(exc).__name__}: {exc}")
+        return write_failure(exc, Path(spec.out_dir))
     return outcome_of(result)
+
+
+def write_failure(exc: Exception, out_dir: Path) -> Outcome:
+    """The outcome of a run whose files could not be written into ``out_dir``; a full disk is named
+    as such, with the data dir it is under (``<data_dir>/jobs/<id>``)."""
+    detail = f"{type(exc).__name__}: {exc}"
+    if is_disk_full(exc):
+        return failure(f"{disk_full_message(out_dir.parent.parent, 'the results')} ({detail})")
+    return failure(f"writing results failed: {detail}")
 
 
 def exit_with_parent(poll_s: float = ORPHAN_POLL_S) -> None:

@@ -113,10 +113,12 @@ class NumericEvaluation(Numbers):
         super().__init__()
         self.mpcs, self.blocks = mpcs, blocks
         self.status = dict.fromkeys(mpcs, "")  # each sub-problem's last solver status
+        self.failed = False  # whether a sub-problem failed since the loop last cleared it
         self._skipped = {
             name: Solve(self.zeros(mpc.n_x), self.zeros(mpc.n_x), self.zeros(mpc.n_g), False, 0.0, 0.0, self.zeros(6))
             for name, mpc in mpcs.items()
         }
+        self._solution = {name: mpc.solution for name, mpc in mpcs.items()}  # each one's output buffers
         self._u0 = {name: mpc.solution[0][:6] for name, mpc in mpcs.items()}  # views of each point
 
     def solve(self, name: str, ran: Value, eta: Value, nu_prev: Value, p_ref: Value, nominal: Value) -> Solve:
@@ -124,7 +126,10 @@ class NumericEvaluation(Numbers):
             return self._skipped[name]
         mpc = self.mpcs[name]
         ok, self.status[name], iterations, solve_ms = mpc.evaluate(eta, nu_prev, p_ref, nominal)
-        return Solve(*mpc.solution, ok, solve_ms, iterations, self._u0[name])
+        if not ok:
+            self.failed = True
+        x, lam_x, lam_g = self._solution[name]
+        return Solve(x, lam_x, lam_g, ok, solve_ms, iterations, self._u0[name])
 
     def call(self, name: str, **inputs: Value) -> dict[str, Value]:
         return self.blocks[name](**inputs)
@@ -152,21 +157,25 @@ class SampleBySample:
         self.tau_max = tau_limit(plant)
 
     def advance(self, start: int, stop: int, log: RunLog) -> None:
-        ctrl, ev, plant, shapes, tau_max = self.controller, self.evaluation, self.plant, self.shapes, self.tau_max
-        state, sample, reference, Np = carried(ctrl, plant), ctrl.sample, ctrl.reference, ctrl.Np
+        ctrl, ev, shapes, tau_max = self.controller, self.evaluation, self.shapes, self.tau_max
+        state, sample, Np = carried(ctrl, self.plant), ctrl.sample, ctrl.Np
+        before, weight, write, tau_d = ctrl.before, ctrl.weight, log.write, log.tau_d
+        p_ref = ctrl.reference.ravel()  # p_d(k+1 .. k+Np) is p_ref[3 (k+1) : 3 (k+1+Np)]
         x, noise = state["x"], navigation_noise(ctrl, log.t.size)
+        others = [(name, array) for name, array in state.items() if name != "x"]  # the plant's state last
         for k in range(start, stop):
-            ctrl.before(k)
-            p_ref = reference[k + 1 : k + 1 + Np].ravel()
-            nxt, record = sample(ev, shapes, state, Inputs(p_ref, log.tau_d[k], ctrl.weight(k), tau_max, noise[k]))
-            log.write(k, record)
+            before(k)
+            nxt, record = sample(
+                ev, shapes, state, Inputs(p_ref[3 * k + 3 : 3 * (k + 1 + Np)], tau_d[k], weight(k), tau_max, noise[k])
+            )
+            write(k, record)
             log.n = k + 1
-            failed = [bool(record[ran]) and not record[ok] for ran, ok in _FLAG_PAIRS]
-            if any(failed):
-                record_events(ctrl, k, failed, ev.status)
-            for name, value in nxt.items():  # the plant's state last: the others may read it
-                if value is not state[name] and name != "x":
-                    state[name][:] = value
+            if ev.failed:
+                ev.failed = False
+                record_events(ctrl, k, [bool(record[ran]) and not record[ok] for ran, ok in _FLAG_PAIRS], ev.status)
+            for name, array in others:
+                if (value := nxt.get(name, array)) is not array:
+                    array[:] = value
             x[:] = nxt["x"]
             if diverged(x):
                 return

@@ -1,4 +1,4 @@
-"""Real ``uuv serve`` processes on 127.0.0.1 free ports (see app/api/probe.py), shared per module."""
+"""Real ``uuv serve`` processes on 127.0.0.1 free ports (see tests/probe.py), shared per module."""
 
 from __future__ import annotations
 
