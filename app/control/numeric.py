@@ -23,6 +23,7 @@ from app.control.algorithm1 import RAN_OK, Inputs, Shapes, Solve, events
 from app.control.arithmetic import Numbers, Value
 from app.control.mpc import KinematicMPC
 from app.messages import Event
+from app.sim.navigation import Navigation
 from app.sim.plant import Plant
 from app.sim.runner import RunLog, diverged
 
@@ -84,12 +85,20 @@ def shapes(controller: Composed) -> Shapes:
         n_u={name: 6 * mpc.Nc for name, mpc in controller.mpcs.items()},
         T=controller.T,
         observer="observer" in controller.blocks,
+        navigation="navigation" in controller.blocks,
     )
 
 
 def carried(controller: Composed, plant: Plant) -> dict[str, NDArray[np.float64]]:
-    """The loop's carried state: the plant's and the controller's arrays, by name."""
-    return {"x": plant.x, **controller.carried()}
+    """The loop's carried state: the plant's, the controller's and its navigation's arrays, by name."""
+    navigation = controller.blocks.get("navigation")
+    return {"x": plant.x, **controller.carried(), **(navigation.state if isinstance(navigation, Navigation) else {})}
+
+
+def navigation_noise(controller: Composed, steps: int) -> NDArray[np.float64]:
+    """The navigation's noise, one row per sample (``(steps, NOISE)``; no columns under perfect navigation)."""
+    navigation = controller.blocks.get("navigation")
+    return navigation.noise if isinstance(navigation, Navigation) else np.zeros((steps, 0))
 
 
 def tau_limit(plant: Plant) -> NDArray[np.float64]:
@@ -152,12 +161,12 @@ class SampleBySample:
         state, sample, Np = carried(ctrl, self.plant), ctrl.sample, ctrl.Np
         before, weight, write, tau_d = ctrl.before, ctrl.weight, log.write, log.tau_d
         p_ref = ctrl.reference.ravel()  # p_d(k+1 .. k+Np) is p_ref[3 (k+1) : 3 (k+1+Np)]
-        x = state["x"]
+        x, noise = state["x"], navigation_noise(ctrl, log.t.size)
         others = [(name, array) for name, array in state.items() if name != "x"]  # the plant's state last
         for k in range(start, stop):
             before(k)
             nxt, record = sample(
-                ev, shapes, state, Inputs(p_ref[3 * k + 3 : 3 * (k + 1 + Np)], tau_d[k], weight(k), tau_max)
+                ev, shapes, state, Inputs(p_ref[3 * k + 3 : 3 * (k + 1 + Np)], tau_d[k], weight(k), tau_max, noise[k])
             )
             write(k, record)
             log.n = k + 1
