@@ -23,7 +23,7 @@ from app.sim.disturbance import disturbance_series
 from app.sim.metrics import compute_metrics
 from app.sim.model import VehicleModel
 from app.sim.params import VEHICLES
-from app.sim.phases import phase_series
+from app.sim.phases import Phase, transition_start
 from app.sim.plant import Plant
 from app.sim.runner import Callback, Controller, Event, RunLog, Stepper, run_closed_loop
 from app.sim.trajectory import path_attitude, run_reference
@@ -80,7 +80,7 @@ class LiveConfig:
         except ConfigError as exc:
             self.events.append(Event(k, t, "update_rejected", str(exc)))
             return
-        live, restart = classify_changes(self.cfg, new, k)
+        live, restart = classify_changes(self.cfg, new, k, transition_start(self.log.phase[:k]) is not None)
         if not hasattr(self.controller, "update"):  # a controller without live updates takes none
             restart = sorted(live + restart)
         if restart:
@@ -88,7 +88,6 @@ class LiveConfig:
             return
         cast(LiveUpdatable, self.controller).update(new)
         later = slice(k, None)
-        self.log.phase[later] = phase_series(self.log.t.size, new.allocator.k_T1, new.allocator.k_T2)[later]
         self.log.tau_d[later] = disturbance_series(new.disturbance, self.log.t[later])
         self.events.append(Event(k, t, "config_updated", json.dumps(dict(overrides))))
         self.applied.append(Edit(k=k, overrides=dict(overrides)))
@@ -118,7 +117,7 @@ def simulate(
         t=t,
         p_d=reference[:steps],
         tau_d=disturbance_series(cfg.disturbance, t),
-        phase=phase_series(steps, cfg.allocator.k_T1, cfg.allocator.k_T2),
+        phase=np.full(steps, Phase.SEARCH, dtype=np.int8),  # each sample's as it runs (app.control.allocator)
         path_attitude=path_attitude(reference[:steps], cfg.T),
     )
     plant, controller, stepper = build_loop(cfg, reference)

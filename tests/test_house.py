@@ -48,10 +48,11 @@ def test_flatten_and_lookup_are_inverse_on_a_config():
 
 def test_phase_bounds_are_reported_once_per_phase():
     cfg = get_preset("case2")
-    bounds = PhaseBounds(cfg.constraints, k_T1=10)
-    seen = [bounds.changed(k) for k in range(20)]
-    assert seen[0] == cfg.constraints.search and seen[10] == cfg.constraints.docking
-    assert all(b is None for k, b in enumerate(seen) if k not in (0, 10)), seen
+    imposed: list = []
+    bounds = PhaseBounds(cfg.constraints, imposed.append)
+    for k in range(20):
+        bounds(docking=k >= 10)
+    assert imposed == [cfg.constraints.search, cfg.constraints.docking], imposed
 
 
 def test_building_the_server_imports_no_plotting_library():

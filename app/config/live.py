@@ -1,7 +1,8 @@
 """Which config changes a running simulation can take, and which need a restart.
 
 Gains, weights, bounds and the disturbance can change between two samples; so can ``k_T1`` and
-``k_T2`` while neither the old nor the new value has been passed. Everything that shapes the
+``k_T2`` while neither the old nor the new value has been passed (under the range trigger: while
+it has not fired), and the signal range until the range trigger fires. Everything that shapes the
 problems or the run itself (horizons, solver, controller, vehicle, trajectory, sample time,
 duration, initial state, observer kind and size) needs a restart.
 """
@@ -21,6 +22,7 @@ LIVE_FIELDS = frozenset(
     | {f"observer.{f}" for f in ("a", "b", "m", "n", "mu1", "mu2", "tau_span", "nu_span", "width_tau", "width_nu")}
 )
 SWITCHING = ("allocator.k_T1", "allocator.k_T2")
+UNTIL_TRIGGERED = "allocator.signal_range"
 
 
 def changed_fields(old: RunConfig, new: RunConfig) -> list[str]:
@@ -39,13 +41,18 @@ def changed_fields(old: RunConfig, new: RunConfig) -> list[str]:
     return sorted(walk(old, new, ""))
 
 
-def classify_changes(old: RunConfig, new: RunConfig, k_next: int) -> tuple[list[str], list[str]]:
-    """``(live, restart)``: the changed fields a run whose next sample is ``k_next`` can take from
-    that sample on, and those it cannot."""
+def classify_changes(
+    old: RunConfig, new: RunConfig, k_next: int, transition_started: bool = False
+) -> tuple[list[str], list[str]]:
+    """``(live, restart)``: the changed fields a run whose next sample is ``k_next`` (and whose
+    transition has started, or not) can take from that sample on, and those it cannot."""
     live: list[str] = []
     restart: list[str] = []
+    by_range = old.allocator.trigger == "range" == new.allocator.trigger
     for key in changed_fields(old, new):
-        if key in SWITCHING:
+        if key == UNTIL_TRIGGERED or (key in SWITCHING and by_range):
+            (restart if transition_started else live).append(key)
+        elif key in SWITCHING:
             field = key.split(".")[1]
             passed = min(getattr(old.allocator, field), getattr(new.allocator, field)) < k_next
             (restart if passed else live).append(key)

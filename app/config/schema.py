@@ -197,6 +197,15 @@ class PMPCConfig:
 class AllocatorConfig:
     k_T1: int = param(1400, "samples", "Sample at which the transition from SMPC to HMPC starts (Eq. 29)", ge=0)
     k_T2: int = param(1600, "samples", "Sample at which HMPC has fully taken over (Eq. 29)", ge=0)
+    trigger: Literal["time", "range"] = param(
+        "time",
+        "-",
+        "time: the transition starts at k_T1; range: at the first sample whose navigated distance to the "
+        "docking station is at most signal_range (paper section 2), lasting k_T2 - k_T1 samples (Eq. 31)",
+    )
+    signal_range: float = param(
+        10.0, "m", "range trigger: the docking station's signal range (distance to the station)", gt=0.0, le=1e5
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> AllocatorConfig:
@@ -317,6 +326,32 @@ class MetricsConfig:
 
 
 @dataclass(frozen=True, config=STRICT)
+class DockConfig:
+    """The docking station at the end of the docking line and the tolerances of its verdict (SPEC 4c)."""
+
+    funnel_radius: float = param(
+        0.4, "m", "Funnel mouth radius: largest lateral miss from the station's axis at the entry plane", gt=0.0, le=100.0
+    )
+    max_heading_error: Angle = param(
+        math.radians(10.0), "rad", "Largest heading error from the station's axis at the entry plane", gt=0.0, le=math.pi
+    )
+    max_pitch_error: Angle = param(
+        math.radians(10.0), "rad", "Largest pitch error from the station's axis at the entry plane", gt=0.0, le=math.pi
+    )
+    max_speed: float | None = param(
+        None, "m/s", "Largest speed at the entry plane (null: any)", gt=0.0, le=100.0
+    )
+    overrun: float = param(
+        1.0,
+        "m",
+        "How far the docking line runs on past the entry plane (the station sits this far before the line's end, "
+        "so that a vehicle trailing its reference still crosses the plane)",
+        ge=0.0,
+        le=1e4,
+    )
+
+
+@dataclass(frozen=True, config=STRICT)
 class Edit:
     """One entry of a run's edit schedule: dotted overrides that take effect before sample ``k`` runs,
     as a live edit would (app.config.live says which fields may change mid-run)."""
@@ -347,6 +382,7 @@ class RunConfig:
     smc: SMCConfig = param(SMCConfig(), "-", "Sliding-mode velocity controller of the mpc-smc baseline")
     nmpc: NMPCConfig = param(NMPCConfig(), "-", "Nonlinear MPC of the mpc baseline")
     metrics: MetricsConfig = param(MetricsConfig(), "-", "Measures")
+    dock: DockConfig = param(DockConfig(), "-", "Docking station and its verdict (search-dock trajectories)")
     edits: tuple[Edit, ...] = param(
         (),
         "-",
@@ -379,6 +415,8 @@ class RunConfig:
             )
         if self.steps < 1:
             raise ValueError(f"duration ({self.duration} s) must cover at least one sample of T ({self.T} s)")
+        if self.allocator.trigger == "range" and self.trajectory.kind == "spiral":
+            raise ValueError("allocator.trigger = range needs a docking station: a search-dock trajectory")
         samples = [edit.k for edit in self.edits]
         if samples != sorted(samples) or (samples and samples[-1] >= self.steps):
             raise ValueError(

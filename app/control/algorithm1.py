@@ -32,7 +32,8 @@ RAN_OK = {name: (f"{name[0]}_ran", f"{name[0]}_ok") for name in SUB_PROBLEMS}  #
 FLAGS = tuple(flag for pair in RAN_OK.values() for flag in pair)  # s_ran, s_ok, h_ran, ...
 WARM = {name: tuple(f"{name}_{key}" for key in WARM_START) for name in SUB_PROBLEMS}  # its carried warm start
 VECTORS = {"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_r": 6}  # a sample's record: its vectors,
-SCALARS = ("w_H", "solve_ms_S", "solve_ms_H", "iter_S", "iter_H")  # its scalars and its FLAGS
+SCALARS = ("w_H", "solve_ms_S", "solve_ms_H", "iter_S", "iter_H", "phase", "station_distance", "triggered")
+# (its scalars, the allocator's among them, and its FLAGS)
 
 
 class Solve(NamedTuple):
@@ -49,11 +50,11 @@ class Solve(NamedTuple):
 
 class Inputs(NamedTuple):
     """What a sample reads besides its state: ``p_d(k+1 .. k+Np)`` (3 Np,: x, y, z of each sample in
-    turn), the disturbance (6,), the HMPC weight and the actuator limit (6,; inf where unlimited)."""
+    turn), the disturbance (6,), the sample's number ``k`` and the actuator limit (6,; inf where unlimited)."""
 
     p_ref: Value
     tau_d: Value
-    w_H: Value
+    k: Value
     tau_max: Value
 
 
@@ -152,10 +153,24 @@ def hard_chain(
     return ev.unless_skipped(ran, chain, skipped)
 
 
-def pmpc(ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs) -> Kinematics:
+def navigated_position(state: State) -> Value:
+    """The position the controller sees (3,): the one place that says which (today the plant's)."""
+    return state["x"][:3]
+
+
+def allocate(ev: Evaluation, state: State, carried: dict[str, Value], k: Value) -> dict[str, Value]:
+    """The weight allocator at sample ``k`` (Eqs. 29-31, app.control.allocator): ``w_H``, the phase, the
+    navigated distance to the station and whether the range trigger fired; its trigger carried on."""
+    out = {name: value[0] for name, value in ev.call("allocator", k=k, k_T1=state["k_T1"], position=navigated_position(state)).items()}  # scalars, (1,) on numbers
+    carried["k_T1"] = out["k_T1_next"]
+    return {"w_H": out["w_H"], "phase": out["phase"], "station_distance": out["distance"], "triggered": out["triggered"]}
+
+
+def pmpc(
+    ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs, w_H: Value
+) -> Kinematics:
     """The PMPC (Eqs. 23-31): SMPC where ``w_H < 1``, HMPC and its fallbacks where ``w_H > 0``
     (Algorithm 1), blended ``O_p = w_S O_S + w_H O_H`` (Eq. 23; a failed SMPC holds its share)."""
-    w_H = inputs.w_H
     s_ran = w_H < 1
     eta, nu_prev = state["x"][:6], state["nu_prev"]
     smpc = ev.solve("smpc", s_ran, eta, nu_prev, inputs.p_ref, state["smpc_x0"][: shapes.n_u["smpc"]])
@@ -173,7 +188,9 @@ def pmpc_fttsmc_sample(
 ) -> tuple[dict[str, Value], dict[str, Value]]:
     """One sample of the PMPC-FTTSMC and the plant: ``(carried state, record)``."""
     carried: dict[str, Value] = {}
-    kin = pmpc(ev, shapes, state, carried, inputs)
+    phase = allocate(ev, state, carried, inputs.k)
+    w_H = phase["w_H"]
+    kin = pmpc(ev, shapes, state, carried, inputs, w_H)
     nu, nu_prev = state["x"][6:], state["nu_prev"]
     nu_r, nu_r_dot = _reference(shapes, state, kin.O)
     if shapes.observer:
@@ -192,38 +209,43 @@ def pmpc_fttsmc_sample(
     carried.update({"int_e": out["int_e_next"], "int_sig": out["int_sig_next"]})
     record = _actuated(ev, state, carried, inputs, out["tau"], tau_d_hat, nu_r)
     carried.update({"nu_prev": nu, "tau_prev": record["tau"]})  # the observer's input: the force applied
-    w_H = inputs.w_H
-    return carried, _record(ev, record, kin, w_H < 1, w_H > 0, w_H)
+    return carried, _record(ev, {**record, **phase}, kin, w_H < 1, w_H > 0, w_H)
 
 
 def mpc_smc_sample(
     ev: Evaluation, shapes: Shapes, state: State, inputs: Inputs
 ) -> tuple[dict[str, Value], dict[str, Value]]:
     """One sample of the MPC-SMC baseline (SPEC section 5) and the plant: HMPC and its fallbacks on
-    every sample, ``nu_r = nu(k-1) + O_H`` (Eq. 37), the SMC, no observer (``tau_d_hat`` NaN)."""
+    every sample, ``nu_r = nu(k-1) + O_H`` (Eq. 37), the SMC, no observer (``tau_d_hat`` NaN); the hard
+    bounds those of the phase (app.control.phase_bounds)."""
     carried: dict[str, Value] = {}
+    phase = allocate(ev, state, carried, inputs.k)
+    ev.call("bounds", docking=phase["phase"] > 0)
     hard = hard_chain(ev, shapes, 1, state, carried, inputs.p_ref)
     kin = Kinematics(hard.O, hard.solve_ms, hard.iterations, {"s_ran": 0, "s_ok": 0, **hard.flags})
     nu_r, nu_r_dot = _reference(shapes, state, kin.O)
     out = ev.call("smc", nu=state["x"][6:], nu_r=nu_r, nu_r_dot=nu_r_dot, int_e=state["int_e"])
     carried.update({"int_e": out["int_e_next"], "nu_prev": state["x"][6:]})
     no_estimate = ev.zeros(6) + math.nan
-    return carried, _record(ev, _actuated(ev, state, carried, inputs, out["tau"], no_estimate, nu_r), kin, 0, 1, 1.0)
+    vectors = _actuated(ev, state, carried, inputs, out["tau"], no_estimate, nu_r)
+    return carried, _record(ev, {**vectors, **phase}, kin, 0, 1, 1.0)
 
 
 def nmpc_sample(
     ev: Evaluation, shapes: Shapes, state: State, inputs: Inputs
 ) -> tuple[dict[str, Value], dict[str, Value]]:
     """One sample of the traditional MPC baseline (SPEC section 5) and the plant: the forces of one
-    NLP over the vehicle model (app.control.nmpc; numbers only), no observer, no weight allocator."""
+    NLP over the vehicle model (app.control.nmpc; numbers only), no observer, no weight (the allocator
+    only says the phase, whose hard bounds the NLP holds)."""
     carried: dict[str, Value] = {}
+    phase = allocate(ev, state, carried, inputs.k)
+    ev.call("bounds", docking=phase["phase"] > 0)
     out = ev.call("nmpc", x=state["x"], p_ref=inputs.p_ref)
     nan = math.nan
     no_estimate = ev.zeros(6) + nan
     kin = Kinematics(ev.zeros(6), (nan, out["solve_ms"]), (nan, out["iterations"]), dict.fromkeys(FLAGS, 0))
-    return carried, _record(
-        ev, _actuated(ev, state, carried, inputs, out["tau"], no_estimate, out["nu_r"]), kin, 0, 1, nan
-    )
+    vectors = _actuated(ev, state, carried, inputs, out["tau"], no_estimate, out["nu_r"])
+    return carried, _record(ev, {**vectors, **phase}, kin, 0, 1, nan)
 
 
 def _reference(shapes: Shapes, state: State, O: Value) -> tuple[Value, Value]:
@@ -251,7 +273,8 @@ def _actuated(
 def _record(
     ev: Evaluation, vectors: dict[str, Value], kin: Kinematics, s_ran: Value, h_ran: Value, w_H: Value
 ) -> dict[str, Value]:
-    """A sample's record: solve times and iterations NaN where the sub-problem did not run."""
+    """A sample's record: ``vectors`` (and the allocator's scalars), ``w_H``, solve times and iterations
+    NaN where the sub-problem did not run."""
     (ms_S, ms_H), (it_S, it_H), nan = kin.solve_ms, kin.iterations, math.nan
     return {
         **vectors,

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from app.config.schema import RunConfig
 from app.control.algorithm1 import pmpc_fttsmc_sample
+from app.control.allocator import WeightAllocator, allocator_step
 from app.control.fttsmc import FTTSMC, fttsmc_step
 from app.control.numeric import Block, Sample
 from app.control.observer import RBFObserver, observer_step
@@ -40,7 +41,8 @@ class PMPCFTTSMC:
             RBFObserver(model, cfg.T, cfg.vehicle.substeps, cfg.observer, nu0) if cfg.observer.kind != "none" else None
         )
         self.mpcs = self.pmpc.mpcs
-        self.blocks: dict[str, Block] = {"fttsmc": self.fttsmc}
+        self.allocator = WeightAllocator(cfg)
+        self.blocks: dict[str, Block] = {"allocator": self.allocator, "fttsmc": self.fttsmc}
         if self.observer is not None:
             self.blocks["observer"] = self.observer
         self.nu_prev = nu0.copy()  # nu(k-1)
@@ -53,14 +55,14 @@ class PMPCFTTSMC:
         tasks: list[Callable[[], object]] = []
         if cfg.observer.kind != "none":
             tasks.append(partial(observer_step, params, cfg.T, cfg.observer.neurons, cfg.vehicle.substeps))
-        return [*tasks, *kinematic_pieces(cfg), partial(fttsmc_step, params, cfg.T)]
+        return [*tasks, *kinematic_pieces(cfg), partial(fttsmc_step, params, cfg.T), allocator_step]
 
     @property
     def sample(self) -> Sample:
         return pmpc_fttsmc_sample
 
     def carried(self) -> dict[str, NDArray[np.float64]]:
-        state = {"nu_prev": self.nu_prev, "tau_prev": self.tau_prev}
+        state = {"nu_prev": self.nu_prev, "tau_prev": self.tau_prev, **self.allocator.state}
         if self.observer is not None:
             state.update(self.observer.state)
         state.update(self.fttsmc.state)
@@ -68,15 +70,13 @@ class PMPCFTTSMC:
             state.update({f"{name}_{key}": value for key, value in mpc.warm_start.items()})
         return state
 
-    def weight(self, k: int) -> float:
-        return self.pmpc.weight(k)
-
     def before(self, k: int) -> None:
         """Nothing: the PMPC's bounds change only by a live edit."""
 
     def update(self, cfg: RunConfig) -> None:
         """Apply the live-editable fields of ``cfg`` (app.config.live) from the next sample on."""
         self.pmpc.configure(cfg)
+        self.allocator.configure(cfg)
         self.fttsmc.set_gains(cfg.fttsmc)
         if self.observer:
             self.observer.set_gains(cfg.observer)

@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 from app.control.algorithm1 import FLAGS, SCALARS, SUB_PROBLEMS, VECTORS, WARM_START, Inputs, Solve
 from app.control.arithmetic import Symbols
 from app.control.mpc import KinematicMPC, feasible
-from app.control.numeric import Composed, carried, record_events, shapes, tau_limit
+from app.control.numeric import Composed, carried, record_events, record_trigger, shapes, tau_limit
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import CACHE
 from app.sim.clock import native_clock
@@ -90,6 +90,7 @@ RECORD = _Layout({**VECTORS, **dict.fromkeys(SCALARS + FLAGS, 1)})
 _X = RECORD.parts["x"].slice
 _RAN = [RECORD.parts[f"{name[0]}_ran"].start for name in SUB_PROBLEMS]
 _OK = [RECORD.parts[f"{name[0]}_ok"].start for name in SUB_PROBLEMS]
+_TRIGGERED, _DISTANCE = RECORD.parts["triggered"].start, RECORD.parts["station_distance"].start
 # The fused graph knows that a solve failed, not its solver's status: daqp's bound test failed
 STATUS = {
     "smpc": "infeasible or failed (daqp)",
@@ -239,31 +240,31 @@ class FusedStep:
         return CACHE.get_or_build(key, build)
 
     def _sample_function(self, symbols: dict[str, ca.MX], with_backup: bool) -> ca.Function:
-        """``(carry, p_ref, tau_d, w_H, tau_max, *parameters) -> (carry', record)``: the controller's
-        composition of one sample, on symbols."""
+        """``(carry, p_ref, tau_d, k, tau_max, *parameters) -> (carry', record)``: the controller's
+        composition of one sample ``k``, on symbols."""
         ctrl = self.controller
         carry_in = ca.MX.sym("carry", self.layout.size)
         state = self.layout.split(carry_in)
-        p_ref, tau_d, w_H, tau_max = (
-            ca.MX.sym(n, size) for n, size in (("p_ref", 3 * ctrl.Np), ("tau_d", 6), ("w_H", 1), ("tau_max", 6))
+        p_ref, tau_d, k, tau_max = (
+            ca.MX.sym(n, size) for n, size in (("p_ref", 3 * ctrl.Np), ("tau_d", 6), ("k", 1), ("tau_max", 6))
         )
         ev = SymbolicEvaluation(ctrl, self.plant, symbols, state, self.clock, with_backup)
-        nxt, record = ctrl.sample(ev, self.shapes, state, Inputs(p_ref, tau_d, w_H, tau_max))
+        nxt, record = ctrl.sample(ev, self.shapes, state, Inputs(p_ref, tau_d, k, tau_max))
         nxt = {name: nxt.get(name, value) for name, value in state.items()}  # the rest as it was
         return ca.Function(
             "fused_sample",
-            [carry_in, p_ref, tau_d, w_H, tau_max, *symbols.values()],
+            [carry_in, p_ref, tau_d, k, tau_max, *symbols.values()],
             [self.layout.join(nxt), RECORD.join({name: ca.MX(value) for name, value in record.items()})],
         )
 
     def _batch_function(self, sample: ca.Function, symbols: dict[str, ca.MX]) -> ca.Function:
-        """``BATCH`` samples chained: ``(carry, reference, tau_d, w_H, n, tau_max, *parameters) ->
-        (carry after n samples, records)``; sample ``j`` runs if ``j < n``, on the reference rows
-        ``j + 1 .. j + Np`` of the window (``(BATCH + Np, 3)`` row-major)."""
+        """``BATCH`` samples chained: ``(carry, reference, tau_d, k, n, tau_max, *parameters) ->
+        (carry after n samples, records)``; sample ``j`` (number ``k + j``) runs if ``j < n``, on the
+        reference rows ``j + 1 .. j + Np`` of the window (``(BATCH + Np, 3)`` row-major)."""
         Np = self.controller.Np
         carry_in = ca.MX.sym("carry", self.layout.size)
         window, tau_d = ca.MX.sym("reference", 3, BATCH + Np), ca.MX.sym("tau_d", 6, BATCH)
-        w_H, n, tau_max = ca.MX.sym("w_H", BATCH), ca.MX.sym("n"), ca.MX.sym("tau_max", 6)
+        k, n, tau_max = ca.MX.sym("k"), ca.MX.sym("n"), ca.MX.sym("tau_max", 6)
         parameters = list(symbols.values())
         passed = sample.mx_in()
         skip = ca.Function("skip_sample", passed, [passed[0], ca.MX.zeros(RECORD.size)])
@@ -271,13 +272,13 @@ class FusedStep:
         carry, records = carry_in, []
         for j in range(BATCH):
             p_ref = ca.vec(window[:, j + 1 : j + 1 + Np])
-            carry, record = maybe(j < n, carry, p_ref, tau_d[:, j], w_H[j], tau_max, *parameters)
+            carry, record = maybe(j < n, carry, p_ref, tau_d[:, j], k + j, tau_max, *parameters)
             records.append(record)
         return ca.Function(
             "fused_batch",
-            [carry_in, window, tau_d, w_H, n, tau_max, *parameters],
+            [carry_in, window, tau_d, k, n, tau_max, *parameters],
             [carry, ca.horzcat(*records)],
-            ["carry", "reference", "tau_d", "w_H", "n", "tau_max", *symbols],
+            ["carry", "reference", "tau_d", "k", "n", "tau_max", *symbols],
             ["carry_next", "records"],
         )
 
@@ -327,9 +328,7 @@ class FusedStep:
         window = ctrl.reference[first : first + n + ctrl.Np]
         inputs["reference"][: window.size] = window.ravel()  # (rows, 3) row-major: (3, rows)
         inputs["tau_d"][: 6 * n] = log.tau_d[first : first + n].ravel()
-        w_H = inputs["w_H"]
-        for j in range(n):
-            w_H[j] = ctrl.weight(first + j)
+        inputs["k"][0] = first
         inputs["n"][0] = n
         call()
         return call.outputs["records"].reshape(BATCH, RECORD.size)[:n]
@@ -352,6 +351,8 @@ class FusedStep:
         log.scalars["step_ms"][rows] = step_ms
         log.n = first + kept
         self.plant.x[:] = states[kept] if kept < n else self._carry[self.layout.parts["x"].slice]
+        for j in np.flatnonzero(records[:kept, _TRIGGERED]):
+            record_trigger(self.controller, first + int(j), float(records[j, _DISTANCE]))
         failed = records[:kept, _RAN] > records[:kept, _OK]  # ran and did not succeed
         for j in np.flatnonzero(failed.any(axis=1)):
             record_events(self.controller, first + int(j), list(failed[j]), STATUS)

@@ -2,7 +2,7 @@
 
 Kinematics loop: the HMPC of Eq. 27 alone, hard constraints throughout, no SMPC and no weight
 allocator. The attitude bounds are the scenario's phase bounds imposed as hard constraints:
-the search bounds before ``k_T1``, the docking bounds from ``k_T1`` on. Without an allocator there
+the search bounds before the transition starts (``k_T1``, or the range trigger), the docking bounds from it on. Without an allocator there
 is no transition to blend over, so the bounds switch in one step at the start of the transition,
 the earliest sample at which the mission asks for the docking bounds (the measures hold the
 transition and the docking phase to the docking bounds). An infeasible HMPC falls back to the
@@ -34,8 +34,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.config.schema import RunConfig, SMCConfig
+from app.config.schema import AttitudeBounds, RunConfig, SMCConfig
 from app.control.algorithm1 import mpc_smc_sample
+from app.control.allocator import WeightAllocator, allocator_step
 from app.control.numeric import Block, Sample
 from app.control.phase_bounds import PhaseBounds
 from app.control.pmpc import backup_solver, configure_hard, kinematic_mpc, kinematic_pieces
@@ -111,32 +112,31 @@ class MPCSMC:
         hmpc, rescue = kinematic_mpc(cfg, soft=False), kinematic_mpc(cfg, soft=True)
         self.mpcs = {"hmpc": hmpc, "rescue": rescue, "backup": kinematic_mpc(cfg, True, backup_solver(cfg.solver))}
         self._cfg = cfg
-        self._bounds = PhaseBounds(cfg.constraints, cfg.allocator.k_T1)
+        self.allocator = WeightAllocator(cfg)
         self.smc = SMC(model, cfg.T, cfg.smc)
-        self.blocks: dict[str, Block] = {"smc": self.smc}
+        bounds = PhaseBounds(cfg.constraints, self._impose)
+        self.blocks: dict[str, Block] = {"allocator": self.allocator, "bounds": bounds, "smc": self.smc}
         self._nu_prev = np.asarray(cfg.initial.nu0, dtype=float).copy()
 
     @staticmethod
     def pieces(cfg: RunConfig) -> list[Callable[[], object]]:
         """The builders of its native libraries, slowest first (app.prepare)."""
-        return [*kinematic_pieces(cfg), partial(smc_step, VEHICLES[cfg.vehicle.params], cfg.T)]
+        return [*kinematic_pieces(cfg), partial(smc_step, VEHICLES[cfg.vehicle.params], cfg.T), allocator_step]
 
     @property
     def sample(self) -> Sample:
         return mpc_smc_sample
 
     def carried(self) -> dict[str, NDArray[np.float64]]:
-        state = {"nu_prev": self._nu_prev, **self.smc.state}
+        state = {"nu_prev": self._nu_prev, **self.smc.state, **self.allocator.state}
         for name, mpc in self.mpcs.items():
             state.update({f"{name}_{key}": value for key, value in mpc.warm_start.items()})
         return state
 
-    def weight(self, k: int) -> float:
-        """1: HMPC alone."""
-        return 1.0
-
     def before(self, k: int) -> None:
-        """Search bounds before ``k_T1``, docking bounds from it on (hard in HMPC and its fallbacks)."""
-        if (bounds := self._bounds.changed(k)) is not None:
-            hmpc, *fallbacks = self.mpcs.values()
-            configure_hard(hmpc, fallbacks, self._cfg, bounds)
+        """Nothing: the phase bounds switch inside the composition (the ``bounds`` block)."""
+
+    def _impose(self, bounds: AttitudeBounds) -> None:
+        """The phase's attitude bounds, hard in HMPC and its fallbacks."""
+        hmpc, *fallbacks = self.mpcs.values()
+        configure_hard(hmpc, fallbacks, self._cfg, bounds)

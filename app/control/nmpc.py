@@ -9,7 +9,7 @@ with the force held), without a disturbance model and without an observer. Cost,
     sum_{i=1..Np} ||p(k+i|k) - p_d(k+i)||_Q^2 + sum_{j=0..Nc-1} ||tau(k+j|k)||_{R_tau}^2
 
 subject to the hard roll/pitch bounds of the current phase and ``z <= z_max`` at every predicted
-sample, and optional force bounds. The phase bounds switch at ``k_T1`` as in the MPC-SMC baseline.
+sample, and optional force bounds. The phase bounds switch where the transition starts, as in the MPC-SMC baseline.
 
 Transcriptions (``nmpc.transcription``, docs/baselines.md), both solved by ipopt with the exact
 Hessian, the same cost, bounds, scaling and warm start:
@@ -53,8 +53,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.config.schema import RunConfig
+from app.config.schema import AttitudeBounds, RunConfig
 from app.control.algorithm1 import nmpc_sample
+from app.control.allocator import WeightAllocator, allocator_step
 from app.control.mpc import KinematicMPC
 from app.control.numeric import Block, Sample
 from app.control.phase_bounds import PhaseBounds
@@ -188,22 +189,23 @@ class NMPC:
             self._solve.inputs["lbx"][: self._n_w] = -math.inf
             self._solve.inputs["ubx"][: self._n_w] = math.inf
         self._z_max = math.inf if cfg.constraints.z_max is None else cfg.constraints.z_max
-        self._bounds = PhaseBounds(cfg.constraints, cfg.allocator.k_T1)
         self._plan = np.zeros(self._opt.size)  # last successful solution
         self._age = 0  # samples since the plan was computed
         self.mpcs: dict[str, KinematicMPC] = {}
-        self.blocks: dict[str, Block] = {"nmpc": self}
+        self.allocator = WeightAllocator(cfg)
+        self.blocks: dict[str, Block] = {
+            "allocator": self.allocator,
+            "bounds": PhaseBounds(cfg.constraints, self._phase_bounds),
+            "nmpc": self,
+        }
         self._k = 0  # the sample being solved (set by before)
         x_init = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
         self._guess[self._n_w :] = np.tile(x_init, self._n_s // N_X * self.Np)
         self._plan[self._n_w :] = self._guess[self._n_w :]
 
-    def _phase_bounds(self, k: int) -> None:
-        """Hard bounds on every predicted sample state: search attitude bounds before ``k_T1``, docking
-        after (collocation points inside a sample are free)."""
-        b = self._bounds.changed(k)
-        if b is None:
-            return
+    def _phase_bounds(self, b: AttitudeBounds) -> None:
+        """Hard bounds ``b`` of the phase on every predicted sample state (collocation points inside a
+        sample are free)."""
         lower = np.full(self._n_s, -math.inf)
         upper = np.full(self._n_s, math.inf)
         end = self._n_s - N_X  # the sample's end state within its block
@@ -214,24 +216,19 @@ class NMPC:
 
     @staticmethod
     def pieces(cfg: RunConfig) -> list[Callable[[], object]]:
-        """None: ipopt's NLP is not compiled (app.prepare)."""
-        return []
+        """The allocator's: ipopt's NLP is not compiled (app.prepare)."""
+        return [allocator_step]
 
     @property
     def sample(self) -> Sample:
         return nmpc_sample
 
     def carried(self) -> dict[str, NDArray[np.float64]]:
-        """Nothing beyond the plant's state: the plan and its warm start stay here."""
-        return {}
-
-    def weight(self, k: int) -> float:
-        """NaN: no weight allocator."""
-        return math.nan
+        """The allocator's trigger beyond the plant's state: the plan and its warm start stay here."""
+        return dict(self.allocator.state)
 
     def before(self, k: int) -> None:
-        """The phase bounds of sample ``k`` (:meth:`_phase_bounds`), and its number for the events."""
-        self._phase_bounds(k)
+        """The number of sample ``k``, for the events."""
         self._k = k
 
     @property

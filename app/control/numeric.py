@@ -66,10 +66,6 @@ class Composed(Protocol):
         is added by the loop)."""
         ...
 
-    def weight(self, k: int) -> float:
-        """``w_H(k)`` (Eqs. 29-31)."""
-        ...
-
     def before(self, k: int) -> None:
         """What changes at sample ``k`` outside the composition (a baseline's phase bounds)."""
         ...
@@ -123,6 +119,12 @@ class NumericEvaluation(Numbers):
         return changes() if condition else {}
 
 
+def record_trigger(controller: Composed, k: int, distance: float) -> None:
+    """The event of the range trigger, fired at sample ``k`` at ``distance`` from the station."""
+    detail = f"entered the signal range {distance:.3f} m from the docking station; transition starts"
+    controller.events.append(Event(k, k * controller.T, "signal_range_entered", detail))
+
+
 def record_events(controller: Composed, k: int, failed: list[bool], status: Mapping[str, str]) -> None:
     """The events of sample ``k``, whose sub-problems ``failed`` (in SUB_PROBLEMS order)."""
     backup = controller.mpcs["backup"].solver_name
@@ -148,10 +150,12 @@ class SampleBySample:
         for k in range(start, stop):
             ctrl.before(k)
             nxt, record = sample(
-                ev, shapes, state, Inputs(reference[k + 1 : k + 1 + Np].ravel(), log.tau_d[k], ctrl.weight(k), tau_max)
+                ev, shapes, state, Inputs(reference[k + 1 : k + 1 + Np].ravel(), log.tau_d[k], float(k), tau_max)
             )
             log.write(k, record)
             log.n = k + 1
+            if record["triggered"]:
+                record_trigger(ctrl, k, float(record["station_distance"]))
             failed = [bool(record[ran]) and not record[ok] for ran, ok in _FLAG_PAIRS]
             if any(failed):
                 record_events(ctrl, k, failed, ev.status)

@@ -1,23 +1,42 @@
-"""Which attitude bounds a baseline holds hard at sample k: the search phase's before ``k_T1``
-(Eq. 29), the docking phase's from it on; the baselines re-impose them only when they change."""
+"""Which attitude bounds a baseline holds hard at a sample: the search phase's before the transition
+starts (Eq. 29, at ``k_T1`` or when the range trigger fires), the docking phase's from it on. A block
+of the baselines' compositions (app.control.algorithm1), on numbers only (they run step by step):
+it re-imposes the bounds only when the phase changes."""
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import casadi as ca
+from numpy.typing import NDArray
 
 from app.config.schema import AttitudeBounds, ConstraintsConfig
 
 
 class PhaseBounds:
-    """The bounds in force at each sample, reported once per change of phase."""
+    """Hands ``impose`` the bounds of each sample's phase when they change."""
 
-    def __init__(self, constraints: ConstraintsConfig, k_T1: int) -> None:
-        self.constraints = constraints
-        self.k_T1 = k_T1
-        self._docking: bool | None = None  # the phase whose bounds were last handed out
+    def __init__(self, constraints: ConstraintsConfig, impose: Callable[[AttitudeBounds], None]) -> None:
+        self.constraints, self.impose = constraints, impose
+        self._docking: bool | None = None  # the phase whose bounds were last imposed
 
-    def changed(self, k: int) -> AttitudeBounds | None:
-        """The bounds that apply from sample ``k`` if they differ from the last ones handed out, else None."""
-        docking = k >= self.k_T1
-        if docking == self._docking:
-            return None
-        self._docking = docking
-        return self.constraints.docking if docking else self.constraints.search
+    def __call__(self, docking: Any) -> dict[str, NDArray[Any]]:
+        """Impose the docking bounds where ``docking`` (the transition has started), else the search bounds."""
+        docking = bool(docking)
+        if docking != self._docking:
+            self._docking = docking
+            self.impose(self.constraints.docking if docking else self.constraints.search)
+        return {}
+
+    @property
+    def buffer(self) -> PhaseBounds:
+        return self
+
+    @property
+    def fn(self) -> ca.Function:
+        raise TypeError("the phase bounds switch on numbers only: the baselines run step by step")
+
+    @property
+    def parameters(self) -> dict[str, NDArray[Any]]:
+        return {}

@@ -16,13 +16,12 @@ from dataclasses import replace
 from functools import partial
 
 from app.config.schema import AttitudeBounds, PMPCConfig, RunConfig, SolverConfig
-from app.control.allocator import hmpc_weight
 from app.control.mpc import KinematicMPC, Weights, kinematic_solver
 
 
 class PMPC:
-    """The PMPC's sub-problems (Eqs. 27-28 and the fallbacks of SPEC section 3) and its weight
-    allocator; a sample of it is composed in app.control.algorithm1.pmpc."""
+    """The PMPC's sub-problems (Eqs. 27-28 and the fallbacks of SPEC section 3); a sample of it, with
+    the weight allocator (app.control.allocator), is composed in app.control.algorithm1.pmpc."""
 
     def __init__(self, cfg: RunConfig) -> None:
         self.T, self.Np = cfg.T, cfg.pmpc.Np
@@ -32,20 +31,15 @@ class PMPC:
         self.configure(cfg)
 
     def configure(self, cfg: RunConfig) -> None:
-        """Weights, bounds and switching samples from ``cfg``; they may change between samples
-        (the horizons and the solver may not: they shape the problems)."""
+        """Weights and bounds from ``cfg``; they may change between samples (the horizons and the
+        solver may not: they shape the problems)."""
         p = cfg.pmpc
-        self._k_T = (cfg.allocator.k_T1, cfg.allocator.k_T2)
         configure_hard(self.hmpc, (self.rescue, self.backup), cfg, cfg.constraints.docking)
         configure_common(self.smpc, cfg)
         self.smpc.set_state_bounds(cfg.constraints.search, cfg.constraints.z_max)
         self.smpc.set_weights(
             Weights(Q=p.Q, R=p.R, P1=p.P1, P2=p.P2, P3=p.P3, P4=p.P4, Pz=p.infeasible_penalty, **ltv_weights(p))
         )
-
-    def weight(self, k: int) -> float:
-        """``w_H(k)`` of the weight allocator (Eqs. 29-31)."""
-        return hmpc_weight(k, *self._k_T)
 
 
 def kinematic_mpc(cfg: RunConfig, soft: bool, solver: SolverConfig | None = None) -> KinematicMPC:

@@ -9,7 +9,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.config.schema import AttitudeBounds, RunConfig
-from app.sim.phases import Phase
+from app.sim.dock import docking_measures
+from app.sim.phases import Phase, transition_start
 from app.sim.runner import Event, RunLog
 
 ERROR_LEVELS_M = (0.5, 0.2, 0.1)  # reported: the time after which the error stays below each
@@ -167,6 +168,8 @@ def compute_metrics(log: RunLog, cfg: RunConfig, events: list[Event]) -> dict[st
         **force_measures(log, cfg),
         "prescribed_transition_s": cfg.prescribed_transition_s,
         "transition_duration_s": achieved_transition(log),
+        "k_T1_used": transition_start(log.phase[:n]),  # the transition's start as run (the range trigger's)
+        **docking_measures(log.t[:n], log.x[:n], cfg),
         "infeasible_events": sum(e.kind == "hmpc_infeasible" for e in events),
         "control_effort_Ns": float(np.sum(np.linalg.norm(tau, axis=1)) * cfg.T),
         "chattering_N": float(np.abs(np.diff(tau, axis=0)).sum()) if n > 1 else 0.0,

@@ -1,4 +1,6 @@
-"""The mission phases of a run (paper section 2.3), decided by the switching samples k_T1, k_T2."""
+"""The mission phases of a run (paper section 2.3). Each sample's phase is the one the weight
+allocator ran it in (app.control.allocator: from ``k_T1``, ``k_T2`` or the range trigger), as the
+log records it."""
 
 from __future__ import annotations
 
@@ -14,7 +16,7 @@ class Phase(IntEnum):
     DOCKING = 2
 
 
-def phase_series(steps: int, k_T1: int, k_T2: int) -> NDArray[np.int8]:
-    """Phase of each sample ``k``: search before ``k_T1``, transition until ``k_T2``, docking after."""
-    k = np.arange(steps)
-    return np.where(k < k_T1, Phase.SEARCH, np.where(k < k_T2, Phase.TRANSITION, Phase.DOCKING)).astype(np.int8)
+def transition_start(phase: NDArray[np.int8]) -> int | None:
+    """The ``k_T1`` a run used: its first sample past the search phase; None if it never left it."""
+    left = np.flatnonzero(phase != Phase.SEARCH)
+    return int(left[0]) if left.size else None

@@ -63,7 +63,7 @@ class RunLog:
     scalars: dict[str, NDArray[np.float64]] = field(init=False)
     n: int = 0
 
-    SCALARS = ("w_H", "iter_H", "iter_S", "solve_ms_H", "solve_ms_S", "step_ms")  # NaN where none
+    SCALARS = ("w_H", "iter_H", "iter_S", "solve_ms_H", "solve_ms_S", "step_ms", "station_distance")  # NaN: none
 
     def __post_init__(self) -> None:
         N = self.t.size
@@ -74,9 +74,14 @@ class RunLog:
     VECTORS = ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r")
 
     def write(self, rows: int | slice, values: Mapping[str, Any]) -> None:
-        """Rows ``rows`` of every series from ``values`` by name (the scalars it holds; others ignored)."""
+        """Rows ``rows`` of every series from ``values`` by name (the scalars it holds, the phase the
+        sample ran in if it says; others ignored)."""
+        if isinstance(rows, int):
+            rows = slice(rows, rows + 1)  # a sample's values may be arrays of one
         for name in self.VECTORS:
             getattr(self, name)[rows] = values[name]
+        if "phase" in values:
+            self.phase[rows] = values["phase"]
         for name, series in self.scalars.items():
             if name in values:
                 series[rows] = values[name]

@@ -67,8 +67,8 @@ def test_infeasible_hmpc_reports_failure_and_pmpc_falls_back():
     for name, mpc in pmpc.mpcs.items():
         state.update({f"{name}_{key}": value for key, value in mpc.warm_start.items()})
     shapes = Shapes(n_u={name: 6 * mpc.Nc for name, mpc in pmpc.mpcs.items()}, T=run_cfg.T, observer=False)
-    inputs = Inputs(p_ref.ravel(), np.zeros(6), pmpc.weight(0), np.full(6, np.inf))
-    out = algorithm1.pmpc(ev, shapes, state, {}, inputs)
+    inputs = Inputs(p_ref.ravel(), np.zeros(6), 0.0, np.full(6, np.inf))
+    out = algorithm1.pmpc(ev, shapes, state, {}, inputs, 1.0)  # w_H from k_T1 = k_T2 = 0
     failed = [bool(out.flags[f"{name[0]}_ran"]) and not out.flags[f"{name[0]}_ok"] for name in SUB_PROBLEMS]
     assert [kind for kind, _ in events(failed, ev.status, "qpoases")] == ["hmpc_infeasible"], failed
     assert np.all(np.isfinite(out.O)) and out.flags["r_ok"], "the exact-penalty fallback must give a plan"
