@@ -145,6 +145,19 @@ class MetricsPublic(BaseModel):
     saturation_fraction: list[float] | None = Field(
         None, description="Fraction of samples each axis was saturated at vehicle.tau_max (null: no limit)"
     )
+    k_T1_used: int | None = Field(
+        None, description="The sample the transition started at (k_T1, or the range trigger's)"
+    )
+    docked: bool | None = Field(None, description="Docking verdict at the entry plane (null: no station)")
+    dock_time_s: float | None = Field(None, description="First crossing of the station's entry plane (s)")
+    dock_miss_m: float | None = Field(None, description="Lateral offset from the station's axis at the crossing (m)")
+    dock_heading_error_rad: float | None = Field(None, description="Heading off the station's axis at the crossing")
+    dock_pitch_error_rad: float | None = Field(None, description="Pitch off the station's axis at the crossing")
+    dock_speed_mps: float | None = Field(None, description="Speed at the crossing (m/s)")
+    dock_reason: str | None = Field(
+        None, description="Which tolerance failed, or that the entry plane was never reached (null: docked)"
+    )
+    dock_crossing: list[float] | None = Field(None, description="Where the entry plane was crossed [x, y, z] (m)")
     samples: int | None = None
     build_time_s: float | None = None
     wall_time_s: float | None = None

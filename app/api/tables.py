@@ -13,6 +13,11 @@ from app.config.loader import flatten
 from app.messages import ACTIVE
 
 HEADLINE_METRICS = (
+    "docked",
+    "dock_miss_m",
+    "dock_heading_error_rad",
+    "dock_pitch_error_rad",
+    "dock_speed_mps",
     "settling_time_s",
     "rms_error_after_settling_m",
     "max_error_after_settling_m",
@@ -32,11 +37,12 @@ HEADLINE_METRICS = (
 
 
 def flatten_metrics(metrics: Mapping[str, Any]) -> dict[str, float | None]:
-    """Numeric leaves of a metrics tree by dotted name (list entries as ``name[i]``; NaN as None)."""
+    """Numeric leaves of a metrics tree by dotted name (list entries as ``name[i]``; NaN as None; a
+    verdict as 1 or 0, so that its mean over a sweep is a success rate)."""
     return {
         name: None if value is None or not math.isfinite(value) else float(value)
         for name, value in flatten(metrics, lists=True).items()
-        if value is None or (isinstance(value, (int, float)) and not isinstance(value, bool))
+        if value is None or isinstance(value, (int, float))
     }
 
 

@@ -330,17 +330,23 @@ class DockConfig:
     """The docking station at the end of the docking line and the tolerances of its verdict (SPEC 4c)."""
 
     funnel_radius: float = param(
-        0.4, "m", "Funnel mouth radius: largest lateral miss from the station's axis at the entry plane", gt=0.0, le=100.0
+        0.4,
+        "m",
+        "Funnel mouth radius: largest lateral miss from the station's axis at the entry plane",
+        gt=0.0,
+        le=100.0,
     )
     max_heading_error: Angle = param(
-        math.radians(10.0), "rad", "Largest heading error from the station's axis at the entry plane", gt=0.0, le=math.pi
+        math.radians(10.0),
+        "rad",
+        "Largest heading error from the station's axis at the entry plane",
+        gt=0.0,
+        le=math.pi,
     )
     max_pitch_error: Angle = param(
         math.radians(10.0), "rad", "Largest pitch error from the station's axis at the entry plane", gt=0.0, le=math.pi
     )
-    max_speed: float | None = param(
-        None, "m/s", "Largest speed at the entry plane (null: any)", gt=0.0, le=100.0
-    )
+    max_speed: float | None = param(None, "m/s", "Largest speed at the entry plane (null: any)", gt=0.0, le=100.0)
     overrun: float = param(
         1.0,
         "m",

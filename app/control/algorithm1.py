@@ -161,9 +161,17 @@ def navigated_position(state: State) -> Value:
 def allocate(ev: Evaluation, state: State, carried: dict[str, Value], k: Value) -> dict[str, Value]:
     """The weight allocator at sample ``k`` (Eqs. 29-31, app.control.allocator): ``w_H``, the phase, the
     navigated distance to the station and whether the range trigger fired; its trigger carried on."""
-    out = {name: value[0] for name, value in ev.call("allocator", k=k, k_T1=state["k_T1"], position=navigated_position(state)).items()}  # scalars, (1,) on numbers
+    out = {
+        name: value[0]
+        for name, value in ev.call("allocator", k=k, k_T1=state["k_T1"], position=navigated_position(state)).items()
+    }  # scalars, (1,) on numbers
     carried["k_T1"] = out["k_T1_next"]
-    return {"w_H": out["w_H"], "phase": out["phase"], "station_distance": out["distance"], "triggered": out["triggered"]}
+    return {
+        "w_H": out["w_H"],
+        "phase": out["phase"],
+        "station_distance": out["distance"],
+        "triggered": out["triggered"],
+    }
 
 
 def pmpc(

@@ -115,6 +115,7 @@ class MPCSMC:
         self.allocator = WeightAllocator(cfg)
         self.smc = SMC(model, cfg.T, cfg.smc)
         bounds = PhaseBounds(cfg.constraints, self._impose)
+        bounds(docking=False)  # the search phase's until the composition says otherwise
         self.blocks: dict[str, Block] = {"allocator": self.allocator, "bounds": bounds, "smc": self.smc}
         self._nu_prev = np.asarray(cfg.initial.nu0, dtype=float).copy()
 

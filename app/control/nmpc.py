@@ -193,11 +193,9 @@ class NMPC:
         self._age = 0  # samples since the plan was computed
         self.mpcs: dict[str, KinematicMPC] = {}
         self.allocator = WeightAllocator(cfg)
-        self.blocks: dict[str, Block] = {
-            "allocator": self.allocator,
-            "bounds": PhaseBounds(cfg.constraints, self._phase_bounds),
-            "nmpc": self,
-        }
+        bounds = PhaseBounds(cfg.constraints, self._phase_bounds)
+        bounds(docking=False)  # the search phase's until the composition says otherwise
+        self.blocks: dict[str, Block] = {"allocator": self.allocator, "bounds": bounds, "nmpc": self}
         self._k = 0  # the sample being solved (set by before)
         x_init = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
         self._guess[self._n_w :] = np.tile(x_init, self._n_s // N_X * self.Np)

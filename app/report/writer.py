@@ -43,6 +43,7 @@ def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
         cols.update({f"{prefix}_{i + 1}": arr[:n, i] for i in range(6)})
     cols["theta_path"], cols["psi_path"] = log.path_attitude[:n, 0], log.path_attitude[:n, 1]
     cols["w_H"] = log.scalars["w_H"][:n]
+    cols["station_distance"] = log.scalars["station_distance"][:n]  # navigated, as the range trigger reads it
     cols["phase"] = log.phase[:n].astype(np.int64)
     for name in ("iter_H", "iter_S", "solve_ms_H", "solve_ms_S", "step_ms"):
         cols[name] = log.scalars[name][:n]

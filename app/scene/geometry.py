@@ -250,6 +250,28 @@ def dock_mesh(d: Dock, rods: int = 4) -> Mesh:
     return merge(parts)
 
 
+FUNNEL_LENGTH = 0.8  # m from the funnel's wide end to its mouth at the entry plane
+FUNNEL_FLARE = 2.5  # the wide end's radius over the mouth's
+
+
+def funnel_mesh(mouth: NDArray[np.float64], axis: NDArray[np.float64], radius: float, rods: int = 8) -> Mesh:
+    """The docking funnel: its mouth ring of ``radius`` at the entry plane (centre ``mouth``, normal
+    ``axis``), a wider ring :data:`FUNNEL_LENGTH` before it, and ``rods`` straight staves between them."""
+    axis = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
+    mouth = np.asarray(mouth, dtype=np.float64)
+    wide_centre, wide = mouth - FUNNEL_LENGTH * axis, FUNNEL_FLARE * radius
+    thickness = max(0.01, radius / 25)
+    parts = [ring(mouth, axis, radius, thickness), ring(wide_centre, axis, wide, thickness)]
+    seed = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    u = np.cross(axis, seed)
+    u /= np.linalg.norm(u)
+    v = np.cross(axis, u)
+    for a in np.linspace(0.0, 2 * np.pi, rods, endpoint=False):
+        direction = np.cos(a) * u + np.sin(a) * v
+        parts.append(tube(np.stack([wide_centre + wide * direction, mouth + radius * direction]), thickness, sides=6))
+    return merge(parts)
+
+
 def radial_extent(meshes: list[Mesh]) -> float:
     """The largest distance of any vertex from the body x axis (m): hull and fins together."""
     return float(max(np.hypot(v[:, 1], v[:, 2]).max() for v, _ in meshes))

@@ -18,6 +18,7 @@ from app.scene.geometry import (
     dock_mesh,
     end_tangent,
     euler_to_wxyz,
+    funnel_mesh,
     polyline_segments,
     radial_extent,
     reach,
@@ -26,6 +27,7 @@ from app.scene.geometry import (
     torpedo,
     tube,
 )
+from app.sim.dock import Station, station
 from app.sim.trajectory import desired_positions
 
 SEARCH = (46, 158, 91)  # green
@@ -44,6 +46,8 @@ MOST_TRAIL = 4000  # trail points kept on screen
 VEHICLE_SCALE = 3.0  # the 1.6 m vehicle is drawn this much larger, to be seen beside a 20 m path
 LABEL_STEP = 0.55  # m between the name labels of a comparison's vehicles, so they never overlap
 SIGNAL_OPACITY = 0.12  # the signal-range sphere's wireframe stays faint (and hides in the follow view)
+SIGNAL_LIT = 0.4  # its opacity once the vehicle is inside the signal range
+DOCKED, MISSED = (46, 158, 91), (209, 73, 91)  # the entry-plane crossing, green or red by the verdict
 
 
 def reference_path(cfg: RunConfig) -> NDArray[np.float64]:
@@ -75,7 +79,8 @@ def legend_html(vehicles: list[tuple[str, tuple[int, int, int]]] | None = None) 
         rows += [_swatch(color, f"<b>{label}</b>: vehicle and its path", "box") for label, color in vehicles]
     else:
         rows += [_swatch(ACTUAL, "the vehicle's path (trail)"), _swatch(HULL, "the vehicle (nose = body x)", "box")]
-    rows.append(_swatch(STATION, "docking station; faint sphere: its signal range (distance at k_T1)", "box"))
+    rows.append(_swatch(STATION, "docking station and funnel; faint sphere: its signal range (lit inside)", "box"))
+    rows.append(_swatch(DOCKED, "entry-plane crossing: green docked, red not", "box"))
     return '<div style="font-size:12px;line-height:1.3">' + "".join(rows) + "</div>"
 
 
@@ -145,6 +150,9 @@ class SceneNodes:
         self.fleet: list[Vehicle] = []  # one vehicle per controller of a comparison replay
         self.following = False
         self.signal_range: IcosphereHandle | None = None
+        self.station: Station | None = None  # the docking station of a search-dock run (app.sim.dock)
+        self.signal_radius: float | None = None  # the range trigger's signal range (m); None: by k_T1
+        self.signal_lit = False
 
     def draw_world(self, cfg: RunConfig) -> None:
         """The reference path, the sea surface and the floor of ``cfg``, the vehicle at its initial pose."""
@@ -176,13 +184,23 @@ class SceneNodes:
             cell_size=1.0,
             section_size=5.0,
         )
+        self.station = station(cfg)
+        self.signal_radius = cfg.allocator.signal_range if cfg.allocator.trigger == "range" else None
+        if self.station is not None:
+            mesh = funnel_mesh(self.station.position, self.station.axis, cfg.dock.funnel_radius)
+            self.scene.add_mesh_simple(f"{self.root}/station/funnel", *mesh, color=STATION)
         self.set_switching(cfg.allocator.k_T1, cfg.allocator.k_T2)
         self.pose(np.asarray(cfg.initial.eta0))
         self.clear_trail()
 
     def set_switching(self, k_T1: int, k_T2: int) -> float:
-        """Redraw the phases of the path for ``k_T1``, ``k_T2``; returns the signal-range radius (m)."""
+        """Redraw the phases of the path for ``k_T1``, ``k_T2``; returns the signal-range radius (m):
+        the range trigger's, else the distance from the station to the reference at ``k_T1``."""
         path = split_path(self.reference, k_T1, k_T2)
+        centre = path.station if self.station is None else self.station.position
+        k1 = int(np.clip(k_T1, 0, len(self.reference) - 1))
+        radius = self.signal_radius or float(np.linalg.norm(centre - self.reference[k1]))
+        self.signal_lit = False
         r = self.root
         self.scene.add_line_segments(
             f"{r}/path/search", polyline_segments(thin(path.search, 1500)), SEARCH, thickness=0.05
@@ -198,12 +216,12 @@ class SceneNodes:
         self.scene.add_icosphere(f"{r}/station/core", radius=0.12, color=DOCKING, position=tuple(station.back))
         self.signal_range = self.scene.add_icosphere(
             f"{r}/station/signal_range",
-            radius=max(path.signal_radius, 0.05),
+            radius=max(radius, 0.05),
             color=DOCKING,
             opacity=SIGNAL_OPACITY,
             wireframe=True,
             subdivisions=2,
-            position=tuple(path.station),
+            position=tuple(centre),
             cast_shadow=False,
             receive_shadow=False,
             visible=not self.following,
@@ -211,7 +229,27 @@ class SceneNodes:
         self.scene.add_label(
             f"{r}/station/label", "docking station", position=tuple(station.back + [0.0, 0.0, station.radius + 0.4])
         )
-        return path.signal_radius
+        return radius
+
+    def light_signal(self, position: NDArray[np.float64]) -> None:
+        """The signal-range sphere lit while the vehicle at ``position`` (3,) is inside it, faint outside."""
+        sphere = self.signal_range
+        if sphere is None or self.station is None:
+            return
+        inside = float(np.linalg.norm(np.asarray(position) - self.station.position)) <= sphere.radius
+        if inside != self.signal_lit:
+            self.signal_lit = inside
+            sphere.opacity, sphere.color = (SIGNAL_LIT, TRANSITION) if inside else (SIGNAL_OPACITY, DOCKING)
+
+    def mark_crossing(self, metrics: dict[str, object]) -> None:
+        """Mark where the vehicle crossed the entry plane, green if it docked, red if not (none: nothing)."""
+        point = metrics.get("dock_crossing")
+        if not isinstance(point, list):
+            return
+        color = DOCKED if metrics.get("docked") else MISSED
+        self.scene.add_icosphere(
+            f"{self.root}/station/crossing", radius=0.15, color=color, position=(point[0], point[1], point[2])
+        )
 
     def set_follow(self, on: bool) -> None:
         """In the follow view the camera is inside the signal-range sphere: hide its wireframe there."""

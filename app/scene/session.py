@@ -237,6 +237,7 @@ class Session:
         self.nodes.pose(eta)
         self.last_eta = eta
         self.nodes.add_trail(eta[:3])
+        self.nodes.light_signal(eta[:3])
         self.charts.push(frame)
         assign(self.panel.progress, min(100.0, 100.0 * frame["t"] / duration))
         if self.following:
@@ -246,6 +247,7 @@ class Session:
         self.nodes.show_trail()
         self.charts.draw()
         metrics = final.get("metrics") or {}
+        self.nodes.mark_crossing(dict(metrics))
         settle = metrics.get("settling_time_s")
         text = f"Job `{job_id[:8]}` {final['status']}"
         if settle is not None:
@@ -304,6 +306,7 @@ class Session:
             return False
         with self.lock:
             self._start_replay(cfg, [(track, self.nodes.vehicle)])
+            self.nodes.mark_crossing(self.jobs.job(job_id).get("metrics") or {})
             self.charts.clear()
             for frame in frames_from_columns(data):
                 self.charts.push(frame)
@@ -392,6 +395,7 @@ class Session:
         charts = self.overlay or self.charts
         charts.move_cursor(t, force=not self.playing)
         self.last_eta = replay[0][0].eta_at(t)
+        self.nodes.light_signal(self.last_eta[:3])
         if self.following:
             self._camera(self.last_eta)
 

@@ -78,6 +78,7 @@ def verdict(s: Station, t: NDArray[np.float64], x: NDArray[np.float64], toleranc
             "dock_pitch_error_rad": None,
             "dock_speed_mps": None,
             "dock_reason": NEVER,
+            "dock_crossing": None,
         }
     k = int(crossings[0])
     f = float(-axial[k] / (axial[k + 1] - axial[k]))
@@ -109,6 +110,7 @@ def verdict(s: Station, t: NDArray[np.float64], x: NDArray[np.float64], toleranc
         "dock_pitch_error_rad": measures["pitch"],
         "dock_speed_mps": measures["speed"],
         "dock_reason": "; ".join(failed) or None,
+        "dock_crossing": [float(v) for v in at[:3]],
     }
 
 
@@ -128,4 +130,5 @@ DOCK_MEASURES = (
     "dock_pitch_error_rad",
     "dock_speed_mps",
     "dock_reason",
+    "dock_crossing",  # where the vehicle crossed the entry plane [x, y, z] (m)
 )

@@ -77,3 +77,16 @@ def test_the_baseline_switches_its_bounds_where_the_range_trigger_fires():
 def test_the_range_trigger_needs_a_station():
     with pytest.raises(ConfigError, match="needs a docking station"):
         load_config("case1", {"allocator.trigger": "range"})
+
+
+def test_the_signal_range_is_live_until_the_trigger_fires():
+    ranged = {"duration": 16.0, "allocator.trigger": "range", "allocator.signal_range": 1.0}
+    edits = [{"k": 100, "overrides": {"allocator.signal_range": 6.5}}]
+    edited = simulate(load_config("case2", {**ranged, "edits": edits}))
+    direct = simulate(load_config("case2", {**ranged, "allocator.signal_range": 6.5}))
+    assert edited.metrics["k_T1_used"] == direct.metrics["k_T1_used"] is not None, "the edit moved the trigger"
+    used = direct.metrics["k_T1_used"]
+    late = [*edits, {"k": used + 10, "overrides": {"allocator.signal_range": 9.0}}]
+    refused = simulate(load_config("case2", {**ranged, "edits": late}))
+    kinds = [(e.k, e.kind) for e in refused.events if e.kind.startswith("update") or e.kind == "config_updated"]
+    assert kinds == [(100, "config_updated"), (used + 10, "update_needs_restart")], kinds

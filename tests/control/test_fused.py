@@ -46,8 +46,9 @@ def assert_timed_alike(step_by_step: RunResult, fused: RunResult) -> None:
         ("case1", {"duration": 16.0}),  # the step switch
         ("case2", {"vehicle.tau_max": 2000, "duration": 4.0}),  # actuator limits
         ("case2", {"observer.kind": "none", "duration": 4.0}),
+        ("case2", {"allocator.trigger": "range", "allocator.signal_range": 6.5, "duration": 17.0}),
     ],
-    ids=["case2", "case2-ltv", "case1", "tau_max", "no-observer"],
+    ids=["case2", "case2-ltv", "case1", "tau_max", "no-observer", "range-trigger"],
 )
 def test_fused_step_equals_the_step_by_step_loop(preset, overrides):
     step_by_step = simulate(load_config(preset, {**overrides, **OFF}))
@@ -55,6 +56,8 @@ def test_fused_step_equals_the_step_by_step_loop(preset, overrides):
     assert_same_run(step_by_step, fused)
     assert_timed_alike(step_by_step, fused)
     assert np.isfinite(fused.log.scalars["step_ms"]).all()
+    assert np.array_equal(step_by_step.log.phase, fused.log.phase), "the phases the allocator ran"
+    assert step_by_step.metrics["k_T1_used"] == fused.metrics["k_T1_used"]
 
 
 @pytest.mark.parametrize("preset", sorted(PRESETS))

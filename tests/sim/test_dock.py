@@ -11,6 +11,7 @@ from app.sim.dock import NEVER, Station, station, verdict
 
 STATION = Station(np.array([0.0, 20.0, -14.0]), np.array([0.0, 1.0, 0.0]))  # axis +y: psi = pi/2
 T = 0.1
+LIMITED = DockConfig(max_speed=1.5)
 
 
 def approach(offset=0.0, heading=0.0, pitch=0.0, speed=1.0, reach=25.0):
@@ -24,7 +25,7 @@ def approach(offset=0.0, heading=0.0, pitch=0.0, speed=1.0, reach=25.0):
     return np.arange(y.size) * T, x
 
 
-def judge(tolerances=DockConfig(max_speed=1.5), **kw):
+def judge(tolerances=LIMITED, **kw):
     return verdict(STATION, *approach(**kw), tolerances)
 
 

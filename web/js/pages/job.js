@@ -19,6 +19,7 @@ const HEADLINE = [
   ["settling_time_s", "Settling time (s)"], ["rms_error_after_settling_m", "RMS error after settling (m)"],
   ["max_error_after_settling_m", "Max error after settling (m)"], ["final_error_m", "Final error (m)"],
   ["prescribed_transition_s", "Prescribed transition (s)"], ["transition_duration_s", "Achieved transition (s)"],
+  ["k_T1_used", "Transition started at (sample)"],
   ["infeasible_events", "HMPC infeasible steps"], ["control_effort_Ns", "Control effort (N s)"],
   ["chattering_N", "Chattering, total variation of τ (N)"], ["wall_time_s", "Wall time (s)"],
   ["real_time_factor", "Real-time factor"],
@@ -33,6 +34,7 @@ const EVENT_WORDS = {
   smpc_failed: "SMPC found no solution; the previous velocity command was held",
   nmpc_failed: "the mpc baseline's NLP did not converge; the previous plan was reused",
   config_updated: "a live edit took effect from here",
+  signal_range_entered: "the vehicle entered the docking station's signal range: the transition to HMPC started (allocator.trigger = range)",
   update_rejected: "a live edit was refused (invalid when it arrived)",
   update_needs_restart: "a live edit was refused: these fields cannot change mid-run",
   cancelled: "the run was stopped on request",
@@ -158,6 +160,25 @@ export function robustRange(values) {
   if (!(p99 > 0) || max <= 3 * p99) return null;
   const top = 1.5 * p99;
   return { p99, max, top, spikes: v.filter((x) => x > top).length };
+}
+
+const DEG_PER_RAD = 180 / Math.PI;
+
+/** The docking verdict, the page's lead once the job has ended: docked or not, why, and the crossing. */
+export function verdictBox(metrics) {
+  if (!metrics || metrics.docked === null || metrics.docked === undefined) return null;
+  const docked = metrics.docked === true;
+  const colour = docked ? "#2e9e5b" : "#d1495b";
+  const crossing = metrics.dock_time_s === null || metrics.dock_time_s === undefined ? [] : [
+    el("div", { class: "hint" },
+      `entry plane crossed at ${num(metrics.dock_time_s)} s: miss ${num(metrics.dock_miss_m)} m, `
+      + `heading ${num(metrics.dock_heading_error_rad * DEG_PER_RAD)}°, pitch ${num(metrics.dock_pitch_error_rad * DEG_PER_RAD)}° off the axis, `
+      + `speed ${num(metrics.dock_speed_mps)} m/s`),
+  ];
+  return el("section", { class: "card", id: "dock-verdict", "data-docked": String(docked), style: `border-left:6px solid ${colour};margin-bottom:12px;padding:10px 14px` },
+    el("div", { style: `font-size:20px;font-weight:600;color:${colour}` }, docked ? "Docked" : "Not docked"),
+    ...(docked ? [] : [el("div", { id: "dock-reason" }, metrics.dock_reason || "")]),
+    ...crossing);
 }
 
 function metricsList(metrics) {
@@ -321,13 +342,14 @@ export async function jobPage(view, signal, wanted) {
   const subtitle = el("p", { class: "sub" });
   const lineageLine = el("div");
   const records = el("div", { class: "grid two", style: "margin-bottom:18px" });
+  const verdict = el("div", { id: "verdict-slot" });
   const header = el("div", { class: "row" }, el("h1", {}, "Job ", el("span", { class: "mono", title: jobId }, shortId(jobId))), status, bar, el("div", { class: "spacer" }), sceneLink, rerunButton, deleteButton, cancel);
 
   /** The header, the lineage and the values in force, from the job's current state. */
   function showRecord(j) {
     const now = inForce(cfg, j.edits);
     const edited = (j.edits || []).some((e) => Object.keys(e.overrides).some((f) => f.startsWith("allocator.")));
-    subtitle.textContent = `${cfg.name} · ${j.controller} · ${j.solver} · ${cfg.duration} s · k_T1 = ${now.allocator.k_T1}, k_T2 = ${now.allocator.k_T2}${edited ? " (in force now)" : ""} (prescribed transition ${num(j.prescribed_transition_s)} s)`;
+    subtitle.textContent = `${cfg.name} · ${j.controller} · ${j.solver} · ${cfg.duration} s · ${now.allocator.trigger === "range" ? `transition on entering the signal range, ${now.allocator.signal_range} m` : `k_T1 = ${now.allocator.k_T1}, k_T2 = ${now.allocator.k_T2}`}${edited ? " (in force now)" : ""} (prescribed transition ${num(j.prescribed_transition_s)} s)`;
     lineageLine.replaceChildren(lineage(j));
     const editsNode = editsCard(cfg, j.edits || [], fields, !ended.includes(j.status));
     editsNode.hidden = !(j.edits || []).length && ended.includes(j.status);
@@ -341,7 +363,7 @@ export async function jobPage(view, signal, wanted) {
   }
   showRecord(job);
   if (!ended.includes(job.status)) records.append(liveEditPanel(jobId, inForce(cfg, job.edits), fields));
-  view.append(header, subtitle, lineageLine, notice, compiling, records,
+  view.append(header, verdict, subtitle, lineageLine, notice, compiling, records,
     el("div", { class: "row toolbar" }, el("div", { class: "legend-phases" }, el("span", { class: "s" }, "search"), el("span", { class: "t" }, "transition"), el("span", { class: "d" }, "docking")),
       el("div", { class: "spacer" }), el("label", { class: "hint", for: "force-axis" }, "force axis "), axisPicker, downloads),
     grid,
@@ -366,6 +388,8 @@ export async function jobPage(view, signal, wanted) {
     const table = await api(`/api/jobs/${jobId}/timeseries?format=json&every=${Math.max(1, Math.ceil(cfg.duration / cfg.T / MAX_POINTS))}`).catch(() => null);
     if (table) { series.load(table); charts.draw(series); }
     if (final.metrics) summary.replaceChildren(el("h2", {}, "Measures"), metricsList(final.metrics));
+    const box = verdictBox(final.metrics);
+    verdict.replaceChildren(...(box ? [box] : []));
     if (series.t.length) forces.replaceChildren(el("h2", {}, "Forces in context"), forcesTable(series, cfg, final.metrics));
     const ev = await api(`/api/jobs/${jobId}/events`);
     events.replaceChildren(el("h2", {}, `Events (${ev.count})`), ev.count ? eventsTable(ev.data) : el("p", { class: "hint" }, "None."));
