@@ -59,12 +59,12 @@ from app.control.allocator import WeightAllocator, allocator_step
 from app.control.mpc import KinematicMPC
 from app.control.numeric import Block, Sample
 from app.control.phase_bounds import PhaseBounds
+from app.messages import Event
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import cached
 from app.sim.model import VehicleModel, mass_matrix, state_derivative
 from app.sim.params import VehicleParams
 from app.sim.plant import rk4
-from app.sim.runner import Event
 
 N_X = 12  # state [eta, nu]
 N_TAU = 6
