@@ -6,12 +6,23 @@ import math
 from collections import Counter
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from app.config.presets import PRESETS
 from app.scene.fields import FieldSpec, from_panel, to_panel
-from app.scene.geometry import REMUS_DIAMETER, REMUS_LENGTH, euler_to_wxyz, split_path, torpedo, tube
+from app.scene.geometry import (
+    FUNNEL_FLARE,
+    FUNNEL_LENGTH,
+    REMUS_DIAMETER,
+    REMUS_LENGTH,
+    euler_to_wxyz,
+    funnel_mesh,
+    split_path,
+    torpedo,
+    tube,
+)
 from app.scene.nodes import reference_path
 
 angles = st.floats(-math.pi, math.pi, allow_nan=False)
@@ -86,3 +97,16 @@ def test_panel_conversions():
     gains = FieldSpec("fttsmc.C1", "vector", False, "1/s", 0.0, None, "")
     assert from_panel(gains, to_panel(gains, (35.0, 26.0, 14.0))) == [35.0, 26.0, 14.0]
     assert from_panel(gains, "0.5") == 0.5, "one value is broadcast by the config"
+
+
+def test_the_funnel_mouth_lies_in_the_entry_plane_with_the_funnel_radius():
+    mouth, axis, radius = np.array([2.0, 20.0, -14.0]), np.array([0.0, 1.0, 0.0]), 0.4
+    vertices, faces = funnel_mesh(mouth, axis, radius)
+    assert faces.max() < len(vertices)
+    along = (vertices - mouth) @ axis
+    off_axis = np.linalg.norm((vertices - mouth) - along[:, None] * axis, axis=1)
+    assert along.max() == pytest.approx(0.0, abs=0.02), "nothing beyond the entry plane but the tube's thickness"
+    assert along.min() == pytest.approx(-FUNNEL_LENGTH, abs=0.02), "the wide end before it"
+    in_plane = np.abs(along) < 0.02
+    assert off_axis[in_plane].min() == pytest.approx(radius, abs=0.02), "the mouth ring has the funnel radius"
+    assert off_axis.max() == pytest.approx(FUNNEL_FLARE * radius, abs=0.03)
