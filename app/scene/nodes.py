@@ -231,9 +231,12 @@ class SceneNodes:
         """Redraw the phases of the path for ``k_T1``, ``k_T2``; returns the signal-range radius (m):
         the range trigger's, else the distance from the station to the reference at ``k_T1``."""
         path = split_path(self.reference, k_T1, k_T2)
-        centre = path.station if self.station is None else self.station.position
-        k1 = int(np.clip(k_T1, 0, len(self.reference) - 1))
-        radius = self.signal_radius or float(np.linalg.norm(centre - self.reference[k1]))
+        if self.station is None:  # no station (the spiral): the path's end
+            centre, radius = path.station, path.signal_radius
+        else:
+            centre = self.station.position
+            radius = float(np.linalg.norm(centre - path.transition[0]))  # the reference at k_T1
+        radius = self.signal_radius or radius
         self.signal_lit = False
         r = self.root
         self.scene.add_line_segments(
