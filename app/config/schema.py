@@ -421,8 +421,13 @@ class RunConfig:
             )
         if self.steps < 1:
             raise ValueError(f"duration ({self.duration} s) must cover at least one sample of T ({self.T} s)")
-        if self.allocator.trigger == "range" and self.trajectory.kind == "spiral":
-            raise ValueError("allocator.trigger = range needs a docking station: a search-dock trajectory")
+        if self.allocator.trigger == "range" and (
+            self.trajectory.kind == "spiral" or self.steps * self.T <= self.trajectory.t_dock
+        ):
+            raise ValueError(
+                "allocator.trigger = range needs a docking station: a search-dock trajectory and a duration "
+                f"past trajectory.t_dock ({self.trajectory.t_dock} s), where the docking line starts"
+            )
         samples = [edit.k for edit in self.edits]
         if samples != sorted(samples) or (samples and samples[-1] >= self.steps):
             raise ValueError(

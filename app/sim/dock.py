@@ -4,7 +4,7 @@ The station sits on the docking line, ``dock.overrun`` before its end (the refer
 the run), its axis along the line; its entry plane is normal to the axis through the station. The
 verdict is taken at the first crossing of that plane: the lateral miss from the axis, the heading
 and pitch of the nose (body x, Eq. 3) off the axis and the speed, each against its tolerance. A run
-that never crosses the plane has not docked. Only search-dock trajectories end at a station.
+that never crosses the plane has not docked. Only search-dock runs that reach the docking line end at a station.
 """
 
 from __future__ import annotations
@@ -37,10 +37,11 @@ class Station:
 
 
 def station(cfg: RunConfig) -> Station | None:
-    """The docking station of ``cfg``; None when its trajectory ends at none (the spiral)."""
-    if cfg.trajectory.kind == "spiral":
-        return None
+    """The docking station of ``cfg``; None when its run ends on no docking line (the spiral, or a run
+    that ends before the line starts at ``trajectory.t_dock``)."""
     t_end = cfg.steps * cfg.T
+    if cfg.trajectory.kind == "spiral" or t_end <= cfg.trajectory.t_dock:
+        return None
     ends = desired_positions(cfg.trajectory, np.array([max(t_end - cfg.T, 0.0), t_end]))
     step = ends[1] - ends[0]
     length = float(np.linalg.norm(step))

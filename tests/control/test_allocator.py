@@ -77,6 +77,8 @@ def test_the_baseline_switches_its_bounds_where_the_range_trigger_fires():
 def test_the_range_trigger_needs_a_station():
     with pytest.raises(ConfigError, match="needs a docking station"):
         load_config("case1", {"allocator.trigger": "range"})
+    with pytest.raises(ConfigError, match="past trajectory.t_dock"):
+        load_config("case2", {"allocator.trigger": "range", "duration": 12.0})
 
 
 def test_the_signal_range_is_live_until_the_trigger_fires():

@@ -74,3 +74,4 @@ def test_case2_station_ends_the_docking_line_and_the_verdicts():
     end = 21.0 * cfg.trajectory.forward_speed
     assert s.position[1] == pytest.approx(end - cfg.dock.overrun), "overrun before the line's end"
     assert station(load_config("case1")) is None, "the spiral ends at no station"
+    assert station(load_config("case2", {"duration": 12.0})) is None, "a run that ends before the docking line"
