@@ -76,9 +76,9 @@ def fresh_process(tmp_path, monkeypatch):
 def test_prepare_builds_every_library_a_run_loads(tmp_path, fresh_process):
     """After prepare, the run itself compiles nothing."""
     cfg = load_config("case2", {"duration": 0.1})
-    assert len(native_tasks(cfg)) == 6, "plant, observer, two QPs' data, FTTSMC, the clock"
+    assert len(native_tasks(cfg)) == 7, "plant, allocator, observer, two QPs' data, FTTSMC, the clock"
     prepare(cfg)
     compiled_before = native.LIBRARIES.copy()
     assert simulate(cfg).status == "succeeded"
     assert native.LIBRARIES == compiled_before, f"the run compiled {dict(native.LIBRARIES - compiled_before)}"
-    assert len(list(tmp_path.glob("*.so"))) == 7, "and the native batch, built after them"
+    assert len(list(tmp_path.glob("*.so"))) == 8, "and the native batch, built after them"

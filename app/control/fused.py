@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 from app.control.algorithm1 import FLAGS, SCALARS, SUB_PROBLEMS, VECTORS, WARM_START, Inputs, Solve
 from app.control.arithmetic import Symbols
 from app.control.mpc import KinematicMPC, feasible
-from app.control.numeric import Composed, carried, navigation_noise, record_events, shapes, tau_limit
+from app.control.numeric import Composed, carried, navigation_noise, record_events, record_trigger, shapes, tau_limit
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import CACHE
 from app.sim.clock import native_clock
@@ -91,6 +91,7 @@ RECORD = _Layout({**VECTORS, **dict.fromkeys(SCALARS + FLAGS, 1)})
 _X = RECORD.parts["x"].slice
 _RAN = [RECORD.parts[f"{name[0]}_ran"].start for name in SUB_PROBLEMS]
 _OK = [RECORD.parts[f"{name[0]}_ok"].start for name in SUB_PROBLEMS]
+_TRIGGERED, _DISTANCE = RECORD.parts["triggered"].start, RECORD.parts["station_distance"].start
 # The fused graph knows that a solve failed, not its solver's status: daqp's bound test failed
 STATUS = {
     "smpc": "infeasible or failed (daqp)",
@@ -241,31 +242,31 @@ class FusedStep:
         return CACHE.get_or_build(key, build)
 
     def _sample_function(self, symbols: dict[str, ca.MX], with_backup: bool) -> ca.Function:
-        """``(carry, p_ref, tau_d, w_H, tau_max, nav, *parameters) -> (carry', record)``: the
-        controller's composition of one sample, on symbols."""
+        """``(carry, p_ref, tau_d, k, tau_max, nav, *parameters) -> (carry', record)``: the controller's
+        composition of one sample ``k``, on symbols."""
         ctrl = self.controller
         carry_in = ca.MX.sym("carry", self.layout.size)
         state = self.layout.split(carry_in)
-        sizes = (("p_ref", 3 * ctrl.Np), ("tau_d", 6), ("w_H", 1), ("tau_max", 6), ("nav", self._noise_columns))
-        p_ref, tau_d, w_H, tau_max, nav = (ca.MX.sym(n, size) for n, size in sizes)
+        sizes = (("p_ref", 3 * ctrl.Np), ("tau_d", 6), ("k", 1), ("tau_max", 6), ("nav", self._noise_columns))
+        p_ref, tau_d, k, tau_max, nav = (ca.MX.sym(n, size) for n, size in sizes)
         ev = SymbolicEvaluation(ctrl, self.plant, symbols, state, self.clock, with_backup)
-        nxt, record = ctrl.sample(ev, self.shapes, state, Inputs(p_ref, tau_d, w_H, tau_max, nav))
+        nxt, record = ctrl.sample(ev, self.shapes, state, Inputs(p_ref, tau_d, k, tau_max, nav))
         nxt = {name: nxt.get(name, value) for name, value in state.items()}  # the rest as it was
         return ca.Function(
             "fused_sample",
-            [carry_in, p_ref, tau_d, w_H, tau_max, nav, *symbols.values()],
+            [carry_in, p_ref, tau_d, k, tau_max, nav, *symbols.values()],
             [self.layout.join(nxt), RECORD.join({name: ca.MX(value) for name, value in record.items()})],
         )
 
     def _batch_function(self, sample: ca.Function, symbols: dict[str, ca.MX]) -> ca.Function:
-        """``BATCH`` samples chained: ``(carry, reference, tau_d, w_H, n, tau_max, nav, *parameters) ->
-        (carry after n samples, records)``; sample ``j`` runs if ``j < n``, on the reference rows
-        ``j + 1 .. j + Np`` of the window (``(BATCH + Np, 3)`` row-major)."""
+        """``BATCH`` samples chained: ``(carry, reference, tau_d, k, n, tau_max, nav, *parameters) ->
+        (carry after n samples, records)``; sample ``j`` (number ``k + j``) runs if ``j < n``, on the
+        reference rows ``j + 1 .. j + Np`` of the window (``(BATCH + Np, 3)`` row-major)."""
         Np = self.controller.Np
         carry_in = ca.MX.sym("carry", self.layout.size)
         window, tau_d = ca.MX.sym("reference", 3, BATCH + Np), ca.MX.sym("tau_d", 6, BATCH)
         nav = ca.MX.sym("nav", self._noise_columns, BATCH)
-        w_H, n, tau_max = ca.MX.sym("w_H", BATCH), ca.MX.sym("n"), ca.MX.sym("tau_max", 6)
+        k, n, tau_max = ca.MX.sym("k"), ca.MX.sym("n"), ca.MX.sym("tau_max", 6)
         parameters = list(symbols.values())
         passed = sample.mx_in()
         skip = ca.Function("skip_sample", passed, [passed[0], ca.MX.zeros(RECORD.size)])
@@ -273,13 +274,13 @@ class FusedStep:
         carry, records = carry_in, []
         for j in range(BATCH):
             p_ref = ca.vec(window[:, j + 1 : j + 1 + Np])
-            carry, record = maybe(j < n, carry, p_ref, tau_d[:, j], w_H[j], tau_max, nav[:, j], *parameters)
+            carry, record = maybe(j < n, carry, p_ref, tau_d[:, j], k + j, tau_max, nav[:, j], *parameters)
             records.append(record)
         return ca.Function(
             "fused_batch",
-            [carry_in, window, tau_d, w_H, n, tau_max, nav, *parameters],
+            [carry_in, window, tau_d, k, n, tau_max, nav, *parameters],
             [carry, ca.horzcat(*records)],
-            ["carry", "reference", "tau_d", "w_H", "n", "tau_max", "nav", *symbols],
+            ["carry", "reference", "tau_d", "k", "n", "tau_max", "nav", *symbols],
             ["carry_next", "records"],
         )
 
@@ -331,9 +332,7 @@ class FusedStep:
         inputs["tau_d"][: 6 * n] = log.tau_d[first : first + n].ravel()
         noise = navigation_noise(ctrl, log.t.size)
         inputs["nav"][: noise.shape[1] * n] = noise[first : first + n].ravel()
-        w_H = inputs["w_H"]
-        for j in range(n):
-            w_H[j] = ctrl.weight(first + j)
+        inputs["k"][0] = first
         inputs["n"][0] = n
         call()
         return call.outputs["records"].reshape(BATCH, RECORD.size)[:n]
@@ -356,6 +355,8 @@ class FusedStep:
         log.scalars["step_ms"][rows] = step_ms
         log.n = first + kept
         self.plant.x[:] = states[kept] if kept < n else self._carry[self.layout.parts["x"].slice]
+        for j in np.flatnonzero(records[:kept, _TRIGGERED]):
+            record_trigger(self.controller, first + int(j), float(records[j, _DISTANCE]))
         failed = records[:kept, _RAN] > records[:kept, _OK]  # ran and did not succeed
         for j in np.flatnonzero(failed.any(axis=1)):
             record_events(self.controller, first + int(j), list(failed[j]), STATUS)

@@ -68,10 +68,6 @@ class Composed(Protocol):
         is added by the loop)."""
         ...
 
-    def weight(self, k: int) -> float:
-        """``w_H(k)`` (Eqs. 29-31)."""
-        ...
-
     def before(self, k: int) -> None:
         """What changes at sample ``k`` outside the composition (a baseline's phase bounds)."""
         ...
@@ -138,6 +134,12 @@ class NumericEvaluation(Numbers):
         return changes() if condition else {}
 
 
+def record_trigger(controller: Composed, k: int, distance: float) -> None:
+    """The event of the range trigger, fired at sample ``k`` at ``distance`` from the station."""
+    detail = f"entered the signal range {distance:.3f} m from the docking station; transition starts"
+    controller.events.append(Event(k, k * controller.T, "signal_range_entered", detail))
+
+
 def record_events(controller: Composed, k: int, failed: list[bool], status: Mapping[str, str]) -> None:
     """The events of sample ``k``, whose sub-problems ``failed`` (in SUB_PROBLEMS order)."""
     backup = controller.mpcs["backup"].solver_name
@@ -159,17 +161,19 @@ class SampleBySample:
     def advance(self, start: int, stop: int, log: RunLog) -> None:
         ctrl, ev, shapes, tau_max = self.controller, self.evaluation, self.shapes, self.tau_max
         state, sample, Np = carried(ctrl, self.plant), ctrl.sample, ctrl.Np
-        before, weight, write, tau_d = ctrl.before, ctrl.weight, log.write, log.tau_d
+        before, write, tau_d = ctrl.before, log.write, log.tau_d
         p_ref = ctrl.reference.ravel()  # p_d(k+1 .. k+Np) is p_ref[3 (k+1) : 3 (k+1+Np)]
         x, noise = state["x"], navigation_noise(ctrl, log.t.size)
         others = [(name, array) for name, array in state.items() if name != "x"]  # the plant's state last
         for k in range(start, stop):
             before(k)
             nxt, record = sample(
-                ev, shapes, state, Inputs(p_ref[3 * k + 3 : 3 * (k + 1 + Np)], tau_d[k], weight(k), tau_max, noise[k])
+                ev, shapes, state, Inputs(p_ref[3 * k + 3 : 3 * (k + 1 + Np)], tau_d[k], float(k), tau_max, noise[k])
             )
             write(k, record)
             log.n = k + 1
+            if record["triggered"]:
+                record_trigger(ctrl, k, float(record["station_distance"]))
             if ev.failed:
                 ev.failed = False
                 record_events(ctrl, k, [bool(record[ran]) and not record[ok] for ran, ok in _FLAG_PAIRS], ev.status)

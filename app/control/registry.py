@@ -14,8 +14,9 @@ from app.control.compound import PMPCFTTSMC
 from app.control.mpc_smc import MPCSMC
 from app.control.nmpc import NMPC
 from app.control.numeric import Composed
+from app.sim.dock import station
 from app.sim.model import VehicleModel
-from app.sim.navigation import Navigation, station_position
+from app.sim.navigation import Navigation
 
 
 class ControllerClass(Protocol):
@@ -43,7 +44,9 @@ def build_controller(cfg: RunConfig, model: VehicleModel, reference: NDArray[np.
         ) from None
     controller = factory(cfg, model, reference)
     if cfg.navigation.kind == "acoustic":  # the pose it sees: the acoustic navigation's estimate
+        docking = station(cfg)  # the USBL transceiver sits at the docking station (the path's end if none)
+        beacon = docking.position if docking is not None else np.asarray(reference[-1], dtype=float)
         controller.blocks["navigation"] = Navigation(
-            cfg.navigation, station_position(reference), cfg.T, cfg.steps, np.asarray(cfg.initial.eta0, dtype=float)
+            cfg.navigation, beacon, cfg.T, cfg.steps, np.asarray(cfg.initial.eta0, dtype=float)
         )
     return controller

@@ -373,6 +373,7 @@ class Session:
             return
         self.nodes.pose(eta)
         self.nodes.add_trail(eta[:3])
+        self.nodes.light_signal(eta[:3])
         self.charts.push(frame)
         assign(self.panel.progress, min(100.0, 100.0 * frame["t"] / duration))
         self.k_now = round(frame["t"] / self.panel.T)
@@ -383,6 +384,7 @@ class Session:
         self.nodes.show_trail()
         self.charts.draw()
         metrics = final.get("metrics") or {}
+        self.nodes.mark_crossing(dict(metrics))
         settle = metrics.get("settling_time_s")
         text = f"Job `{job_id[:8]}` {final['status']}"
         if settle is not None:
@@ -435,6 +437,7 @@ class Session:
         with self.lock:
             self.stop_replay()
             self._start_replay(cfg, [(track, self.nodes.vehicle)])
+            self.nodes.mark_crossing(job.get("metrics") or {})
             self.shown_job = job["id"]
             self.panel.show_job(
                 schedule, job_heading(job["id"], cfg.name, job.get("rerun_of"), job.get("reruns") or [])
@@ -537,6 +540,7 @@ class Session:
                 vehicle.set_trail(track.path_until(t), REPLAY_TRAIL)
         charts = self.overlay or self.charts
         charts.move_cursor(t, force=not self.playing)
+        self.nodes.light_signal(replay[0][0].eta_at(t)[:3])
         self.k_now = round(t / self.panel.T)
         self.panel.show_at(t)
         self._aim()

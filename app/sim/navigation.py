@@ -121,11 +121,6 @@ def navigation_step(cfg: NavigationConfig, station: NDArray[np.float64], T: floa
     return compiled("navigation_step", lambda: navigation_step_function(cfg, station, T), key)
 
 
-def station_position(reference: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Where the USBL transceiver sits: the docking station, at the end of the run's reference path. (3,)."""
-    return np.asarray(reference[-1], dtype=float)
-
-
 class Navigation:
     """The acoustic navigation block of a composition: its estimator with buffers, its carried state
     (``nav``) and the run's noise drawn up front (``noise``, one row per sample)."""

@@ -4,16 +4,24 @@ import numpy as np
 
 from app.config.presets import CASE2
 from app.sim.metrics import smoothness_measures
-from app.sim.phases import phase_series
+from app.sim.phases import Phase
 from app.sim.runner import RunLog
 
 T = CASE2.T
 
 
+def phases(n: int, k_T1: int, k_T2: int) -> np.ndarray:
+    """The phase of each of ``n`` samples switched by time at ``k_T1`` and ``k_T2`` (Eqs. 29-31)."""
+    phase = np.full(n, Phase.SEARCH, dtype=np.int8)
+    phase[k_T1:k_T2] = Phase.TRANSITION
+    phase[k_T2:] = Phase.DOCKING
+    return phase
+
+
 def log_of(tau: np.ndarray, k_T1: int, k_T2: int) -> RunLog:
     n = tau.shape[0]
     t = np.arange(n, dtype=np.float64) * T
-    log = RunLog(t=t, p_d=np.zeros((n, 3)), tau_d=np.zeros((n, 6)), phase=phase_series(n, k_T1, k_T2),
+    log = RunLog(t=t, p_d=np.zeros((n, 3)), tau_d=np.zeros((n, 6)), phase=phases(n, k_T1, k_T2),
                  path_attitude=np.zeros((n, 2)))  # fmt: skip
     log.tau[:] = tau
     log.n = n
