@@ -18,7 +18,6 @@ import json
 import os
 import platform
 import signal
-import subprocess
 import sys
 import tempfile
 import threading
@@ -33,7 +32,7 @@ import psutil
 from app.scene.token import TOKEN_COOKIE
 from app.version import code_version
 from scripts.soak import keep_section
-from tests.probe import LONG, SHORT, ServiceProcess, follow, sha256_tree, wait_until
+from tests.probe import LONG, SHORT, ServiceProcess, fill, follow, sha256_tree, tiny_disk, wait_until
 
 TINY = {**SHORT, "overrides": {"duration": 0.2}}
 HOLD = {**SHORT, "overrides": {"duration": 300.0}}  # runs long enough to be caught mid-run on a fast machine too
@@ -326,50 +325,38 @@ def disk_full(tmp: Path) -> dict[str, Any]:
     """The data dir on a tiny tmpfs, filled: a job that cannot write, earlier results, a DELETE."""
     mount_point = tmp / "disk"
     mount_point.mkdir()
-    mounted = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", f"size={DISK}", "tmpfs", str(mount_point)],
-        check=False,
-        capture_output=True,
-        text=True,
-    )
-    if mounted.returncode != 0:
-        return {"skipped": mounted.stderr.strip() or f"mount exited {mounted.returncode}"}
-    try:
-        data = mount_point / "data"
-        extra = ["--database-url", f"sqlite:///{tmp / 'disk-jobs.db'}"]
-        with ServiceProcess(data, workers=1, extra=extra, log_path=tmp / "disk-serve.log") as server:
-            earlier, medium = server.submit(SHORT), server.submit(MEDIUM)
-            for job in (earlier, medium):
-                server.wait_ended(job["id"], 120)
-            kept = sha256_tree(data / "jobs" / earlier["id"])
-            filler = mount_point / "filler"
-            with filler.open("wb") as f:
-                try:
-                    while True:
-                        f.write(b"\0" * 65536)
-                        f.flush()
-                except OSError:
-                    pass
-            os.truncate(filler, max(0, filler.stat().st_size - 300 * 1024))
-            victim = server.submit(MEDIUM)
-            failed = server.wait_ended(victim["id"], 120)
-            answering = server.http.get("/api/jobs").status_code == 200
-            intact = sha256_tree(data / "jobs" / earlier["id"]) == kept
-            deleted = server.http.delete(f"/api/jobs/{medium['id']}").status_code
-            rerun = server.wait_ended(server.http.post(f"/api/jobs/{victim['id']}/rerun").json()["id"], 120)
-            again = rerun["status"] if rerun["status"] == "succeeded" else f"{rerun['status']} ({rerun['reason']})"
-            partials = len(list((data / "jobs").glob("*.partial")))
-        return {
-            "reason": failed["reason"].replace(str(data.resolve()), "<data dir>"),
-            "status": failed["status"],
-            "answering": answering,
-            "intact": intact,
-            "deleted": deleted,
-            "again": again,
-            "partials": partials,
-        }
-    finally:
-        subprocess.run(["umount", "--lazy", str(mount_point)], check=False)
+    with tiny_disk(mount_point, DISK) as refused:
+        if refused:
+            return {"skipped": refused}
+        return _on_a_full_disk(tmp, mount_point)
+
+
+def _on_a_full_disk(tmp: Path, mount_point: Path) -> dict[str, Any]:
+    data = mount_point / "data"
+    extra = ["--database-url", f"sqlite:///{tmp / 'disk-jobs.db'}"]
+    with ServiceProcess(data, workers=1, extra=extra, log_path=tmp / "disk-serve.log") as server:
+        earlier, medium = server.submit(SHORT), server.submit(MEDIUM)
+        for job in (earlier, medium):
+            server.wait_ended(job["id"], 120)
+        kept = sha256_tree(data / "jobs" / earlier["id"])
+        fill(mount_point, 300 * 1024)
+        victim = server.submit(MEDIUM)
+        failed = server.wait_ended(victim["id"], 120)
+        answering = server.http.get("/api/jobs").status_code == 200
+        intact = sha256_tree(data / "jobs" / earlier["id"]) == kept
+        deleted = server.http.delete(f"/api/jobs/{medium['id']}").status_code
+        rerun = server.wait_ended(server.http.post(f"/api/jobs/{victim['id']}/rerun").json()["id"], 120)
+        again = rerun["status"] if rerun["status"] == "succeeded" else f"{rerun['status']} ({rerun['reason']})"
+        partials = len(list((data / "jobs").glob("*.partial")))
+    return {
+        "reason": failed["reason"].replace(str(data.resolve()), "<data dir>"),
+        "status": failed["status"],
+        "answering": answering,
+        "intact": intact,
+        "deleted": deleted,
+        "again": again,
+        "partials": partials,
+    }
 
 
 def scene_token(tmp: Path) -> dict[str, Any]:

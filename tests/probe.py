@@ -9,6 +9,7 @@ repository's root, ``python -m scripts.reliability``, to import it).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import hashlib
 import json
 import os
@@ -16,7 +17,7 @@ import signal
 import socket
 import subprocess
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, Self
 
@@ -235,3 +236,36 @@ class ServiceProcess:
 
     def __exit__(self, *_exc: object) -> None:
         self.close()
+
+
+@contextlib.contextmanager
+def tiny_disk(mount_point: Path, size: str) -> Iterator[str | None]:
+    """A tmpfs of ``size`` (e.g. ``"8m"``) mounted at ``mount_point`` while the block runs (as root):
+    yields None, or why mounting was refused (nothing is mounted then)."""
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(mount_point)],
+        check=False,
+        capture_output=True,
+        text=True,
+    )
+    if mounted.returncode != 0:
+        yield mounted.stderr.strip() or f"mount exited {mounted.returncode}"
+        return
+    try:
+        yield None
+    finally:
+        subprocess.run(["umount", "--lazy", str(mount_point)], check=False)
+
+
+def fill(disk: Path, room: int) -> Path:
+    """Fill ``disk`` to the last byte, then free ``room`` bytes; the filler file."""
+    filler = disk / "filler"
+    with filler.open("wb") as f:
+        try:
+            while True:
+                f.write(b"\0" * 65536)
+                f.flush()
+        except OSError:
+            pass
+    os.truncate(filler, max(0, filler.stat().st_size - room))
+    return filler

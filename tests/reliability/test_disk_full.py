@@ -11,13 +11,12 @@ refused with 507 in the same words. The server's log is kept off the tiny disk t
 from __future__ import annotations
 
 import os
-import subprocess
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
-from tests.probe import SHORT, ServiceProcess, sha256_tree
+from tests.probe import SHORT, ServiceProcess, fill, sha256_tree, tiny_disk
 
 pytestmark = pytest.mark.timeout(240)
 DISK = "8m"
@@ -26,41 +25,19 @@ ROOM = 300 * 1024  # left free once the disk is filled: less than MEDIUM writes
 
 
 @pytest.fixture()
-def tiny_disk(tmp_path: Path) -> Iterator[Path]:
+def disk(tmp_path: Path) -> Iterator[Path]:
     if os.geteuid() != 0:
         pytest.skip("mounting a tmpfs needs root")
     mount_point = tmp_path / "disk"
     mount_point.mkdir()
-    mounted = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", f"size={DISK}", "tmpfs", str(mount_point)],
-        check=False,
-        capture_output=True,
-        text=True,
-    )
-    if mounted.returncode != 0:
-        pytest.skip(f"mounting a tmpfs was refused: {mounted.stderr.strip()}")
-    try:
+    with tiny_disk(mount_point, DISK) as refused:
+        if refused:
+            pytest.skip(f"mounting a tmpfs was refused: {refused}")
         yield mount_point
-    finally:
-        subprocess.run(["umount", "--lazy", str(mount_point)], check=False)
 
 
-def fill(disk: Path, room: int) -> Path:
-    """Fill ``disk`` to the last byte, then free ``room`` bytes; the filler file."""
-    filler = disk / "filler"
-    with filler.open("wb") as f:
-        try:
-            while True:
-                f.write(b"\0" * 65536)
-                f.flush()
-        except OSError:
-            pass
-    os.truncate(filler, max(0, filler.stat().st_size - room))
-    return filler
-
-
-def test_a_full_data_disk_fails_the_job_in_words_and_keeps_the_rest(tiny_disk, tmp_path):
-    data = tiny_disk / "data"
+def test_a_full_data_disk_fails_the_job_in_words_and_keeps_the_rest(disk, tmp_path):
+    data = disk / "data"
     database = f"sqlite:///{tmp_path / 'jobs.db'}"
     with ServiceProcess(data, workers=1, extra=["--database-url", database], log_path=tmp_path / "serve.log") as server:
         earlier = server.submit(SHORT)
@@ -70,7 +47,7 @@ def test_a_full_data_disk_fails_the_job_in_words_and_keeps_the_rest(tiny_disk, t
         kept = sha256_tree(data / "jobs" / earlier["id"])
         record = server.job(earlier["id"])
 
-        fill(tiny_disk, ROOM)
+        fill(disk, ROOM)
         victim = server.submit(MEDIUM)
         failed = server.wait_ended(victim["id"], 120)
         assert failed["status"] == "failed", failed
@@ -93,14 +70,14 @@ def test_a_full_data_disk_fails_the_job_in_words_and_keeps_the_rest(tiny_disk, t
         assert sha256_tree(data / "jobs" / earlier["id"]) == kept
 
 
-def test_a_database_on_the_full_disk_refuses_in_words_and_recovers(tiny_disk, tmp_path):
+def test_a_database_on_the_full_disk_refuses_in_words_and_recovers(disk, tmp_path):
     """The default layout, the database in the data dir: when it cannot be written, a submission is
     answered 507 in the same words (not a bare 500); reads still answer; freeing space ends it."""
-    data = tiny_disk / "data"
+    data = disk / "data"
     with ServiceProcess(data, workers=1, log_path=tmp_path / "serve.log") as server:
         earlier = server.submit(SHORT)
         assert server.wait_ended(earlier["id"], 120)["status"] == "succeeded"
-        filler = fill(tiny_disk, 0)
+        filler = fill(disk, 0)
         refused = server.http.post("/api/jobs", json=SHORT)
         assert refused.status_code == 507, refused.text
         assert refused.json()["detail"].startswith("the data disk is full: the database could not be written")
