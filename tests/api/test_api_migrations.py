@@ -114,7 +114,11 @@ def test_a_schema_v0_data_dir_is_upgraded_with_everything_kept(tmp_path, databas
         assert listed["count"] == 7
         for old in before["jobs"]:
             job = client.get(f"/api/jobs/{old['id']}").json()
-            assert (job["status"], job["reason"], job["metrics"]) == (old["status"], old["reason"], old["metrics"])
+            assert (job["status"], job["reason"]) == (old["status"], old["reason"])
+            served, kept = job["metrics"] or {}, old["metrics"] or {}
+            assert {name: served[name] for name in kept} == kept, "every stored measure is served as it was"
+            added = {name: served[name] for name in served.keys() - kept.keys()}
+            assert all(value is None for value in added.values()), f"measures it never had are null: {added}"
             events = client.get(f"/api/jobs/{old['id']}/events").json()["data"]
             stored = [e for e in before["events"] if e["job_id"] == old["id"]]
             assert [(e["k"], e["kind"], e["detail"]) for e in events] == [
