@@ -409,16 +409,21 @@ class ComparisonPublic(BaseModel):
     )
 
 
-class ComparisonSummary(BaseModel):
-    """A comparison in a list: what it compared and how far it is."""
+class GroupSummary(BaseModel):
+    """What a list shows of every comparison or sweep: which, of what scenario, and how far it is."""
 
     id: str
     created_at: UtcTime
     status: GroupStatus
     scenario: str
-    controllers: list[str]
     count: int = Field(description="Its jobs")
     done: int = Field(description="Its jobs that have ended")
+
+
+class ComparisonSummary(GroupSummary):
+    """A comparison in a list: what it compared and how far it is."""
+
+    controllers: list[str]
 
 
 class ComparisonsPublic(BaseModel):
@@ -511,17 +516,11 @@ class SweepPublic(BaseModel):
     table: SweepTable
 
 
-class SweepListItem(BaseModel):
+class SweepListItem(GroupSummary):
     """A sweep in a list: what it varied and how far it is."""
 
-    id: str
-    created_at: UtcTime
-    status: GroupStatus
-    scenario: str
     mode: str
     fields: list[str]
-    count: int = Field(description="Its jobs")
-    done: int = Field(description="Its jobs that have ended")
 
 
 class SweepsPublic(BaseModel):
