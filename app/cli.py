@@ -1,4 +1,4 @@
-"""The ``uuv`` command line: presets, run, bench (and the job service's serve)."""
+"""The ``uuv`` command line: presets, run, compare, study, reproduce, bench (and the job service's serve)."""
 
 from __future__ import annotations
 
@@ -134,6 +134,55 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0 if all(row["status"] == "succeeded" for row in report["controllers"].values()) else 1
 
 
+def _parse_ranges(pairs: Sequence[str]) -> list[Any]:
+    """``--vary FIELD=LOW:HIGH`` as ranges (a bound may be an angle in degrees, ``-30deg``)."""
+    from app.config.points import Range
+    from app.config.units import angle
+
+    ranges, errors = [], []
+    for pair in pairs:
+        field, sep, bounds = pair.partition("=")
+        low, colon, high = bounds.partition(":")
+        try:
+            if not (sep and colon and field.strip()):
+                raise ValueError("expected FIELD=LOW:HIGH, for instance navigation.seed=0:1000")
+            ranges.append(Range(field.strip(), float(angle(low.strip())), float(angle(high.strip()))))
+        except ValueError as exc:
+            errors.append((f"--vary {pair}", str(exc)))
+    if errors:
+        raise ConfigError(errors)
+    return ranges
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from app.workflows.study import StudyRun, run_study
+
+    if args.samples < 1:
+        raise ConfigError([("--samples", f"must be at least 1, got {args.samples}")])
+    if args.seed < 0:
+        raise ConfigError([("--seed", f"must be 0 or more, got {args.seed}")])
+    ranges = _parse_ranges(args.vary)
+    cfg = load_config(args.source, run_overrides(args))
+    out = Path(args.out)
+    docked = judged = 0
+    with tqdm(total=args.samples, unit="run", desc=f"study {cfg.name}", disable=args.quiet) as bar:
+
+        def done(run: StudyRun) -> None:
+            nonlocal docked, judged
+            verdict = run.metrics.get("docked")
+            judged += verdict is not None
+            docked += bool(verdict)
+            bar.set_postfix_str(f"docked {docked} of {judged}")
+            bar.update(1)
+
+        run_study(cfg, ranges, args.samples, args.seed, out, args.workers, args.scheduler, on_done=done)
+    print((out / "study.md").read_text())
+    print(f"results in {out}/", file=sys.stderr)
+    return 0
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -221,6 +270,29 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--workers", type=int, default=2, help="parallel processes")
     compare.add_argument("--quiet", action="store_true", help="no progress bar")
     compare.set_defaults(func=cmd_compare)
+
+    study = sub.add_parser(
+        "study", help="a docking study: a seeded Monte Carlo over config fields, its success rate and figures"
+    )
+    study.add_argument("source", help="a preset name or a JSON/YAML config file")
+    study.add_argument("--samples", type=int, required=True, help="number of runs")
+    study.add_argument(
+        "--vary",
+        action="append",
+        required=True,
+        metavar="FIELD=LOW:HIGH",
+        help="draw FIELD uniformly from [LOW, HIGH] (an integer field from its integers; a vector entry as "
+        "disturbance.phases[2]; angles may be given as -30deg); repeat for more fields",
+    )
+    study.add_argument("--seed", type=int, default=0, help="random seed of the points (same seed, same points)")
+    study.add_argument("--workers", type=int, default=2, help="parallel processes")
+    study.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask scheduler's workers instead")
+    study.add_argument("--controller", help="pmpc-fttsmc (default), mpc or mpc-smc")
+    study.add_argument("--solver", help="daqp (default), qpoases, osqp or ipopt")
+    study.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config field")
+    study.add_argument("--out", required=True, help="output folder")
+    study.add_argument("--quiet", action="store_true", help="no progress bar")
+    study.set_defaults(func=cmd_study)
 
     repro = sub.add_parser("reproduce", help="the paper's section 4: every experiment, report.md and report.html")
     repro.add_argument("--out", required=True, help="output folder")

@@ -16,7 +16,7 @@ Only the standard library here: the scene, the API, the workers and the test pro
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Final, Literal, TypedDict, get_args
+from typing import Any, Final, Literal, NotRequired, TypedDict, get_args
 
 JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled", "interrupted"]
 ACTIVE: Final[tuple[JobStatus, ...]] = ("queued", "running")
@@ -88,6 +88,16 @@ class EditRecord(TypedDict):
 StreamMessage = Frame | FinalMessage  # what a job's websocket sends
 
 
+class StudyPoint(TypedDict):
+    """What one run adds to a docking study (app.report.study), small enough to store per job."""
+
+    t_end: float  # time of the run's last sample (s)
+    error: list[float | None]  # ||p - p_d|| (m) at times evenly spread over [0, t_end] (null: not finite)
+    offset: list[float] | None  # where it crossed the entry plane, [right, down] of the station's axis (m)
+    docked: bool | None  # the verdict (null: no station)
+    funnel_radius: float  # dock.funnel_radius (m)
+
+
 class Outcome(TypedDict):
     """How a job ended, as its worker reports it to the server (small and JSON-ready)."""
 
@@ -97,6 +107,7 @@ class Outcome(TypedDict):
     events: list[Event]
     version: str | None
     edits: list[EditRecord] | None  # the run's edit schedule, live edits included (None: it never ran)
+    study: NotRequired[StudyPoint]  # what it adds to a docking study (absent: it never ran)
 
 
 class Started(TypedDict):

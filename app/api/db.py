@@ -14,7 +14,7 @@ from sqlalchemy import JSON, ForeignKey, String, create_engine, event
 from sqlalchemy.engine import URL, Connection, Engine, make_url
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, relationship, sessionmaker
 
-from app.messages import JobStatus
+from app.messages import JobStatus, StudyPoint
 
 
 def utcnow() -> datetime:
@@ -48,6 +48,8 @@ class JobRow(Base):
     point: Mapped[dict[str, Any] | None]  # a sweep job's parameter values
     position: Mapped[int] = mapped_column(default=0)  # order within its comparison or sweep
     rerun_of: Mapped[str | None] = mapped_column(ForeignKey("jobs.id", ondelete="SET NULL"), index=True)
+    # what the run adds to a docking study (app.messages.StudyPoint); loaded only when asked for
+    study: Mapped[StudyPoint | None] = mapped_column(JSON, deferred=True)
     events: Mapped[list[EventRow]] = relationship(
         back_populates="job", cascade="all, delete-orphan", order_by="EventRow.k", passive_deletes=True
     )

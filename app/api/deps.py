@@ -13,6 +13,7 @@ from app.api.lookup import find
 from app.api.manager import JobManager
 from app.api.settings import Settings
 from app.api.storage import ResultStore
+from app.api.tables import EndedJobs
 
 
 def get_settings(request: Request) -> Settings:
@@ -25,6 +26,10 @@ def get_manager(request: Request) -> JobManager:
 
 def get_store(request: Request) -> ResultStore:
     return request.app.state.store
+
+
+def get_ended_jobs(request: Request) -> EndedJobs:
+    return request.app.state.ended_jobs
 
 
 def get_session(request: Request) -> Iterator[Session]:
@@ -43,6 +48,7 @@ ClientDep = Annotated[str, Depends(get_client)]
 ManagerDep = Annotated[JobManager, Depends(get_manager)]
 StoreDep = Annotated[ResultStore, Depends(get_store)]
 SessionDep = Annotated[Session, Depends(get_session)]
+EndedJobsDep = Annotated[EndedJobs, Depends(get_ended_jobs)]
 
 
 def get_job(

@@ -21,6 +21,7 @@ from app.api.routes import api_router
 from app.api.security import AccessGuard
 from app.api.settings import Settings
 from app.api.storage import ResultStore
+from app.api.tables import EndedJobs
 from app.api.web import mount_web
 from app.version import code_version
 
@@ -54,6 +55,7 @@ def create_app(settings: Settings) -> FastAPI:
         docs_url=None,  # served by app.api.web from the fastapi-offline wheel, not from a CDN
         redoc_url=None,
     )
+    app.state.ended_jobs = EndedJobs()  # what the ended jobs of sweeps add to their tables (app.api.tables)
     add_error_handlers(app)
     add_disk_full_handler(app, settings.data_dir)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)

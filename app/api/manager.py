@@ -363,6 +363,7 @@ class JobManager:
                     row.status, row.reason, row.metrics = outcome["status"], outcome["reason"], outcome["metrics"]
                     row.version, row.progress, row.finished_at = outcome["version"], progress, utcnow()
                     row.events = [EventRow(**asdict(event)) for event in outcome["events"]]
+                    row.study = outcome.get("study")  # the sweep's study reads it, not the job's files
                     if outcome["edits"] is not None:  # the config as submitted, with the schedule it ran
                         row.config = {**row.config, "edits": outcome["edits"]}
         except SQLAlchemyError as exc:  # the database refused the write (a full disk): the queue goes on

@@ -505,6 +505,20 @@ class SweepTable(BaseModel):
     summary: dict[str, SweepSummary] = Field(description="Per measure, over the succeeded jobs")
 
 
+class StudySummary(BaseModel):
+    """A sweep as a docking study: how many of its runs docked, with the 95 % Wilson score interval
+    of the success rate (Wilson 1927; app.report.study)."""
+
+    runs: int = Field(description="Ended runs with a docking verdict (a run that diverged counts as not docked)")
+    docked: int = Field(description="Of those, the runs that docked")
+    success_rate: float = Field(description="docked / runs")
+    wilson_low: float = Field(description="Lower end of the 95 % Wilson score interval of the success rate")
+    wilson_high: float = Field(description="Upper end of the 95 % Wilson score interval of the success rate")
+    without_verdict: int = Field(
+        description="Ended jobs without a verdict: cancelled, interrupted, or failed before they had measures"
+    )
+
+
 class SweepPublic(BaseModel):
     id: str
     created_at: UtcTime
@@ -513,7 +527,42 @@ class SweepPublic(BaseModel):
     fields: list[str]
     count: int
     done: int
+    study: StudySummary | None = Field(
+        description="The docking success rate over the ended runs (null until a run has a verdict, or without a "
+        "station); the error envelope and the crossings: GET /api/sweeps/{id}/study"
+    )
     table: SweepTable
+
+
+class EnvelopePublic(BaseModel):
+    """Percentiles of the position error ||p - p_d|| across runs, at common times."""
+
+    t: list[float] = Field(description="Times (s), evenly spread over the longest run")
+    p5: list[float | None] = Field(description="5th percentile (m; null where no run covers t)")
+    p50: list[float | None] = Field(description="Median (m)")
+    p95: list[float | None] = Field(description="95th percentile (m)")
+    runs: list[int] = Field(description="Runs covering each time (a run that failed early stops counting)")
+
+
+class CrossingPublic(BaseModel):
+    """Where one run crossed the station's entry plane, from the station's axis."""
+
+    job_id: str
+    right_m: float = Field(description="Offset to the right of a vehicle approaching along the axis (m)")
+    down_m: float = Field(description="Offset downwards (m)")
+    docked: bool
+
+
+class StudyPublic(BaseModel):
+    """A sweep as a docking study: the success rate, the error envelope, the entry-plane crossings."""
+
+    sweep_id: str
+    summary: StudySummary | None = Field(description="The success rate (null until a run has a verdict)")
+    funnel_radius: float | None = Field(description="dock.funnel_radius of the runs (m; null if they differ)")
+    envelope: EnvelopePublic | None = Field(description="Null until a run has ended with a stored error trace")
+    crossings: list[CrossingPublic]
+    never_crossed: int = Field(description="Runs with a verdict that never reached the entry plane")
+    untraced: int = Field(description="Ended runs with no stored trace (run before this version): in no chart")
 
 
 class SweepListItem(GroupSummary):

@@ -28,6 +28,7 @@ from app.prepare import prepare
 from app.report.files import FIGURES_DIR
 from app.report.frames import frame_from_log
 from app.report.render import render_later
+from app.report.study import study_point
 from app.report.writer import result_summary, write_run
 from app.sim.runner import RunLog
 from app.simulate import RunResult, UpdateSource, simulate
@@ -60,6 +61,7 @@ def outcome_of(result: RunResult) -> Outcome:
         "events": list(result.events),
         "version": result.version,
         "edits": [EditRecord(k=e.k, overrides=e.overrides) for e in result.config.edits],
+        "study": study_point(result),
     }
 
 

@@ -5,9 +5,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import multiprocessing
-import os
-import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
@@ -23,6 +21,7 @@ from app.report.writer import atomic_write, write_json, write_run
 from app.sim.metrics import position_error
 from app.sim.runner import RunLog
 from app.simulate import RunResult, simulate
+from app.workflows.pool import NATIVE_LOG, native_output_to, quiet_worker
 
 
 def mean_iterations(result: RunResult) -> float | None:
@@ -222,7 +221,6 @@ def overlay_figures(results: dict[str, RunResult], out_dir: Path) -> list[Path]:
 
 # The order in which controllers start: the fast ones first, so that their results are written early
 SPEED_ORDER = ("mpc-smc", PROPOSED, "mpc")
-NATIVE_LOG = "native.log"  # what native libraries (ipopt, casadi) print in the workers
 PROGRESS_EVERY = 50  # samples between progress reports of a worker
 
 
@@ -230,42 +228,6 @@ def by_speed(controllers: Sequence[str]) -> list[str]:
     """``controllers`` with the fast ones first (unknown ones in between, in their given order)."""
     rank = {name: i for i, name in enumerate(SPEED_ORDER)}
     return sorted(controllers, key=lambda name: rank.get(name, len(SPEED_ORDER) - 1))
-
-
-@contextlib.contextmanager
-def _native_output_to(log_path: Path) -> Iterator[None]:
-    """For the block, what this process prints (file descriptors 1 and 2, and Python's
-    ``sys.stdout``/``sys.stderr``) goes to ``log_path``; restored afterwards."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved_fds, saved_streams = (os.dup(1), os.dup(2)), (sys.stdout, sys.stderr)
-    fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
-    try:
-        os.dup2(fd, 1)
-        os.dup2(fd, 2)
-        with open(1, "w", buffering=1, closefd=False) as stream:
-            sys.stdout = sys.stderr = stream
-            try:
-                yield
-            finally:
-                ctypes.CDLL(None).fflush(None)
-                stream.flush()
-    finally:
-        sys.stdout, sys.stderr = saved_streams
-        for target, saved in zip((1, 2), saved_fds, strict=True):
-            os.dup2(saved, target)
-            os.close(saved)
-        os.close(fd)
-
-
-def _quiet_worker(log_path: str) -> None:
-    """Send what this worker prints to ``log_path``: file descriptors 1 and 2 (C code) and Python's
-    ``sys.stdout``/``sys.stderr`` (CasADi prints through them)."""
-    fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
-    os.dup2(fd, 1)
-    os.dup2(fd, 2)
-    os.close(fd)
-    sys.stdout = sys.stderr = open(1, "w", buffering=1, closefd=False)  # noqa: SIM115 - for the process's life
 
 
 def _run_one(cfg: RunConfig, out_dir: Path, progress: Any) -> RunResult:
@@ -299,7 +261,7 @@ def run_comparison(
     out_dir.mkdir(parents=True, exist_ok=True)
     order = by_speed(controllers)
     configs = {name: apply_overrides(cfg, {"controller": name}) for name in order}  # validated names
-    with _native_output_to(out_dir / NATIVE_LOG):  # compile each library once, before the workers fork
+    with native_output_to(out_dir / NATIVE_LOG):  # compile each library once, before the workers fork
         for name in order:
             prepare(configs[name])
     results: dict[str, RunResult] = {}
@@ -309,7 +271,7 @@ def run_comparison(
         pool = stack.enter_context(
             ProcessPoolExecutor(
                 max_workers=max(1, min(workers, len(order))),
-                initializer=_quiet_worker,
+                initializer=quiet_worker,
                 initargs=(str(out_dir / NATIVE_LOG),),
             )
         )

@@ -107,7 +107,7 @@ def test_a_schema_v0_data_dir_is_upgraded_with_everything_kept(tmp_path, databas
         for name in ("comparisons", "sweeps", "events"):
             assert after[name] == before[name], f"{name} changed"
         for old, new in zip(before["jobs"], after["jobs"], strict=True):
-            assert new == {**old, "rerun_of": None}, f"job {old['id']} changed"
+            assert new == {**old, "rerun_of": None, "study": None}, f"job {old['id']} changed"
         assert sha256_tree(data_dir / "jobs") == files, "a result file changed"
 
         listed = client.get("/api/jobs", params={"limit": 500}).json()
@@ -131,6 +131,10 @@ def test_a_schema_v0_data_dir_is_upgraded_with_everything_kept(tmp_path, databas
         assert comparison["status"] == "done" and len(comparison["jobs"]) == 2, comparison
         sweep = client.get(f"/api/sweeps/{before['sweeps'][0]['id']}").json()
         assert (sweep["status"], sweep["count"], sweep["done"]) == ("done", 2, 2), sweep
+        study = client.get(f"/api/sweeps/{sweep['id']}/study").json()  # its jobs stored no study point
+        assert (study["summary"], study["envelope"], study["crossings"], study["untraced"]) == (None, None, [], 2), (
+            study
+        )
 
         # the upgraded database takes new work: a rerun of the failed job, recorded as one
         (failed,) = [j for j in before["jobs"] if j["status"] == "failed"]

@@ -24,8 +24,9 @@ from app.api.schemas import (
     errors,
 )
 from app.api.storage import ResultStore
-from app.api.tables import HEADLINE_METRICS, comparison_table, group_status
+from app.api.tables import comparison_table, group_status
 from app.api.views import group_page, job_publics
+from app.report.measures import HEADLINE_METRICS
 
 router = APIRouter(prefix="/comparisons", tags=["comparisons"])
 

@@ -6,24 +6,37 @@ import uuid
 from typing import Annotated
 
 from fastapi import APIRouter, Query, Response, status
-from sqlalchemy import select
 
-from app.api.db import JobRow, SweepRow, utcnow
-from app.api.deps import ClientDep, ManagerDep, SessionDep, SettingsDep
+from app.api.db import SweepRow, utcnow
+from app.api.deps import ClientDep, EndedJobsDep, ManagerDep, SessionDep, SettingsDep
 from app.api.lookup import find
 from app.api.manager import NewJob
 from app.api.scenarios import resolve, with_overrides
-from app.api.schemas import GroupStatus, SweepCreate, SweepListItem, SweepPublic, SweepsPublic, errors
-from app.api.sweeps import check_fields, point_overrides, sweep_points
-from app.api.tables import HEADLINE_METRICS, group_status, sweep_table
+from app.api.schemas import GroupStatus, StudyPublic, SweepCreate, SweepListItem, SweepPublic, SweepsPublic, errors
+from app.api.sweeps import check_fields, sweep_points
+from app.api.tables import (
+    EndedJobs,
+    SweepJob,
+    ended_ids,
+    group_status,
+    study_public,
+    study_summary,
+    sweep_jobs,
+    sweep_summary,
+    sweep_table,
+)
 from app.api.views import group_page
+from app.config.points import point_overrides
 from app.messages import ENDED
+from app.report.measures import HEADLINE_METRICS
 
 router = APIRouter(prefix="/sweeps", tags=["sweeps"])
 
 
-def public(row: SweepRow, jobs: list[JobRow]) -> SweepPublic:
+def public(row: SweepRow, jobs: list[SweepJob], cache: EndedJobs) -> SweepPublic:
+    """The sweep with its table; the aggregates over its ended jobs made once per set of them."""
     statuses = [job.status for job in jobs]
+    ended = ended_ids(jobs)
     return SweepPublic(
         id=row.id,
         created_at=row.created_at,
@@ -32,13 +45,24 @@ def public(row: SweepRow, jobs: list[JobRow]) -> SweepPublic:
         fields=row.fields,
         count=len(jobs),
         done=sum(s in ENDED for s in statuses),
-        table=sweep_table(jobs, row.fields, row.metrics),
+        study=cache.aggregate(row.id, "success", ended, lambda: study_summary(jobs)),
+        table=sweep_table(
+            jobs,
+            row.fields,
+            row.metrics,
+            cache.aggregate(row.id, "summary", ended, lambda: sweep_summary(jobs, row.metrics)),
+        ),
     )
 
 
 @router.post("", status_code=status.HTTP_202_ACCEPTED, response_model=SweepPublic, responses=errors(429))
 async def create_sweep(
-    body: SweepCreate, manager: ManagerDep, settings: SettingsDep, client: ClientDep, response: Response
+    body: SweepCreate,
+    manager: ManagerDep,
+    settings: SettingsDep,
+    client: ClientDep,
+    response: Response,
+    cache: EndedJobsDep,
 ) -> SweepPublic:
     """Every point is validated before any job is queued; a point outside a bound is a 422."""
     base = resolve(body, body.controller)
@@ -58,7 +82,7 @@ async def create_sweep(
     )
     rows = manager.create(jobs, group=row, client=client)
     response.headers["Location"] = f"/api/sweeps/{row.id}"
-    return public(row, rows)
+    return public(row, [SweepJob(job.id, job.status, job.point or {}, None) for job in rows], cache)
 
 
 @router.get("", response_model=SweepsPublic)
@@ -76,8 +100,16 @@ def list_sweeps(
 
 
 @router.get("/{sweep_id}", response_model=SweepPublic, responses=errors(404))
-def read_sweep(sweep_id: str, session: SessionDep) -> SweepPublic:
-    """The sweep and its table so far; the id may be its first 8 characters or more."""
+def read_sweep(sweep_id: str, session: SessionDep, cache: EndedJobsDep) -> SweepPublic:
+    """The sweep, its docking success rate and its table so far; the id may be its first 8 characters or more."""
     row = find(session, SweepRow, sweep_id, "sweep")
-    jobs = list(session.scalars(select(JobRow).where(JobRow.sweep_id == row.id).order_by(JobRow.position)))
-    return public(row, jobs)
+    return public(row, sweep_jobs(session, row, cache), cache)
+
+
+@router.get("/{sweep_id}/study", response_model=StudyPublic, responses=errors(404))
+def read_study(sweep_id: str, session: SessionDep, cache: EndedJobsDep) -> StudyPublic:
+    """The sweep as a docking study so far: the success rate with its 95 % Wilson interval, the p5/p50/p95
+    envelope of the position error over time, and where each run crossed the station's entry plane."""
+    row = find(session, SweepRow, sweep_id, "sweep")
+    jobs = sweep_jobs(session, row, cache)
+    return cache.aggregate(row.id, "study", ended_ids(jobs), lambda: study_public(row.id, jobs))

@@ -1,0 +1,276 @@
+"""A docking study on the command line (``uuv study``): a seeded Monte Carlo over config fields,
+with the points ``POST /api/sweeps`` makes of the same request (app.config.points), run in local
+worker processes or on a Dask cluster, written as the service's table (``study.csv``),
+``study.json``, ``study.md`` and the figures of the error envelope and the entry-plane crossings."""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import re
+from collections import Counter
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from app.config.loader import ConfigError, apply_overrides
+from app.config.points import Point, Range, check_ranges, field_kinds, monte_carlo_points, point_overrides
+from app.config.schema import RunConfig
+from app.messages import StudyPoint
+from app.prepare import prepare
+from app.report.measures import HEADLINE_METRICS, measure_values, spread_of
+from app.report.study import Envelope, Success, common_funnel_radius, envelope, study_point, success, trace_of
+from app.report.study_figures import crossings_figure, envelope_figure
+from app.report.writer import atomic_write, result_summary, write_json
+from app.simulate import simulate
+from app.version import code_version
+from app.workflows.pool import NATIVE_LOG, native_output_to, quiet_worker
+
+ENVELOPE_PNG, CROSSINGS_PNG = "envelope.png", "crossings.png"
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """One run of a study: its point, how it ended, its measures and what it adds to the study."""
+
+    index: int
+    point: Point
+    status: str
+    reason: str
+    metrics: dict[str, Any]  # app.report.writer.result_summary (empty if it could not run)
+    study: StudyPoint | None
+
+
+def study_configs(base: RunConfig, ranges: Sequence[Range], samples: int, seed: int) -> list[tuple[Point, RunConfig]]:
+    """The study's points and their validated configs; :class:`ConfigError` naming the field (and the
+    point, for a value its config refuses) otherwise."""
+    integer = field_kinds(base, [r.field for r in ranges])
+    check_ranges(ranges, integer)
+    out = []
+    for i, point in enumerate(monte_carlo_points(ranges, integer, samples, seed)):
+        try:
+            out.append((point, apply_overrides(base, point_overrides(base, point, integer))))
+        except ConfigError as exc:
+            at = ", ".join(f"{k}={v:.4g}" for k, v in point.items())
+            raise ConfigError([(f"point {i} ({at}): {field}", msg) for field, msg in exc.errors]) from None
+    return out
+
+
+def run_point(index: int, point: Point, cfg: RunConfig) -> StudyRun:
+    """One run of the study, in a worker: simulated, measured, nothing written."""
+    prepare(cfg)
+    result = simulate(cfg)
+    return StudyRun(index, point, result.status, result.reason, result_summary(result), study_point(result))
+
+
+@contextlib.contextmanager
+def workers(count: int, scheduler: str | None, log: Path) -> Iterator[Executor]:
+    """Local worker processes (their native output to ``log``), or a Dask cluster's at ``scheduler``."""
+    if scheduler is None:
+        with ProcessPoolExecutor(max_workers=max(1, count), initializer=quiet_worker, initargs=(str(log),)) as pool:
+            yield pool
+        return
+    from distributed import Client
+
+    with Client(scheduler) as client:
+        yield client.get_executor(pure=False)
+
+
+def run_study(
+    base: RunConfig,
+    ranges: Sequence[Range],
+    samples: int,
+    seed: int,
+    out_dir: Path,
+    workers_count: int = 2,
+    scheduler: str | None = None,
+    on_done: Callable[[StudyRun], None] | None = None,
+) -> list[StudyRun]:
+    """Run the study and write its files into ``out_dir``; ``on_done`` is told of each run as it ends."""
+    planned = study_configs(base, ranges, samples, seed)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with native_output_to(out_dir / NATIVE_LOG):  # compile the libraries once, before the workers start
+        prepare(planned[0][1])
+    runs: list[StudyRun] = []
+    with workers(workers_count, scheduler, out_dir / NATIVE_LOG) as pool:
+        futures: dict[Future[StudyRun], int] = {
+            pool.submit(run_point, i, point, cfg): i for i, (point, cfg) in enumerate(planned)
+        }
+        for future in as_completed(futures):
+            i = futures[future]
+            try:
+                run = future.result()
+            except Exception as exc:  # noqa: BLE001 - a run that raised is a failed run of the study
+                run = StudyRun(i, planned[i][0], "failed", f"{type(exc).__name__}: {exc}", {}, None)
+            runs.append(run)
+            if on_done:
+                on_done(run)
+    runs.sort(key=lambda r: r.index)
+    write_study(base, ranges, samples, seed, runs, out_dir)
+    return runs
+
+
+def verdicts(runs: Sequence[StudyRun]) -> list[bool | None]:
+    """Each run's verdict as the service counts it: judged runs only (ended with measures)."""
+    return [r.metrics.get("docked") if r.status in ("succeeded", "failed") and r.metrics else None for r in runs]
+
+
+def write_study(
+    base: RunConfig, ranges: Sequence[Range], samples: int, seed: int, runs: Sequence[StudyRun], out_dir: Path
+) -> None:
+    """study.csv, study.json, study.md and the two figures."""
+    fields = [r.field for r in ranges]
+    rate = success(verdicts(runs))
+    judged = [r for r, v in zip(runs, verdicts(runs)) if r.study is not None and r.status in ("succeeded", "failed")]
+    traces = [t for r in judged if r.study is not None and (t := trace_of(r.study)) is not None]
+    band = envelope(traces)
+    crossed = [
+        r for r in judged if r.study is not None and r.study["offset"] is not None and r.study["docked"] is not None
+    ]
+    radius = common_funnel_radius(r.study["funnel_radius"] for r in judged if r.study is not None)
+    title = f"{base.name}: {len(runs)} runs"
+    figures = []
+    if band is not None:
+        envelope_figure(band, f"Position error across runs ({title})", out_dir / ENVELOPE_PNG)
+        figures.append(ENVELOPE_PNG)
+    if crossed:
+        offsets = [(r.study["offset"][0], r.study["offset"][1]) for r in crossed if r.study and r.study["offset"]]
+        docked = [bool(r.study["docked"]) for r in crossed if r.study]
+        crossings_figure(offsets, docked, radius, f"Entry-plane crossings ({title})", out_dir / CROSSINGS_PNG)
+        figures.append(CROSSINGS_PNG)
+    write_table(runs, fields, out_dir / "study.csv")
+    write_json(out_dir / "study.json", study_record(base, ranges, samples, seed, runs, rate, band, radius))
+    markdown = study_markdown(base, ranges, samples, seed, runs, rate, radius, figures)
+    atomic_write(out_dir / "study.md", lambda tmp: tmp.write_text(markdown))
+
+
+def write_table(runs: Sequence[StudyRun], fields: Sequence[str], path: Path) -> None:
+    """One row per run, as the service's sweep table: its values, status, the headline measures (and why it did not dock)."""
+
+    def write(tmp: Path) -> None:
+        with tmp.open("w", newline="") as f:
+            out = csv.writer(f)
+            out.writerow(["run", *fields, "status", *HEADLINE_METRICS, "dock_reason", "reason"])
+            for r in runs:
+                values = measure_values(r.metrics, HEADLINE_METRICS) if r.status == "succeeded" else {}
+                out.writerow(
+                    [
+                        r.index,
+                        *(r.point[f] for f in fields),
+                        r.status,
+                        *("" if values.get(m) is None else repr(values[m]) for m in HEADLINE_METRICS),
+                        r.metrics.get("dock_reason") or "",
+                        r.reason,
+                    ]
+                )
+
+    atomic_write(path, write)
+
+
+def study_record(
+    base: RunConfig,
+    ranges: Sequence[Range],
+    samples: int,
+    seed: int,
+    runs: Sequence[StudyRun],
+    rate: Success | None,
+    band: Envelope | None,
+    radius: float | None,
+) -> dict[str, Any]:
+    succeeded = [r.metrics for r in runs if r.status == "succeeded"]
+    return {
+        "version": code_version(),
+        "scenario": base.name,
+        "vary": [asdict(r) for r in ranges],
+        "samples": samples,
+        "seed": seed,
+        "success": None if rate is None else asdict(rate),
+        "funnel_radius": radius,
+        "measures": {m: asdict(spread_of(measure_values(v, [m])[m] for v in succeeded)) for m in HEADLINE_METRICS},
+        "envelope": None if band is None else {k: getattr(band, k).tolist() for k in ("t", "p5", "p50", "p95", "runs")},
+        "runs": [
+            {"run": r.index, "point": r.point, "status": r.status, "reason": r.reason, "study": r.study} for r in runs
+        ],
+    }
+
+
+_WHAT_FAILED = re.compile(r"^([a-z ]+?) [-+0-9.]")
+
+
+def miss_reasons(runs: Sequence[StudyRun]) -> Counter[str]:
+    """How often each tolerance failed over the runs that did not dock ("heading error", "lateral
+    miss", ..., or that the run never reached the entry plane)."""
+    counts: Counter[str] = Counter()
+    for r in runs:
+        for part in (r.metrics.get("dock_reason") or "").split("; "):
+            if part:
+                match = _WHAT_FAILED.match(part)
+                counts[match[1] if match else part] += 1
+    return counts
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f} %"
+
+
+def study_markdown(
+    base: RunConfig,
+    ranges: Sequence[Range],
+    samples: int,
+    seed: int,
+    runs: Sequence[StudyRun],
+    rate: Success | None,
+    radius: float | None,
+    figures: Sequence[str],
+) -> str:
+    varied = ", ".join(f"`{r.field}` in [{r.low:g}, {r.high:g}]" for r in ranges)
+    lines = [
+        f"# Docking study: {base.name} ({len(runs)} runs)",
+        "",
+        (
+            f"Monte Carlo over {varied} (uniform; an integer field over its integers), {samples} samples, seed "
+            f"{seed}; controller {base.controller}, solver {base.solver.name}; code {code_version()}."
+        ),
+        "",
+    ]
+    if rate is None:
+        lines += ["No run has a docking verdict (the runs end on no docking line, or none ran).", ""]
+    else:
+        lines += [
+            (
+                f"**Docked: {rate.docked} of {rate.runs} runs, {_pct(rate.rate)} "
+                f"(95 % Wilson score interval {_pct(rate.low)} to {_pct(rate.high)}).**"
+            ),
+            "",
+        ]
+        without = len(runs) - rate.runs
+        if without:
+            lines += [f"{without} runs have no verdict (they ended before measuring, or at no station).", ""]
+    reasons = miss_reasons(runs)
+    if reasons:
+        lines += ["| why a run did not dock | runs |", "|---|---|"]
+        lines += [f"| {what} | {count} |" for what, count in reasons.most_common()]
+        lines += [""]
+    succeeded = [r.metrics for r in runs if r.status == "succeeded"]
+    lines += ["| measure | mean | std | min | max | runs |", "|---|---|---|---|---|---|"]
+    for m in HEADLINE_METRICS:
+        s = spread_of(measure_values(v, [m])[m] for v in succeeded)
+        if s.count:
+            lines.append(f"| {m} | {s.mean:.4g} | {s.std:.4g} | {s.min:.4g} | {s.max:.4g} | {s.count} |")
+    lines += [""]
+    funnel = f"the funnel's mouth (radius {radius:g} m)" if radius is not None else "the funnel (radius varies)"
+    captions = {
+        ENVELOPE_PNG: "Position error over time across runs: median and p5 to p95.",
+        CROSSINGS_PNG: f"Where each run crossed the station's entry plane, against {funnel}; green docked, red not.",
+    }
+    for name in figures:
+        lines += [f"![{captions[name]}]({name})", "", captions[name], ""]
+    lines += [
+        (
+            "`study.csv` has one row per run (its values, status and measures); `study.json` the envelope and each "
+            f"run's crossing. A run repeats with `uuv run {base.name} --set FIELD=VALUE` for each varied field."
+        ),
+    ]
+    return "\n".join(lines) + "\n"
