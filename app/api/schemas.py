@@ -494,7 +494,7 @@ class SweepSummary(BaseModel):
 class SweepPoint(BaseModel):
     job_id: str
     status: JobStatus
-    values: dict[str, float]
+    values: dict[str, int | float] = Field(description="Swept field to its value (an integer field's is an integer)")
     metrics: dict[str, float | None]
 
 

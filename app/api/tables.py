@@ -37,7 +37,7 @@ from app.messages import ACTIVE, ENDED, JobStatus, StudyPoint
 from app.report.measures import measure_values, spread_of
 from app.report.study import Trace, common_funnel_radius, envelope, success, trace_of
 
-ENDED_JOBS_KEPT = 20_000  # ended sweep jobs whose part is kept in memory (about 3 kB each)
+ENDED_JOBS_KEPT = 5000  # ended sweep jobs whose part is kept in memory (about 5 kB each: 25 MB at most)
 SWEEPS_KEPT = 64  # sweeps whose last aggregates are kept
 READ_AT_ONCE = 500  # job rows read per query (SQLite's limit on the parameters of one statement is far above)
 T = TypeVar("T")

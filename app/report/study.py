@@ -121,16 +121,22 @@ def trace_of(point: StudyPoint) -> Trace | None:
 
 
 def envelope(traces: Sequence[Trace], size: int = ENVELOPE_POINTS) -> Envelope | None:
-    """The p5, p50 and p95 of the runs' error on ``size`` times over [0, longest run], each run
-    interpolated linearly between its own samples and counted only within its duration (a run that
-    failed early stops counting where it stopped); None without traces."""
+    """The p5, p50 and p95 of the runs' error at common times: their own when they share them, else
+    ``size`` times over [0, longest run], each run interpolated linearly between its own samples and
+    counted only within its duration (a run that failed early stops counting where it stopped);
+    None without traces."""
     if not traces:
         return None
-    grid = np.linspace(0.0, max(t_end for t_end, _ in traces), size)
-    values = np.full((len(traces), size), np.nan)
-    for row, (t_end, error) in zip(values, traces):
-        inside = grid <= t_end * (1 + 1e-12)
-        row[inside] = np.interp(grid[inside], np.linspace(0.0, t_end, error.size), error)
+    shapes = {(t_end, error.size) for t_end, error in traces}
+    if len(shapes) == 1:  # every run on the same times (a study that varies no duration): no interpolation
+        ((t_end, count),) = shapes
+        grid, values = np.linspace(0.0, t_end, count), np.vstack([error for _, error in traces])
+    else:
+        grid = np.linspace(0.0, max(t_end for t_end, _ in traces), size)
+        values = np.full((len(traces), size), np.nan)
+        for row, (t_end, error) in zip(values, traces):
+            inside = grid <= t_end * (1 + 1e-12)
+            row[inside] = np.interp(grid[inside], np.linspace(0.0, t_end, error.size), error)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # "All-NaN slice": a time no run covers, NaN
         p5, p50, p95 = np.nanpercentile(values, PERCENTILES, axis=0)

@@ -51,16 +51,25 @@ def test_success_counts_only_runs_with_a_verdict():
 
 
 def test_envelope_of_linear_series_is_their_percentiles():
-    """Runs e_c(t) = c (1 + t), c = 1..100, sampled at their own times: linear between samples, so the
-    envelope at any time is numpy's percentile of c times (1 + t), exactly."""
+    """Runs e_c(t) = c (1 + t), c = 1..100, sampled at times of their own (41 or 23 over 10 s): linear
+    between samples, so the envelope at any common time is numpy's percentile of c times (1 + t)."""
     c = np.arange(1.0, 101.0)
-    own = np.linspace(0.0, 10.0, 41)
-    band = envelope([(10.0, k * (1 + own)) for k in c], size=57)
-    assert band is not None
+    times = {0: np.linspace(0.0, 10.0, 41), 1: np.linspace(0.0, 10.0, 23)}
+    band = envelope([(10.0, k * (1 + times[int(k) % 2])) for k in c], size=57)
+    assert band is not None and band.t.size == 57
     scale = 1 + band.t
     for q, values in zip((5, 50, 95), (band.p5, band.p50, band.p95)):
         np.testing.assert_allclose(values, np.percentile(c, q) * scale, rtol=1e-12, err_msg=f"p{q}")
     assert band.t[0] == 0.0 and band.t[-1] == 10.0 and (band.runs == 100).all()
+
+
+def test_envelope_of_runs_on_the_same_times_is_on_those_times():
+    own = np.linspace(0.0, 21.0, 200)
+    band = envelope([(21.0, k * np.ones(200)) for k in (1.0, 2.0, 3.0)], size=57)
+    assert band is not None
+    np.testing.assert_array_equal(band.t, own)
+    np.testing.assert_allclose(band.p50, 2.0)
+    np.testing.assert_allclose(band.p5, 1.1)  # numpy's linear percentile of 1, 2, 3 at 5 %: 1 + 0.05 (3 - 1)
 
 
 def test_envelope_counts_a_short_run_only_while_it_ran():

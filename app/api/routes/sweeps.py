@@ -33,7 +33,7 @@ from app.report.measures import HEADLINE_METRICS
 router = APIRouter(prefix="/sweeps", tags=["sweeps"])
 
 
-def public(row: SweepRow, jobs: list[SweepJob], cache: EndedJobs) -> SweepPublic:
+def public(row: SweepRow, jobs: list[SweepJob], cache: EndedJobs, rows: bool = True) -> SweepPublic:
     """The sweep with its table; the aggregates over its ended jobs made once per set of them."""
     statuses = [job.status for job in jobs]
     ended = ended_ids(jobs)
@@ -100,10 +100,17 @@ def list_sweeps(
 
 
 @router.get("/{sweep_id}", response_model=SweepPublic, responses=errors(404))
-def read_sweep(sweep_id: str, session: SessionDep, cache: EndedJobsDep) -> SweepPublic:
+def read_sweep(
+    sweep_id: str,
+    session: SessionDep,
+    cache: EndedJobsDep,
+    rows: Annotated[
+        bool, Query(description="false: the summary and the success rate without a row per job (polling a big sweep)")
+    ] = True,
+) -> SweepPublic:
     """The sweep, its docking success rate and its table so far; the id may be its first 8 characters or more."""
     row = find(session, SweepRow, sweep_id, "sweep")
-    return public(row, sweep_jobs(session, row, cache), cache)
+    return public(row, sweep_jobs(session, row, cache), cache, rows)
 
 
 @router.get("/{sweep_id}/study", response_model=StudyPublic, responses=errors(404))

@@ -1,16 +1,44 @@
 // Sweeps: a grid or a seeded Monte Carlo over numeric config fields (scalars, whole vectors or one
-// entry of a vector); the table of points and a chart of a measure against the first field.
+// entry of a vector); the table of points and a chart of a measure against the first field. A sweep
+// whose runs end at a docking station is a docking study: the page leads with its success rate and
+// 95 % Wilson interval, the p5/p50/p95 envelope of the position error and the entry-plane crossings.
 
 import { api, ApiError } from "../api.js";
 import { Chart, DEG, PALETTE } from "../charts.js";
 import { degrees } from "../form.js";
-import { badge, el, num, shortId } from "../format.js";
+import { badge, el, num, progressBar, shortId } from "../format.js";
 import { pastGroups } from "../groups.js";
 
 const POLL_MS = 1000;
+const FULL_TABLE_ROWS = 200; // a sweep with more points polls its table only every TABLE_EVERY polls
+const TABLE_EVERY = 5;
 const MAX_PARAMETERS = 4;
 const TABLE_MEASURES = 6; // measures in the table: those that vary most across the points first
 const ORDERED = [["allocator.k_T1", "allocator.k_T2"]]; // the first must not exceed the second (Eq. 29)
+const DOCKED = "#2e9e5b";
+const MISSED = "#d1495b";
+const pct = (x) => `${(100 * x).toFixed(1)} %`;
+
+/** The envelope as plotly traces: the p5-p95 band filled, the median over it (log axis: a zero is left out). */
+function envelopeTraces(band) {
+  const positive = (v) => (v === null || v <= 0 ? null : v);
+  return [
+    { x: band.t, y: band.p95.map(positive), name: "p95", showlegend: false, type: "scatter", mode: "lines", line: { color: "rgba(31,95,191,0.35)", width: 1 } },
+    { x: band.t, y: band.p5.map(positive), name: "p5 to p95", type: "scatter", mode: "lines", fill: "tonexty", fillcolor: "rgba(31,95,191,0.16)", line: { color: "rgba(31,95,191,0.35)", width: 1 } },
+    { x: band.t, y: band.p50.map(positive), name: "median", type: "scatter", mode: "lines", line: { color: PALETTE[0], width: 2 } },
+  ];
+}
+
+/** The crossings as green (docked) and red (not) points, and the funnel's mouth as a circle. */
+function crossingTraces(crossings) {
+  const group = (docked) => crossings.filter((c) => c.docked === docked);
+  const trace = (docked, colour, symbol) => {
+    const g = group(docked);
+    return { x: g.map((c) => c.right_m), y: g.map((c) => c.down_m), text: g.map((c) => shortId(c.job_id)), name: `${docked ? "docked" : "not docked"} (${g.length})`,
+      type: "scatter", mode: "markers", marker: { color: colour, size: 8, symbol }, hovertemplate: "%{text}: right %{x:.4f} m, down %{y:.4f} m<extra></extra>" };
+  };
+  return [trace(true, DOCKED, "circle"), trace(false, MISSED, "x")];
+}
 
 /** A measure's unit from its name (app/sim/metrics.py names them so: settling_time_s, chattering_N...). */
 const METRIC_UNITS = [["_pct", "%"], ["_Ns", "N s"], ["_ms", "ms"], ["_rad", "rad"], ["_s", "s"], ["_m", "m"], ["_N", "N"], ["_mps", "m/s"]];
@@ -199,10 +227,28 @@ export async function sweepPage(view, signal, id) {
   const table = el("div", { class: "table-wrap" });
   const plot = el("div", { class: "card plot" }, el("div", { class: "plot-area", id: "plot-sweep" }));
   const head = el("p", { class: "sub" });
-  view.append(el("h1", {}, "Sweep ", el("span", { class: "mono" }, shortId(id))), head,
+  const headline = el("div", { class: "study-rate", id: "study-rate" });
+  const studyNote = el("div", { class: "hint", id: "study-note" });
+  const progress = el("div", { class: "study-progress", id: "study-progress" });
+  const envelopePlot = el("div", { class: "card plot" }, el("div", { class: "plot-area", id: "plot-envelope" }));
+  const crossingPlot = el("div", { class: "card plot" }, el("div", { class: "plot-area", id: "plot-crossings" }));
+  const study = el("section", { class: "card study", id: "study", hidden: true }, headline, studyNote, progress,
+    el("div", { class: "study-charts" }, envelopePlot, crossingPlot));
+  view.append(el("h1", {}, "Sweep ", el("span", { class: "mono" }, shortId(id))), head, study,
     el("section", { class: "card" }, el("h2", {}, "Points"), table),
     el("div", { class: "sweep-chart" }, el("div", { class: "row", style: "margin-bottom:8px" }, el("label", { for: "sw-metric" }, "Measure "), picker), plot));
   const chart = new Chart(plot.querySelector(".plot-area"), "Measure against the swept value", "");
+  let studyCharts = null; // made once the study is shown (a hidden plot would take a default width)
+  function makeStudyCharts() {
+    const axis = { gridcolor: "#eef1f6", zerolinecolor: "#d8dde7", automargin: true };
+    return {
+      envelope: new Chart(envelopePlot.querySelector(".plot-area"), "Position error across runs (p5, median, p95)", "", {
+        yaxis: { ...axis, title: { text: "||p − p_d|| (m)" }, type: "log", dtick: 1, tickformat: "~g" } }),
+      crossings: new Chart(crossingPlot.querySelector(".plot-area"), "Entry-plane crossings against the funnel", "", {
+        xaxis: { ...axis, title: { text: "right of the station's axis (m)", standoff: 4 } },
+        yaxis: { ...axis, title: { text: "down (m)" }, autorange: "reversed", scaleanchor: "x", scaleratio: 1 } }),
+    };
+  }
   const known = await choicesOf((await api("/api/presets")).data[0].name);
   const units = new Map([...known].map(([name, c]) => [name, shownUnit(c.unit)]));
   const shownValue = (field, v) => (known.get(field) && known.get(field).angle ? degrees(v) : v); // angles in degrees
@@ -223,10 +269,40 @@ export async function sweepPage(view, signal, id) {
   }
   picker.addEventListener("change", () => { picker.dataset.chosen = "1"; draw(); });
 
+  /** The study's part of the page: shown once a run has a verdict (a sweep at no station has none). */
+  async function drawStudy(sw) {
+    study.hidden = !sw.study;
+    if (!sw.study) return;
+    studyCharts = studyCharts || makeStudyCharts();
+    const st = await api(`/api/sweeps/${id}/study`);
+    const s = st.summary;
+    headline.replaceChildren(el("span", { class: "study-rate-value" }, pct(s.success_rate)),
+      el("span", {}, ` docked (${s.docked} of ${s.runs} runs; 95 % Wilson interval ${pct(s.wilson_low)} to ${pct(s.wilson_high)})`));
+    headline.dataset.docked = String(s.docked);
+    headline.dataset.runs = String(s.runs);
+    const notes = [];
+    if (s.without_verdict) notes.push(`${s.without_verdict} ended jobs have no verdict (cancelled, or failed before measuring).`);
+    if (st.never_crossed) notes.push(`${st.never_crossed} runs never reached the entry plane (not in the crossings chart).`);
+    if (st.untraced) notes.push(`${st.untraced} runs stored no error trace (run before this version).`);
+    studyNote.textContent = notes.join(" ");
+    progress.replaceChildren(...(sw.status === "done" ? [] : [progressBar(sw.done / sw.count), el("div", { class: "hint" }, `${sw.done} of ${sw.count} runs done`)]));
+    if (st.envelope) studyCharts.envelope.update(envelopeTraces(st.envelope));
+    const r = st.funnel_radius;
+    studyCharts.crossings.setNote(`${r === null ? "The runs have different funnel radii: no circle drawn." : `Funnel mouth: radius ${num(r)} m (dashed).`} Drag a box to zoom in.`);
+    const circle = r === null ? [] : [{ type: "circle", xref: "x", yref: "y", x0: -r, x1: r, y0: -r, y1: r, line: { color: "#5a6275", dash: "dash", width: 1.2 } }];
+    studyCharts.crossings.update(crossingTraces(st.crossings), circle);
+  }
+
+  let polls = 0;
   async function refresh() {
-    const sw = await api(`/api/sweeps/${id}`);
-    last = sw;
+    // a big sweep's rows (a thousand) are fetched every few polls; the others fetch only its progress and summary
+    const light = last !== null && last.count > FULL_TABLE_ROWS && polls++ % TABLE_EVERY !== 0;
+    let sw = await api(`/api/sweeps/${id}${light ? "?rows=false" : ""}`);
+    if (light && sw.status === "done") sw = await api(`/api/sweeps/${id}`);
     head.textContent = `${sw.mode === "grid" ? "Grid" : "Monte Carlo"} over ${sw.fields.join(", ")} · ${sw.done} of ${sw.count} done · ${sw.status}`;
+    await drawStudy(sw);
+    if (light && sw.status !== "done") return false;
+    last = sw;
     // the measures that vary most across the points lead; the flat ones and those no point has follow
     const ranked = rank(sw.table.metrics, sw.table.summary);
     if (!picker.options.length || (!picker.dataset.chosen && sw.status === "done")) {
