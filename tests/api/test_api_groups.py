@@ -87,3 +87,40 @@ def test_monte_carlo_is_seeded_and_bounded(client):
     too_big = client.post("/api/sweeps", json={**body, "samples": 10_000})
     assert too_big.status_code == 422 and too_big.json()["detail"][0]["loc"] == ["body", "samples"]
     assert "limit" in too_big.json()["detail"][0]["msg"]
+
+
+def test_a_study_varies_seeds_phases_heading_and_start(client):
+    """The fields a docking study draws (an integer seed, a vector entry, an angle, a start offset)
+    through a Monte Carlo sweep; an integer range with no integer in it is refused, naming it."""
+    body = {
+        **SCENARIO,
+        "mode": "monte_carlo",
+        "samples": 2,
+        "seed": 1,
+        "parameters": [
+            {"field": "navigation.seed", "low": 0, "high": 9},
+            {"field": "disturbance.phases[1]", "low": 0.0, "high": 1.0},
+            {"field": "current.heading", "low": -1.0, "high": 1.0},
+            {"field": "initial.eta0[2]", "low": -0.5, "high": 0.0},
+        ],
+    }
+    answer = client.post("/api/sweeps", json=body)
+    assert answer.status_code == 202, answer.text
+    rows = answer.json()["table"]["rows"]
+    assert all(isinstance(r["values"]["navigation.seed"], int) for r in rows), rows
+    done = wait_group(client, f"/api/sweeps/{answer.json()['id']}")
+    for row in done["table"]["rows"]:
+        cfg = client.get(f"/api/jobs/{row['job_id']}/config").json()
+        v = row["values"]
+        assert cfg["navigation"]["seed"] == v["navigation.seed"] and cfg["current"]["heading"] == v["current.heading"]
+        assert cfg["disturbance"]["phases"][1] == v["disturbance.phases[1]"]
+        assert cfg["initial"]["eta0"][2] == v["initial.eta0[2]"] and cfg["initial"]["eta0"][0] == 0.0
+    light = client.get(f"/api/sweeps/{done['id']}", params={"rows": "false"}).json()
+    assert light["table"]["rows"] == [] and light["table"]["summary"] == done["table"]["summary"]
+
+    empty = {**body, "parameters": [{"field": "navigation.seed", "low": 0.2, "high": 0.7}]}
+    refused = client.post("/api/sweeps", json=empty)
+    assert refused.status_code == 422, refused.text
+    (error,) = refused.json()["detail"]
+    assert error["loc"] == ["body", "parameters", 0] and "navigation.seed" in error["msg"], error
+    assert "holds no integer" in error["msg"]

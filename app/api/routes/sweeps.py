@@ -47,7 +47,7 @@ def public(row: SweepRow, jobs: list[SweepJob], cache: EndedJobs, rows: bool = T
         done=sum(s in ENDED for s in statuses),
         study=cache.aggregate(row.id, "success", ended, lambda: study_summary(jobs)),
         table=sweep_table(
-            jobs,
+            jobs if rows else [],
             row.fields,
             row.metrics,
             cache.aggregate(row.id, "summary", ended, lambda: sweep_summary(jobs, row.metrics)),
