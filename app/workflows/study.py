@@ -29,6 +29,7 @@ from app.version import code_version
 from app.workflows.pool import NATIVE_LOG, native_output_to, quiet_worker
 
 ENVELOPE_PNG, CROSSINGS_PNG = "envelope.png", "crossings.png"
+SCHEDULER_TIMEOUT_S = 15  # how long to try to reach a Dask scheduler
 
 
 @dataclass(frozen=True)
@@ -74,7 +75,11 @@ def workers(count: int, scheduler: str | None, log: Path) -> Iterator[Executor]:
         return
     from distributed import Client
 
-    with Client(scheduler) as client:
+    try:
+        client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
+    except (OSError, TimeoutError) as exc:
+        raise ConfigError([("--scheduler", f"cannot reach the Dask scheduler at {scheduler}: {exc}")]) from None
+    with client:
         yield client.get_executor(pure=False)
 
 
@@ -90,11 +95,11 @@ def run_study(
 ) -> list[StudyRun]:
     """Run the study and write its files into ``out_dir``; ``on_done`` is told of each run as it ends."""
     planned = study_configs(base, ranges, samples, seed)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with native_output_to(out_dir / NATIVE_LOG):  # compile the libraries once, before the workers start
-        prepare(planned[0][1])
     runs: list[StudyRun] = []
-    with workers(workers_count, scheduler, out_dir / NATIVE_LOG) as pool:
+    with workers(workers_count, scheduler, out_dir / NATIVE_LOG) as pool:  # a scheduler out of reach: nothing written
+        out_dir.mkdir(parents=True, exist_ok=True)
+        with native_output_to(out_dir / NATIVE_LOG):  # compile the libraries once, before the workers start
+            prepare(planned[0][1])
         futures: dict[Future[StudyRun], int] = {
             pool.submit(run_point, i, point, cfg): i for i, (point, cfg) in enumerate(planned)
         }

@@ -13,6 +13,7 @@ import pytest
 
 from app.command import uuv_command
 from app.report.study import wilson_interval
+from tests.probe import free_port
 from tests.support import make_client, wait_until
 
 pytestmark = pytest.mark.timeout(600)
@@ -93,6 +94,7 @@ def test_study_through_the_service_and_the_cli_agree(tmp_path):
         (["--vary", "navigation.seed"], "--vary navigation.seed"),
         (["--vary", "controller=0:1"], "controller"),
         (["--vary", "fttsmc.k1=1:2", "--samples", "0"], "--samples"),
+        (["--vary", "fttsmc.k1=1:2", "--scheduler", f"tcp://127.0.0.1:{free_port()}"], "--scheduler"),
     ],
 )
 def test_bad_study_input_names_the_field(tmp_path, args, named):
