@@ -154,6 +154,14 @@ def _parse_ranges(pairs: Sequence[str]) -> list[Any]:
     return ranges
 
 
+def study_line(args: argparse.Namespace) -> str:
+    """The ``uuv study`` command that asked for this study (for its study.md; no folder or workers)."""
+    words = ["uuv study", args.source, f"--samples {args.samples}", f"--seed {args.seed}"]
+    words += [f"--vary {v}" for v in args.vary] + [f"--set {v}" for v in args.set]
+    words += [f"--{name} {getattr(args, name)}" for name in ("controller", "solver") if getattr(args, name)]
+    return " ".join(words)
+
+
 def cmd_study(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -177,7 +185,17 @@ def cmd_study(args: argparse.Namespace) -> int:
             bar.set_postfix_str(f"docked {docked} of {judged}")
             bar.update(1)
 
-        run_study(cfg, ranges, args.samples, args.seed, out, args.workers, args.scheduler, on_done=done)
+        run_study(
+            cfg,
+            ranges,
+            args.samples,
+            args.seed,
+            out,
+            args.workers,
+            args.scheduler,
+            on_done=done,
+            command=study_line(args),
+        )
     print((out / "study.md").read_text())
     print(f"results in {out}/", file=sys.stderr)
     return 0

@@ -35,13 +35,12 @@ from app.api.schemas import (
 )
 from app.messages import ACTIVE, ENDED, JobStatus, StudyPoint
 from app.report.measures import measure_values, spread_of
-from app.report.study import Trace, common_funnel_radius, envelope, success, trace_of
+from app.report.study import Trace, common_funnel_radius, envelope, judged, success, trace_of
 
 ENDED_JOBS_KEPT = 5000  # ended sweep jobs whose part is kept in memory (about 5 kB each: 25 MB at most)
 SWEEPS_KEPT = 64  # sweeps whose last aggregates are kept
 READ_AT_ONCE = 500  # job rows read per query (SQLite's limit on the parameters of one statement is far above)
 T = TypeVar("T")
-JUDGED: tuple[JobStatus, ...] = ("succeeded", "failed")  # ended with measures: a diverged run did not dock
 
 
 def group_status(statuses: Iterable[str]) -> GroupStatus:
@@ -79,13 +78,15 @@ def contribution(
     study: StudyPoint | None,
     names: Sequence[str],
 ) -> Contribution:
-    judged = status in JUDGED and metrics is not None
-    docked = metrics.get("docked") if judged and metrics is not None else None
-    traced = study if judged else None
+    """An ended job's part, from its stored measures and study point (None for a job run before
+    jobs stored one: it counts in the success rate, not in the charts)."""
+    counts = judged(status, metrics)
+    docked = metrics.get("docked") if counts and metrics is not None else None
+    traced = study if counts else None
     values = measure_values(metrics or {}, names) if status == "succeeded" else dict.fromkeys(names)
     return Contribution(
         row=_row(job_id, status, point, values),
-        judged=judged,
+        judged=counts,
         docked=docked,
         trace=None if traced is None else trace_of(traced),
         offset=None if traced is None or traced["offset"] is None else (traced["offset"][0], traced["offset"][1]),

@@ -16,6 +16,7 @@ from app.config.loader import ConfigError, config_to_dict, lookup, split_index
 from app.config.schema import RunConfig
 
 Point = dict[str, float]  # swept field to its value (an integer field's value is an int)
+INTEGER_LIMIT = 2.0**62  # what numpy draws integers from (int64), with room
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,8 @@ def check_ranges(ranges: Sequence[Range], integer: Mapping[str, bool]) -> None:
     for r in ranges:
         if r.low > r.high:
             errors.append((r.field, f"low {r.low:g} is above high {r.high:g}"))
+        elif integer[r.field] and max(abs(r.low), abs(r.high)) > INTEGER_LIMIT:
+            errors.append((r.field, f"an integer field's range must lie within +-{INTEGER_LIMIT:g}"))
         elif integer[r.field] and math.ceil(r.low) > math.floor(r.high):
             errors.append((r.field, f"{r.field!r} is an integer field: [{r.low:g}, {r.high:g}] holds no integer"))
     if errors:

@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,6 +23,12 @@ Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile: a two-sided 95
 TRACE_POINTS = 200  # error samples a run contributes, evenly spread over its duration
 ENVELOPE_POINTS = 200  # times of the study's envelope
 PERCENTILES = (5.0, 50.0, 95.0)
+JUDGED = ("succeeded", "failed")  # a run that ended with measures counts: one that diverged did not dock
+
+
+def judged(status: str, metrics: Mapping[str, Any] | None) -> bool:
+    """Whether a run counts in a study: it ended with measures (not cancelled, not lost before measuring)."""
+    return status in JUDGED and metrics is not None
 
 
 def wilson_interval(successes: int, runs: int, z: float = Z95) -> tuple[float, float]:

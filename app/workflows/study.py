@@ -21,7 +21,16 @@ from app.config.schema import RunConfig
 from app.messages import StudyPoint
 from app.prepare import prepare
 from app.report.measures import HEADLINE_METRICS, measure_values, spread_of
-from app.report.study import Envelope, Success, common_funnel_radius, envelope, study_point, success, trace_of
+from app.report.study import (
+    Envelope,
+    Success,
+    common_funnel_radius,
+    envelope,
+    judged,
+    study_point,
+    success,
+    trace_of,
+)
 from app.report.study_figures import crossings_figure, envelope_figure
 from app.report.writer import atomic_write, result_summary, write_json
 from app.simulate import simulate
@@ -92,8 +101,10 @@ def run_study(
     workers_count: int = 2,
     scheduler: str | None = None,
     on_done: Callable[[StudyRun], None] | None = None,
+    command: str = "",
 ) -> list[StudyRun]:
-    """Run the study and write its files into ``out_dir``; ``on_done`` is told of each run as it ends."""
+    """Run the study and write its files into ``out_dir``; ``on_done`` is told of each run as it ends,
+    ``command`` (the line that asked for it) goes into study.md."""
     planned = study_configs(base, ranges, samples, seed)
     runs: list[StudyRun] = []
     with workers(workers_count, scheduler, out_dir / NATIVE_LOG) as pool:  # a scheduler out of reach: nothing written
@@ -113,41 +124,44 @@ def run_study(
             if on_done:
                 on_done(run)
     runs.sort(key=lambda r: r.index)
-    write_study(base, ranges, samples, seed, runs, out_dir)
+    write_study(base, ranges, samples, seed, runs, out_dir, command)
     return runs
 
 
 def verdicts(runs: Sequence[StudyRun]) -> list[bool | None]:
-    """Each run's verdict as the service counts it: judged runs only (ended with measures)."""
-    return [r.metrics.get("docked") if r.status in ("succeeded", "failed") and r.metrics else None for r in runs]
+    """Each run's verdict as the service counts it (app.report.study.judged)."""
+    return [r.metrics.get("docked") if judged(r.status, r.metrics or None) else None for r in runs]
 
 
 def write_study(
-    base: RunConfig, ranges: Sequence[Range], samples: int, seed: int, runs: Sequence[StudyRun], out_dir: Path
+    base: RunConfig,
+    ranges: Sequence[Range],
+    samples: int,
+    seed: int,
+    runs: Sequence[StudyRun],
+    out_dir: Path,
+    command: str = "",
 ) -> None:
-    """study.csv, study.json, study.md and the two figures."""
-    fields = [r.field for r in ranges]
+    """study.csv, study.json, study.md and the two figures; ``command`` is the line that made it (for study.md)."""
     rate = success(verdicts(runs))
-    judged = [r for r, v in zip(runs, verdicts(runs)) if r.study is not None and r.status in ("succeeded", "failed")]
-    traces = [t for r in judged if r.study is not None and (t := trace_of(r.study)) is not None]
-    band = envelope(traces)
-    crossed = [
-        r for r in judged if r.study is not None and r.study["offset"] is not None and r.study["docked"] is not None
-    ]
-    radius = common_funnel_radius(r.study["funnel_radius"] for r in judged if r.study is not None)
+    points = [r.study for r in runs if r.study is not None and judged(r.status, r.metrics or None)]
+    band = envelope([t for p in points if (t := trace_of(p)) is not None])
+    crossed = [(p["offset"], bool(p["docked"])) for p in points if p["offset"] is not None and p["docked"] is not None]
+    radius = common_funnel_radius(p["funnel_radius"] for p in points)
     title = f"{base.name}: {len(runs)} runs"
     figures = []
     if band is not None:
         envelope_figure(band, f"Position error across runs ({title})", out_dir / ENVELOPE_PNG)
         figures.append(ENVELOPE_PNG)
     if crossed:
-        offsets = [(r.study["offset"][0], r.study["offset"][1]) for r in crossed if r.study and r.study["offset"]]
-        docked = [bool(r.study["docked"]) for r in crossed if r.study]
-        crossings_figure(offsets, docked, radius, f"Entry-plane crossings ({title})", out_dir / CROSSINGS_PNG)
+        offsets = [(offset[0], offset[1]) for offset, _ in crossed]
+        crossings_figure(
+            offsets, [d for _, d in crossed], radius, f"Entry-plane crossings ({title})", out_dir / CROSSINGS_PNG
+        )
         figures.append(CROSSINGS_PNG)
-    write_table(runs, fields, out_dir / "study.csv")
+    write_table(runs, [r.field for r in ranges], out_dir / "study.csv")
     write_json(out_dir / "study.json", study_record(base, ranges, samples, seed, runs, rate, band, radius))
-    markdown = study_markdown(base, ranges, samples, seed, runs, rate, radius, figures)
+    markdown = study_markdown(base, ranges, samples, seed, runs, rate, radius, figures, command)
     atomic_write(out_dir / "study.md", lambda tmp: tmp.write_text(markdown))
 
 
@@ -229,6 +243,7 @@ def study_markdown(
     rate: Success | None,
     radius: float | None,
     figures: Sequence[str],
+    command: str = "",
 ) -> str:
     varied = ", ".join(f"`{r.field}` in [{r.low:g}, {r.high:g}]" for r in ranges)
     lines = [
@@ -239,6 +254,7 @@ def study_markdown(
             f"{seed}; controller {base.controller}, solver {base.solver.name}; code {code_version()}."
         ),
         "",
+        *([f"Made by `{command}`.", ""] if command else []),
     ]
     if rate is None:
         lines += ["No run has a docking verdict (the runs end on no docking line, or none ran).", ""]
@@ -275,7 +291,8 @@ def study_markdown(
     lines += [
         (
             "`study.csv` has one row per run (its values, status and measures); `study.json` the envelope and each "
-            f"run's crossing. A run repeats with `uuv run {base.name} --set FIELD=VALUE` for each varied field."
+            "run's crossing. A run repeats, to the bit, with `uuv run` of the same source and `--set` options plus "
+            "`--set FIELD=VALUE` for each varied field of its row."
         ),
     ]
     return "\n".join(lines) + "\n"

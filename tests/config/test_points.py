@@ -65,3 +65,5 @@ def test_bad_fields_and_ranges_are_named():
         )
     named = dict(empty.value.errors)
     assert "holds no integer" in named["navigation.seed"] and "above high" in named["fttsmc.k1"]
+    with pytest.raises(ConfigError, match="within"):
+        check_ranges([Range("navigation.seed", 0, 1e30)], {"navigation.seed": True})

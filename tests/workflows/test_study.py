@@ -82,6 +82,7 @@ def test_study_through_the_service_and_the_cli_agree(tmp_path):
     assert (record["success"]["runs"], record["success"]["docked"]) == (SAMPLES, docked)
     markdown = (out / "study.md").read_text()
     assert f"Docked: {docked} of {SAMPLES} runs" in markdown and "Wilson" in markdown
+    assert f"Made by `uuv study case2 --samples {SAMPLES} --seed {SEED} --vary navigation.seed=0:1000" in markdown
     assert "![" in markdown and (out / "envelope.png").stat().st_size > 10_000
     assert (out / "crossings.png").exists() == bool(crossed)
 
