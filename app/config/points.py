@@ -56,12 +56,16 @@ def field_kinds(base: RunConfig, fields: Sequence[str]) -> dict[str, bool]:
 
 
 def check_ranges(ranges: Sequence[Range], integer: Mapping[str, bool]) -> None:
-    """:class:`ConfigError` naming each range with ``low > high``, or an integer field's range that
-    holds no integer."""
+    """:class:`ConfigError` naming each range with ``low > high``, one too wide to draw from, or an
+    integer field's range beyond int64 or that holds no integer."""
     errors = []
     for r in ranges:
         if r.low > r.high:
             errors.append((r.field, f"low {r.low:g} is above high {r.high:g}"))
+        elif not math.isfinite(r.high - r.low):
+            errors.append(
+                (r.field, f"[{r.low:g}, {r.high:g}] is too wide to draw from (its width is not a finite number)")
+            )
         elif integer[r.field] and max(abs(r.low), abs(r.high)) > INTEGER_LIMIT:
             errors.append((r.field, f"an integer field's range must lie within +-{INTEGER_LIMIT:g}"))
         elif integer[r.field] and math.ceil(r.low) > math.floor(r.high):

@@ -67,3 +67,5 @@ def test_bad_fields_and_ranges_are_named():
     assert "holds no integer" in named["navigation.seed"] and "above high" in named["fttsmc.k1"]
     with pytest.raises(ConfigError, match="within"):
         check_ranges([Range("navigation.seed", 0, 1e30)], {"navigation.seed": True})
+    with pytest.raises(ConfigError, match="too wide"):
+        check_ranges([Range("current.heading", -1e308, 1e308)], {"current.heading": False})
