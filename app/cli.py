@@ -165,7 +165,7 @@ def study_line(args: argparse.Namespace) -> str:
 def cmd_study(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from app.workflows.study import StudyRun, run_study
+    from app.workflows.study import Study, StudyRun, run_study
 
     if args.samples < 1:
         raise ConfigError([("--samples", f"must be at least 1, got {args.samples}")])
@@ -185,17 +185,8 @@ def cmd_study(args: argparse.Namespace) -> int:
             bar.set_postfix_str(f"docked {docked} of {judged}")
             bar.update(1)
 
-        run_study(
-            cfg,
-            ranges,
-            args.samples,
-            args.seed,
-            out,
-            args.workers,
-            args.scheduler,
-            on_done=done,
-            command=study_line(args),
-        )
+        study = Study(cfg, tuple(ranges), args.samples, args.seed, study_line(args))
+        run_study(study, out, args.workers, args.scheduler, on_done=done)
     print((out / "study.md").read_text())
     print(f"results in {out}/", file=sys.stderr)
     return 0

@@ -20,7 +20,7 @@ from app.config.points import Point, Range, check_ranges, field_kinds, monte_car
 from app.config.schema import RunConfig
 from app.messages import StudyPoint
 from app.prepare import prepare
-from app.report.measures import HEADLINE_METRICS, measure_values, spread_of
+from app.report.measures import HEADLINE_METRICS, Spread, measure_values, spread_of
 from app.report.study import (
     Envelope,
     Success,
@@ -51,6 +51,18 @@ class StudyRun:
     reason: str
     metrics: dict[str, Any]  # app.report.writer.result_summary (empty if it could not run)
     study: StudyPoint | None
+
+
+@dataclass(frozen=True)
+class Study:
+    """What a study asks: the scenario, the ranges its points are drawn from, how many and with what
+    seed; ``command`` is the line that asked for it (for study.md)."""
+
+    base: RunConfig
+    ranges: tuple[Range, ...]
+    samples: int
+    seed: int
+    command: str = ""
 
 
 def study_configs(base: RunConfig, ranges: Sequence[Range], samples: int, seed: int) -> list[tuple[Point, RunConfig]]:
@@ -93,19 +105,14 @@ def workers(count: int, scheduler: str | None, log: Path) -> Iterator[Executor]:
 
 
 def run_study(
-    base: RunConfig,
-    ranges: Sequence[Range],
-    samples: int,
-    seed: int,
+    study: Study,
     out_dir: Path,
     workers_count: int = 2,
     scheduler: str | None = None,
     on_done: Callable[[StudyRun], None] | None = None,
-    command: str = "",
 ) -> list[StudyRun]:
-    """Run the study and write its files into ``out_dir``; ``on_done`` is told of each run as it ends,
-    ``command`` (the line that asked for it) goes into study.md."""
-    planned = study_configs(base, ranges, samples, seed)
+    """Run the study and write its files into ``out_dir``; ``on_done`` is told of each run as it ends."""
+    planned = study_configs(study.base, study.ranges, study.samples, study.seed)
     runs: list[StudyRun] = []
     with workers(workers_count, scheduler, out_dir / NATIVE_LOG) as pool:  # a scheduler out of reach: nothing written
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -124,7 +131,7 @@ def run_study(
             if on_done:
                 on_done(run)
     runs.sort(key=lambda r: r.index)
-    write_study(base, ranges, samples, seed, runs, out_dir, command)
+    write_study(study, runs, out_dir)
     return runs
 
 
@@ -133,22 +140,14 @@ def verdicts(runs: Sequence[StudyRun]) -> list[bool | None]:
     return [r.metrics.get("docked") if judged(r.status, r.metrics or None) else None for r in runs]
 
 
-def write_study(
-    base: RunConfig,
-    ranges: Sequence[Range],
-    samples: int,
-    seed: int,
-    runs: Sequence[StudyRun],
-    out_dir: Path,
-    command: str = "",
-) -> None:
-    """study.csv, study.json, study.md and the two figures; ``command`` is the line that made it (for study.md)."""
+def write_study(study: Study, runs: Sequence[StudyRun], out_dir: Path) -> None:
+    """study.csv, study.json, study.md and the two figures."""
     rate = success(verdicts(runs))
     points = [r.study for r in runs if r.study is not None and judged(r.status, r.metrics or None)]
     band = envelope([t for p in points if (t := trace_of(p)) is not None])
     crossed = [(p["offset"], bool(p["docked"])) for p in points if p["offset"] is not None and p["docked"] is not None]
     radius = common_funnel_radius(p["funnel_radius"] for p in points)
-    title = f"{base.name}: {len(runs)} runs"
+    title = f"{study.base.name}: {len(runs)} runs"
     figures = []
     if band is not None:
         envelope_figure(band, f"Position error across runs ({title})", out_dir / ENVELOPE_PNG)
@@ -159,9 +158,10 @@ def write_study(
             offsets, [d for _, d in crossed], radius, f"Entry-plane crossings ({title})", out_dir / CROSSINGS_PNG
         )
         figures.append(CROSSINGS_PNG)
-    write_table(runs, [r.field for r in ranges], out_dir / "study.csv")
-    write_json(out_dir / "study.json", study_record(base, ranges, samples, seed, runs, rate, band, radius))
-    markdown = study_markdown(base, ranges, samples, seed, runs, rate, radius, figures, command)
+    measures = measure_spreads(runs)
+    write_table(runs, [r.field for r in study.ranges], out_dir / "study.csv")
+    write_json(out_dir / "study.json", study_record(study, runs, rate, measures, band, radius))
+    markdown = study_markdown(study, runs, rate, measures, radius, figures)
     atomic_write(out_dir / "study.md", lambda tmp: tmp.write_text(markdown))
 
 
@@ -188,26 +188,31 @@ def write_table(runs: Sequence[StudyRun], fields: Sequence[str], path: Path) -> 
     atomic_write(path, write)
 
 
+def measure_spreads(runs: Sequence[StudyRun]) -> dict[str, Spread]:
+    """Each headline measure's count, mean, std, min and max over the succeeded runs."""
+    succeeded = [measure_values(r.metrics, HEADLINE_METRICS) for r in runs if r.status == "succeeded"]
+    return {m: spread_of(values[m] for values in succeeded) for m in HEADLINE_METRICS}
+
+
 def study_record(
-    base: RunConfig,
-    ranges: Sequence[Range],
-    samples: int,
-    seed: int,
+    study: Study,
     runs: Sequence[StudyRun],
     rate: Success | None,
+    measures: dict[str, Spread],
     band: Envelope | None,
     radius: float | None,
 ) -> dict[str, Any]:
-    succeeded = [r.metrics for r in runs if r.status == "succeeded"]
+    """study.json: what was asked, the success rate, the measures, the envelope and every run's point."""
     return {
         "version": code_version(),
-        "scenario": base.name,
-        "vary": [asdict(r) for r in ranges],
-        "samples": samples,
-        "seed": seed,
+        "scenario": study.base.name,
+        "command": study.command,
+        "vary": [asdict(r) for r in study.ranges],
+        "samples": study.samples,
+        "seed": study.seed,
         "success": None if rate is None else asdict(rate),
         "funnel_radius": radius,
-        "measures": {m: asdict(spread_of(measure_values(v, [m])[m] for v in succeeded)) for m in HEADLINE_METRICS},
+        "measures": {m: asdict(spread) for m, spread in measures.items()},
         "envelope": None if band is None else {k: getattr(band, k).tolist() for k in ("t", "p5", "p50", "p95", "runs")},
         "runs": [
             {"run": r.index, "point": r.point, "status": r.status, "reason": r.reason, "study": r.study} for r in runs
@@ -235,23 +240,22 @@ def _pct(x: float) -> str:
 
 
 def study_markdown(
-    base: RunConfig,
-    ranges: Sequence[Range],
-    samples: int,
-    seed: int,
+    study: Study,
     runs: Sequence[StudyRun],
     rate: Success | None,
+    measures: dict[str, Spread],
     radius: float | None,
     figures: Sequence[str],
-    command: str = "",
 ) -> str:
-    varied = ", ".join(f"`{r.field}` in [{r.low:g}, {r.high:g}]" for r in ranges)
+    """study.md: the success rate and its interval first, why runs missed, the measures, the figures."""
+    base, command = study.base, study.command
+    varied = ", ".join(f"`{r.field}` in [{r.low:g}, {r.high:g}]" for r in study.ranges)
     lines = [
         f"# Docking study: {base.name} ({len(runs)} runs)",
         "",
         (
-            f"Monte Carlo over {varied} (uniform; an integer field over its integers), {samples} samples, seed "
-            f"{seed}; controller {base.controller}, solver {base.solver.name}; code {code_version()}."
+            f"Monte Carlo over {varied} (uniform; an integer field over its integers), {study.samples} samples, "
+            f"seed {study.seed}; controller {base.controller}, solver {base.solver.name}; code {code_version()}."
         ),
         "",
         *([f"Made by `{command}`.", ""] if command else []),
@@ -274,10 +278,8 @@ def study_markdown(
         lines += ["| why a run did not dock | runs |", "|---|---|"]
         lines += [f"| {what} | {count} |" for what, count in reasons.most_common()]
         lines += [""]
-    succeeded = [r.metrics for r in runs if r.status == "succeeded"]
     lines += ["| measure | mean | std | min | max | runs |", "|---|---|---|---|---|---|"]
-    for m in HEADLINE_METRICS:
-        s = spread_of(measure_values(v, [m])[m] for v in succeeded)
+    for m, s in measures.items():
         if s.count:
             lines.append(f"| {m} | {s.mean:.4g} | {s.std:.4g} | {s.min:.4g} | {s.max:.4g} | {s.count} |")
     lines += [""]
