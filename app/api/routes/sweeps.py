@@ -1,4 +1,5 @@
-"""Sweeps: a grid or a seeded Monte Carlo over numeric config fields, and the aggregated measures."""
+"""Sweeps: a grid or a seeded Monte Carlo over numeric config fields, the aggregated measures, and a sweep as a
+docking study (its success rate, error envelope and entry-plane crossings)."""
 
 from __future__ import annotations
 
