@@ -13,11 +13,22 @@ from app.config.schema import (
     DisturbanceConfig,
     FTTSMCConfig,
     InitialConfig,
+    MetricsConfig,
     PMPCConfig,
     Prediction,
     RunConfig,
     TrajectoryConfig,
+    VehicleConfig,
 )
+
+# REMUS-100-class actuator limits per axis (N, N, N, N m, N m, N m), for vehicle.tau_max; derivation and
+# sources in docs/actuators.md. The paper's model is fully actuated and unlimited; a REMUS 100 has one
+# propeller and two pairs of fins, whose authority at its top speed of 2.5 m/s is about this.
+REMUS100_TAU_MAX = (60.0, 45.0, 45.0, 2.0, 30.0, 30.0)
+# A disturbance scaled to a REMUS 100 (N, N m per axis, for disturbance.amplitude): a tenth of Eq. 54's
+# 10 N / 10 N m, a hundredth in roll, where Eq. 54's 10 N m is five times the roll authority above
+# (docs/actuators.md): the honest setting of a REMUS preset.
+REMUS100_DISTURBANCE = (1.0, 1.0, 1.0, 0.1, 1.0, 1.0)
 
 _CASE1_BOUNDS = AttitudeBounds(
     roll_min=-math.pi / 18, roll_max=math.pi / 18, pitch_min=-math.pi / 9, pitch_max=math.pi / 9
@@ -131,6 +142,38 @@ REMUS_SPIRAL = replace(
     allocator=AllocatorConfig(k_T1=4000, k_T2=4000),
 )
 
+# The vehicle's own speed bounds for the kinematic MPC (docs/smooth-control.md section 6): at 2.5 m/s a
+# heave of w m/s costs a Munk pitch moment (Z_wdot - X_udot) u w = 86 w N m against 30 N m of fin authority,
+# and a sway of v m/s a damping force 66.6 v + 1310 v^2 N against 45 N; at 0.1 m/s 8.6 N m and 20 N.
+REMUS100_SPEED_BOUNDS = 0.1  # m/s, pmpc.sway_max and pmpc.heave_max of the REMUS presets
+
+REMUS_SPIRAL_THRUSTERS = replace(
+    REMUS_SPIRAL,
+    name="remus-spiral-thrusters",
+    description=(
+        "Beyond the paper: remus-spiral from Case 1's start at rest on REMUS-100-class thrusters "
+        "(vehicle.tau_max, docs/actuators.md) under a disturbance scaled to the vehicle (a tenth of Eq. 54, a "
+        "hundredth in roll: Eq. 54's roll is five times the roll authority). Tracks to a millimetre after 10 s "
+        "with commands beyond the limits in 16 % of the samples (surge, the catch-up from rest), through the "
+        "kinematic loop asking only what the vehicle gives: sway and heave held below 0.1 m/s (soft; the Munk "
+        "pitch moment of heave and the sway damping exceed the fins' authority beyond a few tenths), velocity "
+        "increments within T tau_max / M_ii (pmpc.increment_bounds = actuators), SMPC weights P1 = P2 = 1, the "
+        "implicit FTTSMC and conditional anti-windup (docs/smooth-control.md section 6)."
+    ),
+    vehicle=VehicleConfig(tau_max=REMUS100_TAU_MAX),
+    disturbance=DisturbanceConfig(amplitude=REMUS100_DISTURBANCE),
+    pmpc=replace(
+        REMUS_SPIRAL.pmpc,
+        sway_max=REMUS100_SPEED_BOUNDS,
+        heave_max=REMUS100_SPEED_BOUNDS,
+        P1=1.0,
+        P2=1.0,
+        increment_bounds="actuators",
+    ),
+    fttsmc=FTTSMCConfig(discretization="implicit", anti_windup="conditional"),
+    metrics=MetricsConfig(motion_after=10.0),
+)
+
 CASE2_SMOOTH = replace(
     CASE2,
     name="case2-smooth",
@@ -147,5 +190,15 @@ CASE2_SMOOTH = replace(
 
 PRESETS: dict[str, RunConfig] = {
     p.name: p
-    for p in (CASE1, CASE2, CASE2_LITERAL, CASE2_LARGE_DISTURBANCE, CASE1_LTV, CASE2_LTV, REMUS_SPIRAL, CASE2_SMOOTH)
+    for p in (
+        CASE1,
+        CASE2,
+        CASE2_LITERAL,
+        CASE2_LARGE_DISTURBANCE,
+        CASE1_LTV,
+        CASE2_LTV,
+        REMUS_SPIRAL,
+        CASE2_SMOOTH,
+        REMUS_SPIRAL_THRUSTERS,
+    )
 }

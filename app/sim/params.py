@@ -75,8 +75,3 @@ PAPER_REMUS = VehicleParams(
 PRESTERO_REMUS = replace(PAPER_REMUS, name="prestero", N_rdot=-4.88, M_qq=-188.0)
 
 VEHICLES: dict[str, VehicleParams] = {p.name: p for p in (PAPER_REMUS, PRESTERO_REMUS)}
-
-# REMUS-100-class actuator limits per axis (N, N m), for vehicle.tau_max; derivation and sources in
-# docs/actuators.md. The paper's model is fully actuated and unlimited; a REMUS 100 has one
-# propeller and two pairs of fins, whose authority at its top speed of 2.5 m/s is about this.
-REMUS100_TAU_MAX = (60.0, 45.0, 45.0, 2.0, 30.0, 30.0)

@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from app.config.loader import load_config
+from app.config.presets import REMUS100_TAU_MAX
 from app.report.writer import write_run
-from app.sim.params import REMUS100_TAU_MAX
 from app.simulate import RunResult, simulate
 from app.workflows.compare import fmt
 

@@ -5,11 +5,12 @@ import pytest
 
 from app.config.loader import ConfigError, apply_overrides, load_config, parse_value
 from app.config.presets import PRESETS
+from app.config.schema import RunConfig
 
 
 def test_presets_are_valid_and_described():
     paper = {"case1", "case2", "case2-literal", "case2-large-disturbance"}
-    beyond = {"case1-ltv", "case2-ltv", "remus-spiral", "case2-smooth"}
+    beyond = {"case1-ltv", "case2-ltv", "remus-spiral", "case2-smooth", "remus-spiral-thrusters"}
     frozen = paper | {"case2-smooth"}  # the paper's prediction, its FTTSMC and weights changed
     assert set(PRESETS) == paper | beyond
     for name, cfg in PRESETS.items():
@@ -71,3 +72,13 @@ def test_json_and_yaml_files(tmp_path):
         load_config(str(tmp_path / "c.yaml"))
     with pytest.raises(ConfigError, match="neither a preset"):
         load_config("case9")
+
+
+def test_paper_presets_keep_the_papers_method():
+    """The options beyond the paper stay at the paper's defaults in its presets (uuv reproduce's numbers)."""
+    defaults = RunConfig()
+    for name in ("case1", "case2", "case2-literal", "case2-large-disturbance"):
+        cfg = PRESETS[name]
+        for group in ("vehicle", "fttsmc", "pmpc", "current", "navigation", "observer", "solver"):
+            assert getattr(cfg, group) == getattr(defaults, group), f"{name}: {group}"
+        assert cfg.allocator.trigger == "time" and cfg.disturbance.phases == defaults.disturbance.phases, name

@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 from app.config.loader import load_config
+from app.config.presets import REMUS100_TAU_MAX
 from app.control.pmpc import input_bounds
 from app.sim.model import VehicleModel
-from app.sim.params import REMUS100_TAU_MAX, VEHICLES
+from app.sim.params import VEHICLES
 from app.simulate import simulate
 from tests.control.test_fused import OFF, ON, assert_same_run, assert_timed_alike
 
@@ -55,3 +56,35 @@ def test_increment_bounds_tied_to_the_actuators():
     assert input_bounds(load_config("remus-spiral", limits)) == (cfg.pmpc.u_min, cfg.pmpc.u_max)
     unlimited = load_config("remus-spiral", {"pmpc.increment_bounds": "actuators"})
     assert input_bounds(unlimited) == (cfg.pmpc.u_min, cfg.pmpc.u_max)
+
+
+def _worst_saturation(metrics: dict) -> float:
+    return max(metrics["saturation_fraction"])
+
+
+def test_remus_spiral_thrusters_tracks_from_rest_within_the_limits():
+    """The target of docs/smooth-control.md section 6: REMUS-100 limits from Case 1's start at rest, no
+    divergence, RMS error after 10 s at most 0.1 m, commands beyond a limit in at most a fifth of the
+    samples on every axis; remus-spiral on the same limits as the paper's method runs it fails both."""
+    result = simulate(load_config("remus-spiral-thrusters"))
+    metrics = result.metrics
+    assert result.status == "succeeded", result.reason
+    assert metrics["rms_error_after_m"] <= 0.1, f"RMS after 10 s {metrics['rms_error_after_m']:.3g} m"
+    assert _worst_saturation(metrics) <= 0.2, f"saturation_fraction {metrics['saturation_fraction']}"
+    as_today = simulate(load_config("remus-spiral", {"vehicle.tau_max": REMUS100_TAU_MAX, "metrics.motion_after": 10}))
+    assert as_today.metrics["rms_error_after_m"] > 1.0 and _worst_saturation(as_today.metrics) > 0.5, (
+        f"remus-spiral on REMUS-100 limits: RMS {as_today.metrics['rms_error_after_m']:.3g} m, "
+        f"saturation {as_today.metrics['saturation_fraction']}"
+    )
+
+
+def test_anti_windup_where_the_kinematic_loop_asks_more_than_the_thrusters_give():
+    """remus-spiral-thrusters with the paper's increment bounds (0.8 m/s per sample in surge against the
+    0.019 the thrusters give): the surface integrals wind up in the catch-up from rest; conditional
+    integration holds them and the error after 10 s is a tenth of what it is without anti-windup."""
+    fixed = {"pmpc.increment_bounds": "fixed"}
+    held = simulate(load_config("remus-spiral-thrusters", fixed)).metrics
+    wound = simulate(load_config("remus-spiral-thrusters", {**fixed, "fttsmc.anti_windup": "none"})).metrics
+    rms_held, rms_wound = held["rms_error_after_m"], wound["rms_error_after_m"]
+    assert rms_held <= 0.1 * rms_wound, f"RMS after 10 s {rms_held:.3g} m held against {rms_wound:.3g} m wound up"
+    assert _worst_saturation(held) <= 0.2 and rms_held <= 0.1, f"{rms_held:.3g} m, {held['saturation_fraction']}"
