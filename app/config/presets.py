@@ -10,10 +10,12 @@ from app.config.schema import (
     AllocatorConfig,
     AttitudeBounds,
     ConstraintsConfig,
+    CurrentConfig,
     DisturbanceConfig,
     FTTSMCConfig,
     InitialConfig,
     MetricsConfig,
+    NavigationConfig,
     PMPCConfig,
     Prediction,
     RunConfig,
@@ -174,6 +176,41 @@ REMUS_SPIRAL_THRUSTERS = replace(
     metrics=MetricsConfig(motion_after=10.0),
 )
 
+REMUS_DOCK = replace(
+    CASE2,
+    name="remus-dock",
+    description=(
+        "Beyond the paper: the search-and-docking mission on a REMUS 100 (docs/smooth-control.md section 7). A "
+        "40 s search leg (Eq. 56 at REMUS scale: 8 m sweeps decaying at 0.05 1/s, 1.5 m/s along y, diving "
+        "0.05 m/s) then a 30 s docking line at 1.5 m/s into the funnel; launched at rest pointing along the path. "
+        "REMUS-100-class thrusters and a disturbance scaled to the vehicle as in remus-spiral-thrusters, a "
+        "0.2 m/s current across the docking line, acoustic navigation (USBL at the station, DVL, AHRS), the "
+        "transition triggered at 30 m from the station (3 s, Eq. 31), the LTV reading with sway up to 0.5 m/s "
+        "and no heading weight (the vehicle crabs into the current: 7.6 deg at 1.5 m/s against 0.2 m/s; held "
+        "on the path tangent it would need 66 N of sway force against 45 N), heave below 0.1 m/s, increments "
+        "within the actuators' authority, SMPC weights P1 = P2 = 1, the implicit FTTSMC and conditional "
+        "anti-windup."
+    ),
+    duration=70.0,
+    initial=InitialConfig(eta0=(0.0, 0.0, 0.0, 0.0, 0.0, math.atan2(1.5, 0.8))),
+    trajectory=TrajectoryConfig(
+        kind="search-dock",
+        amplitude=8.0,
+        angular_rate=0.1,
+        decay=0.05,
+        descent_rate=0.05,
+        forward_speed=1.5,
+        t_dock=40.0,
+    ),
+    vehicle=REMUS_SPIRAL_THRUSTERS.vehicle,
+    disturbance=REMUS_SPIRAL_THRUSTERS.disturbance,
+    current=CurrentConfig(speed=0.2, heading=0.0),
+    navigation=NavigationConfig(kind="acoustic"),
+    pmpc=replace(REMUS_SPIRAL_THRUSTERS.pmpc, sway_max=0.5, heading_weight=0.0),
+    allocator=AllocatorConfig(k_T1=4900, k_T2=5200, trigger="range", signal_range=30.0),
+    fttsmc=REMUS_SPIRAL_THRUSTERS.fttsmc,
+)
+
 CASE2_SMOOTH = replace(
     CASE2,
     name="case2-smooth",
@@ -200,5 +237,6 @@ PRESETS: dict[str, RunConfig] = {
         REMUS_SPIRAL,
         CASE2_SMOOTH,
         REMUS_SPIRAL_THRUSTERS,
+        REMUS_DOCK,
     )
 }
