@@ -185,11 +185,11 @@ REMUS_DOCK = replace(
         "0.05 m/s) then a 30 s docking line at 1.5 m/s into the funnel; launched at rest pointing along the path. "
         "REMUS-100-class thrusters and a disturbance scaled to the vehicle as in remus-spiral-thrusters, a "
         "0.2 m/s current across the docking line, acoustic navigation (USBL at the station, DVL, AHRS), the "
-        "transition triggered at 30 m from the station (3 s, Eq. 31), the LTV reading with sway up to 0.5 m/s "
-        "and no heading weight (the vehicle crabs into the current: 7.6 deg at 1.5 m/s against 0.2 m/s; held "
-        "on the path tangent it would need 66 N of sway force against 45 N), heave below 0.1 m/s, increments "
-        "within the actuators' authority, SMPC weights P1 = P2 = 1, the implicit FTTSMC and conditional "
-        "anti-windup."
+        "transition triggered at 30 m from the station (3 s, Eq. 31), the LTV reading with the nose steered "
+        "along the path's velocity through the water (pmpc.heading_reference = water: the vehicle crabs 7.6 deg "
+        "into the cross current; held on the path tangent it would need 66 N of sway force against 45 N), sway "
+        "up to 0.5 m/s (the crab's), heave below 0.1 m/s, increments within the actuators' authority, SMPC "
+        "weights P1 = P2 = 1, the implicit FTTSMC and conditional anti-windup."
     ),
     duration=70.0,
     initial=InitialConfig(eta0=(0.0, 0.0, 0.0, 0.0, 0.0, math.atan2(1.5, 0.8))),
@@ -206,7 +206,7 @@ REMUS_DOCK = replace(
     disturbance=REMUS_SPIRAL_THRUSTERS.disturbance,
     current=CurrentConfig(speed=0.2, heading=0.0),
     navigation=NavigationConfig(kind="acoustic"),
-    pmpc=replace(REMUS_SPIRAL_THRUSTERS.pmpc, sway_max=0.5, heading_weight=0.0),
+    pmpc=replace(REMUS_SPIRAL_THRUSTERS.pmpc, sway_max=0.5, heading_reference="water"),
     allocator=AllocatorConfig(k_T1=4900, k_T2=5200, trigger="range", signal_range=30.0),
     fttsmc=REMUS_SPIRAL_THRUSTERS.fttsmc,
 )

@@ -201,6 +201,13 @@ class PMPCConfig:
         ge=0.0,
         le=1e8,
     )
+    heading_reference: Literal["path", "water"] = param(
+        "path",
+        "-",
+        "LTV only, beyond the paper: the direction heading_weight steers the nose to; path: the path tangent; "
+        "water: the path's velocity relative to the water (the tangent less the current.speed/heading, which "
+        "the guidance is then told): the crab angle that leaves no sway through the water (docs/smooth-control.md)",
+    )
     sway_max: float | None = param(
         None, "m/s", "LTV only: soft bound on |v| over the control horizon (null: none)", gt=0.0, le=100.0
     )

@@ -149,13 +149,25 @@ class Rollout:
     offsets: ca.MX  # (3, Np): their affine parts
 
 
-def rollout(eta: ca.MX, nu_prev: ca.MX, U_bar: ca.MX, p_ref: ca.MX, W: ca.MX, T: float, Np: int, Nc: int) -> Rollout:
+def rollout(
+    eta: ca.MX,
+    nu_prev: ca.MX,
+    U_bar: ca.MX,
+    p_ref: ca.MX,
+    W: ca.MX,
+    T: float,
+    Np: int,
+    Nc: int,
+    drift: ca.MX | None = None,
+) -> Rollout:
     """The sample function over the horizon: the first ``Nc - 1`` samples one by one (their
-    velocities use fewer increments), the rest folded with ``mapaccum``. ``U_bar`` (6 Nc,)."""
+    velocities use fewer increments), the rest folded with ``mapaccum``. ``U_bar`` (6 Nc,). The
+    attitude targets follow the path tangents less ``drift`` (3,: the water's displacement over a
+    sample, ``pmpc.heading_reference = water``), the direction of the path through the water."""
     n_u = 6 * Nc
     masks = increment_masks(Np, Nc)
     state = [eta, ca.MX.zeros(3, n_u), ca.MX.zeros(3, 3 * Nc), ca.MX.zeros(n_u * (n_u + 1) // 2), ca.MX.zeros(n_u)]
-    tangents = path_tangents(p_ref)
+    tangents = path_tangents(p_ref) if drift is None else path_tangents(p_ref) - ca.repmat(drift, 1, Np)
     head = min(Nc - 1, Np)
     stacked: list[list[ca.MX]] = [[] for _ in range(7)]
     for i in range(head):

@@ -198,8 +198,8 @@ def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP[ca.MX]:
     measures it on visited states). ``x = [vec(U); state slacks (soft form); speed slacks]``; the speed slacks
     ``s_v, s_w`` (Nc each) soften ``|v_i|, |w_i| <= max`` over the control horizon, where the
     velocity ``nu_i = nu_prev + sum_{l <= i} u_l`` is exact. Parameters: those of
-    :func:`condensed_qp`, then ``Ubar`` (6 Nc), ``roll_weight``, ``heading_weight`` and
-    ``velocity_penalty``.
+    :func:`condensed_qp`, then ``Ubar`` (6 Nc), ``roll_weight``, ``heading_weight``,
+    ``velocity_penalty`` and ``water`` (3,: the current the heading target allows for).
     """
     eta, nu_prev = ca.MX.sym("eta", 6), ca.MX.sym("nu_prev", 6)
     p_ref = ca.MX.sym("p_ref", 3, Np)
@@ -211,9 +211,11 @@ def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP[ca.MX]:
         ca.MX.sym("heading_weight"),
         ca.MX.sym("vp"),
     )
+    water = ca.MX.sym("water", 3)  # the current the heading target allows for (NED, m/s; zero: the path tangent)
     n_u = 6 * Nc
 
-    out = rollout(eta, nu_prev, U_bar, p_ref, ca.vertcat(Q, roll_weight, heading_weight, heading_weight), T, Np, Nc)
+    W = ca.vertcat(Q, roll_weight, heading_weight, heading_weight)
+    out = rollout(eta, nu_prev, U_bar, p_ref, W, T, Np, Nc, drift=T * water)
     H_track, g_track = out.H, out.g
     H_effort = ca.diag(ca.repmat(2 * R, Nc, 1))
 
@@ -239,7 +241,7 @@ def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP[ca.MX]:
     params = (
         [eta, nu_prev, ca.vec(p_ref), Q, R]
         + ([P] if soft else [])
-        + [U_bar, roll_weight, heading_weight, velocity_penalty]
+        + [U_bar, roll_weight, heading_weight, velocity_penalty, water]
     )
     reg = 2 * SLACK_REGULARIZATION
     if not soft:
@@ -378,7 +380,10 @@ class KinematicMPC:
         n_weights = 9 + (5 if soft else 0)
         self.weights_slice = slice(self._p_ref_slice.stop, self._p_ref_slice.stop + n_weights)
         self._nominal_slice = slice(self.weights_slice.stop, self.weights_slice.stop + 6 * Nc)  # LTV: Ubar
-        self.ltv_weights_slice = slice(self._nominal_slice.stop, None)  # LTV: roll, heading, speed penalty
+        self.ltv_weights_slice = slice(
+            self._nominal_slice.stop, self._nominal_slice.stop + 3
+        )  # LTV: roll, heading, speed penalty
+        self._water_slice = slice(self.ltv_weights_slice.stop, None)  # LTV: the current of the heading target
         self.set_speed_bounds(None, None)
 
     def set_input_bounds(self, u_min: tuple[float, ...], u_max: tuple[float, ...]) -> None:
@@ -407,6 +412,11 @@ class KinematicMPC:
         v, w = (inf if bound is None else bound for bound in (sway_max, heave_max))
         self._lbg[self._speed_rows] = np.repeat([-inf, -v, -inf, -w], Nc)  # v upper, v lower, w upper, w lower
         self._ubg[self._speed_rows] = np.repeat([v, inf, w, inf], Nc)
+
+    def set_water(self, current: tuple[float, float, float]) -> None:
+        """LTV only: the water's velocity (NED, m/s) the heading target allows for (zero: the path tangent)."""
+        if self.prediction == "ltv":
+            self._p[self._water_slice] = current
 
     def set_weights(self, w: Weights) -> None:
         values = [*w.Q, *w.R] + ([w.P1, w.P2, w.P3, w.P4, w.Pz] if self.soft else [])

@@ -19,7 +19,7 @@ import numpy as np
 
 from app.config.schema import AttitudeBounds, PMPCConfig, RunConfig, SolverConfig
 from app.control.mpc import KinematicMPC, Weights, kinematic_solver
-from app.sim.model import VehicleModel
+from app.sim.model import VehicleModel, current_velocity
 from app.sim.params import VEHICLES
 
 
@@ -91,6 +91,16 @@ def configure_common(mpc: KinematicMPC, cfg: RunConfig) -> None:
     """What every sub-problem takes: the input bounds and the LTV speed bounds."""
     mpc.set_input_bounds(*input_bounds(cfg))
     mpc.set_speed_bounds(cfg.pmpc.sway_max, cfg.pmpc.heave_max)
+    mpc.set_water(heading_water(cfg))
+
+
+def heading_water(cfg: RunConfig) -> tuple[float, float, float]:
+    """The current the LTV heading target allows for (NED, m/s): ``current`` under
+    ``pmpc.heading_reference = water``, none (the path tangent) otherwise."""
+    if cfg.pmpc.heading_reference != "water":
+        return (0.0, 0.0, 0.0)
+    x, y, z = current_velocity(cfg.current.speed, cfg.current.heading)
+    return float(x), float(y), float(z)
 
 
 def configure_hard(

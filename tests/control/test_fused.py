@@ -65,7 +65,8 @@ def test_fused_step_equals_the_step_by_step_loop(preset, overrides):
 def test_every_preset_runs_to_the_bit_alike_in_both_evaluations(preset):
     """Every preset with its transition moved early (SMPC alone, both, HMPC alone within 3 s): the
     composition evaluated on numbers and as native batches logs the same numbers, to the bit."""
-    overrides = {"duration": 3.0, "allocator.k_T1": 90, "allocator.k_T2": 190}
+    # a 3 s run reaches no docking line: the transition by time (remus-dock's trigger is by range)
+    overrides = {"duration": 3.0, "allocator.k_T1": 90, "allocator.k_T2": 190, "allocator.trigger": "time"}
     step_by_step = simulate(load_config(preset, {**overrides, **OFF}))
     fused = simulate(load_config(preset, {**overrides, **ON}))
     assert step_by_step.status == fused.status == "succeeded", (step_by_step.reason, fused.reason)
