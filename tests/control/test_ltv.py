@@ -90,7 +90,7 @@ def test_ltv_with_the_velocity_held_at_rest_equals_the_frozen_qp(soft):
     data = {}
     for name, qp, p in (
         ("frozen", condensed_qp(soft=soft, T=T, Np=Np, Nc=Nc), p_common),
-        ("ltv", ltv_qp(soft=soft, T=T, Np=Np, Nc=Nc), np.r_[p_common, np.zeros(6 * Nc), 0.0, 0.0, 0.0]),
+        ("ltv", ltv_qp(soft=soft, T=T, Np=Np, Nc=Nc), np.r_[p_common, np.zeros(6 * Nc), 0.0, 0.0, 0.0, np.zeros(3)]),
     ):
         f = ca.Function(name, [qp.p], [ca.densify(qp.H), qp.g, ca.densify(qp.A), qp.b])
         data[name] = [np.asarray(v) for v in f(p)]
@@ -103,6 +103,25 @@ def test_ltv_with_the_velocity_held_at_rest_equals_the_frozen_qp(soft):
     n_rows = (5 if soft else 3) * len(checkpoints(Np, Nc))
     assert np.abs(A_f[:, :n_u] - A_l[:n_rows, :n_u]).max() < 1e-12
     assert np.abs(b_f - b_l[:n_rows]).max() < 1e-12
+
+
+def test_the_water_reference_turns_the_heading_target_into_the_current():
+    """``pmpc.heading_reference = water``: on a path along +y with the nose on it, a current flowing
+    to +x moves the heading target upstream by the water triangle, so the cost's gradient asks for
+    a positive yaw rate (psi from x toward y); with no current the nose is on target, no gradient."""
+    eta = np.r_[0.0, 0.0, -1.0, 0.0, 0.0, math.pi / 2]
+    p_ref = np.array([[0.0, 1.5 * T * (i + 1), -1.0] for i in range(Np)]).T  # 1.5 m/s along +y
+    qp = ltv_qp(soft=False, T=T, Np=Np, Nc=Nc)
+    f = ca.Function("g", [qp.p], [qp.g])
+    nu_prev = [1.5, 0.0, 0.0, 0.0, 0.0, 0.0]  # surging along the path; Q = 0: only the attitude is priced
+    p_common = np.r_[eta, nu_prev, p_ref.ravel(order="F"), [0.0] * 3, [1.0] * 6]
+    nominal = np.zeros(6 * Nc)
+    yaw = [6 * j + 5 for j in range(Nc)]
+    still, current = (
+        np.asarray(f(np.r_[p_common, nominal, 0.0, 1.0, 0.0, water])).ravel() for water in ([0.0] * 3, [0.2, 0, 0])
+    )
+    assert np.abs(still[yaw]).max() < 1e-12, f"on the tangent: yaw gradient {still[yaw]}"
+    assert (current[yaw] < 0).all(), f"a current to +x: the target is upstream, yaw gradient {current[yaw]}"
 
 
 def _ltv_mpc(soft: bool, solver: SolverName, tol: float = 1e-8) -> KinematicMPC:
