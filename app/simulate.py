@@ -21,7 +21,7 @@ from app.messages import Event, RunStatus
 from app.sim.compiled import casadi_graphs
 from app.sim.disturbance import disturbance_series
 from app.sim.metrics import compute_metrics
-from app.sim.model import VehicleModel, current_velocity
+from app.sim.model import VehicleModel, current_effect_series, current_velocity
 from app.sim.params import VEHICLES
 from app.sim.phases import Phase, transition_start
 from app.sim.plant import Plant
@@ -152,6 +152,8 @@ def simulate(
         stepper=stepper,
     )
     log = outcome.log if outcome.log.n == steps else outcome.log.truncated()
+    if (v_c := ocean_current(cfg.current)) is not None:  # the current's share of the lumped disturbance
+        log.tau_c[: log.n] = current_effect_series(VEHICLES[cfg.vehicle.params], log.x[: log.n], np.asarray(v_c))
     cfg = live.cfg
     events = sorted(outcome.events + live.events, key=lambda e: e.k)
     metrics = compute_metrics(log, cfg, events)

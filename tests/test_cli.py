@@ -11,6 +11,9 @@ COLUMNS = (
     + ",".join(f"{prefix}_{i}" for prefix in ("tau", "tau_cmd", "tau_d", "tau_d_hat", "nu_r") for i in range(1, 7))
     + ",theta_path,psi_path,w_H,station_distance,phase,iter_H,iter_S,solve_ms_H,solve_ms_S,step_ms,"
     + ",".join(f"eta_hat_{i}" for i in range(1, 7))
+    + ","
+    + ",".join(f"tau_c_{i}" for i in range(1, 7))
+    + ",usbl_fix_t"
 ).split(",")
 
 

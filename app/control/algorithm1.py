@@ -32,7 +32,7 @@ RAN_OK = {name: (f"{name[0]}_ran", f"{name[0]}_ok") for name in SUB_PROBLEMS}  #
 FLAGS = tuple(flag for pair in RAN_OK.values() for flag in pair)  # s_ran, s_ok, h_ran, ...
 WARM = {name: tuple(f"{name}_{key}" for key in WARM_START) for name in SUB_PROBLEMS}  # its carried warm start
 VECTORS = {"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_r": 6, "eta_hat": 6}  # a sample's record: its vectors,
-SCALARS = ("w_H", "solve_ms_S", "solve_ms_H", "iter_S", "iter_H", "phase", "station_distance", "triggered")
+SCALARS = ("w_H", "solve_ms_S", "solve_ms_H", "iter_S", "iter_H", "phase", "station_distance", "triggered", "usbl_fix")
 # (its scalars, the allocator's among them, and its FLAGS)
 
 
@@ -197,8 +197,8 @@ def pmpc_fttsmc_sample(
 ) -> tuple[dict[str, Value], dict[str, Value]]:
     """One sample of the PMPC-FTTSMC and the plant: ``(carried state, record)``."""
     carried: dict[str, Value] = {}
-    eta_hat = navigated(ev, shapes, state, carried, inputs)
-    phase = allocate(ev, state, carried, inputs.k, eta_hat[:3])
+    eta_hat, fix = navigated(ev, shapes, state, carried, inputs)
+    phase = {**allocate(ev, state, carried, inputs.k, eta_hat[:3]), "usbl_fix": fix}
     w_H = phase["w_H"]
     kin = pmpc(ev, shapes, state, carried, inputs, eta_hat, w_H)
     nu, nu_prev = state["x"][6:], state["nu_prev"]
@@ -229,8 +229,8 @@ def mpc_smc_sample(
     every sample, ``nu_r = nu(k-1) + O_H`` (Eq. 37), the SMC, no observer (``tau_d_hat`` NaN); the hard
     bounds those of the phase (app.control.phase_bounds)."""
     carried: dict[str, Value] = {}
-    eta_hat = navigated(ev, shapes, state, carried, inputs)
-    phase = allocate(ev, state, carried, inputs.k, eta_hat[:3])
+    eta_hat, fix = navigated(ev, shapes, state, carried, inputs)
+    phase = {**allocate(ev, state, carried, inputs.k, eta_hat[:3]), "usbl_fix": fix}
     ev.call("bounds", docking=phase["phase"] > 0)
     hard = hard_chain(ev, shapes, 1, state, carried, inputs.p_ref, eta_hat)
     kin = Kinematics(hard.O, hard.solve_ms, hard.iterations, {"s_ran": 0, "s_ok": 0, **hard.flags})
@@ -249,7 +249,7 @@ def nmpc_sample(
     NLP over the vehicle model (app.control.nmpc; numbers only), no observer, no weight (the allocator
     only says the phase, whose hard bounds the NLP holds); it sees the true pose."""
     carried: dict[str, Value] = {}
-    phase = allocate(ev, state, carried, inputs.k, state["x"][:3])
+    phase = {**allocate(ev, state, carried, inputs.k, state["x"][:3]), "usbl_fix": math.nan}
     ev.call("bounds", docking=phase["phase"] > 0)
     out = ev.call("nmpc", x=state["x"], p_ref=inputs.p_ref)
     nan = math.nan
@@ -259,14 +259,17 @@ def nmpc_sample(
     return carried, _record(ev, {**vectors, **phase}, kin, 0, 1, nan)
 
 
-def navigated(ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs) -> Value:
+def navigated(
+    ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs
+) -> tuple[Value, Value]:
     """The pose the controller sees at this sample (6,): the true one, or the acoustic navigation's
-    estimate (app.sim.navigation), whose state goes into ``carried``."""
+    estimate (app.sim.navigation), whose state goes into ``carried``; and whether a USBL fix was
+    applied at this sample (1/0; NaN under perfect navigation)."""
     if not shapes.navigation:
-        return state["x"][:6]
+        return state["x"][:6], math.nan
     out = ev.call("navigation", x=state["x"], noise=inputs.nav, nav=state["nav"])
     carried["nav"] = out["nav_next"]
-    return out["eta_hat"]
+    return out["eta_hat"], out["fix"][0]
 
 
 def _reference(shapes: Shapes, state: State, O: Value) -> tuple[Value, Value]:

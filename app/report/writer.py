@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from app.config.loader import config_to_dict
 from app.report.files import FIGURES_DIR, STATE_NAMES, atomic_write
+from app.sim.navigation import latest_fix_times
 from app.sim.phases import Phase
 from app.sim.runner import RunLog
 from app.simulate import RunResult
@@ -48,6 +49,8 @@ def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
     for name in ("iter_H", "iter_S", "solve_ms_H", "solve_ms_S", "step_ms"):
         cols[name] = log.scalars[name][:n]
     cols.update({f"eta_hat_{i + 1}": log.eta_hat[:n, i] for i in range(6)})  # the pose the controller saw
+    cols.update({f"tau_c_{i + 1}": log.tau_c[:n, i] for i in range(6)})  # the current's effect (NaN: still water)
+    cols["usbl_fix_t"] = latest_fix_times(log.t[:n], log.scalars["usbl_fix"][:n])  # the latest USBL fix (s)
     return cols
 
 

@@ -156,6 +156,14 @@ def current_effect(par: VehicleParams, x: ca.SX, v_c: NDArray[np.float64]) -> ca
     return ca.DM(M) * (state_derivative(par, x, zero, zero, v_c)[6:] - state_derivative(par, x, zero, zero)[6:])
 
 
+def current_effect_series(par: VehicleParams, x: NDArray[np.float64], v_c: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`current_effect` at each of the states ``x`` (N, 12): the current's share of the lumped
+    disturbance over a run (N, 6)."""
+    state = ca.SX.sym("x", 12)
+    effect = ca.Function("current_effect", [state], [current_effect(par, state, v_c)])
+    return np.asarray(effect.map(len(x))(x.T)).T.reshape(len(x), 6)
+
+
 @dataclass(frozen=True)
 class VehicleModel:
     """A parameter set with its compiled numeric functions."""

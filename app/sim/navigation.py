@@ -76,8 +76,9 @@ def _usbl_fix(station: ca.DM, p: ca.SX, noise: ca.SX, range_error: float) -> tup
 
 
 def navigation_step_function(cfg: NavigationConfig, station: NDArray[np.float64], T: float) -> ca.Function:
-    """``(x, noise, nav) -> (eta_hat, nav_next)``: the pose seen at this sample and the estimator's
-    state at the next. A fix whose reply arrives now is applied first (Kalman update), then a ping
+    """``(x, noise, nav) -> (eta_hat, nav_next, fix)``: the pose seen at this sample, the estimator's
+    state at the next, and 1 where a USBL fix was applied at this sample (0 elsewhere). A fix whose
+    reply arrives now is applied first (Kalman update), then a ping
     measures the true position if the schedule says so, then the position is dead reckoned over the
     sample on the DVL and AHRS."""
     x, noise, nav = ca.SX.sym("x", 12), ca.SX.sym("noise", NOISE), ca.SX.sym("nav", STATE)
@@ -111,7 +112,11 @@ def navigation_step_function(cfg: NavigationConfig, station: NDArray[np.float64]
     Q = (T**2 * (cfg.dvl_error**2 + speed2 * cfg.ahrs_error**2) + 1e-12) * ca.SX.eye(3)
     nav_next = ca.vertcat(p_hat + T * v_ned, ca.vec(P + Q), pending, countdown - 1, z, p_ping)
     return ca.Function(
-        "navigation_step", [x, noise, nav], [eta_hat, nav_next], ["x", "noise", "nav"], ["eta_hat", "nav_next"]
+        "navigation_step",
+        [x, noise, nav],
+        [eta_hat, nav_next, arrives],
+        ["x", "noise", "nav"],
+        ["eta_hat", "nav_next", "fix"],
     )
 
 
@@ -141,6 +146,14 @@ class Navigation:
     def parameters(self) -> dict[str, NDArray[np.float64]]:
         """None: the noise levels and the station shape the compiled step."""
         return {}
+
+
+def latest_fix_times(t: NDArray[np.float64], fix: NDArray[np.float64]) -> NDArray[np.float64]:
+    """At each sample of times ``t`` (N,), the time of the latest USBL fix the estimate took (``fix``
+    1 at those samples), NaN before the first: a column whose every N-th row still tells each fix."""
+    k = np.arange(len(t))
+    latest = np.maximum.accumulate(np.where(fix == 1, k, -1)) if len(t) else k
+    return np.where(latest >= 0, t[np.maximum(latest, 0)], np.nan)
 
 
 def expected_fix_error(cfg: NavigationConfig, slant_range: float) -> float:

@@ -51,15 +51,18 @@ class RunLog:
     tau_d_hat: NDArray[np.float64] = field(init=False)
     nu_r: NDArray[np.float64] = field(init=False)
     eta_hat: NDArray[np.float64] = field(init=False)  # the pose the controller saw (the navigation's estimate)
+    tau_c: NDArray[np.float64] = field(init=False)  # the current's effect as a force (app.sim.model.current_effect)
     scalars: dict[str, NDArray[np.float64]] = field(init=False)
     n: int = 0
 
-    SCALARS = ("w_H", "iter_H", "iter_S", "solve_ms_H", "solve_ms_S", "step_ms", "station_distance")  # NaN: none
+    # NaN: none; usbl_fix is 1 where the acoustic navigation applied a USBL fix (app.sim.navigation)
+    SCALARS = ("w_H", "iter_H", "iter_S", "solve_ms_H", "solve_ms_S", "step_ms", "station_distance", "usbl_fix")
 
     def __post_init__(self) -> None:
         N = self.t.size
         self.x = np.full((N, 12), np.nan)
         self.tau, self.tau_cmd, self.tau_d_hat, self.nu_r, self.eta_hat = (np.full((N, 6), np.nan) for _ in range(5))
+        self.tau_c = np.full((N, 6), np.nan)  # filled after the run (app.simulate); NaN in still water
         self.scalars = {name: np.full(N, np.nan) for name in self.SCALARS}
 
     VECTORS = ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r", "eta_hat")
@@ -88,7 +91,12 @@ class RunLog:
             self.path_attitude[:n].copy(),
         )
         out.x, out.tau, out.tau_cmd = self.x[:n], self.tau[:n], self.tau_cmd[:n]
-        out.tau_d_hat, out.nu_r, out.eta_hat = self.tau_d_hat[:n], self.nu_r[:n], self.eta_hat[:n]
+        out.tau_d_hat, out.nu_r, out.eta_hat, out.tau_c = (
+            self.tau_d_hat[:n],
+            self.nu_r[:n],
+            self.eta_hat[:n],
+            self.tau_c[:n],
+        )
         out.scalars = {k: v[:n] for k, v in self.scalars.items()}
         out.n = n
         return out

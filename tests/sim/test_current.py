@@ -80,6 +80,8 @@ def test_the_observer_absorbs_the_current_into_the_lumped_disturbance():
     effect_fn = ca.Function("effect", [_x], [current_effect(PAPER_REMUS, _x, current_velocity(0.2, np.pi / 2))])
     after = slice(500, result.log.n)
     effect = np.asarray(effect_fn.map(result.log.n)(result.log.x.T)).T[after]
+    recorded = result.log.tau_c[after]  # the record's truth for the job page's disturbance chart
+    assert np.allclose(recorded, effect, rtol=1e-9, atol=1e-9), f"tau_c off by {np.abs(recorded - effect).max():.2e}"
     error = result.log.tau_d_hat[after] - effect
     effect_rms, error_rms = np.sqrt((effect**2).sum(1).mean()), np.sqrt((error**2).sum(1).mean())
     assert effect_rms > 100, f"the current's effect is only {effect_rms:.1f} N rms: the test would prove nothing"

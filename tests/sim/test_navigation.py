@@ -9,6 +9,7 @@ from app.config.loader import ConfigError, load_config
 from app.config.schema import NavigationConfig
 from app.report.frames import frame_from_log, frames_from_columns
 from app.report.writer import timeseries_columns
+from app.sim.dock import station
 from app.sim.navigation import (
     SOUND_SPEED,
     expected_fix_error,
@@ -17,6 +18,7 @@ from app.sim.navigation import (
     navigation_step_function,
     ping_interval,
 )
+from app.sim.trajectory import run_reference
 from app.simulate import simulate
 
 T = 0.01
@@ -24,8 +26,9 @@ STATION = np.zeros(3)
 START, VELOCITY = np.array([-30.0, 10.0, -5.0]), np.array([1.0, 0.0, 0.0])  # a straight pass by the station
 
 
-def _track(cfg: NavigationConfig, steps: int):
-    """The true positions, the estimates and the filter's variances along the straight pass."""
+def _track(cfg: NavigationConfig, steps: int, fixes: list[int] | None = None):
+    """The true positions, the estimates and the filter's variances along the straight pass; the
+    samples at which the estimator says it applied a fix are appended to ``fixes``."""
     f = navigation_step_function(cfg, STATION, T)
     noise = navigation_noise(cfg, steps, T)
     nav = initial_state(np.r_[START, 0, 0, 0])
@@ -33,8 +36,10 @@ def _track(cfg: NavigationConfig, steps: int):
     for k in range(steps):
         truth[k] = START + VELOCITY * k * T
         x = np.r_[truth[k], 0, 0, 0, VELOCITY, 0, 0, 0]  # level, heading north: body = NED velocity
-        eta_hat, nav = (np.asarray(v).ravel() for v in f(x, noise[k], nav))
+        eta_hat, nav, fix = (np.asarray(v).ravel() for v in f(x, noise[k], nav))
         estimate[k], variance[k] = eta_hat[:3], np.trace(nav[3:12].reshape(3, 3)) / 3
+        if fixes is not None and fix[0] == 1:
+            fixes.append(k)
     return truth, estimate, variance
 
 
@@ -70,14 +75,15 @@ def test_a_fix_is_measured_at_the_ping_and_applied_when_its_reply_arrives():
     """Exact dead reckoning (no DVL, AHRS error): the estimate moves off the truth only at the samples
     ``ping + ceil(2 r / 1500 m/s / T)``."""
     cfg = NavigationConfig(kind="acoustic", dvl_error=0.0, ahrs_error=0.0, seed=3)
-    steps = 1000
-    truth, estimate, _ = _track(cfg, steps)
+    steps, fixes = 1000, []
+    truth, estimate, _ = _track(cfg, steps, fixes)
     error = estimate - truth
     jumps = {int(k) for k in np.flatnonzero(np.abs(np.diff(error, axis=0)).max(axis=1) > 1e-9) + 1}
     pings = range(0, steps, ping_interval(cfg, T))
     arrivals = {k + math.ceil(2 * np.linalg.norm(truth[k] - STATION) / SOUND_SPEED / T) for k in pings}
     assert jumps == {k for k in arrivals if k < steps}, f"corrections at {sorted(jumps)}, replies at {sorted(arrivals)}"
     assert min(jumps) - 0 == 5, "the first reply (31.6 m away) takes 5 samples"
+    assert set(fixes) == jumps and len(fixes) == len(jumps), f"fixes said at {fixes}, applied at {sorted(jumps)}"
 
 
 SHORT = {"duration": 4.0, "navigation.kind": "acoustic"}
@@ -121,9 +127,28 @@ def test_the_record_keeps_truth_and_estimate():
     assert live["eta"] == list(log.x[k, :6]) and live["eta"] != live["eta_hat"]
 
 
+def test_the_record_marks_the_usbl_fixes_where_the_estimate_took_them():
+    """usbl_fix is 1 at the samples whose estimate took a fix: one reply per ping (1 Hz), each arriving
+    after the two-way travel from the station to the vehicle's true position at the ping."""
+    run = simulate(load_config("case2", {**SHORT, "navigation.usbl_rate": 2.0}))
+    log, T = run.log, run.config.T
+    fixes = np.flatnonzero(log.scalars["usbl_fix"] == 1)
+    assert set(np.unique(log.scalars["usbl_fix"])) == {0.0, 1.0}, np.unique(log.scalars["usbl_fix"])
+    assert station(run.config) is None, "a run this short ends before the docking line"
+    beacon = run_reference(run.config)[-1]  # the USBL transceiver: at the path's end when there is no station
+    pings = range(0, log.n, ping_interval(run.config.navigation, T))
+    replies = [k + math.ceil(2 * np.linalg.norm(log.x[k, :3] - beacon) / SOUND_SPEED / T) for k in pings]
+    assert list(fixes) == [k for k in replies if k < log.n], f"fixes at {list(fixes)}, replies due at {replies}"
+    latest = timeseries_columns(log)["usbl_fix_t"]  # the stored column: the latest fix's time, NaN before the first
+    assert np.isnan(latest[: fixes[0]]).all() and np.array_equal(latest[fixes], log.t[fixes])
+    thinned = latest[::7]  # a page's every N-th row still tells each fix, as long as fixes are N samples apart
+    assert np.array_equal(np.unique(thinned[np.isfinite(thinned)]), log.t[fixes[fixes <= 7 * (len(thinned) - 1)]])
+
+
 def test_perfect_navigation_sees_the_true_pose():
     run = simulate(load_config("case2", {"duration": 1.0}))
     assert np.array_equal(run.log.eta_hat, run.log.x[:, :6])
+    assert np.isnan(run.log.scalars["usbl_fix"]).all(), "no fix under perfect navigation"
 
 
 def test_mpc_smc_navigates_acoustically_and_the_mpc_baseline_refuses():
