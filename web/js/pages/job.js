@@ -25,6 +25,9 @@ const HEADLINE = [
   ["real_time_factor", "Real-time factor"],
 ];
 const PLOTS = ["plot-error", "plot-attitude", "plot-velocity", "plot-heading", "plot-iterations", "plot-solve", "plot-wh", "plot-tau", "plot-disturbance"];
+const NAVIGATION_PLOTS = ["plot-nav-position", "plot-nav-error"]; // acoustic navigation runs only
+const POSITION_NAMES = ["x", "y", "z"];
+const SATURATED = "rgba(209,73,91,0.16)"; // the samples an axis's command went beyond vehicle.tau_max
 
 // What each event kind means, in words (the kinds are recorded by app/control and app/simulate).
 const EVENT_WORDS = {
@@ -64,11 +67,23 @@ function unwrapped(a, near = null) {
   return shift ? out.map((v) => (v === null ? null : v + shift)) : out;
 }
 
+/** Shaded spans over the runs of samples ``runs`` ([k0, k1] pairs) of times ``t``, above the phases. */
+function spans(t, runs, color) {
+  return runs.map(([k0, k1]) => ({
+    type: "rect", xref: "x", yref: "paper", x0: t[k0], x1: t[Math.min(k1 + 1, t.length - 1)], y0: 0, y1: 1,
+    fillcolor: color, line: { width: 0 }, layer: "below",
+  }));
+}
+
+/** A legend entry for shapes (which Plotly leaves out of the legend): a square of their colour. */
+const legendSwatch = (name, color) => ({ x: [null], y: [null], name, type: "scatter", mode: "markers", marker: { symbol: "square", size: 12, color }, hoverinfo: "skip" });
+
 class JobCharts {
   constructor(grid, axisPicker, cfg, solver) {
     this.axisPicker = axisPicker;
     this.cfg = cfg;
     this.solver = solver;
+    this.navigated = cfg.navigation && cfg.navigation.kind === "acoustic";
     const chart = (id, title, y, extra) => new Chart(grid.querySelector(`#${id}`), title, y, extra);
     this.error = chart("plot-error", "Overall position error ‖p − p_d‖", "error (m)");
     this.attitude = chart("plot-attitude", "Roll and pitch against their bounds", "angle (deg)");
@@ -79,6 +94,10 @@ class JobCharts {
     this.weight = chart("plot-wh", "HMPC weight w_H (Eq. 29)", "w_H", { yaxis: { range: [-0.05, 1.05], gridcolor: "#eef1f6", title: { text: "w_H (-)" }, automargin: true } });
     this.tau = chart("plot-tau", "Control force τ on one axis", "force (N)");
     this.disturbance = chart("plot-disturbance", "Disturbance estimate against the truth", "force (N)");
+    if (this.navigated) {
+      this.navPosition = chart("plot-nav-position", "True position and the navigation's estimate", "position (m)");
+      this.navError = chart("plot-nav-error", "Navigation error ‖p̂ − p‖ and the USBL fixes", "error (m)");
+    }
   }
 
   draw(s) {
@@ -136,17 +155,55 @@ class JobCharts {
     tau.push(line(t, s.tau[i], `τ applied, ${AXIS_NAMES[i].split(" (")[0]}`, PALETTE[i]));
     if (s.has(s.tauCmd[i])) tau.push(line(t, s.tauCmd[i], "τ commanded", "#444", { dash: "dot", width: 1.4 }));
     const limit = this.cfg.vehicle.tau_max ? this.cfg.vehicle.tau_max[i] : null;
-    if (limit !== null && t.length) tau.push(hline(t0, t1, limit, `actuator limit ±${num(limit)}`, PALETTE[1]), hline(t0, t1, -limit, "", PALETTE[1], { showlegend: false }));
+    let saturation = [];
+    if (limit !== null && t.length) {
+      tau.push(hline(t0, t1, limit, `actuator limit ±${num(limit)}`, PALETTE[1]), hline(t0, t1, -limit, "", PALETTE[1], { showlegend: false }));
+      const runs = s.saturatedRuns(i, limit);
+      saturation = spans(t, runs, SATURATED);
+      if (runs.length) tau.push(legendSwatch("saturated: commanded beyond the limit", SATURATED.replace("0.16", "0.45")));
+      const share = runs.reduce((n, [k0, k1]) => n + k1 - k0 + 1, 0) / t.length;
+      this.tau.setNote(`Saturated ${num(100 * share, 2)} % of the samples shown on this axis (shaded red): the plant applies the command clipped to vehicle.tau_max.`);
+    } else {
+      this.tau.setNote(t.length ? "No actuator limit on this run (vehicle.tau_max is null): nothing saturates." : "");
+    }
     this.tau.layout.yaxis = { ...this.tau.layout.yaxis, title: { text: unit } };
     this.tau.heading.textContent = `Control ${i < 3 ? "force" : "moment"} τ, ${AXIS_NAMES[i]}`;
-    this.tau.update(tau, shapes);
+    this.tau.update(tau, [...shapes, ...saturation]);
 
     this.disturbance.layout.yaxis = { ...this.disturbance.layout.yaxis, title: { text: unit } };
     this.disturbance.heading.textContent = `Disturbance estimate against the truth, ${AXIS_NAMES[i]}`;
+    const lumped = s.lumped(i);
+    const current = this.cfg.current && this.cfg.current.speed > 0;
+    this.disturbance.setNote(lumped ? "In a current the observer's truth is the lumped disturbance: τ_d of Eq. 54 plus the current's effect (app/sim/model.py current_effect, Fossen 2011 §10.3)."
+      : current && t.length ? "Live frames carry τ_d only: the current's share of the lumped disturbance is drawn when the run ends." : "");
     this.disturbance.update([
-      line(t, s.tauD[i], "τ_d (truth)", "#444", { dash: "dot", width: 1.6 }),
+      ...(lumped ? [line(t, lumped, "lumped truth τ_d + current's effect", "#222", { width: 1.6 })] : []),
+      line(t, s.tauD[i], lumped ? "τ_d (Eq. 54 alone)" : "τ_d (truth)", "#444", { dash: "dot", width: 1.6 }),
       line(t, s.tauHat[i], "estimate τ̂_d", PALETTE[1]),
     ], shapes);
+    if (this.navigated) this.drawNavigation(s, shapes);
+  }
+
+  /** Truth against the navigation's estimate: x, y, z, and the error with the USBL fixes marked. */
+  drawNavigation(s, shapes) {
+    const t = s.t;
+    this.navPosition.update(POSITION_NAMES.flatMap((name, j) => [
+      line(t, s.position[j], `${name} (truth)`, PALETTE[j]),
+      line(t, s.estimate[j], `${name}̂ (estimate)`, PALETTE[j], { dash: "dot", width: 2.2 }),
+    ]), shapes);
+    const error = s.navigationError();
+    const traces = [
+      ...POSITION_NAMES.map((name, j) => line(t, s.estimate[j].map((v, k) => (v === null || s.position[j][k] === null ? null : v - s.position[j][k])), `${name}̂ − ${name}`, PALETTE[j], { width: 1 })),
+      line(t, error, "‖p̂ − p‖", "#222", { width: 2 }),
+    ];
+    const fixes = s.fixRows();
+    if (fixes.length) {
+      traces.push({ x: fixes.map((k) => s.fixT[k]), y: fixes.map((k) => error[k]), name: `USBL fix applied (${fixes.length})`, type: "scatter", mode: "markers",
+        marker: { symbol: "triangle-down", size: 7, color: PALETTE[4] }, hovertemplate: "fix at t = %{x} s<extra></extra>" });
+    }
+    this.navError.setNote(fixes.length || !t.length ? ""
+      : "The fix instants are in the stored series (usbl_fix_t) and show when the run ends.");
+    this.navError.update(traces, shapes);
   }
 }
 
@@ -181,6 +238,14 @@ export function verdictBox(metrics) {
     ...crossing);
 }
 
+/** What the run's sea and navigation add to its subtitle: a current, acoustic navigation ("" for neither). */
+function sea(cfg) {
+  const parts = [];
+  if (cfg.current && cfg.current.speed > 0) parts.push(`current ${num(cfg.current.speed)} m/s towards ${num(cfg.current.heading * DEG_PER_RAD)}°`);
+  if (cfg.navigation && cfg.navigation.kind === "acoustic") parts.push(`acoustic navigation (USBL fixes at ${num(cfg.navigation.usbl_rate)} Hz)`);
+  return parts.map((p) => ` · ${p}`).join("");
+}
+
 function metricsList(metrics) {
   return el("dl", { class: "kv", id: "metrics" }, HEADLINE.flatMap(([key, label]) => [el("dt", {}, label), el("dd", {}, num(metrics[key]))]));
 }
@@ -205,6 +270,31 @@ function forcesTable(series, cfg, metrics) {
     }))),
   el("p", { class: "hint" }, limits ? "Limits are vehicle.tau_max: the plant applies the commanded force saturated to them."
     : "No actuator limit is set for this run (vehicle.tau_max is null): the plant applies whatever the controller commands, so a large peak is a force no real thruster gives. docs/actuators.md gives REMUS-100-class limits to set."));
+}
+
+const PHASE_NAMES = ["search", "transition", "docking"];
+
+/** The smoothness measures of the applied force (metrics.smoothness, app/sim/metrics.py): per axis its
+ * total variation over the run and per phase, its power above the thruster bandwidth and that power's
+ * root; with chattering_N (the variation summed over the axes) and the high band's overall RMS. */
+export function smoothnessTable(metrics, cfg) {
+  const m = metrics && metrics.smoothness;
+  if (!m) return el("p", { class: "hint" }, "This run stored no smoothness measures (it was made before they were added).");
+  const bandwidth = cfg.metrics ? cfg.metrics.thruster_bandwidth_hz : null;
+  const byPhase = m.variation_by_phase_N || {};
+  const power = m.high_band_power || [];
+  return el("div", {},
+    el("div", { class: "table-wrap" }, el("table", { id: "smoothness" },
+      el("thead", {},
+        el("tr", {}, el("th", { rowspan: 2 }, "Axis"), el("th", { class: "num keep-case", colspan: 4 }, "Total variation of τ"), el("th", { class: "num", colspan: 2 }, `Above ${num(bandwidth)} Hz`)),
+        el("tr", {}, el("th", { class: "num" }, "run"), ...PHASE_NAMES.map((p) => el("th", { class: "num" }, p)), el("th", { class: "num" }, "power"), el("th", { class: "num" }, "RMS"))),
+      el("tbody", {}, AXIS_NAMES.map((name, i) => el("tr", {}, el("td", {}, name), el("td", { class: "num" }, num((m.variation_N || [])[i])),
+        ...PHASE_NAMES.map((p) => el("td", { class: "num" }, num((byPhase[p] || [])[i]))),
+        el("td", { class: "num" }, num(power[i])), el("td", { class: "num" }, num(power[i] === undefined ? null : Math.sqrt(power[i])))))))),
+    el("dl", { class: "kv", style: "margin-top:8px" },
+      el("dt", {}, "Chattering, total variation of τ over all axes"), el("dd", { id: "smooth-chattering" }, num(metrics.chattering_N)),
+      el("dt", {}, `RMS of τ above ${num(bandwidth)} Hz, all axes`), el("dd", { id: "smooth-high-band" }, num(m.high_band_rms_N))),
+    el("p", { class: "hint" }, `Variation in N on force axes, N m on moment axes: the sum of |τ(k+1) − τ(k)|, a sample's change counted in the phase it ends in. Power: the mean square of τ above metrics.thruster_bandwidth_hz (what a thruster of that bandwidth cannot follow), N² or (N m)².`));
 }
 
 /** Runs of the same event (kind and detail) as one row: time span and count. */
@@ -334,9 +424,11 @@ export async function jobPage(view, signal, wanted) {
   };
   setButtons(job.status);
   const axisPicker = el("select", { id: "force-axis", "aria-label": "force axis" }, AXIS_NAMES.map((n, i) => el("option", { value: i }, n)));
-  const grid = el("div", { class: "grid plots", id: "plots" }, PLOTS.map(plotCard));
+  const navigated = cfg.navigation && cfg.navigation.kind === "acoustic";
+  const grid = el("div", { class: "grid plots", id: "plots" }, [...PLOTS, ...(navigated ? NAVIGATION_PLOTS : [])].map(plotCard));
   const summary = el("section", { class: "card" }, el("h2", {}, "Measures"), el("p", { class: "hint" }, "Shown when the job ends."));
   const forces = el("section", { class: "card", id: "forces-card" }, el("h2", {}, "Forces in context"), el("p", { class: "hint" }, "Shown when the job ends."));
+  const smoothness = el("section", { class: "card", id: "smoothness-card" }, el("h2", {}, "Smoothness of τ"), el("p", { class: "hint" }, "Shown when the job ends."));
   const figures = el("section", { class: "card", id: "figures" }, el("h2", {}, "Figures"), el("p", { class: "hint" }, "Rendered when the job ends."));
   const events = el("section", { class: "card" }, el("h2", {}, "Events"), el("p", { class: "hint" }, "–"));
   const subtitle = el("p", { class: "sub" });
@@ -349,7 +441,7 @@ export async function jobPage(view, signal, wanted) {
   function showRecord(j) {
     const now = inForce(cfg, j.edits);
     const edited = (j.edits || []).some((e) => Object.keys(e.overrides).some((f) => f.startsWith("allocator.")));
-    subtitle.textContent = `${cfg.name} · ${j.controller} · ${j.solver} · ${cfg.duration} s · ${now.allocator.trigger === "range" ? `transition on entering the signal range, ${now.allocator.signal_range} m` : `k_T1 = ${now.allocator.k_T1}, k_T2 = ${now.allocator.k_T2}`}${edited ? " (in force now)" : ""} (prescribed transition ${num(j.prescribed_transition_s)} s)`;
+    subtitle.textContent = `${cfg.name} · ${j.controller} · ${j.solver} · ${cfg.duration} s · ${now.allocator.trigger === "range" ? `transition on entering the signal range, ${now.allocator.signal_range} m` : `k_T1 = ${now.allocator.k_T1}, k_T2 = ${now.allocator.k_T2}`}${edited ? " (in force now)" : ""} (prescribed transition ${num(j.prescribed_transition_s)} s)${sea(now)}`;
     lineageLine.replaceChildren(lineage(j));
     const editsNode = editsCard(cfg, j.edits || [], fields, !ended.includes(j.status));
     editsNode.hidden = !(j.edits || []).length && ended.includes(j.status);
@@ -368,6 +460,7 @@ export async function jobPage(view, signal, wanted) {
       el("div", { class: "spacer" }), el("label", { class: "hint", for: "force-axis" }, "force axis "), axisPicker, downloads),
     grid,
     el("div", { class: "grid two", style: "margin-top:18px" }, summary, forces),
+    el("div", { style: "margin-top:18px" }, smoothness),
     el("div", { style: "margin-top:18px" }, events),
     el("div", { style: "margin-top:18px" }, figures));
 
@@ -391,6 +484,7 @@ export async function jobPage(view, signal, wanted) {
     const box = verdictBox(final.metrics);
     verdict.replaceChildren(...(box ? [box] : []));
     if (series.t.length) forces.replaceChildren(el("h2", {}, "Forces in context"), forcesTable(series, cfg, final.metrics));
+    if (final.metrics) smoothness.replaceChildren(el("h2", {}, "Smoothness of τ"), smoothnessTable(final.metrics, cfg));
     const ev = await api(`/api/jobs/${jobId}/events`);
     events.replaceChildren(el("h2", {}, `Events (${ev.count})`), ev.count ? eventsTable(ev.data) : el("p", { class: "hint" }, "None."));
     await showFigures();
