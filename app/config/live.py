@@ -4,11 +4,14 @@ Gains, weights, bounds and the disturbance can change between two samples; so ca
 ``k_T2`` while neither the old nor the new value has been passed (under the range trigger: while
 it has not fired), and the signal range until the range trigger fires. Everything that shapes the
 problems or the run itself (horizons, solver, controller, vehicle, trajectory, sample time,
-duration, initial state, observer kind and size) needs a restart.
+duration, initial state, observer kind and size) needs a restart. Once the transition has started,
+the fields that only decide when it starts (:data:`DECIDE_THE_START`) are refused outright: no
+restart of this run could use them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import fields, is_dataclass
 from typing import Any
 
@@ -23,6 +26,7 @@ LIVE_FIELDS = frozenset(
 )
 SWITCHING = ("allocator.k_T1", "allocator.k_T2")
 UNTIL_TRIGGERED = "allocator.signal_range"
+DECIDE_THE_START = ("allocator.trigger", UNTIL_TRIGGERED)  # what says when the transition starts
 
 
 def changed_fields(old: RunConfig, new: RunConfig) -> list[str]:
@@ -61,3 +65,15 @@ def classify_changes(
         else:
             restart.append(key)
     return live, restart
+
+
+def refused_once_started(fields: Iterable[str], started_t: float | None) -> list[tuple[str, str]]:
+    """Of the dotted ``fields`` an edit sets, those a run whose transition started at ``started_t`` (s;
+    None: not yet) refuses, each with why: the trigger and the signal range only decide that start."""
+    if started_t is None:
+        return []
+    why = (
+        f"the transition has already started (by t = {started_t:.2f} s: the range trigger fired, or k_T1 "
+        "passed); the trigger and the signal range only decide when it starts, so this run cannot take it"
+    )
+    return [(field, why) for field in fields if field in DECIDE_THE_START]

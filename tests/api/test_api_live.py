@@ -88,3 +88,34 @@ def test_dashboard_and_plotly_are_served(tmp_path):
         assert client.get("/api/scene").json() == {"enabled": False, "port": 8080}
         assert client.get("/api/health").status_code == 200, "API routes keep precedence over the static mount"
         wait_ended(client, submit(client, SHORT)["id"])
+
+
+def test_the_trigger_and_the_signal_range_are_refused_once_the_transition_started(tmp_path, database_url):
+    """Under the range trigger the signal range is a live edit until the trigger fires; once the
+    transition has started (here: the vehicle is inside a 1 km range from its first sample) an edit of
+    allocator.signal_range or allocator.trigger is refused up front, 422 naming the field and why,
+    nothing reaching the job, while other live edits still apply."""
+    with make_client(tmp_path, workers=1, database_url=database_url) as client:
+        by_range = {"duration": 30.0, "allocator.trigger": "range"}
+        waiting = submit(client, {**LONG, "overrides": {**by_range, "allocator.signal_range": 0.5}})
+        wait_progress(client, waiting["id"])
+        early = client.post(f"/api/jobs/{waiting['id']}/updates", json={"overrides": {"allocator.signal_range": 0.6}})
+        assert early.status_code == 200 and early.json()["sent"], early.text
+        client.post(f"/api/jobs/{waiting['id']}/cancel")
+        wait_ended(client, waiting["id"], timeout=60)
+
+        fired = submit(client, {**LONG, "overrides": {**by_range, "allocator.signal_range": 1000.0}})
+        wait_progress(client, fired["id"])
+        for overrides in ({"allocator.signal_range": 5.0}, {"allocator.trigger": "time", "fttsmc.k1": 0.5}):
+            refused = client.post(f"/api/jobs/{fired['id']}/updates", json={"overrides": overrides})
+            assert refused.status_code == 422, refused.text
+            (error,) = refused.json()["detail"]
+            field = next(iter(overrides))
+            assert error["loc"][-1] == field and "already started" in error["msg"], error
+        still = client.post(f"/api/jobs/{fired['id']}/updates", json={"overrides": {"fttsmc.k1": 0.5}})
+        assert still.status_code == 200 and still.json()["sent"], still.text
+        client.post(f"/api/jobs/{fired['id']}/cancel")
+        wait_ended(client, fired["id"], timeout=60)
+        kinds = [e["kind"] for e in events(client, fired["id"])]
+        assert "update_needs_restart" not in kinds, f"a refused edit reached the job: {kinds}"
+        assert kinds.count("config_updated") == 1 and "signal_range_entered" in kinds, kinds
