@@ -37,6 +37,7 @@ SEARCH = (46, 158, 91)  # green
 TRANSITION = (240, 190, 20)  # yellow
 DOCKING = (42, 111, 219)  # blue
 ACTUAL = (214, 48, 49)  # red, as the paper's actual path
+ESTIMATE = (141, 90, 201)  # violet: the path the acoustic navigation estimated (eta_hat)
 HULL = (250, 200, 40)  # REMUS yellow
 FINS = (40, 40, 48)
 SEA = (120, 180, 230)
@@ -75,13 +76,14 @@ def legend_html(vehicles: list[tuple[str, tuple[int, int, int]]] | None = None) 
     """What the scene's colours mean; ``vehicles`` lists (label, colour) when several are shown."""
     rows = [
         _swatch(SEARCH, "reference, search phase"),
-        _swatch(TRANSITION, "reference, transition (k_T1 to k_T2)"),
+        _swatch(TRANSITION, "reference, transition (from where it started: k_T1, or the range trigger)"),
         _swatch(DOCKING, "reference, docking phase"),
     ]
     if vehicles:
         rows += [_swatch(color, f"<b>{label}</b>: vehicle and its path", "box") for label, color in vehicles]
     else:
         rows += [_swatch(ACTUAL, "the vehicle's path (trail)"), _swatch(HULL, "the vehicle (nose = body x)", "box")]
+    rows.append(_swatch(ESTIMATE, "the path the navigation estimated (acoustic runs)"))
     rows.append(_swatch(STATION, "docking station and funnel; faint sphere: its signal range (lit inside)", "box"))
     rows.append(_swatch(DOCKED, "entry-plane crossing: green docked, red not", "box"))
     return '<div style="font-size:12px;line-height:1.3">' + "".join(rows) + "</div>"
@@ -127,7 +129,11 @@ class Vehicle:
         self.trail = scene.add_line_segments(
             f"{name}_trail", np.zeros((0, 2, 3), np.float32), trail_color, thickness=0.09
         )
+        self.estimate = scene.add_line_segments(  # thin, beside the trail: empty unless the run navigates acoustically
+            f"{name}_estimate", np.zeros((0, 2, 3), np.float32), ESTIMATE, thickness=0.04
+        )
         self.points: list[NDArray[np.float64]] = []
+        self.estimated: list[NDArray[np.float64]] = []  # the navigation's estimate of each trail point
         self.eta = np.zeros(6)  # the pose drawn now
         self.shown = True
 
@@ -153,19 +159,24 @@ class Vehicle:
     def set_shown(self, on: bool) -> None:
         """Show or hide the vehicle with its trail, label and leader line."""
         self.shown = on
-        for node in (self.frame, self.trail, self.label, self.leader):
+        for node in (self.frame, self.trail, self.estimate, self.label, self.leader):
             if node is not None:
                 node.visible = on
 
     def show_trail(self, most: int = MOST_TRAIL) -> None:
         self.trail.points = polyline_segments(thin(np.asarray(self.points), most))
+        self.estimate.points = polyline_segments(thin(np.asarray(self.estimated).reshape(-1, 3), most))
 
-    def set_trail(self, points: NDArray[np.float64], most: int = MOST_TRAIL) -> None:
+    def set_trail(
+        self, points: NDArray[np.float64], most: int = MOST_TRAIL, estimated: NDArray[np.float64] | None = None
+    ) -> None:
+        """The trail through ``points`` (N, 3), and the navigation's estimate of them (N, 3; None: none)."""
         self.points = list(points)
+        self.estimated = [] if estimated is None else list(estimated)
         self.show_trail(most)
 
     def remove(self) -> None:
-        for node in (self.frame, self.trail, self.label, self.leader):
+        for node in (self.frame, self.trail, self.estimate, self.label, self.leader):
             if node is not None:
                 node.remove()
 
@@ -223,7 +234,7 @@ class SceneNodes:
         if self.station is not None:
             mesh = funnel_mesh(self.station.position, self.station.axis, cfg.dock.funnel_radius)
             self.scene.add_mesh_simple(f"{self.root}/station/funnel", *mesh, color=STATION)
-        self.set_switching(cfg.allocator.k_T1, cfg.allocator.k_T2)
+        self.set_switching(*planned_switching(cfg, self.reference, self.station))
         self.pose(np.asarray(cfg.initial.eta0))
         self.clear_trail()
 
@@ -271,6 +282,7 @@ class SceneNodes:
             anchor="bottom-left",
             font_screen_scale=FONT_SCALE,
         )
+        self.light_signal(self.vehicles()[0].position)  # the new sphere lit if the vehicle is inside it already
         return radius
 
     def light_signal(self, position: NDArray[np.float64]) -> None:
@@ -302,8 +314,11 @@ class SceneNodes:
     def pose(self, eta: NDArray[np.float64]) -> None:
         self.vehicle.pose(eta)
 
-    def add_trail(self, position: NDArray[np.float64]) -> None:
+    def add_trail(self, position: NDArray[np.float64], estimate: NDArray[np.float64] | None = None) -> None:
+        """One more trail point (3,), and the navigation's estimate of it (3,) for an acoustic run."""
         self.vehicle.points.append(np.asarray(position, dtype=np.float64))
+        if estimate is not None:
+            self.vehicle.estimated.append(np.asarray(estimate, dtype=np.float64))
 
     def show_trail(self) -> None:
         self.vehicle.show_trail()
@@ -354,6 +369,29 @@ def vehicle_radius() -> float:
 def vehicle_reach() -> float:
     """The drawn vehicle's reach from its centre (m): its nose."""
     return VEHICLE_SCALE * reach(list(torpedo()))
+
+
+def planned_switching(cfg: RunConfig, reference: NDArray[np.float64], station: Station | None) -> tuple[int, int]:
+    """The ``(k_T1, k_T2)`` to colour the path by before a run shows its own: the configured ones;
+    under ``allocator.trigger = range``, where the reference first comes within the signal range of
+    the station (the vehicle, if on its path, enters there), the prescribed ``k_T2 - k_T1`` after."""
+    a = cfg.allocator
+    if a.trigger != "range" or station is None:
+        return a.k_T1, a.k_T2
+    inside = np.flatnonzero(np.linalg.norm(reference - station.position, axis=1) <= a.signal_range)
+    k_T1 = int(inside[0]) if inside.size else len(reference) - 1
+    return k_T1, k_T1 + a.k_T2 - a.k_T1
+
+
+def run_switching(cfg: RunConfig, k_T1_used: int | None, steps: int) -> tuple[int, int]:
+    """The ``(k_T1, k_T2)`` a run of ``steps`` samples used, ``cfg`` being the config in force at its
+    end: its transition started at ``k_T1_used`` (metrics; the sample the range trigger fired at) and
+    lasted the prescribed ``k_T2 - k_T1`` under the range trigger, until ``k_T2`` under the time
+    trigger; a run that never left the search phase is search all along."""
+    a = cfg.allocator
+    if k_T1_used is None:
+        return steps, steps
+    return k_T1_used, k_T1_used + a.k_T2 - a.k_T1 if a.trigger == "range" else max(a.k_T2, k_T1_used)
 
 
 def station_dock(reference: NDArray[np.float64]) -> Dock:

@@ -16,7 +16,8 @@ ETA = ("x", "y", "z", "phi", "theta", "psi")
 
 @dataclass(frozen=True)
 class Track:
-    """One job's stored run: times (N,), poses ``eta`` (N, 6), overall error (N,) and phase (N,)."""
+    """One job's stored run: times (N,), poses ``eta`` (N, 6), overall error (N,) and phase (N,); the
+    navigation's estimate of the positions (N, 3) for an acoustic run, else None."""
 
     label: str
     job_id: str
@@ -24,6 +25,7 @@ class Track:
     eta: NDArray[np.float64]
     error: NDArray[np.float64]
     phase: NDArray[np.float64]
+    estimate: NDArray[np.float64] | None = None
 
     @property
     def end(self) -> float:
@@ -42,6 +44,10 @@ class Track:
         """The positions (k + 1, 3) travelled up to replay time ``t``."""
         return self.eta[: self.index_at(t) + 1, :3]
 
+    def estimate_until(self, t: float) -> NDArray[np.float64] | None:
+        """The navigation's estimate of :meth:`path_until` (k + 1, 3); None for a run without one."""
+        return None if self.estimate is None else self.estimate[: self.index_at(t) + 1]
+
 
 def _column(data: dict[str, list[Any]], name: str) -> NDArray[np.float64]:
     return np.asarray([math.nan if v is None else v for v in data[name]], dtype=np.float64)
@@ -52,6 +58,10 @@ def track_from_series(label: str, job_id: str, data: dict[str, list[Any]]) -> Tr
     eta = np.column_stack([_column(data, n) for n in ETA]) if data["t"] else np.zeros((0, 6))
     p_d = np.column_stack([_column(data, n) for n in ("x_d", "y_d", "z_d")]) if data["t"] else np.zeros((0, 3))
     keep = np.all(np.isfinite(eta), axis=1)  # a diverged sample has no pose to show
+    names = ("eta_hat_1", "eta_hat_2", "eta_hat_3")
+    estimate = np.column_stack([_column(data, n) for n in names]) if names[0] in data and data["t"] else None
+    if estimate is not None and np.array_equal(estimate, eta[:, :3], equal_nan=True):
+        estimate = None  # perfect navigation: the controller saw the truth, nothing to draw beside it
     return Track(
         label=label,
         job_id=job_id,
@@ -59,6 +69,7 @@ def track_from_series(label: str, job_id: str, data: dict[str, list[Any]]) -> Tr
         eta=eta[keep],
         error=np.linalg.norm(eta[keep, :3] - p_d[keep], axis=1),
         phase=_column(data, "phase")[keep],
+        estimate=None if estimate is None else estimate[keep],
     )
 
 

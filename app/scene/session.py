@@ -33,7 +33,16 @@ from app.report.frames import frames_from_columns
 from app.scene.camera import DEFAULT_SIZE, DIRECTION, FOV, View, current_part, framed, framing, place, slide
 from app.scene.charts import LiveCharts, OverlayCharts
 from app.scene.client import JobError, JobService
-from app.scene.nodes import PALETTE, SceneNodes, Vehicle, hex_rgb, legend_html, vehicle_reach
+from app.scene.nodes import (
+    PALETTE,
+    SceneNodes,
+    Vehicle,
+    hex_rgb,
+    legend_html,
+    planned_switching,
+    run_switching,
+    vehicle_reach,
+)
 from app.scene.panel import CAMERAS, Actions, Panel, assign
 from app.scene.replay import Track, track_from_series
 from app.scene.schedule import Schedule
@@ -62,6 +71,7 @@ class Session:
         self.camera_mode = CAMERAS[0]  # or CAMERAS[1], the whole path
         self.followed: int | None = None  # the index of the vehicle the camera rides behind
         self.k_now = 0  # the sample shown now (the vehicle's), which decides the path's current part
+        self.fired_at: int | None = None  # the sample the followed run's transition started at, once a frame shows it
         self.view = View(np.array([10.0, -10.0, -5.0]), np.zeros(3), np.array([0.0, 0.0, 1.0]), FOV, *DEFAULT_SIZE)
         self.direction = DIRECTION  # the viewer's angle: ours, until they turn the camera themselves
         self.shown_job: str | None = None  # the job whose own config the panel shows (read-only)
@@ -108,6 +118,7 @@ class Session:
         for track, vehicle in replay or []:
             vehicle.pose(track.eta_at(0.0))
         self.k_now = 0
+        self.fired_at = None
         self.charts.set_bounds(_bounds(cfg.constraints.search), _bounds(cfg.constraints.docking))
         if self.followed is None:
             self._frame(self.camera_mode)
@@ -318,9 +329,15 @@ class Session:
             self.run()
 
     def switching(self, k_T1: int, k_T2: int) -> None:
-        """Move the transition zone along the path as k_T1/k_T2 change."""
-        if k_T2 >= k_T1:
-            self.nodes.set_switching(k_T1, k_T2)
+        """Move the transition zone along the path as k_T1/k_T2 change (under the range trigger: where
+        the path enters the signal range, k_T2 - k_T1 long), until the run shows where it started."""
+        if k_T2 < k_T1 or (self.fired_at is not None and (self.job_id is not None or self.replay)):
+            return  # the path shows where the run's transition started
+        try:
+            cfg = self.config()
+        except ConfigError:
+            return
+        self.nodes.set_switching(*planned_switching(cfg, self.nodes.reference, self.nodes.station))
 
     # following a job
 
@@ -341,9 +358,9 @@ class Session:
                     started.set()
                     self.panel.status.content = running_status(job_id, cfg)
                 if message["type"] == "final":
-                    self._finished(job_id, message)
+                    self._finished(job_id, message, cfg)
                     return
-                self.show_frame(message, cfg.duration)
+                self.show_frame(message, cfg)
                 count += 1
                 if count % TRAIL_EVERY == 0:
                     self.nodes.show_trail()
@@ -367,23 +384,36 @@ class Session:
             if not started.is_set() and generation == self.generation and self.panel.status.content != text:
                 self.panel.status.content = text
 
-    def show_frame(self, frame: Frame, duration: float) -> None:
+    def show_frame(self, frame: Frame, cfg: RunConfig) -> None:
+        """One live frame of a run of ``cfg``: the vehicle, its trail (and, navigating acoustically, the
+        estimate beside it), the signal-range sphere; the path's phases from where the transition started."""
         eta = np.asarray([math.nan if v is None else v for v in frame["eta"]], dtype=np.float64)
         if not np.all(np.isfinite(eta)):
             return
+        estimate = None
+        if cfg.navigation.kind == "acoustic" and frame.get("eta_hat"):
+            estimate = np.asarray([math.nan if v is None else v for v in frame["eta_hat"][:3]], dtype=np.float64)
         self.nodes.pose(eta)
-        self.nodes.add_trail(eta[:3])
-        self.nodes.light_signal(eta[:3])
+        self.nodes.add_trail(eta[:3], estimate)
         self.charts.push(frame)
-        assign(self.panel.progress, min(100.0, 100.0 * frame["t"] / duration))
+        assign(self.panel.progress, min(100.0, 100.0 * frame["t"] / cfg.duration))
         self.k_now = round(frame["t"] / self.panel.T)
+        if cfg.allocator.trigger == "range" and frame["phase"] > 0 and self.fired_at is None:  # the trigger fired
+            self.fired_at = self.k_now
+            self.nodes.set_switching(*run_switching(cfg, self.k_now, cfg.steps))
+        self.nodes.light_signal(eta[:3])
         self.panel.show_at(frame["t"])
         self._aim()
 
-    def _finished(self, job_id: str, final: FinalMessage) -> None:
+    def _finished(self, job_id: str, final: FinalMessage, cfg: RunConfig) -> None:
         self.nodes.show_trail()
         self.charts.draw()
         metrics = final.get("metrics") or {}
+        k_T1_used = metrics.get("k_T1_used")
+        if cfg.allocator.trigger == "range" and isinstance(k_T1_used, int) and k_T1_used != self.fired_at:
+            # exactly where it fired (the frames are sparser than the samples)
+            self.fired_at = k_T1_used
+            self.nodes.set_switching(*run_switching(cfg, k_T1_used, cfg.steps))
         self.nodes.mark_crossing(dict(metrics))
         settle = metrics.get("settling_time_s")
         text = f"Job `{job_id[:8]}` {final['status']}"
@@ -434,10 +464,14 @@ class Session:
             self.notify("Cannot replay", f"job {job_id}: {exc}", "red")
             return False
         cfg = schedule.config_at(0)
+        metrics = job.get("metrics") or {}
         with self.lock:
             self.stop_replay()
             self._start_replay(cfg, [(track, self.nodes.vehicle)])
-            self.nodes.mark_crossing(job.get("metrics") or {})
+            if metrics.get("samples"):  # the phases as the run had them (the range trigger's sample, edits of k_T1)
+                self.fired_at = metrics.get("k_T1_used")
+                self.nodes.set_switching(*run_switching(schedule.config_at(cfg.steps), self.fired_at, cfg.steps))
+            self.nodes.mark_crossing(metrics)
             self.shown_job = job["id"]
             self.panel.show_job(
                 schedule, job_heading(job["id"], cfg.name, job.get("rerun_of"), job.get("reruns") or [])
@@ -537,7 +571,7 @@ class Session:
         for track, vehicle in replay:
             vehicle.pose(track.eta_at(t))
             if trails:
-                vehicle.set_trail(track.path_until(t), REPLAY_TRAIL)
+                vehicle.set_trail(track.path_until(t), REPLAY_TRAIL, track.estimate_until(t))
         charts = self.overlay or self.charts
         charts.move_cursor(t, force=not self.playing)
         self.nodes.light_signal(replay[0][0].eta_at(t)[:3])

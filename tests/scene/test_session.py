@@ -75,7 +75,7 @@ def test_the_camera_moves_along_with_the_vehicle_keeping_the_viewers_angle():
     client.camera.moved_by_viewer(np.add(client.camera.position, [0.0, 0.0, -3.0]), client.camera.look_at)  # turned
     turned = np.asarray(client.camera.position) - np.asarray(client.camera.look_at)
     frame = {"t": 6.0, "eta": [*s.nodes.reference[600], 0.0, 0.0, 0.0], "iterations": {"H": None, "S": None}}
-    s.show_frame({**_frame(), **frame}, 21.0)
+    s.show_frame({**_frame(), **frame}, PRESETS["case2"])
     moved = np.asarray(client.camera.position) - np.asarray(client.camera.look_at)
     assert np.allclose(moved / np.linalg.norm(moved), turned / np.linalg.norm(turned)), "the viewer's angle"
     assert on_screen(camera_view(client), s.nodes.reference[600:601]), "the vehicle is still in view"
