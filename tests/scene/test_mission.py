@@ -32,7 +32,7 @@ def recording(s: Session) -> list[tuple[int, int]]:
         calls.append((k_T1, k_T2))
         return draw(k_T1, k_T2)
 
-    s.nodes.set_switching = spy
+    s.nodes.set_switching = spy  # type: ignore[method-assign]
     return calls
 
 
