@@ -380,9 +380,14 @@ class Panel:
         except ConfigError as exc:
             self.transition.content = f"**{exc}**"
             return
+        when = (
+            f"from where the vehicle enters the signal range ({cfg.allocator.signal_range:g} m of the station; "
+            "allocator.trigger = range: k_T1 itself is not used)"
+            if cfg.allocator.trigger == "range"
+            else f"from t = {k1 * cfg.T:.2f} s to {k2 * cfg.T:.2f} s"
+        )
         self.transition.content = (
-            f"Prescribed transition T~ = T (k_T2 − k_T1) = **{cfg.prescribed_transition_s:.2f} s** "
-            f"(Eq. 31), from t = {k1 * cfg.T:.2f} s to {k2 * cfg.T:.2f} s"
+            f"Prescribed transition T~ = T (k_T2 − k_T1) = **{cfg.prescribed_transition_s:.2f} s** (Eq. 31), {when}"
         )
 
     def load(self, preset: dict[str, Any]) -> None:

@@ -124,6 +124,7 @@ def test_a_replay_draws_the_estimate_and_colours_the_path_as_the_run_had_it():
     calls = recording(s)
     assert s.load_job(JOB)
     assert calls[-1] == (1093, 1293), f"coloured by the run's own start of the transition: {calls}"
+    assert "enters the signal range (12 m" in s.panel.transition.content, s.panel.transition.content
     s.seek(0.5)
     drawn = np.asarray(s.nodes.vehicle.estimate.points)
     assert len(drawn) == 50 and np.allclose(drawn[:, 0, 1] - np.asarray(s.nodes.vehicle.trail.points)[:, 0, 1], 0.02)
