@@ -1,6 +1,6 @@
 """Edits to a running simulation: live fields apply from the next sample, others need a restart."""
 
-from app.config.live import classify_changes
+from app.config.live import classify_changes, refused_once_started
 from app.config.loader import load_config
 from app.simulate import simulate
 
@@ -40,3 +40,10 @@ def test_live_update_applies_from_the_next_sample():
     assert abs(run.log.tau_d[k - 1]).max() > 1.0 and abs(run.log.tau_d[k:]).max() == 0.0
     assert run.in_force.fttsmc.k1 == (2.0,) * 6 and run.in_force.pmpc.Np == cfg.pmpc.Np
     assert [(e.k, e.overrides) for e in run.config.edits] == [(21, {"disturbance.amplitude": 0.0, "fttsmc.k1": 2.0})]
+
+
+def test_the_fields_that_decide_the_start_of_the_transition_are_refused_once_it_started():
+    assert refused_once_started(["allocator.signal_range", "allocator.trigger"], None) == [], "not started yet"
+    refused = refused_once_started(["fttsmc.k1", "allocator.signal_range", "allocator.trigger"], 9.04)
+    assert [field for field, _ in refused] == ["allocator.signal_range", "allocator.trigger"], refused
+    assert all("already started (by t = 9.04 s" in why for _, why in refused), refused
