@@ -114,6 +114,8 @@ def test_the_trigger_and_the_signal_range_are_refused_once_the_transition_starte
             assert error["loc"][-1] == field and "already started" in error["msg"], error
         still = client.post(f"/api/jobs/{fired['id']}/updates", json={"overrides": {"fttsmc.k1": 0.5}})
         assert still.status_code == 200 and still.json()["sent"], still.text
+        beyond = (still.json()["k_next"] + 10) / 3000  # the edit's sample of the 3000 has run
+        wait_until(lambda: client.get(f"/api/jobs/{fired['id']}").json()["progress"] > beyond, 60, "the edit to apply")
         client.post(f"/api/jobs/{fired['id']}/cancel")
         wait_ended(client, fired["id"], timeout=60)
         kinds = [e["kind"] for e in events(client, fired["id"])]
