@@ -134,6 +134,7 @@ class Vehicle:
         )
         self.points: list[NDArray[np.float64]] = []
         self.estimated: list[NDArray[np.float64]] = []  # the navigation's estimate of each trail point
+        self.estimate_drawn = False  # whether the estimate node holds points (else nothing is sent for it)
         self.eta = np.zeros(6)  # the pose drawn now
         self.shown = True
 
@@ -165,7 +166,9 @@ class Vehicle:
 
     def show_trail(self, most: int = MOST_TRAIL) -> None:
         self.trail.points = polyline_segments(thin(np.asarray(self.points), most))
-        self.estimate.points = polyline_segments(thin(np.asarray(self.estimated).reshape(-1, 3), most))
+        if self.estimated or self.estimate_drawn:
+            self.estimate.points = polyline_segments(thin(np.asarray(self.estimated).reshape(-1, 3), most))
+            self.estimate_drawn = bool(self.estimated)
 
     def set_trail(
         self, points: NDArray[np.float64], most: int = MOST_TRAIL, estimated: NDArray[np.float64] | None = None
