@@ -53,6 +53,7 @@ def crossings_figure(
         ax.set_xlim(-reach, reach)
         ax.set_ylim(reach, -reach)  # down is down
         ax.set_aspect("equal")
+        ax.locator_params(nbins=5)  # millimetre ticks of a zoom do not run into each other
         ax.axhline(0.0, color="0.8", lw=0.8)
         ax.axvline(0.0, color="0.8", lw=0.8)
         ax.set_xlabel("right of the station's axis (m)")
