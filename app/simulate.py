@@ -17,6 +17,7 @@ from app.config.schema import CurrentConfig, Edit, RunConfig
 from app.control.fused import FusedStep
 from app.control.numeric import Composed, SampleBySample
 from app.control.registry import build_controller
+from app.control.staged import Staged
 from app.messages import Event, RunStatus
 from app.sim.compiled import casadi_graphs
 from app.sim.disturbance import disturbance_series
@@ -66,8 +67,14 @@ def build_loop(cfg: RunConfig, reference: NDArray[np.float64]) -> tuple[Plant, C
         x0 = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
         plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max, ocean_current(cfg.current))
         controller = build_controller(cfg, model, reference)
-        stepper: Stepper = FusedStep(controller, plant) if cfg.fused else SampleBySample(controller, plant)
+        stepper: Stepper = FusedStep(controller, plant) if cfg.fused else stepwise(controller, plant)
     return plant, controller, stepper
+
+
+def stepwise(controller: Composed, plant: Plant) -> Stepper:
+    """Sample after sample on numbers: in stages around the solves (app.control.staged) where the
+    controller has kinematic MPCs, else through its blocks' buffers (the ``mpc`` baseline's NLP)."""
+    return Staged(controller, plant) if controller.mpcs else SampleBySample(controller, plant)
 
 
 class LiveConfig:

@@ -1,0 +1,320 @@
+"""A composition of Algorithm 1 (app.control.algorithm1) evaluated on numbers, sample after sample,
+in a few native calls per sample.
+
+The composition is traced once on symbols (the graph of the native batch, app.control.fused) with
+its solves cut out: each solve, and each block that runs on numbers only (a baseline's phase
+bounds), becomes a :class:`Request`. What the sample computes between two cuts is one CasADi
+function, a *stage* (compiled: app.sim.compiled), called through buffers bound to the arrays it
+reads; the requests run between the stages on numbers, so each solve reads its solver's own
+statistics (qpOASES', osqp's and ipopt's status and iterations; daqp's bound test,
+app.control.mpc.feasible) and is timed around the solver's call. A stage ends where a request needs
+what one before it returned (a fallback runs only where its predecessor failed); the last stage is
+the rest of the sample: warm starts (Remark 6), Eq. 23, Eq. 37, the observer, the FTTSMC or SMC,
+the actuator limits and the plant. The carried state travels in one vector, loaded from the
+components' arrays and stored back into them around every run of samples (a run ends at every
+callback, where live edits apply); gains, weights and bounds are read in place.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from app.control.algorithm1 import SUB_PROBLEMS, WARM_START, Inputs, Solve
+from app.control.fused import RECORD, SymbolicEvaluation, _Layout
+from app.control.mpc import KinematicMPC
+from app.control.numeric import Composed, carried, navigation_noise, record_events, record_trigger, shapes, tau_limit
+from app.control.phase_bounds import PhaseBounds
+from app.sim.buffered import BufferedFunction
+from app.sim.cache import CACHE
+from app.sim.compiled import can_compile, compiled
+from app.sim.navigation import NOISE
+from app.sim.plant import Plant
+from app.sim.runner import RunLog, diverged
+
+_RAN_OK = [(RECORD.parts[f"{name[0]}_ran"].start, RECORD.parts[f"{name[0]}_ok"].start) for name in SUB_PROBLEMS]
+_TRIGGERED, _DISTANCE = RECORD.parts["triggered"].start, RECORD.parts["station_distance"].start
+_SOLVE_SCALARS = ("ok", "solve_ms", "iterations")  # a solve's outcome beside its point and multipliers
+
+
+@dataclass
+class Request:
+    """A cut of the traced sample: sub-problem ``name``'s solve, or numbers-only block ``name``'s call.
+    ``inputs``: what it takes, as expressions of the sample; ``outputs``: symbols for what it returns
+    (named ``<name>_<output>``)."""
+
+    name: str
+    inputs: dict[str, ca.MX]
+    outputs: dict[str, ca.MX] = field(default_factory=dict)
+    values: dict[str, str] = field(default_factory=dict)  # the array that holds each input's value, by name (trace)
+
+
+class Tracing(SymbolicEvaluation):
+    """:class:`~app.control.algorithm1.Evaluation` on symbols that cuts out the solves and the
+    numbers-only blocks, in the order the composition asks for them (:attr:`requests`)."""
+
+    def __init__(self, controller: Composed, plant: Plant, symbols: dict[str, ca.MX], state: dict[str, ca.MX]) -> None:
+        super().__init__(controller, plant, symbols, state, None, with_backup=True)
+        self.requests: list[Request] = []
+
+    def _request(self, name: str, inputs: dict[str, ca.MX], outputs: dict[str, ca.MX]) -> None:
+        if any(request.name == name for request in self.requests):
+            raise ValueError(f"{name} is asked for twice in a sample: a cut needs names of its own")
+        self.requests.append(Request(name, {key: ca.MX(value) for key, value in inputs.items()}, outputs))
+
+    def solve(self, name: str, ran: ca.MX, eta: ca.MX, nu_prev: ca.MX, p_ref: ca.MX, nominal: ca.MX) -> Solve:
+        mpc = self.mpcs[name]
+        sizes = {"x": mpc.n_x, "lam_x": mpc.n_x, "lam_g": mpc.n_g, **dict.fromkeys(_SOLVE_SCALARS, 1)}
+        out = {key: ca.MX.sym(f"{name}_{key}", size) for key, size in sizes.items()}
+        inputs = {"ran": ran, "eta": eta, "nu_prev": nu_prev, "p_ref": p_ref, "nominal": nominal}
+        self._request(name, inputs, out)
+        return Solve(out["x"], out["lam_x"], out["lam_g"], out["ok"], out["solve_ms"], out["iterations"], out["x"][:6])
+
+    def call(self, name: str, **inputs: ca.MX) -> dict[str, ca.MX]:
+        if isinstance(self.blocks[name], PhaseBounds):
+            self._request(name, inputs, {})
+            return {}
+        return super().call(name, **inputs)
+
+
+def _stages(requests: list[Request]) -> list[list[Request]]:
+    """The requests in order, a new group wherever one needs what a request of the group returned."""
+    groups: list[list[Request]] = []
+    for request in requests:
+        returned = [symbol for earlier in groups[-1] for symbol in earlier.outputs.values()] if groups else []
+        needs = any(ca.depends_on(expr, symbol) for expr in request.inputs.values() for symbol in returned)
+        if not groups or needs:
+            groups.append([])
+        groups[-1].append(request)
+    return groups
+
+
+@dataclass(frozen=True)
+class Trace:
+    """A sample cut into stages: each stage's function with the requests that run after it, and the
+    last stage's (``(..., values) -> (carry_next, record)``)."""
+
+    stages: list[tuple[ca.Function, list[Request]]]
+    last: ca.Function
+
+
+def trace(ev: Tracing, sample: tuple[ca.MX, ca.MX], fixed: dict[str, ca.MX]) -> Trace:
+    """The stages of ``sample`` (its finals as ``(carry_next, record)``) traced by ``ev``, each stage a
+    function of ``fixed`` (what every stage reads) and of what the requests before it returned. A
+    request input computed by an earlier request is not computed again (each request's
+    :attr:`Request.values` names the array that holds each input); what a later stage shares with an
+    earlier one it computes again (casadi's graph_substitute mislays the other outputs of a call whose
+    output it replaces), which costs the allocator's call, a microsecond or two."""
+    computed: list[ca.MX] = []  # the distinct request inputs
+    names: list[str] = []  # the names of their values
+    returned: list[ca.MX] = []  # what the requests returned
+    stages = []
+    for group in _stages(ev.requests):
+        start = len(computed)
+        for request in group:
+            for key, expr in request.inputs.items():
+                same = next((i for i, done in enumerate(computed) if ca.is_equal(expr, done, 0)), None)
+                if same is None:
+                    same = len(computed)
+                    computed.append(expr)
+                    names.append(f"{request.name}_{key}_in")
+                request.values[key] = names[same]
+        stages.append(
+            (
+                _function(
+                    "staged_" + "_".join(r.name for r in group), fixed, returned, computed[start:], names[start:]
+                ),
+                group,
+            )
+        )
+        returned += [symbol for request in group for symbol in request.outputs.values()]
+    return Trace(stages, _function("staged_rest", fixed, returned, list(sample), ["carry_next", "record"]))
+
+
+def _function(
+    name: str, fixed: dict[str, ca.MX], returned: list[ca.MX], outputs: list[ca.MX], names: list[str]
+) -> ca.Function:
+    """A stage: ``(*fixed, *returned) -> outputs`` (dense), compiled (app.sim.compiled)."""
+    inputs = [*fixed, *(symbol.name() for symbol in returned)]
+    fn = ca.Function(name, [*fixed.values(), *returned], [ca.densify(e) for e in outputs], inputs, names)
+    return compiled(fn)
+
+
+class _Block:
+    """A numbers-only block's request: the block called on its inputs' arrays."""
+
+    def __init__(self, request: Request, arrays: dict[str, NDArray[np.float64]], block: Callable[..., object]):
+        self.block, self.inputs = block, {key: arrays[request.values[key]] for key in request.inputs}
+
+    def __call__(self) -> bool:
+        self.block(**self.inputs)
+        return False
+
+
+class _Solve:
+    """A solve's request: sub-problem ``mpc`` from its warm start in the carried state where its
+    ``ran`` holds, its outcome all zero elsewhere; ``status`` its solver's last word."""
+
+    def __init__(
+        self,
+        request: Request,
+        arrays: dict[str, NDArray[np.float64]],
+        mpc: KinematicMPC,
+        warm: list[tuple[NDArray[np.float64], NDArray[np.float64]]],
+    ):
+        self.mpc, self.warm = mpc, warm  # (the solver's warm-start buffer, its part of the carried state)
+        self.ran, self.eta, self.nu_prev, self.p_ref, self.nominal = (
+            arrays[request.values[key]] for key in request.inputs
+        )
+        self.ok, self.solve_ms, self.iterations = (arrays[request.outputs[key].name()] for key in _SOLVE_SCALARS)
+        self.status = ""
+
+    def __call__(self) -> bool:
+        """Whether it ran and failed."""
+        if not self.ran[0]:
+            self.ok[0] = self.solve_ms[0] = self.iterations[0] = 0.0
+            return False
+        for buffer, state in self.warm:
+            buffer[:] = state
+        ok, self.status, self.iterations[0], self.solve_ms[0] = self.mpc.evaluate(
+            self.eta, self.nu_prev, self.p_ref, self.nominal
+        )
+        self.ok[0] = ok
+        return not ok
+
+
+def _bound(fn: ca.Function, arrays: dict[str, NDArray[np.float64]]) -> BufferedFunction:
+    """``fn`` with buffers, each input read from the array of its name in ``arrays`` (in place)."""
+    call = BufferedFunction(fn)
+    for name in fn.name_in():
+        if arrays[name].size:
+            call.bind_input(name, arrays[name])
+    return call
+
+
+class Staged:
+    """The composition of ``controller`` and its ``plant`` evaluated on numbers, sample after sample,
+    as stages and requests (a :class:`~app.sim.runner.Stepper`)."""
+
+    def __init__(self, controller: Composed, plant: Plant) -> None:
+        self.controller, self.plant = controller, plant
+        self.state = carried(controller, plant)
+        self.layout = _Layout({name: a.size for name, a in self.state.items()})
+        self.shapes = shapes(controller)
+        self.carry = np.zeros(self.layout.size)
+        self.base = {  # what every stage reads besides the parameters and the requests' values
+            "carry": self.carry,
+            "p_ref": np.zeros(3 * controller.Np),
+            "tau_d": np.zeros(6),
+            "k": np.zeros(1),
+            "tau_max": tau_limit(plant).astype(float),
+            "nav": np.zeros(NOISE if self.shapes.navigation else 0),
+        }
+        functional = {name: b for name, b in controller.blocks.items() if not isinstance(b, PhaseBounds)}
+        self.parameters = {f"{name}_{key}": a for name, b in functional.items() for key, a in b.parameters.items()}
+        pieces = [mpc.solver.fn for mpc in controller.mpcs.values()] + [plant.buffer.fn]
+        pieces += [block.buffer.fn for block in functional.values()]
+        key = (
+            "staged",
+            controller.name,
+            tuple(hash(f) for f in pieces),
+            tuple(self.layout.parts.items()),
+            tuple((name, a.size) for name, a in self.parameters.items()),
+            tuple((name, mpc.n_x, mpc.n_g, mpc.Nc) for name, mpc in controller.mpcs.items()),
+            tuple(controller.blocks),
+            controller.T,
+            can_compile(),
+        )
+        traced = CACHE.get_or_build(key, self._trace)  # the entry holds the pieces its graphs call
+        self._bind(traced)
+
+    def _trace(self) -> Trace:
+        base = {name: ca.MX.sym(name, a.size) for name, a in self.base.items()}
+        symbols = {name: ca.MX.sym(name, a.size) for name, a in self.parameters.items()}
+        state = self.layout.split(base["carry"])
+        ev = Tracing(self.controller, self.plant, symbols, state)
+        inputs = Inputs(base["p_ref"], base["tau_d"], base["k"], base["tau_max"], base["nav"])
+        nxt, record = self.controller.sample(ev, self.shapes, state, inputs)
+        nxt = {name: nxt.get(name, value) for name, value in state.items()}  # the rest as it was
+        finals = self.layout.join(nxt), RECORD.join({name: ca.MX(value) for name, value in record.items()})
+        return trace(ev, finals, {**base, **symbols})
+
+    def _bind(self, traced: Trace) -> None:
+        """The stages' buffers bound to the arrays they read, the requests to theirs."""
+        ctrl, parts = self.controller, self.layout.parts
+        arrays = {**self.base, **self.parameters}
+        for _, group in traced.stages:
+            for request in group:
+                if request.name in ctrl.mpcs:
+                    x, lam_x, lam_g = ctrl.mpcs[request.name].solution  # read by later stages as they are
+                    given = {"x": x, "lam_x": lam_x, "lam_g": lam_g, **{k: np.zeros(1) for k in _SOLVE_SCALARS}}
+                    arrays.update({request.outputs[key].name(): array for key, array in given.items()})
+        self.stages: list[tuple[BufferedFunction, list[Callable[[], bool]]]] = []
+        self.solves: dict[str, _Solve] = {}
+        for fn, group in traced.stages:
+            call = _bound(fn, arrays)
+            arrays.update(call.outputs)
+            runs: list[Callable[[], bool]] = []
+            for request in group:
+                if request.name in ctrl.mpcs:
+                    mpc = ctrl.mpcs[request.name]
+                    warm = [(mpc.warm_start[k], self.carry[parts[f"{request.name}_{k}"].slice]) for k in WARM_START]
+                    runs.append(solve := _Solve(request, arrays, mpc, warm))
+                    self.solves[request.name] = solve
+                else:
+                    runs.append(_Block(request, arrays, ctrl.blocks[request.name].buffer))
+            self.stages.append((call, runs))
+        self.last = _bound(traced.last, arrays)
+
+    def advance(self, start: int, stop: int, log: RunLog) -> None:
+        """Samples ``start .. stop - 1`` into ``log`` and the objects' state; stops after a sample
+        whose successor state diverged (left in the plant)."""
+        ctrl, base, parts = self.controller, self.base, self.layout.parts
+        for name, array in self.state.items():
+            self.carry[parts[name].slice] = array
+        reference, Np = ctrl.reference.ravel(), ctrl.Np  # p_d(k+1 .. k+Np) is reference[3 (k+1) : 3 (k+1+Np)]
+        noise = navigation_noise(ctrl, log.t.size)
+        records = np.empty((stop - start, RECORD.size))
+        carry_next, record = self.last.outputs["carry_next"], self.last.outputs["record"]
+        x = self.carry[parts["x"].slice]
+        done = start
+        try:
+            for k in range(start, stop):
+                ctrl.before(k)
+                base["p_ref"][:] = reference[3 * k + 3 : 3 * (k + 1 + Np)]
+                base["tau_d"][:] = log.tau_d[k]
+                base["k"][0] = k
+                base["nav"][:] = noise[k]
+                failed = False
+                for call, runs in self.stages:
+                    call()
+                    for run in runs:
+                        failed = run() or failed
+                self.last()
+                records[k - start] = record
+                self.carry[:] = carry_next
+                done = k + 1
+                if record[_TRIGGERED]:
+                    record_trigger(ctrl, k, float(record[_DISTANCE]))
+                if failed:
+                    status = {name: solve.status for name, solve in self.solves.items()}
+                    record_events(ctrl, k, [bool(record[r] and not record[o]) for r, o in _RAN_OK], status)
+                if diverged(x):
+                    return
+        finally:
+            rows = slice(start, done)
+            kept = records[: done - start]
+            log.write(
+                rows,
+                {
+                    name: kept[:, p.slice].squeeze(axis=1) if p.size == 1 else kept[:, p.slice]
+                    for name, p in RECORD.parts.items()
+                },
+            )
+            log.n = done
+            for name, array in self.state.items():
+                array[:] = self.carry[parts[name].slice]
