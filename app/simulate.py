@@ -15,7 +15,7 @@ from app.config.live import classify_changes
 from app.config.loader import ConfigError, apply_overrides
 from app.config.schema import CurrentConfig, Edit, RunConfig
 from app.control.fused import FusedStep
-from app.control.numeric import Composed, SampleBySample
+from app.control.numeric import Composed
 from app.control.registry import build_controller
 from app.control.staged import Staged
 from app.messages import Event, RunStatus
@@ -67,14 +67,8 @@ def build_loop(cfg: RunConfig, reference: NDArray[np.float64]) -> tuple[Plant, C
         x0 = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
         plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max, ocean_current(cfg.current))
         controller = build_controller(cfg, model, reference)
-        stepper: Stepper = FusedStep(controller, plant) if cfg.fused else stepwise(controller, plant)
+        stepper: Stepper = FusedStep(controller, plant) if cfg.fused else Staged(controller, plant)
     return plant, controller, stepper
-
-
-def stepwise(controller: Composed, plant: Plant) -> Stepper:
-    """Sample after sample on numbers: in stages around the solves (app.control.staged) where the
-    controller has kinematic MPCs, else through its blocks' buffers (the ``mpc`` baseline's NLP)."""
-    return Staged(controller, plant) if controller.mpcs else SampleBySample(controller, plant)
 
 
 class LiveConfig:

@@ -4,14 +4,12 @@ A sample is composed of its components' sample functions: the weight allocator's
 sub-problems, the kinematic MPCs with their warm starts (Remark 6) and the fallback chain of SPEC
 section 3, the observer (Eqs. 32-34), the velocity controller (FTTSMC, Eq. 41, or the baseline's
 SMC), the actuator limits and the plant (Eqs. 1-2); the ``mpc`` baseline's NLP takes the place of
-both loops. The composition never evaluates anything
-itself: an :class:`Evaluation` does, numerically sample by sample (app.control.numeric: numpy
-buffers, the solvers' own statistics) or symbolically into the native batch (app.control.fused:
-CasADi graphs, daqp, generated as C). What differs per sample (a sub-problem skipped, a fallback
-whose predecessor succeeded) is a flag of the composition; the evaluation decides how to skip.
-
-Every value is a number (numpy array, float, bool) or a CasADi symbol, so the same arithmetic
-runs both ways: ``select`` for a choice, products with 0/1 flags for the chain.
+both loops. The composition never evaluates anything itself: an :class:`Evaluation` traces it on
+CasADi symbols, whole into the native batch (app.control.fused: daqp, generated as C), or cut at
+its solves into a few compiled stages evaluated on numbers sample by sample, the solves between
+them reading the solvers' own statistics (app.control.staged). What differs per sample (a
+sub-problem skipped, a fallback whose predecessor succeeded) is a flag of the composition
+(``select`` for a choice, products with 0/1 flags for the chain); the evaluation decides how to skip.
 """
 
 from __future__ import annotations
@@ -61,7 +59,7 @@ class Inputs(NamedTuple):
 
 
 class Evaluation(Arithmetic, Protocol):
-    """How a composition is evaluated: on numbers, or on symbols."""
+    """How a composition is evaluated (on CasADi symbols: app.control.fused, app.control.staged)."""
 
     def solve(self, name: str, ran: Value, eta: Value, nu_prev: Value, p_ref: Value, nominal: Value) -> Solve:
         """Kinematic MPC ``name`` where ``ran`` (skipped otherwise: a zero :class:`Solve`), warm started
@@ -74,8 +72,7 @@ class Evaluation(Arithmetic, Protocol):
         ...
 
     def where(self, condition: Value, changes: Callable[[], dict[str, Value]]) -> dict[str, Value]:
-        """The carried state's entries ``changes()`` where ``condition`` holds, and as they were
-        elsewhere (numbers: where it does not hold, ``changes`` is not called and nothing changes)."""
+        """The carried state's entries ``changes()`` where ``condition`` holds, and as they were elsewhere."""
         ...
 
 
@@ -124,9 +121,6 @@ class Kinematics(NamedTuple):
     flags: dict[str, Value]
 
 
-_HARD_SKIPPED = {flag: 0 for name in HARD for flag in RAN_OK[name]}  # the chain's flags where it did not run
-
-
 def hard_chain(
     ev: Evaluation, shapes: Shapes, ran: Value, state: State, carried: dict[str, Value], p_ref: Value, eta: Value
 ) -> Kinematics:
@@ -135,27 +129,22 @@ def hard_chain(
     fails, the increment is zero: the velocity is held. Under LTV the fallbacks linearise where
     HMPC did. Their solve times and iterations add up; their warm starts go into ``carried``. ``eta``
     is the pose the controller sees (:func:`navigated`)."""
-    skipped = Kinematics(ev.zeros(6), (0.0, 0.0), (0.0, 0.0), _HARD_SKIPPED)
-
-    def chain() -> Kinematics:
-        link_ran = ran
-        nu_prev = state["nu_prev"]
-        nominal = state["hmpc_x0"][: shapes.n_u["hmpc"]]
-        O, solve_ms, iterations, flags = ev.zeros(6), 0.0, 0.0, {}
-        solves = []
-        for name in HARD:
-            sol = ev.solve(name, link_ran, eta, nu_prev, p_ref, nominal)
-            carried.update(_warm_started(ev, name, shapes, link_ran, sol, state))
-            ran_flag, ok_flag = RAN_OK[name]
-            flags[ran_flag], flags[ok_flag] = link_ran, sol.ok
-            solve_ms, iterations = solve_ms + sol.solve_ms, iterations + sol.iterations
-            solves.append(sol)
-            link_ran = link_ran * (1 - sol.ok)  # the next link runs where this one ran and failed
-        for sol in reversed(solves):  # the first that succeeded
-            O = ev.select(sol.ok, sol.u0, O)
-        return Kinematics(O, (0.0, solve_ms), (0.0, iterations), flags)
-
-    return ev.unless_skipped(ran, chain, skipped)
+    link_ran = ran
+    nu_prev = state["nu_prev"]
+    nominal = state["hmpc_x0"][: shapes.n_u["hmpc"]]
+    O, solve_ms, iterations, flags = ev.zeros(6), 0.0, 0.0, {}
+    solves = []
+    for name in HARD:
+        sol = ev.solve(name, link_ran, eta, nu_prev, p_ref, nominal)
+        carried.update(_warm_started(ev, name, shapes, link_ran, sol, state))
+        ran_flag, ok_flag = RAN_OK[name]
+        flags[ran_flag], flags[ok_flag] = link_ran, sol.ok
+        solve_ms, iterations = solve_ms + sol.solve_ms, iterations + sol.iterations
+        solves.append(sol)
+        link_ran = link_ran * (1 - sol.ok)  # the next link runs where this one ran and failed
+    for sol in reversed(solves):  # the first that succeeded
+        O = ev.select(sol.ok, sol.u0, O)
+    return Kinematics(O, (0.0, solve_ms), (0.0, iterations), flags)
 
 
 def allocate(ev: Evaluation, state: State, carried: dict[str, Value], k: Value, position: Value) -> dict[str, Value]:

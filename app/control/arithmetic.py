@@ -3,14 +3,12 @@ on numbers (numpy) and on symbols (CasADi MX): the same expression evaluated bot
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any, Protocol, TypeVar
+from typing import Any, Protocol
 
 import casadi as ca
 import numpy as np
 
 Value = Any  # an ndarray, float or bool numerically; a casadi.MX symbolically
-T = TypeVar("T")
 
 
 class Arithmetic(Protocol):
@@ -25,11 +23,6 @@ class Arithmetic(Protocol):
     def concat(self, *parts: Value) -> Value: ...
 
     def zeros(self, n: int) -> Value: ...
-
-    def unless_skipped(self, condition: Value, compute: Callable[[], T], skipped: T) -> T:
-        """``compute()``, which equals ``skipped`` where ``condition`` does not hold (numbers: it is not
-        called there; symbols: it is, its own conditionals skipping the work)."""
-        ...
 
 
 class Numbers:
@@ -46,9 +39,6 @@ class Numbers:
 
     def concat(self, *parts: Value) -> Value:
         return np.concatenate(parts)
-
-    def unless_skipped(self, condition: Value, compute: Callable[[], T], skipped: T) -> T:
-        return compute() if condition else skipped
 
     def zeros(self, n: int) -> Value:
         """Zeros (n,), shared: never write into them."""
@@ -72,9 +62,6 @@ class Symbols:
 
     def zeros(self, n: int) -> Value:
         return ca.MX.zeros(n)
-
-    def unless_skipped(self, condition: Value, compute: Callable[[], T], skipped: T) -> T:
-        return compute()
 
 
 NUMBERS = Numbers()

@@ -3,7 +3,7 @@
 Kinematics loop: the PMPC gives the velocity increment ``O_p(k)``; dynamics loop: the FTTSMC with
 the RBF observer tracks ``nu_r(k) = nu(k-1) + O_p(k)``, ``nu_r_dot(k) = O_p(k) / T`` (Eq. 37). The
 sample is composed once (app.control.algorithm1.pmpc_fttsmc_sample) and evaluated step by step
-(app.control.numeric) or as native batches (app.control.fused).
+(app.control.staged) or as native batches (app.control.fused).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from app.config.schema import RunConfig
 from app.control.algorithm1 import pmpc_fttsmc_sample
 from app.control.allocator import WeightAllocator, allocator_step
 from app.control.fttsmc import FTTSMC, fttsmc_step
-from app.control.numeric import Block, Sample
+from app.control.numeric import Block, OnNumbers, Sample
 from app.control.observer import RBFObserver, observer_step
 from app.control.pmpc import PMPC, kinematic_pieces
 from app.messages import Event
@@ -42,7 +42,7 @@ class PMPCFTTSMC:
         )
         self.mpcs = self.pmpc.mpcs
         self.allocator = WeightAllocator(cfg)
-        self.blocks: dict[str, Block] = {"allocator": self.allocator, "fttsmc": self.fttsmc}
+        self.blocks: dict[str, Block | OnNumbers] = {"allocator": self.allocator, "fttsmc": self.fttsmc}
         if self.observer is not None:
             self.blocks["observer"] = self.observer
         self.nu_prev = nu0.copy()  # nu(k-1)

@@ -119,19 +119,3 @@ class FTTSMC:
         self._step.inputs["implicit"][:] = cfg.discretization == "implicit"
         self._step.inputs["anti_windup"][:] = ANTI_WINDUP[cfg.anti_windup]
         self._step.inputs["back_gain"][:] = cfg.back_calculation_gain
-
-    def step(
-        self,
-        nu: NDArray[np.float64],
-        nu_r: NDArray[np.float64],
-        nu_r_dot: NDArray[np.float64],
-        tau_d_hat: NDArray[np.float64],
-        tau_max: NDArray[np.float64] | None = None,
-    ) -> NDArray[np.float64]:
-        """The command ``tau`` (6,) of Eq. 41 for this sample (actuators limited to ``tau_max``, none by
-        default); advances the surface integrals."""
-        limit = np.full(6, np.inf) if tau_max is None else tau_max
-        out = self._step(nu=nu, nu_r=nu_r, nu_r_dot=nu_r_dot, tau_d_hat=tau_d_hat, tau_max=limit)
-        self._step.inputs["int_e"][:] = out["int_e_next"]
-        self._step.inputs["int_sig"][:] = out["int_sig_next"]
-        return out["tau"]

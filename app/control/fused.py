@@ -5,7 +5,7 @@ The sample is Algorithm 1 as composed once (app.control.algorithm1) and evaluate
 the weight allocator's choice of sub-problems, SMPC and HMPC with the exact-penalty fallback chain
 (SPEC section 3), the observer (Eq. 32-34), the FTTSMC (Eq. 41), the actuator limits and the plant
 (Eqs. 1-2), around the same compiled pieces and QP solvers as the step-by-step evaluation
-(app.control.numeric). Sub-problems that do not run are skipped (``Function.conditional``). Warm
+(app.control.staged). Sub-problems that do not run are skipped (``Function.conditional``). Warm
 starts (Remark 6) and every other state travel in one carried vector, loaded from the components'
 arrays and stored back into them; gains, weights and bounds are read in place from the
 components' own arrays, so a live edit applies from the next batch, which starts right after the
@@ -32,20 +32,26 @@ import math
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.control.algorithm1 import FLAGS, SCALARS, SUB_PROBLEMS, VECTORS, WARM_START, Inputs, Solve
+from app.control.algorithm1 import WARM_START, Inputs, Solve
 from app.control.arithmetic import Symbols
 from app.control.mpc import KinematicMPC, feasible
-from app.control.numeric import Composed, carried, navigation_noise, record_events, record_trigger, shapes, tau_limit
+from app.control.numeric import (
+    RAN,
+    RECORD,
+    Composed,
+    Loop,
+    OnNumbers,
+    block_parameters,
+)
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import CACHE
 from app.sim.clock import native_clock
-from app.sim.compiled import can_compile, compiled
+from app.sim.compiled import compiled
 from app.sim.navigation import NOISE
 from app.sim.plant import Plant
 from app.sim.runner import RunLog, diverged
@@ -57,41 +63,7 @@ MPC_ARRAYS = ("p", "lbx", "ubx", "lbg", "ubg")  # a kinematic MPC's parameter an
 _NATIVE = threading.Lock()
 
 
-@dataclass(frozen=True)
-class _Part:
-    """A slice of a flat vector."""
-
-    start: int
-    size: int
-
-    @property
-    def slice(self) -> slice:
-        return slice(self.start, self.start + self.size)
-
-
-class _Layout:
-    """Names and sizes of the parts of a flat vector, in order."""
-
-    def __init__(self, sizes: dict[str, int]) -> None:
-        self.parts, start = {}, 0
-        for name, size in sizes.items():
-            self.parts[name] = _Part(start, size)
-            start += size
-        self.size = start
-
-    def split(self, v: ca.MX) -> dict[str, ca.MX]:
-        return {name: v[part.start : part.start + part.size] for name, part in self.parts.items()}
-
-    def join(self, values: dict[str, ca.MX]) -> ca.MX:
-        return ca.vertcat(*[values[name] for name in self.parts])
-
-
-# What a sample leaves in the log (app.control.algorithm1's record), one column each
-RECORD = _Layout({**VECTORS, **dict.fromkeys(SCALARS + FLAGS, 1)})
 _X = RECORD.parts["x"].slice
-_RAN = [RECORD.parts[f"{name[0]}_ran"].start for name in SUB_PROBLEMS]
-_OK = [RECORD.parts[f"{name[0]}_ok"].start for name in SUB_PROBLEMS]
-_TRIGGERED, _DISTANCE = RECORD.parts["triggered"].start, RECORD.parts["station_distance"].start
 # The fused graph knows that a solve failed, not its solver's status: daqp's bound test failed
 STATUS = {
     "smpc": "infeasible or failed (daqp)",
@@ -138,6 +110,8 @@ class SymbolicEvaluation(Symbols):
 
     def call(self, name: str, **inputs: ca.MX) -> dict[str, ca.MX]:
         block = self.blocks[name]
+        if isinstance(block, OnNumbers):
+            raise TypeError(f"{name} runs on numbers only: a controller with it runs step by step")
         fn = block.buffer.fn
         inputs.update({key: self.symbols[f"{name}_{key}"] for key in block.parameters})
         out = fn(**{key: ca.reshape(value, fn.size_in(key)) for key, value in inputs.items()})
@@ -172,23 +146,20 @@ def _solve_block(mpc: KinematicMPC, label: str, clock: ca.Function | None) -> ca
     return ca.Function(label, inputs, outputs)
 
 
-class FusedStep:
+class FusedStep(Loop):
     """The closed loop of a composed controller (app.control.numeric.Composed) and its plant, a
     batch per call.
 
-    Built from the step-by-step objects, whose arrays keep holding the live parameters and, between
+    Built from the controller's objects, whose arrays keep holding the live parameters and, between
     calls of :meth:`advance`, the loop's state; it replaces the sample-by-sample evaluation of the
-    same composition (app.control.numeric.SampleBySample).
+    same composition (app.control.staged).
     """
 
     def __init__(self, controller: Composed, plant: Plant) -> None:
-        self.controller, self.plant = controller, plant
-        self.state = carried(controller, plant)
-        self.layout = _Layout({name: a.size for name, a in self.state.items()})
-        self.shapes = shapes(controller)
+        mpc_arrays = {f"{name}_{key}": mpc.arrays[key] for name, mpc in controller.mpcs.items() for key in MPC_ARRAYS}
+        super().__init__(controller, plant, {**mpc_arrays, **block_parameters(controller)})
         self._noise_columns = NOISE if self.shapes.navigation else 0  # the navigation's per sample
         self.clock = native_clock()
-        self.parameters = self._parameter_arrays()  # read in place at every call (live edits)
         exact_fn, fast_fn = self._functions()
         self._exact = BufferedFunction(exact_fn)
         self._fast = BufferedFunction(fast_fn) if fast_fn.class_name() == "External" else None
@@ -197,41 +168,17 @@ class FusedStep:
                 continue
             for name, array in self.parameters.items():
                 call.bind_input(name, array)
-            call.inputs["tau_max"][:] = tau_limit(plant)
-        self._carry = np.zeros(self.layout.size)
+            call.inputs["tau_max"][:] = self.tau_max
 
     @property
     def native(self) -> bool:
         """Whether batches run as generated C (otherwise in CasADi's virtual machine)."""
         return self._fast is not None
 
-    def _parameter_arrays(self) -> dict[str, NDArray[np.float64]]:
-        """The components' parameter arrays (gains, weights, bounds) by input name, in input order."""
-        ctrl = self.controller
-        arrays = {f"{name}_{key}": mpc.arrays[key] for name, mpc in ctrl.mpcs.items() for key in MPC_ARRAYS}
-        for block_name, block in ctrl.blocks.items():
-            arrays.update({f"{block_name}_{key}": value for key, value in block.parameters.items()})
-        return arrays
-
     def _functions(self) -> tuple[ca.Function, ca.Function]:
         """The batch with the whole fallback chain (virtual machine) and the native batch without its
-        last link; kept in the process's cache (app.sim.cache) for each graph. The pieces come from
-        the same cache, so their identities, with the sizes, say which graph; the entry holds the
-        pieces (its graphs call them), so an identity it is keyed by is never reused while it lives."""
-        ctrl = self.controller
-        pieces = [mpc.solver.fn for mpc in ctrl.mpcs.values()] + [self.plant.buffer.fn]
-        pieces += [block.buffer.fn for block in ctrl.blocks.values()]
-        key = (
-            "fused",
-            ctrl.name,
-            tuple(hash(f) for f in pieces),
-            tuple(self.layout.parts.items()),
-            tuple((name, a.size) for name, a in self.parameters.items()),
-            tuple((mpc.prediction, mpc.Nc, mpc.Np) for mpc in ctrl.mpcs.values()),
-            ctrl.T,
-            can_compile(),
-            self.clock is not None,
-        )
+        last link; kept in the process's cache (app.sim.cache) for each graph (Loop.graph_key)."""
+        key = self.graph_key("fused", self.clock is not None)
 
         def build() -> tuple[ca.Function, ca.Function]:
             symbols = {name: ca.MX.sym(name, a.size) for name, a in self.parameters.items()}
@@ -287,9 +234,7 @@ class FusedStep:
     def advance(self, start: int, stop: int, log: RunLog) -> None:
         """Samples ``start .. stop - 1`` into ``log`` and the objects' state; stops after a sample
         whose successor state diverged (the runner reads it from the plant)."""
-        parts = self.layout.parts
-        for name, array in self.state.items():
-            self._carry[parts[name].slice] = array
+        self.load()
         try:
             for first in range(start, stop, BATCH):
                 n = min(BATCH, stop - first)
@@ -298,9 +243,7 @@ class FusedStep:
                 if self._store(first, records, log, (time.perf_counter() - began) * 1e3 / n) < n:
                     return
         finally:
-            for name, array in self.state.items():
-                if name != "x":  # the plant's state is the last sample kept (_store)
-                    array[:] = self._carry[parts[name].slice]
+            self.store("x")  # the plant's state is the last sample kept (_store)
 
     def _run(self, first: int, n: int, log: RunLog) -> NDArray[np.float64]:
         """The records of samples ``first .. first + n - 1`` (``(n, RECORD.size)``); the carried
@@ -309,8 +252,8 @@ class FusedStep:
         if self._fast is not None:
             with _NATIVE:
                 records = self._call(self._fast, first, n, log)
-            if self._fast.ret() == 0 and not records[:, _RAN[-1]].any():
-                self._carry[:] = self._fast.outputs["carry_next"]
+            if self._fast.ret() == 0 and not records[:, RAN[-1]].any():
+                self.carry[:] = self._fast.outputs["carry_next"]
                 return records
         rows = []
         for k in range(first, first + n):
@@ -320,18 +263,18 @@ class FusedStep:
                 if rows:
                     self._store(first, np.vstack(rows), log, math.nan)
                 raise
-            self._carry[:] = self._exact.outputs["carry_next"]
+            self.carry[:] = self._exact.outputs["carry_next"]
         return np.vstack(rows)
 
     def _call(self, call: BufferedFunction, first: int, n: int, log: RunLog) -> NDArray[np.float64]:
         """Evaluate ``call`` on samples ``first .. first + n - 1`` from the carried state."""
         ctrl, inputs = self.controller, call.inputs
-        inputs["carry"][:] = self._carry
+        inputs["carry"][:] = self.carry
         window = ctrl.reference[first : first + n + ctrl.Np]
         inputs["reference"][: window.size] = window.ravel()  # (rows, 3) row-major: (3, rows)
         inputs["tau_d"][: 6 * n] = log.tau_d[first : first + n].ravel()
-        noise = navigation_noise(ctrl, log.t.size)
-        inputs["nav"][: noise.shape[1] * n] = noise[first : first + n].ravel()
+        noise = self.navigation_noise(slice(first, first + n))
+        inputs["nav"][: noise.size] = noise.ravel()
         inputs["k"][0] = first
         inputs["n"][0] = n
         call()
@@ -354,10 +297,6 @@ class FusedStep:
         )
         log.scalars["step_ms"][rows] = step_ms
         log.n = first + kept
-        self.plant.x[:] = states[kept] if kept < n else self._carry[self.layout.parts["x"].slice]
-        for j in np.flatnonzero(records[:kept, _TRIGGERED]):
-            record_trigger(self.controller, first + int(j), float(records[j, _DISTANCE]))
-        failed = records[:kept, _RAN] > records[:kept, _OK]  # ran and did not succeed
-        for j in np.flatnonzero(failed.any(axis=1)):
-            record_events(self.controller, first + int(j), list(failed[j]), STATUS)
+        self.plant.x[:] = states[kept] if kept < n else self.carry[self.layout.parts["x"].slice]
+        self.record_events(first, records[:kept], STATUS)
         return kept

@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from app.config.schema import AttitudeBounds, RunConfig, SMCConfig
 from app.control.algorithm1 import mpc_smc_sample
 from app.control.allocator import WeightAllocator, allocator_step
-from app.control.numeric import Block, Sample
+from app.control.numeric import Block, OnNumbers, Sample
 from app.control.phase_bounds import PhaseBounds
 from app.control.pmpc import backup_solver, configure_hard, kinematic_mpc, kinematic_pieces
 from app.messages import Event
@@ -91,14 +91,6 @@ class SMC:
         """The surface integral carried from sample to sample."""
         return {"int_e": self._step.inputs["int_e"]}
 
-    def step(
-        self, nu: NDArray[np.float64], nu_r: NDArray[np.float64], nu_r_dot: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """The control ``tau`` (6,) for this sample; advances the surface integral."""
-        out = self._step(nu=nu, nu_r=nu_r, nu_r_dot=nu_r_dot)
-        self._step.inputs["int_e"][:] = out["int_e_next"]
-        return out["tau"]
-
 
 class MPCSMC:
     name = "mpc-smc"
@@ -116,7 +108,7 @@ class MPCSMC:
         self.smc = SMC(model, cfg.T, cfg.smc)
         bounds = PhaseBounds(cfg.constraints, self._impose)
         bounds(docking=False)  # the search phase's until the composition says otherwise
-        self.blocks: dict[str, Block] = {"allocator": self.allocator, "bounds": bounds, "smc": self.smc}
+        self.blocks: dict[str, Block | OnNumbers] = {"allocator": self.allocator, "bounds": bounds, "smc": self.smc}
         self._nu_prev = np.asarray(cfg.initial.nu0, dtype=float).copy()
 
     @staticmethod

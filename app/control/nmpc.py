@@ -46,8 +46,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
-from typing import Any, Literal
+from collections.abc import Callable, Mapping
+from types import MappingProxyType
+from typing import Any, ClassVar, Literal
 
 import casadi as ca
 import numpy as np
@@ -57,7 +58,7 @@ from app.config.schema import AttitudeBounds, RunConfig
 from app.control.algorithm1 import nmpc_sample
 from app.control.allocator import WeightAllocator, allocator_step
 from app.control.mpc import KinematicMPC
-from app.control.numeric import Block, Sample
+from app.control.numeric import Block, OnNumbers, Sample
 from app.control.phase_bounds import PhaseBounds
 from app.messages import Event
 from app.sim.buffered import BufferedFunction
@@ -165,6 +166,9 @@ class NMPC:
     """The ``mpc`` baseline: forces from one NLP per sample; reports ipopt's record as the H solve."""
 
     name = "mpc"
+    # The NMPC is its own block, on numbers only (app.control.numeric.OnNumbers): called on ``x`` and
+    # ``p_ref`` (app.control.algorithm1.nmpc_sample), it returns these
+    returns: ClassVar[Mapping[str, int]] = MappingProxyType({"tau": 6, "nu_r": 6, "iterations": 1, "solve_ms": 1})
 
     def __init__(self, cfg: RunConfig, model: VehicleModel, reference: NDArray[np.float64]) -> None:
         """``reference`` holds ``p_d`` at every sample of the run and ``Np`` beyond, (steps + Np + 1, 3)."""
@@ -195,7 +199,7 @@ class NMPC:
         self.allocator = WeightAllocator(cfg)
         bounds = PhaseBounds(cfg.constraints, self._phase_bounds)
         bounds(docking=False)  # the search phase's until the composition says otherwise
-        self.blocks: dict[str, Block] = {"allocator": self.allocator, "bounds": bounds, "nmpc": self}
+        self.blocks: dict[str, Block | OnNumbers] = {"allocator": self.allocator, "bounds": bounds, "nmpc": self}
         self._k = 0  # the sample being solved (set by before)
         x_init = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
         self._guess[self._n_w :] = np.tile(x_init, self._n_s // N_X * self.Np)
@@ -228,19 +232,6 @@ class NMPC:
     def before(self, k: int) -> None:
         """The number of sample ``k``, for the events."""
         self._k = k
-
-    @property
-    def buffer(self) -> NMPC:
-        """The NMPC is its own block: called on ``x`` and ``p_ref`` (app.control.algorithm1.nmpc_sample)."""
-        return self
-
-    @property
-    def fn(self) -> ca.Function:
-        return self._solve.fn
-
-    @property
-    def parameters(self) -> dict[str, NDArray[np.float64]]:
-        return {}
 
     def __call__(self, x: NDArray[np.float64], p_ref: NDArray[np.float64]) -> dict[str, Any]:
         """One solve from the state ``x`` (12,) toward ``p_ref`` (3 Np,: (Np, 3) row-major): the force

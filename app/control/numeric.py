@@ -1,31 +1,28 @@
-"""A composition of Algorithm 1 (app.control.algorithm1) evaluated on numbers, sample after sample.
-
-Each component is called through its own buffers (app.sim.buffered) and each solve reads the
-solver's own statistics (qpOASES', osqp's and ipopt's status and iterations; daqp's bound test,
-app.control.mpc.feasible) and is timed around the solver's call. The state a sample carries lives
-in the components' own arrays (plant, warm starts, observer, surface integrals), so the objects
-always hold the loop's state, and a live edit of their parameter arrays applies from the next
-sample. The baselines with a kinematic MPC (``mpc-smc``) and the PMPC-FTTSMC run this way, the
-latter also as native batches (app.control.fused) from the same composition.
+"""What a composed controller is to the evaluations of its sample (app.control.staged on numbers,
+app.control.fused as native batches): its components (kinematic MPCs, blocks with buffers, blocks
+that run on numbers only), the state they carry as their own arrays (so the objects always hold
+the loop's state between runs of samples, and a live edit of their parameter arrays applies from
+the next sample), and the events both evaluations record alike.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
-from typing import Any, Protocol
+from collections.abc import Callable, Hashable, Mapping
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.control.algorithm1 import RAN_OK, Inputs, Shapes, Solve, events
-from app.control.arithmetic import Numbers, Value
+from app.control.algorithm1 import FLAGS, SCALARS, SUB_PROBLEMS, VECTORS, Inputs, Shapes, events
+from app.control.arithmetic import Value
 from app.control.mpc import KinematicMPC
 from app.messages import Event
+from app.sim.compiled import can_compile
 from app.sim.navigation import Navigation
 from app.sim.plant import Plant
-from app.sim.runner import RunLog, diverged
 
 Sample = Callable[[Any, Shapes, Mapping[str, Value], Inputs], tuple[dict[str, Value], dict[str, Value]]]
 
@@ -49,6 +46,19 @@ class Block(Protocol):
     def parameters(self) -> dict[str, NDArray[np.float64]]: ...
 
 
+@runtime_checkable
+class OnNumbers(Protocol):
+    """A component that runs on numbers only (its own state in Python, a solver whose statistics it
+    reads): a cut of the traced sample (app.control.staged), called on its inputs' arrays."""
+
+    @property
+    def returns(self) -> Mapping[str, int]:
+        """The size of each of its outputs, by name."""
+        ...
+
+    def __call__(self, *args: Any, **inputs: Any) -> Mapping[str, Any]: ...
+
+
 class Composed(Protocol):
     """A controller whose sample is a composition of Algorithm 1 (app.control.algorithm1)."""
 
@@ -58,7 +68,7 @@ class Composed(Protocol):
     Np: int
     reference: NDArray[np.float64]  # p_d at every sample and Np beyond, (steps + Np + 1, 3)
     mpcs: dict[str, KinematicMPC]  # its kinematic MPCs by name (algorithm1.SUB_PROBLEMS)
-    blocks: dict[str, Block]  # its other components by name (observer, fttsmc, smc)
+    blocks: dict[str, Block | OnNumbers]  # its other components by name (observer, fttsmc, smc, ...)
 
     @property
     def sample(self) -> Sample: ...
@@ -73,7 +83,9 @@ class Composed(Protocol):
         ...
 
 
-_FLAG_PAIRS = tuple(RAN_OK.values())
+def blocks(controller: Composed) -> dict[str, Block]:
+    """The controller's blocks with buffers (those a graph calls), by name."""
+    return {name: block for name, block in controller.blocks.items() if not isinstance(block, OnNumbers)}
 
 
 def shapes(controller: Composed) -> Shapes:
@@ -91,95 +103,110 @@ def carried(controller: Composed, plant: Plant) -> dict[str, NDArray[np.float64]
     return {"x": plant.x, **controller.carried(), **(navigation.state if isinstance(navigation, Navigation) else {})}
 
 
-def navigation_noise(controller: Composed, steps: int) -> NDArray[np.float64]:
-    """The navigation's noise, one row per sample (``(steps, NOISE)``; no columns under perfect navigation)."""
-    navigation = controller.blocks.get("navigation")
-    return navigation.noise if isinstance(navigation, Navigation) else np.zeros((steps, 0))
+@dataclass(frozen=True)
+class Part:
+    """A slice of a flat vector."""
+
+    start: int
+    size: int
+
+    @property
+    def slice(self) -> slice:
+        return slice(self.start, self.start + self.size)
 
 
-def tau_limit(plant: Plant) -> NDArray[np.float64]:
-    """The actuators' limit per axis (inf where unlimited)."""
-    return np.full(6, math.inf) if plant.tau_max is None else plant.tau_max
+class Layout:
+    """Names and sizes of the parts of a flat vector, in order."""
+
+    def __init__(self, sizes: dict[str, int]) -> None:
+        self.parts, start = {}, 0
+        for name, size in sizes.items():
+            self.parts[name] = Part(start, size)
+            start += size
+        self.size = start
+
+    def split(self, v: ca.MX) -> dict[str, ca.MX]:
+        return {name: v[part.start : part.start + part.size] for name, part in self.parts.items()}
+
+    def join(self, values: dict[str, ca.MX]) -> ca.MX:
+        return ca.vertcat(*[values[name] for name in self.parts])
 
 
-class NumericEvaluation(Numbers):
-    """:class:`~app.control.algorithm1.Evaluation` on numbers: the components' buffers."""
-
-    def __init__(self, mpcs: Mapping[str, KinematicMPC], blocks: Mapping[str, Evaluable]) -> None:
-        super().__init__()
-        self.mpcs, self.blocks = mpcs, blocks
-        self.status = dict.fromkeys(mpcs, "")  # each sub-problem's last solver status
-        self.failed = False  # whether a sub-problem failed since the loop last cleared it
-        self._skipped = {
-            name: Solve(self.zeros(mpc.n_x), self.zeros(mpc.n_x), self.zeros(mpc.n_g), False, 0.0, 0.0, self.zeros(6))
-            for name, mpc in mpcs.items()
-        }
-        self._solution = {name: mpc.solution for name, mpc in mpcs.items()}  # each one's output buffers
-        self._u0 = {name: mpc.solution[0][:6] for name, mpc in mpcs.items()}  # views of each point
-
-    def solve(self, name: str, ran: Value, eta: Value, nu_prev: Value, p_ref: Value, nominal: Value) -> Solve:
-        if not ran:
-            return self._skipped[name]
-        mpc = self.mpcs[name]
-        ok, self.status[name], iterations, solve_ms = mpc.evaluate(eta, nu_prev, p_ref, nominal)
-        if not ok:
-            self.failed = True
-        x, lam_x, lam_g = self._solution[name]
-        return Solve(x, lam_x, lam_g, ok, solve_ms, iterations, self._u0[name])
-
-    def call(self, name: str, **inputs: Value) -> dict[str, Value]:
-        return self.blocks[name](**inputs)
-
-    def where(self, condition: Value, changes: Callable[[], dict[str, Value]]) -> dict[str, Value]:
-        return changes() if condition else {}
+# What a sample leaves in the log (app.control.algorithm1's record), one column each
+RECORD = Layout({**VECTORS, **dict.fromkeys(SCALARS + FLAGS, 1)})
+RAN = [RECORD.parts[f"{name[0]}_ran"].start for name in SUB_PROBLEMS]  # the columns of each sub-problem's flags
+OK = [RECORD.parts[f"{name[0]}_ok"].start for name in SUB_PROBLEMS]
+TRIGGERED, DISTANCE = RECORD.parts["triggered"].start, RECORD.parts["station_distance"].start
 
 
-def record_trigger(controller: Composed, k: int, distance: float) -> None:
-    """The event of the range trigger, fired at sample ``k`` at ``distance`` from the station."""
-    detail = f"entered the signal range {distance:.3f} m from the docking station; transition starts"
-    controller.events.append(Event(k, k * controller.T, "signal_range_entered", detail))
+class Loop:
+    """What each evaluation of a composed controller's loop holds (app.control.staged on numbers,
+    app.control.fused as native batches): the state the loop carries as one vector (``carry``) laid
+    out by name, loaded from the components' arrays and stored back into them around every run of
+    samples; the shapes of the composition; the parameter arrays (gains, weights, bounds) its graphs
+    read in place (live edits), given by the evaluation."""
 
-
-def record_events(controller: Composed, k: int, failed: list[bool], status: Mapping[str, str]) -> None:
-    """The events of sample ``k``, whose sub-problems ``failed`` (in SUB_PROBLEMS order)."""
-    backup = controller.mpcs["backup"].solver_name
-    for kind, detail in events(failed, status, backup):
-        controller.events.append(Event(k, k * controller.T, kind, detail))
-
-
-class SampleBySample:
-    """The composition of ``controller`` and its ``plant`` evaluated on numbers, sample after sample
-    (a :class:`~app.sim.runner.Stepper`)."""
-
-    def __init__(self, controller: Composed, plant: Plant) -> None:
-        self.controller, self.plant = controller, plant
-        blocks = {name: block.buffer for name, block in controller.blocks.items()}
-        self.evaluation = NumericEvaluation(controller.mpcs, {**blocks, "plant": plant.buffer})
+    def __init__(self, controller: Composed, plant: Plant, parameters: dict[str, NDArray[np.float64]]) -> None:
+        self.controller, self.plant, self.parameters = controller, plant, parameters
+        self.state = carried(controller, plant)
+        self.layout = Layout({name: a.size for name, a in self.state.items()})
         self.shapes = shapes(controller)
-        self.tau_max = tau_limit(plant)
+        self.carry = np.zeros(self.layout.size)
+        self.tau_max = np.full(6, math.inf) if plant.tau_max is None else plant.tau_max  # per axis, inf: unlimited
+        navigation = controller.blocks.get("navigation")
+        self.noise = navigation.noise if isinstance(navigation, Navigation) else None  # (steps, NOISE) or none
 
-    def advance(self, start: int, stop: int, log: RunLog) -> None:
-        ctrl, ev, shapes, tau_max = self.controller, self.evaluation, self.shapes, self.tau_max
-        state, sample, Np = carried(ctrl, self.plant), ctrl.sample, ctrl.Np
-        before, write, tau_d = ctrl.before, log.write, log.tau_d
-        p_ref = ctrl.reference.ravel()  # p_d(k+1 .. k+Np) is p_ref[3 (k+1) : 3 (k+1+Np)]
-        x, noise = state["x"], navigation_noise(ctrl, log.t.size)
-        others = [(name, array) for name, array in state.items() if name != "x"]  # the plant's state last
-        for k in range(start, stop):
-            before(k)
-            nxt, record = sample(
-                ev, shapes, state, Inputs(p_ref[3 * k + 3 : 3 * (k + 1 + Np)], tau_d[k], float(k), tau_max, noise[k])
-            )
-            write(k, record)
-            log.n = k + 1
-            if record["triggered"]:
-                record_trigger(ctrl, k, float(record["station_distance"]))
-            if ev.failed:
-                ev.failed = False
-                record_events(ctrl, k, [bool(record[ran]) and not record[ok] for ran, ok in _FLAG_PAIRS], ev.status)
-            for name, array in others:
-                if (value := nxt.get(name, array)) is not array:
-                    array[:] = value
-            x[:] = nxt["x"]
-            if diverged(x):
-                return
+    def load(self) -> None:
+        """The carried vector from the components' arrays."""
+        for name, array in self.state.items():
+            self.carry[self.layout.parts[name].slice] = array
+
+    def store(self, *but: str) -> None:
+        """The components' arrays (all ``but`` those named) from the carried vector."""
+        for name, array in self.state.items():
+            if name not in but:
+                array[:] = self.carry[self.layout.parts[name].slice]
+
+    def navigation_noise(self, rows: slice) -> NDArray[np.float64]:
+        """The navigation's noise of samples ``rows``, one row each (no columns under perfect navigation)."""
+        return self.noise[rows] if self.noise is not None else np.zeros((rows.stop - rows.start, 0))
+
+    def record_events(self, first: int, records: NDArray[np.float64], status: Mapping[str, str]) -> None:
+        """The events of samples ``first ..`` from their ``records`` (RECORD's columns): where the range
+        trigger fired, and where a sub-problem ran and failed (with its solver's ``status``)."""
+        ctrl = self.controller
+        for j in np.flatnonzero(records[:, TRIGGERED]):
+            k, distance = first + int(j), records[j, DISTANCE]
+            detail = f"entered the signal range {distance:.3f} m from the docking station; transition starts"
+            ctrl.events.append(Event(k, k * ctrl.T, "signal_range_entered", detail))
+        failed = records[:, RAN] > records[:, OK]  # ran and did not succeed
+        for j in np.flatnonzero(failed.any(axis=1)):
+            k = first + int(j)
+            for kind, detail in events(list(failed[j]), status, ctrl.mpcs["backup"].solver_name):
+                ctrl.events.append(Event(k, k * ctrl.T, kind, detail))
+
+    def graph_key(self, kind: str, *shaping: Hashable) -> tuple[Hashable, ...]:
+        """The key of this loop's graphs of ``kind`` in the process's cache (app.sim.cache): the
+        pieces it calls (they come from the same cache, so their identities, with the sizes, say which
+        graph; the entry holds the graphs that call them, so an identity is never reused while it
+        lives), the layout, the parameters' sizes, the horizons, and ``shaping``."""
+        ctrl = self.controller
+        pieces = [mpc.solver.fn for mpc in ctrl.mpcs.values()] + [self.plant.buffer.fn]
+        pieces += [block.buffer.fn for block in blocks(ctrl).values()]
+        return (
+            kind,
+            ctrl.name,
+            tuple(hash(f) for f in pieces),
+            tuple(self.layout.parts.items()),
+            tuple((name, a.size) for name, a in self.parameters.items()),
+            tuple((name, mpc.prediction, mpc.Nc, mpc.Np) for name, mpc in ctrl.mpcs.items()),
+            tuple(ctrl.blocks),
+            ctrl.T,
+            can_compile(),
+            *shaping,
+        )
+
+
+def block_parameters(controller: Composed) -> dict[str, NDArray[np.float64]]:
+    """The parameter arrays of the controller's blocks with buffers, by ``<block>_<input>``."""
+    return {f"{name}_{key}": a for name, block in blocks(controller).items() for key, a in block.parameters.items()}

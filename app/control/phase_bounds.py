@@ -5,10 +5,10 @@ it re-imposes the bounds only when the phase changes."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Mapping
+from types import MappingProxyType
+from typing import Any, ClassVar
 
-import casadi as ca
 from numpy.typing import NDArray
 
 from app.config.schema import AttitudeBounds, ConstraintsConfig
@@ -16,6 +16,10 @@ from app.config.schema import AttitudeBounds, ConstraintsConfig
 
 class PhaseBounds:
     """Hands ``impose`` the bounds of each sample's phase when they change."""
+
+    returns: ClassVar[Mapping[str, int]] = MappingProxyType(
+        {}
+    )  # nothing: on numbers only (app.control.numeric.OnNumbers)
 
     def __init__(self, constraints: ConstraintsConfig, impose: Callable[[AttitudeBounds], None]) -> None:
         self.constraints, self.impose = constraints, impose
@@ -27,16 +31,4 @@ class PhaseBounds:
         if docking != self._docking:
             self._docking = docking
             self.impose(self.constraints.docking if docking else self.constraints.search)
-        return {}
-
-    @property
-    def buffer(self) -> PhaseBounds:
-        return self
-
-    @property
-    def fn(self) -> ca.Function:
-        raise TypeError("the phase bounds switch on numbers only: the baselines run step by step")
-
-    @property
-    def parameters(self) -> dict[str, NDArray[Any]]:
         return {}

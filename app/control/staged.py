@@ -2,17 +2,18 @@
 in a few native calls per sample.
 
 The composition is traced once on symbols (the graph of the native batch, app.control.fused) with
-its solves cut out: each solve, and each block that runs on numbers only (a baseline's phase
-bounds), becomes a :class:`Request`. What the sample computes between two cuts is one CasADi
-function, a *stage* (compiled: app.sim.compiled), called through buffers bound to the arrays it
-reads; the requests run between the stages on numbers, so each solve reads its solver's own
-statistics (qpOASES', osqp's and ipopt's status and iterations; daqp's bound test,
-app.control.mpc.feasible) and is timed around the solver's call. A stage ends where a request needs
-what one before it returned (a fallback runs only where its predecessor failed); the last stage is
-the rest of the sample: warm starts (Remark 6), Eq. 23, Eq. 37, the observer, the FTTSMC or SMC,
-the actuator limits and the plant. The carried state travels in one vector, loaded from the
-components' arrays and stored back into them around every run of samples (a run ends at every
-callback, where live edits apply); gains, weights and bounds are read in place.
+its solves cut out: each solve, and each block that runs on numbers only (a baseline's phase bounds,
+the ``mpc`` baseline's NLP: app.control.numeric.OnNumbers), becomes a :class:`Request`. What the
+sample computes between two cuts is one CasADi function, a *stage* (compiled: app.sim.compiled),
+called through buffers bound to the arrays it reads; the requests run between the stages on
+numbers, so each solve reads its solver's own statistics (qpOASES', osqp's and ipopt's status and
+iterations; daqp's bound test, app.control.mpc.feasible) and is timed around the solver's call. A
+stage ends where a request needs what one before it returned (a fallback runs only where its
+predecessor failed); the last stage is the rest of the sample: warm starts (Remark 6), Eq. 23,
+Eq. 37, the observer, the FTTSMC or SMC, the actuator limits and the plant. The carried state
+travels in one vector (app.control.numeric.Loop) between runs of samples (a run ends at every
+callback, where live edits apply); gains, weights and bounds are read in place. Being the native
+batch's graph, cut, it logs the same numbers to the bit (tests/control/test_fused.py).
 """
 
 from __future__ import annotations
@@ -24,20 +25,24 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.control.algorithm1 import SUB_PROBLEMS, WARM_START, Inputs, Solve
-from app.control.fused import RECORD, SymbolicEvaluation, _Layout
+from app.control.algorithm1 import WARM_START, Inputs, Solve
+from app.control.fused import SymbolicEvaluation
 from app.control.mpc import KinematicMPC
-from app.control.numeric import Composed, carried, navigation_noise, record_events, record_trigger, shapes, tau_limit
-from app.control.phase_bounds import PhaseBounds
+from app.control.numeric import (
+    RECORD,
+    TRIGGERED,
+    Composed,
+    Loop,
+    OnNumbers,
+    block_parameters,
+)
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import CACHE
-from app.sim.compiled import can_compile, compiled
+from app.sim.compiled import compiled
 from app.sim.navigation import NOISE
 from app.sim.plant import Plant
 from app.sim.runner import RunLog, diverged
 
-_RAN_OK = [(RECORD.parts[f"{name[0]}_ran"].start, RECORD.parts[f"{name[0]}_ok"].start) for name in SUB_PROBLEMS]
-_TRIGGERED, _DISTANCE = RECORD.parts["triggered"].start, RECORD.parts["station_distance"].start
 _SOLVE_SCALARS = ("ok", "solve_ms", "iterations")  # a solve's outcome beside its point and multipliers
 
 
@@ -75,10 +80,12 @@ class Tracing(SymbolicEvaluation):
         return Solve(out["x"], out["lam_x"], out["lam_g"], out["ok"], out["solve_ms"], out["iterations"], out["x"][:6])
 
     def call(self, name: str, **inputs: ca.MX) -> dict[str, ca.MX]:
-        if isinstance(self.blocks[name], PhaseBounds):
-            self._request(name, inputs, {})
-            return {}
-        return super().call(name, **inputs)
+        block = self.blocks[name]
+        if not isinstance(block, OnNumbers):
+            return super().call(name, **inputs)
+        out = {key: ca.MX.sym(f"{name}_{key}", size) for key, size in block.returns.items()}
+        self._request(name, inputs, out)
+        return out
 
 
 def _stages(requests: list[Request]) -> list[list[Request]]:
@@ -145,13 +152,17 @@ def _function(
 
 
 class _Block:
-    """A numbers-only block's request: the block called on its inputs' arrays."""
+    """A numbers-only block's request: the block called on its inputs' arrays, what it returns written
+    into its outputs'."""
 
-    def __init__(self, request: Request, arrays: dict[str, NDArray[np.float64]], block: Callable[..., object]):
+    def __init__(self, request: Request, arrays: dict[str, NDArray[np.float64]], block: OnNumbers) -> None:
         self.block, self.inputs = block, {key: arrays[request.values[key]] for key in request.inputs}
+        self.outputs = {key: arrays[symbol.name()] for key, symbol in request.outputs.items()}
 
     def __call__(self) -> bool:
-        self.block(**self.inputs)
+        returned = self.block(**self.inputs)
+        for key, array in self.outputs.items():
+            array[:] = returned[key]
         return False
 
 
@@ -196,40 +207,21 @@ def _bound(fn: ca.Function, arrays: dict[str, NDArray[np.float64]]) -> BufferedF
     return call
 
 
-class Staged:
+class Staged(Loop):
     """The composition of ``controller`` and its ``plant`` evaluated on numbers, sample after sample,
     as stages and requests (a :class:`~app.sim.runner.Stepper`)."""
 
     def __init__(self, controller: Composed, plant: Plant) -> None:
-        self.controller, self.plant = controller, plant
-        self.state = carried(controller, plant)
-        self.layout = _Layout({name: a.size for name, a in self.state.items()})
-        self.shapes = shapes(controller)
-        self.carry = np.zeros(self.layout.size)
+        super().__init__(controller, plant, block_parameters(controller))
         self.base = {  # what every stage reads besides the parameters and the requests' values
             "carry": self.carry,
             "p_ref": np.zeros(3 * controller.Np),
             "tau_d": np.zeros(6),
             "k": np.zeros(1),
-            "tau_max": tau_limit(plant).astype(float),
+            "tau_max": self.tau_max.astype(float),
             "nav": np.zeros(NOISE if self.shapes.navigation else 0),
         }
-        functional = {name: b for name, b in controller.blocks.items() if not isinstance(b, PhaseBounds)}
-        self.parameters = {f"{name}_{key}": a for name, b in functional.items() for key, a in b.parameters.items()}
-        pieces = [mpc.solver.fn for mpc in controller.mpcs.values()] + [plant.buffer.fn]
-        pieces += [block.buffer.fn for block in functional.values()]
-        key = (
-            "staged",
-            controller.name,
-            tuple(hash(f) for f in pieces),
-            tuple(self.layout.parts.items()),
-            tuple((name, a.size) for name, a in self.parameters.items()),
-            tuple((name, mpc.n_x, mpc.n_g, mpc.Nc) for name, mpc in controller.mpcs.items()),
-            tuple(controller.blocks),
-            controller.T,
-            can_compile(),
-        )
-        traced = CACHE.get_or_build(key, self._trace)  # the entry holds the pieces its graphs call
+        traced = CACHE.get_or_build(self.graph_key("staged"), self._trace)
         self._bind(traced)
 
     def _trace(self) -> Trace:
@@ -249,10 +241,10 @@ class Staged:
         arrays = {**self.base, **self.parameters}
         for _, group in traced.stages:
             for request in group:
-                if request.name in ctrl.mpcs:
-                    x, lam_x, lam_g = ctrl.mpcs[request.name].solution  # read by later stages as they are
-                    given = {"x": x, "lam_x": lam_x, "lam_g": lam_g, **{k: np.zeros(1) for k in _SOLVE_SCALARS}}
-                    arrays.update({request.outputs[key].name(): array for key, array in given.items()})
+                given = {key: np.zeros(symbol.numel()) for key, symbol in request.outputs.items()}
+                if request.name in ctrl.mpcs:  # its point and multipliers read by later stages as the solver left them
+                    given.update(zip(("x", "lam_x", "lam_g"), ctrl.mpcs[request.name].solution, strict=True))
+                arrays.update({request.outputs[key].name(): array for key, array in given.items()})
         self.stages: list[tuple[BufferedFunction, list[Callable[[], bool]]]] = []
         self.solves: dict[str, _Solve] = {}
         for fn, group in traced.stages:
@@ -260,13 +252,14 @@ class Staged:
             arrays.update(call.outputs)
             runs: list[Callable[[], bool]] = []
             for request in group:
-                if request.name in ctrl.mpcs:
-                    mpc = ctrl.mpcs[request.name]
-                    warm = [(mpc.warm_start[k], self.carry[parts[f"{request.name}_{k}"].slice]) for k in WARM_START]
-                    runs.append(solve := _Solve(request, arrays, mpc, warm))
-                    self.solves[request.name] = solve
-                else:
-                    runs.append(_Block(request, arrays, ctrl.blocks[request.name].buffer))
+                block = ctrl.blocks.get(request.name)
+                if isinstance(block, OnNumbers):
+                    runs.append(_Block(request, arrays, block))
+                    continue
+                mpc = ctrl.mpcs[request.name]
+                warm = [(mpc.warm_start[k], self.carry[parts[f"{request.name}_{k}"].slice]) for k in WARM_START]
+                runs.append(solve := _Solve(request, arrays, mpc, warm))
+                self.solves[request.name] = solve
             self.stages.append((call, runs))
         self.last = _bound(traced.last, arrays)
 
@@ -274,10 +267,9 @@ class Staged:
         """Samples ``start .. stop - 1`` into ``log`` and the objects' state; stops after a sample
         whose successor state diverged (left in the plant)."""
         ctrl, base, parts = self.controller, self.base, self.layout.parts
-        for name, array in self.state.items():
-            self.carry[parts[name].slice] = array
+        self.load()
         reference, Np = ctrl.reference.ravel(), ctrl.Np  # p_d(k+1 .. k+Np) is reference[3 (k+1) : 3 (k+1+Np)]
-        noise = navigation_noise(ctrl, log.t.size)
+        noise = self.navigation_noise(slice(0, log.t.size))
         records = np.empty((stop - start, RECORD.size))
         carry_next, record = self.last.outputs["carry_next"], self.last.outputs["record"]
         x = self.carry[parts["x"].slice]
@@ -298,11 +290,8 @@ class Staged:
                 records[k - start] = record
                 self.carry[:] = carry_next
                 done = k + 1
-                if record[_TRIGGERED]:
-                    record_trigger(ctrl, k, float(record[_DISTANCE]))
-                if failed:
-                    status = {name: solve.status for name, solve in self.solves.items()}
-                    record_events(ctrl, k, [bool(record[r] and not record[o]) for r, o in _RAN_OK], status)
+                if failed or record[TRIGGERED]:
+                    self.record_events(k, record[None, :], {name: solve.status for name, solve in self.solves.items()})
                 if diverged(x):
                     return
         finally:
@@ -316,5 +305,4 @@ class Staged:
                 },
             )
             log.n = done
-            for name, array in self.state.items():
-                array[:] = self.carry[parts[name].slice]
+            self.store()

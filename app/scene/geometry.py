@@ -219,12 +219,6 @@ def end_tangent(points: NDArray[np.float64]) -> NDArray[np.float64]:
     return last / np.linalg.norm(last)
 
 
-def tangent_attitude(tangent: NDArray[np.float64]) -> tuple[float, float]:
-    """``(theta, psi)`` that point the body x axis (the nose) along ``tangent``: ``J1 e_x = tangent`` (Eq. 3)."""
-    t = np.asarray(tangent, dtype=np.float64) / np.linalg.norm(tangent)
-    return float(-np.arcsin(np.clip(t[2], -1.0, 1.0))), float(np.arctan2(t[1], t[0]))
-
-
 def dock(station: NDArray[np.float64], axis: NDArray[np.float64], reach: float, radius: float, length: float) -> Dock:
     """A cage of ``length`` (m) along ``axis`` for a vehicle whose centre stops at ``station``: its mouth
     lies beyond the vehicle's ``reach`` (the farthest point of its mesh from its centre), so the vehicle

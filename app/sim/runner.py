@@ -1,7 +1,7 @@
 """The closed loop: a controller and the plant, sample by sample, into preallocated arrays.
 
 The runner knows nothing of which controller it runs (a :class:`Stepper` advances a controller
-and its plant over a run of samples: app.control.numeric sample by sample, app.control.fused in
+and its plant over a run of samples: app.control.staged sample by sample, app.control.fused in
 native batches) nor of who watches it: a callback sees the log as it grows (progress bars, live
 frames, cancellation), and a stepper's batch ends at every callback sample.
 """

@@ -13,6 +13,7 @@ from app.sim.params import VEHICLES
 from app.sim.plant import velocity_step_function
 from app.sim.trajectory import run_reference
 from app.simulate import simulate
+from tests.control.blocks import step
 
 # The traditional MPC solves an NLP with ipopt every sample (0.3-1 s each on this shared machine):
 # its runs here are short. Shorter horizons are no shortcut: with Np = 15 or 20 ipopt fails to
@@ -37,7 +38,7 @@ def test_smc_drives_the_velocity_to_its_reference_without_disturbance():
     nu = np.zeros(6)
     nu_r = np.array([1.0, 0.2, -0.3, 0.05, -0.05, 0.1])
     for _ in range(200):
-        tau = smc.step(nu, nu_r, np.zeros(6))
+        tau = step(smc, nu=nu, nu_r=nu_r, nu_r_dot=np.zeros(6))
         nu = np.asarray(plant(nu, tau)).ravel()
     error = np.abs(nu - nu_r).max()
     assert error < 1e-4, f"velocity error after 2 s: {error:.2e}"

@@ -19,8 +19,10 @@ from app.control.fttsmc import FTTSMC, implicit_root
 from app.sim.model import VehicleModel
 from app.sim.params import PAPER_REMUS
 from app.sim.plant import Plant
+from tests.control.blocks import step
 
 Vector = NDArray[np.float64]
+ZERO, UNLIMITED = np.zeros(6), np.full(6, np.inf)
 BAND_MARGIN = 1.1  # the band formula neglects the reaching terms k1 s + k2 sig(s)
 
 
@@ -56,7 +58,7 @@ def velocity_errors(cfg: FTTSMCConfig, T: float, duration: float) -> Vector:
     errors = np.empty((steps, 6))
     for k in range(steps):
         errors[k] = plant.nu - nu_r
-        tau = ctrl.step(plant.nu, nu_r, np.zeros(6), np.zeros(6))
+        tau = step(ctrl, nu=plant.nu, nu_r=nu_r, nu_r_dot=ZERO, tau_d_hat=ZERO, tau_max=UNLIMITED)
         plant.step(tau, np.zeros(6))
     return errors
 
@@ -123,7 +125,7 @@ def test_anti_windup_holds_or_bleeds_the_integrals_of_a_saturated_axis():
     for mode in ("none", "conditional", "back-calculation"):
         ctrl = FTTSMC(model, 0.01, FTTSMCConfig(discretization="implicit", anti_windup=mode))
         for _ in range(200):
-            tau = ctrl.step(nu, nu_r, np.zeros(6), np.zeros(6), limit)
+            tau = step(ctrl, nu=nu, nu_r=nu_r, nu_r_dot=ZERO, tau_d_hat=ZERO, tau_max=limit)
         final[mode] = ctrl.state["int_e"].copy(), np.abs(tau)
     int_none, tau_none = final["none"]
     assert (np.abs(int_none) > 0.1 * np.abs(nu_r)).all(), f"without anti-windup the integrals wind up: {int_none}"

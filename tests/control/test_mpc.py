@@ -7,10 +7,7 @@ import pytest
 
 from app.config.loader import load_config
 from app.config.schema import AttitudeBounds, SolverConfig, SolverName
-from app.control import algorithm1
-from app.control.algorithm1 import SUB_PROBLEMS, Inputs, Shapes, events
 from app.control.mpc import KinematicMPC, Weights
-from app.control.numeric import NumericEvaluation
 from app.control.pmpc import PMPC
 from app.sim.trajectory import run_reference
 from app.simulate import simulate
@@ -54,22 +51,15 @@ def test_qp_path_agrees_with_ipopt(visited_states, solver, soft):
 
 
 def test_infeasible_hmpc_reports_failure_and_pmpc_falls_back():
-    run_cfg = load_config("case2", {"allocator.k_T1": 0, "allocator.k_T2": 0})
-    pmpc = PMPC(run_cfg)
     eta = np.array([0, 0, -1, 0.3, 0.0, 0])  # roll 17 deg, far outside the docking bound of 3 deg
     roll_rate = np.array([0, 0, 0, 0.5, 0, 0])  # and rolling away faster than the inputs can stop
-    p_ref = np.zeros((run_cfg.pmpc.Np, 3))
-    direct = pmpc.hmpc.solve(eta, roll_rate, p_ref)
+    overrides = {"allocator.k_T1": 0, "allocator.k_T2": 0}  # w_H = 1 from the first sample: HMPC alone
+    run_cfg = load_config("case2", overrides)
+    direct = PMPC(run_cfg).hmpc.solve(eta, roll_rate, np.zeros((run_cfg.pmpc.Np, 3)))
     assert not direct.success, "HMPC should be infeasible outside its hard bounds"
-    pmpc.hmpc.warm_start["x0"][:] = 0.0  # as before that solve
-    ev = NumericEvaluation(pmpc.mpcs, {})
-    state = {"x": np.r_[eta, roll_rate], "nu_prev": roll_rate}
-    for name, mpc in pmpc.mpcs.items():
-        state.update({f"{name}_{key}": value for key, value in mpc.warm_start.items()})
-    shapes = Shapes(n_u={name: 6 * mpc.Nc for name, mpc in pmpc.mpcs.items()}, T=run_cfg.T, observer=False)
-    inputs = Inputs(p_ref.ravel(), np.zeros(6), 0.0, np.full(6, np.inf), np.zeros(0))
-    out = algorithm1.pmpc(ev, shapes, state, {}, inputs, eta, 1.0)  # w_H from k_T1 = k_T2 = 0
-    failed = [bool(out.flags[f"{name[0]}_ran"]) and not out.flags[f"{name[0]}_ok"] for name in SUB_PROBLEMS]
-    assert [kind for kind, _ in events(failed, ev.status, "qpoases")] == ["hmpc_infeasible"], failed
-    assert np.all(np.isfinite(out.O)) and out.flags["r_ok"], "the exact-penalty fallback must give a plan"
-    assert out.O[3] < 0, "the fallback must brake the roll rate"
+    start = {"initial.eta0": eta.tolist(), "initial.nu0": roll_rate.tolist(), "duration": 2 * run_cfg.T}
+    run = simulate(load_config("case2", {**overrides, **start, "solver.fused": "off"}))
+    assert [e.kind for e in run.events if e.k == 0] == ["hmpc_infeasible"], run.events
+    O = run.log.nu_r[0] - roll_rate  # Eq. 37: nu_r(0) = nu(-1) + O(0)
+    assert np.all(np.isfinite(O)), "the exact-penalty fallback must give a plan"
+    assert O[3] < 0, f"the fallback must brake the roll rate (its roll increment is {O[3]:.3g})"

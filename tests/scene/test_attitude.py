@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from app.config.presets import PRESETS
-from app.scene.geometry import REMUS_LENGTH, euler_to_wxyz, tangent_attitude, torpedo
+from app.scene.geometry import REMUS_LENGTH, euler_to_wxyz, torpedo
 from app.scene.nodes import reference_path
-from tests.scene.test_geometry import quaternion_matrix
+from tests.scene.test_geometry import quaternion_matrix, tangent_attitude
 
 unit = st.tuples(*(st.floats(-1, 1, allow_nan=False),) * 3).filter(
     lambda v: 0.1 < np.linalg.norm(v) and abs(v[2]) < 0.99 * np.linalg.norm(v)

@@ -12,9 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from app.config.presets import PRESETS
-from app.scene.geometry import DOCK_CLEARANCE, DOCK_THICKNESS, Dock, euler_to_wxyz, tangent_attitude, torpedo
+from app.scene.geometry import DOCK_CLEARANCE, DOCK_THICKNESS, Dock, euler_to_wxyz, torpedo
 from app.scene.nodes import VEHICLE_SCALE, reference_path, station_dock, vehicle_radius, vehicle_reach
-from tests.scene.test_geometry import quaternion_matrix
+from tests.scene.test_geometry import quaternion_matrix, tangent_attitude
 
 VERTICES = np.concatenate([v for v, _ in torpedo()]).astype(np.float64) * VEHICLE_SCALE  # body frame (V, 3)
 CASE2_DOCK = station_dock(reference_path(PRESETS["case2"]))

@@ -24,6 +24,7 @@ from app.scene.geometry import (
     tube,
 )
 from app.scene.nodes import reference_path
+from app.sim.trajectory import path_attitude
 
 angles = st.floats(-math.pi, math.pi, allow_nan=False)
 
@@ -45,6 +46,13 @@ def quaternion_matrix(q: np.ndarray) -> np.ndarray:
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ]
     )
+
+
+def tangent_attitude(tangent: np.ndarray) -> tuple[float, float]:
+    """``(theta, psi)`` of a path heading along ``tangent`` (3,), as a run computes the path's attitude
+    (app.sim.trajectory.path_attitude)."""
+    theta, psi = path_attitude(np.vstack([np.zeros(3), tangent]), 1.0)[0]
+    return float(theta), float(psi)
 
 
 @settings(max_examples=200, deadline=None)
