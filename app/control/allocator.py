@@ -13,11 +13,9 @@ from __future__ import annotations
 import math
 
 import casadi as ca
-import numpy as np
-from numpy.typing import NDArray
 
 from app.config.schema import RunConfig
-from app.sim.buffered import BufferedFunction
+from app.sim.buffered import BufferedBlock
 from app.sim.compiled import compiled, shape_key
 from app.sim.dock import station
 
@@ -54,32 +52,22 @@ def allocator_step() -> ca.Function:
     return compiled("allocator", allocator_function, shape_key(("app.control.allocator",)))
 
 
-class WeightAllocator:
+class WeightAllocator(BufferedBlock):
     """The allocator's sample function with its buffers, its parameters (read in place, so a live edit
     of the switching samples or the signal range applies from the next sample) and its carried trigger."""
 
+    PARAMETERS = PARAMETERS
+    STATE = ("k_T1",)  # the range trigger's sample, +inf until it fires
+
     def __init__(self, cfg: RunConfig) -> None:
-        self._step = BufferedFunction(allocator_step())
-        self._step.inputs["k_T1"][:] = math.inf
+        super().__init__(allocator_step())
+        self.buffer.inputs["k_T1"][:] = math.inf
         self.configure(cfg)
 
     def configure(self, cfg: RunConfig) -> None:
-        a, inputs = cfg.allocator, self._step.inputs
+        a, inputs = cfg.allocator, self.buffer.inputs
         inputs["range_trigger"][:] = a.trigger == "range"
         inputs["k_T1_set"][:], inputs["k_T2_set"][:] = a.k_T1, a.k_T2
         inputs["signal_range"][:] = a.signal_range
         s = station(cfg)
         inputs["station"][:] = s.position if s is not None else math.nan
-
-    @property
-    def buffer(self) -> BufferedFunction:
-        return self._step
-
-    @property
-    def parameters(self) -> dict[str, NDArray[np.float64]]:
-        return {name: self._step.inputs[name] for name in PARAMETERS}
-
-    @property
-    def state(self) -> dict[str, NDArray[np.float64]]:
-        """The range trigger's sample, +inf until it fires."""
-        return {"k_T1": self._step.inputs["k_T1"]}

@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
 
 from app.config.schema import FTTSMCConfig
 from app.control.sig import sig
-from app.sim.buffered import BufferedFunction
+from app.sim.buffered import BufferedBlock
 from app.sim.compiled import compiled, shape_key
 from app.sim.model import VehicleModel, internal_forces
 from app.sim.params import VehicleParams
@@ -91,31 +90,19 @@ def fttsmc_step(params: VehicleParams, T: float) -> ca.Function:
     return compiled("fttsmc", lambda: fttsmc_function(VehicleModel(params), T), key)
 
 
-class FTTSMC:
+class FTTSMC(BufferedBlock):
     """Drives the body velocity ``nu`` to the reference ``nu_r`` in finite time (Proposition 2)."""
 
+    PARAMETERS = (*GAINS, *OPTIONS)  # edited in place by set_gains
+    STATE = ("int_e", "int_sig")  # the surface integrals
+
     def __init__(self, model: VehicleModel, T: float, cfg: FTTSMCConfig) -> None:
-        self._step = BufferedFunction(fttsmc_step(model.params, T))
+        super().__init__(fttsmc_step(model.params, T))
         self.set_gains(cfg)
-
-    @property
-    def buffer(self) -> BufferedFunction:
-        """Eq. 41 for one sample, with its buffers (app.control.algorithm1 composes it)."""
-        return self._step
-
-    @property
-    def parameters(self) -> dict[str, NDArray[np.float64]]:
-        """The gain and option arrays of the step, edited in place by :meth:`set_gains`."""
-        return {name: self._step.inputs[name] for name in (*GAINS, *OPTIONS)}
-
-    @property
-    def state(self) -> dict[str, NDArray[np.float64]]:
-        """The surface integrals carried from sample to sample."""
-        return {"int_e": self._step.inputs["int_e"], "int_sig": self._step.inputs["int_sig"]}
 
     def set_gains(self, cfg: FTTSMCConfig) -> None:
         for name in GAINS:
-            self._step.inputs[name][:] = getattr(cfg, name)
-        self._step.inputs["implicit"][:] = cfg.discretization == "implicit"
-        self._step.inputs["anti_windup"][:] = ANTI_WINDUP[cfg.anti_windup]
-        self._step.inputs["back_gain"][:] = cfg.back_calculation_gain
+            self.buffer.inputs[name][:] = getattr(cfg, name)
+        self.buffer.inputs["implicit"][:] = cfg.discretization == "implicit"
+        self.buffer.inputs["anti_windup"][:] = ANTI_WINDUP[cfg.anti_windup]
+        self.buffer.inputs["back_gain"][:] = cfg.back_calculation_gain

@@ -41,7 +41,7 @@ from app.control.numeric import Block, OnNumbers, Sample
 from app.control.phase_bounds import PhaseBounds
 from app.control.pmpc import backup_solver, configure_hard, kinematic_mpc, kinematic_pieces
 from app.messages import Event
-from app.sim.buffered import BufferedFunction
+from app.sim.buffered import BufferedBlock
 from app.sim.compiled import compiled, shape_key
 from app.sim.model import VehicleModel, internal_forces
 from app.sim.params import VEHICLES, VehicleParams
@@ -69,27 +69,16 @@ def smc_step(params: VehicleParams, T: float) -> ca.Function:
     return compiled("smc", lambda: smc_function(VehicleModel(params), T), key)
 
 
-class SMC:
+class SMC(BufferedBlock):
     """Drives the body velocity ``nu`` to ``nu_r`` with a boundary-layer sliding mode."""
 
+    PARAMETERS = ("lam", "K", "phi")
+    STATE = ("int_e",)  # the surface integral
+
     def __init__(self, model: VehicleModel, T: float, cfg: SMCConfig) -> None:
-        self._step = BufferedFunction(smc_step(model.params, T))
-        for name in ("lam", "K", "phi"):
-            self._step.inputs[name][:] = getattr(cfg, name)
-
-    @property
-    def buffer(self) -> BufferedFunction:
-        """The SMC for one sample, with its buffers (app.control.algorithm1 composes it)."""
-        return self._step
-
-    @property
-    def parameters(self) -> dict[str, NDArray[np.float64]]:
-        return {name: self._step.inputs[name] for name in ("lam", "K", "phi")}
-
-    @property
-    def state(self) -> dict[str, NDArray[np.float64]]:
-        """The surface integral carried from sample to sample."""
-        return {"int_e": self._step.inputs["int_e"]}
+        super().__init__(smc_step(model.params, T))
+        for name in self.PARAMETERS:
+            self.buffer.inputs[name][:] = getattr(cfg, name)
 
 
 class MPCSMC:

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from app.config.schema import ObserverConfig
 from app.control.sig import sig
-from app.sim.buffered import BufferedFunction
+from app.sim.buffered import BufferedBlock
 from app.sim.compiled import compiled, shape_key
 from app.sim.model import VehicleModel
 from app.sim.params import VehicleParams
@@ -92,38 +92,25 @@ def observer_step(params: VehicleParams, T: float, neurons: int, substeps: int) 
     return compiled("observer", lambda: observer_function(VehicleModel(params), T, neurons, substeps), key)
 
 
-class RBFObserver:
+class RBFObserver(BufferedBlock):
     """Estimates the lumped disturbance ``tau_d_hat`` (6,) from the measured velocities and controls.
 
     ``finite_time=False`` gives the asymptotic observer of Fig. 20 (``a = b = 0``).
     """
 
+    PARAMETERS = PARAMETERS  # centres, widths and gains, edited in place by set_gains
+    STATE = ("z", "W", "tau_d_hat_prev")  # nu(k-1) and tau(k-1) are the loop's
+
     def __init__(
         self, model: VehicleModel, T: float, substeps: int, cfg: ObserverConfig, nu0: NDArray[np.float64]
     ) -> None:
-        self._step = BufferedFunction(observer_step(model.params, T, cfg.neurons, substeps))
+        super().__init__(observer_step(model.params, T, cfg.neurons, substeps))
         self.set_gains(cfg)
-        self._step.inputs["z"][:] = nu0
-
-    @property
-    def buffer(self) -> BufferedFunction:
-        """One observer sample (Eqs. 32-34), with its buffers (app.control.algorithm1 composes it)."""
-        return self._step
-
-    @property
-    def parameters(self) -> dict[str, NDArray[np.float64]]:
-        """Centres, widths and gains of the step, edited in place by :meth:`set_gains`."""
-        return {name: self._step.inputs[name] for name in PARAMETERS}
-
-    @property
-    def state(self) -> dict[str, NDArray[np.float64]]:
-        """What the observer carries from sample to sample (``nu(k-1)`` and ``tau(k-1)`` are the loop's)."""
-        inputs = self._step.inputs
-        return {"z": inputs["z"], "W": inputs["W"], "tau_d_hat_prev": inputs["tau_d_hat_prev"]}
+        self.buffer.inputs["z"][:] = nu0
 
     @property
     def weights(self) -> NDArray[np.float64]:
-        return self._step.inputs["W"]
+        return self.buffer.inputs["W"]
 
     def set_gains(self, cfg: ObserverConfig) -> None:
         finite_time = cfg.kind == "finite-time"
@@ -140,4 +127,4 @@ class RBFObserver:
             ("mu1", cfg.mu1),
             ("mu2", cfg.mu2),
         ):
-            self._step.inputs[name][:] = value
+            self.buffer.inputs[name][:] = value

@@ -6,7 +6,7 @@ interface reads and writes our own arrays in place, which is what keeps a closed
 
 from __future__ import annotations
 
-from typing import Any, Protocol, cast
+from typing import Any, ClassVar, Protocol, cast
 
 import casadi as ca
 import numpy as np
@@ -70,3 +70,23 @@ class BufferedFunction:
     def stats(self) -> dict[str, Any]:
         """Solver statistics of the last evaluation (for solver functions)."""
         return self._buffer.stats()
+
+
+class BufferedBlock:
+    """A component of a composed sample (app.control.algorithm1): its sample function with buffers
+    (``buffer``), and the inputs that are its parameters (read in place, so an edit between samples
+    applies from the next) and its carried state, by the names its kind declares."""
+
+    PARAMETERS: ClassVar[tuple[str, ...]] = ()
+    STATE: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, fn: ca.Function) -> None:
+        self.buffer = BufferedFunction(fn)
+
+    @property
+    def parameters(self) -> dict[str, NDArray[np.float64]]:
+        return {name: self.buffer.inputs[name] for name in self.PARAMETERS}
+
+    @property
+    def state(self) -> dict[str, NDArray[np.float64]]:
+        return {name: self.buffer.inputs[name] for name in self.STATE}

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.config.schema import NavigationConfig
-from app.sim.buffered import BufferedFunction
+from app.sim.buffered import BufferedBlock
 from app.sim.compiled import compiled, shape_key
 from app.sim.model import J1
 
@@ -121,26 +121,19 @@ def navigation_step(cfg: NavigationConfig, station: NDArray[np.float64], T: floa
     return compiled("navigation_step", lambda: navigation_step_function(cfg, station, T), key)
 
 
-class Navigation:
+class Navigation(BufferedBlock):
     """The acoustic navigation block of a composition: its estimator with buffers, its carried state
     (``nav``) and the run's noise drawn up front (``noise``, one row per sample)."""
+
+    STATE = ("nav",)  # no parameters: the noise levels and the station shape the compiled step
 
     def __init__(
         self, cfg: NavigationConfig, station: NDArray[np.float64], T: float, steps: int, eta0: NDArray[np.float64]
     ) -> None:
         self.station = station
         self.noise = navigation_noise(cfg, steps, T)
-        self.state = {"nav": initial_state(eta0)}
-        self._step = BufferedFunction(navigation_step(cfg, station, T))
-
-    @property
-    def buffer(self) -> BufferedFunction:
-        return self._step
-
-    @property
-    def parameters(self) -> dict[str, NDArray[np.float64]]:
-        """None: the noise levels and the station shape the compiled step."""
-        return {}
+        super().__init__(navigation_step(cfg, station, T))
+        self.buffer.inputs["nav"][:] = initial_state(eta0)
 
 
 def expected_fix_error(cfg: NavigationConfig, slant_range: float) -> float:

@@ -15,7 +15,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.sim.buffered import BufferedFunction
+from app.sim.buffered import BufferedBlock
 from app.sim.compiled import compiled, shape_key
 from app.sim.model import VehicleModel, state_derivative
 from app.sim.params import VehicleParams
@@ -64,8 +64,10 @@ def plant_step(
     return compiled("plant_step", lambda: plant_step_function(VehicleModel(params), T, substeps, current), key)
 
 
-class Plant:
+class Plant(BufferedBlock):
     """Advances the vehicle state by one sample ``T``; the state lives in ``self.x`` (12,)."""
+
+    # no parameters (the vehicle's shape the compiled step); its state is x, not one of its inputs
 
     def __init__(
         self,
@@ -80,18 +82,8 @@ class Plant:
         self.model = model
         self.T = T
         self.tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
-        self._step = BufferedFunction(plant_step(model.params, T, substeps, current))
+        super().__init__(plant_step(model.params, T, substeps, current))
         self.x = np.array(x0, dtype=float)
-
-    @property
-    def buffer(self) -> BufferedFunction:
-        """``x(t+T) = F(x, tau, tau_d)`` with its buffers, as the plant calls it."""
-        return self._step
-
-    @property
-    def parameters(self) -> dict[str, NDArray[np.float64]]:
-        """None: the vehicle's parameters shape the compiled step."""
-        return {}
 
     @property
     def eta(self) -> NDArray[np.float64]:
@@ -103,6 +95,6 @@ class Plant:
 
     def step(self, tau: NDArray[np.float64], tau_d: NDArray[np.float64]) -> NDArray[np.float64]:
         """Apply ``tau + tau_d`` over ``[t, t + T)`` and return the new state (a view on ``self.x``)."""
-        out = self._step(x=self.x, tau=tau, tau_d=tau_d)["x_next"]
+        out = self.buffer(x=self.x, tau=tau, tau_d=tau_d)["x_next"]
         self.x[:] = out
         return self.x

@@ -7,15 +7,12 @@ from __future__ import annotations
 from typing import Any
 
 from app import prepare as preparing
-from app.api.db import Database, JobRow, utcnow
-from app.api.manager import JobManager
 from app.api.schemas import JobPublic
-from app.api.settings import Settings
-from app.api.storage import ResultStore
 from app.api.worker import JobSpec, simulate_job
 from app.config.loader import config_to_dict, load_config
 from app.messages import WorkerMessage
 from app.sim.cache import ProcessCache
+from tests.api.running import running_job
 
 
 def run(cfg: Any) -> list[WorkerMessage]:
@@ -41,25 +38,7 @@ def test_the_worker_reports_its_native_build_before_the_first_frame(monkeypatch)
 
 
 def test_the_manager_shows_the_build_until_the_first_frame(tmp_path):
-    settings = Settings(data_dir=tmp_path)
-    db = Database(f"sqlite:///{tmp_path / 'jobs.db'}")
-    db.upgrade()
-    manager = JobManager(settings, db, ResultStore(tmp_path / "jobs"), executor=None)
-    cfg = config_to_dict(load_config("case1", {"duration": 0.05}))
-    row = JobRow(
-        id="a" * 32,
-        status="running",
-        created_at=utcnow(),
-        progress=0.0,
-        reason="",
-        request={},
-        config=cfg,
-        figures=False,
-    )
-    with db.session() as session, session.begin():
-        session.add(row)
-    manager.running.add(row.id)
-    manager._enqueue(row.id)  # its stream
+    manager, _, row = running_job(tmp_path, "a" * 32, config_to_dict(load_config("case1", {"duration": 0.05})))
     manager._handle({"kind": "compiling", "job": row.id, "status": {"built": 2, "total": 7}})
     shown = JobPublic.from_row(row, [], None, manager.compiling.get(row.id))
     assert shown.compiling is not None and (shown.compiling.built, shown.compiling.total) == (2, 7)

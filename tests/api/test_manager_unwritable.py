@@ -6,12 +6,10 @@ from __future__ import annotations
 import pytest
 from sqlalchemy.exc import OperationalError
 
-from app.api.db import Database, JobRow, utcnow
-from app.api.manager import JobManager
-from app.api.settings import Settings
-from app.api.storage import ResultStore
+from app.api.db import Database
 from app.config.loader import config_to_dict, load_config
 from app.messages import failure
+from tests.api.running import running_job
 
 
 class Refusing:
@@ -31,23 +29,7 @@ class Refusing:
 
 
 def test_an_end_that_cannot_be_stored_still_reaches_the_clients_and_frees_the_queue(tmp_path, capsys):
-    db = Database(f"sqlite:///{tmp_path / 'jobs.db'}")
-    db.upgrade()
-    manager = JobManager(Settings(data_dir=tmp_path), db, ResultStore(tmp_path / "jobs"), executor=None)
-    row = JobRow(
-        id="b" * 32,
-        status="running",
-        created_at=utcnow(),
-        progress=0.0,
-        reason="",
-        request={},
-        config=config_to_dict(load_config("case1")),
-        figures=False,
-    )
-    with db.session() as session, session.begin():
-        session.add(row)
-    manager.running.add(row.id)
-    manager._enqueue(row.id)
+    manager, db, row = running_job(tmp_path, "b" * 32, config_to_dict(load_config("case1")))
     manager.pending.clear()  # it runs: nothing is waiting
     stream = manager.streams[row.id]
     db.session = Refusing(db)

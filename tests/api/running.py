@@ -1,0 +1,34 @@
+"""A job manager on its own (no executor) over a fresh database, with one job stored as running."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from app.api.db import Database, JobRow, utcnow
+from app.api.manager import JobManager
+from app.api.settings import Settings
+from app.api.storage import ResultStore
+
+
+def running_job(tmp_path: Path, job_id: str, config: dict[str, Any]) -> tuple[JobManager, Database, JobRow]:
+    """The manager, its database in ``tmp_path`` and job ``job_id`` of ``config``, running with its
+    stream open."""
+    db = Database(f"sqlite:///{tmp_path / 'jobs.db'}")
+    db.upgrade()
+    manager = JobManager(Settings(data_dir=tmp_path), db, ResultStore(tmp_path / "jobs"), executor=None)
+    row = JobRow(
+        id=job_id,
+        status="running",
+        created_at=utcnow(),
+        progress=0.0,
+        reason="",
+        request={},
+        config=config,
+        figures=False,
+    )
+    with db.session() as session, session.begin():
+        session.add(row)
+    manager.running.add(row.id)
+    manager._enqueue(row.id)  # its stream
+    return manager, db, row
