@@ -2,8 +2,9 @@
 
 Each library is compiled by gcc in a subprocess, so a thread pool compiles them in parallel; the
 run's constructors then load them from the process cache (app.sim.cache). Each controller declares
-its own pieces (``pieces(cfg)``, beside its class in the registry). The native batches
-(app.control.fused), linked against the others, are built last. Once per shape while the cache
+its own pieces (``pieces(cfg)``, beside its class in the registry). The loop's own graphs, linked
+against the others (the native batches of app.control.fused, or the stages of app.control.staged),
+are built last. Once per shape while the cache
 keeps it: a worker prepares each kind of job once.
 """
 
@@ -68,16 +69,16 @@ Report = Callable[[int, int], None]  # (libraries ready, libraries needed), as t
 
 
 def prepare(cfg: RunConfig, report: Report | None = None) -> None:
-    """Build every native library a run of ``cfg`` needs, in parallel, then its native batches;
+    """Build every native library a run of ``cfg`` needs, in parallel, then the loop's graphs;
     once per shape while the process's cache (app.sim.cache) keeps it. ``report(ready, total)`` hears
     when the build starts and as each library is ready (nothing when the shape was prepared before)."""
     shape = Shape.of(cfg)
     tasks = native_tasks(cfg)
-    total = len(tasks) + shape.fused
+    total = len(tasks) + 1
     tell = report or (lambda ready, total: None)
     CACHE.get_or_build(("prepared", shape), partial(_build_all, tasks, lambda ready: tell(ready, total)))
-    if shape.fused:  # the batch graph is kept in the cache too (app.control.fused)
-        CACHE.get_or_build(("prepared batches", shape), partial(_build_batches, cfg, lambda: tell(total, total)))
+    # the loop's graphs are kept in the cache too (app.control.fused, app.control.staged)
+    CACHE.get_or_build(("prepared loop", shape), partial(_build_loop, cfg, lambda: tell(total, total)))
 
 
 def _build_all(tasks: list[Callable[[], object]], report: Callable[[int], None]) -> bool:
@@ -90,7 +91,7 @@ def _build_all(tasks: list[Callable[[], object]], report: Callable[[int], None])
     return True
 
 
-def _build_batches(cfg: RunConfig, built: Callable[[], None]) -> object:
+def _build_loop(cfg: RunConfig, built: Callable[[], None]) -> object:
     loop = build_loop(cfg, run_reference(cfg))
     built()
     return loop

@@ -287,16 +287,8 @@ class FusedStep(Loop):
         states = records[:, _X]
         bad = np.flatnonzero(diverged(states[1:]))
         kept = int(bad[0]) + 1 if bad.size else n
-        rows = slice(first, first + kept)
-        log.write(
-            rows,
-            {
-                name: records[:kept, part.slice].squeeze(axis=1) if part.size == 1 else records[:kept, part.slice]
-                for name, part in RECORD.parts.items()
-            },
-        )
-        log.scalars["step_ms"][rows] = step_ms
-        log.n = first + kept
+        self.write(log, first, records[:kept])
+        log.scalars["step_ms"][first : first + kept] = step_ms
         self.plant.x[:] = states[kept] if kept < n else self.carry[self.layout.parts["x"].slice]
         self.record_events(first, records[:kept], STATUS)
         return kept

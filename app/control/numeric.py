@@ -23,6 +23,7 @@ from app.messages import Event
 from app.sim.compiled import can_compile
 from app.sim.navigation import Navigation
 from app.sim.plant import Plant
+from app.sim.runner import RunLog
 
 Sample = Callable[[Any, Shapes, Mapping[str, Value], Inputs], tuple[dict[str, Value], dict[str, Value]]]
 
@@ -166,6 +167,15 @@ class Loop:
         for name, array in self.state.items():
             if name not in but:
                 array[:] = self.carry[self.layout.parts[name].slice]
+
+    def write(self, log: RunLog, first: int, records: NDArray[np.float64]) -> None:
+        """Rows ``first ..`` of ``log`` from ``records`` (RECORD's columns), one a sample; ``log.n`` after them."""
+        parts = RECORD.parts.items()
+        log.write(
+            slice(first, first + len(records)),
+            {name: records[:, p.slice].squeeze(axis=1) if p.size == 1 else records[:, p.slice] for name, p in parts},
+        )
+        log.n = first + len(records)
 
     def navigation_noise(self, rows: slice) -> NDArray[np.float64]:
         """The navigation's noise of samples ``rows``, one row each (no columns under perfect navigation)."""

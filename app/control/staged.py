@@ -130,14 +130,8 @@ def trace(ev: Tracing, sample: tuple[ca.MX, ca.MX], fixed: dict[str, ca.MX]) -> 
                     computed.append(expr)
                     names.append(f"{request.name}_{key}_in")
                 request.values[key] = names[same]
-        stages.append(
-            (
-                _function(
-                    "staged_" + "_".join(r.name for r in group), fixed, returned, computed[start:], names[start:]
-                ),
-                group,
-            )
-        )
+        label = "staged_" + "_".join(request.name for request in group)
+        stages.append((_function(label, fixed, returned, computed[start:], names[start:]), group))
         returned += [symbol for request in group for symbol in request.outputs.values()]
     return Trace(stages, _function("staged_rest", fixed, returned, list(sample), ["carry_next", "record"]))
 
@@ -176,7 +170,7 @@ class _Solve:
         arrays: dict[str, NDArray[np.float64]],
         mpc: KinematicMPC,
         warm: list[tuple[NDArray[np.float64], NDArray[np.float64]]],
-    ):
+    ) -> None:
         self.mpc, self.warm = mpc, warm  # (the solver's warm-start buffer, its part of the carried state)
         self.ran, self.eta, self.nu_prev, self.p_ref, self.nominal = (
             arrays[request.values[key]] for key in request.inputs
@@ -295,14 +289,5 @@ class Staged(Loop):
                 if diverged(x):
                     return
         finally:
-            rows = slice(start, done)
-            kept = records[: done - start]
-            log.write(
-                rows,
-                {
-                    name: kept[:, p.slice].squeeze(axis=1) if p.size == 1 else kept[:, p.slice]
-                    for name, p in RECORD.parts.items()
-                },
-            )
-            log.n = done
+            self.write(log, start, records[: done - start])
             self.store()

@@ -30,7 +30,7 @@ def test_the_worker_reports_its_native_build_before_the_first_frame(monkeypatch)
     assert kinds[0] == "started" and reports, kinds
     last_report = max(i for i, kind in enumerate(kinds) if kind == "compiling")
     assert last_report < kinds.index("progress"), f"every report comes before the first frame: {kinds}"
-    total = len(preparing.native_tasks(cfg)) + cfg.fused
+    total = len(preparing.native_tasks(cfg)) + 1  # and the loop's graphs
     assert reports[0] == {"built": 0, "total": total} and reports[-1] == {"built": total, "total": total}, reports
     built = [r["built"] for r in reports]
     assert built == sorted(built), f"the count only grows: {built}"
