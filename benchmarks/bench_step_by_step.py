@@ -4,8 +4,10 @@ Usage: ``python benchmarks/bench_step_by_step.py [--against DIR ...] [--rounds N
 ``--against`` names another source tree, as often as wanted (e.g. an older commit:
 ``git archive 3754e95 | tar -x -C DIR``);
 each round runs every case in a fresh process of each tree in turn (so load on a shared machine
-falls on both alike), ``--repeats`` runs per process after one warm-up; the figure of a case is its
-least CPU time of the closed loop (the build excluded) per sample, over every run. Prints the
+falls on both alike); the figure of a case is its least CPU time of the closed loop (the build
+excluded) per sample, over every round. ``--repeats`` adds runs in the same process after the
+first, 0 by default: a later run is not the same run, as qpOASES (and osqp) start it from the
+memory the last solve of the run before left (hot start), and it may take another course. Prints the
 machine (app.workflows.bench.machine) and a table of microseconds per sample, as JSON with ``--json``.
 """
 
@@ -36,7 +38,7 @@ CASES: dict[str, tuple[str, dict[str, Any]]] = {
 
 def worker(labels: list[str], repeats: int) -> dict[str, float]:
     """In this process (whose ``app`` is the tree under test): the least loop CPU time per sample
-    (us) of ``repeats`` runs of each case, after one warm-up run that builds."""
+    (us) of each case's first run and ``repeats`` more."""
     import app.simulate as simulate_module
     from app.config.loader import load_config
 
@@ -57,7 +59,7 @@ def worker(labels: list[str], repeats: int) -> dict[str, float]:
             run = simulate_module.simulate(load_config(preset, overrides))
             if run.status != "succeeded":
                 raise SystemExit(f"{label}: {run.status} {run.reason}")
-        out[label] = min(cpu[-repeats:]) * 1e6
+        out[label] = min(cpu[-(repeats + 1) :]) * 1e6
     return out
 
 
@@ -73,7 +75,7 @@ def main() -> None:
     parser.add_argument("labels", nargs="*", help=f"cases (default all): {', '.join(CASES)}")
     parser.add_argument("--against", type=Path, action="append", default=[], help="another source tree")
     parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=0)
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
