@@ -2,18 +2,16 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import Any
-
 from app.api.db import Database, JobRow, utcnow
 from app.api.manager import JobManager
 from app.api.settings import Settings
 from app.api.storage import ResultStore
 
 
-def running_job(tmp_path: Path, job_id: str, config: dict[str, Any]) -> tuple[JobManager, Database, JobRow]:
-    """The manager, its database in ``tmp_path`` and job ``job_id`` of ``config``, running with its
-    stream open."""
+def running_job(tmp_path, job_id, config):
+    """``(manager, database, row)``: the manager, its database in ``tmp_path`` (a Path) and job
+    ``job_id`` of ``config`` (a config dict), running with its stream open (untyped, as the tests that
+    call it: the settings are built from the environment)."""
     db = Database(f"sqlite:///{tmp_path / 'jobs.db'}")
     db.upgrade()
     manager = JobManager(Settings(data_dir=tmp_path), db, ResultStore(tmp_path / "jobs"), executor=None)
