@@ -37,11 +37,11 @@ from numpy.typing import NDArray
 from app.config.schema import AttitudeBounds, RunConfig, SMCConfig
 from app.control.algorithm1 import mpc_smc_sample
 from app.control.allocator import WeightAllocator, allocator_step
-from app.control.numeric import Block, Sample
+from app.control.numeric import Block, OnNumbers, Sample
 from app.control.phase_bounds import PhaseBounds
 from app.control.pmpc import backup_solver, configure_hard, kinematic_mpc, kinematic_pieces
 from app.messages import Event
-from app.sim.buffered import BufferedFunction
+from app.sim.buffered import BufferedBlock
 from app.sim.compiled import compiled, shape_key
 from app.sim.model import VehicleModel, internal_forces
 from app.sim.params import VEHICLES, VehicleParams
@@ -69,35 +69,16 @@ def smc_step(params: VehicleParams, T: float) -> ca.Function:
     return compiled("smc", lambda: smc_function(VehicleModel(params), T), key)
 
 
-class SMC:
+class SMC(BufferedBlock):
     """Drives the body velocity ``nu`` to ``nu_r`` with a boundary-layer sliding mode."""
 
+    PARAMETERS = ("lam", "K", "phi")
+    STATE = ("int_e",)  # the surface integral
+
     def __init__(self, model: VehicleModel, T: float, cfg: SMCConfig) -> None:
-        self._step = BufferedFunction(smc_step(model.params, T))
-        for name in ("lam", "K", "phi"):
-            self._step.inputs[name][:] = getattr(cfg, name)
-
-    @property
-    def buffer(self) -> BufferedFunction:
-        """The SMC for one sample, with its buffers (app.control.algorithm1 composes it)."""
-        return self._step
-
-    @property
-    def parameters(self) -> dict[str, NDArray[np.float64]]:
-        return {name: self._step.inputs[name] for name in ("lam", "K", "phi")}
-
-    @property
-    def state(self) -> dict[str, NDArray[np.float64]]:
-        """The surface integral carried from sample to sample."""
-        return {"int_e": self._step.inputs["int_e"]}
-
-    def step(
-        self, nu: NDArray[np.float64], nu_r: NDArray[np.float64], nu_r_dot: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """The control ``tau`` (6,) for this sample; advances the surface integral."""
-        out = self._step(nu=nu, nu_r=nu_r, nu_r_dot=nu_r_dot)
-        self._step.inputs["int_e"][:] = out["int_e_next"]
-        return out["tau"]
+        super().__init__(smc_step(model.params, T))
+        for name in self.PARAMETERS:
+            self.buffer.inputs[name][:] = getattr(cfg, name)
 
 
 class MPCSMC:
@@ -116,7 +97,7 @@ class MPCSMC:
         self.smc = SMC(model, cfg.T, cfg.smc)
         bounds = PhaseBounds(cfg.constraints, self._impose)
         bounds(docking=False)  # the search phase's until the composition says otherwise
-        self.blocks: dict[str, Block] = {"allocator": self.allocator, "bounds": bounds, "smc": self.smc}
+        self.blocks: dict[str, Block | OnNumbers] = {"allocator": self.allocator, "bounds": bounds, "smc": self.smc}
         self._nu_prev = np.asarray(cfg.initial.nu0, dtype=float).copy()
 
     @staticmethod
