@@ -20,10 +20,11 @@ from app.control.registry import CONTROLLERS
 from app.sim.cache import CACHE
 from app.sim.clock import native_clock
 from app.sim.compiled import casadi_graphs
+from app.sim.navigation import graph_config
 from app.sim.params import VEHICLES, VehicleParams
 from app.sim.plant import plant_step
 from app.sim.trajectory import run_reference
-from app.simulate import build_loop, ocean_current
+from app.simulate import build_loop
 
 
 @dataclass(frozen=True)
@@ -40,7 +41,6 @@ class Shape:
     solver: SolverConfig
     neurons: int | None  # None: no observer
     fused: bool  # the closed loop runs as native batches (RunConfig.fused)
-    current: tuple[float, float, float] | None  # the plant's ocean current (NED, m/s), None in still water
     navigation: NavigationConfig | None  # None: perfect navigation (the estimator's library is shaped by it)
 
     @classmethod
@@ -49,15 +49,15 @@ class Shape:
         params = VEHICLES[cfg.vehicle.params]
         p = cfg.pmpc
         shaping = (cfg.controller, params, cfg.T, cfg.vehicle.substeps, p.Np, p.Nc, p.prediction, cfg.solver)
-        navigation = cfg.navigation if cfg.navigation.kind == "acoustic" else None
-        return cls(*shaping, neurons, cfg.fused, ocean_current(cfg.current), navigation)
+        navigation = graph_config(cfg.navigation) if cfg.navigation.kind == "acoustic" else None
+        return cls(*shaping, neurons, cfg.fused, navigation)  # the current is an input: every current one shape
 
 
 def native_tasks(cfg: RunConfig) -> list[Callable[[], object]]:
     """One zero-argument builder per native library a run of ``cfg`` loads: the plant's, those its
     controller declares (``pieces``), and the clock of the native batches."""
     tasks: list[Callable[[], object]] = [
-        partial(plant_step, VEHICLES[cfg.vehicle.params], cfg.T, cfg.vehicle.substeps, ocean_current(cfg.current)),
+        partial(plant_step, VEHICLES[cfg.vehicle.params], cfg.T, cfg.vehicle.substeps),
         *CONTROLLERS[cfg.controller].pieces(cfg),
     ]
     if cfg.fused:

@@ -157,7 +157,7 @@ class FusedStep(Loop):
 
     def __init__(self, controller: Composed, plant: Plant) -> None:
         mpc_arrays = {f"{name}_{key}": mpc.arrays[key] for name, mpc in controller.mpcs.items() for key in MPC_ARRAYS}
-        super().__init__(controller, plant, {**mpc_arrays, **block_parameters(controller)})
+        super().__init__(controller, plant, {**mpc_arrays, **block_parameters(controller, plant)})
         self._noise_columns = NOISE if self.shapes.navigation else 0  # the navigation's per sample
         self.clock = native_clock()
         exact_fn, fast_fn = self._functions()

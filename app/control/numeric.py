@@ -217,6 +217,8 @@ class Loop:
         )
 
 
-def block_parameters(controller: Composed) -> dict[str, NDArray[np.float64]]:
-    """The parameter arrays of the controller's blocks with buffers, by ``<block>_<input>``."""
-    return {f"{name}_{key}": a for name, block in blocks(controller).items() for key, a in block.parameters.items()}
+def block_parameters(controller: Composed, plant: Plant) -> dict[str, NDArray[np.float64]]:
+    """The parameter arrays of the controller's blocks with buffers and of the plant (its current), by
+    ``<block>_<input>``."""
+    named: dict[str, Block] = {**blocks(controller), "plant": plant}
+    return {f"{name}_{key}": a for name, block in named.items() for key, a in block.parameters.items()}

@@ -206,7 +206,7 @@ class Staged(Loop):
     as stages and requests (a :class:`~app.sim.runner.Stepper`)."""
 
     def __init__(self, controller: Composed, plant: Plant) -> None:
-        super().__init__(controller, plant, block_parameters(controller))
+        super().__init__(controller, plant, block_parameters(controller, plant))
         self.base = {  # what every stage reads besides the parameters and the requests' values
             "carry": self.carry,
             "p_ref": np.zeros(3 * controller.Np),

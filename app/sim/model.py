@@ -117,34 +117,40 @@ def current_velocity(speed: float, heading: float) -> NDArray[np.float64]:
     return np.array([speed * np.cos(heading), speed * np.sin(heading), 0.0])
 
 
-def relative_velocity(eta: ca.SX, nu: ca.SX, v_c: NDArray[np.float64]) -> tuple[ca.SX, ca.SX]:
+def relative_velocity(eta: ca.SX, nu: ca.SX, v_c: ca.SX | NDArray[np.float64]) -> tuple[ca.SX, ca.SX]:
     """``(nu_r, v_c_b)``: the velocity relative to the water ``nu - [R(eta)^T v_c; 0]`` (6,) and the
-    current in the body frame (3,), for a current ``v_c`` (3,) constant in NED."""
-    v_c_b = ca.mtimes(J1(eta).T, ca.DM(v_c))
+    current in the body frame (3,), for a current ``v_c`` (3,; numbers or a symbol) constant in NED."""
+    v_c_b = ca.mtimes(J1(eta).T, v_c if isinstance(v_c, ca.SX) else ca.DM(v_c))
     return nu - ca.vertcat(v_c_b, ca.SX.zeros(3)), v_c_b
 
 
-def state_derivative(
-    par: VehicleParams, x: ca.SX, tau: ca.SX, tau_d: ca.SX, v_c: NDArray[np.float64] | None = None
-) -> ca.SX:
-    """Continuous dynamics Eqs. 1-2: ``x_dot = [J(eta) nu, M^-1 (tau + tau_d - C nu - D nu)]``.
-
-    In a current ``v_c`` (3,; NED, constant and irrotational; None: still water) the added-mass
+def current_forces(par: VehicleParams, eta: ca.SX, nu: ca.SX, v_c: ca.SX | NDArray[np.float64]) -> ca.SX:
+    """What a current ``v_c`` (3,; NED, constant and irrotational; numbers or a symbol) adds to the
+    still-water forces ``C(nu) nu + D(nu) nu`` of Eq. 2 (Fossen 2011, section 10.3): the added-mass
     Coriolis and the damping act on the relative velocity ``nu_r`` and the added mass on its
-    derivative (Fossen 2011, section 10.3): ``M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r)
-    nu_r + D(nu_r) nu_r = tau + tau_d``, where ``nu_r_dot = nu_dot + [omega x v_c_b; 0]`` since
-    ``v_c_b = R^T v_c`` turns with the body. The kinematics stay on the ground velocity ``nu``."""
+    derivative, ``M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r = tau +
+    tau_d``, where ``nu_r_dot = nu_dot + [omega x v_c_b; 0]`` since ``v_c_b = R^T v_c`` turns with the
+    body. Written as a difference, it is exactly zero at ``v_c = 0`` (``nu_r`` is then ``nu``), so a
+    plant whose current is an input runs still water to the bit of the still-water model. (6,)."""
+    nu_r, v_c_b = relative_velocity(eta, nu, v_c)
+    turning = ca.vertcat(ca.cross(nu[3:], v_c_b), ca.SX.zeros(3))  # nu_r_dot - nu_dot
+    in_water = ca.mtimes(added_mass_coriolis(par, nu_r) + damping(par, nu_r), nu_r)
+    still = ca.mtimes(added_mass_coriolis(par, nu) + damping(par, nu), nu)
+    return (in_water - still) + added_mass(par) * turning
+
+
+def state_derivative(
+    par: VehicleParams, x: ca.SX, tau: ca.SX, tau_d: ca.SX, v_c: ca.SX | NDArray[np.float64] | None = None
+) -> ca.SX:
+    """Continuous dynamics Eqs. 1-2: ``x_dot = [J(eta) nu, M^-1 (tau + tau_d - C nu - D nu)]``, in a
+    current ``v_c`` (3,; NED; numbers or a symbol; None: still water) less :func:`current_forces`.
+    The kinematics stay on the ground velocity ``nu``."""
     eta, nu = x[:6], x[6:]
     M_inv = 1.0 / np.diag(mass_matrix(par))
-    if v_c is None:
-        nu_dot = M_inv * (tau + tau_d - internal_forces(par, nu))
-    else:
-        nu_r, v_c_b = relative_velocity(eta, nu, v_c)
-        turning = ca.vertcat(ca.cross(nu[3:], v_c_b), ca.SX.zeros(3))  # nu_r_dot - nu_dot
-        hydrodynamic = ca.mtimes(added_mass_coriolis(par, nu_r) + damping(par, nu_r), nu_r)
-        forces = tau + tau_d - ca.mtimes(rigid_body_coriolis(par, nu), nu) - hydrodynamic
-        nu_dot = M_inv * (forces - added_mass(par) * turning)
-    return ca.vertcat(ca.mtimes(J(eta), nu), nu_dot)
+    forces = tau + tau_d - internal_forces(par, nu)
+    if v_c is not None:
+        forces = forces - current_forces(par, eta, nu, v_c)
+    return ca.vertcat(ca.mtimes(J(eta), nu), M_inv * forces)
 
 
 def current_effect(par: VehicleParams, x: ca.SX, v_c: NDArray[np.float64]) -> ca.SX:

@@ -16,6 +16,7 @@ same on numbers and in the native batch.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import casadi as ca
 import numpy as np
@@ -120,9 +121,16 @@ def navigation_step_function(cfg: NavigationConfig, station: NDArray[np.float64]
     )
 
 
+def graph_config(cfg: NavigationConfig) -> NavigationConfig:
+    """``cfg`` as far as it shapes the estimator's graph: the noise levels, not the seed."""
+    return replace(cfg, seed=0)
+
+
 def navigation_step(cfg: NavigationConfig, station: NDArray[np.float64], T: float) -> ca.Function:
-    """:func:`navigation_step_function` compiled (kept in app.sim.cache)."""
-    key = shape_key(("app.sim.navigation", "app.sim.model"), cfg=cfg, station=tuple(map(float, station)), T=T)
+    """:func:`navigation_step_function` compiled (kept in app.sim.cache), one library for every
+    ``navigation.seed`` (the seed draws the noise, an input: :func:`graph_config`)."""
+    shaping = {"cfg": graph_config(cfg), "station": tuple(map(float, station)), "T": T}
+    key = shape_key(("app.sim.navigation", "app.sim.model"), **shaping)
     return compiled("navigation_step", lambda: navigation_step_function(cfg, station, T), key)
 
 

@@ -34,15 +34,12 @@ def rk4(f: Callable[[ca.SX], ca.SX], x0: ca.SX, T: float, substeps: int) -> ca.S
     return x
 
 
-def plant_step_function(
-    model: VehicleModel, T: float, substeps: int, current: tuple[float, float, float] | None = None
-) -> ca.Function:
-    """``x(t+T) = F(x(t), tau, tau_d)`` with both inputs held over the sample (Eqs. 1-2), in the
-    ocean ``current`` (NED, m/s; None: still water)."""
-    x0, tau, tau_d = ca.SX.sym("x", 12), ca.SX.sym("tau", 6), ca.SX.sym("tau_d", 6)
-    v_c = None if current is None else np.asarray(current, dtype=float)
+def plant_step_function(model: VehicleModel, T: float, substeps: int) -> ca.Function:
+    """``x(t+T) = F(x(t), tau, tau_d, v_c)`` with the inputs held over the sample (Eqs. 1-2), in the
+    ocean current ``v_c`` (NED, m/s; zero: still water, to the bit of the still-water model)."""
+    x0, tau, tau_d, v_c = ca.SX.sym("x", 12), ca.SX.sym("tau", 6), ca.SX.sym("tau_d", 6), ca.SX.sym("v_c", 3)
     x = rk4(lambda x: state_derivative(model.params, x, tau, tau_d, v_c), x0, T, substeps)
-    return ca.Function("plant_step", [x0, tau, tau_d], [x], ["x", "tau", "tau_d"], ["x_next"])
+    return ca.Function("plant_step", [x0, tau, tau_d, v_c], [x], ["x", "tau", "tau_d", "v_c"], ["x_next"])
 
 
 def velocity_step_function(model: VehicleModel, T: float, substeps: int) -> ca.Function:
@@ -53,21 +50,17 @@ def velocity_step_function(model: VehicleModel, T: float, substeps: int) -> ca.F
     return ca.Function("velocity_step", [nu0, tau], [nu], ["nu", "tau"], ["nu_next"])
 
 
-def plant_step(
-    params: VehicleParams, T: float, substeps: int, current: tuple[float, float, float] | None = None
-) -> ca.Function:
-    """:func:`plant_step_function` compiled, built only when its library is missing (kept in app.sim.cache)."""
-    shaping: dict[str, object] = {"params": params, "T": T, "substeps": substeps}
-    if current is not None:  # still water keeps the key (and the library) it always had
-        shaping["current"] = current
-    key = shape_key(("app.sim.plant", "app.sim.model"), **shaping)
-    return compiled("plant_step", lambda: plant_step_function(VehicleModel(params), T, substeps, current), key)
+def plant_step(params: VehicleParams, T: float, substeps: int) -> ca.Function:
+    """:func:`plant_step_function` compiled, built only when its library is missing (kept in app.sim.cache):
+    one library for every current."""
+    key = shape_key(("app.sim.plant", "app.sim.model"), params=params, T=T, substeps=substeps)
+    return compiled("plant_step", lambda: plant_step_function(VehicleModel(params), T, substeps), key)
 
 
 class Plant(BufferedBlock):
     """Advances the vehicle state by one sample ``T``; the state lives in ``self.x`` (12,)."""
 
-    # no parameters (the vehicle's shape the compiled step); its state is x, not one of its inputs
+    PARAMETERS = ("v_c",)  # the current, read in place; the vehicle shapes the compiled step; its state is x
 
     def __init__(
         self,
@@ -78,11 +71,13 @@ class Plant(BufferedBlock):
         tau_max: tuple[float, ...] | None = None,
         current: tuple[float, float, float] | None = None,
     ) -> None:
-        """``current``: the ocean current's velocity in NED (m/s), None in still water."""
+        """``current``: the ocean current's velocity in NED (m/s), None in still water (the step's
+        ``v_c`` input, a parameter: one library serves every current)."""
         self.model = model
         self.T = T
         self.tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
-        super().__init__(plant_step(model.params, T, substeps, current))
+        super().__init__(plant_step(model.params, T, substeps))
+        self.buffer.inputs["v_c"][:] = (0.0, 0.0, 0.0) if current is None else current
         self.x = np.array(x0, dtype=float)
 
     @property
