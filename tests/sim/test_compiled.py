@@ -21,8 +21,8 @@ def test_compiled_plant_step_matches_the_casadi_vm(tmp_path, monkeypatch):
     assert len(list(tmp_path.glob("plant_step_*.so"))) == 1
     rng = np.random.default_rng(1)
     for _ in range(5):
-        x, tau, tau_d = rng.normal(size=12), rng.normal(size=6) * 100, rng.normal(size=6)
-        assert np.array_equal(np.asarray(fn(x, tau, tau_d)), np.asarray(native(x, tau, tau_d)))
+        x, tau, tau_d, v_c = rng.normal(size=12), rng.normal(size=6) * 100, rng.normal(size=6), rng.normal(size=3)
+        assert np.array_equal(np.asarray(fn(x, tau, tau_d, v_c)), np.asarray(native(x, tau, tau_d, v_c)))
 
 
 def test_unbuildable_falls_back_with_a_warning(tmp_path, monkeypatch):
