@@ -140,7 +140,7 @@ BAD_INPUTS: list[tuple[str, str, str, Any]] = [
     ("not JSON", "POST", "/api/jobs", "{preset: case2"),
     ("2 MiB body", "POST", "/api/jobs", '{"preset": "case2", "solver": "' + "x" * (2 << 20) + '"}'),
     (
-        "sweep of 220 jobs",
+        "sweep of 1020 jobs",
         "POST",
         "/api/sweeps",
         json.dumps(
@@ -149,7 +149,7 @@ BAD_INPUTS: list[tuple[str, str, str, Any]] = [
                 "mode": "grid",
                 "parameters": [
                     {"field": "pmpc.Np", "values": list(range(10, 30))},
-                    {"field": "fttsmc.k1", "values": [0.1] * 11},
+                    {"field": "fttsmc.k1", "values": [0.1] * 51},
                 ],
             }
         ),

@@ -34,8 +34,8 @@ class Settings(BaseModel):
     database_url: str | None = Field(None, description="SQLAlchemy URL; default sqlite:///<data_dir>/jobs.db")
     max_body_bytes: int = Field(1 << 20, ge=1024, description="Largest request body accepted (bytes)")
     max_queue: int = Field(1000, ge=1, description="Most jobs waiting to run at once")
-    max_sweep_jobs: int = Field(200, ge=1, description="Most jobs one sweep may create")
-    max_jobs_per_client: int = Field(500, ge=1, description="Most queued plus running jobs of one client (by IP)")
+    max_sweep_jobs: int = Field(1000, ge=1, description="Most jobs one sweep may create")
+    max_jobs_per_client: int = Field(1000, ge=1, description="Most queued plus running jobs of one client (by IP)")
     api_token: str | None = Field(
         None, min_length=12, repr=False, description="Bearer token every /api and /ws route requires (health excepted)"
     )

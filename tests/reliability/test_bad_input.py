@@ -76,11 +76,11 @@ def test_sweep_and_comparison_limits(service):
         "mode": "grid",
         "parameters": [
             {"field": "pmpc.Np", "values": list(range(10, 30))},
-            {"field": "fttsmc.k1", "values": [0.1 * i for i in range(1, 12)]},
+            {"field": "fttsmc.k1", "values": [0.01 * i for i in range(1, 52)]},
         ],
     }
     too_big = service.http.post("/api/sweeps", json=grid)
-    assert too_big.status_code == 422 and "the limit is 200" in message(too_big), too_big.text
+    assert too_big.status_code == 422 and "the limit is 1000" in message(too_big), too_big.text
     monte_carlo = {
         "preset": "case2",
         "mode": "monte_carlo",
