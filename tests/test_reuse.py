@@ -63,6 +63,26 @@ def test_a_second_run_in_the_process_is_identical_and_builds_nothing(controller)
         np.testing.assert_array_equal(getattr(second.log, column), getattr(first.log, column), err_msg=column)
 
 
+@pytest.mark.parametrize(
+    "varied",
+    [
+        {"navigation.seed": 7},
+        {"disturbance.phases": [0.3, 1.1, 2.0, 0.5, 4.0, 6.0]},
+        {"initial.eta0": [0.5, -0.2, 0, 0, 0, 0.1]},
+    ],
+    ids=["navigation.seed", "disturbance.phases", "initial.eta0"],
+)
+def test_what_a_study_varies_builds_nothing_new(varied):
+    """A docking study's runs differ in seeds, phases and starts: none of these shapes a graph, so
+    after its first run a study compiles nothing (each new library would cost some 30 s here)."""
+    base = {"duration": 1.0, "navigation.kind": "acoustic"}
+    simulate(load_config("case2", base))
+    graphs, builds = native.GRAPHS.copy(), CACHE.builds.copy()
+    simulate(load_config("case2", {**base, **varied}))
+    assert native.GRAPHS == graphs, f"built again: {dict(native.GRAPHS - graphs)}"
+    assert CACHE.builds == builds, f"built again: {dict(CACHE.builds - builds)}"
+
+
 @pytest.fixture
 def fresh_process(tmp_path, monkeypatch):
     """As in a fresh process with an empty cache; the process's cache is cleared again after the

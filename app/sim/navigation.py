@@ -16,6 +16,7 @@ same on numbers and in the native batch.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import casadi as ca
 import numpy as np
@@ -121,9 +122,11 @@ def navigation_step_function(cfg: NavigationConfig, station: NDArray[np.float64]
 
 
 def navigation_step(cfg: NavigationConfig, station: NDArray[np.float64], T: float) -> ca.Function:
-    """:func:`navigation_step_function` compiled (kept in app.sim.cache)."""
-    key = shape_key(("app.sim.navigation", "app.sim.model"), cfg=cfg, station=tuple(map(float, station)), T=T)
-    return compiled("navigation_step", lambda: navigation_step_function(cfg, station, T), key)
+    """:func:`navigation_step_function` compiled (kept in app.sim.cache). The seed shapes only the noise
+    drawn up front (:func:`navigation_noise`), not the graph: runs that differ in it share one library."""
+    shaping = replace(cfg, seed=0)
+    key = shape_key(("app.sim.navigation", "app.sim.model"), cfg=shaping, station=tuple(map(float, station)), T=T)
+    return compiled("navigation_step", lambda: navigation_step_function(shaping, station, T), key)
 
 
 class Navigation:
