@@ -62,16 +62,19 @@ def _json_default(value: Any) -> Any:
 
 
 def write_csv(path: Path, columns: dict[str, NDArray[Any]]) -> None:
+    """One line per row, each number as ``%.10g`` (10 significant digits; ``nan``, ``inf``) and the phase
+    by name, under a header of the column names: formatted row by row with one format string, which
+    is several times faster than ``numpy.savetxt`` and writes the same bytes as it did."""
     names = list(columns)
-    text = {c: np.char.mod("%.10g", np.asarray(columns[c], dtype=float)) for c in names if c != "phase"}
-    if "phase" in columns:
-        text["phase"] = np.asarray(PHASE_NAMES)[np.asarray(columns["phase"], dtype=np.int64)]
-    rows = np.column_stack([text[c] for c in names])
-
-    def write(tmp: Path) -> None:
-        np.savetxt(tmp, rows, delimiter=",", header=",".join(names), comments="", fmt="%s")
-
-    atomic_write(path, write)
+    line = ",".join("%s" if name == "phase" else "%.10g" for name in names) + "\n"
+    values = [
+        np.asarray(PHASE_NAMES)[np.asarray(columns[name], dtype=np.int64)].tolist()
+        if name == "phase"
+        else np.asarray(columns[name], dtype=float).tolist()
+        for name in names
+    ]
+    text = ",".join(names) + "\n" + "".join(line % row for row in zip(*values, strict=True))
+    atomic_write(path, lambda tmp: tmp.write_text(text, encoding="ascii"))
 
 
 def write_parquet(path: Path, columns: dict[str, NDArray[Any]]) -> None:

@@ -1,16 +1,23 @@
 """The phase column is named in the result files (text in the CSV, a dictionary column in the
-Parquet) and read back as the codes of app.sim.phases.Phase, from files old and new."""
+Parquet) and read back as the codes of app.sim.phases.Phase, from files old and new; the CSV's bytes
+are those numpy.savetxt wrote before."""
 
 from __future__ import annotations
 
 import csv
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
+from hypothesis import given
+from hypothesis import strategies as st
 
-from app.report.writer import PHASE_NAMES, labelled, read_timeseries, write_csv, write_parquet
+from app.config.loader import load_config
+from app.report.writer import PHASE_NAMES, labelled, read_timeseries, timeseries_columns, write_csv, write_parquet
 from app.sim.phases import Phase
+from app.simulate import simulate
 
 COLUMNS = {
     "t": np.array([0.0, 0.1, 0.2, 0.3]),
@@ -48,3 +55,39 @@ def test_labelled_names_codes_once():
     assert table.column("phase").to_pylist() == ["docking", "transition", "search"]
     assert labelled(table).equals(table), "an already labelled table is left as it is"
     assert PHASE_NAMES == ("search", "transition", "docking")
+
+
+def savetxt_csv(path, columns) -> None:
+    """The writer this one replaced (numpy.savetxt of %.10g strings): the oracle for its bytes."""
+    names = list(columns)
+    text = {c: np.char.mod("%.10g", np.asarray(columns[c], dtype=float)) for c in names if c != "phase"}
+    text["phase"] = np.asarray(PHASE_NAMES)[np.asarray(columns["phase"], dtype=np.int64)]
+    rows = np.column_stack([text[c] for c in names])
+    np.savetxt(path, rows, delimiter=",", header=",".join(names), comments="", fmt="%s")
+
+
+AWKWARD = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from([0.0, -0.0, 5e-324, 1e-5, 0.1, 1e16])
+
+
+@given(st.lists(st.tuples(AWKWARD, AWKWARD, st.sampled_from(list(Phase))), max_size=30))
+def test_the_csv_is_byte_for_byte_what_savetxt_wrote(rows):
+    columns = {
+        "t": np.array([r[0] for r in rows], dtype=float),
+        "x": np.array([r[1] for r in rows], dtype=float),
+        "phase": np.array([r[2] for r in rows], dtype=np.int64),
+    }
+    with tempfile.TemporaryDirectory() as folder:
+        write_csv(Path(folder) / "new.csv", columns)
+        savetxt_csv(Path(folder) / "old.csv", columns)
+        new, old = (Path(folder) / "new.csv").read_bytes(), (Path(folder) / "old.csv").read_bytes()
+    assert new == old, (new[:300], old[:300])
+
+
+def test_the_csv_of_a_whole_run_reads_back_the_same_numbers_as_before(tmp_path):
+    """Every column of a real case2 run, as the readers parse it: the same float64 values as savetxt's file."""
+    columns = timeseries_columns(simulate(load_config("case2", {"duration": 0.3})).log)
+    write_csv(tmp_path / "new.csv", columns)
+    savetxt_csv(tmp_path / "old.csv", columns)
+    with open(tmp_path / "new.csv") as new, open(tmp_path / "old.csv") as old:
+        assert list(csv.reader(new)) == list(csv.reader(old))
+    assert (tmp_path / "new.csv").read_bytes() == (tmp_path / "old.csv").read_bytes()
