@@ -4,8 +4,9 @@ Plain ``TypedDict``s, so that a message is an ordinary dict on the way (a multip
 Dask event topic, a websocket's JSON) and a typed one in the code on either side:
 
 - a worker reports :class:`Started`, :class:`Compiling` while it builds the run's native code (a
-  shape's first run in a process), then :class:`Progress` (with a :class:`Frame`) at most
-  ``frame_hz`` times a second, and its executor reports :class:`Finished` with the :class:`Outcome`;
+  shape's first run in a process), then :class:`Progress` (the newest :class:`Frame`, and the frames
+  made since the last report: a job nobody watches batches them; see :mod:`app.api.worker`), and
+  its executor reports :class:`Finished` with the :class:`Outcome`;
 - a websocket client receives :class:`Frame`\\ s, then one :class:`FinalMessage`;
 - a job is in one of :data:`JOB_STATUSES`; :data:`ENDED` are those it never leaves (``GET /api/health``
   serves both lists, so the dashboard reads them instead of keeping a copy).
@@ -121,7 +122,8 @@ class Progress(TypedDict):
     kind: Literal["progress"]
     job: str
     progress: float  # fraction of the samples computed, 0..1
-    frame: Frame
+    frame: Frame  # the newest sample computed
+    earlier: list[Frame]  # frames made since the previous report, before `frame`, in time order
 
 
 class Finished(TypedDict):

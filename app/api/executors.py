@@ -13,7 +13,9 @@ Worker loss, by a stated rule, recorded as a job event:
   move is recorded as a ``rescheduled`` event naming the worker lost and the one that took it over.
 
 Live config edits of a running job reach a local worker through a one-way pipe of its own; the
-Dask executor does not take them.
+Dask executor does not take them. Whether a client watches a job (its frames are sent at once, not
+batched: app.api.worker) reaches a local worker through a shared value, a Dask task through a Dask
+event it polls.
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ from app.messages import Finished, Outcome, WorkerMessage, failure
 from app.simulate import RunResult
 
 Report = Callable[[WorkerMessage], None]
-CANCEL_POLL_S = 0.25  # how often a Dask task asks the scheduler whether it was cancelled
+CANCEL_POLL_S = 0.25  # how often a Dask task asks the scheduler whether it was cancelled, or is watched
 TOPIC = "uuv-jobs"
 PLACED = "placed"  # a Dask task's first message on TOPIC: which worker runs it (kept by the executor)
 STOP_JOIN_S = 5.0  # how long a stopping executor waits for its workers (all together) before killing them
@@ -68,6 +70,10 @@ class Executor(Protocol):
         """Hand dotted overrides to the running job; False if this executor cannot reach it."""
         ...
 
+    def watch(self, job_id: str, watched: bool) -> None:
+        """Tell the running job whether a client watches it now."""
+        ...
+
     async def stop(self) -> None: ...
 
 
@@ -81,7 +87,7 @@ def _pending_updates(edits: Connection, seq: int) -> dict[str, Any] | None:
     return merged or None
 
 
-def _worker_main(conn: Connection, cancel_seq: Any, edits: Connection) -> None:
+def _worker_main(conn: Connection, cancel_seq: Any, edits: Connection, watched_seq: Any) -> None:
     """A local worker process: run job after job received on ``conn`` until it receives None.
 
     Ctrl-C in a terminal reaches the whole process group: the worker ignores it, and the server,
@@ -92,13 +98,18 @@ def _worker_main(conn: Connection, cancel_seq: Any, edits: Connection) -> None:
     while (item := conn.recv()) is not None:
         seq, spec = item
         outcome = run_and_write(
-            spec, conn.send, partial(_is_cancelled, cancel_seq, seq), partial(_pending_updates, edits, seq)
+            spec,
+            conn.send,
+            partial(_names, cancel_seq, seq),
+            partial(_pending_updates, edits, seq),
+            partial(_names, watched_seq, seq),
         )
         conn.send(Finished(kind="finished", job=spec.job_id, outcome=outcome))
 
 
-def _is_cancelled(cancel_seq: Any, seq: int) -> bool:
-    return bool(cancel_seq.value == seq)
+def _names(flag: Any, seq: int) -> bool:
+    """Whether the shared ``flag`` (the seq of the job it is raised for) is raised for job ``seq``."""
+    return bool(flag.value == seq)
 
 
 def _worker_lost(pid: int | None, code: int | None, last_t: float, sample_time: float) -> JobEvent:
@@ -124,8 +135,11 @@ class _Slot:
     def __init__(self, ctx: Any) -> None:
         self.conn, child = ctx.Pipe(duplex=True)
         self.cancel_seq = ctx.RawValue("q", -1)  # lock-free: a killed worker cannot hold it
+        self.watched_seq = ctx.RawValue("q", -1)  # the job a client watches
         edits, self.edits = ctx.Pipe(duplex=False)  # live config edits, tagged with the job's seq
-        self.process = ctx.Process(target=_worker_main, args=(child, self.cancel_seq, edits), daemon=True)
+        self.process = ctx.Process(
+            target=_worker_main, args=(child, self.cancel_seq, edits, self.watched_seq), daemon=True
+        )
         self.process.start()
         child.close()
         edits.close()
@@ -184,6 +198,12 @@ class LocalExecutor:
             except OSError:
                 return False  # the worker just died: the listener fails its job
             return True
+
+    def watch(self, job_id: str, watched: bool) -> None:
+        with self._lock:
+            for slot in self._slots:
+                if slot.job == job_id:
+                    slot.watched_seq.value = slot.seq if watched else -1
 
     def _listen(self) -> None:
         """Forward the workers' messages; replace a worker that died and fail its job."""
@@ -252,23 +272,34 @@ def _cancel_event_name(job_id: str) -> str:
     return f"uuv-cancel-{job_id}"
 
 
+def _watch_event_name(job_id: str) -> str:
+    return f"uuv-watch-{job_id}"
+
+
 def dask_task(spec: JobSpec) -> RunResult | Outcome:
     """The Dask task of one job: returns the full RunResult (or a failure outcome) to the server."""
     from distributed import Event, get_worker
 
     worker = get_worker()
     worker.log_event(TOPIC, {"kind": PLACED, "job": spec.job_id, "worker": worker.address})
-    cancel_event = Event(_cancel_event_name(spec.job_id))
-    last_poll, was_cancelled = 0.0, False
+    cancel_event, watch_event = Event(_cancel_event_name(spec.job_id)), Event(_watch_event_name(spec.job_id))
+    last_poll, was_cancelled, is_watched = 0.0, False, False
 
-    def cancelled() -> bool:
-        nonlocal last_poll, was_cancelled
+    def poll() -> None:
+        nonlocal last_poll, was_cancelled, is_watched
         now = time.monotonic()
         if not was_cancelled and now - last_poll >= CANCEL_POLL_S:
-            last_poll, was_cancelled = now, cancel_event.is_set()
+            last_poll, was_cancelled, is_watched = now, cancel_event.is_set(), watch_event.is_set()
+
+    def cancelled() -> bool:
+        poll()
         return was_cancelled
 
-    return simulate_job(spec, lambda message: worker.log_event(TOPIC, message), cancelled)
+    def watched() -> bool:
+        poll()
+        return is_watched
+
+    return simulate_job(spec, lambda message: worker.log_event(TOPIC, message), cancelled, watched=watched)
 
 
 class DaskExecutor:
@@ -285,6 +316,7 @@ class DaskExecutor:
         self.capacity = capacity
         self._tasks: dict[str, asyncio.Task[None]] = {}
         self._placed: dict[str, list[str]] = {}  # job -> the workers its task was started on, in order
+        self._watched: set[str] = set()  # jobs whose watch event is set (cleared when they end)
         self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="uuv-write")
 
     async def start(self, report: Report) -> None:
@@ -317,6 +349,8 @@ class DaskExecutor:
         finally:
             self._tasks.pop(spec.job_id, None)
             self._placed.pop(spec.job_id, None)
+            if spec.job_id in self._watched:
+                self._set_watch(spec.job_id, False)
         outcome["events"][:0] = [_rescheduled(lost, new) for lost, new in pairwise(placed)]
         self._report(Finished(kind="finished", job=spec.job_id, outcome=outcome))
 
@@ -341,6 +375,17 @@ class DaskExecutor:
 
     def update(self, job_id: str, overrides: dict[str, Any]) -> bool:
         return False  # Dask tasks take no live edits: the caller restarts the job instead
+
+    def watch(self, job_id: str, watched: bool) -> None:
+        if job_id in self._tasks:
+            self._set_watch(job_id, watched)
+
+    def _set_watch(self, job_id: str, watched: bool) -> None:
+        from distributed import Event
+
+        event = Event(_watch_event_name(job_id), client=self._client)
+        asyncio.ensure_future(event.set() if watched else event.clear())
+        (self._watched.add if watched else self._watched.discard)(job_id)
 
     async def stop(self) -> None:
         from distributed import Event

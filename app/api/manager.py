@@ -3,7 +3,9 @@ and the live streams of running jobs.
 
 It lives on the server's event loop; executors report to it from any thread through
 :meth:`JobManager.report`. Only ``executor.capacity`` jobs are handed out at once, the rest wait
-here (in submission order), so a cancelled queued job never reaches a worker.
+here (in submission order), so a cancelled queued job never reaches a worker. What the workers
+report while they run (their start, their progress) is written for every running job together, in
+one transaction a second; a job's end at once, its events in one statement.
 """
 
 from __future__ import annotations
@@ -11,16 +13,16 @@ from __future__ import annotations
 import asyncio
 import math
 import sys
-import time
 import traceback
 import uuid
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from datetime import datetime, timedelta
+from functools import partial
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import insert, select, update
 from sqlalchemy.exc import SQLAlchemyError
 from sqlalchemy.orm import Session
 
@@ -36,7 +38,7 @@ from app.config.loader import ConfigError, apply_overrides, config_to_dict, in_f
 from app.config.schema import RunConfig
 from app.messages import ACTIVE, ENDED, CompileStatus, JobStatus, Metrics, Outcome, WorkerMessage, final_message
 
-PROGRESS_SAVE_S = 1.0  # a running job's progress is written to the database at most this often
+PROGRESS_SAVE_S = 1.0  # how often the running jobs' start times and progress are written, all in one transaction
 UPDATE_LEAD = 50  # fewest samples promised for a live edit to reach the worker (k_T1/k_T2 closer need a restart)
 EDIT_REACH_S = 0.5  # wall-clock time budgeted for it to get there: a fast job's lead is what it runs meanwhile
 INTERRUPTED = "the server stopped while the job was running; POST /api/jobs/{id}/rerun runs it again"
@@ -78,11 +80,12 @@ class JobManager:
         self.progress: dict[str, float] = {}
         self.compiling: dict[str, CompileStatus] = {}  # a running job still building its native code
         self.streams: dict[str, JobStream] = {}
-        self._saved_at: dict[str, float] = {}
+        self._unsaved: dict[str, dict[str, Any]] = {}  # running job -> columns reported and not yet written
         self.live_configs: dict[str, RunConfig] = {}  # a running job's config with the live edits sent so far
         self.owners: dict[str, str] = {}  # queued or running job -> the client that asked (for its limit)
         self._loop: asyncio.AbstractEventLoop | None = None
         self._pruner: asyncio.Task[None] | None = None
+        self._saver: asyncio.Task[None] | None = None
 
     # lifecycle
 
@@ -92,16 +95,19 @@ class JobManager:
         self._recover()
         await self.executor.start(self.report)
         self._dispatch()
+        self._saver = asyncio.create_task(self._save_every(PROGRESS_SAVE_S))
         if self.settings.keep_days is not None:
             self._pruner = asyncio.create_task(self._prune_every(PRUNE_EVERY_S, self.settings.keep_days))
 
     async def stop(self) -> None:
         """Stop the executor; jobs still running are marked interrupted (their half-written result
         folders removed), queued ones stay queued."""
-        if self._pruner is not None:
-            self._pruner.cancel()
+        for task in (self._pruner, self._saver):
+            if task is not None:
+                task.cancel()
         await self.executor.stop()
         self.store.remove_partials()
+        self._save_unsaved()
         with self.db.session() as session, session.begin():
             for job_id in self.running:
                 row = session.get(JobRow, job_id)
@@ -118,8 +124,7 @@ class JobManager:
                 self._interrupt(row)
             queued = session.scalars(select(JobRow.id).where(JobRow.status == "queued").order_by(JobRow.created_at))
             for job_id in queued:
-                self.pending.append(job_id)
-                self.streams[job_id] = JobStream(self.settings.history_frames)
+                self._enqueue(job_id)
 
     @staticmethod
     def _interrupt(row: JobRow) -> None:
@@ -242,8 +247,10 @@ class JobManager:
             if job_id not in self.running:
                 raise JobConflict(f"job {job_id} is {row.status}; only a running job takes live edits")
             submitted = validate(row.config)
+            paced = (row.request or {}).get("pace") or 0.0
         stream = self.streams.get(job_id)
         last_t, pace, age = stream.position() if stream is not None else (0.0, 0.0, 0.0)
+        pace = pace or paced  # before the stream has measured it (an unwatched job reports a few times a second)
         k_now = round((last_t + pace * age) / submitted.T) + 1  # where the job is by now, at its recent pace
         k_next = k_now + max(UPDATE_LEAD, math.ceil(pace * EDIT_REACH_S / submitted.T))
         current = self.live_configs.get(job_id) or in_force(submitted, before=k_next)  # its schedule so far
@@ -289,30 +296,44 @@ class JobManager:
 
     def _enqueue(self, job_id: str) -> None:
         self.pending.append(job_id)
-        self.streams[job_id] = JobStream(self.settings.history_frames)
+        self.streams[job_id] = JobStream(self.settings.history_frames, on_watch=partial(self._watch, job_id))
+
+    def _watch(self, job_id: str, watched: bool) -> None:
+        """A client started (or the last one stopped) following the job: tell it if it runs."""
+        if job_id in self.running:
+            self.executor.watch(job_id, watched)
 
     def _dispatch(self) -> dict[str, datetime]:
-        """Hand queued jobs to free workers; the ids handed out, with their start time."""
+        """Hand queued jobs to free workers (marked running in one transaction); the ids handed out,
+        with their start time."""
+        if not self.pending or len(self.running) >= self.executor.capacity:
+            return {}
         dispatched: dict[str, datetime] = {}
-        while self.pending and len(self.running) < self.executor.capacity:
-            job_id = self.pending.popleft()
-            with self.db.session() as session, session.begin():
+        specs: list[JobSpec] = []
+        with self.db.session() as session, session.begin():
+            while self.pending and len(self.running) + len(specs) < self.executor.capacity:
+                job_id = self.pending.popleft()
                 row = session.get(JobRow, job_id)
                 if row is None or row.status != "queued":
                     continue
                 dispatched[job_id] = utcnow()  # the worker's "started" message refines it
                 row.status, row.started_at = "running", dispatched[job_id]
-                spec = JobSpec(
-                    job_id,
-                    row.config,
-                    str(self.store.job_dir(job_id)),
-                    row.figures,
-                    self.settings.frame_hz,
-                    pace=(row.request or {}).get("pace"),
+                specs.append(
+                    JobSpec(
+                        job_id,
+                        row.config,
+                        str(self.store.job_dir(job_id)),
+                        row.figures,
+                        self.settings.frame_hz,
+                        pace=(row.request or {}).get("pace"),
+                    )
                 )
-            self.running.add(job_id)
-            self.progress[job_id] = 0.0
+        for spec in specs:
+            self.running.add(spec.job_id)
+            self.progress[spec.job_id] = 0.0
             self.executor.submit(spec)
+            if self.streams[spec.job_id].watched:  # a client came while it was queued
+                self.executor.watch(spec.job_id, True)
         return dispatched
 
     # reports from the executor
@@ -332,39 +353,52 @@ class JobManager:
         if job_id not in self.running:
             return  # a late message about a job that ended already
         if message["kind"] == "started":
-            self._save(job_id, started_at=utcnow())
+            self._unsaved.setdefault(job_id, {})["started_at"] = utcnow()
         elif message["kind"] == "compiling":
             self.compiling[job_id] = message["status"]
         elif message["kind"] == "progress":
             self.compiling.pop(job_id, None)
             self.progress[job_id] = message["progress"]
-            self.streams[job_id].publish(message["frame"], message["progress"])
-            now = time.monotonic()
-            if now - self._saved_at.get(job_id, 0.0) >= PROGRESS_SAVE_S:
-                self._saved_at[job_id] = now
-                self._save(job_id, progress=message["progress"])
+            self.streams[job_id].publish(message["frame"], message["progress"], message["earlier"])
+            self._unsaved.setdefault(job_id, {})["progress"] = message["progress"]
         elif message["kind"] == "finished":
             self._finish(job_id, message["outcome"])
 
-    def _save(self, job_id: str, **values: Any) -> None:
+    async def _save_every(self, period_s: float) -> None:
+        """Write what the running jobs reported every ``period_s``."""
+        while True:
+            await asyncio.sleep(period_s)
+            try:
+                self._save_unsaved()
+            except SQLAlchemyError:  # the database refused (a full disk): the next pass writes newer values
+                traceback.print_exc()
+
+    def _save_unsaved(self) -> None:
+        """Write the start times and progress reported since the last call, for every job in one transaction."""
+        unsaved, self._unsaved = self._unsaved, {}
+        if not unsaved:
+            return
         with self.db.session() as session, session.begin():
-            row = session.get(JobRow, job_id)
-            if row is not None:
-                for name, value in values.items():
-                    setattr(row, name, value)
+            for job_id, values in unsaved.items():
+                session.execute(update(JobRow).where(JobRow.id == job_id).values(**values))
 
     def _finish(self, job_id: str, outcome: Outcome) -> None:
         self.running.discard(job_id)
         progress = 1.0 if outcome["status"] == "succeeded" else self.progress.get(job_id, 0.0)
+        unsaved = self._unsaved.pop(job_id, {})
         try:
             with self.db.session() as session, session.begin():
                 row = session.get(JobRow, job_id)
                 if row is not None:
+                    for name, value in unsaved.items():
+                        setattr(row, name, value)
                     row.status, row.reason, row.metrics = outcome["status"], outcome["reason"], outcome["metrics"]
                     row.version, row.progress, row.finished_at = outcome["version"], progress, utcnow()
-                    row.events = [EventRow(**asdict(event)) for event in outcome["events"]]
                     if outcome["edits"] is not None:  # the config as submitted, with the schedule it ran
                         row.config = {**row.config, "edits": outcome["edits"]}
+                    if outcome["events"]:  # in one statement: a run may record hundreds
+                        events = [{"job_id": job_id, **asdict(event)} for event in outcome["events"]]
+                        session.execute(insert(EventRow), events)
         except SQLAlchemyError as exc:  # the database refused the write (a full disk): the queue goes on
             print(
                 f"job {job_id} ended {outcome['status']}, but that could not be stored ({exc}); it stays "
@@ -379,7 +413,7 @@ class JobManager:
         self.owners.pop(job_id, None)
         self.progress.pop(job_id, None)
         self.compiling.pop(job_id, None)
-        self._saved_at.pop(job_id, None)
+        self._unsaved.pop(job_id, None)
         self.live_configs.pop(job_id, None)
         stream = self.streams.pop(job_id, None)
         if stream is not None:

@@ -3,7 +3,8 @@
 Each client has one bounded slot (the newest frame) that its own sender drains at the client's
 rate: a slow client only gets fewer live frames; it never holds up the job, the server or other
 clients. A bounded history of frames serves what a client's rate skipped (and a late joiner's
-replay), within the client's :class:`ReplayBudget`.
+replay), within the client's :class:`ReplayBudget`. The stream tells its owner when its first client
+comes and its last one goes (``on_watch``): a job nobody watches reports its frames in batches.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import asyncio
 import math
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from app.decimation import spread
 from app.messages import FinalMessage, Frame
@@ -76,7 +77,8 @@ class ReplayBudget:
 class JobStream:
     """The frames of one queued or running job: a bounded history and the live subscribers."""
 
-    def __init__(self, history_limit: int) -> None:
+    def __init__(self, history_limit: int, on_watch: Callable[[bool], None] | None = None) -> None:
+        self.on_watch = on_watch  # called with True when the first subscriber comes, False when the last goes
         self.history: list[Frame] = []
         self.history_limit = history_limit
         self.progress = 0.0  # the share of the run's samples computed by the newest frame (1: all of them)
@@ -84,15 +86,17 @@ class JobStream:
         self.final: FinalMessage | None = None
         self._arrivals: deque[tuple[float, float]] = deque()  # (monotonic arrival, frame t) of recent frames
 
-    def publish(self, frame: Frame, progress: float) -> None:
-        """A new frame, computed when ``progress`` of the run was (0 < progress <= 1)."""
+    def publish(self, frame: Frame, progress: float, earlier: Sequence[Frame] = ()) -> None:
+        """A new frame, computed when ``progress`` of the run was (0 < progress <= 1), after the
+        frames ``earlier`` (those of a batch that came with it, for the history only)."""
         now = time.monotonic()
         self._arrivals.append((now, float(frame["t"])))
         while now - self._arrivals[0][0] > RATE_WINDOW_S:
             self._arrivals.popleft()
         self.progress = progress
+        self.history.extend(earlier)
         self.history.append(frame)
-        if len(self.history) > self.history_limit:
+        while len(self.history) > self.history_limit:
             thinned = self.history[::2]  # thin out evenly, keeping the first and the newest frame
             if thinned[-1] is not frame:
                 thinned.append(frame)
@@ -124,12 +128,23 @@ class JobStream:
         subscriber = Subscriber()
         if self.final is not None:
             subscriber.close(self.final)
-        else:
-            self.subscribers.add(subscriber)
+            return subscriber
+        self.subscribers.add(subscriber)
+        if len(self.subscribers) == 1 and self.on_watch is not None:
+            self.on_watch(True)
         return subscriber
 
     def unsubscribe(self, subscriber: Subscriber) -> None:
+        if subscriber not in self.subscribers:
+            return
         self.subscribers.discard(subscriber)
+        if not self.subscribers and self.on_watch is not None:
+            self.on_watch(False)
+
+    @property
+    def watched(self) -> bool:
+        """Whether a client follows the job now."""
+        return bool(self.subscribers)
 
     def close(self, final: FinalMessage) -> None:
         self.final = final

@@ -1,16 +1,22 @@
 """What runs inside a worker (a local process or a Dask task): one job, start to end.
 
 The worker reports through ``send`` (the typed dicts of :mod:`app.messages`, so they cross a
-multiprocessing pipe or a Dask event topic alike), learns of a cancellation through ``cancelled``
-and of live config edits through ``updates`` (dotted overrides, or None; see
-:func:`app.simulate.simulate`): a :class:`~app.messages.Started`, then :class:`~app.messages.Progress`
-at most ``frame_hz`` times a second, and at every 1/:data:`PROGRESS_FRAMES` of the run however fast
-it computes (the stream's history, a late joiner's replay, then covers a run that took 30 ms), and it
+multiprocessing pipe or a Dask event topic alike), learns of a cancellation through ``cancelled``,
+of live config edits through ``updates`` (dotted overrides, or None; see
+:func:`app.simulate.simulate`) and of whether anyone watches the job (a websocket or scene client)
+through ``watched``: a :class:`~app.messages.Started`, then :class:`~app.messages.Progress`, and it
 returns the :class:`~app.messages.Outcome`.
+
+Frames are made at every 1/:data:`PROGRESS_FRAMES` of the run however fast it computes (the
+stream's history, a late joiner's replay, then covers a run that took 30 ms). A watched job sends
+each at once, and more, at most ``frame_hz`` a second; a job nobody watches sends them in batches
+(:attr:`~app.messages.Progress.earlier`), at most :data:`UNWATCHED_HZ` reports a second plus one at
+every 1/:data:`UNWATCHED_REPORTS` of the run: a study's jobs cost the server a few messages each.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import threading
@@ -23,7 +29,7 @@ from typing import Any
 
 from app.api.disk import disk_full_message, is_disk_full
 from app.config.loader import validate
-from app.messages import EditRecord, Outcome, WorkerMessage, failure
+from app.messages import EditRecord, Frame, Outcome, WorkerMessage, failure
 from app.prepare import prepare
 from app.report.files import FIGURES_DIR
 from app.report.frames import frame_from_log
@@ -35,6 +41,8 @@ from app.simulate import RunResult, UpdateSource, simulate
 Send = Callable[[WorkerMessage], None]
 CALLBACK_EVERY = 10  # samples between progress callbacks
 PROGRESS_FRAMES = 100  # a frame at least at every 1/100 of a run: at most 100 more a job than frame_hz sends
+UNWATCHED_HZ = 4.0  # most reports a second of a job nobody watches (its frames batched)
+UNWATCHED_REPORTS = 10  # and one at least at every 1/10 of its run, however fast it computes
 PARTIAL = ".partial"  # a job folder being written (see app/api/storage.py); renamed when complete
 ORPHAN_POLL_S = 0.2  # how often a local worker checks that the server that started it is alive
 
@@ -64,18 +72,23 @@ def outcome_of(result: RunResult) -> Outcome:
 
 
 def simulate_job(
-    spec: JobSpec, send: Send, cancelled: Callable[[], bool], updates: UpdateSource | None = None
+    spec: JobSpec,
+    send: Send,
+    cancelled: Callable[[], bool],
+    updates: UpdateSource | None = None,
+    watched: Callable[[], bool] = lambda: True,
 ) -> RunResult | Outcome:
     """Run the job's simulation with live progress; a failure outcome instead if it cannot start."""
     send({"kind": "started", "job": spec.job_id})
     min_gap = 1.0 / spec.frame_hz
-    last_sent: float | None = None  # when the last frame went out, and the samples run then
-    sent_n = 0
+    last_made, made_n = -math.inf, -1  # when the last frame was made, and the samples run then (none yet)
+    batch: list[Frame] = []  # frames made and not sent yet (nobody watched)
+    reported_at, reported_progress = -math.inf, 0.0  # when the last report went, and the progress it carried
     paced_from: float | None = None  # when sample 0 ran, as if at `pace`; set once the run is built
     sample_time = float(spec.config["T"])
 
     def callback(log: RunLog) -> bool:
-        nonlocal last_sent, sent_n, paced_from
+        nonlocal last_made, made_n, reported_at, reported_progress, paced_from
         if spec.pace is not None:  # hold the run back to `pace` times real time, from its first samples
             if paced_from is None:  # not from the submission: a run that compiled first must not sprint after
                 paced_from = time.perf_counter() - log.n * sample_time / spec.pace
@@ -83,17 +96,28 @@ def simulate_job(
             if ahead > 0:
                 time.sleep(ahead)
         now, total = time.perf_counter(), log.t.size
-        due = last_sent is None or now - last_sent >= min_gap or PROGRESS_FRAMES * (log.n - sent_n) >= total
-        if due or log.n == total:
-            last_sent, sent_n = now, log.n
+        live, last, progress = watched(), log.n == total, log.n / total
+        on_grid = made_n < 0 or PROGRESS_FRAMES * (log.n - made_n) >= total
+        if live:
+            due = on_grid or last or now - last_made >= min_gap
+        else:  # a report ends with the current sample, so that the server knows where the run is
+            checkpoint = int(UNWATCHED_REPORTS * progress) > int(UNWATCHED_REPORTS * reported_progress)
+            due = last or checkpoint or now - reported_at >= 1.0 / UNWATCHED_HZ
+        if on_grid or due:
+            last_made, made_n = now, log.n
+            batch.append(frame_from_log(log, log.n - 1))
+        if due:
+            reported_at, reported_progress = now, progress
             send(
                 {
                     "kind": "progress",
                     "job": spec.job_id,
-                    "progress": log.n / total,
-                    "frame": frame_from_log(log, log.n - 1),
+                    "progress": progress,
+                    "frame": batch[-1],
+                    "earlier": batch[:-1],
                 }
             )
+            batch.clear()
         return not cancelled()
 
     try:
@@ -133,10 +157,14 @@ def write_results(result: RunResult, out_dir: Path, figures: bool) -> None:
 
 
 def run_and_write(
-    spec: JobSpec, send: Send, cancelled: Callable[[], bool], updates: UpdateSource | None = None
+    spec: JobSpec,
+    send: Send,
+    cancelled: Callable[[], bool],
+    updates: UpdateSource | None = None,
+    watched: Callable[[], bool] = lambda: True,
 ) -> Outcome:
     """Run the job and write its result files into ``spec.out_dir`` (the local executor)."""
-    result = simulate_job(spec, send, cancelled, updates)
+    result = simulate_job(spec, send, cancelled, updates, watched)
     if isinstance(result, dict):
         return result
     try:
