@@ -7,9 +7,11 @@ of live config edits through ``updates`` (dotted overrides, or None; see
 through ``watched``: a :class:`~app.messages.Started`, then :class:`~app.messages.Progress`, and it
 returns the :class:`~app.messages.Outcome`.
 
-Frames are made at every 1/:data:`PROGRESS_FRAMES` of the run however fast it computes (the
-stream's history, a late joiner's replay, then covers a run that took 30 ms). A watched job sends
-each at once, and more, at most ``frame_hz`` a second; a job nobody watches sends them in batches
+The run calls back every :data:`CALLBACK_EVERY` samples (a native batch's length: none is cut
+short; a paced run every :data:`PACED_CALLBACK_EVERY`). Frames are made from the run's log at every
+1/:data:`PROGRESS_FRAMES` of the run however fast it computes (the stream's history, a late joiner's
+replay, then covers a run that took 30 ms). A watched job sends each at once, and more, at most
+``frame_hz`` a second; a job nobody watches sends them in batches
 (:attr:`~app.messages.Progress.earlier`), at most :data:`UNWATCHED_HZ` reports a second plus one at
 every 1/:data:`UNWATCHED_REPORTS` of the run: a study's jobs cost the server a few messages each.
 """
@@ -29,6 +31,7 @@ from typing import Any
 
 from app.api.disk import disk_full_message, is_disk_full
 from app.config.loader import validate
+from app.control.fused import BATCH
 from app.messages import EditRecord, Frame, Outcome, WorkerMessage, failure
 from app.prepare import prepare
 from app.report.files import FIGURES_DIR
@@ -39,7 +42,8 @@ from app.sim.runner import RunLog
 from app.simulate import RunResult, UpdateSource, simulate
 
 Send = Callable[[WorkerMessage], None]
-CALLBACK_EVERY = 10  # samples between progress callbacks
+CALLBACK_EVERY = BATCH  # samples between the callbacks of a run
+PACED_CALLBACK_EVERY = 10  # of a paced run (it sleeps between them anyway): smoother live frames, quicker edits
 PROGRESS_FRAMES = 100  # a frame at least at every 1/100 of a run: at most 100 more a job than frame_hz sends
 UNWATCHED_HZ = 4.0  # most reports a second of a job nobody watches (its frames batched)
 UNWATCHED_REPORTS = 10  # and one at least at every 1/10 of its run, however fast it computes
@@ -71,6 +75,47 @@ def outcome_of(result: RunResult) -> Outcome:
     }
 
 
+class _Reports:
+    """The frames and progress reports of one run, made at its callbacks (see the module's docstring)."""
+
+    def __init__(self, spec: JobSpec, send: Send, watched: Callable[[], bool]) -> None:
+        self.job, self.send, self.watched, self.min_gap = spec.job_id, send, watched, 1.0 / spec.frame_hz
+        self.grid_row = 0  # the next row of the grid at every 1/PROGRESS_FRAMES of the run
+        self.made_at = -math.inf  # when the newest frame was made
+        self.batch: list[tuple[float, Frame]] = []  # (progress, frame) made and not sent yet
+        self.reported_at, self.reported_progress = -math.inf, 0.0  # the last batch sent
+
+    def __call__(self, log: RunLog) -> None:
+        now, total, current = time.perf_counter(), log.t.size, log.n - 1
+        live, progress = self.watched(), log.n / total
+        rows = []
+        while self.grid_row <= current:
+            rows.append(self.grid_row)
+            self.grid_row += math.ceil(total / PROGRESS_FRAMES)
+        if live:
+            wanted = now - self.made_at >= self.min_gap
+        else:  # a batch ends with the current sample, so that the server knows where the run is
+            checkpoint = int(UNWATCHED_REPORTS * progress) > int(UNWATCHED_REPORTS * self.reported_progress)
+            wanted = checkpoint or now - self.reported_at >= 1.0 / UNWATCHED_HZ
+        due = wanted or log.n == total
+        if due and (not rows or rows[-1] != current):
+            rows.append(current)
+        if rows:
+            self.made_at = now
+            self.batch += [((k + 1) / total, frame_from_log(log, k)) for k in rows]
+        if live:
+            for share, frame in self.batch:
+                self._report(share, frame, [])
+            self.batch.clear()
+        elif due:
+            self.reported_at, self.reported_progress = now, progress
+            self._report(progress, self.batch[-1][1], [frame for _, frame in self.batch[:-1]])
+            self.batch.clear()
+
+    def _report(self, progress: float, frame: Frame, earlier: list[Frame]) -> None:
+        self.send({"kind": "progress", "job": self.job, "progress": progress, "frame": frame, "earlier": earlier})
+
+
 def simulate_job(
     spec: JobSpec,
     send: Send,
@@ -80,44 +125,19 @@ def simulate_job(
 ) -> RunResult | Outcome:
     """Run the job's simulation with live progress; a failure outcome instead if it cannot start."""
     send({"kind": "started", "job": spec.job_id})
-    min_gap = 1.0 / spec.frame_hz
-    last_made, made_n = -math.inf, -1  # when the last frame was made, and the samples run then (none yet)
-    batch: list[Frame] = []  # frames made and not sent yet (nobody watched)
-    reported_at, reported_progress = -math.inf, 0.0  # when the last report went, and the progress it carried
+    reports = _Reports(spec, send, watched)
     paced_from: float | None = None  # when sample 0 ran, as if at `pace`; set once the run is built
     sample_time = float(spec.config["T"])
 
     def callback(log: RunLog) -> bool:
-        nonlocal last_made, made_n, reported_at, reported_progress, paced_from
+        nonlocal paced_from
         if spec.pace is not None:  # hold the run back to `pace` times real time, from its first samples
             if paced_from is None:  # not from the submission: a run that compiled first must not sprint after
                 paced_from = time.perf_counter() - log.n * sample_time / spec.pace
             ahead = log.n * sample_time / spec.pace - (time.perf_counter() - paced_from)
             if ahead > 0:
                 time.sleep(ahead)
-        now, total = time.perf_counter(), log.t.size
-        live, last, progress = watched(), log.n == total, log.n / total
-        on_grid = made_n < 0 or PROGRESS_FRAMES * (log.n - made_n) >= total
-        if live:
-            due = on_grid or last or now - last_made >= min_gap
-        else:  # a report ends with the current sample, so that the server knows where the run is
-            checkpoint = int(UNWATCHED_REPORTS * progress) > int(UNWATCHED_REPORTS * reported_progress)
-            due = last or checkpoint or now - reported_at >= 1.0 / UNWATCHED_HZ
-        if on_grid or due:
-            last_made, made_n = now, log.n
-            batch.append(frame_from_log(log, log.n - 1))
-        if due:
-            reported_at, reported_progress = now, progress
-            send(
-                {
-                    "kind": "progress",
-                    "job": spec.job_id,
-                    "progress": progress,
-                    "frame": batch[-1],
-                    "earlier": batch[:-1],
-                }
-            )
-            batch.clear()
+        reports(log)
         return not cancelled()
 
     try:
@@ -128,7 +148,8 @@ def simulate_job(
                 {"kind": "compiling", "job": spec.job_id, "status": {"built": ready, "total": total}}
             ),
         )
-        return simulate(cfg, callback=callback, callback_every=CALLBACK_EVERY, updates=updates)
+        every = CALLBACK_EVERY if spec.pace is None else PACED_CALLBACK_EVERY
+        return simulate(cfg, callback=callback, callback_every=every, updates=updates)
     except Exception as exc:  # noqa: BLE001 - any error of a run is reported as that job's failure
         traceback.print_exc()
         return failure(f"{type(exc).__name__}: {exc}")
