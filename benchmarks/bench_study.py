@@ -5,8 +5,10 @@ default local workers, 2 here, or a local Dask cluster with ``--dask``; the 3D s
 ``uuv serve`` starts it; figures off), and one process looping ``simulate`` + ``write_run`` over the
 configs the service ran (read back from it). Printed: both times, their ratio (the service's
 throughput over the one process's), ``GET /api/health`` latency (p50, p99, max) polled every 50 ms
-throughout the study, the server's resident memory at the start, middle and end of the study, and
-the CPU the server process and its workers used.
+throughout the study, the server's resident memory at the start, middle and end of the study, the
+CPU the server process and its workers used (in cores, and in CPU seconds per job beside the one
+process's: on a machine shared with other work, these show the service's own costs whatever the
+load), and the server's CPU while idle with the 3D scene on, before the study.
 
 The study is followed through ``GET /api/health`` (queued and running counts) only: the sweep's own
 ``GET /api/sweeps/{id}`` rebuilds its table, and is read once, at the end.
@@ -35,6 +37,7 @@ import psutil
 from tests.probe import ServiceProcess
 
 HEALTH_EVERY_S = 0.05
+IDLE_S = 5.0  # how long the idle server's CPU is measured, before the study
 MIB = 1 << 20
 
 
@@ -133,6 +136,9 @@ def through_service(jobs: int, workers: int, duration: float | None, dask: bool)
         server = stack.enter_context(ServiceProcess(data, workers=workers, extra=extra, scene=True))
         client = stack.enter_context(httpx.Client(base_url=server.base, timeout=120))
         warm(client, workers, duration)
+        idle_before = cpu_seconds(server)[0]
+        time.sleep(IDLE_S)
+        idle = (cpu_seconds(server)[0] - idle_before) / IDLE_S
         watch, stop = Watch(), threading.Event()
         poller = threading.Thread(target=watch_health, args=(server, jobs, watch, stop), daemon=True)
         cpu_before, load_before = cpu_seconds(server), os.getloadavg()[0]
@@ -153,6 +159,7 @@ def through_service(jobs: int, workers: int, duration: float | None, dask: bool)
             raise RuntimeError(f"{len(failed)} study jobs failed: {failed[:3]}")
         configs = [client.get(f"/api/jobs/{row['job_id']}/config").json() for row in table["rows"]]
     lat = sorted(watch.latencies)
+    server_cpu, workers_cpu = (after - before for after, before in zip(cpu_after, cpu_before, strict=True))
     return {
         "elapsed_s": elapsed,
         "configs": configs,
@@ -164,9 +171,14 @@ def through_service(jobs: int, workers: int, duration: float | None, dask: bool)
             "failures": watch.failures[:5],
         },
         "server_rss_mib": {k: round(v / MIB, 1) for k, v in watch.rss.items()},
+        "server_idle_cores": round(idle, 3),
         "cpu_cores": {
-            "server": round((cpu_after[0] - cpu_before[0]) / elapsed, 2),
-            "workers": round((cpu_after[1] - cpu_before[1]) / elapsed, 2) if not dask else None,
+            "server": round(server_cpu / elapsed, 2),
+            "workers": None if dask else round(workers_cpu / elapsed, 2),
+        },
+        "cpu_s_per_job": {
+            "server": round(server_cpu / jobs, 3),
+            "workers": None if dask else round(workers_cpu / jobs, 3),
         },
         "load_average": [round(load_before, 2), round(load_after, 2)],
     }
@@ -179,17 +191,21 @@ def in_one_process(configs: list[dict[str, Any]]) -> dict[str, Any]:
     from app.simulate import simulate
 
     runs = [validate(config) for config in configs]
-    load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as out:
         write_run(simulate(runs[0]), Path(out) / "warm", figures=False)  # as the service's workers are warm
+        load_before, cpu_before = os.getloadavg()[0], time.process_time()
         start = time.perf_counter()
         for i, cfg in enumerate(runs):
             result = simulate(cfg)
             if result.status != "succeeded":
                 raise RuntimeError(f"run {i} {result.status}: {result.reason}")
             write_run(result, Path(out) / str(i), figures=False)
-        elapsed = time.perf_counter() - start
-    return {"elapsed_s": elapsed, "load_average": [round(load_before, 2), round(os.getloadavg()[0], 2)]}
+        elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_before
+    return {
+        "elapsed_s": elapsed,
+        "cpu_s_per_job": round(cpu / len(runs), 3),
+        "load_average": [round(load_before, 2), round(os.getloadavg()[0], 2)],
+    }
 
 
 def main() -> None:
@@ -210,6 +226,7 @@ def main() -> None:
         "one_process_s": round(alone["elapsed_s"], 2),
         "throughput_ratio": round(alone["elapsed_s"] / service["elapsed_s"], 3),
         "service_jobs_per_minute": round(60 * args.jobs / service["elapsed_s"], 1),
+        "one_process_cpu_s_per_job": alone["cpu_s_per_job"],
         **{k: v for k, v in service.items() if k != "elapsed_s"},
         "load_average": {"service": service["load_average"], "one_process": alone["load_average"]},
     }
