@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 
-from tests.support import LONG, SHORT, make_client, submit, wait_ended, wait_progress
+from tests.support import LONG, SHORT, make_client, submit, wait_ended, wait_progress, wait_until
 
 distributed = pytest.importorskip("distributed")
 pytestmark = pytest.mark.timeout(180)
@@ -60,3 +60,30 @@ def test_dask_sweep(cluster, tmp_path, database_url):
         assert [j["status"] for j in jobs] == ["succeeded"] * 3, [j["reason"] for j in jobs]
         table = client.get(f"/api/sweeps/{sweep['id']}").json()
         assert table["status"] == "done" and table["table"]["summary"]["final_error_m"]["count"] == 3
+
+
+def test_a_dask_task_hears_when_a_client_watches_its_job(cluster, tmp_path, database_url):
+    """The executor raises the job's watch event while a websocket client follows it, and lowers it
+    once the client has gone (the task polls it, with its cancel event)."""
+    from fastapi import WebSocketDisconnect
+
+    with (
+        make_client(
+            tmp_path, executor="dask", scheduler=cluster.scheduler_address, workers=2, database_url=database_url
+        ) as client,
+        distributed.Client(cluster) as dask,
+    ):
+        job = submit(client, LONG)
+        wait_progress(client, job["id"])
+        event = distributed.Event(f"uuv-watch-{job['id']}", client=dask)
+        assert not event.is_set(), "nobody watches yet"
+        with client.websocket_connect(f"/ws/jobs/{job['id']}?replay=0") as ws:
+            ws.receive_json()
+            wait_until(event.is_set, 30, "the watch event while a client follows the job")
+            ws.send_text("bye")  # the server closes the socket
+            with pytest.raises(WebSocketDisconnect):
+                while True:
+                    ws.receive_json()
+        wait_until(lambda: not event.is_set(), 30, "the watch event lowered once the client left")
+        client.post(f"/api/jobs/{job['id']}/cancel")
+        assert wait_ended(client, job["id"], timeout=30)["status"] == "cancelled"
