@@ -37,7 +37,7 @@ Values = Sequence[float | None] | NDArray[np.float64]  # a vector; None or NaN w
 
 
 def _vec(values: Values) -> list[float | None]:
-    return [_num(v) for v in values]
+    return [v if math.isfinite(v) else None for v in np.asarray(values, dtype=np.float64).tolist()]
 
 
 def make_frame(
