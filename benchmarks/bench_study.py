@@ -4,7 +4,7 @@ In one run, over the same configs: the study's wall time through a real ``uuv se
 default local workers, 2 here, or a local Dask cluster with ``--dask``; the 3D scene on, as
 ``uuv serve`` starts it; figures off), and one process looping ``simulate`` + ``write_run`` over the
 configs the service ran (read back from it). Printed: both times, their ratio (the service's
-throughput over the one process's), ``GET /api/health`` latency (p50, p99, max) polled every 50 ms
+throughput over the one process's), ``GET /api/health`` latency (p50, p99, max) polled every 100 ms
 throughout the study, the server's resident memory at the start, middle and end of the study, the
 CPU the server process and its workers used (in cores, and in CPU seconds per job beside the one
 process's: on a machine shared with other work, these show the service's own costs whatever the
@@ -36,7 +36,7 @@ import psutil
 
 from tests.probe import ServiceProcess
 
-HEALTH_EVERY_S = 0.05
+HEALTH_EVERY_S = 0.1  # each GET /api/health costs the server about 2-4 ms of CPU
 IDLE_S = 5.0  # how long the idle server's CPU is measured, before the study
 MIB = 1 << 20
 
@@ -185,25 +185,25 @@ def through_service(jobs: int, workers: int, duration: float | None, dask: bool)
 
 
 def in_one_process(configs: list[dict[str, Any]]) -> dict[str, Any]:
-    """One warm process looping ``simulate`` + ``write_run`` (no figures) over ``configs``."""
+    """One warm process looping ``validate`` + ``simulate`` + ``write_run`` (no figures) over ``configs``
+    (a worker starts from the same config dicts)."""
     from app.config.loader import validate
     from app.report.writer import write_run
     from app.simulate import simulate
 
-    runs = [validate(config) for config in configs]
     with tempfile.TemporaryDirectory() as out:
-        write_run(simulate(runs[0]), Path(out) / "warm", figures=False)  # as the service's workers are warm
+        write_run(simulate(validate(configs[0])), Path(out) / "warm", figures=False)  # as the workers are warm
         load_before, cpu_before = os.getloadavg()[0], time.process_time()
         start = time.perf_counter()
-        for i, cfg in enumerate(runs):
-            result = simulate(cfg)
+        for i, config in enumerate(configs):
+            result = simulate(validate(config))
             if result.status != "succeeded":
                 raise RuntimeError(f"run {i} {result.status}: {result.reason}")
             write_run(result, Path(out) / str(i), figures=False)
         elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_before
     return {
         "elapsed_s": elapsed,
-        "cpu_s_per_job": round(cpu / len(runs), 3),
+        "cpu_s_per_job": round(cpu / len(configs), 3),
         "load_average": [round(load_before, 2), round(os.getloadavg()[0], 2)],
     }
 

@@ -308,33 +308,40 @@ class JobManager:
         with their start time."""
         if not self.pending or len(self.running) >= self.executor.capacity:
             return {}
-        dispatched: dict[str, datetime] = {}
-        specs: list[JobSpec] = []
         with self.db.session() as session, session.begin():
-            while self.pending and len(self.running) + len(specs) < self.executor.capacity:
-                job_id = self.pending.popleft()
-                row = session.get(JobRow, job_id)
-                if row is None or row.status != "queued":
-                    continue
-                dispatched[job_id] = utcnow()  # the worker's "started" message refines it
-                row.status, row.started_at = "running", dispatched[job_id]
-                specs.append(
-                    JobSpec(
-                        job_id,
-                        row.config,
-                        str(self.store.job_dir(job_id)),
-                        row.figures,
-                        self.settings.frame_hz,
-                        pace=(row.request or {}).get("pace"),
-                    )
-                )
+            claimed = self._claim(session)
+        self._hand_out([spec for spec, _ in claimed])
+        return {spec.job_id: started for spec, started in claimed}
+
+    def _claim(self, session: Session) -> list[tuple[JobSpec, datetime]]:
+        """Take queued jobs for the free workers and mark them running in ``session``; their specs and
+        start times (the worker's "started" message refines them)."""
+        claimed: list[tuple[JobSpec, datetime]] = []
+        while self.pending and len(self.running) + len(claimed) < self.executor.capacity:
+            job_id = self.pending.popleft()
+            row = session.get(JobRow, job_id)
+            if row is None or row.status != "queued":
+                continue
+            row.status, row.started_at = "running", utcnow()
+            spec = JobSpec(
+                job_id,
+                row.config,
+                str(self.store.job_dir(job_id)),
+                row.figures,
+                self.settings.frame_hz,
+                pace=(row.request or {}).get("pace"),
+            )
+            claimed.append((spec, row.started_at))
+        return claimed
+
+    def _hand_out(self, specs: list[JobSpec]) -> None:
+        """Send claimed jobs to the executor (once their claim is stored)."""
         for spec in specs:
             self.running.add(spec.job_id)
             self.progress[spec.job_id] = 0.0
             self.executor.submit(spec)
             if self.streams[spec.job_id].watched:  # a client came while it was queued
                 self.executor.watch(spec.job_id, True)
-        return dispatched
 
     # reports from the executor
 
@@ -383,9 +390,12 @@ class JobManager:
                 session.execute(update(JobRow).where(JobRow.id == job_id).values(**values))
 
     def _finish(self, job_id: str, outcome: Outcome) -> None:
+        """Store how the job ended and claim the next queued ones in the same transaction (one commit
+        between a worker's last report and its next job), then close the job's stream and hand them out."""
         self.running.discard(job_id)
         progress = 1.0 if outcome["status"] == "succeeded" else self.progress.get(job_id, 0.0)
         unsaved = self._unsaved.pop(job_id, {})
+        claimed: list[tuple[JobSpec, datetime]] = []
         try:
             with self.db.session() as session, session.begin():
                 row = session.get(JobRow, job_id)
@@ -399,7 +409,10 @@ class JobManager:
                     if outcome["events"]:  # in one statement: a run may record hundreds
                         events = [{"job_id": job_id, **asdict(event)} for event in outcome["events"]]
                         session.execute(insert(EventRow), events)
+                claimed = self._claim(session)
         except SQLAlchemyError as exc:  # the database refused the write (a full disk): the queue goes on
+            self.pending.extendleft(reversed([spec.job_id for spec, _ in claimed]))  # their claim was rolled back
+            claimed = []
             print(
                 f"job {job_id} ended {outcome['status']}, but that could not be stored ({exc}); it stays "
                 "running in the database until a restart marks it interrupted",
@@ -407,7 +420,10 @@ class JobManager:
             )
         finally:
             self._close_stream(job_id, outcome["status"], outcome["reason"], outcome["metrics"])
-            self._dispatch()
+            if claimed:
+                self._hand_out([spec for spec, _ in claimed])
+            else:
+                self._dispatch()
 
     def _close_stream(self, job_id: str, status: JobStatus, reason: str, metrics: Metrics | None) -> None:
         self.owners.pop(job_id, None)
