@@ -13,7 +13,8 @@ load), and the server's CPU while idle with the 3D scene on, before the study.
 The study is followed through ``GET /api/health`` (queued and running counts) only: the sweep's own
 ``GET /api/sweeps/{id}`` rebuilds its table, and is read once, at the end.
 
-Usage, from the repository root: ``.venv/bin/python -m benchmarks.bench_study [--jobs 96] [--dask]``.
+Usage, from the repository root: ``.venv/bin/python -m benchmarks.bench_study [--jobs 96] [--dask]
+[--no-baseline]`` (``--jobs 1000 --no-baseline``: the big study alone, its health and memory).
 """
 
 from __future__ import annotations
@@ -214,22 +215,26 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2, help="local workers, or Dask worker processes")
     parser.add_argument("--dask", action="store_true", help="run the study on a local Dask cluster")
     parser.add_argument("--duration", type=float, default=None, help="override case2's duration (s)")
+    parser.add_argument("--no-baseline", action="store_true", help="the study only, without the one-process loop")
     args = parser.parse_args()
     service = through_service(args.jobs, args.workers, args.duration, args.dask)
-    alone = in_one_process(service.pop("configs"))
-    report = {
+    configs = service.pop("configs")
+    report: dict[str, Any] = {
         "jobs": args.jobs,
         "executor": "dask" if args.dask else "local",
         "workers": args.workers,
         "cpus": os.cpu_count(),
         "service_s": round(service["elapsed_s"], 2),
-        "one_process_s": round(alone["elapsed_s"], 2),
-        "throughput_ratio": round(alone["elapsed_s"] / service["elapsed_s"], 3),
         "service_jobs_per_minute": round(60 * args.jobs / service["elapsed_s"], 1),
-        "one_process_cpu_s_per_job": alone["cpu_s_per_job"],
-        **{k: v for k, v in service.items() if k != "elapsed_s"},
-        "load_average": {"service": service["load_average"], "one_process": alone["load_average"]},
+        **{k: v for k, v in service.items() if k not in ("elapsed_s", "load_average")},
+        "load_average": {"service": service["load_average"]},
     }
+    if not args.no_baseline:
+        alone = in_one_process(configs)
+        report["one_process_s"] = round(alone["elapsed_s"], 2)
+        report["throughput_ratio"] = round(alone["elapsed_s"] / service["elapsed_s"], 3)
+        report["one_process_cpu_s_per_job"] = alone["cpu_s_per_job"]
+        report["load_average"]["one_process"] = alone["load_average"]
     print(json.dumps(report, indent=2))
 
 
