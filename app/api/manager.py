@@ -404,6 +404,7 @@ class JobManager:
                         setattr(row, name, value)
                     row.status, row.reason, row.metrics = outcome["status"], outcome["reason"], outcome["metrics"]
                     row.version, row.progress, row.finished_at = outcome["version"], progress, utcnow()
+                    row.study = outcome.get("study")  # the sweep's study reads it, not the job's files
                     if outcome["edits"] is not None:  # the config as submitted, with the schedule it ran
                         row.config = {**row.config, "edits": outcome["edits"]}
                     if outcome["events"]:  # in one statement: a run may record hundreds
