@@ -122,16 +122,17 @@ def navigation_step_function(cfg: NavigationConfig, station: NDArray[np.float64]
 
 
 def graph_config(cfg: NavigationConfig) -> NavigationConfig:
-    """``cfg`` as far as it shapes the estimator's graph: the noise levels, not the seed."""
+    """``cfg`` as far as it shapes the estimator's graph (and a prepared shape, app.prepare): the
+    noise levels, not the seed."""
     return replace(cfg, seed=0)
 
 
 def navigation_step(cfg: NavigationConfig, station: NDArray[np.float64], T: float) -> ca.Function:
-    """:func:`navigation_step_function` compiled (kept in app.sim.cache), one library for every
-    ``navigation.seed`` (the seed draws the noise, an input: :func:`graph_config`)."""
-    shaping = {"cfg": graph_config(cfg), "station": tuple(map(float, station)), "T": T}
-    key = shape_key(("app.sim.navigation", "app.sim.model"), **shaping)
-    return compiled("navigation_step", lambda: navigation_step_function(cfg, station, T), key)
+    """:func:`navigation_step_function` compiled (kept in app.sim.cache). The seed shapes only the noise
+    drawn up front (:func:`navigation_noise`), not the graph: runs that differ in it share one library."""
+    shaping = graph_config(cfg)
+    key = shape_key(("app.sim.navigation", "app.sim.model"), cfg=shaping, station=tuple(map(float, station)), T=T)
+    return compiled("navigation_step", lambda: navigation_step_function(shaping, station, T), key)
 
 
 class Navigation(BufferedBlock):
