@@ -170,7 +170,7 @@ def write_results(result: RunResult, out_dir: Path, figures: bool) -> None:
     partial = out_dir.with_name(out_dir.name + PARTIAL)
     shutil.rmtree(partial, ignore_errors=True)
     try:
-        write_run(result, partial, figures=False)
+        write_run(result, partial, figures=False, csv=False)  # CSV downloads come from the Parquet copy
         os.replace(partial, out_dir)
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)

@@ -9,6 +9,7 @@ back as the codes of :class:`~app.sim.phases.Phase`, from new files and from tho
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -131,17 +132,20 @@ def _finite(data: Any) -> Any:
     return data
 
 
-def write_run(result: RunResult, out_dir: Path, figures: bool = True) -> list[Path]:
-    """Write everything ``uuv run`` promises into ``out_dir``; returns the files written."""
+def write_run(result: RunResult, out_dir: Path, figures: bool = True, csv: bool = True) -> list[Path]:
+    """Write everything ``uuv run`` promises into ``out_dir``; returns the files written. Without
+    ``csv`` the time series is stored once, as Parquet (the service derives its CSV downloads from
+    it: formatting the CSV is a fifth of a case2 job's cost)."""
     out_dir = Path(out_dir)
     columns = timeseries_columns(result.log)
-    files = {
+    files: dict[str, Callable[[Path], None]] = {
         "config.json": lambda p: write_json(p, {"version": result.version, "config": config_to_dict(result.config)}),
         "metrics.json": lambda p: write_json(p, result_summary(result)),
         "events.json": lambda p: write_json(p, [asdict(e) for e in result.events]),
-        "timeseries.csv": lambda p: write_csv(p, columns),
-        "timeseries.parquet": lambda p: write_parquet(p, columns),
     }
+    if csv:
+        files["timeseries.csv"] = lambda p: write_csv(p, columns)
+    files["timeseries.parquet"] = lambda p: write_parquet(p, columns)
     written = []
     for name, write in files.items():
         write(out_dir / name)
