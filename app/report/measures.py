@@ -33,6 +33,7 @@ HEADLINE_METRICS = (
     "control_effort_Ns",
     "chattering_N",
     *(f"smoothness.{name}" for name in ("high_band_rms_N", "variation_by_phase_N.search[0]", "variation_N[0]")),
+    *(f"saturation_fraction[{axis}]" for axis in range(6)),  # commands beyond vehicle.tau_max, per axis
     "wall_time_s",
 )
 
