@@ -189,8 +189,9 @@ REMUS_DOCK = replace(
         "along the path's velocity through the water (pmpc.heading_reference = water: the vehicle crabs 7.6 deg "
         "into the cross current; held on the path tangent it would need 66 N of sway force against 45 N), sway "
         "up to 0.5 m/s (the crab's), heave below 0.1 m/s, increments within the actuators' authority, SMPC "
-        "weights P1 = P2 = 1, the implicit FTTSMC and conditional anti-windup. Docked in 24 of 24 seeded runs "
-        "over navigation seeds, disturbance phases and current headings, at most 8 mm off the axis."
+        "weights P1 = P2 = 1, the implicit FTTSMC and conditional anti-windup. Docked in 200 of 200 runs of a "
+        "study over navigation seeds, disturbance phases and current headings, at most 15 mm off the axis "
+        "(docs/docking-study.md)."
     ),
     duration=70.0,
     initial=InitialConfig(eta0=(0.0, 0.0, 0.0, 0.0, 0.0, math.atan2(1.5, 8.0 * 0.1))),  # along the path at t = 0
