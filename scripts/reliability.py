@@ -41,7 +41,7 @@ QUEUE = 40
 WS_CLIENTS = 50
 TOKEN = "reliability-token-0123456789"
 DISK = "8m"  # the tiny data disk
-MEDIUM = {**SHORT, "overrides": {"duration": 4.0}}  # about 470 kB of result files
+MEDIUM = {**SHORT, "overrides": {"duration": 10.0}}  # about 520 kB of result files
 
 
 class PeakMemory:

@@ -260,11 +260,10 @@ def tiny_disk(mount_point: Path, size: str) -> Iterator[str | None]:
 def fill(disk: Path, room: int) -> Path:
     """Fill ``disk`` to the last byte, then free ``room`` bytes; the filler file."""
     filler = disk / "filler"
-    with filler.open("wb") as f:
+    with filler.open("wb", buffering=0) as f:  # unbuffered: nothing is left to flush (and fail) on close
         try:
             while True:
                 f.write(b"\0" * 65536)
-                f.flush()
         except OSError:
             pass
     os.truncate(filler, max(0, filler.stat().st_size - room))

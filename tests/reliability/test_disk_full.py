@@ -20,7 +20,7 @@ from tests.probe import SHORT, ServiceProcess, fill, sha256_tree, tiny_disk
 
 pytestmark = pytest.mark.timeout(240)
 DISK = "8m"
-MEDIUM = {**SHORT, "overrides": {"duration": 4.0}}  # about 470 kB of result files
+MEDIUM = {**SHORT, "overrides": {"duration": 10.0}}  # about 520 kB of result files
 ROOM = 300 * 1024  # left free once the disk is filled: less than MEDIUM writes
 
 

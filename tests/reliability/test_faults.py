@@ -102,8 +102,8 @@ def test_results_that_cannot_be_written_fail_cleanly(tmp_path, monkeypatch):
     out = tmp_path / "jobs" / ("ab" * 16)
     real_write_run = worker.write_run
 
-    def write_one_then_fail(result, folder, figures):
-        real_write_run(result, folder, figures=False)  # every file written ...
+    def write_one_then_fail(result, folder, **options):
+        real_write_run(result, folder, **options)  # every file written ...
         raise OSError(28, "No space left on device")  # ... then the disk is full
 
     monkeypatch.setattr(worker, "write_run", write_one_then_fail)
