@@ -64,7 +64,7 @@ def build_loop(cfg: RunConfig, reference: NDArray[np.float64]) -> tuple[Plant, C
     composition of a sample as native batches if ``cfg`` runs them, else sample by sample on numbers."""
     with casadi_graphs():  # a Dask worker builds runs in threads
         model = VehicleModel(VEHICLES[cfg.vehicle.params])
-        x0 = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
+        x0 = np.concatenate([cfg.initial.pose, cfg.initial.nu0])
         plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max, ocean_current(cfg.current))
         controller = build_controller(cfg, model, reference)
         stepper: Stepper = FusedStep(controller, plant) if cfg.fused else Staged(controller, plant)

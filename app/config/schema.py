@@ -82,6 +82,20 @@ class VehicleConfig:
 class InitialConfig:
     eta0: Vec6 = param((0.0,) * 6, "m, rad", "Initial pose [x, y, z, phi, theta, psi]")
     nu0: Vec6 = param((0.0,) * 6, "m/s, rad/s", "Initial body velocity [u, v, w, p, q, r]")
+    perturbation: float = param(
+        0.0,
+        "m",
+        "Added to each of x, y and z of eta0 at launch: a stand-in for another CPU's rounding (a study's "
+        "robustness check repeats each run with it; UUV_PERTURB sets it for a whole test suite)",
+        ge=0.0,
+        le=1e-3,
+    )
+
+    @property
+    def pose(self) -> tuple[float, ...]:
+        """The pose at launch: ``eta0`` with :attr:`perturbation` added to x, y and z. (6,)."""
+        d = self.perturbation
+        return (*(p + d for p in self.eta0[:3]), *self.eta0[3:])
 
 
 @dataclass(frozen=True, config=STRICT)

@@ -201,7 +201,7 @@ class NMPC:
         bounds(docking=False)  # the search phase's until the composition says otherwise
         self.blocks: dict[str, Block | OnNumbers] = {"allocator": self.allocator, "bounds": bounds, "nmpc": self}
         self._k = 0  # the sample being solved (set by before)
-        x_init = np.concatenate([cfg.initial.eta0, cfg.initial.nu0])
+        x_init = np.concatenate([cfg.initial.pose, cfg.initial.nu0])
         self._guess[self._n_w :] = np.tile(x_init, self._n_s // N_X * self.Np)
         self._plan[self._n_w :] = self._guess[self._n_w :]
 

@@ -47,6 +47,6 @@ def build_controller(cfg: RunConfig, model: VehicleModel, reference: NDArray[np.
         docking = station(cfg)  # the USBL transceiver sits at the docking station (the path's end if none)
         beacon = docking.position if docking is not None else np.asarray(reference[-1], dtype=float)
         controller.blocks["navigation"] = Navigation(
-            cfg.navigation, beacon, cfg.T, cfg.steps, np.asarray(cfg.initial.eta0, dtype=float)
+            cfg.navigation, beacon, cfg.T, cfg.steps, np.asarray(cfg.initial.pose, dtype=float)
         )
     return controller

@@ -238,7 +238,7 @@ class SceneNodes:
             mesh = funnel_mesh(self.station.position, self.station.axis, cfg.dock.funnel_radius)
             self.scene.add_mesh_simple(f"{self.root}/station/funnel", *mesh, color=STATION)
         self.set_switching(*planned_switching(cfg, self.reference, self.station))
-        self.pose(np.asarray(cfg.initial.eta0))
+        self.pose(np.asarray(cfg.initial.pose))
         self.clear_trail()
 
     def set_switching(self, k_T1: int, k_T2: int) -> float:
