@@ -1,4 +1,4 @@
-"""The ``uuv`` command line: presets, run, compare, study, reproduce, bench (and the job service's serve)."""
+"""The ``uuv`` command line: presets, run, compare, study, rerun, reproduce, bench (and the job service's serve)."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import contextlib
 import ctypes
 import json
 import os
+import shlex
 import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -155,17 +156,25 @@ def _parse_ranges(pairs: Sequence[str]) -> list[Any]:
 
 
 def study_line(args: argparse.Namespace) -> str:
-    """The ``uuv study`` command that asked for this study (for its study.md; no folder or workers)."""
-    words = ["uuv study", args.source, f"--samples {args.samples}", f"--seed {args.seed}"]
-    words += [f"--vary {v}" for v in args.vary] + [f"--set {v}" for v in args.set]
-    words += [f"--{name} {getattr(args, name)}" for name in ("controller", "solver") if getattr(args, name)]
-    return " ".join(words)
+    """The ``uuv study`` command that asked for this study (for its study.md, which ``uuv rerun``
+    reads; no folder or workers: they do not shape the runs)."""
+    words = ["uuv", "study", args.source, "--samples", str(args.samples), "--seed", str(args.seed)]
+    words += [w for v in args.vary for w in ("--vary", v)]
+    words += run_options(args) + (["--no-robustness"] if args.no_robustness else [])
+    return " ".join(map(shlex.quote, words))
 
 
-def cmd_study(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+def run_options(args: argparse.Namespace) -> list[str]:
+    """The options that ``uuv run`` takes as they are (``--set``, ``--controller``, ``--solver``)."""
+    words = [w for v in args.set for w in ("--set", v)]
+    return words + [
+        w for name in ("controller", "solver") if getattr(args, name) for w in (f"--{name}", getattr(args, name))
+    ]
 
-    from app.workflows.study import Study, StudyRun, run_study
+
+def study_of(args: argparse.Namespace) -> Any:
+    """The :class:`~app.workflows.study.Study` that ``uuv study``'s arguments ask for."""
+    from app.workflows.study import Study
 
     if args.samples < 1:
         raise ConfigError([("--samples", f"must be at least 1, got {args.samples}")])
@@ -173,23 +182,56 @@ def cmd_study(args: argparse.Namespace) -> int:
         raise ConfigError([("--seed", f"must be 0 or more, got {args.seed}")])
     ranges = _parse_ranges(args.vary)
     cfg = load_config(args.source, run_overrides(args))
+    robustness = not args.no_robustness
+    return Study(
+        cfg, tuple(ranges), args.samples, args.seed, study_line(args), robustness, (args.source, *run_options(args))
+    )
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from app.workflows.study import StudyRun, run_study
+
+    study = study_of(args)
     out = Path(args.out)
-    docked = judged = 0
-    with tqdm(total=args.samples, unit="run", desc=f"study {cfg.name}", disable=args.quiet) as bar:
+    verdicts: dict[tuple[int, bool], bool | None] = {}
+    total = args.samples * (2 if study.robustness else 1)
+    desc = f"study {study.base.name}" + (" (each run twice: robustness)" if study.robustness else "")
+    with tqdm(total=total, unit="run", desc=desc, disable=args.quiet) as bar:
 
         def done(run: StudyRun) -> None:
-            nonlocal docked, judged
-            verdict = run.metrics.get("docked")
-            judged += verdict is not None
-            docked += bool(verdict)
-            bar.set_postfix_str(f"docked {docked} of {judged}")
+            verdicts[run.index, run.twin] = run.metrics.get("docked")
+            mains = [v for (_, twin), v in verdicts.items() if not twin and v is not None]
+            status = f"docked {sum(mains)} of {len(mains)}"
+            if study.robustness:
+                pairs = [
+                    (v, verdicts[i, True]) for (i, twin), v in verdicts.items() if not twin and (i, True) in verdicts
+                ]
+                status += f", sensitive {sum(v is not None and v != w for v, w in pairs)} of {len(pairs)}"
+            bar.set_postfix_str(status)
             bar.update(1)
 
-        study = Study(cfg, tuple(ranges), args.samples, args.seed, study_line(args))
         run_study(study, out, args.workers, args.scheduler, on_done=done)
     print((out / "study.md").read_text())
     print(f"results in {out}/", file=sys.stderr)
     return 0
+
+
+def cmd_rerun(args: argparse.Namespace) -> int:
+    from app.workflows.rerun import check_lines, recorded_command, rerun_row
+
+    folder = Path(args.folder)
+    command = recorded_command(folder)
+    words = shlex.split(command)
+    if words[:2] != ["uuv", "study"]:
+        raise ConfigError([(str(folder / "study.md"), f"records {command!r}, not a uuv study command")])
+    recorded = build_parser().parse_args([*words[1:], "--out", str(folder)])
+    with native_stdout_to_stderr():
+        check = rerun_row(study_of(recorded), folder, args.row, Path(args.out) if args.out else None)
+    print(f"run {args.row} of the study in {folder}/ ({command})")
+    print("\n".join(check_lines(check)))
+    return 0 if check.same_config else 1
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -300,8 +342,21 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--solver", help="daqp (default), qpoases, osqp or ipopt")
     study.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config field")
     study.add_argument("--out", required=True, help="output folder")
+    study.add_argument(
+        "--no-robustness",
+        action="store_true",
+        help="do not repeat each run with its start moved 1e-9 m (the check that counts the verdicts that hold)",
+    )
     study.add_argument("--quiet", action="store_true", help="no progress bar")
     study.set_defaults(func=cmd_study)
+
+    rerun = sub.add_parser(
+        "rerun", help="repeat a row of a study and set its verdict and measures beside the published ones"
+    )
+    rerun.add_argument("folder", help="the study's folder (its study.md and study.csv)")
+    rerun.add_argument("row", type=int, help="the row's run number (study.csv's run column)")
+    rerun.add_argument("--out", help="also write the run's files (config.json, metrics.json, ...) here")
+    rerun.set_defaults(func=cmd_rerun)
 
     repro = sub.add_parser("reproduce", help="the paper's section 4: every experiment, report.md and report.html")
     repro.add_argument("--out", required=True, help="output folder")

@@ -5,6 +5,7 @@ Every failure is a :class:`ConfigError` naming the field, the value and the reas
 
 from __future__ import annotations
 
+import hashlib
 import json
 import re
 from collections.abc import Mapping
@@ -35,6 +36,13 @@ def config_to_dict(cfg: RunConfig) -> dict[str, Any]:
     """Plain JSON-ready dict of ``cfg`` (tuples become lists)."""
     data: dict[str, Any] = json.loads(json.dumps(asdict(cfg)))
     return data
+
+
+def config_digest(cfg: RunConfig) -> str:
+    """The sha256 (hex) of ``cfg``'s canonical JSON (the ``config`` of a run's config.json, keys
+    sorted, no spaces): two runs with the same digest ran the same config."""
+    canonical = json.dumps(config_to_dict(cfg), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(canonical.encode()).hexdigest()
 
 
 def validate(data: Mapping[str, Any]) -> RunConfig:
@@ -109,25 +117,43 @@ def parse_value(text: str) -> Any:
 
 
 def apply_overrides(cfg: RunConfig, overrides: Mapping[str, Any]) -> RunConfig:
-    """``cfg`` with dotted keys replaced (``{"pmpc.Np": 20, "allocator.k_T1": 1300}``), validated."""
+    """``cfg`` with dotted keys replaced (``{"pmpc.Np": 20, "allocator.k_T1": 1300}``, a vector's entry
+    as ``"disturbance.phases[5]"``), validated."""
     data = config_to_dict(cfg)
     errors = []
     for key, value in overrides.items():
-        parts = key.split(".")
-        node = data
-        for depth, part in enumerate(parts[:-1]):
-            if not isinstance(node.get(part), dict):
-                errors.append((key, f"unknown field {'.'.join(parts[: depth + 1])!r}"))
-                break
-            node = node[part]
-        else:
-            if parts[-1] not in node:
-                errors.append((key, "unknown field"))
-            else:
-                node[parts[-1]] = value
+        error = _set_field(data, key, value)
+        if error:
+            errors.append((key, error))
     if errors:
         raise ConfigError(errors)
     return validate(data)
+
+
+def _set_field(data: dict[str, Any], key: str, value: Any) -> str | None:
+    """Set the dotted ``key`` (a vector entry as ``name[i]``) of ``data`` to ``value``; why it cannot be, or None."""
+    try:
+        path, index = split_index(key)
+    except KeyError:
+        return "not a field name: expected dotted names, a vector's entry as name[i] (disturbance.phases[2])"
+    parts = path.split(".")
+    node = data
+    for depth, part in enumerate(parts[:-1]):
+        if not isinstance(node.get(part), dict):
+            return f"unknown field {'.'.join(parts[: depth + 1])!r}"
+        node = node[part]
+    if parts[-1] not in node:
+        return "unknown field"
+    if index is None:
+        node[parts[-1]] = value
+        return None
+    vector = node[parts[-1]]
+    if not isinstance(vector, list):
+        return f"{path!r} is not a vector (it holds {vector!r}): it takes no index"
+    if index >= len(vector):
+        return f"index {index} is out of range: {path!r} has {len(vector)} entries"
+    vector[index] = value
+    return None
 
 
 def load_file(path: Path) -> RunConfig:

@@ -66,6 +66,13 @@ def success(verdicts: Sequence[bool | None]) -> Success | None:
     return Success(len(judged), docked, docked / len(judged), low, high)
 
 
+def sensitivity(verdicts: Sequence[bool | None], perturbed: Sequence[bool | None]) -> list[bool | None]:
+    """Whether each run's verdict flips when the run is repeated with its start perturbed
+    (``perturbed``: the repetitions' verdicts, in the same order): None for a run without a verdict
+    (nothing to flip); a repetition without one (it diverged, or ended early) counts as a flip."""
+    return [None if v is None else p != v for v, p in zip(verdicts, perturbed, strict=True)]
+
+
 def plane_axes(s: Station) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Two unit axes of the entry plane (NED): ``right`` of a vehicle approaching along the axis
     (horizontal), and ``down`` (completing ``axis, right, down`` as a right-handed frame, like the

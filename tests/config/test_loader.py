@@ -1,9 +1,11 @@
+import hashlib
 import json
 import math
+from dataclasses import replace
 
 import pytest
 
-from app.config.loader import ConfigError, apply_overrides, load_config, parse_value
+from app.config.loader import ConfigError, apply_overrides, config_digest, config_to_dict, load_config, parse_value
 from app.config.presets import PRESETS
 from app.config.schema import RunConfig
 
@@ -37,6 +39,25 @@ def test_dotted_overrides_and_units():
     assert math.isclose(cfg.constraints.docking.roll_max, math.radians(3))
 
 
+def test_an_indexed_override_sets_one_entry_of_a_vector():
+    base = PRESETS["case2"]
+    cfg = apply_overrides(base, {"disturbance.phases[5]": 0.3, "fttsmc.k1[0]": 0.5})
+    assert cfg.disturbance.phases == (*base.disturbance.phases[:5], 0.3)
+    assert cfg.fttsmc.k1 == (0.5, *base.fttsmc.k1[1:])
+    whole = apply_overrides(base, {"disturbance.phases": [*base.disturbance.phases[:5], 0.3]})
+    assert whole == replace(cfg, fttsmc=base.fttsmc), "an entry sets what its whole vector would"
+    later = apply_overrides(base, {"disturbance.phases": [0.1] * 6, "disturbance.phases[2]": 0.2})
+    assert later.disturbance.phases == (0.1, 0.1, 0.2, 0.1, 0.1, 0.1), "overrides apply in order"
+
+
+def test_config_digest_is_the_sha256_of_the_canonical_config():
+    """Anyone can check a digest from a run's config.json: sorted keys, no spaces."""
+    cfg = PRESETS["case2"]
+    canonical = json.dumps(config_to_dict(cfg), sort_keys=True, separators=(",", ":"))
+    assert config_digest(cfg) == hashlib.sha256(canonical.encode()).hexdigest()
+    assert config_digest(apply_overrides(cfg, {"initial.perturbation": 1e-9})) != config_digest(cfg)
+
+
 @pytest.mark.parametrize(
     "overrides, field, words",
     [
@@ -50,6 +71,12 @@ def test_dotted_overrides_and_units():
         ({"fttsmc.r_e": [0.5, 1.5, 0.5, 0.5, 0.5, 0.5]}, "fttsmc.r_e[1]", "less than 1"),
         ({"solver.name": "cplex"}, "solver.name", "daqp"),
         ({"pmpc.Np": "many"}, "pmpc.Np", "integer"),
+        ({"fttsmc.r_e[1]": 1.5}, "fttsmc.r_e[1]", "less than 1"),  # an entry's bad value, at the entry
+        ({"disturbance.phases[6]": 0.3}, "disturbance.phases[6]", "index 6 is out of range"),
+        ({"pmpc.Np[0]": 3}, "pmpc.Np[0]", "is not a vector"),
+        ({"disturbance.phase[0]": 0.3}, "disturbance.phase[0]", "unknown field"),
+        ({"disturbance.phases[-1]": 0.3}, "disturbance.phases[-1]", "not a field name"),
+        ({"disturbance.phases[1": 0.3}, "disturbance.phases[1", "not a field name"),
     ],
 )
 def test_bad_values_name_the_field_and_reason(overrides, field, words):
