@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 SERVE_ARGS ?=
 
-.PHONY: install install-test system-test-deps lint run test bench
+.PHONY: install install-test system-test-deps lint run test bench studies
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -52,3 +52,8 @@ test: install-test system-test-deps lint
 
 bench: install
 	$(BIN)/uuv bench
+
+# The committed docking studies (docs/docking-study/*/), made again with the commands their study.md
+# records (about 20 minutes on 2 cores: 3 studies of 200 runs, each run twice for the robustness check).
+studies: install
+	$(BIN)/python -m scripts.regenerate_studies

@@ -218,18 +218,26 @@ def cmd_study(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_rerun(args: argparse.Namespace) -> int:
-    from app.workflows.rerun import check_lines, recorded_command, rerun_row
+def recorded_study(folder: Path) -> Any:
+    """The :class:`~app.workflows.study.Study` that the study in ``folder`` was made by (the
+    ``uuv study`` command its study.md records, read as ``uuv study`` reads it)."""
+    from app.workflows.rerun import recorded_command
 
-    folder = Path(args.folder)
     command = recorded_command(folder)
     words = shlex.split(command)
     if words[:2] != ["uuv", "study"]:
         raise ConfigError([(str(folder / "study.md"), f"records {command!r}, not a uuv study command")])
-    recorded = build_parser().parse_args([*words[1:], "--out", str(folder)])
+    return study_of(build_parser().parse_args([*words[1:], "--out", str(folder)]))
+
+
+def cmd_rerun(args: argparse.Namespace) -> int:
+    from app.workflows.rerun import check_lines, rerun_row
+
+    folder = Path(args.folder)
+    study = recorded_study(folder)
     with native_stdout_to_stderr():
-        check = rerun_row(study_of(recorded), folder, args.row, Path(args.out) if args.out else None)
-    print(f"run {args.row} of the study in {folder}/ ({command})")
+        check = rerun_row(study, folder, args.row, Path(args.out) if args.out else None)
+    print(f"run {args.row} of the study in {folder}/ ({study.command})")
     print("\n".join(check_lines(check)))
     return 0 if check.same_config else 1
 

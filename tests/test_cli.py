@@ -61,6 +61,12 @@ def test_bad_input_is_a_clear_error_and_nonzero_exit(tmp_path, capsys):
     assert "neither a preset" in capsys.readouterr().err
     assert main(["run", "case2", "--set", "Np", "--out", str(tmp_path)]) == 2
     assert "expected KEY=VALUE" in capsys.readouterr().err
+    assert main(["run", "case2", "--set", "disturbance.phases[6]=0.3", "--out", str(tmp_path)]) == 2
+    assert (
+        "disturbance.phases[6]: index 6 is out of range: 'disturbance.phases' has 6 entries" in capsys.readouterr().err
+    )
+    assert main(["run", "case2", "--set", "pmpc.Np[0]=3", "--out", str(tmp_path)]) == 2
+    assert "pmpc.Np[0]: 'pmpc.Np' is not a vector" in capsys.readouterr().err
     assert not any(tmp_path.iterdir()), "a refused run writes nothing"
 
 

@@ -6,7 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.report.study import common_funnel_radius, envelope, plane_axes, plane_offset, success, wilson_interval
+from app.report.study import (
+    common_funnel_radius,
+    envelope,
+    plane_axes,
+    plane_offset,
+    sensitivity,
+    success,
+    wilson_interval,
+)
 from app.sim.dock import Station
 
 # Newcombe, "Two-sided confidence intervals for the single proportion", Stat. Med. 17 (1998), Table II,
@@ -111,3 +119,13 @@ def test_plane_axes_are_right_and_down_of_the_approach():
 def test_common_funnel_radius():
     assert common_funnel_radius([0.4, 0.4]) == 0.4
     assert common_funnel_radius([0.4, 0.5]) is None and common_funnel_radius([]) is None
+
+
+def test_a_verdict_that_flips_under_the_perturbation_is_sensitive():
+    verdicts = [True, False, True, None, False, None]
+    perturbed = [True, True, False, None, None, True]
+    assert sensitivity(verdicts, perturbed) == [False, True, True, None, True, None], (
+        "a flip either way is sensitive; a twin without a verdict is a flip; a run without one has nothing to flip"
+    )
+    with pytest.raises(ValueError):
+        sensitivity([True], [True, False])
