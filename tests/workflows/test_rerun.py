@@ -41,6 +41,11 @@ STUDY = [
 ]
 
 
+def uuv(*args: str) -> subprocess.CompletedProcess[str]:
+    """``uuv ARGS`` in a fresh process, its output captured."""
+    return subprocess.run([*uuv_command(), *args], capture_output=True, text=True, timeout=300, check=False)
+
+
 def rows_of(folder: Path) -> list[dict[str, str]]:
     with (folder / "study.csv").open(newline="") as f:
         return list(csv.DictReader(f))
@@ -69,8 +74,7 @@ def test_every_row_reruns_to_the_bit(tiny):
 def test_uuv_rerun_prints_identical_and_its_digest_is_the_config_json_one(tiny, tmp_path):
     folder, _ = tiny
     row = rows_of(folder)[1]
-    command = [*uuv_command(), "rerun", str(folder), "1", "--out", str(tmp_path / "run")]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=300, check=False)
+    done = uuv("rerun", str(folder), "1", "--out", str(tmp_path / "run"))
     assert done.returncode == 0, done.stderr[-2000:]
     assert "config: identical" in done.stdout and "outcome: identical" in done.stdout, done.stdout
     assert row["dock_heading_error_rad"] in done.stdout
@@ -87,8 +91,7 @@ def test_study_md_recipe_is_a_uuv_run_that_repeats_run_0(tiny, tmp_path):
     assert recipe, "study.md gives the uuv run of run 0"
     words = shlex.split(recipe[1])
     assert "disturbance.phases[5]=" in recipe[1], "an indexed --set"
-    command = [*uuv_command(), *words[1:], "--out", str(tmp_path / "run"), "--no-figures", "--quiet"]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=300, check=False)
+    done = uuv(*words[1:], "--out", str(tmp_path / "run"), "--no-figures", "--quiet")
     assert done.returncode == 0, done.stderr[-2000:]
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     row = rows_of(folder)[0]
@@ -146,14 +149,15 @@ def test_perturbed_moves_the_start_by_1e9_m_on_x_y_z():
 
 def test_no_robustness_is_recorded_and_still_reruns(tmp_path):
     out = tmp_path / "study"
-    study = [*uuv_command(), "study", "case2", "--samples", "1", "--vary", "navigation.seed=0:1000", "--quiet"]
-    done = subprocess.run([*study, "--no-robustness", "--out", str(out)], capture_output=True, text=True, timeout=300)
+    done = uuv(
+        "study", "case2", "--samples", "1", "--vary", "navigation.seed=0:1000", "--no-robustness", "--out", str(out)
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     markdown = (out / "study.md").read_text()
     assert ROBUSTNESS_OFF in markdown and "--no-robustness`." in markdown
     assert json.loads((out / "study.json").read_text())["robustness"] is None
     assert [row["sensitive"] for row in rows_of(out)] == [""]
-    rerun = subprocess.run([*uuv_command(), "rerun", str(out), "0"], capture_output=True, text=True, timeout=300)
+    rerun = uuv("rerun", str(out), "0")
     assert rerun.returncode == 0 and "outcome: identical" in rerun.stdout, rerun.stdout + rerun.stderr[-2000:]
 
 
@@ -164,7 +168,7 @@ def test_a_row_whose_config_differs_exits_non_zero(tiny, tmp_path):
     (folder / "study.md").write_text(
         markdown.replace("--set navigation.kind=acoustic", "--set navigation.kind=perfect")
     )
-    done = subprocess.run([*uuv_command(), "rerun", str(folder), "2"], capture_output=True, text=True, timeout=300)
+    done = uuv("rerun", str(folder), "2")
     assert done.returncode == 1, done.stdout + done.stderr[-2000:]
     assert "config: DIFFERENT" in done.stdout
 
@@ -174,6 +178,5 @@ def test_a_row_whose_config_differs_exits_non_zero(tiny, tmp_path):
     [(["nowhere", "0"], "nowhere/study.md: cannot read"), (["{tiny}", "3"], "ROW: ")],
 )
 def test_bad_rerun_input_names_what_is_wrong(tiny, args, named):
-    command = [*uuv_command(), "rerun", *(a.format(tiny=tiny[0]) for a in args)]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=120, check=False)
+    done = uuv("rerun", *(a.format(tiny=tiny[0]) for a in args))
     assert done.returncode == 2 and f"error: {named}" in done.stderr, done.stderr
