@@ -142,9 +142,11 @@ def run_study(
     """Run the study (and its robustness check's twins) and write its files into ``out_dir``;
     ``on_done`` is told of each run as it ends. Returns the study's runs, not their twins."""
     planned = study_configs(study.base, study.ranges, study.samples, study.seed)
-    jobs = [(i, point, cfg, False) for i, (point, cfg) in enumerate(planned)]
-    if study.robustness:
-        jobs += [(i, point, perturbed(cfg), True) for i, (point, cfg) in enumerate(planned)]
+    jobs = []
+    for i, (point, cfg) in enumerate(planned):
+        jobs.append((i, point, cfg, False))
+        if study.robustness:  # each twin beside its run: the flips are counted as the study goes
+            jobs.append((i, point, perturbed(cfg), True))
     ended: list[StudyRun] = []
     with workers(workers_count, scheduler, out_dir / NATIVE_LOG) as pool:  # a scheduler out of reach: nothing written
         out_dir.mkdir(parents=True, exist_ok=True)
