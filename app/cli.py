@@ -172,8 +172,13 @@ def run_options(args: argparse.Namespace) -> list[str]:
     ]
 
 
+PERTURBATION = "initial.perturbation"  # a study's command records it when it is not 0 (see study_of)
+
+
 def study_of(args: argparse.Namespace) -> Any:
-    """The :class:`~app.workflows.study.Study` that ``uuv study``'s arguments ask for."""
+    """The :class:`~app.workflows.study.Study` that ``uuv study``'s arguments ask for; its command
+    records the start perturbation when it is not 0 (from UUV_PERTURB or a config file), so that the
+    study reruns as it ran in any environment (:func:`recorded_study`)."""
     from app.workflows.study import Study
 
     if args.samples < 1:
@@ -182,6 +187,8 @@ def study_of(args: argparse.Namespace) -> Any:
         raise ConfigError([("--seed", f"must be 0 or more, got {args.seed}")])
     ranges = _parse_ranges(args.vary)
     cfg = load_config(args.source, run_overrides(args))
+    if cfg.initial.perturbation and PERTURBATION not in run_overrides(args):  # UUV_PERTURB's, or the file's
+        args.set = [*args.set, f"{PERTURBATION}={cfg.initial.perturbation!r}"]  # recorded in the study's command
     robustness = not args.no_robustness
     return Study(
         cfg, tuple(ranges), args.samples, args.seed, study_line(args), robustness, (args.source, *run_options(args))
@@ -227,7 +234,10 @@ def recorded_study(folder: Path) -> Any:
     words = shlex.split(command)
     if words[:2] != ["uuv", "study"]:
         raise ConfigError([(str(folder / "study.md"), f"records {command!r}, not a uuv study command")])
-    return study_of(build_parser().parse_args([*words[1:], "--out", str(folder)]))
+    recorded = build_parser().parse_args([*words[1:], "--out", str(folder)])
+    if PERTURBATION not in run_overrides(recorded):  # a study records a non-zero start perturbation: it had none
+        recorded.set.append(f"{PERTURBATION}=0")  # (whatever this process's UUV_PERTURB)
+    return study_of(recorded)
 
 
 def cmd_rerun(args: argparse.Namespace) -> int:

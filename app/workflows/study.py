@@ -339,7 +339,7 @@ def study_markdown(
         without = len(runs) - rate.runs
         if without:
             lines += [f"{without} runs have no verdict (they ended before measuring, or at no station).", ""]
-    lines += [robustness_line(flips) if study.robustness else ROBUSTNESS_OFF, ""]
+    lines += [robustness_line(flips, verdicts(runs)) if study.robustness else ROBUSTNESS_OFF, ""]
     reasons = miss_reasons(runs)
     if reasons:
         lines += ["| why a run did not dock | runs |", "|---|---|"]
@@ -371,9 +371,9 @@ def study_markdown(
 ROBUSTNESS_OFF = "Robustness not checked (`--no-robustness`): no run was repeated with its start perturbed."
 
 
-def robustness_line(flips: Sequence[bool | None]) -> str:
+def robustness_line(flips: Sequence[bool | None], docked: Sequence[bool | None]) -> str:
     """study.md's count of the verdicts that held when each run was repeated with its start moved by
-    :data:`PERTURBATION_M`, and which runs flipped."""
+    :data:`PERTURBATION_M`, which runs flipped, and how many of the docked runs are among them."""
     record = robustness_record(flips)
     line = (
         f"**{record['robust']} of {record['verdicts']} verdicts robust to a {PERTURBATION} perturbation of the "
@@ -382,7 +382,11 @@ def robustness_line(flips: Sequence[bool | None]) -> str:
     sensitive = record["sensitive"]
     if not sensitive:
         return line + "."
-    return line + f"; {len(sensitive)} sensitive (their verdict flips): runs {', '.join(map(str, sensitive))}."
+    among = sum(bool(docked[i]) for i in sensitive)
+    return (
+        line + f"; {len(sensitive)} sensitive (their verdict flips): runs {', '.join(map(str, sensitive))}; "
+        f"{among} of the {sum(map(bool, docked))} docked runs are among them."
+    )
 
 
 def row_command(study: Study, point: Point) -> str:

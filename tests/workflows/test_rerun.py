@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
+import os
 import re
 import shlex
 import shutil
@@ -18,7 +19,7 @@ import pytest
 
 from app.cli import build_parser, recorded_study, study_of
 from app.command import uuv_command
-from app.config.loader import config_digest
+from app.config.loader import apply_overrides, config_digest
 from app.config.points import field_kinds
 from app.config.presets import PRESETS
 from app.workflows.rerun import rerun_row
@@ -41,9 +42,10 @@ STUDY = [
 ]
 
 
-def uuv(*args: str) -> subprocess.CompletedProcess[str]:
-    """``uuv ARGS`` in a fresh process, its output captured."""
-    return subprocess.run([*uuv_command(), *args], capture_output=True, text=True, timeout=300, check=False)
+def uuv(*args: str, perturb: str | None = None) -> subprocess.CompletedProcess[str]:
+    """``uuv ARGS`` in a fresh process (with ``UUV_PERTURB=perturb`` if given), its output captured."""
+    env = {**os.environ, **({"UUV_PERTURB": perturb} if perturb is not None else {})}
+    return subprocess.run([*uuv_command(), *args], capture_output=True, text=True, timeout=300, check=False, env=env)
 
 
 def rows_of(folder: Path) -> list[dict[str, str]]:
@@ -137,7 +139,7 @@ def test_each_run_is_repeated_with_its_start_moved_1e9(tiny):
 
 
 def test_perturbed_moves_the_start_by_1e9_m_on_x_y_z():
-    cfg = PRESETS["case2"]
+    cfg = apply_overrides(PRESETS["case2"], {"initial.perturbation": 0.0})  # whatever UUV_PERTURB says
     moved = perturbed(cfg)
     assert moved.initial.perturbation == PERTURBATION_M == 1e-9
     assert [b - a for a, b in zip(cfg.initial.pose, moved.initial.pose)] == pytest.approx([1e-9] * 3 + [0.0] * 3)
@@ -159,6 +161,20 @@ def test_no_robustness_is_recorded_and_still_reruns(tmp_path):
     assert [row["sensitive"] for row in rows_of(out)] == [""]
     rerun = uuv("rerun", str(out), "0")
     assert rerun.returncode == 0 and "outcome: identical" in rerun.stdout, rerun.stdout + rerun.stderr[-2000:]
+
+
+def test_a_study_reruns_as_it_ran_whatever_the_environments_perturbation(tiny, tmp_path):
+    """A study made under UUV_PERTURB records the start perturbation in its command; one made
+    without records none, which a rerun reads as 0: either reruns as it ran in any environment."""
+    out = tmp_path / "perturbed"
+    made = uuv(
+        "study", "case2", "--samples", "1", "--vary", "navigation.seed=0:1000", "--out", str(out), perturb="1e-9"
+    )
+    assert made.returncode == 0, made.stderr[-2000:]
+    assert "--set initial.perturbation=1e-09" in (out / "study.md").read_text()
+    for folder, perturb in ((out, ""), (tiny[0], "1e-9")):
+        rerun = uuv("rerun", str(folder), "0", perturb=perturb)
+        assert rerun.returncode == 0 and "outcome: identical" in rerun.stdout, rerun.stdout + rerun.stderr[-2000:]
 
 
 def test_a_row_whose_config_differs_exits_non_zero(tiny, tmp_path):
