@@ -14,8 +14,8 @@ from numpy.typing import NDArray
 from app.config.live import classify_changes
 from app.config.loader import ConfigError, apply_overrides
 from app.config.schema import CurrentConfig, Edit, RunConfig
+from app.control.composition import Composed
 from app.control.fused import FusedStep
-from app.control.numeric import Composed
 from app.control.registry import build_controller
 from app.control.staged import Staged
 from app.messages import Event, RunStatus

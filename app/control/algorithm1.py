@@ -20,8 +20,10 @@ from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
 from app.control.arithmetic import Arithmetic, Value
+from app.control.layout import Layout
+from app.sim.navigation import NOISE
 
-State = Mapping[str, Value]  # what a sample carries to the next, by name (app.control.numeric.carried)
+State = Mapping[str, Value]  # what a sample carries to the next, by name (app.control.composition.carried)
 
 WARM_START = ("x0", "lam_x0", "lam_g0")  # a sub-problem's primal and dual warm start (Remark 6)
 HARD = ("hmpc", "rescue", "backup")  # HMPC and its exact-penalty fallbacks, in the order tried (SPEC 3)
@@ -56,6 +58,12 @@ class Inputs(NamedTuple):
     k: Value
     tau_max: Value
     nav: Value
+
+
+def inputs_layout(Np: int, navigation: bool) -> Layout:
+    """:class:`Inputs` as the parts of one vector, each of its size (the noise's only under navigation)."""
+    sizes = (3 * Np, 6, 1, 6, NOISE if navigation else 0)
+    return Layout(dict(zip(Inputs._fields, sizes, strict=True)))
 
 
 class Evaluation(Arithmetic, Protocol):

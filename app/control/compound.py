@@ -17,8 +17,8 @@ from numpy.typing import NDArray
 from app.config.schema import RunConfig
 from app.control.algorithm1 import pmpc_fttsmc_sample
 from app.control.allocator import WeightAllocator, allocator_step
+from app.control.composition import Block, OnNumbers, Sample
 from app.control.fttsmc import FTTSMC, fttsmc_step
-from app.control.numeric import Block, OnNumbers, Sample
 from app.control.observer import RBFObserver, observer_step
 from app.control.pmpc import PMPC, kinematic_pieces
 from app.messages import Event

@@ -39,8 +39,7 @@ from numpy.typing import NDArray
 
 from app.control.algorithm1 import WARM_START, Inputs, Solve
 from app.control.arithmetic import Symbols
-from app.control.mpc import KinematicMPC, feasible
-from app.control.numeric import (
+from app.control.composition import (
     RAN,
     RECORD,
     Composed,
@@ -48,11 +47,11 @@ from app.control.numeric import (
     OnNumbers,
     block_parameters,
 )
+from app.control.mpc import KinematicMPC, feasible
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import CACHE
 from app.sim.clock import native_clock
 from app.sim.compiled import compiled
-from app.sim.navigation import NOISE
 from app.sim.plant import Plant
 from app.sim.runner import RunLog, diverged
 
@@ -147,7 +146,7 @@ def _solve_block(mpc: KinematicMPC, label: str, clock: ca.Function | None) -> ca
 
 
 class FusedStep(Loop):
-    """The closed loop of a composed controller (app.control.numeric.Composed) and its plant, a
+    """The closed loop of a composed controller (app.control.composition.Composed) and its plant, a
     batch per call.
 
     Built from the controller's objects, whose arrays keep holding the live parameters and, between
@@ -158,7 +157,6 @@ class FusedStep(Loop):
     def __init__(self, controller: Composed, plant: Plant) -> None:
         mpc_arrays = {f"{name}_{key}": mpc.arrays[key] for name, mpc in controller.mpcs.items() for key in MPC_ARRAYS}
         super().__init__(controller, plant, {**mpc_arrays, **block_parameters(controller, plant)})
-        self._noise_columns = NOISE if self.shapes.navigation else 0  # the navigation's per sample
         self.clock = native_clock()
         exact_fn, fast_fn = self._functions()
         self._exact = BufferedFunction(exact_fn)
@@ -191,19 +189,11 @@ class FusedStep(Loop):
     def _sample_function(self, symbols: dict[str, ca.MX], with_backup: bool) -> ca.Function:
         """``(carry, p_ref, tau_d, k, tau_max, nav, *parameters) -> (carry', record)``: the controller's
         composition of one sample ``k``, on symbols."""
-        ctrl = self.controller
-        carry_in = ca.MX.sym("carry", self.layout.size)
+        carry_in, inputs = ca.MX.sym("carry", self.layout.size), self.inputs.symbols()
         state = self.layout.split(carry_in)
-        sizes = (("p_ref", 3 * ctrl.Np), ("tau_d", 6), ("k", 1), ("tau_max", 6), ("nav", self._noise_columns))
-        p_ref, tau_d, k, tau_max, nav = (ca.MX.sym(n, size) for n, size in sizes)
-        ev = SymbolicEvaluation(ctrl, self.plant, symbols, state, self.clock, with_backup)
-        nxt, record = ctrl.sample(ev, self.shapes, state, Inputs(p_ref, tau_d, k, tau_max, nav))
-        nxt = {name: nxt.get(name, value) for name, value in state.items()}  # the rest as it was
-        return ca.Function(
-            "fused_sample",
-            [carry_in, p_ref, tau_d, k, tau_max, nav, *symbols.values()],
-            [self.layout.join(nxt), RECORD.join({name: ca.MX(value) for name, value in record.items()})],
-        )
+        ev = SymbolicEvaluation(self.controller, self.plant, symbols, state, self.clock, with_backup)
+        finals = self.trace_sample(ev, state, Inputs(**inputs))
+        return ca.Function("fused_sample", [carry_in, *inputs.values(), *symbols.values()], list(finals))
 
     def _batch_function(self, sample: ca.Function, symbols: dict[str, ca.MX]) -> ca.Function:
         """``BATCH`` samples chained: ``(carry, reference, tau_d, k, n, tau_max, nav, *parameters) ->
@@ -212,7 +202,7 @@ class FusedStep(Loop):
         Np = self.controller.Np
         carry_in = ca.MX.sym("carry", self.layout.size)
         window, tau_d = ca.MX.sym("reference", 3, BATCH + Np), ca.MX.sym("tau_d", 6, BATCH)
-        nav = ca.MX.sym("nav", self._noise_columns, BATCH)
+        nav = ca.MX.sym("nav", self.inputs.parts["nav"].size, BATCH)
         k, n, tau_max = ca.MX.sym("k"), ca.MX.sym("n"), ca.MX.sym("tau_max", 6)
         parameters = list(symbols.values())
         passed = sample.mx_in()

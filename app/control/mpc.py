@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 from app.config.schema import AttitudeBounds, Prediction, SolverConfig
 from app.control.algorithm1 import next_warm_start
 from app.control.arithmetic import NUMBERS
+from app.control.layout import Layout
 from app.control.ltv import rollout
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import cached
@@ -84,6 +85,16 @@ class Weights:
     roll_weight: float = 0.0  # LTV only: quadratic weight on the predicted roll
     heading_weight: float = 0.0  # LTV only: pitch and heading toward the path tangent
     velocity_penalty: float = 0.0  # LTV only: L1 price of sway/heave beyond their soft bounds
+
+
+def qp_parameters(*, soft: bool, prediction: str, Np: int, Nc: int) -> Layout:
+    """The parameter vector of a kinematic MPC's QP: the pose, the previous velocity, ``p_ref``
+    (3 Np,: (Np, 3) row-major), ``Q``, ``R``, the soft form's ``P1..P4, Pz``; under LTV also the
+    increments it is linearised around (``nominal``), the LTV weights and the water's velocity."""
+    sizes = {"eta": 6, "nu_prev": 6, "p_ref": 3 * Np, "Q": 3, "R": 6, **({"P": 5} if soft else {})}
+    if prediction == "ltv":
+        sizes.update(nominal=6 * Nc, roll_weight=1, heading_weight=1, velocity_penalty=1, water=3)
+    return Layout(sizes)
 
 
 def checkpoints(Np: int, Nc: int) -> list[int]:
@@ -164,10 +175,11 @@ def condensed_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP[ca.SX
         return A, b
 
     (A_roll, b_roll), (A_pitch, b_pitch), (A_z, b_z) = rows(3), rows(4), rows(2)
-    params = [eta, nu_prev, ca.vec(p_ref), Q, R]
+    given = {"eta": eta, "nu_prev": nu_prev, "p_ref": ca.vec(p_ref), "Q": Q, "R": R, "P": P}
+    p = qp_parameters(soft=soft, prediction="frozen-J", Np=Np, Nc=Nc).join(given)
     if not soft:
         return CondensedQP(
-            p=ca.vertcat(*params),
+            p=p,
             H=H_track + H_effort,
             g=g_track,
             A=ca.vertcat(A_roll, A_pitch, A_z),
@@ -176,7 +188,7 @@ def condensed_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP[ca.SX
         )
     A_u = ca.vertcat(A_roll, A_roll, A_pitch, A_pitch, A_z)
     return CondensedQP(
-        p=ca.vertcat(*params, P),
+        p=p,
         H=ca.diagcat(P[0] * H_track + P[1] * H_effort, 2 * SLACK_REGULARIZATION * ca.DM.eye(3)),
         g=ca.vertcat(P[0] * g_track, P[2:5]),
         A=ca.horzcat(A_u, soft_state_slacks(n)),
@@ -238,16 +250,14 @@ def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP[ca.MX]:
     )
     A_speed_rows = ca.vertcat(A_speed[0], A_speed[0], A_speed[1], A_speed[1])
     b_speed_rows = ca.vertcat(b_speed[0], b_speed[0], b_speed[1], b_speed[1])
-    params = (
-        [eta, nu_prev, ca.vec(p_ref), Q, R]
-        + ([P] if soft else [])
-        + [U_bar, roll_weight, heading_weight, velocity_penalty, water]
-    )
+    given = {"eta": eta, "nu_prev": nu_prev, "p_ref": ca.vec(p_ref), "Q": Q, "R": R, "P": P, "nominal": U_bar}
+    given.update(roll_weight=roll_weight, heading_weight=heading_weight, velocity_penalty=velocity_penalty, water=water)
+    p = qp_parameters(soft=soft, prediction="ltv", Np=Np, Nc=Nc).join(given)
     reg = 2 * SLACK_REGULARIZATION
     if not soft:
         n_rows = 3 * n
         return CondensedQP(
-            p=ca.vertcat(*params),
+            p=p,
             H=ca.diagcat(H_track + H_effort, reg * ca.DM.eye(n_vs)),
             g=ca.vertcat(g_track, ca.repmat(velocity_penalty, n_vs, 1)),
             A=ca.vertcat(
@@ -259,7 +269,7 @@ def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP[ca.MX]:
         )
     A_states = ca.vertcat(A_roll, A_roll, A_pitch, A_pitch, A_z)
     return CondensedQP(
-        p=ca.vertcat(*params),
+        p=p,
         H=ca.diagcat(P[0] * H_track + P[1] * H_effort, reg * ca.DM.eye(3 + n_vs)),
         g=ca.vertcat(P[0] * g_track, P[2:5], ca.repmat(velocity_penalty, n_vs, 1)),
         A=ca.vertcat(
@@ -370,26 +380,19 @@ class KinematicMPC:
         self._x_opt = self._solve.outputs["x"]
         self._violation = self._solve.outputs.get("violation", np.zeros(1))  # QP path only
         self._lbx, self._ubx = self._solve.inputs["lbx"], self._solve.inputs["ubx"]
-        self._lbx[6 * Nc :] = 0.0  # slacks are nonnegative
-        self._ubx[6 * Nc :] = math.inf
         self._lbg, self._ubg = self._solve.inputs["lbg"], self._solve.inputs["ubg"]
-        n_state_rows = (5 if soft else 3) * self.n_check
-        self._state_rows = slice(0, n_state_rows)
-        self._speed_rows = slice(n_state_rows, None)  # LTV only (empty for frozen-J)
-        self._p_ref_slice = slice(12, 12 + 3 * Np)
-        n_weights = 9 + (5 if soft else 0)
-        self.weights_slice = slice(self._p_ref_slice.stop, self._p_ref_slice.stop + n_weights)
-        self._nominal_slice = slice(self.weights_slice.stop, self.weights_slice.stop + 6 * Nc)  # LTV: Ubar
-        self.ltv_weights_slice = slice(
-            self._nominal_slice.stop, self._nominal_slice.stop + 3
-        )  # LTV: roll, heading, speed penalty
-        self._water_slice = slice(self.ltv_weights_slice.stop, None)  # LTV: the current of the heading target
+        self.parameters = qp_parameters(soft=soft, prediction=prediction, Np=Np, Nc=Nc)  # of ``p``
+        self.decision = Layout({"U": 6 * Nc, "slacks": self.n_x - 6 * Nc})  # of ``x``: increments, then slacks
+        n_state_rows = (5 if soft else 3) * self.n_check  # of ``g``: the bounded states, then (LTV) the speeds
+        self.rows = Layout({"states": n_state_rows, "speeds": self._lbg.size - n_state_rows})
+        self.decision.set(self._lbx, slacks=0.0)  # slacks are nonnegative
+        self.decision.set(self._ubx, slacks=math.inf)
         self.set_speed_bounds(None, None)
 
     def set_input_bounds(self, u_min: tuple[float, ...], u_max: tuple[float, ...]) -> None:
         """Hard bounds on every increment of the control horizon."""
-        self._lbx[: 6 * self.Nc] = np.tile(u_min, self.Nc)
-        self._ubx[: 6 * self.Nc] = np.tile(u_max, self.Nc)
+        self.decision.set(self._lbx, U=np.tile(u_min, self.Nc))
+        self.decision.set(self._ubx, U=np.tile(u_max, self.Nc))
 
     def set_state_bounds(self, attitude: AttitudeBounds, z_max: float | None) -> None:
         """Roll, pitch and depth bounds over the whole horizon (hard, or softened by slacks)."""
@@ -401,8 +404,8 @@ class KinematicMPC:
         else:
             lower = [attitude.roll_min, attitude.pitch_min, -inf]
             upper = [attitude.roll_max, attitude.pitch_max, z_up]
-        self._lbg[self._state_rows] = np.repeat(lower, n)
-        self._ubg[self._state_rows] = np.repeat(upper, n)
+        self.rows.set(self._lbg, states=np.repeat(lower, n))
+        self.rows.set(self._ubg, states=np.repeat(upper, n))
 
     def set_speed_bounds(self, sway_max: float | None, heave_max: float | None) -> None:
         """LTV only: soft bounds ``|v| <= sway_max``, ``|w| <= heave_max`` (m/s; None: no bound)."""
@@ -410,19 +413,22 @@ class KinematicMPC:
             return
         inf, Nc = math.inf, self.Nc
         v, w = (inf if bound is None else bound for bound in (sway_max, heave_max))
-        self._lbg[self._speed_rows] = np.repeat([-inf, -v, -inf, -w], Nc)  # v upper, v lower, w upper, w lower
-        self._ubg[self._speed_rows] = np.repeat([v, inf, w, inf], Nc)
+        self.rows.set(self._lbg, speeds=np.repeat([-inf, -v, -inf, -w], Nc))  # v upper, v lower, w upper, w lower
+        self.rows.set(self._ubg, speeds=np.repeat([v, inf, w, inf], Nc))
 
     def set_water(self, current: tuple[float, float, float]) -> None:
         """LTV only: the water's velocity (NED, m/s) the heading target allows for (zero: the path tangent)."""
         if self.prediction == "ltv":
-            self._p[self._water_slice] = current
+            self.parameters.set(self._p, water=current)
 
     def set_weights(self, w: Weights) -> None:
-        values = [*w.Q, *w.R] + ([w.P1, w.P2, w.P3, w.P4, w.Pz] if self.soft else [])
-        self._p[self.weights_slice] = values
+        self.parameters.set(self._p, Q=w.Q, R=w.R)
+        if self.soft:
+            self.parameters.set(self._p, P=[w.P1, w.P2, w.P3, w.P4, w.Pz])
         if self.prediction == "ltv":
-            self._p[self.ltv_weights_slice] = [w.roll_weight, w.heading_weight, w.velocity_penalty]
+            self.parameters.set(
+                self._p, roll_weight=w.roll_weight, heading_weight=w.heading_weight, velocity_penalty=w.velocity_penalty
+            )
 
     @property
     def n_p(self) -> int:
@@ -451,16 +457,16 @@ class KinematicMPC:
     @property
     def nominal(self) -> NDArray[np.float64]:
         """The increments the LTV prediction is linearised around: the shifted previous solution."""
-        return self._x0[: 6 * self.Nc]
+        return self._x0[self.decision.parts["U"].slice]
 
     def fill_parameters(self, p: Any, eta: Any, nu_prev: Any, p_ref: Any, nominal: Any) -> Any:
         """``p`` (the parameter vector: this problem's array, written in place, or a symbol, of which
         a copy is returned) with the sample's pose, previous velocity, ``p_ref`` (3 Np,: (Np, 3)
         row-major) and, under LTV, the increments the prediction is linearised around; the weights
         stay as :meth:`set_weights` left them."""
-        p[:6], p[6:12], p[self._p_ref_slice] = eta, nu_prev, p_ref
+        self.parameters.set(p, eta=eta, nu_prev=nu_prev, p_ref=p_ref)
         if self.prediction == "ltv":
-            p[self._nominal_slice] = nominal
+            self.parameters.set(p, nominal=nominal)
         return p
 
     def evaluate(

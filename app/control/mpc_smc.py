@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from app.config.schema import AttitudeBounds, RunConfig, SMCConfig
 from app.control.algorithm1 import mpc_smc_sample
 from app.control.allocator import WeightAllocator, allocator_step
-from app.control.numeric import Block, OnNumbers, Sample
+from app.control.composition import Block, OnNumbers, Sample
 from app.control.phase_bounds import PhaseBounds
 from app.control.pmpc import backup_solver, configure_hard, kinematic_mpc, kinematic_pieces
 from app.messages import Event

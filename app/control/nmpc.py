@@ -57,8 +57,9 @@ from numpy.typing import NDArray
 from app.config.schema import AttitudeBounds, RunConfig
 from app.control.algorithm1 import nmpc_sample
 from app.control.allocator import WeightAllocator, allocator_step
+from app.control.composition import Block, OnNumbers, Sample
+from app.control.layout import Layout
 from app.control.mpc import KinematicMPC
-from app.control.numeric import Block, OnNumbers, Sample
 from app.control.phase_bounds import PhaseBounds
 from app.messages import Event
 from app.sim.buffered import BufferedFunction
@@ -71,6 +72,17 @@ N_X = 12  # state [eta, nu]
 N_TAU = 6
 COLLOCATION_DEGREE = 2  # Radau IIA points per sample (order 3)
 Transcription = Literal["multiple-shooting", "collocation"]
+
+
+def nlp_parameters(Np: int) -> Layout:
+    """The NLP's parameter vector: the state ``x(k)``, ``p_ref`` (3 Np,: (Np, 3) row-major), ``Q``, ``R_tau``."""
+    return Layout({"x": N_X, "p_ref": 3 * Np, "Q": 3, "R_tau": N_TAU})
+
+
+def nlp_decision(Np: int, Nc: int, transcription: Transcription) -> Layout:
+    """The NLP's decision vector: ``vec(W)`` (6 Nc, the scaled forces by sample) and ``vec(X)`` (each
+    sample's :func:`states_per_sample` predicted states, the last its end)."""
+    return Layout({"W": N_TAU * Nc, "X": N_X * states_per_sample(transcription) * Np})
 
 
 def shooting_map(model: VehicleModel, T: float, substeps: int) -> ca.Function:
@@ -149,8 +161,8 @@ def nmpc_solver(
     for j in range(Nc):
         cost += ca.dot(R_w * W[:, j], W[:, j])
     nlp = {
-        "x": ca.vertcat(ca.vec(W), ca.vec(X)),
-        "p": ca.vertcat(x0, ca.vec(p_ref), Q, R_tau),
+        "x": nlp_decision(Np, Nc, transcription).join({"W": ca.vec(W), "X": ca.vec(X)}),
+        "p": nlp_parameters(Np).join({"x": x0, "p_ref": ca.vec(p_ref), "Q": Q, "R_tau": R_tau}),
         "f": cost,
         "g": ca.vertcat(*equations),
     }
@@ -166,7 +178,7 @@ class NMPC:
     """The ``mpc`` baseline: forces from one NLP per sample; reports ipopt's record as the H solve."""
 
     name = "mpc"
-    # The NMPC is its own block, on numbers only (app.control.numeric.OnNumbers): called on ``x`` and
+    # The NMPC is its own block, on numbers only (app.control.composition.OnNumbers): called on ``x`` and
     # ``p_ref`` (app.control.algorithm1.nmpc_sample), it returns these
     returns: ClassVar[Mapping[str, int]] = MappingProxyType({"tau": 6, "nu_r": 6, "iterations": 1, "solve_ms": 1})
 
@@ -180,18 +192,14 @@ class NMPC:
         self._solve = BufferedFunction(
             nmpc_solver(model.params, cfg.T, self.Np, self.Nc, n.substeps, n.max_iter, cfg.solver.tol, n.transcription)
         )
-        self._n_w = N_TAU * self.Nc
         self._n_s = N_X * states_per_sample(n.transcription)  # decision variables per sample
+        self.parameters, self.decision = nlp_parameters(self.Np), nlp_decision(self.Np, self.Nc, n.transcription)
         self._guess, self._opt = self._solve.inputs["x0"], self._solve.outputs["x"]
         self._p = self._solve.inputs["p"]
-        self._p_ref_slice = slice(N_X, N_X + 3 * self.Np)
-        self._p[N_X + 3 * self.Np :] = np.concatenate([cfg.pmpc.Q, n.R_tau])
-        if n.tau_max is not None:
-            self._solve.inputs["ubx"][: self._n_w] = np.tile(np.asarray(n.tau_max) / self._force_scale, self.Nc)
-            self._solve.inputs["lbx"][: self._n_w] = -self._solve.inputs["ubx"][: self._n_w]
-        else:
-            self._solve.inputs["lbx"][: self._n_w] = -math.inf
-            self._solve.inputs["ubx"][: self._n_w] = math.inf
+        self.parameters.set(self._p, Q=cfg.pmpc.Q, R_tau=n.R_tau)
+        scaled = math.inf if n.tau_max is None else np.tile(np.asarray(n.tau_max) / self._force_scale, self.Nc)
+        self.decision.set(self._solve.inputs["ubx"], W=scaled)
+        self.decision.set(self._solve.inputs["lbx"], W=-scaled)
         self._z_max = math.inf if cfg.constraints.z_max is None else cfg.constraints.z_max
         self._plan = np.zeros(self._opt.size)  # last successful solution
         self._age = 0  # samples since the plan was computed
@@ -202,8 +210,8 @@ class NMPC:
         self.blocks: dict[str, Block | OnNumbers] = {"allocator": self.allocator, "bounds": bounds, "nmpc": self}
         self._k = 0  # the sample being solved (set by before)
         x_init = np.concatenate([cfg.initial.pose, cfg.initial.nu0])
-        self._guess[self._n_w :] = np.tile(x_init, self._n_s // N_X * self.Np)
-        self._plan[self._n_w :] = self._guess[self._n_w :]
+        self.decision.set(self._guess, X=np.tile(x_init, self._n_s // N_X * self.Np))
+        self.decision.set(self._plan, X=self.decision.get(self._guess, "X"))
 
     def _phase_bounds(self, b: AttitudeBounds) -> None:
         """Hard bounds ``b`` of the phase on every predicted sample state (collocation points inside a
@@ -213,8 +221,8 @@ class NMPC:
         end = self._n_s - N_X  # the sample's end state within its block
         lower[end + 3 : end + 5] = b.roll_min, b.pitch_min
         upper[end + 2 : end + 5] = self._z_max, b.roll_max, b.pitch_max
-        self._solve.inputs["lbx"][self._n_w :] = np.tile(lower, self.Np)
-        self._solve.inputs["ubx"][self._n_w :] = np.tile(upper, self.Np)
+        self.decision.set(self._solve.inputs["lbx"], X=np.tile(lower, self.Np))
+        self.decision.set(self._solve.inputs["ubx"], X=np.tile(upper, self.Np))
 
     @staticmethod
     def pieces(cfg: RunConfig) -> list[Callable[[], object]]:
@@ -239,8 +247,7 @@ class NMPC:
         ``iterations`` and the ``solve_ms``. A failed solve reuses the last good plan, one sample
         further on each time, and raises once no plan is left."""
         k = self._k
-        self._p[:N_X] = x
-        self._p[self._p_ref_slice] = p_ref
+        self.parameters.set(self._p, x=x, p_ref=p_ref)
         start = time.perf_counter()
         self._solve()
         solve_ms = (time.perf_counter() - start) * 1e3
@@ -260,10 +267,9 @@ class NMPC:
                 Event(k, k * self.T, "nmpc_failed", f"ipopt {status}; previous plan reused (its sample {self._age})")
             )
             self._shift(self._guess.copy())  # the last good plan, shifted once more
-        j = min(self._age, self.Nc - 1)
-        tau = self._force_scale * self._plan[N_TAU * j : N_TAU * (j + 1)]
-        i = min(self._age, self.Np - 1)
-        nu_next = self._plan[self._n_w + self._n_s * (i + 1) - 6 : self._n_w + self._n_s * (i + 1)]
+        forces, states = self._by_sample(self._plan)
+        tau = self._force_scale * forces[min(self._age, self.Nc - 1)]
+        nu_next = states[min(self._age, self.Np - 1), -6:]  # the velocity at the end of that sample
         return {
             "tau": tau,
             "nu_r": nu_next.copy(),  # no dynamics loop: the velocity the plan predicts for the next sample
@@ -271,10 +277,11 @@ class NMPC:
             "solve_ms": solve_ms,
         }
 
+    def _by_sample(self, v: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Views of a decision vector ``v``: its scaled forces (Nc, 6) and its states (Np, 12 s), by sample."""
+        return self.decision.get(v, "W").reshape(self.Nc, N_TAU), self.decision.get(v, "X").reshape(self.Np, -1)
+
     def _shift(self, source: NDArray[np.float64]) -> None:
         """Warm start (Remark 6): ``source`` advanced by one sample, its last force and states repeated."""
-        n_w, n_s, g = self._n_w, self._n_s, self._guess
-        g[: n_w - N_TAU] = source[N_TAU:n_w]
-        g[n_w - N_TAU : n_w] = source[n_w - N_TAU : n_w]
-        g[n_w:-n_s] = source[n_w + n_s :]
-        g[-n_s:] = source[-n_s:]
+        for guess, given in zip(self._by_sample(self._guess), self._by_sample(source), strict=True):
+            guess[:-1], guess[-1] = given[1:], given[-1]

@@ -19,7 +19,7 @@ class PhaseBounds:
 
     returns: ClassVar[Mapping[str, int]] = MappingProxyType(
         {}
-    )  # nothing: on numbers only (app.control.numeric.OnNumbers)
+    )  # nothing: on numbers only (app.control.composition.OnNumbers)
 
     def __init__(self, constraints: ConstraintsConfig, impose: Callable[[AttitudeBounds], None]) -> None:
         self.constraints, self.impose = constraints, impose

@@ -10,10 +10,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.config.schema import RunConfig
+from app.control.composition import Composed
 from app.control.compound import PMPCFTTSMC
 from app.control.mpc_smc import MPCSMC
 from app.control.nmpc import NMPC
-from app.control.numeric import Composed
 from app.sim.dock import station
 from app.sim.model import VehicleModel
 from app.sim.navigation import Navigation

@@ -3,7 +3,7 @@ in a few native calls per sample.
 
 The composition is traced once on symbols (the graph of the native batch, app.control.fused) with
 its solves cut out: each solve, and each block that runs on numbers only (a baseline's phase bounds,
-the ``mpc`` baseline's NLP: app.control.numeric.OnNumbers), becomes a :class:`Request`. What the
+the ``mpc`` baseline's NLP: app.control.composition.OnNumbers), becomes a :class:`Request`. What the
 sample computes between two cuts is one CasADi function, a *stage* (compiled: app.sim.compiled),
 called through buffers bound to the arrays it reads; the requests run between the stages on
 numbers, so each solve reads its solver's own statistics (qpOASES', osqp's and ipopt's status and
@@ -11,7 +11,7 @@ iterations; daqp's bound test, app.control.mpc.feasible) and is timed around the
 stage ends where a request needs what one before it returned (a fallback runs only where its
 predecessor failed); the last stage is the rest of the sample: warm starts (Remark 6), Eq. 23,
 Eq. 37, the observer, the FTTSMC or SMC, the actuator limits and the plant. The carried state
-travels in one vector (app.control.numeric.Loop) between runs of samples (a run ends at every
+travels in one vector (app.control.composition.Loop) between runs of samples (a run ends at every
 callback, where live edits apply); gains, weights and bounds are read in place. Being the native
 batch's graph, cut, it logs the same numbers to the bit (tests/control/test_fused.py).
 """
@@ -26,9 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.control.algorithm1 import WARM_START, Inputs, Solve
-from app.control.fused import SymbolicEvaluation
-from app.control.mpc import KinematicMPC
-from app.control.numeric import (
+from app.control.composition import (
     RECORD,
     TRIGGERED,
     Composed,
@@ -36,10 +34,11 @@ from app.control.numeric import (
     OnNumbers,
     block_parameters,
 )
+from app.control.fused import SymbolicEvaluation
+from app.control.mpc import KinematicMPC
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import CACHE
 from app.sim.compiled import compiled
-from app.sim.navigation import NOISE
 from app.sim.plant import Plant
 from app.sim.runner import RunLog, diverged
 
@@ -207,27 +206,19 @@ class Staged(Loop):
 
     def __init__(self, controller: Composed, plant: Plant) -> None:
         super().__init__(controller, plant, block_parameters(controller, plant))
-        self.base = {  # what every stage reads besides the parameters and the requests' values
-            "carry": self.carry,
-            "p_ref": np.zeros(3 * controller.Np),
-            "tau_d": np.zeros(6),
-            "k": np.zeros(1),
-            "tau_max": self.tau_max.astype(float),
-            "nav": np.zeros(NOISE if self.shapes.navigation else 0),
-        }
+        # what every stage reads besides the parameters and the requests' values: the carried state, the inputs
+        self.base = {"carry": self.carry, **{name: np.zeros(part.size) for name, part in self.inputs.parts.items()}}
+        self.base["tau_max"][:] = self.tau_max
         traced = CACHE.get_or_build(self.graph_key("staged"), self._trace)
         self._bind(traced)
 
     def _trace(self) -> Trace:
-        base = {name: ca.MX.sym(name, a.size) for name, a in self.base.items()}
+        carry, inputs = ca.MX.sym("carry", self.layout.size), self.inputs.symbols()
         symbols = {name: ca.MX.sym(name, a.size) for name, a in self.parameters.items()}
-        state = self.layout.split(base["carry"])
+        state = self.layout.split(carry)
         ev = Tracing(self.controller, self.plant, symbols, state)
-        inputs = Inputs(base["p_ref"], base["tau_d"], base["k"], base["tau_max"], base["nav"])
-        nxt, record = self.controller.sample(ev, self.shapes, state, inputs)
-        nxt = {name: nxt.get(name, value) for name, value in state.items()}  # the rest as it was
-        finals = self.layout.join(nxt), RECORD.join({name: ca.MX(value) for name, value in record.items()})
-        return trace(ev, finals, {**base, **symbols})
+        finals = self.trace_sample(ev, state, Inputs(**inputs))
+        return trace(ev, finals, {"carry": carry, **inputs, **symbols})
 
     def _bind(self, traced: Trace) -> None:
         """The stages' buffers bound to the arrays they read, the requests to theirs."""

@@ -9,15 +9,25 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Hashable, Mapping
-from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.control.algorithm1 import FLAGS, SCALARS, SUB_PROBLEMS, VECTORS, Inputs, Shapes, events
+from app.control.algorithm1 import (
+    FLAGS,
+    SCALARS,
+    SUB_PROBLEMS,
+    VECTORS,
+    Evaluation,
+    Inputs,
+    Shapes,
+    events,
+    inputs_layout,
+)
 from app.control.arithmetic import Value
+from app.control.layout import Layout
 from app.control.mpc import KinematicMPC
 from app.messages import Event
 from app.sim.compiled import can_compile
@@ -104,35 +114,6 @@ def carried(controller: Composed, plant: Plant) -> dict[str, NDArray[np.float64]
     return {"x": plant.x, **controller.carried(), **(navigation.state if isinstance(navigation, Navigation) else {})}
 
 
-@dataclass(frozen=True)
-class Part:
-    """A slice of a flat vector."""
-
-    start: int
-    size: int
-
-    @property
-    def slice(self) -> slice:
-        return slice(self.start, self.start + self.size)
-
-
-class Layout:
-    """Names and sizes of the parts of a flat vector, in order."""
-
-    def __init__(self, sizes: dict[str, int]) -> None:
-        self.parts, start = {}, 0
-        for name, size in sizes.items():
-            self.parts[name] = Part(start, size)
-            start += size
-        self.size = start
-
-    def split(self, v: ca.MX) -> dict[str, ca.MX]:
-        return {name: v[part.start : part.start + part.size] for name, part in self.parts.items()}
-
-    def join(self, values: dict[str, ca.MX]) -> ca.MX:
-        return ca.vertcat(*[values[name] for name in self.parts])
-
-
 # What a sample leaves in the log (app.control.algorithm1's record), one column each
 RECORD = Layout({**VECTORS, **dict.fromkeys(SCALARS + FLAGS, 1)})
 RAN = [RECORD.parts[f"{name[0]}_ran"].start for name in SUB_PROBLEMS]  # the columns of each sub-problem's flags
@@ -152,10 +133,18 @@ class Loop:
         self.state = carried(controller, plant)
         self.layout = Layout({name: a.size for name, a in self.state.items()})
         self.shapes = shapes(controller)
+        self.inputs = inputs_layout(controller.Np, self.shapes.navigation)  # what a sample reads besides its state
         self.carry = np.zeros(self.layout.size)
         self.tau_max = np.full(6, math.inf) if plant.tau_max is None else plant.tau_max  # per axis, inf: unlimited
         navigation = controller.blocks.get("navigation")
         self.noise = navigation.noise if isinstance(navigation, Navigation) else None  # (steps, NOISE) or none
+
+    def trace_sample(self, ev: Evaluation, state: dict[str, Value], inputs: Inputs) -> tuple[Value, Value]:
+        """The controller's sample evaluated by ``ev`` from ``state`` (the carried vector split by
+        :attr:`layout`): ``(carried vector next, record)``, each as one vector (CasADi), the state
+        the sample leaves alone carried as it was."""
+        nxt, record = self.controller.sample(ev, self.shapes, state, inputs)
+        return self.layout.join({**state, **nxt}), RECORD.join({name: ca.MX(value) for name, value in record.items()})
 
     def load(self) -> None:
         """The carried vector from the components' arrays."""
