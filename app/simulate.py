@@ -16,7 +16,7 @@ from app.config.loader import ConfigError, apply_overrides
 from app.config.schema import CurrentConfig, Edit, RunConfig
 from app.control.composition import Composed
 from app.control.fused import FusedStep
-from app.control.registry import build_controller
+from app.control.registry import build_controller, controller_events
 from app.control.staged import Staged
 from app.messages import Event, RunStatus
 from app.sim.compiled import casadi_graphs
@@ -30,6 +30,12 @@ from app.sim.runner import Callback, Controller, RunLog, Stepper, run_closed_loo
 from app.sim.trajectory import path_attitude, run_reference
 from app.version import code_version
 
+# The events of a run's live edits, kind: meaning (the controllers' are app.control.registry.controller_events)
+EDIT_EVENTS = {
+    "config_updated": "a live edit took effect from here",
+    "update_rejected": "a live edit was refused (invalid when it arrived)",
+    "update_needs_restart": "a live edit was refused: these fields cannot change mid-run",
+}
 UpdateSource = Callable[[], Mapping[str, Any] | None]  # polled during a run: dotted overrides, or None
 
 
@@ -49,6 +55,11 @@ class RunResult:
     status: RunStatus
     reason: str
     version: str
+
+
+def event_meanings() -> dict[str, str]:
+    """What each event of a run means, in words, by kind (``GET /api/health`` serves them to the job page)."""
+    return {**controller_events(), **EDIT_EVENTS}
 
 
 def ocean_current(cfg: CurrentConfig) -> tuple[float, float, float] | None:

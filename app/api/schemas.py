@@ -311,6 +311,9 @@ class HealthPublic(BaseModel):
     queued: int
     running: int
     statuses: StatusesPublic = Field(default_factory=StatusesPublic)
+    events: dict[str, str] = Field(
+        default_factory=dict, description="What each event kind of a run means, in words (app.simulate.event_meanings)"
+    )
 
 
 class ScenePublic(BaseModel):

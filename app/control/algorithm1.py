@@ -15,25 +15,20 @@ sub-problem skipped, a fallback whose predecessor succeeded) is a flag of the co
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
 from app.control.arithmetic import Arithmetic, Value
 from app.control.layout import Layout
+from app.control.subproblems import WARM_START, Chain, SubProblem
 from app.sim.navigation import NOISE
 
 State = Mapping[str, Value]  # what a sample carries to the next, by name (app.control.composition.carried)
 
-WARM_START = ("x0", "lam_x0", "lam_g0")  # a sub-problem's primal and dual warm start (Remark 6)
-HARD = ("hmpc", "rescue", "backup")  # HMPC and its exact-penalty fallbacks, in the order tried (SPEC 3)
-SUB_PROBLEMS = ("smpc", *HARD)
-RAN_OK = {name: (f"{name[0]}_ran", f"{name[0]}_ok") for name in SUB_PROBLEMS}  # each one's flags in a record
-FLAGS = tuple(flag for pair in RAN_OK.values() for flag in pair)  # s_ran, s_ok, h_ran, ...
-WARM = {name: tuple(f"{name}_{key}" for key in WARM_START) for name in SUB_PROBLEMS}  # its carried warm start
 VECTORS = {"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_r": 6, "eta_hat": 6}  # a sample's record: its vectors,
+# its scalars (the allocator's among them) and its sub-problems' flags (app.control.subproblems.Chain.flags)
 SCALARS = ("w_H", "solve_ms_S", "solve_ms_H", "iter_S", "iter_H", "phase", "station_distance", "triggered", "usbl_fix")
-# (its scalars, the allocator's among them, and its FLAGS)
 
 
 class Solve(NamedTuple):
@@ -86,9 +81,10 @@ class Evaluation(Arithmetic, Protocol):
 
 @dataclass(frozen=True)
 class Shapes:
-    """What shapes a composition: each kinematic MPC's increments, the sample time, an observer or
-    none, a navigation estimate or the true pose."""
+    """What shapes a composition: its sub-problems and each one's increments, the sample time, an
+    observer or none, a navigation estimate or the true pose."""
 
+    chain: Chain
     n_u: Mapping[str, int]  # increments per sub-problem, 6 Nc
     T: float
     observer: bool
@@ -107,14 +103,15 @@ def next_warm_start(
     return ops.select(ok, shifted, ops.zeros(x0.shape[0])), ops.select(ok, lam_x, lam_x0), ops.select(ok, lam_g, lam_g0)
 
 
-def _warm_started(ev: Evaluation, name: str, shapes: Shapes, ran: Value, sol: Solve, state: State) -> dict[str, Value]:
-    """Sub-problem ``name``'s next warm start (:func:`next_warm_start`) as carried state, where it ran."""
+def _warm_started(
+    ev: Evaluation, row: SubProblem, shapes: Shapes, ran: Value, sol: Solve, state: State
+) -> dict[str, Value]:
+    """Sub-problem ``row``'s next warm start (:func:`next_warm_start`) as carried state, where it ran."""
 
     def changes() -> dict[str, Value]:
-        names = WARM[name]
-        warm = dict(zip(WARM_START, (state[carried] for carried in names), strict=True))
-        values = next_warm_start(ev, sol.ok, sol.x, sol.lam_x, sol.lam_g, warm, shapes.n_u[name])
-        return dict(zip(names, values, strict=True))
+        warm = dict(zip(WARM_START, (state[carried] for carried in row.warm), strict=True))
+        values = next_warm_start(ev, sol.ok, sol.x, sol.lam_x, sol.lam_g, warm, shapes.n_u[row.name])
+        return dict(zip(row.warm, values, strict=True))
 
     return ev.where(ran, changes)
 
@@ -142,11 +139,10 @@ def hard_chain(
     nominal = state["hmpc_x0"][: shapes.n_u["hmpc"]]
     O, solve_ms, iterations, flags = ev.zeros(6), 0.0, 0.0, {}
     solves = []
-    for name in HARD:
-        sol = ev.solve(name, link_ran, eta, nu_prev, p_ref, nominal)
-        carried.update(_warm_started(ev, name, shapes, link_ran, sol, state))
-        ran_flag, ok_flag = RAN_OK[name]
-        flags[ran_flag], flags[ok_flag] = link_ran, sol.ok
+    for row in shapes.chain.hard:
+        sol = ev.solve(row.name, link_ran, eta, nu_prev, p_ref, nominal)
+        carried.update(_warm_started(ev, row, shapes, link_ran, sol, state))
+        flags[row.ran], flags[row.ok] = link_ran, sol.ok
         solve_ms, iterations = solve_ms + sol.solve_ms, iterations + sol.iterations
         solves.append(sol)
         link_ran = link_ran * (1 - sol.ok)  # the next link runs where this one ran and failed
@@ -177,14 +173,14 @@ def pmpc(
     """The PMPC (Eqs. 23-31) from the pose ``eta`` the controller sees: SMPC where ``w_H < 1``, HMPC
     and its fallbacks where ``w_H > 0`` (Algorithm 1), blended ``O_p = w_S O_S + w_H O_H`` (Eq. 23;
     a failed SMPC holds its share)."""
-    s_ran = w_H < 1
+    s_ran, row = w_H < 1, shapes.chain.by_name["smpc"]
     nu_prev = state["nu_prev"]
-    smpc = ev.solve("smpc", s_ran, eta, nu_prev, inputs.p_ref, state["smpc_x0"][: shapes.n_u["smpc"]])
-    carried.update(_warm_started(ev, "smpc", shapes, s_ran, smpc, state))
+    smpc = ev.solve(row.name, s_ran, eta, nu_prev, inputs.p_ref, state["smpc_x0"][: shapes.n_u[row.name]])
+    carried.update(_warm_started(ev, row, shapes, s_ran, smpc, state))
     hard = hard_chain(ev, shapes, w_H > 0, state, carried, inputs.p_ref, eta)
     O_S = ev.select(smpc.ok, smpc.u0, ev.zeros(6))
     O_p = (1 - w_H) * O_S + w_H * hard.O
-    flags = {"s_ran": s_ran, "s_ok": smpc.ok, **hard.flags}
+    flags = {row.ran: s_ran, row.ok: smpc.ok, **hard.flags}
     solve_ms, iterations = (smpc.solve_ms, hard.solve_ms[1]), (smpc.iterations, hard.iterations[1])
     return Kinematics(O_p, solve_ms, iterations, flags)
 
@@ -230,7 +226,7 @@ def mpc_smc_sample(
     phase = {**allocate(ev, state, carried, inputs.k, eta_hat[:3]), "usbl_fix": fix}
     ev.call("bounds", docking=phase["phase"] > 0)
     hard = hard_chain(ev, shapes, 1, state, carried, inputs.p_ref, eta_hat)
-    kin = Kinematics(hard.O, hard.solve_ms, hard.iterations, {"s_ran": 0, "s_ok": 0, **hard.flags})
+    kin = hard
     nu_r, nu_r_dot = _reference(shapes, state, kin.O)
     out = ev.call("smc", nu=state["x"][6:], nu_r=nu_r, nu_r_dot=nu_r_dot, int_e=state["int_e"])
     carried.update({"int_e": out["int_e_next"], "nu_prev": state["x"][6:]})
@@ -251,7 +247,7 @@ def nmpc_sample(
     out = ev.call("nmpc", x=state["x"], p_ref=inputs.p_ref)
     nan = math.nan
     no_estimate = ev.zeros(6) + nan
-    kin = Kinematics(ev.zeros(6), (nan, out["solve_ms"]), (nan, out["iterations"]), dict.fromkeys(FLAGS, 0))
+    kin = Kinematics(ev.zeros(6), (nan, out["solve_ms"]), (nan, out["iterations"]), {})
     vectors = _actuated(ev, state, carried, inputs, out["tau"], no_estimate, out["nu_r"], state["x"][:6])
     return carried, _record(ev, {**vectors, **phase}, kin, 0, 1, nan)
 
@@ -308,24 +304,3 @@ def _record(
         "iter_H": ev.select(h_ran, it_H, nan),
         **kin.flags,
     }
-
-
-# What an event of the PMPC says, by kind (both evaluations record alike)
-EVENT_DETAILS = {
-    "smpc_failed": "SMPC {status}; velocity held",
-    "hmpc_infeasible": "HMPC {status}; exact-penalty fallback",
-    "fallback_retried": "fallback {status}; retried with {backup}",
-    "fallback_failed": "fallback {status}; velocity held",
-}
-_FAILURE_EVENTS = dict(zip(SUB_PROBLEMS, EVENT_DETAILS, strict=True))  # a failed sub-problem's event
-
-
-def events(failed: Sequence[bool], status: Mapping[str, str], backup: str) -> list[tuple[str, str]]:
-    """The events ``(kind, detail)`` of a sample whose sub-problems ``failed`` (ran and did not
-    succeed; in :data:`SUB_PROBLEMS` order), with each one's solver ``status``."""
-    out = []
-    for name, happened in zip(SUB_PROBLEMS, failed, strict=True):
-        if happened:
-            kind = _FAILURE_EVENTS[name]
-            out.append((kind, EVENT_DETAILS[kind].format(status=status[name], backup=backup)))
-    return out

@@ -15,20 +15,11 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.control.algorithm1 import (
-    FLAGS,
-    SCALARS,
-    SUB_PROBLEMS,
-    VECTORS,
-    Evaluation,
-    Inputs,
-    Shapes,
-    events,
-    inputs_layout,
-)
+from app.control.algorithm1 import SCALARS, VECTORS, Evaluation, Inputs, Shapes, inputs_layout
 from app.control.arithmetic import Value
 from app.control.layout import Layout
 from app.control.mpc import KinematicMPC
+from app.control.subproblems import Chain
 from app.messages import Event
 from app.sim.compiled import can_compile
 from app.sim.navigation import Navigation
@@ -78,7 +69,8 @@ class Composed(Protocol):
     T: float
     Np: int
     reference: NDArray[np.float64]  # p_d at every sample and Np beyond, (steps + Np + 1, 3)
-    mpcs: dict[str, KinematicMPC]  # its kinematic MPCs by name (algorithm1.SUB_PROBLEMS)
+    chain: Chain  # its kinematic sub-problems (app.control.subproblems)
+    mpcs: dict[str, KinematicMPC]  # their problems by name
     blocks: dict[str, Block | OnNumbers]  # its other components by name (observer, fttsmc, smc, ...)
 
     @property
@@ -101,6 +93,7 @@ def blocks(controller: Composed) -> dict[str, Block]:
 
 def shapes(controller: Composed) -> Shapes:
     return Shapes(
+        chain=controller.chain,
         n_u={name: 6 * mpc.Nc for name, mpc in controller.mpcs.items()},
         T=controller.T,
         observer="observer" in controller.blocks,
@@ -114,11 +107,16 @@ def carried(controller: Composed, plant: Plant) -> dict[str, NDArray[np.float64]
     return {"x": plant.x, **controller.carried(), **(navigation.state if isinstance(navigation, Navigation) else {})}
 
 
-# What a sample leaves in the log (app.control.algorithm1's record), one column each
-RECORD = Layout({**VECTORS, **dict.fromkeys(SCALARS + FLAGS, 1)})
-RAN = [RECORD.parts[f"{name[0]}_ran"].start for name in SUB_PROBLEMS]  # the columns of each sub-problem's flags
-OK = [RECORD.parts[f"{name[0]}_ok"].start for name in SUB_PROBLEMS]
-TRIGGERED, DISTANCE = RECORD.parts["triggered"].start, RECORD.parts["station_distance"].start
+# The events a loop records beside its sub-problems' (app.control.subproblems), kind: meaning
+EVENTS = {
+    "signal_range_entered": "the vehicle entered the docking station's signal range: the transition to HMPC "
+    "started (allocator.trigger = range)"
+}
+
+
+def record_layout(chain: Chain) -> Layout:
+    """What a sample leaves in the log (app.control.algorithm1's record), one column each scalar."""
+    return Layout({**VECTORS, **dict.fromkeys(SCALARS + chain.flags, 1)})
 
 
 class Loop:
@@ -134,6 +132,8 @@ class Loop:
         self.layout = Layout({name: a.size for name, a in self.state.items()})
         self.shapes = shapes(controller)
         self.inputs = inputs_layout(controller.Np, self.shapes.navigation)  # what a sample reads besides its state
+        self.record = record_layout(controller.chain)
+        self.column = {name: part.start for name, part in self.record.parts.items() if part.size == 1}
         self.carry = np.zeros(self.layout.size)
         self.tau_max = np.full(6, math.inf) if plant.tau_max is None else plant.tau_max  # per axis, inf: unlimited
         navigation = controller.blocks.get("navigation")
@@ -144,7 +144,7 @@ class Loop:
         :attr:`layout`): ``(carried vector next, record)``, each as one vector (CasADi), the state
         the sample leaves alone carried as it was."""
         nxt, record = self.controller.sample(ev, self.shapes, state, inputs)
-        return self.layout.join({**state, **nxt}), RECORD.join({name: ca.MX(value) for name, value in record.items()})
+        return self.layout.join({**state, **nxt}), self.record.join({name: ca.MX(v) for name, v in record.items()})
 
     def load(self) -> None:
         """The carried vector from the components' arrays."""
@@ -158,8 +158,8 @@ class Loop:
                 array[:] = self.carry[self.layout.parts[name].slice]
 
     def write(self, log: RunLog, first: int, records: NDArray[np.float64]) -> None:
-        """Rows ``first ..`` of ``log`` from ``records`` (RECORD's columns), one a sample; ``log.n`` after them."""
-        parts = RECORD.parts.items()
+        """Rows ``first ..`` of ``log`` from ``records`` (:attr:`record`'s columns), one a sample; ``log.n`` after them."""
+        parts = self.record.parts.items()
         log.write(
             slice(first, first + len(records)),
             {name: records[:, p.slice].squeeze(axis=1) if p.size == 1 else records[:, p.slice] for name, p in parts},
@@ -171,17 +171,18 @@ class Loop:
         return self.noise[rows] if self.noise is not None else np.zeros((rows.stop - rows.start, 0))
 
     def record_events(self, first: int, records: NDArray[np.float64], status: Mapping[str, str]) -> None:
-        """The events of samples ``first ..`` from their ``records`` (RECORD's columns): where the range
+        """The events of samples ``first ..`` from their ``records`` (:attr:`record`'s columns): where the range
         trigger fired, and where a sub-problem ran and failed (with its solver's ``status``)."""
-        ctrl = self.controller
-        for j in np.flatnonzero(records[:, TRIGGERED]):
-            k, distance = first + int(j), records[j, DISTANCE]
+        ctrl, column = self.controller, self.column
+        for j in np.flatnonzero(records[:, column["triggered"]]):
+            k, distance = first + int(j), records[j, column["station_distance"]]
             detail = f"entered the signal range {distance:.3f} m from the docking station; transition starts"
             ctrl.events.append(Event(k, k * ctrl.T, "signal_range_entered", detail))
-        failed = records[:, RAN] > records[:, OK]  # ran and did not succeed
+        chain, solvers = ctrl.chain, {name: mpc.solver_name for name, mpc in ctrl.mpcs.items()}
+        failed = records[:, [column[row.ran] for row in chain]] > records[:, [column[row.ok] for row in chain]]
         for j in np.flatnonzero(failed.any(axis=1)):
             k = first + int(j)
-            for kind, detail in events(list(failed[j]), status, ctrl.mpcs["backup"].solver_name):
+            for kind, detail in chain.events(dict(zip(chain.by_name, failed[j], strict=True)), status, solvers):
                 ctrl.events.append(Event(k, k * ctrl.T, kind, detail))
 
     def graph_key(self, kind: str, *shaping: Hashable) -> tuple[Hashable, ...]:

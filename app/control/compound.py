@@ -21,6 +21,7 @@ from app.control.composition import Block, OnNumbers, Sample
 from app.control.fttsmc import FTTSMC, fttsmc_step
 from app.control.observer import RBFObserver, observer_step
 from app.control.pmpc import PMPC, kinematic_pieces
+from app.control.subproblems import PMPC_CHAIN
 from app.messages import Event
 from app.sim.model import VehicleModel
 from app.sim.params import VEHICLES
@@ -28,6 +29,7 @@ from app.sim.params import VEHICLES
 
 class PMPCFTTSMC:
     name = "pmpc-fttsmc"
+    chain = PMPC_CHAIN
 
     def __init__(self, cfg: RunConfig, model: VehicleModel, reference: NDArray[np.float64]) -> None:
         """``reference`` holds ``p_d`` at every sample of the run and ``Np`` beyond, (steps + Np + 1, 3)."""
@@ -66,8 +68,7 @@ class PMPCFTTSMC:
         if self.observer is not None:
             state.update(self.observer.state)
         state.update(self.fttsmc.state)
-        for name, mpc in self.mpcs.items():
-            state.update({f"{name}_{key}": value for key, value in mpc.warm_start.items()})
+        state.update(self.chain.carried(self.mpcs))
         return state
 
     def before(self, k: int) -> None:

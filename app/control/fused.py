@@ -37,11 +37,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.control.algorithm1 import WARM_START, Inputs, Solve
+from app.control.algorithm1 import Inputs, Solve
 from app.control.arithmetic import Symbols
 from app.control.composition import (
-    RAN,
-    RECORD,
     Composed,
     Loop,
     OnNumbers,
@@ -62,16 +60,6 @@ MPC_ARRAYS = ("p", "lbx", "ubx", "lbg", "ubg")  # a kinematic MPC's parameter an
 _NATIVE = threading.Lock()
 
 
-_X = RECORD.parts["x"].slice
-# The fused graph knows that a solve failed, not its solver's status: daqp's bound test failed
-STATUS = {
-    "smpc": "infeasible or failed (daqp)",
-    "hmpc": "infeasible (daqp)",
-    "rescue": "infeasible (daqp)",
-    "backup": "infeasible",
-}
-
-
 class SymbolicEvaluation(Symbols):
     """:class:`~app.control.algorithm1.Evaluation` on symbols: the sub-problems' solvers and the
     components' functions called in one graph, their parameters read from ``symbols`` (by
@@ -89,17 +77,17 @@ class SymbolicEvaluation(Symbols):
         clock: ca.Function | None,
         with_backup: bool,
     ) -> None:
-        self.mpcs = controller.mpcs
+        self.mpcs, self.chain = controller.mpcs, controller.chain
         self.blocks = {**controller.blocks, "plant": plant}
         self.symbols, self.state, self.clock, self.with_backup = symbols, state, clock, with_backup
 
     def solve(self, name: str, ran: ca.MX, eta: ca.MX, nu_prev: ca.MX, p_ref: ca.MX, nominal: ca.MX) -> Solve:
-        mpc = self.mpcs[name]
-        if name == "backup" and not self.with_backup:
+        mpc, row = self.mpcs[name], self.chain.by_name[name]
+        if row.role == "backup" and not self.with_backup:
             zero = ca.MX(0)
             return Solve(self.zeros(mpc.n_x), self.zeros(mpc.n_x), self.zeros(mpc.n_g), zero, zero, zero, self.zeros(6))
         block = ca.Function.conditional(f"{name}_if", _solve_block(mpc, f"{name}_block", self.clock))
-        warm = [self.state[f"{name}_{key}"] for key in WARM_START]
+        warm = [self.state[key] for key in row.warm]
         arrays = [self.symbols[f"{name}_{key}"] for key in MPC_ARRAYS]
         x, lam_x, lam_g, ok, solve_ms, iterations = block(ran, eta, nu_prev, p_ref, nominal, *arrays, *warm)
         return Solve(x, lam_x, lam_g, ok, solve_ms, iterations, x[:6])
@@ -158,6 +146,10 @@ class FusedStep(Loop):
         mpc_arrays = {f"{name}_{key}": mpc.arrays[key] for name, mpc in controller.mpcs.items() for key in MPC_ARRAYS}
         super().__init__(controller, plant, {**mpc_arrays, **block_parameters(controller, plant)})
         self.clock = native_clock()
+        chain = controller.chain
+        self._backups = [self.column[row.ran] for row in chain if row.role == "backup"]  # run in the VM (_run)
+        # what the batch knows of a failed solve: that it failed the bound test (app.control.mpc.feasible)
+        self._status = {row.name: f"infeasible ({controller.mpcs[row.name].solver_name})" for row in chain}
         exact_fn, fast_fn = self._functions()
         self._exact = BufferedFunction(exact_fn)
         self._fast = BufferedFunction(fast_fn) if fast_fn.class_name() == "External" else None
@@ -206,7 +198,7 @@ class FusedStep(Loop):
         k, n, tau_max = ca.MX.sym("k"), ca.MX.sym("n"), ca.MX.sym("tau_max", 6)
         parameters = list(symbols.values())
         passed = sample.mx_in()
-        skip = ca.Function("skip_sample", passed, [passed[0], ca.MX.zeros(RECORD.size)])
+        skip = ca.Function("skip_sample", passed, [passed[0], ca.MX.zeros(self.record.size)])
         maybe = ca.Function.conditional("maybe_sample", [skip], sample)  # 0: skip; otherwise the sample
         carry, records = carry_in, []
         for j in range(BATCH):
@@ -236,13 +228,13 @@ class FusedStep(Loop):
             self.store("x")  # the plant's state is the last sample kept (_store)
 
     def _run(self, first: int, n: int, log: RunLog) -> NDArray[np.float64]:
-        """The records of samples ``first .. first + n - 1`` (``(n, RECORD.size)``); the carried
+        """The records of samples ``first .. first + n - 1`` (``(n, record.size)``); the carried
         state advances. Natively when it can; sample by sample in the virtual machine when a sample
         needs the backup solver, when the native batch returned an error, or without a native batch."""
         if self._fast is not None:
             with _NATIVE:
                 records = self._call(self._fast, first, n, log)
-            if self._fast.ret() == 0 and not records[:, RAN[-1]].any():
+            if self._fast.ret() == 0 and not records[:, self._backups].any():
                 self.carry[:] = self._fast.outputs["carry_next"]
                 return records
         rows = []
@@ -268,17 +260,17 @@ class FusedStep(Loop):
         inputs["k"][0] = first
         inputs["n"][0] = n
         call()
-        return call.outputs["records"].reshape(BATCH, RECORD.size)[:n]
+        return call.outputs["records"].reshape(BATCH, self.record.size)[:n]
 
     def _store(self, first: int, records: NDArray[np.float64], log: RunLog, step_ms: float) -> int:
         """Rows ``first ..`` of ``log`` and the plant's state from ``records``, up to and including
         the first sample whose successor state diverged; its events. Returns the samples kept."""
         n = records.shape[0]
-        states = records[:, _X]
+        states = records[:, self.record.parts["x"].slice]
         bad = np.flatnonzero(diverged(states[1:]))
         kept = int(bad[0]) + 1 if bad.size else n
         self.write(log, first, records[:kept])
         log.scalars["step_ms"][first : first + kept] = step_ms
         self.plant.x[:] = states[kept] if kept < n else self.carry[self.layout.parts["x"].slice]
-        self.record_events(first, records[:kept], STATUS)
+        self.record_events(first, records[:kept], self._status)
         return kept

@@ -42,6 +42,7 @@ from app.control.algorithm1 import next_warm_start
 from app.control.arithmetic import NUMBERS
 from app.control.layout import Layout
 from app.control.ltv import rollout
+from app.control.subproblems import success_rule
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import cached
 from app.sim.compiled import compiled
@@ -51,7 +52,6 @@ from app.sim.model import J
 # need it); it is part of the problem for every solver, so all solver paths solve the same QP.
 SLACK_REGULARIZATION = 1e-6
 QP_SOLVERS = ("daqp", "qpoases", "osqp")
-COUNTING_SOLVERS = ("qpoases", "osqp", "ipopt")  # their statistics are read after every solve
 # Largest bound violation of an accepted daqp solution. Measured over case1, case2 and their LTV
 # variants: the solutions daqp reports as solved violate their bounds by at most 7e-4 (its own
 # tolerances are relative), those it reports as failed by at least 1.7.
@@ -478,7 +478,7 @@ class KinematicMPC:
         start = time.perf_counter()
         self._solve()
         solve_ms = (time.perf_counter() - start) * 1e3
-        if self.solver_name in COUNTING_SOLVERS:
+        if success_rule(self.solver_name) == "statistics":
             stats = self._solve.stats()
             success = bool(stats.get("success", False)) and bool(np.all(np.isfinite(self._x_opt)))
             status, iterations = str(stats.get("return_status", "unknown")), stats.get("iter_count", -1)

@@ -39,7 +39,8 @@ from app.control.algorithm1 import mpc_smc_sample
 from app.control.allocator import WeightAllocator, allocator_step
 from app.control.composition import Block, OnNumbers, Sample
 from app.control.phase_bounds import PhaseBounds
-from app.control.pmpc import backup_solver, configure_hard, kinematic_mpc, kinematic_pieces
+from app.control.pmpc import configure_hard, kinematic_mpcs, kinematic_pieces
+from app.control.subproblems import MPC_SMC_CHAIN
 from app.messages import Event
 from app.sim.buffered import BufferedBlock
 from app.sim.compiled import compiled, shape_key
@@ -83,6 +84,7 @@ class SMC(BufferedBlock):
 
 class MPCSMC:
     name = "mpc-smc"
+    chain = MPC_SMC_CHAIN
 
     def __init__(self, cfg: RunConfig, model: VehicleModel, reference: NDArray[np.float64]) -> None:
         """``reference`` holds ``p_d`` at every sample of the run and ``Np`` beyond, (steps + Np + 1, 3)."""
@@ -90,8 +92,7 @@ class MPCSMC:
         p = cfg.pmpc
         self.T, self.Np = cfg.T, p.Np
         self.reference = reference
-        hmpc, rescue = kinematic_mpc(cfg, soft=False), kinematic_mpc(cfg, soft=True)
-        self.mpcs = {"hmpc": hmpc, "rescue": rescue, "backup": kinematic_mpc(cfg, True, backup_solver(cfg.solver))}
+        self.mpcs = kinematic_mpcs(cfg, self.chain)
         self._cfg = cfg
         self.allocator = WeightAllocator(cfg)
         self.smc = SMC(model, cfg.T, cfg.smc)
@@ -111,8 +112,7 @@ class MPCSMC:
 
     def carried(self) -> dict[str, NDArray[np.float64]]:
         state = {"nu_prev": self._nu_prev, **self.smc.state, **self.allocator.state}
-        for name, mpc in self.mpcs.items():
-            state.update({f"{name}_{key}": value for key, value in mpc.warm_start.items()})
+        state.update(self.chain.carried(self.mpcs))
         return state
 
     def before(self, k: int) -> None:
@@ -120,5 +120,4 @@ class MPCSMC:
 
     def _impose(self, bounds: AttitudeBounds) -> None:
         """The phase's attitude bounds, hard in HMPC and its fallbacks."""
-        hmpc, *fallbacks = self.mpcs.values()
-        configure_hard(hmpc, fallbacks, self._cfg, bounds)
+        configure_hard(self.mpcs, self.chain, self._cfg, bounds)

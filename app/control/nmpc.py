@@ -61,6 +61,7 @@ from app.control.composition import Block, OnNumbers, Sample
 from app.control.layout import Layout
 from app.control.mpc import KinematicMPC
 from app.control.phase_bounds import PhaseBounds
+from app.control.subproblems import NO_CHAIN
 from app.messages import Event
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import cached
@@ -72,6 +73,7 @@ N_X = 12  # state [eta, nu]
 N_TAU = 6
 COLLOCATION_DEGREE = 2  # Radau IIA points per sample (order 3)
 Transcription = Literal["multiple-shooting", "collocation"]
+EVENTS = {"nmpc_failed": "the mpc baseline's NLP did not converge; the previous plan was reused"}  # kind: meaning
 
 
 def nlp_parameters(Np: int) -> Layout:
@@ -178,6 +180,7 @@ class NMPC:
     """The ``mpc`` baseline: forces from one NLP per sample; reports ipopt's record as the H solve."""
 
     name = "mpc"
+    chain = NO_CHAIN
     # The NMPC is its own block, on numbers only (app.control.composition.OnNumbers): called on ``x`` and
     # ``p_ref`` (app.control.algorithm1.nmpc_sample), it returns these
     returns: ClassVar[Mapping[str, int]] = MappingProxyType({"tau": 6, "nu_r": 6, "iterations": 1, "solve_ms": 1})

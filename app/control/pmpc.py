@@ -11,7 +11,7 @@ app.control.algorithm1.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 from functools import partial
 
@@ -19,6 +19,7 @@ import numpy as np
 
 from app.config.schema import AttitudeBounds, PMPCConfig, RunConfig, SolverConfig
 from app.control.mpc import KinematicMPC, Weights, kinematic_solver
+from app.control.subproblems import PMPC_CHAIN, Chain
 from app.sim.model import VehicleModel, current_velocity
 from app.sim.params import VEHICLES
 
@@ -29,19 +30,17 @@ class PMPC:
 
     def __init__(self, cfg: RunConfig) -> None:
         self.T, self.Np = cfg.T, cfg.pmpc.Np
-        self.hmpc, self.smpc, self.rescue = (kinematic_mpc(cfg, soft) for soft in (False, True, True))
-        self.backup = kinematic_mpc(cfg, True, backup_solver(cfg.solver))
-        self.mpcs = {"smpc": self.smpc, "hmpc": self.hmpc, "rescue": self.rescue, "backup": self.backup}
+        self.mpcs = kinematic_mpcs(cfg, PMPC_CHAIN)
         self.configure(cfg)
 
     def configure(self, cfg: RunConfig) -> None:
         """Weights and bounds from ``cfg``; they may change between samples (the horizons and the
         solver may not: they shape the problems)."""
-        p = cfg.pmpc
-        configure_hard(self.hmpc, (self.rescue, self.backup), cfg, cfg.constraints.docking)
-        configure_common(self.smpc, cfg)
-        self.smpc.set_state_bounds(cfg.constraints.search, cfg.constraints.z_max)
-        self.smpc.set_weights(
+        p, smpc = cfg.pmpc, self.mpcs["smpc"]
+        configure_hard(self.mpcs, PMPC_CHAIN, cfg, cfg.constraints.docking)
+        configure_common(smpc, cfg)
+        smpc.set_state_bounds(cfg.constraints.search, cfg.constraints.z_max)
+        smpc.set_weights(
             Weights(Q=p.Q, R=p.R, P1=p.P1, P2=p.P2, P3=p.P3, P4=p.P4, Pz=p.infeasible_penalty, **ltv_weights(p))
         )
 
@@ -50,6 +49,12 @@ def kinematic_mpc(cfg: RunConfig, soft: bool, solver: SolverConfig | None = None
     """A kinematic MPC of ``cfg``'s horizons and prediction (the solver may be overridden)."""
     p = cfg.pmpc
     return KinematicMPC(soft=soft, T=cfg.T, Np=p.Np, Nc=p.Nc, solver=solver or cfg.solver, prediction=p.prediction)
+
+
+def kinematic_mpcs(cfg: RunConfig, chain: Chain) -> dict[str, KinematicMPC]:
+    """The problems of ``chain``'s sub-problems, by name: each of its form, on its solver."""
+    solvers = {"run": cfg.solver, "backup": backup_solver(cfg.solver)}
+    return {row.name: kinematic_mpc(cfg, row.soft, solvers[row.solver]) for row in chain}
 
 
 def kinematic_pieces(cfg: RunConfig) -> list[Callable[[], object]]:
@@ -103,18 +108,14 @@ def heading_water(cfg: RunConfig) -> tuple[float, float, float]:
     return float(x), float(y), float(z)
 
 
-def configure_hard(
-    hmpc: KinematicMPC, fallbacks: Sequence[KinematicMPC], cfg: RunConfig, attitude: AttitudeBounds
-) -> None:
-    """HMPC (Eq. 27) and its exact-penalty fallbacks, all with the hard bounds ``attitude``."""
+def configure_hard(mpcs: Mapping[str, KinematicMPC], chain: Chain, cfg: RunConfig, attitude: AttitudeBounds) -> None:
+    """HMPC (Eq. 27) and its exact-penalty fallbacks of ``chain``, all with the hard bounds ``attitude``."""
     p = cfg.pmpc
-    configure_common(hmpc, cfg)
-    hmpc.set_state_bounds(attitude, cfg.constraints.z_max)
-    hmpc.set_weights(Weights(Q=p.Q, R=p.R, **ltv_weights(p)))
-    for fallback in fallbacks:
-        configure_common(fallback, cfg)
-        fallback.set_state_bounds(attitude, cfg.constraints.z_max)
-        fallback.set_weights(exact_penalty_weights(p))
+    for row in chain.hard:
+        mpc = mpcs[row.name]
+        configure_common(mpc, cfg)
+        mpc.set_state_bounds(attitude, cfg.constraints.z_max)
+        mpc.set_weights(Weights(Q=p.Q, R=p.R, **ltv_weights(p)) if row.role == "hard" else exact_penalty_weights(p))
 
 
 def exact_penalty_weights(p: PMPCConfig) -> Weights:

@@ -10,10 +10,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.config.schema import RunConfig
+from app.control import composition, nmpc
 from app.control.composition import Composed
 from app.control.compound import PMPCFTTSMC
 from app.control.mpc_smc import MPCSMC
 from app.control.nmpc import NMPC
+from app.control.subproblems import Chain
 from app.sim.dock import station
 from app.sim.model import VehicleModel
 from app.sim.navigation import Navigation
@@ -21,7 +23,9 @@ from app.sim.navigation import Navigation
 
 class ControllerClass(Protocol):
     """A controller's class: built from the run config, the vehicle model and the reference; it
-    declares the builders of its native libraries (app.prepare)."""
+    declares its sub-problems and the builders of its native libraries (app.prepare)."""
+
+    chain: Chain
 
     def __call__(self, cfg: RunConfig, model: VehicleModel, reference: NDArray[np.float64]) -> Composed: ...
 
@@ -33,6 +37,12 @@ CONTROLLERS: dict[str, ControllerClass] = {
     MPCSMC.name: MPCSMC,
     NMPC.name: NMPC,
 }
+
+
+def controller_events() -> dict[str, str]:
+    """What each event a controller's run records means, in words, by kind (``GET /api/health``)."""
+    rows = {row.event: row.meaning for controller in CONTROLLERS.values() for row in controller.chain}
+    return {**rows, **nmpc.EVENTS, **composition.EVENTS}
 
 
 def build_controller(cfg: RunConfig, model: VehicleModel, reference: NDArray[np.float64]) -> Composed:

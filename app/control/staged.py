@@ -25,10 +25,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.control.algorithm1 import WARM_START, Inputs, Solve
+from app.control.algorithm1 import Inputs, Solve
 from app.control.composition import (
-    RECORD,
-    TRIGGERED,
     Composed,
     Loop,
     OnNumbers,
@@ -242,7 +240,8 @@ class Staged(Loop):
                     runs.append(_Block(request, arrays, block))
                     continue
                 mpc = ctrl.mpcs[request.name]
-                warm = [(mpc.warm_start[k], self.carry[parts[f"{request.name}_{k}"].slice]) for k in WARM_START]
+                carried = ctrl.chain.by_name[request.name].carried(mpc.warm_start)
+                warm = [(buffer, self.carry[parts[name].slice]) for name, buffer in carried.items()]
                 runs.append(solve := _Solve(request, arrays, mpc, warm))
                 self.solves[request.name] = solve
             self.stages.append((call, runs))
@@ -255,7 +254,7 @@ class Staged(Loop):
         self.load()
         reference, Np = ctrl.reference.ravel(), ctrl.Np  # p_d(k+1 .. k+Np) is reference[3 (k+1) : 3 (k+1+Np)]
         noise = self.navigation_noise(slice(0, log.t.size))
-        records = np.empty((stop - start, RECORD.size))
+        records = np.empty((stop - start, self.record.size))
         carry_next, record = self.last.outputs["carry_next"], self.last.outputs["record"]
         x = self.carry[parts["x"].slice]
         done = start
@@ -275,7 +274,7 @@ class Staged(Loop):
                 records[k - start] = record
                 self.carry[:] = carry_next
                 done = k + 1
-                if failed or record[TRIGGERED]:
+                if failed or record[self.column["triggered"]]:
                     self.record_events(k, record[None, :], {name: solve.status for name, solve in self.solves.items()})
                 if diverged(x):
                     return

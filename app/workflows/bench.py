@@ -70,7 +70,7 @@ def step_times(states: int) -> dict[str, Any]:
     for solver in (*QP_SOLVERS, "ipopt"):
         pmpc = PMPC(load_config("case2", {"solver.name": solver}))
         per_problem = {}
-        for label, mpc in (("hmpc", pmpc.hmpc), ("smpc", pmpc.smpc)):
+        for label, mpc in (("hmpc", pmpc.mpcs["hmpc"]), ("smpc", pmpc.mpcs["smpc"])):
             times, iters = [], []
             count = states if solver != "ipopt" else max(states // 5, 10)
             for j in range(count):

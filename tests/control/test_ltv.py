@@ -14,6 +14,7 @@ from app.control.algorithm1 import Solve
 from app.control.arithmetic import Numbers
 from app.control.ltv import angular_columns, rollout
 from app.control.mpc import KinematicMPC, Weights, checkpoints, condensed_qp, ltv_qp
+from app.control.subproblems import PMPC_CHAIN
 from app.sim.model import J
 from app.sim.trajectory import run_reference
 from tests.control.prediction import prediction_function
@@ -191,17 +192,16 @@ class _ScriptedSolves(Numbers):
 def _hard_chain(success: dict[str, bool]) -> tuple[algorithm1.Kinematics, _ScriptedSolves]:
     ev = _ScriptedSolves(success)
     state = {"x": np.zeros(12), "nu_prev": np.zeros(6)}
-    for name in algorithm1.HARD:
-        state.update(
-            {f"{name}_x0": np.full(6 * Nc, 0.5), f"{name}_lam_x0": np.zeros(6 * Nc), f"{name}_lam_g0": np.zeros(1)}
-        )
-    shapes = algorithm1.Shapes(n_u=dict.fromkeys(algorithm1.HARD, 6 * Nc), T=T, observer=False)
+    for row in PMPC_CHAIN.hard:
+        state.update(row.carried({"x0": np.full(6 * Nc, 0.5), "lam_x0": np.zeros(6 * Nc), "lam_g0": np.zeros(1)}))
+    shapes = algorithm1.Shapes(PMPC_CHAIN, n_u=dict.fromkeys(PMPC_CHAIN.by_name, 6 * Nc), T=T, observer=False)
     return algorithm1.hard_chain(ev, shapes, True, state, {}, np.zeros(3 * Np), state["x"][:6]), ev
 
 
 def _events(out: algorithm1.Kinematics) -> list[str]:
-    failed = [bool(out.flags.get(f"{n[0]}_ran")) and not out.flags.get(f"{n[0]}_ok") for n in algorithm1.SUB_PROBLEMS]
-    return [kind for kind, _ in algorithm1.events(failed, dict.fromkeys(algorithm1.SUB_PROBLEMS, "x"), "qpoases")]
+    failed = {row.name: bool(out.flags.get(row.ran)) and not out.flags.get(row.ok) for row in PMPC_CHAIN}
+    solvers = {row.name: "x" for row in PMPC_CHAIN}
+    return [kind for kind, _ in PMPC_CHAIN.events(failed, solvers, solvers)]
 
 
 def test_a_failed_fallback_is_retried_with_the_second_solver_and_recorded():
@@ -209,7 +209,7 @@ def test_a_failed_fallback_is_retried_with_the_second_solver_and_recorded():
     assert out.flags["b_ok"] and out.iterations[1] == 9.0, out
     assert np.array_equal(out.O, np.full(6, 0.1)), "the backup's plan"
     assert _events(out) == ["hmpc_infeasible", "fallback_retried"]
-    assert all(np.array_equal(ev.nominals[name], np.full(6 * Nc, 0.5)) for name in algorithm1.HARD), (
+    assert all(np.array_equal(ev.nominals[name], np.full(6 * Nc, 0.5)) for name in ("hmpc", "rescue", "backup")), (
         "both fallbacks linearise where HMPC did"
     )
     out, _ = _hard_chain({"hmpc": False, "rescue": False, "backup": False})

@@ -55,7 +55,7 @@ def test_infeasible_hmpc_reports_failure_and_pmpc_falls_back():
     roll_rate = np.array([0, 0, 0, 0.5, 0, 0])  # and rolling away faster than the inputs can stop
     overrides = {"allocator.k_T1": 0, "allocator.k_T2": 0}  # w_H = 1 from the first sample: HMPC alone
     run_cfg = load_config("case2", overrides)
-    direct = PMPC(run_cfg).hmpc.solve(eta, roll_rate, np.zeros((run_cfg.pmpc.Np, 3)))
+    direct = PMPC(run_cfg).mpcs["hmpc"].solve(eta, roll_rate, np.zeros((run_cfg.pmpc.Np, 3)))
     assert not direct.success, "HMPC should be infeasible outside its hard bounds"
     start = {"initial.eta0": eta.tolist(), "initial.nu0": roll_rate.tolist(), "duration": 2 * run_cfg.T}
     run = simulate(load_config("case2", {**overrides, **start, "solver.fused": "off"}))

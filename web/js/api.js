@@ -60,12 +60,17 @@ export function streamJob(jobId, { onFrame, onFinal, rate = 20, replay = 800 }) 
   return () => ws.close();
 }
 
-let statuses = null;
+let health = null;
+const healthOnce = () => (health = health || api("/api/health"));
 
 /** The job statuses as the server declares them: {all: [...], ended: [...]} (GET /api/health). */
 export function jobStatuses() {
-  statuses = statuses || api("/api/health").then((health) => health.statuses);
-  return statuses;
+  return healthOnce().then((h) => h.statuses);
+}
+
+/** What each event kind means, in words, as the server declares it: {kind: words} (GET /api/health). */
+export function eventMeanings() {
+  return healthOnce().then((h) => h.events);
 }
 
 /** The URL of the 3D scene (null if the scene is not running): a job's replay with ``{job: id}``,

@@ -1,4 +1,4 @@
-"""GET /api/health: is the service up, and how busy."""
+"""GET /api/health: is the service up, and how busy; the words of job statuses and events, declared once."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ from fastapi import APIRouter
 
 from app.api.deps import ManagerDep
 from app.api.schemas import HealthPublic
+from app.simulate import event_meanings
 from app.version import code_version
 
 router = APIRouter(tags=["health"])
@@ -20,4 +21,5 @@ async def health(manager: ManagerDep) -> HealthPublic:
         workers=manager.executor.capacity,
         queued=len(manager.pending),
         running=len(manager.running),
+        events=event_meanings(),
     )

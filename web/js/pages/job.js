@@ -1,7 +1,7 @@
 // One job: live plots from its websocket while it runs, then the stored series, figures, metrics,
 // events and downloads, and a link that opens it in the 3D scene.
 
-import { api, ApiError, jobStatuses, sceneUrl, streamJob } from "../api.js";
+import { api, ApiError, eventMeanings, jobStatuses, sceneUrl, streamJob } from "../api.js";
 import { Chart, DEG, hline, line, PALETTE, phaseShapes } from "../charts.js";
 import { isAngle, shown } from "../form.js";
 import { badge, el, jobState, num, progressBar, shortId } from "../format.js";
@@ -28,21 +28,6 @@ const PLOTS = ["plot-error", "plot-attitude", "plot-velocity", "plot-heading", "
 const NAVIGATION_PLOTS = ["plot-nav-position", "plot-nav-error"]; // acoustic navigation runs only
 const POSITION_NAMES = ["x", "y", "z"];
 const SATURATED = "rgba(209,73,91,0.16)"; // the samples an axis's command went beyond vehicle.tau_max
-
-// What each event kind means, in words (the kinds are recorded by app/control and app/simulate).
-const EVENT_WORDS = {
-  hmpc_infeasible: "HMPC had no solution within the hard attitude bounds; its exact-penalty (soft) form was solved instead",
-  fallback_retried: "the exact-penalty fallback failed and was retried with another solver",
-  fallback_failed: "the fallback failed too; the previous velocity command was held",
-  smpc_failed: "SMPC found no solution; the previous velocity command was held",
-  nmpc_failed: "the mpc baseline's NLP did not converge; the previous plan was reused",
-  config_updated: "a live edit took effect from here",
-  signal_range_entered: "the vehicle entered the docking station's signal range: the transition to HMPC started (allocator.trigger = range)",
-  update_rejected: "a live edit was refused (invalid when it arrived)",
-  update_needs_restart: "a live edit was refused: these fields cannot change mid-run",
-  cancelled: "the run was stopped on request",
-  failed: "the run failed",
-};
 
 function plotCard(id) {
   return el("div", { class: "card plot" }, el("div", { class: "plot-area", id }));
@@ -308,14 +293,14 @@ export function groupEvents(events) {
   return groups;
 }
 
-function eventsTable(events) {
+function eventsTable(events, meanings) {
   const groups = groupEvents(events);
   return el("div", { class: "table-wrap" }, el("table", { id: "events" },
     el("thead", {}, el("tr", {}, el("th", { class: "num" }, "Time (s)"), el("th", { class: "num" }, "Samples"), el("th", {}, "What happened"))),
     el("tbody", {}, groups.map((g) => el("tr", {},
       el("td", { class: "num" }, g.count > 1 ? `${num(g.t0)} – ${num(g.t1)}` : num(g.t0)),
       el("td", { class: "num" }, g.count > 1 ? `×${g.count}` : "1"),
-      el("td", {}, EVENT_WORDS[g.kind] || g.kind, el("div", { class: "hint mono" }, `${g.kind}: ${g.detail}`)))))));
+      el("td", {}, meanings[g.kind] || g.kind, el("div", { class: "hint mono" }, `${g.kind}: ${g.detail}`)))))));
 }
 
 function lightbox(src, alt) {
@@ -486,7 +471,7 @@ export async function jobPage(view, signal, wanted) {
     if (series.t.length) forces.replaceChildren(el("h2", {}, "Forces in context"), forcesTable(series, cfg, final.metrics));
     if (final.metrics) smoothness.replaceChildren(el("h2", {}, "Smoothness of τ"), smoothnessTable(final.metrics, cfg));
     const ev = await api(`/api/jobs/${jobId}/events`);
-    events.replaceChildren(el("h2", {}, `Events (${ev.count})`), ev.count ? eventsTable(ev.data) : el("p", { class: "hint" }, "None."));
+    events.replaceChildren(el("h2", {}, `Events (${ev.count})`), ev.count ? eventsTable(ev.data, await eventMeanings()) : el("p", { class: "hint" }, "None."));
     await showFigures();
   }
 
