@@ -14,6 +14,7 @@ from typing import Annotated, Any, Literal, TypeAlias
 from pydantic import BeforeValidator, ConfigDict, Field, model_validator
 from pydantic.dataclasses import dataclass
 
+from app.config import environment
 from app.config.units import Angle, angle
 
 STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
@@ -83,12 +84,13 @@ class InitialConfig:
     eta0: Vec6 = param((0.0,) * 6, "m, rad", "Initial pose [x, y, z, phi, theta, psi]")
     nu0: Vec6 = param((0.0,) * 6, "m/s, rad/s", "Initial body velocity [u, v, w, p, q, r]")
     perturbation: float = param(
-        0.0,
+        environment.perturbation(),
         "m",
         "Added to each of x, y and z of eta0 at launch: a stand-in for another CPU's rounding (a study's "
-        "robustness check repeats each run with it; UUV_PERTURB sets it for a whole test suite)",
+        "robustness check repeats each run with it; the environment's UUV_PERTURB is its default for "
+        "every run of a process, a test suite's)",
         ge=0.0,
-        le=1e-3,
+        le=environment.PERTURBATION_MAX,
     )
 
     @property
