@@ -19,6 +19,7 @@ from app.control.numeric import Composed
 from app.control.registry import build_controller
 from app.control.staged import Staged
 from app.messages import Event, RunStatus
+from app.sim.actuators import ACTUATIONS
 from app.sim.compiled import casadi_graphs
 from app.sim.disturbance import disturbance_series
 from app.sim.metrics import compute_metrics
@@ -65,7 +66,12 @@ def build_loop(cfg: RunConfig, reference: NDArray[np.float64]) -> tuple[Plant, C
     with casadi_graphs():  # a Dask worker builds runs in threads
         model = VehicleModel(VEHICLES[cfg.vehicle.params])
         x0 = np.concatenate([cfg.initial.pose, cfg.initial.nu0])
-        plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max, ocean_current(cfg.current))
+        vehicle = cfg.vehicle
+        actuation = ACTUATIONS.get(vehicle.actuation)  # none: generalized forces
+        current = ocean_current(cfg.current)
+        plant = Plant(
+            model, cfg.T, vehicle.substeps, x0, vehicle.tau_max, current, actuation, vehicle.allocation_weights
+        )
         controller = build_controller(cfg, model, reference)
         stepper: Stepper = FusedStep(controller, plant) if cfg.fused else Staged(controller, plant)
     return plant, controller, stepper
@@ -129,6 +135,7 @@ def simulate(
         phase=np.full(steps, Phase.SEARCH, dtype=np.int8),  # each sample's as it runs (app.control.allocator)
         path_attitude=path_attitude(reference[:steps], cfg.T),
     )
+    log.actuators = ACTUATIONS[cfg.vehicle.actuation].names if cfg.vehicle.actuation in ACTUATIONS else ()
     plant, controller, stepper = build_loop(cfg, reference)
     build_time = time.perf_counter() - build_start
     live = LiveConfig(cfg, controller, log)

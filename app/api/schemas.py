@@ -145,6 +145,12 @@ class MetricsPublic(BaseModel):
     saturation_fraction: list[float] | None = Field(
         None, description="Fraction of samples each axis was saturated at vehicle.tau_max (null: no limit)"
     )
+    actuator_at_limit: dict[str, float] | None = Field(
+        None, description="vehicle.actuation: share of samples each actuator's command was at its limit"
+    )
+    fin_at_rate_limit: dict[str, float] | None = Field(
+        None, description="vehicle.actuation: share of samples each fin moved at its rate limit"
+    )
     k_T1_used: int | None = Field(
         None, description="The sample the transition started at (k_T1, or the range trigger's)"
     )

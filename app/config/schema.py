@@ -74,7 +74,23 @@ class VehicleConfig:
         None,
         "N, N m",
         "Actuator limit per axis: the plant applies the commanded force saturated to +-tau_max "
-        "(null: unlimited, as in the paper; REMUS-100-class values in docs/actuators.md)",
+        "(null: unlimited, as in the paper; REMUS-100-class values in docs/actuators.md); under an actuation "
+        "other than generalized, what the controller knows of its actuators (anti-windup, increment bounds), "
+        "the plant applying what the actuators give",
+    )
+    actuation: Literal["generalized", "remus-fins", "remus-hover"] = param(
+        "generalized",
+        "-",
+        "generalized: the paper's six generalized forces, clipped at tau_max; remus-fins: a propeller and "
+        "four fins (rudders, stern planes) with their own limits, lags and speed-dependent lift, the command "
+        "allocated to them by weighted least squares; remus-hover: the same and four tunnel thrusters "
+        "(docs/actuators.md)",
+    )
+    allocation_weights: Vec6Pos = param(
+        (1.0,) * 6,
+        "1/N^2, 1/(N m)^2",
+        "remus-fins, remus-hover: the allocation's weight of each axis' shortfall from the command (surge, "
+        "sway, heave, roll, pitch, yaw)",
     )
 
 
@@ -492,6 +508,11 @@ class RunConfig:
             raise ValueError(
                 "solver.fused = on needs controller pmpc-fttsmc and solver daqp "
                 f"(got {self.controller}, {self.solver.name}; auto runs the others step by step)"
+            )
+        if self.vehicle.actuation != "generalized" and self.controller == "mpc":
+            raise ValueError(
+                f"vehicle.actuation = {self.vehicle.actuation} needs a controller whose force is allocated after "
+                "it (pmpc-fttsmc or mpc-smc): the mpc baseline's NLP optimises generalized forces"
             )
         if self.navigation.kind == "acoustic" and self.controller == "mpc":
             raise ValueError(

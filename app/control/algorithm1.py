@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
 from app.control.arithmetic import Arithmetic, Value
+from app.sim.actuators import MAX_ACTUATORS
 
 State = Mapping[str, Value]  # what a sample carries to the next, by name (app.control.numeric.carried)
 
@@ -30,6 +31,7 @@ RAN_OK = {name: (f"{name[0]}_ran", f"{name[0]}_ok") for name in SUB_PROBLEMS}  #
 FLAGS = tuple(flag for pair in RAN_OK.values() for flag in pair)  # s_ran, s_ok, h_ran, ...
 WARM = {name: tuple(f"{name}_{key}" for key in WARM_START) for name in SUB_PROBLEMS}  # its carried warm start
 VECTORS = {"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_r": 6, "eta_hat": 6}  # a sample's record: its vectors,
+VECTORS.update(dict.fromkeys(("act_cmd", "act"), MAX_ACTUATORS))  # (the actuators', NaN under generalized forces)
 SCALARS = ("w_H", "solve_ms_S", "solve_ms_H", "iter_S", "iter_H", "phase", "station_distance", "triggered", "usbl_fix")
 # (its scalars, the allocator's among them, and its FLAGS)
 
@@ -276,13 +278,22 @@ def _actuated(
     nu_r: Value,
     eta_hat: Value,
 ) -> dict[str, Value]:
-    """The actuators (``vehicle.tau_max``) and the plant over the sample (Eqs. 1-2): the state carried
-    on; the record's vectors (``eta_hat`` the pose the controller saw)."""
+    """The actuators and the plant over the sample (Eqs. 1-2): the state carried on; the record's
+    vectors (``eta_hat`` the pose the controller saw). The actuators are the command clipped per axis
+    at ``vehicle.tau_max``, or, where their state is carried (``vehicle.actuation``), the propeller,
+    fins and thrusters the command is allocated to (app.sim.actuators): the plant gets what they give."""
     x = state["x"]
-    tau = ev.clip(tau_cmd, inputs.tau_max)
+    if "act" in state:
+        out = ev.call("actuators", act=state["act"], tau_cmd=tau_cmd, x=x)
+        tau, act_cmd, act = out["tau"], out["act_cmd"], out["act_record"]
+        carried["act"] = out["act_next"]
+    else:
+        tau = ev.clip(tau_cmd, inputs.tau_max)
+        act_cmd = act = ev.zeros(MAX_ACTUATORS) + math.nan
     x_next = ev.call("plant", x=x, tau=tau, tau_d=inputs.tau_d)["x_next"]
     carried["x"] = x_next
-    return {"x": x, "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_r": nu_r, "eta_hat": eta_hat}
+    vectors = {"x": x, "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_r": nu_r, "eta_hat": eta_hat}
+    return {**vectors, "act_cmd": act_cmd, "act": act}
 
 
 def _record(

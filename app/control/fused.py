@@ -47,6 +47,7 @@ from app.control.numeric import (
     Loop,
     OnNumbers,
     block_parameters,
+    plant_blocks,
 )
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import CACHE
@@ -91,7 +92,7 @@ class SymbolicEvaluation(Symbols):
         with_backup: bool,
     ) -> None:
         self.mpcs = controller.mpcs
-        self.blocks = {**controller.blocks, "plant": plant}
+        self.blocks = {**controller.blocks, "plant": plant, **plant_blocks(plant)}
         self.symbols, self.state, self.clock, self.with_backup = symbols, state, clock, with_backup
 
     def solve(self, name: str, ran: ca.MX, eta: ca.MX, nu_prev: ca.MX, p_ref: ca.MX, nominal: ca.MX) -> Solve:

@@ -101,7 +101,8 @@ def shapes(controller: Composed) -> Shapes:
 def carried(controller: Composed, plant: Plant) -> dict[str, NDArray[np.float64]]:
     """The loop's carried state: the plant's, the controller's and its navigation's arrays, by name."""
     navigation = controller.blocks.get("navigation")
-    return {"x": plant.x, **controller.carried(), **(navigation.state if isinstance(navigation, Navigation) else {})}
+    nav = navigation.state if isinstance(navigation, Navigation) else {}
+    return {"x": plant.x, **controller.carried(), **nav, **(plant.actuators.state if plant.actuators else {})}
 
 
 @dataclass(frozen=True)
@@ -203,6 +204,7 @@ class Loop:
         ctrl = self.controller
         pieces = [mpc.solver.fn for mpc in ctrl.mpcs.values()] + [self.plant.buffer.fn]
         pieces += [block.buffer.fn for block in blocks(ctrl).values()]
+        pieces += [self.plant.actuators.buffer.fn] if self.plant.actuators else []
         return (
             kind,
             ctrl.name,
@@ -217,8 +219,14 @@ class Loop:
         )
 
 
+def plant_blocks(plant: Plant) -> dict[str, Block]:
+    """The vehicle's blocks besides its dynamics a composition calls: its actuators, if modelled."""
+    return {"actuators": plant.actuators} if plant.actuators else {}
+
+
 def block_parameters(controller: Composed, plant: Plant) -> dict[str, NDArray[np.float64]]:
-    """The parameter arrays of the controller's blocks with buffers and of the plant (its current), by
+    """The parameter arrays of the controller's blocks with buffers and of the plant (its current; its
+    actuators' read the same array), by
     ``<block>_<input>``."""
-    named: dict[str, Block] = {**blocks(controller), "plant": plant}
+    named: dict[str, Block] = {**blocks(controller), "plant": plant, **plant_blocks(plant)}
     return {f"{name}_{key}": a for name, block in named.items() for key, a in block.parameters.items()}

@@ -52,6 +52,8 @@ def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
     cols.update({f"eta_hat_{i + 1}": log.eta_hat[:n, i] for i in range(6)})  # the pose the controller saw
     cols.update({f"tau_c_{i + 1}": log.tau_c[:n, i] for i in range(6)})  # the current's effect (NaN: still water)
     cols["usbl_fix_t"] = latest_fix_times(log.t[:n], log.scalars["usbl_fix"][:n])  # the latest USBL fix (s)
+    for i, name in enumerate(log.actuators):  # vehicle.actuation's: command and state (rev/s, rad, N)
+        cols[f"act_cmd_{name}"], cols[f"act_{name}"] = log.act_cmd[:n, i], log.act[:n, i]
     return cols
 
 

@@ -124,7 +124,7 @@ def compiled(
 
     def generate(library: Path) -> None:
         built.append(make())
-        _build(built[0], name, library, compiler, links)
+        _build(built[0], name, library, compiler, links or _links(built[0]))  # a keyed graph's links: once made
 
     loaded = _library(name, cache_dir() / f"{name}_{digest}.so", generate, "running it uncompiled (slower)")
     return loaded if loaded is not None else (built[0] if built else make())

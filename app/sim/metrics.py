@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 
 from app.config.schema import AttitudeBounds, RunConfig
 from app.messages import Event
+from app.sim.actuators import ACTUATIONS
 from app.sim.dock import docking_measures
 from app.sim.phases import Phase, transition_start
 from app.sim.runner import RunLog
@@ -120,6 +121,25 @@ def force_measures(log: RunLog, cfg: RunConfig) -> dict[str, Any]:
     }
 
 
+def actuator_measures(log: RunLog, cfg: RunConfig) -> dict[str, Any]:
+    """Under ``vehicle.actuation`` (app.sim.actuators), per actuator: the share of samples its command
+    is at its limit (revolutions, angle, thrust), the share of samples a fin moved at its rate limit,
+    and the peak of its state; None under generalized forces."""
+    n, actuation = log.n, ACTUATIONS.get(cfg.vehicle.actuation)
+    if actuation is None or not n:
+        return {"actuator_at_limit": None, "fin_at_rate_limit": None, "actuator_peak": None}
+    names, k = actuation.names, actuation.n
+    at_limit = np.abs(log.act_cmd[:n, :k]) >= actuation.limits * (1 - 1e-9)
+    fins = slice(1, 1 + len(actuation.fins))
+    moved = np.abs(np.diff(log.act[:n, fins], axis=0, prepend=0.0))  # the state starts at rest
+    rate_limited = moved >= actuation.fin_rate * cfg.T * (1 - 1e-9)
+    return {
+        "actuator_at_limit": {name: float(v) for name, v in zip(names, at_limit.mean(axis=0), strict=True)},
+        "fin_at_rate_limit": {f.name: float(v) for f, v in zip(actuation.fins, rate_limited.mean(axis=0), strict=True)},
+        "actuator_peak": {name: float(v) for name, v in zip(names, np.abs(log.act[:n, :k]).max(axis=0), strict=True)},
+    }
+
+
 def motion_measures(log: RunLog, cfg: RunConfig, error: NDArray[np.float64]) -> dict[str, Any]:
     """How the vehicle moves after ``metrics.motion_after``: the error RMS, peak |sway| and |heave|,
     median surge (negative: it runs backwards), and the yaw travelled over the whole run."""
@@ -194,6 +214,7 @@ def compute_metrics(log: RunLog, cfg: RunConfig, events: list[Event]) -> dict[st
         **observer_measures(log, cfg),
         **motion_measures(log, cfg, error),
         **force_measures(log, cfg),
+        **actuator_measures(log, cfg),
         "prescribed_transition_s": cfg.prescribed_transition_s,
         "transition_duration_s": achieved_transition(log),
         "k_T1_used": transition_start(log.phase[:n]),  # the transition's start as run (the range trigger's)

@@ -1,7 +1,8 @@
 """The simulated vehicle: Eqs. 1-2 integrated over one control sample.
 
 ``tau`` and ``tau_d`` are held constant over the sample (zero-order hold). Beyond the paper, whose
-model is fully actuated and unlimited, ``vehicle.tau_max`` saturates the commanded force per axis. The sway damping
+model is fully actuated and unlimited, ``vehicle.tau_max`` saturates the commanded force per axis, or
+``vehicle.actuation`` models the propeller and fins that give it (app.sim.actuators). The sway damping
 ``Y_v|v|`` makes the plant stiff at the sway speeds the frozen-J MPC produces (SPEC section 1), so
 each sample is split into ``substeps`` classical RK4 steps; tests/sim/test_plant.py shows that
 halving the sub-step changes a closed-loop run by less than its stated tolerance.
@@ -15,6 +16,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from app.sim.actuators import Actuation, Actuators
 from app.sim.buffered import BufferedBlock
 from app.sim.compiled import compiled, shape_key
 from app.sim.model import VehicleModel, state_derivative
@@ -70,15 +72,22 @@ class Plant(BufferedBlock):
         x0: NDArray[np.float64],
         tau_max: tuple[float, ...] | None = None,
         current: tuple[float, float, float] | None = None,
+        actuation: Actuation | None = None,
+        allocation_weights: tuple[float, ...] = (1.0,) * 6,
     ) -> None:
         """``current``: the ocean current's velocity in NED (m/s), None in still water (the step's
-        ``v_c`` input, a parameter: one library serves every current)."""
+        ``v_c`` input, a parameter: one library serves every current). ``actuation``: the propeller,
+        fins and thrusters the command is allocated to (app.sim.actuators, with ``allocation_weights``
+        per axis); None: the command clipped at ``tau_max``."""
         self.model = model
         self.T = T
         self.tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
         super().__init__(plant_step(model.params, T, substeps))
         self.buffer.inputs["v_c"][:] = (0.0, 0.0, 0.0) if current is None else current
         self.x = np.array(x0, dtype=float)
+        self.actuators = (
+            None if actuation is None else Actuators(actuation, T, allocation_weights, self.buffer.inputs["v_c"])
+        )
 
     @property
     def eta(self) -> NDArray[np.float64]:

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.messages import Event, RunStatus
+from app.sim.actuators import MAX_ACTUATORS
 from app.sim.plant import Plant
 
 DIVERGENCE_LIMIT = 1e6  # |state| beyond this (m, rad, m/s, rad/s) is a diverged run
@@ -52,8 +53,11 @@ class RunLog:
     nu_r: NDArray[np.float64] = field(init=False)
     eta_hat: NDArray[np.float64] = field(init=False)  # the pose the controller saw (the navigation's estimate)
     tau_c: NDArray[np.float64] = field(init=False)  # the current's effect as a force (app.sim.model.current_effect)
+    act_cmd: NDArray[np.float64] = field(init=False)  # each actuator's command (rev/s, rad, N), NaN beyond them
+    act: NDArray[np.float64] = field(init=False)  # each actuator's state that acted (app.sim.actuators)
     scalars: dict[str, NDArray[np.float64]] = field(init=False)
     n: int = 0
+    actuators: tuple[str, ...] = ()  # the names of act's columns (none: generalized forces)
 
     # NaN: none; usbl_fix is 1 where the acoustic navigation applied a USBL fix (app.sim.navigation)
     SCALARS = ("w_H", "iter_H", "iter_S", "solve_ms_H", "solve_ms_S", "step_ms", "station_distance", "usbl_fix")
@@ -63,9 +67,10 @@ class RunLog:
         self.x = np.full((N, 12), np.nan)
         self.tau, self.tau_cmd, self.tau_d_hat, self.nu_r, self.eta_hat = (np.full((N, 6), np.nan) for _ in range(5))
         self.tau_c = np.full((N, 6), np.nan)  # filled after the run (app.simulate); NaN in still water
+        self.act_cmd, self.act = np.full((N, MAX_ACTUATORS), np.nan), np.full((N, MAX_ACTUATORS), np.nan)
         self.scalars = {name: np.full(N, np.nan) for name in self.SCALARS}
 
-    VECTORS = ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r", "eta_hat")
+    VECTORS = ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r", "eta_hat", "act_cmd", "act")
 
     def write(self, rows: int | slice, values: Mapping[str, Any]) -> None:
         """Rows ``rows`` of every series from ``values`` by name (the scalars it holds, the phase the
@@ -97,6 +102,7 @@ class RunLog:
             self.eta_hat[:n],
             self.tau_c[:n],
         )
+        out.act_cmd, out.act, out.actuators = self.act_cmd[:n], self.act[:n], self.actuators
         out.scalars = {k: v[:n] for k, v in self.scalars.items()}
         out.n = n
         return out
