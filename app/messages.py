@@ -56,6 +56,8 @@ class Frame(TypedDict):
     iterations: BySubproblem  # solver iterations
     solve_ms: BySubproblem  # solve wall time (ms)
     error: float | None  # ||p - p_d|| (m)
+    act: dict[str, float | None]  # each actuator's state by name (rev/s, rad, N; vehicle.actuation; none: generalized)
+    act_limits: dict[str, float]  # each one's limit (its state's bound, same units)
     wall: float | None  # Unix time the worker computed it (null in a replay from files)
 
 

@@ -135,7 +135,8 @@ def simulate(
         phase=np.full(steps, Phase.SEARCH, dtype=np.int8),  # each sample's as it runs (app.control.allocator)
         path_attitude=path_attitude(reference[:steps], cfg.T),
     )
-    log.actuators = ACTUATIONS[cfg.vehicle.actuation].names if cfg.vehicle.actuation in ACTUATIONS else ()
+    if (actuation := ACTUATIONS.get(cfg.vehicle.actuation)) is not None:
+        log.actuators = actuation.names
     plant, controller, stepper = build_loop(cfg, reference)
     build_time = time.perf_counter() - build_start
     live = LiveConfig(cfg, controller, log)

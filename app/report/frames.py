@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from app.decimation import spread
 from app.messages import Frame
 from app.report.files import STATE_NAMES
+from app.sim.actuators import LIMITS
 from app.sim.runner import RunLog
 
 
@@ -60,6 +61,7 @@ def make_frame(
     tau_min: Values | None = None,
     tau_max: Values | None = None,
     eta_hat: Values | None = None,
+    act: Mapping[str, float | None] | None = None,
 ) -> Frame:
     """The frame of one sample; ``error`` is the position error ``||p - p_d||`` (m), NaN as null.
 
@@ -69,7 +71,8 @@ def make_frame(
     ``wall`` is the Unix time at which a live frame was computed (null in a replay from files), so
     a client can measure its lag. ``tau_min``/``tau_max`` bound ``tau`` over the samples the frame
     stands for (``tau`` itself when it stands for one). ``eta_hat`` is the pose the controller saw (the
-    navigation's estimate; null for a run stored without it)."""
+    navigation's estimate; null for a run stored without it). ``act`` is each actuator's state by name
+    (vehicle.actuation; empty under generalized forces), sent with its limit."""
     p_wanted = _vec(p_d)
     known = [v for v in (*_vec(eta[:3]), *p_wanted) if v is not None]
     error = math.dist(known[:3], known[3:]) if len(known) == 6 else None
@@ -92,6 +95,8 @@ def make_frame(
         "iterations": {"H": _num(iter_H), "S": _num(iter_S)},
         "solve_ms": {"H": _num(solve_ms_H), "S": _num(solve_ms_S)},
         "error": _num(error),
+        "act": {name: _num(value) for name, value in (act or {}).items()},
+        "act_limits": {name: LIMITS[name] for name in act or {}},
         "wall": wall,
     }
 
@@ -135,6 +140,7 @@ def frame_from_log(log: RunLog, k: int) -> Frame:
         span.min(axis=0) if known else None,
         span.max(axis=0) if known else None,
         log.eta_hat[k],
+        dict(zip(log.actuators, log.act[k].tolist(), strict=False)),
     )
 
 
@@ -151,6 +157,7 @@ def frames_from_columns(cols: Mapping[str, Sequence[Any]]) -> list[Frame]:
     tau_d = [f"tau_d_{j}" for j in range(1, 7)]
     tau_d_hat = [f"tau_d_hat_{j}" for j in range(1, 7)]
     eta_hat = [f"eta_hat_{j}" for j in range(1, 7)]
+    act = [name.removeprefix("act_") for name in cols if name.startswith("act_") and not name.startswith("act_cmd_")]
     return [
         make_frame(
             cols["t"][i],
@@ -169,6 +176,7 @@ def frames_from_columns(cols: Mapping[str, Sequence[Any]]) -> list[Frame]:
             cols["solve_ms_H"][i] if "solve_ms_H" in cols else None,
             cols["solve_ms_S"][i] if "solve_ms_S" in cols else None,
             eta_hat=row(eta_hat, i) if eta_hat[0] in cols else None,
+            act={name: cols[f"act_{name}"][i] for name in act},
         )
         for i in range(len(cols["t"]))
     ]

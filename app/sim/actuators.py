@@ -221,10 +221,12 @@ THRUSTERS = (
     Thruster("tunnel_fore_z", (0.0, 0.0, 1.0), (0.45, 0.0, 0.0), TUNNEL_F_MAX, TUNNEL_T),
     Thruster("tunnel_aft_z", (0.0, 0.0, 1.0), (-0.45, 0.0, 0.0), TUNNEL_F_MAX, TUNNEL_T),
 )
-ACTUATIONS = {
+ACTUATIONS = {  # vehicle.actuation's, beside generalized forces; an actuator's name stands for one model
     "remus-fins": Actuation("remus-fins", PROPELLER, FINS, DELTA_MAX, FIN_RATE),
     "remus-hover": Actuation("remus-hover", PROPELLER, FINS, DELTA_MAX, FIN_RATE, THRUSTERS),
 }
+
+LIMITS = {name: float(limit) for act in ACTUATIONS.values() for name, limit in zip(act.names, act.limits, strict=True)}
 
 
 def actuator_step_function(act: Actuation, T: float, weights: tuple[float, ...]) -> ca.Function:

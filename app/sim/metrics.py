@@ -124,10 +124,10 @@ def force_measures(log: RunLog, cfg: RunConfig) -> dict[str, Any]:
 def actuator_measures(log: RunLog, cfg: RunConfig) -> dict[str, Any]:
     """Under ``vehicle.actuation`` (app.sim.actuators), per actuator: the share of samples its command
     is at its limit (revolutions, angle, thrust), the share of samples a fin moved at its rate limit,
-    and the peak of its state; None under generalized forces."""
+    the peak of its state, and its limit; None under generalized forces."""
     n, actuation = log.n, ACTUATIONS.get(cfg.vehicle.actuation)
     if actuation is None or not n:
-        return {"actuator_at_limit": None, "fin_at_rate_limit": None, "actuator_peak": None}
+        return {"actuator_at_limit": None, "fin_at_rate_limit": None, "actuator_peak": None, "actuator_limits": None}
     names, k = actuation.names, actuation.n
     at_limit = np.abs(log.act_cmd[:n, :k]) >= actuation.limits * (1 - 1e-9)
     fins = slice(1, 1 + len(actuation.fins))
@@ -137,6 +137,7 @@ def actuator_measures(log: RunLog, cfg: RunConfig) -> dict[str, Any]:
         "actuator_at_limit": {name: float(v) for name, v in zip(names, at_limit.mean(axis=0), strict=True)},
         "fin_at_rate_limit": {f.name: float(v) for f, v in zip(actuation.fins, rate_limited.mean(axis=0), strict=True)},
         "actuator_peak": {name: float(v) for name, v in zip(names, np.abs(log.act[:n, :k]).max(axis=0), strict=True)},
+        "actuator_limits": {name: float(v) for name, v in zip(names, actuation.limits, strict=True)},
     }
 
 

@@ -23,6 +23,13 @@ export class Series {
     this.tauHat = Array.from({ length: AXES }, () => []);
     this.tauD = Array.from({ length: AXES }, () => []);
     this.tauC = Array.from({ length: AXES }, () => []); // the current's effect (stored runs only; null live)
+    this.act = {}; // each actuator's state by name (vehicle.actuation: rev/s, rad, N; none under generalized forces)
+    this.actLimits = {}; // and its limit, as the frames or the run's metrics say
+  }
+
+  /** The fins' names (their states are angles: rudders and stern planes). */
+  fins() {
+    return Object.keys(this.act).filter((name) => name.startsWith("rudder_") || name.startsWith("stern_"));
   }
 
   /** Append one websocket frame (frames move forward in time; an older one is ignored). */
@@ -42,6 +49,11 @@ export class Series {
     put(this.solveH, frame.solve_ms ? frame.solve_ms.H : null);
     put(this.solveS, frame.solve_ms ? frame.solve_ms.S : null);
     put(this.fixT, null);
+    for (const [name, value] of Object.entries(frame.act || {})) {
+      if (!this.act[name]) this.act[name] = this.t.slice(0, -1).map(() => null);
+      put(this.act[name], value);
+    }
+    Object.assign(this.actLimits, frame.act_limits || {});
     for (let j = 0; j < 3; j++) {
       put(this.position[j], frame.eta[j]);
       put(this.estimate[j], frame.eta_hat ? frame.eta_hat[j] : null);
@@ -69,6 +81,8 @@ export class Series {
     this.position = [c.x, c.y, c.z];
     this.estimate = [1, 2, 3].map((j) => or(`eta_hat_${j}`));
     this.fixT = or("usbl_fix_t");
+    this.act = Object.fromEntries(Object.keys(c).filter((name) => name.startsWith("act_") && !name.startsWith("act_cmd_"))
+      .map((name) => [name.slice(4), c[name]]));
     const NU = ["u", "v", "w", "p", "q", "r"];
     for (let j = 0; j < AXES; j++) {
       this.nu[j] = c[NU[j]];

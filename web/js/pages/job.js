@@ -26,6 +26,8 @@ const HEADLINE = [
 ];
 const PLOTS = ["plot-error", "plot-attitude", "plot-velocity", "plot-heading", "plot-iterations", "plot-solve", "plot-wh", "plot-tau", "plot-disturbance"];
 const NAVIGATION_PLOTS = ["plot-nav-position", "plot-nav-error"]; // acoustic navigation runs only
+const ACTUATOR_PLOTS = ["plot-fins"]; // runs on a propeller and fins (vehicle.actuation) only
+const actuated = (cfg) => Boolean(cfg.vehicle && cfg.vehicle.actuation && cfg.vehicle.actuation !== "generalized");
 const POSITION_NAMES = ["x", "y", "z"];
 const SATURATED = "rgba(209,73,91,0.16)"; // the samples an axis's command went beyond vehicle.tau_max
 
@@ -94,6 +96,7 @@ class JobCharts {
     this.weight = chart("plot-wh", "HMPC weight w_H (Eq. 29)", "w_H", { yaxis: { range: [-0.05, 1.05], gridcolor: "#eef1f6", title: { text: "w_H (-)" }, automargin: true } });
     this.tau = chart("plot-tau", "Control force τ on one axis", "force (N)");
     this.disturbance = chart("plot-disturbance", "Disturbance estimate against the truth", "force (N)");
+    if (actuated(cfg)) this.fins = chart("plot-fins", "Fin angles against their limits", "angle (deg)");
     if (this.navigated) {
       this.navPosition = chart("plot-nav-position", "True position and the navigation's estimate", "position (m)");
       this.navError = chart("plot-nav-error", "Navigation error ‖p̂ − p‖ and the USBL fixes", "error (m)");
@@ -182,6 +185,23 @@ class JobCharts {
       line(t, s.tauHat[i], "estimate τ̂_d", PALETTE[1]),
     ], shapes);
     if (this.navigated) this.drawNavigation(s, shapes);
+    if (this.fins) this.drawFins(s, shapes);
+  }
+
+  /** Each fin's angle (the state that acted, app/sim/actuators.py) against its angle limit. */
+  drawFins(s, shapes) {
+    const t = s.t;
+    const fins = s.fins();
+    const traces = fins.map((name, j) => line(t, deg(s.act[name]), name.replace("_", " "), PALETTE[j]));
+    const limit = fins.map((name) => s.actLimits[name]).find((v) => v !== undefined);
+    if (limit !== undefined && t.length) {
+      traces.push(hline(t[0], t[t.length - 1], limit * DEG, `angle limit ±${num(limit * DEG)}°`, "#444"),
+        hline(t[0], t[t.length - 1], -limit * DEG, "", "#444", { showlegend: false }));
+    }
+    const prop = s.act.prop ? s.act.prop[s.act.prop.length - 1] : null;
+    this.fins.setNote(!fins.length ? (t.length ? "No fin angles in this run's series." : "")
+      : prop === null || prop === undefined ? "" : `Propeller now at ${num(prop * 60)} rpm${s.actLimits.prop ? ` (limit ${num(s.actLimits.prop * 60)} rpm)` : ""}.`);
+    this.fins.update(traces, shapes);
   }
 
   /** Truth against the navigation's estimate: x, y, z, and the error with the USBL fixes marked. */
@@ -425,7 +445,7 @@ export async function jobPage(view, signal, wanted) {
   setButtons(job.status);
   const axisPicker = el("select", { id: "force-axis", "aria-label": "force axis" }, AXIS_NAMES.map((n, i) => el("option", { value: i }, n)));
   const navigated = cfg.navigation && cfg.navigation.kind === "acoustic";
-  const grid = el("div", { class: "grid plots", id: "plots" }, [...PLOTS, ...(navigated ? NAVIGATION_PLOTS : [])].map(plotCard));
+  const grid = el("div", { class: "grid plots", id: "plots" }, [...PLOTS, ...(navigated ? NAVIGATION_PLOTS : []), ...(actuated(cfg) ? ACTUATOR_PLOTS : [])].map(plotCard));
   const summary = el("section", { class: "card" }, el("h2", {}, "Measures"), el("p", { class: "hint" }, "Shown when the job ends."));
   const forces = el("section", { class: "card", id: "forces-card" }, el("h2", {}, "Forces in context"), el("p", { class: "hint" }, "Shown when the job ends."));
   const smoothness = el("section", { class: "card", id: "smoothness-card" }, el("h2", {}, "Smoothness of τ"), el("p", { class: "hint" }, "Shown when the job ends."));
@@ -479,7 +499,11 @@ export async function jobPage(view, signal, wanted) {
     records.querySelector("#live-edit")?.remove();
     showReason(final.reason || "", final.status);
     const table = await api(`/api/jobs/${jobId}/timeseries?format=json&every=${Math.max(1, Math.ceil(cfg.duration / cfg.T / MAX_POINTS))}`).catch(() => null);
-    if (table) { series.load(table); charts.draw(series); }
+    if (table) {
+      series.load(table);
+      Object.assign(series.actLimits, (final.metrics && final.metrics.actuator_limits) || {});
+      charts.draw(series);
+    }
     if (final.metrics) summary.replaceChildren(el("h2", {}, "Measures"), metricsList(final.metrics));
     const box = verdictBox(final.metrics);
     verdict.replaceChildren(...(box ? [box] : []));
