@@ -127,11 +127,11 @@ def effectiveness(act: Actuation, u_r: ca.SX) -> ca.SX:
     ``u_r`` (m/s)."""
     prop = np.zeros(6)
     prop[0], prop[3] = 1.0, act.propeller.torque_arm
-    columns = [ca.DM(prop)]
+    columns: list[ca.SX] = [ca.SX(ca.DM(prop))]
     for fin in act.fins:
         column = _wrench(np.eye(3)[fin.axis] * fin.c, fin.position)
         columns.append(ca.DM(column) * (u_r * ca.fabs(u_r)))
-    columns += [ca.DM(_wrench(np.asarray(t.direction), t.position)) for t in act.thrusters]
+    columns += [ca.SX(ca.DM(_wrench(np.asarray(t.direction), t.position))) for t in act.thrusters]
     return ca.horzcat(*columns)
 
 
