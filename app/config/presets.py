@@ -213,6 +213,22 @@ REMUS_DOCK = replace(
     fttsmc=REMUS_SPIRAL_THRUSTERS.fttsmc,
 )
 
+REMUS_DOCK_FINS = replace(
+    REMUS_DOCK,
+    name="remus-dock-fins",
+    description=(
+        "Beyond the paper: remus-dock on a REMUS 100's own actuators (vehicle.actuation = remus-fins, "
+        "docs/actuators.md): a propeller and four fins with Prestero's lift, angle limit and a servo rate, the "
+        "controller's force allocated to them, the plant given what they give. The controller, made for the "
+        "paper's fully actuated vehicle, does not dock: at 1.5 m/s the fins give 5 N of sway and 3.3 N m of yaw "
+        "against the 45 N and 30 N m it was tuned for; its yaw command flips between +-53 N m, the heading swings "
+        "away from the path (1.7 rad off its tangent at the median sample), the kinematic loop backs the vehicle "
+        "up (surge between -1.7 and 2.0 m/s) and it ends 100 m from the path, never reaching the entry plane. The "
+        "propeller's command is at its limit in 99.7 % of the samples, the fins' in 54-60 %."
+    ),
+    vehicle=replace(REMUS_DOCK.vehicle, actuation="remus-fins"),
+)
+
 CASE2_SMOOTH = replace(
     CASE2,
     name="case2-smooth",
@@ -240,5 +256,6 @@ PRESETS: dict[str, RunConfig] = {
         CASE2_SMOOTH,
         REMUS_SPIRAL_THRUSTERS,
         REMUS_DOCK,
+        REMUS_DOCK_FINS,
     )
 }
