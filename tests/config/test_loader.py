@@ -10,7 +10,10 @@ from app.config.schema import RunConfig
 
 def test_presets_are_valid_and_described():
     paper = {"case1", "case2", "case2-literal", "case2-large-disturbance"}
-    beyond = {"case1-ltv", "case2-ltv", "remus-spiral", "case2-smooth", "remus-spiral-thrusters", "remus-dock"}
+    beyond = {
+        *("case1-ltv", "case2-ltv", "remus-spiral", "case2-smooth"),
+        *("remus-spiral-thrusters", "remus-dock", "remus-dock-fins"),
+    }
     frozen = paper | {"case2-smooth"}  # the paper's prediction, its FTTSMC and weights changed
     assert set(PRESETS) == paper | beyond
     for name, cfg in PRESETS.items():
