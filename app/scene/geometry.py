@@ -84,13 +84,49 @@ def merge(meshes: list[Mesh]) -> Mesh:
     return np.concatenate(verts).astype(np.float32), np.concatenate(faces).astype(np.uint32)
 
 
-def torpedo(length: float = REMUS_LENGTH) -> tuple[Mesh, Mesh]:
-    """The hull and the four tail fins (cruciform) of a REMUS-like vehicle, body frame x forward."""
-    hull = revolution(length)
+@dataclass(frozen=True)
+class TailFin:
+    """One tail fin, turning about its hinge: the radial line through ``hinge`` (3,; body frame, m);
+    a positive angle turns it right-handedly about body ``axis`` (3,) (app.sim.actuators' sign: a
+    rudder's trailing edge to port, a stern plane's down). ``mesh`` is in the hinge's frame."""
+
+    name: str
+    hinge: NDArray[np.float64]
+    axis: NDArray[np.float64]
+    mesh: Mesh
+
+
+# Each fin by its roll about +x from body +y (app.sim.actuators' names), and the body axis it turns about
+_FINS = (
+    ("stern_starboard", 0, (0.0, 1.0, 0.0)),
+    ("rudder_lower", 1, (0.0, 0.0, 1.0)),
+    ("stern_port", 2, (0.0, 1.0, 0.0)),
+    ("rudder_upper", 3, (0.0, 0.0, 1.0)),
+)
+
+
+def tail_fins(length: float = REMUS_LENGTH) -> list[TailFin]:
+    """The four tail fins (cruciform) of a REMUS-like vehicle, each hinged at 40 % of its root chord."""
+    root = 0.16 * length
     x_root = -length / 2 + 0.20 * length
     hub = float(body_radius(np.array([0.84]))[0])
-    fins = merge([fin(0.16 * length, 0.08 * length, 0.11, 0.012, x_root, hub * 0.9, k * np.pi / 2) for k in range(4)])
-    return hull, fins
+    hinge = np.array([x_root - 0.4 * root, 0.0, 0.0])
+    out = []
+    for name, k, axis in _FINS:
+        vertices, faces = fin(root, 0.08 * length, 0.11, 0.012, x_root, hub * 0.9, k * np.pi / 2)
+        out.append(TailFin(name, hinge, np.asarray(axis), ((vertices - hinge).astype(np.float32), faces)))
+    return out
+
+
+def turned(axis: NDArray[np.float64], angle: float) -> NDArray[np.float64]:
+    """The quaternion (w, x, y, z) of a turn by ``angle`` (rad) about the unit ``axis`` (3,)."""
+    return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * np.asarray(axis, dtype=np.float64)])
+
+
+def torpedo(length: float = REMUS_LENGTH) -> tuple[Mesh, Mesh]:
+    """The hull and the four tail fins (cruciform, straight) of a REMUS-like vehicle, body frame x forward."""
+    fins = [(v + f.hinge.astype(np.float32), faces) for f in tail_fins(length) for v, faces in [f.mesh]]
+    return revolution(length), merge(fins)
 
 
 def euler_to_wxyz(phi: float, theta: float, psi: float) -> NDArray[np.float64]:

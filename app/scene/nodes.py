@@ -4,17 +4,19 @@ their trails (one for a run, one per controller for a comparison), and the legen
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from functools import cache
 
 import numpy as np
 from numpy.typing import NDArray
-from viser import ClientHandle, IcosphereHandle
+from viser import ClientHandle, FrameHandle, IcosphereHandle
 
 from app.config.schema import RunConfig
 from app.scene.camera import View
 from app.scene.geometry import (
     REMUS_LENGTH,
     Dock,
+    TailFin,
     dock,
     dock_mesh,
     end_tangent,
@@ -24,9 +26,11 @@ from app.scene.geometry import (
     radial_extent,
     reach,
     split_path,
+    tail_fins,
     thin,
     torpedo,
     tube,
+    turned,
 )
 from app.scene.labels import FONT_SCALE, label_positions
 from app.sim.dock import Station
@@ -109,10 +113,18 @@ class Vehicle:
         self.client = client
         self.name = name
         self.text = label
-        hull, fins = torpedo()
+        hull, _ = torpedo()
         self.frame = scene.add_frame(name, show_axes=False)
         scene.add_mesh_simple(f"{name}/hull", *hull, color=hull_color, scale=VEHICLE_SCALE)
-        scene.add_mesh_simple(f"{name}/fins", *fins, color=FINS, flat_shading=True, scale=VEHICLE_SCALE)
+        self.fins: dict[
+            str, tuple[FrameHandle, TailFin]
+        ] = {}  # each fin's hinge frame, turned by its angle (vehicle.actuation; straight otherwise)
+        for fin in tail_fins():
+            hinge = _point(VEHICLE_SCALE * fin.hinge)
+            self.fins[fin.name] = (scene.add_frame(f"{name}/fin_{fin.name}", show_axes=False, position=hinge), fin)
+            scene.add_mesh_simple(
+                f"{name}/fin_{fin.name}/mesh", *fin.mesh, color=FINS, flat_shading=True, scale=VEHICLE_SCALE
+            )
         scene.add_frame(f"{name}/body_frame", axes_length=0.6, axes_radius=0.015, origin_radius=0.03)
         self.label = (
             scene.add_label(f"{name}_label", label, anchor="bottom-left", font_screen_scale=FONT_SCALE)
@@ -142,12 +154,17 @@ class Vehicle:
     def position(self) -> NDArray[np.float64]:
         return self.eta[:3]
 
-    def pose(self, eta: NDArray[np.float64]) -> None:
-        """Place the vehicle at ``eta`` = [x, y, z, phi, theta, psi]: its nose (body x) along J1 e_x."""
+    def pose(self, eta: NDArray[np.float64], act: Mapping[str, float | None] | None = None) -> None:
+        """Place the vehicle at ``eta`` = [x, y, z, phi, theta, psi]: its nose (body x) along J1 e_x;
+        each fin named in ``act`` (a frame's actuator states: app.sim.actuators) at its angle (rad)."""
         self.eta = np.asarray(eta, dtype=np.float64)
         with self.client.atomic():
             self.frame.position = _point(eta[:3])
             self.frame.wxyz = tuple(euler_to_wxyz(float(eta[3]), float(eta[4]), float(eta[5])))
+            for name, angle in (act or {}).items():
+                if name in self.fins and angle is not None:
+                    node, fin = self.fins[name]
+                    node.wxyz = tuple(turned(fin.axis, angle))
 
     def place_label(self, corner: NDArray[np.float64]) -> None:
         """The label's lower left corner at ``corner`` (3,), the leader line from the vehicle to it."""
@@ -314,8 +331,8 @@ class SceneNodes:
         if self.signal_range is not None:
             self.signal_range.visible = not on
 
-    def pose(self, eta: NDArray[np.float64]) -> None:
-        self.vehicle.pose(eta)
+    def pose(self, eta: NDArray[np.float64], act: Mapping[str, float | None] | None = None) -> None:
+        self.vehicle.pose(eta, act)
 
     def add_trail(self, position: NDArray[np.float64], estimate: NDArray[np.float64] | None = None) -> None:
         """One more trail point (3,), and the navigation's estimate of it (3,) for an acoustic run."""

@@ -393,7 +393,7 @@ class Session:
         estimate = None
         if cfg.navigation.kind == "acoustic" and frame.get("eta_hat"):
             estimate = np.asarray([math.nan if v is None else v for v in frame["eta_hat"][:3]], dtype=np.float64)
-        self.nodes.pose(eta)
+        self.nodes.pose(eta, frame.get("act"))
         self.nodes.add_trail(eta[:3], estimate)
         self.charts.push(frame)
         assign(self.panel.progress, min(100.0, 100.0 * frame["t"] / cfg.duration))

@@ -33,7 +33,7 @@ FRAME_KEYS = {
     "type", "t", "eta", "eta_hat", "nu", "p_d", "psi_path", "tau", "tau_min", "tau_max", "tau_cmd", "tau_d", "tau_d_hat", "w_H",
     "phase", "iterations",
     "solve_ms",
-    "error", "wall",
+    "error", "act", "act_limits", "wall",
 }  # fmt: skip
 
 

@@ -20,8 +20,10 @@ from app.scene.geometry import (
     euler_to_wxyz,
     funnel_mesh,
     split_path,
+    tail_fins,
     torpedo,
     tube,
+    turned,
 )
 from app.scene.nodes import reference_path
 from app.sim.trajectory import path_attitude
@@ -118,3 +120,27 @@ def test_the_funnel_mouth_lies_in_the_entry_plane_with_the_funnel_radius():
     in_plane = np.abs(along) < 0.02
     assert off_axis[in_plane].min() == pytest.approx(radius, abs=0.02), "the mouth ring has the funnel radius"
     assert off_axis.max() == pytest.approx(FUNNEL_FLARE * radius, abs=0.03)
+
+
+def _trailing_edge(fin) -> np.ndarray:
+    """The fin's trailing edge at mid-span (body frame, hinge-relative), straight."""
+    vertices = fin.mesh[0].astype(np.float64)
+    aft = vertices[vertices[:, 0] < vertices[:, 0].min() + 1e-3]
+    return aft.mean(axis=0)
+
+
+def test_a_fin_turns_about_its_hinge_the_way_its_lift_pushes():
+    """A positive angle turns a rudder's trailing edge to port (lift to starboard: Y_uu_delta_r > 0) and a
+    stern plane's down (lift up: Z_uu_delta_s < 0), as app.sim.actuators signs them."""
+    fins = {fin.name: fin for fin in tail_fins()}
+    assert set(fins) == {"rudder_upper", "rudder_lower", "stern_port", "stern_starboard"}
+    for name, fin in fins.items():
+        R = quaternion_matrix(turned(fin.axis, 0.2))
+        before, after = _trailing_edge(fin), R @ _trailing_edge(fin)
+        moved = after - before
+        if name.startswith("rudder"):
+            assert moved[1] < -0.01 and abs(moved[2]) < 1e-9, (name, moved)
+        else:
+            assert moved[2] > 0.01 and abs(moved[1]) < 1e-9, (name, moved)
+        radial = fin.mesh[0].astype(np.float64)[:, 1:].mean(axis=0)
+        assert np.allclose(R @ np.array([0.0, *radial]), [0.0, *radial]), f"{name} turns about its own radial line"

@@ -81,6 +81,19 @@ def test_the_camera_moves_along_with_the_vehicle_keeping_the_viewers_angle():
     assert on_screen(camera_view(client), s.nodes.reference[600:601]), "the vehicle is still in view"
 
 
+def test_a_frame_turns_the_fins_to_their_angles():
+    s, client, _ = session()
+    frame = {"t": 1.0, "eta": [*s.nodes.reference[100], 0.0, 0.0, 0.0], "iterations": {"H": None, "S": None}}
+    angles = {"prop": 20.0, "rudder_upper": 0.2, "rudder_lower": 0.2, "stern_port": -0.1, "stern_starboard": None}
+    s.show_frame({**_frame(), **frame, "act": angles}, PRESETS["case2"])
+    vehicle = s.nodes.vehicle.name
+    upper = client.scene.nodes[f"{vehicle}/fin_rudder_upper"].wxyz
+    assert np.allclose(upper, [math.cos(0.1), 0.0, 0.0, math.sin(0.1)]), "the rudder turned 0.2 rad about body z"
+    port = client.scene.nodes[f"{vehicle}/fin_stern_port"].wxyz
+    assert np.allclose(port, [math.cos(-0.05), 0.0, math.sin(-0.05), 0.0]), "the stern plane about body y"
+    assert not hasattr(client.scene.nodes[f"{vehicle}/fin_stern_starboard"], "wxyz"), "an unknown angle: left as it was"
+
+
 def _frame() -> dict[str, Any]:
     return {
         "type": "frame",

@@ -76,7 +76,7 @@ def test_the_allocation_reproduces_a_feasible_command(kind):
         tau = _B(act, u) @ effort
         out = _step(act, state, tau, _x(u))
         lo_hi.append(np.abs(out["tau"] - tau).max())
-    assert max(lo_hi) < 1e-4, f"a feasible command missed by up to {max(lo_hi):.2e} N (N m)"
+    assert max(lo_hi) < 1e-5, f"a feasible command missed by up to {max(lo_hi):.2e} N (N m)"
 
 
 def _reachable_effort(act, state, rng) -> np.ndarray:
