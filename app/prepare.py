@@ -17,6 +17,7 @@ from functools import partial
 
 from app.config.schema import NavigationConfig, RunConfig, SolverConfig
 from app.control.registry import CONTROLLERS
+from app.sim.actuators import ACTUATIONS, actuator_step
 from app.sim.cache import CACHE
 from app.sim.clock import native_clock
 from app.sim.compiled import casadi_graphs
@@ -42,6 +43,7 @@ class Shape:
     neurons: int | None  # None: no observer
     fused: bool  # the closed loop runs as native batches (RunConfig.fused)
     navigation: NavigationConfig | None  # None: perfect navigation (the estimator's library is shaped by it)
+    actuation: tuple[str, tuple[float, ...]] | None  # vehicle.actuation and its weights; None: generalized forces
 
     @classmethod
     def of(cls, cfg: RunConfig) -> Shape:
@@ -50,16 +52,21 @@ class Shape:
         p = cfg.pmpc
         shaping = (cfg.controller, params, cfg.T, cfg.vehicle.substeps, p.Np, p.Nc, p.prediction, cfg.solver)
         navigation = graph_config(cfg.navigation) if cfg.navigation.kind == "acoustic" else None
-        return cls(*shaping, neurons, cfg.fused, navigation)  # the current is an input: every current one shape
+        v = cfg.vehicle
+        actuation = (v.actuation, v.allocation_weights) if v.actuation in ACTUATIONS else None
+        return cls(*shaping, neurons, cfg.fused, navigation, actuation)  # the current is an input: one shape
 
 
 def native_tasks(cfg: RunConfig) -> list[Callable[[], object]]:
     """One zero-argument builder per native library a run of ``cfg`` loads: the plant's, those its
-    controller declares (``pieces``), and the clock of the native batches."""
+    controller declares (``pieces``), its actuators' (vehicle.actuation), and the clock of the native
+    batches."""
     tasks: list[Callable[[], object]] = [
         partial(plant_step, VEHICLES[cfg.vehicle.params], cfg.T, cfg.vehicle.substeps),
         *CONTROLLERS[cfg.controller].pieces(cfg),
     ]
+    if (actuation := ACTUATIONS.get(cfg.vehicle.actuation)) is not None:
+        tasks.append(partial(actuator_step, actuation, cfg.T, cfg.vehicle.allocation_weights))
     if cfg.fused:
         tasks.append(native_clock)
     return tasks

@@ -114,8 +114,11 @@ FINS_DOCK = {"vehicle.actuation": "remus-fins", "duration": 4.0, "allocator.trig
 
 
 def test_fused_and_staged_agree_on_fins():
-    staged = simulate(load_config("remus-dock", {**FINS_DOCK, "solver.fused": "off"}))
-    fused = simulate(load_config("remus-dock", {**FINS_DOCK, "solver.fused": "on"}))
+    """Both evaluations carry the actuators' state alike, across a live edit (where a batch ends)."""
+    edits = [{"k": 170, "overrides": {"fttsmc.k1": 0.5}}]
+    staged = simulate(load_config("remus-dock", {**FINS_DOCK, "solver.fused": "off", "edits": edits}))
+    fused = simulate(load_config("remus-dock", {**FINS_DOCK, "solver.fused": "on", "edits": edits}))
+    assert [e.kind for e in fused.events].count("config_updated") == 1
     assert staged.status == fused.status == "succeeded", (staged.reason, fused.reason)
     for name in ("x", "tau", "tau_cmd", "act_cmd", "act"):
         a, b = getattr(staged.log, name), getattr(fused.log, name)
