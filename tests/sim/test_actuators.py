@@ -6,6 +6,8 @@ import pytest
 
 from app.config.loader import ConfigError, load_config
 from app.sim.actuators import ACTUATIONS, MAX_ACTUATORS, actuator_step, effectiveness
+from app.sim.params import VEHICLES
+from app.sim.plant import plant_step
 from app.simulate import simulate
 
 FINS = ACTUATIONS["remus-fins"]
@@ -135,3 +137,16 @@ def test_remus_dock_on_fins_never_passes_a_remus_top_speed():
     assert u.max() <= 2.5, f"surge speed reached {u.max():.2f} m/s"
     at_limit = result.metrics["actuator_at_limit"]
     assert set(at_limit) == set(FINS.names) and all(0.0 <= v <= 1.0 for v in at_limit.values())
+
+
+def test_at_full_revolutions_the_vehicle_reaches_a_remus_top_speed():
+    """The propeller alone, commanded all ahead from rest (its force in surge alone), against the plant's
+    surge drag (Table 1): a REMUS 100's 2.3-2.5 m/s (2.38 m/s by hand, docs/actuators.md)."""
+    plant = plant_step(VEHICLES["paper"], T, 4)
+    x, state = np.zeros(12), np.zeros(FINS.n)
+    for _ in range(round(40.0 / T)):
+        out = _step(FINS, state, np.array([1e3, 0, 0, 0, 0, 0]), x)
+        state = out["act_next"]
+        x = np.asarray(plant(x=x, tau=out["tau"] * [1, 0, 0, 0, 0, 0], tau_d=np.zeros(6), v_c=STILL)["x_next"]).ravel()
+    assert state[0] == pytest.approx(FINS.propeller.n_max, rel=1e-6)
+    assert 2.3 <= x[6] <= 2.5, f"top speed {x[6]:.3f} m/s"
