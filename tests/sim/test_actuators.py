@@ -150,3 +150,16 @@ def test_at_full_revolutions_the_vehicle_reaches_a_remus_top_speed():
         x = np.asarray(plant(x=x, tau=out["tau"] * [1, 0, 0, 0, 0, 0], tau_d=np.zeros(6), v_c=STILL)["x_next"]).ravel()
     assert state[0] == pytest.approx(FINS.propeller.n_max, rel=1e-6)
     assert 2.3 <= x[6] <= 2.5, f"top speed {x[6]:.3f} m/s"
+
+
+def test_at_rest_the_hover_thrusters_give_sway_heave_pitch_and_yaw_apart():
+    """remus-hover at rest: sway without yaw, yaw without sway, heave and pitch, within the tunnel
+    thrusters' few newtons (reached over a few lags: the command held)."""
+    hover = ACTUATIONS["remus-hover"]
+    state = np.zeros(hover.n)
+    tau_cmd = np.array([0.0, 3.0, -2.0, 0.0, 1.0, -1.5])
+    for _ in range(round(2.0 / T)):  # ten thruster time constants
+        out = _step(hover, state, tau_cmd, _x(0.0))
+        state = out["act_next"]
+    assert np.abs(out["tau"] - tau_cmd).max() < 1e-3, f"gave {out['tau']} for {tau_cmd}"
+    assert np.all(np.abs(state[1 + len(hover.fins) :]) <= 5.0 + 1e-12)
