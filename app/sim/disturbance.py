@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.config.schema import DisturbanceConfig
+from app.sim import libm
 
 
 def disturbance_series(cfg: DisturbanceConfig, t: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -17,5 +18,5 @@ def disturbance_series(cfg: DisturbanceConfig, t: NDArray[np.float64]) -> NDArra
         return np.zeros((t.size, 6))
     amplitude = np.asarray(cfg.amplitude, dtype=np.float64)
     phases = np.asarray(cfg.phases, dtype=np.float64)
-    series: NDArray[np.float64] = amplitude * np.sin(cfg.frequency * t[:, None] + phases)
+    series: NDArray[np.float64] = amplitude * libm.sin(cfg.frequency * t[:, None] + phases)
     return series

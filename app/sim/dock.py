@@ -44,7 +44,7 @@ def station(cfg: RunConfig) -> Station | None:
         return None
     ends = desired_positions(cfg.trajectory, np.array([max(t_end - cfg.T, 0.0), t_end]))
     step = ends[1] - ends[0]
-    length = float(np.linalg.norm(step))
+    length = math.hypot(*step)
     axis = step / length if length > 1e-12 else np.array([0.0, 1.0, 0.0])
     return Station(ends[1] - cfg.dock.overrun * axis, axis)
 
@@ -53,7 +53,7 @@ def axial_lateral(s: Station, positions: NDArray[np.float64]) -> tuple[NDArray[n
     """Signed distance past the entry plane along the axis and lateral distance from the axis (m) of
     each of ``positions`` (N, 3)."""
     offset = positions - s.position
-    axial = offset @ s.axis
+    axial = (offset * s.axis).sum(axis=1)  # products and sums: a BLAS kernel's order depends on the CPU
     lateral = np.linalg.norm(offset - axial[:, None] * s.axis, axis=1)
     return axial, lateral
 
@@ -90,7 +90,7 @@ def verdict(s: Station, t: NDArray[np.float64], x: NDArray[np.float64], toleranc
         "miss": float(lateral[0]),
         "heading": abs(_wrap(float(at[5]) - psi_axis)),
         "pitch": abs(float(at[4]) - theta_axis),
-        "speed": float(np.linalg.norm(at[6:9])),
+        "speed": math.hypot(*at[6:9]),
     }
     limits = {
         "miss": ("lateral miss", tolerances.funnel_radius, "m", "funnel radius"),

@@ -155,7 +155,8 @@ def smoothness_measures(log: RunLog, cfg: RunConfig) -> dict[str, Any]:
     by_phase = {phase.name.lower(): [float(v) for v in steps[ends_in == phase].sum(axis=0)] for phase in Phase}
     power = np.zeros(6)
     if n > 1:
-        spectrum = np.abs(np.fft.rfft(tau - tau.mean(axis=0), axis=0)) ** 2
+        bins = np.fft.rfft(tau - tau.mean(axis=0), axis=0)
+        spectrum = bins.real**2 + bins.imag**2  # |bin|^2 in products and sums: np.abs of a complex is CPU-dispatched
         one_sided = np.full(spectrum.shape[0], 2.0)
         one_sided[0] = 1.0
         if n % 2 == 0:

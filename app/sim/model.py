@@ -10,6 +10,7 @@ State convention: ``x = [eta, nu]`` with ``eta = [x, y, z, phi, theta, psi]`` (i
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -114,7 +115,7 @@ def added_mass(par: VehicleParams) -> NDArray[np.float64]:
 
 def current_velocity(speed: float, heading: float) -> NDArray[np.float64]:
     """The current's velocity in NED, horizontal, flowing towards ``heading`` (rad from x to y). (3,)."""
-    return np.array([speed * np.cos(heading), speed * np.sin(heading), 0.0])
+    return np.array([speed * math.cos(heading), speed * math.sin(heading), 0.0])  # the C library's, as the loop's
 
 
 def relative_velocity(eta: ca.SX, nu: ca.SX, v_c: ca.SX | NDArray[np.float64]) -> tuple[ca.SX, ca.SX]:

@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.config.schema import RunConfig, TrajectoryConfig
+from app.sim import libm
 
 LITERAL_DOCK_X = 14.0  # docking-line x of Eq. 57 as printed (m)
 
@@ -14,10 +15,10 @@ def desired_positions(cfg: TrajectoryConfig, t: NDArray[np.float64]) -> NDArray[
     """``p_d(t)`` for each time in ``t``, (N, 3), in metres (z up: the vehicle dives as z < 0)."""
     A, w = cfg.amplitude, cfg.angular_rate
     if cfg.kind == "spiral":  # Eq. 55
-        return np.column_stack([A * np.sin(w * t), A * np.cos(w * t) - A, -cfg.descent_rate * t])
+        return np.column_stack([A * libm.sin(w * t), A * libm.cos(w * t) - A, -cfg.descent_rate * t])
     # Eq. 56 until t_dock, then the docking line of Eq. 57
     t_hold = np.minimum(t, cfg.t_dock)
-    x_search = A * np.exp(-cfg.decay * t_hold) * np.sin(w * t_hold)
+    x_search = A * libm.exp(-cfg.decay * t_hold) * libm.sin(w * t_hold)
     x_dock = LITERAL_DOCK_X if cfg.kind == "search-dock-literal" else x_search
     docking = t >= cfg.t_dock
     x = np.where(docking, x_dock, x_search)
@@ -46,4 +47,4 @@ def path_attitude(p_d: NDArray[np.float64], T: float) -> NDArray[np.float64]:
     moving = np.linalg.norm(d, axis=1) > 1e-9
     index = np.maximum.accumulate(np.where(moving, np.arange(len(d)), 0))
     d, horizontal = d[index], horizontal[index]
-    return np.column_stack([np.arctan2(-d[:, 2], horizontal), np.unwrap(np.arctan2(d[:, 1], d[:, 0]))])
+    return np.column_stack([libm.arctan2(-d[:, 2], horizontal), np.unwrap(libm.arctan2(d[:, 1], d[:, 0]))])
