@@ -53,8 +53,11 @@ import casadi as ca
 from app.sim.cache import CACHE
 
 # -O1: the 16-sub-step plant compiles in 2.3 s of CPU instead of 3.0 s (-O2) and runs as fast (5.7 us
-# per call); both keep IEEE arithmetic (no -ffast-math, no FMA on baseline x86-64), so results are equal.
-CFLAGS = ("-O1", "-shared", "-fPIC")
+# per call); both keep IEEE arithmetic (no -ffast-math), so results are equal. -ffp-contract=off: no
+# a*b+c fused into one rounding, as in CasADi's virtual machine, even where the compiler's default
+# target has FMA (x86-64-v3 distributions); the generated C calls the C library for sin, cos, exp...
+# as the virtual machine does (docs/repeatability.md).
+CFLAGS = ("-O1", "-ffp-contract=off", "-shared", "-fPIC")
 _LOCKS: dict[str, threading.Lock] = {}
 _LOCKS_GUARD = threading.Lock()
 GRAPHS: Counter[str] = Counter()  # graphs built per library name (by compiled's caller in the fn form)
