@@ -44,6 +44,7 @@ from app.control.composition import (
     Loop,
     OnNumbers,
     block_parameters,
+    plant_blocks,
 )
 from app.control.mpc import KinematicMPC, feasible
 from app.sim.buffered import BufferedFunction
@@ -78,7 +79,7 @@ class SymbolicEvaluation(Symbols):
         with_backup: bool,
     ) -> None:
         self.mpcs, self.chain = controller.mpcs, controller.chain
-        self.blocks = {**controller.blocks, "plant": plant}
+        self.blocks = {**controller.blocks, "plant": plant, **plant_blocks(plant)}
         self.symbols, self.state, self.clock, self.with_backup = symbols, state, clock, with_backup
 
     def solve(self, name: str, ran: ca.MX, eta: ca.MX, nu_prev: ca.MX, p_ref: ca.MX, nominal: ca.MX) -> Solve:
