@@ -155,6 +155,8 @@ def simulate(
     log = outcome.log if outcome.log.n == steps else outcome.log.truncated()
     if (v_c := ocean_current(cfg.current)) is not None:  # the current's share of the lumped disturbance
         log.tau_c[: log.n] = current_effect_series(VEHICLES[cfg.vehicle.params], log.x[: log.n], np.asarray(v_c))
+    if cfg.navigation.kind == "perfect":  # the controller knew the current: its estimate is the truth
+        log.v_c_hat[: log.n] = current_velocity(cfg.current.speed, cfg.current.heading)
     cfg = live.cfg
     events = sorted(outcome.events + live.events, key=lambda e: e.k)
     metrics = compute_metrics(log, cfg, events)

@@ -42,6 +42,9 @@ def _broadcast(n: int) -> Callable[[Any], Any]:
 Vec3Nonneg: TypeAlias = Annotated[
     tuple[Annotated[float, Field(ge=0.0)], ...], Field(min_length=3, max_length=3), BeforeValidator(_broadcast(3))
 ]
+Vec2Current: TypeAlias = Annotated[  # m/s, a horizontal velocity (north, east)
+    tuple[Annotated[float, Field(ge=-10.0, le=10.0)], ...], Field(min_length=2, max_length=2), BeforeValidator(_broadcast(2))
+]
 Vec6: TypeAlias = Annotated[
     tuple[Annotated[float, Field()], ...], Field(min_length=6, max_length=6), BeforeValidator(_broadcast(6))
 ]
@@ -134,15 +137,65 @@ class CurrentConfig:
 
 @dataclass(frozen=True, config=STRICT)
 class NavigationConfig:
+    """The acoustic navigation (SPEC sections 4c, 4d); the defaults from datasheets (docs/navigation.md)."""
+
     kind: Literal["perfect", "acoustic"] = param(
         "perfect", "-", "perfect: the controller sees the true pose; acoustic: USBL fixes, DVL and AHRS (SPEC 4c)"
     )
-    usbl_rate: float = param(1.0, "Hz", "USBL fix rate (pings per second)", gt=0.0, le=100.0)
-    usbl_range_error: float = param(0.005, "-", "USBL range error, fraction of slant range (1 sigma)", ge=0.0, le=0.5)
-    usbl_bearing_error: Angle = param(math.radians(0.5), "rad", "USBL bearing error (1 sigma)", ge=0.0, le=0.5)
-    dvl_error: float = param(0.01, "m/s", "DVL velocity error per axis (1 sigma)", ge=0.0, le=1.0)
-    ahrs_error: Angle = param(math.radians(0.1), "rad", "AHRS attitude error per angle (1 sigma)", ge=0.0, le=0.5)
+    usbl_rate: float = param(1.0, "Hz", "USBL fix rate (pings per second; EvoLogics S2C R USBL)", gt=0.0, le=100.0)
+    usbl_range_floor: float = param(
+        0.01, "m", "USBL range error floor (1 sigma; EvoLogics S2C R: 0.01 m)", ge=0.0, le=10.0
+    )
+    usbl_range_error: float = param(
+        0.001, "-", "USBL range error beyond the floor, fraction of slant range (1 sigma)", ge=0.0, le=0.5
+    )
+    usbl_bearing_error: Angle = param(
+        math.radians(0.1), "rad", "USBL bearing error (1 sigma; EvoLogics S2C R: 0.1 deg)", ge=0.0, le=0.5
+    )
+    usbl_outlier_rate: float = param(
+        0.02, "-", "Share of USBL fixes off by metres (multipath; gated out by usbl_gate)", ge=0.0, le=1.0
+    )
+    usbl_outlier_error: float = param(3.0, "m", "An outlier's error per axis (1 sigma)", ge=0.0, le=1e3)
+    usbl_dropout_rate: float = param(0.05, "-", "Share of USBL pings whose reply is lost", ge=0.0, le=1.0)
+    usbl_gate: float = param(
+        16.27, "-", "Gate on a fix's squared Mahalanobis distance (16.27: chi-square, 3 dof, 99.9 %)", gt=0.0, le=1e6
+    )
+    dvl_bias: float = param(
+        0.001, "m/s", "DVL velocity bias per axis, drawn per run (1 sigma; RDI Workhorse: 0.1 cm/s)", ge=0.0, le=1.0
+    )
+    dvl_scale_error: float = param(
+        0.002, "-", "DVL scale-factor error per axis, drawn per run (1 sigma; RDI Workhorse: 0.2 %)", ge=0.0, le=0.1
+    )
+    dvl_error: float = param(
+        0.003, "m/s", "DVL bottom-track noise per axis and sample (1 sigma; single ping)", ge=0.0, le=1.0
+    )
+    dvl_water_error: float = param(
+        0.01, "m/s", "DVL water-track noise per axis and sample (1 sigma): the current's measure", ge=0.0, le=1.0
+    )
+    ahrs_heading_bias: Angle = param(
+        math.radians(0.5), "rad", "AHRS heading bias, drawn per run (1 sigma; magnetic AHRS: 0.5 deg)", ge=0.0, le=0.5
+    )
+    ahrs_error: Angle = param(
+        math.radians(0.1), "rad", "AHRS attitude noise per angle (1 sigma, at the filter's output)", ge=0.0, le=0.5
+    )
+    fusion_bandwidth: float = param(
+        0.16, "Hz", "Bandwidth of the DVL and AHRS noise in the velocity and attitude fed to the controller "
+        "(the inertial filter's crossover: 1 rad/s, Mahony et al. 2008)", gt=0.0, le=1e3,
+    )  # fmt: skip
+    correction_bandwidth: float = param(
+        0.2, "Hz", "Bandwidth at which the filter's corrections (fixes, biases, current) reach the controller",
+        gt=0.0, le=1e3,
+    )  # fmt: skip
+    initial_error: float = param(
+        3.0, "m", "Launch position error per axis (1 sigma; the end of a transit), the first estimate drawn from it",
+        ge=0.0, le=1e3,
+    )  # fmt: skip
+    initial_current: Vec2Current = param(
+        (0.0, 0.0), "m/s", "The current's first estimate (north, east)", min_length=2, max_length=2
+    )
+    current_sigma: float = param(0.3, "m/s", "1-sigma of the current's first estimate per axis", gt=0.0, le=10.0)
     seed: int = param(0, "-", "Seed of the navigation noise (numpy Generator)", ge=0)
+
 
 
 @dataclass(frozen=True, config=STRICT)

@@ -29,9 +29,11 @@ SUB_PROBLEMS = ("smpc", *HARD)
 RAN_OK = {name: (f"{name[0]}_ran", f"{name[0]}_ok") for name in SUB_PROBLEMS}  # each one's flags in a record
 FLAGS = tuple(flag for pair in RAN_OK.values() for flag in pair)  # s_ran, s_ok, h_ran, ...
 WARM = {name: tuple(f"{name}_{key}" for key in WARM_START) for name in SUB_PROBLEMS}  # its carried warm start
-VECTORS = {"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_r": 6, "eta_hat": 6}  # a sample's record: its vectors,
-SCALARS = ("w_H", "solve_ms_S", "solve_ms_H", "iter_S", "iter_H", "phase", "station_distance", "triggered", "usbl_fix")
-# (its scalars, the allocator's among them, and its FLAGS)
+VECTORS = {"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_cmd": 6, "eta_hat": 6, "v_c_hat": 3, "nav_sigma": 3}
+SCALARS = (  # a sample's record: its vectors, its scalars (the allocator's among them) and its FLAGS
+    "w_H", "solve_ms_S", "solve_ms_H", "iter_S", "iter_H", "phase", "station_distance", "triggered", "usbl_fix",
+    "usbl_d2",
+)  # fmt: skip
 
 
 class Solve(NamedTuple):
@@ -61,9 +63,12 @@ class Inputs(NamedTuple):
 class Evaluation(Arithmetic, Protocol):
     """How a composition is evaluated (on CasADi symbols: app.control.fused, app.control.staged)."""
 
-    def solve(self, name: str, ran: Value, eta: Value, nu_prev: Value, p_ref: Value, nominal: Value) -> Solve:
+    def solve(
+        self, name: str, ran: Value, eta: Value, nu_prev: Value, p_ref: Value, nominal: Value, water: Value | None
+    ) -> Solve:
         """Kinematic MPC ``name`` where ``ran`` (skipped otherwise: a zero :class:`Solve`), warm started
-        from the state (Remark 6), its LTV prediction linearised around ``nominal``."""
+        from the state (Remark 6), its LTV prediction linearised around ``nominal``, its heading target
+        allowing for the current ``water`` (3,; None: as configured)."""
         ...
 
     def call(self, name: str, **inputs: Value) -> dict[str, Value]:
@@ -122,20 +127,20 @@ class Kinematics(NamedTuple):
 
 
 def hard_chain(
-    ev: Evaluation, shapes: Shapes, ran: Value, state: State, carried: dict[str, Value], p_ref: Value, eta: Value
+    ev: Evaluation, shapes: Shapes, ran: Value, state: State, carried: dict[str, Value], p_ref: Value, seen: Seen
 ) -> Kinematics:
     """HMPC (Eq. 27) where ``ran``; if it fails, the exact-penalty fallback (the soft form with the
     same bounds), then the same problem with the second solver (SPEC section 3); when every one
     fails, the increment is zero: the velocity is held. Under LTV the fallbacks linearise where
-    HMPC did. Their solve times and iterations add up; their warm starts go into ``carried``. ``eta``
-    is the pose the controller sees (:func:`navigated`)."""
+    HMPC did. Their solve times and iterations add up; their warm starts go into ``carried``. ``seen``
+    is what the controller sees (:func:`navigated`)."""
     link_ran = ran
     nu_prev = state["nu_prev"]
     nominal = state["hmpc_x0"][: shapes.n_u["hmpc"]]
     O, solve_ms, iterations, flags = ev.zeros(6), 0.0, 0.0, {}
     solves = []
     for name in HARD:
-        sol = ev.solve(name, link_ran, eta, nu_prev, p_ref, nominal)
+        sol = ev.solve(name, link_ran, seen.eta, nu_prev, p_ref, nominal, seen.water)
         carried.update(_warm_started(ev, name, shapes, link_ran, sol, state))
         ran_flag, ok_flag = RAN_OK[name]
         flags[ran_flag], flags[ok_flag] = link_ran, sol.ok
@@ -164,16 +169,17 @@ def allocate(ev: Evaluation, state: State, carried: dict[str, Value], k: Value, 
 
 
 def pmpc(
-    ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs, eta: Value, w_H: Value
+    ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs, seen: Seen, w_H: Value
 ) -> Kinematics:
-    """The PMPC (Eqs. 23-31) from the pose ``eta`` the controller sees: SMPC where ``w_H < 1``, HMPC
+    """The PMPC (Eqs. 23-31) from what the controller sees (``seen``): SMPC where ``w_H < 1``, HMPC
     and its fallbacks where ``w_H > 0`` (Algorithm 1), blended ``O_p = w_S O_S + w_H O_H`` (Eq. 23;
     a failed SMPC holds its share)."""
     s_ran = w_H < 1
     nu_prev = state["nu_prev"]
-    smpc = ev.solve("smpc", s_ran, eta, nu_prev, inputs.p_ref, state["smpc_x0"][: shapes.n_u["smpc"]])
+    nominal = state["smpc_x0"][: shapes.n_u["smpc"]]
+    smpc = ev.solve("smpc", s_ran, seen.eta, nu_prev, inputs.p_ref, nominal, seen.water)
     carried.update(_warm_started(ev, "smpc", shapes, s_ran, smpc, state))
-    hard = hard_chain(ev, shapes, w_H > 0, state, carried, inputs.p_ref, eta)
+    hard = hard_chain(ev, shapes, w_H > 0, state, carried, inputs.p_ref, seen)
     O_S = ev.select(smpc.ok, smpc.u0, ev.zeros(6))
     O_p = (1 - w_H) * O_S + w_H * hard.O
     flags = {"s_ran": s_ran, "s_ok": smpc.ok, **hard.flags}
@@ -186,11 +192,11 @@ def pmpc_fttsmc_sample(
 ) -> tuple[dict[str, Value], dict[str, Value]]:
     """One sample of the PMPC-FTTSMC and the plant: ``(carried state, record)``."""
     carried: dict[str, Value] = {}
-    eta_hat, fix = navigated(ev, shapes, state, carried, inputs)
-    phase = {**allocate(ev, state, carried, inputs.k, eta_hat[:3]), "usbl_fix": fix}
+    seen = navigated(ev, shapes, state, carried, inputs)
+    phase = {**allocate(ev, state, carried, inputs.k, seen.eta[:3]), **seen.scalars}
     w_H = phase["w_H"]
-    kin = pmpc(ev, shapes, state, carried, inputs, eta_hat, w_H)
-    nu, nu_prev = state["x"][6:], state["nu_prev"]
+    kin = pmpc(ev, shapes, state, carried, inputs, seen, w_H)
+    nu, nu_prev = seen.nu, state["nu_prev"]
     nu_r, nu_r_dot = _reference(shapes, state, kin.O)
     if shapes.observer:
         out = ev.call(
@@ -206,7 +212,7 @@ def pmpc_fttsmc_sample(
         int_e=state["int_e"], int_sig=state["int_sig"], tau_max=inputs.tau_max,
     )  # fmt: skip
     carried.update({"int_e": out["int_e_next"], "int_sig": out["int_sig_next"]})
-    record = _actuated(ev, state, carried, inputs, out["tau"], tau_d_hat, nu_r, eta_hat)
+    record = _actuated(ev, state, carried, inputs, out["tau"], tau_d_hat, nu_r, seen)
     carried.update({"nu_prev": nu, "tau_prev": record["tau"]})  # the observer's input: the force applied
     return carried, _record(ev, {**record, **phase}, kin, w_H < 1, w_H > 0, w_H)
 
@@ -218,16 +224,16 @@ def mpc_smc_sample(
     every sample, ``nu_r = nu(k-1) + O_H`` (Eq. 37), the SMC, no observer (``tau_d_hat`` NaN); the hard
     bounds those of the phase (app.control.phase_bounds)."""
     carried: dict[str, Value] = {}
-    eta_hat, fix = navigated(ev, shapes, state, carried, inputs)
-    phase = {**allocate(ev, state, carried, inputs.k, eta_hat[:3]), "usbl_fix": fix}
+    seen = navigated(ev, shapes, state, carried, inputs)
+    phase = {**allocate(ev, state, carried, inputs.k, seen.eta[:3]), **seen.scalars}
     ev.call("bounds", docking=phase["phase"] > 0)
-    hard = hard_chain(ev, shapes, 1, state, carried, inputs.p_ref, eta_hat)
+    hard = hard_chain(ev, shapes, 1, state, carried, inputs.p_ref, seen)
     kin = Kinematics(hard.O, hard.solve_ms, hard.iterations, {"s_ran": 0, "s_ok": 0, **hard.flags})
     nu_r, nu_r_dot = _reference(shapes, state, kin.O)
-    out = ev.call("smc", nu=state["x"][6:], nu_r=nu_r, nu_r_dot=nu_r_dot, int_e=state["int_e"])
-    carried.update({"int_e": out["int_e_next"], "nu_prev": state["x"][6:]})
+    out = ev.call("smc", nu=seen.nu, nu_r=nu_r, nu_r_dot=nu_r_dot, int_e=state["int_e"])
+    carried.update({"int_e": out["int_e_next"], "nu_prev": seen.nu})
     no_estimate = ev.zeros(6) + math.nan
-    vectors = _actuated(ev, state, carried, inputs, out["tau"], no_estimate, nu_r, eta_hat)
+    vectors = _actuated(ev, state, carried, inputs, out["tau"], no_estimate, nu_r, seen)
     return carried, _record(ev, {**vectors, **phase}, kin, 0, 1, 1.0)
 
 
@@ -238,27 +244,43 @@ def nmpc_sample(
     NLP over the vehicle model (app.control.nmpc; numbers only), no observer, no weight (the allocator
     only says the phase, whose hard bounds the NLP holds); it sees the true pose."""
     carried: dict[str, Value] = {}
-    phase = {**allocate(ev, state, carried, inputs.k, state["x"][:3]), "usbl_fix": math.nan}
+    truth = _truth(ev, state)
+    phase = {**allocate(ev, state, carried, inputs.k, state["x"][:3]), **truth.scalars}
     ev.call("bounds", docking=phase["phase"] > 0)
     out = ev.call("nmpc", x=state["x"], p_ref=inputs.p_ref)
     nan = math.nan
     no_estimate = ev.zeros(6) + nan
     kin = Kinematics(ev.zeros(6), (nan, out["solve_ms"]), (nan, out["iterations"]), dict.fromkeys(FLAGS, 0))
-    vectors = _actuated(ev, state, carried, inputs, out["tau"], no_estimate, out["nu_r"], state["x"][:6])
+    vectors = _actuated(ev, state, carried, inputs, out["tau"], no_estimate, out["nu_r"], truth)
     return carried, _record(ev, {**vectors, **phase}, kin, 0, 1, nan)
 
 
-def navigated(
-    ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs
-) -> tuple[Value, Value]:
-    """The pose the controller sees at this sample (6,): the true one, or the acoustic navigation's
-    estimate (app.sim.navigation), whose state goes into ``carried``; and whether a USBL fix was
-    applied at this sample (1/0; NaN under perfect navigation)."""
+class Seen(NamedTuple):
+    """What the controller sees at a sample (:func:`navigated`)."""
+
+    eta: Value  # the pose (6,)
+    nu: Value  # the body velocity (6,)
+    water: Value | None  # the current its heading target allows for (3,; None: the configured one)
+    v_c_hat: Value  # the current's estimate (3,; NaN under perfect navigation: the record is filled with the truth)
+    sigma: Value  # the position estimate's 1-sigma per axis (3,; zero under perfect navigation)
+    scalars: dict[str, Value]  # usbl_fix (app.sim.navigation's codes; NaN: perfect) and usbl_d2 (NaN: no fix)
+
+
+def _truth(ev: Evaluation, state: State) -> Seen:
+    """Perfect navigation: the true pose and velocity, the configured current."""
+    nan = math.nan
+    return Seen(state["x"][:6], state["x"][6:], None, ev.zeros(3) + nan, ev.zeros(3), {"usbl_fix": nan, "usbl_d2": nan})
+
+
+def navigated(ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs) -> Seen:
+    """What the controller sees at this sample: the truth, or the acoustic navigation's estimates
+    (app.sim.navigation), whose state goes into ``carried``."""
     if not shapes.navigation:
-        return state["x"][:6], math.nan
+        return _truth(ev, state)
     out = ev.call("navigation", x=state["x"], noise=inputs.nav, nav=state["nav"])
     carried["nav"] = out["nav_next"]
-    return out["eta_hat"], out["fix"][0]
+    scalars = {"usbl_fix": out["fix"][0], "usbl_d2": out["d2"][0]}
+    return Seen(out["eta_hat"], out["nu_hat"], out["water"], out["v_c_hat"], out["sigma"], scalars)
 
 
 def _reference(shapes: Shapes, state: State, O: Value) -> tuple[Value, Value]:
@@ -273,16 +295,19 @@ def _actuated(
     inputs: Inputs,
     tau_cmd: Value,
     tau_d_hat: Value,
-    nu_r: Value,
-    eta_hat: Value,
+    nu_cmd: Value,
+    seen: Seen,
 ) -> dict[str, Value]:
     """The actuators (``vehicle.tau_max``) and the plant over the sample (Eqs. 1-2): the state carried
-    on; the record's vectors (``eta_hat`` the pose the controller saw)."""
+    on; the record's vectors (``nu_cmd`` the velocity commanded, ``seen`` what the controller saw)."""
     x = state["x"]
     tau = ev.clip(tau_cmd, inputs.tau_max)
     x_next = ev.call("plant", x=x, tau=tau, tau_d=inputs.tau_d)["x_next"]
     carried["x"] = x_next
-    return {"x": x, "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_r": nu_r, "eta_hat": eta_hat}
+    return {
+        "x": x, "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_cmd": nu_cmd, "eta_hat": seen.eta,
+        "v_c_hat": seen.v_c_hat, "nav_sigma": seen.sigma,
+    }  # fmt: skip
 
 
 def _record(

@@ -94,15 +94,18 @@ class SymbolicEvaluation(Symbols):
         self.blocks = {**controller.blocks, "plant": plant}
         self.symbols, self.state, self.clock, self.with_backup = symbols, state, clock, with_backup
 
-    def solve(self, name: str, ran: ca.MX, eta: ca.MX, nu_prev: ca.MX, p_ref: ca.MX, nominal: ca.MX) -> Solve:
+    def solve(
+        self, name: str, ran: ca.MX, eta: ca.MX, nu_prev: ca.MX, p_ref: ca.MX, nominal: ca.MX, water: ca.MX | None
+    ) -> Solve:
         mpc = self.mpcs[name]
         if name == "backup" and not self.with_backup:
             zero = ca.MX(0)
             return Solve(self.zeros(mpc.n_x), self.zeros(mpc.n_x), self.zeros(mpc.n_g), zero, zero, zero, self.zeros(6))
-        block = ca.Function.conditional(f"{name}_if", _solve_block(mpc, f"{name}_block", self.clock))
+        block = ca.Function.conditional(f"{name}_if", _solve_block(mpc, f"{name}_block", self.clock, water is not None))
         warm = [self.state[f"{name}_{key}"] for key in WARM_START]
         arrays = [self.symbols[f"{name}_{key}"] for key in MPC_ARRAYS]
-        x, lam_x, lam_g, ok, solve_ms, iterations = block(ran, eta, nu_prev, p_ref, nominal, *arrays, *warm)
+        estimated = [] if water is None else [water]  # the navigation's current (navigation only)
+        x, lam_x, lam_g, ok, solve_ms, iterations = block(ran, eta, nu_prev, p_ref, nominal, *estimated, *arrays, *warm)
         return Solve(x, lam_x, lam_g, ok, solve_ms, iterations, x[:6])
 
     def where(self, condition: ca.MX, changes: Callable[[], dict[str, ca.MX]]) -> dict[str, ca.MX]:
@@ -118,11 +121,11 @@ class SymbolicEvaluation(Symbols):
         return {key: ca.vec(value) for key, value in out.items()}
 
 
-def _solve_block(mpc: KinematicMPC, label: str, clock: ca.Function | None) -> ca.Function:
-    """``(eta, nu_prev, p_ref, nominal, p, lbx, ubx, lbg, ubg, x0, lam_x0, lam_g0) -> (x, lam_x, lam_g,
-    ok, solve_ms, iterations)``: one sub-problem's solve, its success daqp's bound test
+def _solve_block(mpc: KinematicMPC, label: str, clock: ca.Function | None, estimated: bool) -> ca.Function:
+    """``(eta, nu_prev, p_ref, nominal, [water,] p, lbx, ubx, lbg, ubg, x0, lam_x0, lam_g0) -> (x, lam_x,
+    lam_g, ok, solve_ms, iterations)``: one sub-problem's solve, its success daqp's bound test
     (app.control.mpc.feasible), its wall time read by ``clock`` (NaN without one); daqp reports no
-    iterations."""
+    iterations. ``estimated``: the heading target's current is an input (the navigation's estimate)."""
     fn = mpc.solver.fn
     eta, nu_prev, nominal = ca.MX.sym("eta", 6), ca.MX.sym("nu_prev", 6), ca.MX.sym("nominal", 6 * mpc.Nc)
     p_ref = ca.MX.sym("p_ref", 3 * mpc.Np)
@@ -130,7 +133,8 @@ def _solve_block(mpc: KinematicMPC, label: str, clock: ca.Function | None) -> ca
     lbx, ubx = ca.MX.sym("lbx", mpc.n_x), ca.MX.sym("ubx", mpc.n_x)
     lbg, ubg = ca.MX.sym("lbg", mpc.n_g), ca.MX.sym("ubg", mpc.n_g)
     x0, lam_x0, lam_g0 = ca.MX.sym("x0", mpc.n_x), ca.MX.sym("lam_x0", mpc.n_x), ca.MX.sym("lam_g0", mpc.n_g)
-    p = mpc.fill_parameters(ca.MX(p_buf), eta, nu_prev, p_ref, nominal)
+    water = [ca.MX.sym("water", 3)] if estimated else []
+    p = mpc.fill_parameters(ca.MX(p_buf), eta, nu_prev, p_ref, nominal, *water)
     if clock is not None:  # read before the solve (it takes the passed-through p[0]) and after (x[0])
         started, p_first = clock(p[0])
         p = ca.vertcat(p_first, p[1:])
@@ -141,7 +145,7 @@ def _solve_block(mpc: KinematicMPC, label: str, clock: ca.Function | None) -> ca
         x, solve_ms = ca.vertcat(x_first, x[1:]), 1e3 * (ended - started)
     else:
         solve_ms = ca.MX(math.nan)
-    inputs = [eta, nu_prev, p_ref, nominal, p_buf, lbx, ubx, lbg, ubg, x0, lam_x0, lam_g0]
+    inputs = [eta, nu_prev, p_ref, nominal, *water, p_buf, lbx, ubx, lbg, ubg, x0, lam_x0, lam_g0]
     outputs = [x, sol["lam_x"], sol["lam_g"], feasible(sol["violation"]), solve_ms, ca.MX(math.nan)]
     return ca.Function(label, inputs, outputs)
 

@@ -453,22 +453,30 @@ class KinematicMPC:
         """The increments the LTV prediction is linearised around: the shifted previous solution."""
         return self._x0[: 6 * self.Nc]
 
-    def fill_parameters(self, p: Any, eta: Any, nu_prev: Any, p_ref: Any, nominal: Any) -> Any:
+    def fill_parameters(self, p: Any, eta: Any, nu_prev: Any, p_ref: Any, nominal: Any, water: Any = None) -> Any:
         """``p`` (the parameter vector: this problem's array, written in place, or a symbol, of which
         a copy is returned) with the sample's pose, previous velocity, ``p_ref`` (3 Np,: (Np, 3)
-        row-major) and, under LTV, the increments the prediction is linearised around; the weights
-        stay as :meth:`set_weights` left them."""
+        row-major) and, under LTV, the increments the prediction is linearised around and, unless
+        None, the current ``water`` its heading target allows for (the navigation's estimate); the
+        weights stay as :meth:`set_weights` left them."""
         p[:6], p[6:12], p[self._p_ref_slice] = eta, nu_prev, p_ref
         if self.prediction == "ltv":
             p[self._nominal_slice] = nominal
+            if water is not None:
+                p[self._water_slice] = water
         return p
 
     def evaluate(
-        self, eta: NDArray[np.float64], nu_prev: NDArray[np.float64], p_ref: NDArray[np.float64], nominal: Any
+        self,
+        eta: NDArray[np.float64],
+        nu_prev: NDArray[np.float64],
+        p_ref: NDArray[np.float64],
+        nominal: Any,
+        water: NDArray[np.float64] | None = None,
     ) -> tuple[bool, str, float, float]:
         """One solve from the current warm start, which it leaves as it is: ``(success, status,
         iterations, solve_ms)``; the point and multipliers are in :attr:`solution`. ``p_ref`` (3 Np,)."""
-        self.fill_parameters(self._p, eta, nu_prev, p_ref, nominal)
+        self.fill_parameters(self._p, eta, nu_prev, p_ref, nominal, water)
         start = time.perf_counter()
         self._solve()
         solve_ms = (time.perf_counter() - start) * 1e3

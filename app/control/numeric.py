@@ -21,7 +21,7 @@ from app.control.arithmetic import Value
 from app.control.mpc import KinematicMPC
 from app.messages import Event
 from app.sim.compiled import can_compile
-from app.sim.navigation import Navigation
+from app.sim.navigation import REPLY_LOST, Navigation
 from app.sim.plant import Plant
 from app.sim.runner import RunLog
 
@@ -138,6 +138,7 @@ RECORD = Layout({**VECTORS, **dict.fromkeys(SCALARS + FLAGS, 1)})
 RAN = [RECORD.parts[f"{name[0]}_ran"].start for name in SUB_PROBLEMS]  # the columns of each sub-problem's flags
 OK = [RECORD.parts[f"{name[0]}_ok"].start for name in SUB_PROBLEMS]
 TRIGGERED, DISTANCE = RECORD.parts["triggered"].start, RECORD.parts["station_distance"].start
+USBL, USBL_D2 = RECORD.parts["usbl_fix"].start, RECORD.parts["usbl_d2"].start  # app.sim.navigation's fix codes
 
 
 class Loop:
@@ -183,8 +184,16 @@ class Loop:
 
     def record_events(self, first: int, records: NDArray[np.float64], status: Mapping[str, str]) -> None:
         """The events of samples ``first ..`` from their ``records`` (RECORD's columns): where the range
-        trigger fired, and where a sub-problem ran and failed (with its solver's ``status``)."""
+        trigger fired, where a USBL fix was rejected or its reply lost, and where a sub-problem ran and
+        failed (with its solver's ``status``)."""
         ctrl = self.controller
+        for j in np.flatnonzero(records[:, USBL] < 0):  # NaN (perfect navigation) compares false
+            k, d2 = first + int(j), records[j, USBL_D2]
+            if records[j, USBL] == REPLY_LOST:
+                ctrl.events.append(Event(k, k * ctrl.T, "usbl_reply_lost", "USBL ping's reply lost (dropout)"))
+            else:
+                detail = f"USBL fix rejected: squared Mahalanobis distance {d2:.1f} beyond the gate"
+                ctrl.events.append(Event(k, k * ctrl.T, "usbl_fix_rejected", detail))
         for j in np.flatnonzero(records[:, TRIGGERED]):
             k, distance = first + int(j), records[j, DISTANCE]
             detail = f"entered the signal range {distance:.3f} m from the docking station; transition starts"

@@ -15,7 +15,7 @@ from app.control.mpc_smc import MPCSMC
 from app.control.nmpc import NMPC
 from app.control.numeric import Composed
 from app.sim.dock import station
-from app.sim.model import VehicleModel
+from app.sim.model import VehicleModel, current_velocity
 from app.sim.navigation import Navigation
 
 
@@ -47,6 +47,12 @@ def build_controller(cfg: RunConfig, model: VehicleModel, reference: NDArray[np.
         docking = station(cfg)  # the USBL transceiver sits at the docking station (the path's end if none)
         beacon = docking.position if docking is not None else np.asarray(reference[-1], dtype=float)
         controller.blocks["navigation"] = Navigation(
-            cfg.navigation, beacon, cfg.T, cfg.steps, np.asarray(cfg.initial.pose, dtype=float)
+            cfg.navigation,
+            beacon,
+            cfg.T,
+            cfg.steps,
+            np.asarray(cfg.initial.pose, dtype=float),
+            current_velocity(cfg.current.speed, cfg.current.heading),  # what its water track measures: the truth
+            heading_water=cfg.pmpc.heading_reference == "water",
         )
     return controller

@@ -31,6 +31,7 @@ from app.control.mpc import KinematicMPC
 from app.control.numeric import (
     RECORD,
     TRIGGERED,
+    USBL,
     Composed,
     Loop,
     OnNumbers,
@@ -71,11 +72,15 @@ class Tracing(SymbolicEvaluation):
             raise ValueError(f"{name} is asked for twice in a sample: a cut needs names of its own")
         self.requests.append(Request(name, {key: ca.MX(value) for key, value in inputs.items()}, outputs))
 
-    def solve(self, name: str, ran: ca.MX, eta: ca.MX, nu_prev: ca.MX, p_ref: ca.MX, nominal: ca.MX) -> Solve:
+    def solve(
+        self, name: str, ran: ca.MX, eta: ca.MX, nu_prev: ca.MX, p_ref: ca.MX, nominal: ca.MX, water: ca.MX | None
+    ) -> Solve:
         mpc = self.mpcs[name]
         sizes = {"x": mpc.n_x, "lam_x": mpc.n_x, "lam_g": mpc.n_g, **dict.fromkeys(_SOLVE_SCALARS, 1)}
         out = {key: ca.MX.sym(f"{name}_{key}", size) for key, size in sizes.items()}
         inputs = {"ran": ran, "eta": eta, "nu_prev": nu_prev, "p_ref": p_ref, "nominal": nominal}
+        if water is not None:  # the navigation's current for the heading target
+            inputs["water"] = water
         self._request(name, inputs, out)
         return Solve(out["x"], out["lam_x"], out["lam_g"], out["ok"], out["solve_ms"], out["iterations"], out["x"][:6])
 
@@ -172,9 +177,11 @@ class _Solve:
         warm: list[tuple[NDArray[np.float64], NDArray[np.float64]]],
     ) -> None:
         self.mpc, self.warm = mpc, warm  # (the solver's warm-start buffer, its part of the carried state)
+        given = {key: arrays[request.values[key]] for key in request.inputs}
         self.ran, self.eta, self.nu_prev, self.p_ref, self.nominal = (
-            arrays[request.values[key]] for key in request.inputs
+            given[key] for key in ("ran", "eta", "nu_prev", "p_ref", "nominal")
         )
+        self.water = given.get("water")  # the navigation's current (None: as configured)
         self.ok, self.solve_ms, self.iterations = (arrays[request.outputs[key].name()] for key in _SOLVE_SCALARS)
         self.status = ""
 
@@ -186,7 +193,7 @@ class _Solve:
         for buffer, state in self.warm:
             buffer[:] = state
         ok, self.status, self.iterations[0], self.solve_ms[0] = self.mpc.evaluate(
-            self.eta, self.nu_prev, self.p_ref, self.nominal
+            self.eta, self.nu_prev, self.p_ref, self.nominal, self.water
         )
         self.ok[0] = ok
         return not ok
@@ -284,7 +291,7 @@ class Staged(Loop):
                 records[k - start] = record
                 self.carry[:] = carry_next
                 done = k + 1
-                if failed or record[TRIGGERED]:
+                if failed or record[TRIGGERED] or record[USBL] < 0:
                     self.record_events(k, record[None, :], {name: solve.status for name, solve in self.solves.items()})
                 if diverged(x):
                     return

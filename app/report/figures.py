@@ -159,12 +159,12 @@ def fig_attitude(result: RunResult) -> Figure:
 
 
 def fig_increments(result: RunResult) -> Figure:
-    """Velocity increments ``O_p(k) = nu_r(k) - nu(k-1)`` against ``u_min``/``u_max`` (Figs. 15-16)."""
+    """Velocity increments ``O_p(k) = nu_cmd(k) - nu(k-1)`` against ``u_min``/``u_max`` (Figs. 15-16)."""
     log, cfg = result.log, result.in_force
     n, t = log.n, log.t[: log.n]
     nu = log.x[:n, 6:]
     nu_prev = np.vstack([np.asarray(cfg.initial.nu0)[None, :], nu[:-1]])
-    increments = log.nu_r[:n] - nu_prev
+    increments = log.nu_cmd[:n] - nu_prev
     fig, axes = _time_axes(3, 2, result, "Velocity increments against their bounds")
     units = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s")
     for i in range(6):

@@ -40,7 +40,7 @@ def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
         ("tau_cmd", log.tau_cmd),
         ("tau_d", log.tau_d),
         ("tau_d_hat", log.tau_d_hat),
-        ("nu_r", log.nu_r),
+        ("nu_cmd", log.nu_cmd),
     ):
         cols.update({f"{prefix}_{i + 1}": arr[:n, i] for i in range(6)})
     cols["theta_path"], cols["psi_path"] = log.path_attitude[:n, 0], log.path_attitude[:n, 1]
@@ -52,6 +52,8 @@ def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
     cols.update({f"eta_hat_{i + 1}": log.eta_hat[:n, i] for i in range(6)})  # the pose the controller saw
     cols.update({f"tau_c_{i + 1}": log.tau_c[:n, i] for i in range(6)})  # the current's effect (NaN: still water)
     cols["usbl_fix_t"] = latest_fix_times(log.t[:n], log.scalars["usbl_fix"][:n])  # the latest USBL fix (s)
+    cols.update({f"v_c_hat_{i + 1}": log.v_c_hat[:n, i] for i in range(3)})  # the current the controller saw
+    cols.update({f"nav_sigma_{i + 1}": log.nav_sigma[:n, i] for i in range(3)})  # the position estimate's 1-sigma
     return cols
 
 

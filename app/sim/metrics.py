@@ -77,9 +77,10 @@ def phase_violations(log: RunLog, cfg: RunConfig) -> dict[str, dict[str, float]]
 
 
 def observer_measures(log: RunLog, cfg: RunConfig) -> dict[str, Any]:
-    """RMS estimation error per axis after ``metrics.observer_after`` and time to converge."""
+    """RMS estimation error per axis after ``metrics.observer_after`` and time to converge, against what
+    the observer estimates: the disturbance and the current's effect (``tau_d + tau_c``; none in still water)."""
     n = log.n
-    err = log.tau_d_hat[:n] - log.tau_d[:n]
+    err = log.tau_d_hat[:n] - (log.tau_d[:n] + np.nan_to_num(log.tau_c[:n]))
     if not np.all(np.isfinite(err)):
         return {"observer_rms_error": None, "observer_convergence_time_s": None}
     after = log.t[:n] >= cfg.metrics.observer_after

@@ -49,23 +49,29 @@ class RunLog:
     tau: NDArray[np.float64] = field(init=False)  # applied to the plant (saturated at vehicle.tau_max)
     tau_cmd: NDArray[np.float64] = field(init=False)  # commanded by the controller
     tau_d_hat: NDArray[np.float64] = field(init=False)
-    nu_r: NDArray[np.float64] = field(init=False)
+    nu_cmd: NDArray[np.float64] = field(init=False)  # the velocity commanded (Eq. 37's nu_r(k) = nu(k-1) + O(k))
     eta_hat: NDArray[np.float64] = field(init=False)  # the pose the controller saw (the navigation's estimate)
+    v_c_hat: NDArray[np.float64] = field(init=False)  # the current the controller saw (NED; the truth if perfect)
+    nav_sigma: NDArray[np.float64] = field(init=False)  # the position estimate's 1-sigma per axis (0: perfect)
     tau_c: NDArray[np.float64] = field(init=False)  # the current's effect as a force (app.sim.model.current_effect)
     scalars: dict[str, NDArray[np.float64]] = field(init=False)
     n: int = 0
 
-    # NaN: none; usbl_fix is 1 where the acoustic navigation applied a USBL fix (app.sim.navigation)
-    SCALARS = ("w_H", "iter_H", "iter_S", "solve_ms_H", "solve_ms_S", "step_ms", "station_distance", "usbl_fix")
+    # NaN: none; usbl_fix is 1 where the acoustic navigation applied a USBL fix, -1 where its gate rejected
+    # one (usbl_d2 its squared Mahalanobis distance), -2 at a ping whose reply was lost (app.sim.navigation)
+    SCALARS = (
+        "w_H", "iter_H", "iter_S", "solve_ms_H", "solve_ms_S", "step_ms", "station_distance", "usbl_fix", "usbl_d2",
+    )  # fmt: skip
 
     def __post_init__(self) -> None:
         N = self.t.size
         self.x = np.full((N, 12), np.nan)
-        self.tau, self.tau_cmd, self.tau_d_hat, self.nu_r, self.eta_hat = (np.full((N, 6), np.nan) for _ in range(5))
+        self.tau, self.tau_cmd, self.tau_d_hat, self.nu_cmd, self.eta_hat = (np.full((N, 6), np.nan) for _ in range(5))
         self.tau_c = np.full((N, 6), np.nan)  # filled after the run (app.simulate); NaN in still water
+        self.v_c_hat, self.nav_sigma = np.full((N, 3), np.nan), np.full((N, 3), np.nan)
         self.scalars = {name: np.full(N, np.nan) for name in self.SCALARS}
 
-    VECTORS = ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r", "eta_hat")
+    VECTORS = ("x", "tau", "tau_cmd", "tau_d_hat", "nu_cmd", "eta_hat", "v_c_hat", "nav_sigma")
 
     def write(self, rows: int | slice, values: Mapping[str, Any]) -> None:
         """Rows ``rows`` of every series from ``values`` by name (the scalars it holds, the phase the
@@ -91,12 +97,8 @@ class RunLog:
             self.path_attitude[:n].copy(),
         )
         out.x, out.tau, out.tau_cmd = self.x[:n], self.tau[:n], self.tau_cmd[:n]
-        out.tau_d_hat, out.nu_r, out.eta_hat, out.tau_c = (
-            self.tau_d_hat[:n],
-            self.nu_r[:n],
-            self.eta_hat[:n],
-            self.tau_c[:n],
-        )
+        for name in ("tau_d_hat", "nu_cmd", "eta_hat", "tau_c", "v_c_hat", "nav_sigma"):
+            setattr(out, name, getattr(self, name)[:n])
         out.scalars = {k: v[:n] for k, v in self.scalars.items()}
         out.n = n
         return out

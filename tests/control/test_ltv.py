@@ -173,7 +173,7 @@ class _ScriptedSolves(Numbers):
         self.success = success
         self.nominals: dict[str, object] = {}
 
-    def solve(self, name, ran, eta, nu_prev, p_ref, nominal):
+    def solve(self, name, ran, eta, nu_prev, p_ref, nominal, water):
         if not ran:
             return Solve(self.zeros(6 * Nc), self.zeros(6 * Nc), self.zeros(1), False, 0.0, 0.0, self.zeros(6))
         self.nominals[name] = nominal
