@@ -8,7 +8,7 @@ from app.report.figures import FIGURES
 
 COLUMNS = (
     "t,x,y,z,phi,theta,psi,u,v,w,p,q,r,x_d,y_d,z_d,"
-    + ",".join(f"{prefix}_{i}" for prefix in ("tau", "tau_cmd", "tau_d", "tau_d_hat", "nu_r") for i in range(1, 7))
+    + ",".join(f"{prefix}_{i}" for prefix in ("tau", "tau_cmd", "tau_d", "tau_d_hat", "nu_cmd") for i in range(1, 7))
     + ",theta_path,psi_path,w_H,station_distance,phase,iter_H,iter_S,solve_ms_H,solve_ms_S,step_ms,"
     + ",".join(f"eta_hat_{i}" for i in range(1, 7))
     + ","

@@ -28,7 +28,7 @@ def edited_live(source: str, overrides: dict, at_poll: int, every: int) -> RunRe
 
 def assert_bit_equal(a: RunResult, b: RunResult) -> None:
     assert a.status == b.status and a.log.n == b.log.n, (a.reason, b.reason)
-    for name in ("x", "tau", "tau_cmd", "tau_d", "tau_d_hat", "nu_r", "phase"):
+    for name in ("x", "tau", "tau_cmd", "tau_d", "tau_d_hat", "nu_cmd", "phase"):
         x, y = getattr(a.log, name), getattr(b.log, name)
         assert np.array_equal(x, y), f"{name} differs by {np.nanmax(np.abs(x - y)):.3g}"
     assert [(e.k, e.kind, e.detail) for e in a.events] == [(e.k, e.kind, e.detail) for e in b.events]

@@ -59,7 +59,7 @@ def test_a_second_run_in_the_process_is_identical_and_builds_nothing(controller)
     second = simulate(cfg)
     assert native.GRAPHS == graphs, f"built again: {dict(native.GRAPHS - graphs)}"
     assert CACHE.builds == builds, f"built again: {dict(CACHE.builds - builds)}"
-    for column in ("x", "tau", "nu_r", "tau_d_hat"):
+    for column in ("x", "tau", "nu_cmd", "tau_d_hat"):
         np.testing.assert_array_equal(getattr(second.log, column), getattr(first.log, column), err_msg=column)
 
 
@@ -69,8 +69,9 @@ def test_a_second_run_in_the_process_is_identical_and_builds_nothing(controller)
         {"navigation.seed": 7},
         {"disturbance.phases": [0.3, 1.1, 2.0, 0.5, 4.0, 6.0]},
         {"initial.eta0": [0.5, -0.2, 0, 0, 0, 0.1]},
+        {"navigation.dvl_bias": 0.003, "navigation.initial_error": 1.0, "navigation.usbl_dropout_rate": 0.2},
     ],
-    ids=["navigation.seed", "disturbance.phases", "initial.eta0"],
+    ids=["navigation.seed", "disturbance.phases", "initial.eta0", "navigation draws"],
 )
 def test_what_a_study_varies_builds_nothing_new(varied):
     """A docking study's runs differ in seeds, phases and starts: none of these shapes a graph, so

@@ -21,7 +21,7 @@ OFF, ON = {"solver.fused": "off"}, {"solver.fused": "on"}
 def assert_same_run(a: RunResult, b: RunResult) -> None:
     assert a.status == b.status == "succeeded", (a.reason, b.reason)
     assert a.log.n == b.log.n
-    for name in ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r", "eta_hat"):
+    for name in ("x", "tau", "tau_cmd", "tau_d_hat", "nu_cmd", "eta_hat", "v_c_hat", "nav_sigma"):
         diff = np.abs(getattr(a.log, name) - getattr(b.log, name)).max()
         assert diff <= 1e-9, f"{name} differs by {diff:.2e}"
     assert [(e.k, e.kind) for e in a.events] == [(e.k, e.kind) for e in b.events]
@@ -70,7 +70,7 @@ def test_every_preset_runs_to_the_bit_alike_in_both_evaluations(preset):
     step_by_step = simulate(load_config(preset, {**overrides, **OFF}))
     fused = simulate(load_config(preset, {**overrides, **ON}))
     assert step_by_step.status == fused.status == "succeeded", (step_by_step.reason, fused.reason)
-    for name in ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r", "eta_hat"):
+    for name in ("x", "tau", "tau_cmd", "tau_d_hat", "nu_cmd", "eta_hat", "v_c_hat", "nav_sigma"):
         a, b = getattr(step_by_step.log, name), getattr(fused.log, name)
         assert np.array_equal(a, b), f"{name} differs by {np.abs(a - b).max():.2e}"
     assert [(e.k, e.kind) for e in step_by_step.events] == [(e.k, e.kind) for e in fused.events]

@@ -60,6 +60,6 @@ def test_infeasible_hmpc_reports_failure_and_pmpc_falls_back():
     start = {"initial.eta0": eta.tolist(), "initial.nu0": roll_rate.tolist(), "duration": 2 * run_cfg.T}
     run = simulate(load_config("case2", {**overrides, **start, "solver.fused": "off"}))
     assert [e.kind for e in run.events if e.k == 0] == ["hmpc_infeasible"], run.events
-    O = run.log.nu_r[0] - roll_rate  # Eq. 37: nu_r(0) = nu(-1) + O(0)
+    O = run.log.nu_cmd[0] - roll_rate  # Eq. 37: nu_cmd(0) = nu_r(0) = nu(-1) + O(0)
     assert np.all(np.isfinite(O)), "the exact-penalty fallback must give a plan"
     assert O[3] < 0, f"the fallback must brake the roll rate (its roll increment is {O[3]:.3g})"
