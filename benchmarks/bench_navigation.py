@@ -17,14 +17,13 @@ from __future__ import annotations
 
 import argparse
 import platform
-from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from app.config.loader import load_config
 from app.config.schema import NavigationConfig
-from app.sim.navigation import FILTER, LAUNCH, PING, initial_state, navigation_noise, navigation_step
+from app.sim.navigation import LAUNCH, PING, initial_state, navigation_noise, navigation_step
 from app.simulate import simulate
 
 T, SPEED, DISTANCE = 0.01, 1.5, 1000.0

@@ -43,7 +43,9 @@ Vec3Nonneg: TypeAlias = Annotated[
     tuple[Annotated[float, Field(ge=0.0)], ...], Field(min_length=3, max_length=3), BeforeValidator(_broadcast(3))
 ]
 Vec2Current: TypeAlias = Annotated[  # m/s, a horizontal velocity (north, east)
-    tuple[Annotated[float, Field(ge=-10.0, le=10.0)], ...], Field(min_length=2, max_length=2), BeforeValidator(_broadcast(2))
+    tuple[Annotated[float, Field(ge=-10.0, le=10.0)], ...],
+    Field(min_length=2, max_length=2),
+    BeforeValidator(_broadcast(2)),
 ]
 Vec6: TypeAlias = Annotated[
     tuple[Annotated[float, Field()], ...], Field(min_length=6, max_length=6), BeforeValidator(_broadcast(6))
@@ -195,7 +197,6 @@ class NavigationConfig:
     )
     current_sigma: float = param(0.3, "m/s", "1-sigma of the current's first estimate per axis", gt=0.0, le=10.0)
     seed: int = param(0, "-", "Seed of the navigation noise (numpy Generator)", ge=0)
-
 
 
 @dataclass(frozen=True, config=STRICT)

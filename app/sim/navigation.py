@@ -106,7 +106,9 @@ def navigation_noise(cfg: NavigationConfig, steps: int, T: float) -> NDArray[np.
     return noise
 
 
-def initial_state(cfg: NavigationConfig, eta0: NDArray[np.float64], launch_error: NDArray[np.float64]) -> NDArray[np.float64]:
+def initial_state(
+    cfg: NavigationConfig, eta0: NDArray[np.float64], launch_error: NDArray[np.float64]
+) -> NDArray[np.float64]:
     """The estimator's state at launch (STATE,): the position ``eta0[:3] + launch_error``, no bias, the
     current ``initial_current``, their variances (the launch's, the datasheet's biases', the
     current's ``current_sigma``), no fix pending, no sensor error filtered yet."""

@@ -196,7 +196,8 @@ def _hard_chain(success: dict[str, bool]) -> tuple[algorithm1.Kinematics, _Scrip
             {f"{name}_x0": np.full(6 * Nc, 0.5), f"{name}_lam_x0": np.zeros(6 * Nc), f"{name}_lam_g0": np.zeros(1)}
         )
     shapes = algorithm1.Shapes(n_u=dict.fromkeys(algorithm1.HARD, 6 * Nc), T=T, observer=False)
-    return algorithm1.hard_chain(ev, shapes, True, state, {}, np.zeros(3 * Np), state["x"][:6]), ev
+    seen = algorithm1.Seen(state["x"][:6], state["x"][6:], None, np.zeros(3), np.zeros(3), {})  # perfect navigation
+    return algorithm1.hard_chain(ev, shapes, True, state, {}, np.zeros(3 * Np), seen), ev
 
 
 def _events(out: algorithm1.Kinematics) -> list[str]:
