@@ -13,7 +13,8 @@ COLUMNS = (
     + ",".join(f"eta_hat_{i}" for i in range(1, 7))
     + ","
     + ",".join(f"tau_c_{i}" for i in range(1, 7))
-    + ",usbl_fix_t"
+    + ",usbl_fix_t,"
+    + ",".join(f"{prefix}_{i}" for prefix in ("v_c_hat", "nav_sigma") for i in range(1, 4))
 ).split(",")
 
 

@@ -27,6 +27,7 @@ from app.sim.runner import RunLog
 from app.simulate import RunResult
 
 PHASE_NAMES = tuple(phase.name.lower() for phase in Phase)  # the phase column's labels, by code
+RENAMED = {f"nu_r_{i}": f"nu_cmd_{i}" for i in range(1, 7)}  # columns of runs written before, by their names now
 
 
 def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
@@ -99,8 +100,10 @@ def labelled(table: pa.Table) -> pa.Table:
 
 def read_timeseries(source: Path | BinaryIO) -> pa.Table:
     """A ``timeseries.parquet`` (a file, or its bytes as served) with ``phase`` as integer codes
-    (stored as a dictionary column of names, or as the codes themselves by runs written before)."""
+    (stored as a dictionary column of names, or as the codes themselves by runs written before) and
+    the commanded velocity as ``nu_cmd_*`` (``nu_r_*`` in runs written before)."""
     table = pq.read_table(source)
+    table = table.rename_columns([RENAMED.get(name, name) for name in table.column_names])
     if "phase" not in table.column_names or not pa.types.is_dictionary(table.schema.field("phase").type):
         return table
     phase = table.column("phase").combine_chunks()

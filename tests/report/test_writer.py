@@ -91,3 +91,12 @@ def test_the_csv_of_a_whole_run_reads_back_the_same_numbers_as_before(tmp_path):
     with open(tmp_path / "new.csv") as new, open(tmp_path / "old.csv") as old:
         assert list(csv.reader(new)) == list(csv.reader(old))
     assert (tmp_path / "new.csv").read_bytes() == (tmp_path / "old.csv").read_bytes()
+
+
+def test_a_file_written_before_with_nu_r_reads_as_nu_cmd(tmp_path):
+    """Runs written before the rename stored the commanded velocity as nu_r_*: it reads as nu_cmd_*."""
+    path = tmp_path / "timeseries.parquet"
+    pq.write_table(pa.table({"t": [0.0, 0.1], "nu_r_1": [1.0, 2.0], "phase": pa.array([0, 1], pa.int64())}), path)
+    table = read_timeseries(path)
+    assert table.column_names == ["t", "nu_cmd_1", "phase"]
+    assert table.column("nu_cmd_1").to_pylist() == [1.0, 2.0]
