@@ -191,7 +191,8 @@ REMUS_DOCK = replace(
         "up to 0.5 m/s (the crab's), heave below 0.1 m/s, increments within the actuators' authority, SMPC "
         "weights P1 = P2 = 1, the implicit FTTSMC and conditional anti-windup. Docked in 200 of 200 runs of a "
         "study over navigation seeds, disturbance phases and current headings, at most 15 mm off the axis "
-        "(docs/docking-study.md)."
+        "(docs/docking-study.md, made before the navigation of docs/navigation.md: the current known, "
+        "white sensor noise)."
     ),
     duration=70.0,
     initial=InitialConfig(eta0=(0.0, 0.0, 0.0, 0.0, 0.0, math.atan2(1.5, 8.0 * 0.1))),  # along the path at t = 0
