@@ -58,7 +58,7 @@ def dead_reckoning(seeds: int) -> None:
         drift.append(100 * np.linalg.norm(estimate[-1] - truth[-1]) / np.linalg.norm(truth[-1] - truth[0]))
     d = np.array(drift)
     print(f"dead reckoning, 1 km at 1.5 m/s, USBL off, {seeds} seeds: drift {d.mean():.2f} % of distance "
-          f"(median {np.median(d):.2f} %, min {d.min():.2f} %, max {d.max():.2f} %)")  # fmt: skip
+          f"(median {np.median(d):.2f} %, min {d.min():.2f} %, max {d.max():.2f} %)", flush=True)  # fmt: skip
 
 
 def with_fixes(seeds: int) -> None:
@@ -75,7 +75,7 @@ def with_fixes(seeds: int) -> None:
     print(f"with fixes at {NavigationConfig().usbl_rate:g} Hz, {seeds} seeds: error 30 m out {np.mean(at30):.3f} m "
           f"(max {np.max(at30):.3f}), 1 m out {np.mean(at1) * 100:.1f} cm (max {np.max(at1) * 100:.1f}); "
           f"consistency: |error| within 2 sigma per horizontal axis {100 * np.mean(inside):.1f} % of samples "
-          f"(95.4 % expected; per seed {100 * np.min(inside):.1f}-{100 * np.max(inside):.1f} %)")  # fmt: skip
+          f"(95.4 % expected; per seed {100 * np.min(inside):.1f}-{100 * np.max(inside):.1f} %)", flush=True)  # fmt: skip
 
 
 def high_band(tau: NDArray[np.float64], cut_hz: float) -> NDArray[np.float64]:
@@ -95,7 +95,7 @@ def remus_dock(seeds: int) -> None:
     cut = perfect.config.metrics.thruster_bandwidth_hz
     base = high_band(perfect.log.tau_cmd[: perfect.log.n], cut)
     print(f"remus-dock, perfect navigation: docked {perfect.metrics['docked']}, "
-          f"power of tau_cmd above {cut:g} Hz " + ", ".join(f"{a} {base[i]:.3g}" for a, i in AXES.items()))  # fmt: skip
+          f"power of tau_cmd above {cut:g} Hz (N^2, N^2 m^2) " + ", ".join(f"{a} {base[i]:.3g}" for a, i in AXES.items()), flush=True)  # fmt: skip
     for seed in range(seeds):
         run = simulate(load_config("remus-dock", {"navigation.seed": seed}))
         log, m = run.log, run.metrics
@@ -111,18 +111,22 @@ def remus_dock(seeds: int) -> None:
               f"estimate error at the trigger {error[trigger] if trigger is not None else float('nan'):.3f} m, "
               f"at the entry plane {100 * error[crossing]:.1f} cm, current error at the end {100 * current_error[-1]:.2f} cm/s, "
               f"rejected {sum(e.kind == 'usbl_fix_rejected' for e in run.events)}, "
-              f"lost {sum(e.kind == 'usbl_reply_lost' for e in run.events)}; high-band power / perfect: {ratios}")  # fmt: skip
+              f"lost {sum(e.kind == 'usbl_reply_lost' for e in run.events)}; high-band power / perfect: {ratios}", flush=True)  # fmt: skip
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--dock-seeds", type=int, default=5)
+    parser.add_argument("--only", choices=("dead-reckoning", "fixes", "remus-dock"), help="one of the three")
     args = parser.parse_args()
-    print(f"machine: {platform.node()} ({platform.processor() or platform.machine()})")
-    dead_reckoning(args.seeds)
-    with_fixes(args.seeds)
-    remus_dock(args.dock_seeds)
+    print(f"machine: {platform.node()} ({platform.processor() or platform.machine()})", flush=True)
+    if args.only in (None, "dead-reckoning"):
+        dead_reckoning(args.seeds)
+    if args.only in (None, "fixes"):
+        with_fixes(args.seeds)
+    if args.only in (None, "remus-dock"):
+        remus_dock(args.dock_seeds)
 
 
 if __name__ == "__main__":
