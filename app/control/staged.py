@@ -3,7 +3,7 @@ in a few native calls per sample.
 
 The composition is traced once on symbols (the graph of the native batch, app.control.fused) with
 its solves cut out: each solve, and each block that runs on numbers only (a baseline's phase bounds,
-the ``mpc`` baseline's NLP: app.control.numeric.OnNumbers), becomes a :class:`Request`. What the
+the ``mpc`` baseline's NLP: app.control.composition.OnNumbers), becomes a :class:`Request`. What the
 sample computes between two cuts is one CasADi function, a *stage* (compiled: app.sim.compiled),
 called through buffers bound to the arrays it reads; the requests run between the stages on
 numbers, so each solve reads its solver's own statistics (qpOASES', osqp's and ipopt's status and
@@ -11,7 +11,7 @@ iterations; daqp's bound test, app.control.mpc.feasible) and is timed around the
 stage ends where a request needs what one before it returned (a fallback runs only where its
 predecessor failed); the last stage is the rest of the sample: warm starts (Remark 6), Eq. 23,
 Eq. 37, the observer, the FTTSMC or SMC, the actuator limits and the plant. The carried state
-travels in one vector (app.control.numeric.Loop) between runs of samples (a run ends at every
+travels in one vector (app.control.composition.Loop) between runs of samples (a run ends at every
 callback, where live edits apply); gains, weights and bounds are read in place. Being the native
 batch's graph, cut, it logs the same numbers to the bit (tests/control/test_fused.py).
 """
@@ -25,22 +25,18 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.control.algorithm1 import WARM_START, Inputs, Solve
-from app.control.fused import SymbolicEvaluation
-from app.control.mpc import KinematicMPC
-from app.control.numeric import (
-    RECORD,
-    TRIGGERED,
-    USBL,
+from app.control.algorithm1 import Inputs, Solve
+from app.control.composition import (
     Composed,
     Loop,
     OnNumbers,
     block_parameters,
 )
+from app.control.fused import SymbolicEvaluation
+from app.control.mpc import KinematicMPC
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import CACHE
 from app.sim.compiled import compiled
-from app.sim.navigation import NOISE
 from app.sim.plant import Plant
 from app.sim.runner import RunLog, diverged
 
@@ -214,27 +210,19 @@ class Staged(Loop):
 
     def __init__(self, controller: Composed, plant: Plant) -> None:
         super().__init__(controller, plant, block_parameters(controller, plant))
-        self.base = {  # what every stage reads besides the parameters and the requests' values
-            "carry": self.carry,
-            "p_ref": np.zeros(3 * controller.Np),
-            "tau_d": np.zeros(6),
-            "k": np.zeros(1),
-            "tau_max": self.tau_max.astype(float),
-            "nav": np.zeros(NOISE if self.shapes.navigation else 0),
-        }
+        # what every stage reads besides the parameters and the requests' values: the carried state, the inputs
+        self.base = {"carry": self.carry, **{name: np.zeros(part.size) for name, part in self.inputs.parts.items()}}
+        self.base["tau_max"][:] = self.tau_max
         traced = CACHE.get_or_build(self.graph_key("staged"), self._trace)
         self._bind(traced)
 
     def _trace(self) -> Trace:
-        base = {name: ca.MX.sym(name, a.size) for name, a in self.base.items()}
+        carry, inputs = ca.MX.sym("carry", self.layout.size), self.inputs.symbols()
         symbols = {name: ca.MX.sym(name, a.size) for name, a in self.parameters.items()}
-        state = self.layout.split(base["carry"])
+        state = self.layout.split(carry)
         ev = Tracing(self.controller, self.plant, symbols, state)
-        inputs = Inputs(base["p_ref"], base["tau_d"], base["k"], base["tau_max"], base["nav"])
-        nxt, record = self.controller.sample(ev, self.shapes, state, inputs)
-        nxt = {name: nxt.get(name, value) for name, value in state.items()}  # the rest as it was
-        finals = self.layout.join(nxt), RECORD.join({name: ca.MX(value) for name, value in record.items()})
-        return trace(ev, finals, {**base, **symbols})
+        finals = self.trace_sample(ev, state, Inputs(**inputs))
+        return trace(ev, finals, {"carry": carry, **inputs, **symbols})
 
     def _bind(self, traced: Trace) -> None:
         """The stages' buffers bound to the arrays they read, the requests to theirs."""
@@ -258,7 +246,8 @@ class Staged(Loop):
                     runs.append(_Block(request, arrays, block))
                     continue
                 mpc = ctrl.mpcs[request.name]
-                warm = [(mpc.warm_start[k], self.carry[parts[f"{request.name}_{k}"].slice]) for k in WARM_START]
+                carried = ctrl.chain.by_name[request.name].carried(mpc.warm_start)
+                warm = [(buffer, self.carry[parts[name].slice]) for name, buffer in carried.items()]
                 runs.append(solve := _Solve(request, arrays, mpc, warm))
                 self.solves[request.name] = solve
             self.stages.append((call, runs))
@@ -271,7 +260,7 @@ class Staged(Loop):
         self.load()
         reference, Np = ctrl.reference.ravel(), ctrl.Np  # p_d(k+1 .. k+Np) is reference[3 (k+1) : 3 (k+1+Np)]
         noise = self.navigation_noise(slice(0, log.t.size))
-        records = np.empty((stop - start, RECORD.size))
+        records = np.empty((stop - start, self.record.size))
         carry_next, record = self.last.outputs["carry_next"], self.last.outputs["record"]
         x = self.carry[parts["x"].slice]
         done = start
@@ -291,7 +280,7 @@ class Staged(Loop):
                 records[k - start] = record
                 self.carry[:] = carry_next
                 done = k + 1
-                if failed or record[TRIGGERED] or record[USBL] < 0:
+                if failed or record[self.column["triggered"]] or record[self.column["usbl_fix"]] < 0:
                     self.record_events(k, record[None, :], {name: solve.status for name, solve in self.solves.items()})
                 if diverged(x):
                     return
