@@ -55,6 +55,8 @@ def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
     cols["usbl_fix_t"] = latest_fix_times(log.t[:n], log.scalars["usbl_fix"][:n])  # the latest USBL fix (s)
     cols.update({f"v_c_hat_{i + 1}": log.v_c_hat[:n, i] for i in range(3)})  # the current the controller saw
     cols.update({f"nav_sigma_{i + 1}": log.nav_sigma[:n, i] for i in range(3)})  # the position estimate's 1-sigma
+    for i, name in enumerate(log.actuators):  # vehicle.actuation's: command and state (rev/s, rad, N)
+        cols[f"act_cmd_{name}"], cols[f"act_{name}"] = log.act_cmd[:n, i], log.act[:n, i]
     return cols
 
 

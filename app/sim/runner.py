@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.messages import Event, RunStatus
+from app.sim.actuators import MAX_ACTUATORS
 from app.sim.plant import Plant
 
 DIVERGENCE_LIMIT = 1e6  # |state| beyond this (m, rad, m/s, rad/s) is a diverged run
@@ -54,8 +55,11 @@ class RunLog:
     v_c_hat: NDArray[np.float64] = field(init=False)  # the current the controller saw (NED; the truth if perfect)
     nav_sigma: NDArray[np.float64] = field(init=False)  # the position estimate's 1-sigma per axis (0: perfect)
     tau_c: NDArray[np.float64] = field(init=False)  # the current's effect as a force (app.sim.model.current_effect)
+    act_cmd: NDArray[np.float64] = field(init=False)  # each actuator's command (rev/s, rad, N), NaN beyond them
+    act: NDArray[np.float64] = field(init=False)  # each actuator's state that acted (app.sim.actuators)
     scalars: dict[str, NDArray[np.float64]] = field(init=False)
     n: int = 0
+    actuators: tuple[str, ...] = ()  # the names of act's columns (none: generalized forces)
 
     # NaN: none; usbl_fix is 1 where the acoustic navigation applied a USBL fix, -1 where its gate rejected
     # one (usbl_d2 its squared Mahalanobis distance), -2 at a ping whose reply was lost (app.sim.navigation)
@@ -69,9 +73,10 @@ class RunLog:
         self.tau, self.tau_cmd, self.tau_d_hat, self.nu_cmd, self.eta_hat = (np.full((N, 6), np.nan) for _ in range(5))
         self.tau_c = np.full((N, 6), np.nan)  # filled after the run (app.simulate); NaN in still water
         self.v_c_hat, self.nav_sigma = np.full((N, 3), np.nan), np.full((N, 3), np.nan)
+        self.act_cmd, self.act = np.full((N, MAX_ACTUATORS), np.nan), np.full((N, MAX_ACTUATORS), np.nan)
         self.scalars = {name: np.full(N, np.nan) for name in self.SCALARS}
 
-    VECTORS = ("x", "tau", "tau_cmd", "tau_d_hat", "nu_cmd", "eta_hat", "v_c_hat", "nav_sigma")
+    VECTORS = ("x", "tau", "tau_cmd", "tau_d_hat", "nu_cmd", "eta_hat", "v_c_hat", "nav_sigma", "act_cmd", "act")
 
     def write(self, rows: int | slice, values: Mapping[str, Any]) -> None:
         """Rows ``rows`` of every series from ``values`` by name (the scalars it holds, the phase the
@@ -97,8 +102,9 @@ class RunLog:
             self.path_attitude[:n].copy(),
         )
         out.x, out.tau, out.tau_cmd = self.x[:n], self.tau[:n], self.tau_cmd[:n]
-        for name in ("tau_d_hat", "nu_cmd", "eta_hat", "tau_c", "v_c_hat", "nav_sigma"):
+        for name in ("tau_d_hat", "nu_cmd", "eta_hat", "tau_c", "v_c_hat", "nav_sigma", "act_cmd", "act"):
             setattr(out, name, getattr(self, name)[:n])
+        out.actuators = self.actuators
         out.scalars = {k: v[:n] for k, v in self.scalars.items()}
         out.n = n
         return out
