@@ -21,6 +21,7 @@ from app.control.staged import Staged
 from app.messages import Event, RunStatus
 from app.sim.compiled import casadi_graphs
 from app.sim.disturbance import disturbance_series
+from app.sim.fresh import run_memory
 from app.sim.metrics import compute_metrics
 from app.sim.model import VehicleModel, current_effect_series, current_velocity
 from app.sim.params import VEHICLES
@@ -61,8 +62,9 @@ def ocean_current(cfg: CurrentConfig) -> tuple[float, float, float] | None:
 
 def build_loop(cfg: RunConfig, reference: NDArray[np.float64]) -> tuple[Plant, Composed, Stepper]:
     """The plant at the initial state, the controller, and what advances them: the controller's
-    composition of a sample as native batches if ``cfg`` runs them, else sample by sample on numbers."""
-    with casadi_graphs():  # a Dask worker builds runs in threads
+    composition of a sample as native batches if ``cfg`` runs them, else sample by sample on numbers;
+    their solvers with memory of their own, fresh (app.sim.fresh)."""
+    with casadi_graphs(), run_memory():  # a Dask worker builds runs in threads
         model = VehicleModel(VEHICLES[cfg.vehicle.params])
         x0 = np.concatenate([cfg.initial.pose, cfg.initial.nu0])
         plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max, ocean_current(cfg.current))

@@ -15,7 +15,9 @@ callback that brought it (the runner ends a batch at every callback sample).
 pieces' libraries (app.sim.compiled). The last link of the fallback chain, the second QP solver
 (qpOASES), cannot be generated: the native batch reports a sample that needs it, and the batch
 is run again sample by sample in CasADi's virtual machine with the whole chain, which is also the
-path without a C compiler and the one that locates a sample whose evaluation raised.
+path without a C compiler and the one that locates a sample whose evaluation raised. That sample
+function is the run's own, built on its own solvers when the run first needs it (app.sim.fresh);
+the native batch's daqp keeps nothing between calls.
 
 Each solve is timed inside the graph (app.sim.clock: the solver's own call, without the Python
 around it that the step-by-step evaluation times as well; NaN where nothing can be compiled), and
@@ -51,7 +53,7 @@ from app.control.numeric import (
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import CACHE
 from app.sim.clock import native_clock
-from app.sim.compiled import compiled
+from app.sim.compiled import casadi_graphs, compiled
 from app.sim.navigation import NOISE
 from app.sim.plant import Plant
 from app.sim.runner import RunLog, diverged
@@ -99,7 +101,8 @@ class SymbolicEvaluation(Symbols):
         if name == "backup" and not self.with_backup:
             zero = ca.MX(0)
             return Solve(self.zeros(mpc.n_x), self.zeros(mpc.n_x), self.zeros(mpc.n_g), zero, zero, zero, self.zeros(6))
-        block = ca.Function.conditional(f"{name}_if", _solve_block(mpc, f"{name}_block", self.clock))
+        solver = mpc.solver.evaluates if self.with_backup else mpc.solver.fn  # the VM's: the run's own
+        block = ca.Function.conditional(f"{name}_if", _solve_block(mpc, solver, f"{name}_block", self.clock))
         warm = [self.state[f"{name}_{key}"] for key in WARM_START]
         arrays = [self.symbols[f"{name}_{key}"] for key in MPC_ARRAYS]
         x, lam_x, lam_g, ok, solve_ms, iterations = block(ran, eta, nu_prev, p_ref, nominal, *arrays, *warm)
@@ -118,12 +121,11 @@ class SymbolicEvaluation(Symbols):
         return {key: ca.vec(value) for key, value in out.items()}
 
 
-def _solve_block(mpc: KinematicMPC, label: str, clock: ca.Function | None) -> ca.Function:
+def _solve_block(mpc: KinematicMPC, fn: ca.Function, label: str, clock: ca.Function | None) -> ca.Function:
     """``(eta, nu_prev, p_ref, nominal, p, lbx, ubx, lbg, ubg, x0, lam_x0, lam_g0) -> (x, lam_x, lam_g,
     ok, solve_ms, iterations)``: one sub-problem's solve, its success daqp's bound test
     (app.control.mpc.feasible), its wall time read by ``clock`` (NaN without one); daqp reports no
-    iterations."""
-    fn = mpc.solver.fn
+    iterations. ``fn``: its solver function."""
     eta, nu_prev, nominal = ca.MX.sym("eta", 6), ca.MX.sym("nu_prev", 6), ca.MX.sym("nominal", 6 * mpc.Nc)
     p_ref = ca.MX.sym("p_ref", 3 * mpc.Np)
     p_buf = ca.MX.sym("p", mpc.n_p)
@@ -160,33 +162,39 @@ class FusedStep(Loop):
         super().__init__(controller, plant, {**mpc_arrays, **block_parameters(controller, plant)})
         self._noise_columns = NOISE if self.shapes.navigation else 0  # the navigation's per sample
         self.clock = native_clock()
-        exact_fn, fast_fn = self._functions()
-        self._exact = BufferedFunction(exact_fn)
-        self._fast = BufferedFunction(fast_fn) if fast_fn.class_name() == "External" else None
-        for call in (self._exact, self._fast):
-            if call is None:
-                continue
-            for name, array in self.parameters.items():
-                call.bind_input(name, array)
-            call.inputs["tau_max"][:] = self.tau_max
+        fast_fn = CACHE.get_or_build(self.graph_key("fused", self.clock is not None), self._native_function)
+        self._fast = self._bound(fast_fn) if fast_fn.class_name() == "External" else None
+        self._exact: BufferedFunction | None = None  # the sample in the virtual machine, once needed (_in_vm)
+
+    def _bound(self, fn: ca.Function) -> BufferedFunction:
+        """A batch function with buffers, its parameters read in place."""
+        call = BufferedFunction(fn)
+        for name, array in self.parameters.items():
+            call.bind_input(name, array)
+        call.inputs["tau_max"][:] = self.tau_max
+        return call
 
     @property
     def native(self) -> bool:
         """Whether batches run as generated C (otherwise in CasADi's virtual machine)."""
         return self._fast is not None
 
-    def _functions(self) -> tuple[ca.Function, ca.Function]:
-        """The batch with the whole fallback chain (virtual machine) and the native batch without its
-        last link; kept in the process's cache (app.sim.cache) for each graph (Loop.graph_key)."""
-        key = self.graph_key("fused", self.clock is not None)
+    def _native_function(self) -> ca.Function:
+        """The native batch without the fallback chain's last link (the graph where nothing can be
+        compiled); kept in the process's cache (app.sim.cache) for each graph (Loop.graph_key)."""
+        symbols = {name: ca.MX.sym(name, a.size) for name, a in self.parameters.items()}
+        return compiled(self._batch_function(self._sample_function(symbols, with_backup=False), symbols))
 
-        def build() -> tuple[ca.Function, ca.Function]:
-            symbols = {name: ca.MX.sym(name, a.size) for name, a in self.parameters.items()}
-            exact = self._batch_function(self._sample_function(symbols, with_backup=True), symbols)
-            fast = compiled(self._batch_function(self._sample_function(symbols, with_backup=False), symbols))
-            return exact, fast
-
-        return CACHE.get_or_build(key, build)
+    def _in_vm(self) -> BufferedFunction:
+        """One sample with the whole fallback chain in CasADi's virtual machine, on this run's own
+        solvers (their buffers' ``evaluates``, app.sim.fresh: the qpOASES backup hot starts from this
+        run's solves only); built when the run first needs it (about 30 ms)."""
+        if self._exact is None:
+            with casadi_graphs():
+                symbols = {name: ca.MX.sym(name, a.size) for name, a in self.parameters.items()}
+                sample = self._sample_function(symbols, with_backup=True)
+                self._exact = self._bound(self._batch_function(sample, symbols, size=1))
+        return self._exact
 
     def _sample_function(self, symbols: dict[str, ca.MX], with_backup: bool) -> ca.Function:
         """``(carry, p_ref, tau_d, k, tau_max, nav, *parameters) -> (carry', record)``: the controller's
@@ -205,21 +213,21 @@ class FusedStep(Loop):
             [self.layout.join(nxt), RECORD.join({name: ca.MX(value) for name, value in record.items()})],
         )
 
-    def _batch_function(self, sample: ca.Function, symbols: dict[str, ca.MX]) -> ca.Function:
-        """``BATCH`` samples chained: ``(carry, reference, tau_d, k, n, tau_max, nav, *parameters) ->
+    def _batch_function(self, sample: ca.Function, symbols: dict[str, ca.MX], size: int = BATCH) -> ca.Function:
+        """``size`` samples chained: ``(carry, reference, tau_d, k, n, tau_max, nav, *parameters) ->
         (carry after n samples, records)``; sample ``j`` (number ``k + j``) runs if ``j < n``, on the
-        reference rows ``j + 1 .. j + Np`` of the window (``(BATCH + Np, 3)`` row-major)."""
+        reference rows ``j + 1 .. j + Np`` of the window (``(size + Np, 3)`` row-major)."""
         Np = self.controller.Np
         carry_in = ca.MX.sym("carry", self.layout.size)
-        window, tau_d = ca.MX.sym("reference", 3, BATCH + Np), ca.MX.sym("tau_d", 6, BATCH)
-        nav = ca.MX.sym("nav", self._noise_columns, BATCH)
+        window, tau_d = ca.MX.sym("reference", 3, size + Np), ca.MX.sym("tau_d", 6, size)
+        nav = ca.MX.sym("nav", self._noise_columns, size)
         k, n, tau_max = ca.MX.sym("k"), ca.MX.sym("n"), ca.MX.sym("tau_max", 6)
         parameters = list(symbols.values())
         passed = sample.mx_in()
         skip = ca.Function("skip_sample", passed, [passed[0], ca.MX.zeros(RECORD.size)])
         maybe = ca.Function.conditional("maybe_sample", [skip], sample)  # 0: skip; otherwise the sample
         carry, records = carry_in, []
-        for j in range(BATCH):
+        for j in range(size):
             p_ref = ca.vec(window[:, j + 1 : j + 1 + Np])
             carry, record = maybe(j < n, carry, p_ref, tau_d[:, j], k + j, tau_max, nav[:, j], *parameters)
             records.append(record)
@@ -258,12 +266,12 @@ class FusedStep(Loop):
         rows = []
         for k in range(first, first + n):
             try:
-                rows.append(self._call(self._exact, k, 1, log).copy())  # the buffer is reused
+                rows.append(self._call(self._in_vm(), k, 1, log).copy())  # the buffer is reused
             except RuntimeError:
                 if rows:
                     self._store(first, np.vstack(rows), log, math.nan)
                 raise
-            self.carry[:] = self._exact.outputs["carry_next"]
+            self.carry[:] = self._in_vm().outputs["carry_next"]
         return np.vstack(rows)
 
     def _call(self, call: BufferedFunction, first: int, n: int, log: RunLog) -> NDArray[np.float64]:
@@ -278,7 +286,7 @@ class FusedStep(Loop):
         inputs["k"][0] = first
         inputs["n"][0] = n
         call()
-        return call.outputs["records"].reshape(BATCH, RECORD.size)[:n]
+        return call.outputs["records"].reshape(-1, RECORD.size)[:n]
 
     def _store(self, first: int, records: NDArray[np.float64], log: RunLog, step_ms: float) -> int:
         """Rows ``first ..`` of ``log`` and the plant's state from ``records``, up to and including

@@ -30,7 +30,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import Any, Generic, TypeVar, get_args
 
 import casadi as ca
@@ -44,6 +46,7 @@ from app.control.ltv import rollout
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import cached
 from app.sim.compiled import compiled
+from app.sim.fresh import renewable
 from app.sim.model import J
 
 # A tiny quadratic weight on the slacks keeps the soft QP strictly convex (active-set QP solvers
@@ -300,27 +303,33 @@ def _solver_options(cfg: SolverConfig) -> dict[str, Any]:
 
 def solver_function(qp: CondensedQP[Sym], cfg: SolverConfig, label: str) -> ca.Function:
     """One function ``(x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0) -> x, ...`` solving ``qp`` with the
-    chosen solver; the QP path also returns the largest bound violation of its solution."""
+    chosen solver; the QP path also returns the largest bound violation of its solution. Renewable
+    (app.sim.fresh): each run evaluates its own solver."""
     if cfg.name == "ipopt":  # the QP posed to ipopt as an NLP, symbolic (SX, or MX under LTV)
         x = type(qp.p).sym("x", qp.H.shape[0])
         f = 0.5 * ca.bilin(qp.H, x, x) + ca.dot(qp.g, x)
-        return ca.nlpsol(
-            label, "ipopt", {"x": x, "p": qp.p, "f": f, "g": ca.mtimes(qp.A, x) + qp.b}, _solver_options(cfg)
-        )
+        nlp = {"x": x, "p": qp.p, "f": f, "g": ca.mtimes(qp.A, x) + qp.b}
+        return renewable(ca.nlpsol(label, "ipopt", nlp, _solver_options(cfg)))
     data = compiled(ca.Function(f"{label}_data", [qp.p], [ca.densify(qp.H), qp.g, ca.densify(qp.A), qp.b]))
-    n_x = qp.H.shape[0]
-    conic = ca.conic(
-        f"{label}_qp",
-        cfg.name,
-        {"h": ca.DM.ones(qp.H.shape).sparsity(), "a": ca.DM.ones(qp.A.shape).sparsity()},
-        _solver_options(cfg),
-    )
-    p, x0 = ca.MX.sym("p", qp.p.numel()), ca.MX.sym("x0", n_x)
+    sparsity = {"h": ca.DM.ones(qp.H.shape).sparsity(), "a": ca.DM.ones(qp.A.shape).sparsity()}
+    sizes = (qp.p.numel(), qp.H.shape[0], qp.b.numel())
+    conic = partial(ca.conic, f"{label}_qp", cfg.name, sparsity, _solver_options(cfg))
+    build = partial(_qp_function, label, data, sizes, conic)
+    return renewable(build(), build)
+
+
+def _qp_function(
+    label: str, data: ca.Function, sizes: tuple[int, int, int], conic: Callable[[], ca.Function]
+) -> ca.Function:
+    """:func:`solver_function` of a QP: its data ``data`` (``p -> H, g, A, b``, dense) of ``sizes``
+    ``(n_p, n_x, n_g)``, handed to a new solver ``conic()``."""
+    n_p, n_x, n_g = sizes
+    p, x0 = ca.MX.sym("p", n_p), ca.MX.sym("x0", n_x)
     lbx, ubx = ca.MX.sym("lbx", n_x), ca.MX.sym("ubx", n_x)
-    lbg, ubg = ca.MX.sym("lbg", qp.b.numel()), ca.MX.sym("ubg", qp.b.numel())
+    lbg, ubg = ca.MX.sym("lbg", n_g), ca.MX.sym("ubg", n_g)
     H, g, A, b = data(p)
-    lam_x0, lam_g0 = ca.MX.sym("lam_x0", n_x), ca.MX.sym("lam_g0", qp.b.numel())
-    sol = conic(h=H, g=g, a=A, lba=lbg - b, uba=ubg - b, lbx=lbx, ubx=ubx, x0=x0, lam_x0=lam_x0, lam_a0=lam_g0)
+    lam_x0, lam_g0 = ca.MX.sym("lam_x0", n_x), ca.MX.sym("lam_g0", n_g)
+    sol = conic()(h=H, g=g, a=A, lba=lbg - b, uba=ubg - b, lbx=lbx, ubx=ubx, x0=x0, lam_x0=lam_x0, lam_a0=lam_g0)
     g_opt = ca.mtimes(A, sol["x"]) + b
     violation = ca.mmax(ca.vertcat(lbx - sol["x"], sol["x"] - ubx, lbg - g_opt, g_opt - ubg))
     return ca.Function(

@@ -63,6 +63,7 @@ from app.control.phase_bounds import PhaseBounds
 from app.messages import Event
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import cached
+from app.sim.fresh import renewable
 from app.sim.model import VehicleModel, mass_matrix, state_derivative
 from app.sim.params import VehicleParams
 from app.sim.plant import rk4
@@ -124,7 +125,8 @@ def nmpc_solver(
     tol: float,
     transcription: Transcription = "collocation",
 ) -> ca.Function:
-    """The NLP as one ipopt function, kept in the process's cache (app.sim.cache) for each shape.
+    """The NLP as one ipopt function, kept in the process's cache (app.sim.cache) for each shape;
+    renewable (app.sim.fresh): each run evaluates its own copy.
 
     Decision vector ``[vec(W) (6 Nc), vec(X) (12 s Np)]`` with ``W`` the scaled forces ``T M^-1 tau``
     and ``X`` the ``s`` predicted states per sample (:func:`states_per_sample`), the last of each
@@ -159,7 +161,7 @@ def nmpc_solver(
         "error_on_fail": False,
         "ipopt": {"print_level": 0, "sb": "yes", "tol": tol, "max_iter": max_iter},
     }
-    return ca.nlpsol("nmpc", "ipopt", nlp, opts)
+    return renewable(ca.nlpsol("nmpc", "ipopt", nlp, opts))
 
 
 class NMPC:

@@ -12,6 +12,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from app.sim.fresh import evaluated
+
 
 class _Buffer(Protocol):
     """``casadi.FunctionBuffer`` as its Python binding takes it: one buffer per argument (casadi's
@@ -30,7 +32,9 @@ class BufferedFunction:
     """Owns one float64 array per input and output of ``fn``; ``__call__`` evaluates in place.
 
     Write inputs into ``self.inputs[name]`` (or pass them to :meth:`__call__`), then read
-    ``self.outputs[name]``. Matrices are stored column-major (CasADi's layout), flattened.
+    ``self.outputs[name]``. Matrices are stored column-major (CasADi's layout), flattened. Made in a
+    run's setup, it evaluates the run's own instance of a function with solver memory (``evaluates``,
+    app.sim.fresh); ``fn`` stays the function it was made from (graphs are built and keyed on it).
     """
 
     def __init__(self, fn: ca.Function) -> None:
@@ -39,7 +43,8 @@ class BufferedFunction:
         self.outputs: dict[str, NDArray[np.float64]] = {
             fn.name_out(i): np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())
         }
-        buffer, self._eval = fn.buffer()
+        self.evaluates = evaluated(fn)
+        buffer, self._eval = self.evaluates.buffer()
         self._buffer = cast(_Buffer, buffer)
         for i in range(fn.n_in()):
             self._buffer.set_arg(i, self.inputs[fn.name_in(i)].data)
