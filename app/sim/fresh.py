@@ -33,6 +33,7 @@ import weakref
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
+from functools import partial
 
 import casadi as ca
 
@@ -51,7 +52,7 @@ def renewable(fn: ca.Function, build: Build | None = None) -> ca.Function:
     made anew; it must not hold ``fn``) or a copy deserialised from ``fn``."""
     if build is None:
         serialized = fn.serialize()
-        build = lambda: ca.Function.deserialize(serialized)  # noqa: E731
+        build = partial(ca.Function.deserialize, serialized)
     _RENEW[fn] = build
     return fn
 
