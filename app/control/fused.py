@@ -39,22 +39,19 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from app.control.algorithm1 import WARM_START, Inputs, Solve
+from app.control.algorithm1 import Inputs, Solve
 from app.control.arithmetic import Symbols
-from app.control.mpc import KinematicMPC, feasible
-from app.control.numeric import (
-    RAN,
-    RECORD,
+from app.control.composition import (
     Composed,
     Loop,
     OnNumbers,
     block_parameters,
 )
+from app.control.mpc import KinematicMPC, feasible
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import CACHE
 from app.sim.clock import native_clock
 from app.sim.compiled import casadi_graphs, compiled
-from app.sim.navigation import NOISE
 from app.sim.plant import Plant
 from app.sim.runner import RunLog, diverged
 
@@ -63,16 +60,6 @@ MPC_ARRAYS = ("p", "lbx", "ubx", "lbg", "ubg")  # a kinematic MPC's parameter an
 # The generated code checks its solvers' memory out of static pools without a lock: one native
 # batch at a time per process (a Dask worker runs jobs in threads).
 _NATIVE = threading.Lock()
-
-
-_X = RECORD.parts["x"].slice
-# The fused graph knows that a solve failed, not its solver's status: daqp's bound test failed
-STATUS = {
-    "smpc": "infeasible or failed (daqp)",
-    "hmpc": "infeasible (daqp)",
-    "rescue": "infeasible (daqp)",
-    "backup": "infeasible",
-}
 
 
 class SymbolicEvaluation(Symbols):
@@ -92,18 +79,18 @@ class SymbolicEvaluation(Symbols):
         clock: ca.Function | None,
         with_backup: bool,
     ) -> None:
-        self.mpcs = controller.mpcs
+        self.mpcs, self.chain = controller.mpcs, controller.chain
         self.blocks = {**controller.blocks, "plant": plant}
         self.symbols, self.state, self.clock, self.with_backup = symbols, state, clock, with_backup
 
     def solve(self, name: str, ran: ca.MX, eta: ca.MX, nu_prev: ca.MX, p_ref: ca.MX, nominal: ca.MX) -> Solve:
-        mpc = self.mpcs[name]
-        if name == "backup" and not self.with_backup:
+        mpc, row = self.mpcs[name], self.chain.by_name[name]
+        if row.role == "backup" and not self.with_backup:
             zero = ca.MX(0)
             return Solve(self.zeros(mpc.n_x), self.zeros(mpc.n_x), self.zeros(mpc.n_g), zero, zero, zero, self.zeros(6))
         solver = mpc.solver.evaluates if self.with_backup else mpc.solver.fn  # the VM's: the run's own
         block = ca.Function.conditional(f"{name}_if", _solve_block(mpc, solver, f"{name}_block", self.clock))
-        warm = [self.state[f"{name}_{key}"] for key in WARM_START]
+        warm = [self.state[key] for key in row.warm]
         arrays = [self.symbols[f"{name}_{key}"] for key in MPC_ARRAYS]
         x, lam_x, lam_g, ok, solve_ms, iterations = block(ran, eta, nu_prev, p_ref, nominal, *arrays, *warm)
         return Solve(x, lam_x, lam_g, ok, solve_ms, iterations, x[:6])
@@ -149,7 +136,7 @@ def _solve_block(mpc: KinematicMPC, fn: ca.Function, label: str, clock: ca.Funct
 
 
 class FusedStep(Loop):
-    """The closed loop of a composed controller (app.control.numeric.Composed) and its plant, a
+    """The closed loop of a composed controller (app.control.composition.Composed) and its plant, a
     batch per call.
 
     Built from the controller's objects, whose arrays keep holding the live parameters and, between
@@ -160,8 +147,11 @@ class FusedStep(Loop):
     def __init__(self, controller: Composed, plant: Plant) -> None:
         mpc_arrays = {f"{name}_{key}": mpc.arrays[key] for name, mpc in controller.mpcs.items() for key in MPC_ARRAYS}
         super().__init__(controller, plant, {**mpc_arrays, **block_parameters(controller, plant)})
-        self._noise_columns = NOISE if self.shapes.navigation else 0  # the navigation's per sample
         self.clock = native_clock()
+        chain = controller.chain
+        self._backups = [self.column[row.ran] for row in chain if row.role == "backup"]  # run in the VM (_run)
+        # what the batch knows of a failed solve: that it failed the bound test (app.control.mpc.feasible)
+        self._status = {row.name: f"infeasible ({controller.mpcs[row.name].solver_name})" for row in chain}
         fast_fn = CACHE.get_or_build(self.graph_key("fused", self.clock is not None), self._native_function)
         self._fast = self._bound(fast_fn) if fast_fn.class_name() == "External" else None
         self._exact: BufferedFunction | None = None  # the sample in the virtual machine, once needed (_in_vm)
@@ -199,19 +189,11 @@ class FusedStep(Loop):
     def _sample_function(self, symbols: dict[str, ca.MX], with_backup: bool) -> ca.Function:
         """``(carry, p_ref, tau_d, k, tau_max, nav, *parameters) -> (carry', record)``: the controller's
         composition of one sample ``k``, on symbols."""
-        ctrl = self.controller
-        carry_in = ca.MX.sym("carry", self.layout.size)
+        carry_in, inputs = ca.MX.sym("carry", self.layout.size), self.inputs.symbols()
         state = self.layout.split(carry_in)
-        sizes = (("p_ref", 3 * ctrl.Np), ("tau_d", 6), ("k", 1), ("tau_max", 6), ("nav", self._noise_columns))
-        p_ref, tau_d, k, tau_max, nav = (ca.MX.sym(n, size) for n, size in sizes)
-        ev = SymbolicEvaluation(ctrl, self.plant, symbols, state, self.clock, with_backup)
-        nxt, record = ctrl.sample(ev, self.shapes, state, Inputs(p_ref, tau_d, k, tau_max, nav))
-        nxt = {name: nxt.get(name, value) for name, value in state.items()}  # the rest as it was
-        return ca.Function(
-            "fused_sample",
-            [carry_in, p_ref, tau_d, k, tau_max, nav, *symbols.values()],
-            [self.layout.join(nxt), RECORD.join({name: ca.MX(value) for name, value in record.items()})],
-        )
+        ev = SymbolicEvaluation(self.controller, self.plant, symbols, state, self.clock, with_backup)
+        finals = self.trace_sample(ev, state, Inputs(**inputs))
+        return ca.Function("fused_sample", [carry_in, *inputs.values(), *symbols.values()], list(finals))
 
     def _batch_function(self, sample: ca.Function, symbols: dict[str, ca.MX], size: int = BATCH) -> ca.Function:
         """``size`` samples chained: ``(carry, reference, tau_d, k, n, tau_max, nav, *parameters) ->
@@ -220,11 +202,11 @@ class FusedStep(Loop):
         Np = self.controller.Np
         carry_in = ca.MX.sym("carry", self.layout.size)
         window, tau_d = ca.MX.sym("reference", 3, size + Np), ca.MX.sym("tau_d", 6, size)
-        nav = ca.MX.sym("nav", self._noise_columns, size)
+        nav = ca.MX.sym("nav", self.inputs.parts["nav"].size, size)
         k, n, tau_max = ca.MX.sym("k"), ca.MX.sym("n"), ca.MX.sym("tau_max", 6)
         parameters = list(symbols.values())
         passed = sample.mx_in()
-        skip = ca.Function("skip_sample", passed, [passed[0], ca.MX.zeros(RECORD.size)])
+        skip = ca.Function("skip_sample", passed, [passed[0], ca.MX.zeros(self.record.size)])
         maybe = ca.Function.conditional("maybe_sample", [skip], sample)  # 0: skip; otherwise the sample
         carry, records = carry_in, []
         for j in range(size):
@@ -254,13 +236,13 @@ class FusedStep(Loop):
             self.store("x")  # the plant's state is the last sample kept (_store)
 
     def _run(self, first: int, n: int, log: RunLog) -> NDArray[np.float64]:
-        """The records of samples ``first .. first + n - 1`` (``(n, RECORD.size)``); the carried
+        """The records of samples ``first .. first + n - 1`` (``(n, record.size)``); the carried
         state advances. Natively when it can; sample by sample in the virtual machine when a sample
         needs the backup solver, when the native batch returned an error, or without a native batch."""
         if self._fast is not None:
             with _NATIVE:
                 records = self._call(self._fast, first, n, log)
-            if self._fast.ret() == 0 and not records[:, RAN[-1]].any():
+            if self._fast.ret() == 0 and not records[:, self._backups].any():
                 self.carry[:] = self._fast.outputs["carry_next"]
                 return records
         rows = []
@@ -286,17 +268,17 @@ class FusedStep(Loop):
         inputs["k"][0] = first
         inputs["n"][0] = n
         call()
-        return call.outputs["records"].reshape(-1, RECORD.size)[:n]
+        return call.outputs["records"].reshape(-1, self.record.size)[:n]
 
     def _store(self, first: int, records: NDArray[np.float64], log: RunLog, step_ms: float) -> int:
         """Rows ``first ..`` of ``log`` and the plant's state from ``records``, up to and including
         the first sample whose successor state diverged; its events. Returns the samples kept."""
         n = records.shape[0]
-        states = records[:, _X]
+        states = records[:, self.record.parts["x"].slice]
         bad = np.flatnonzero(diverged(states[1:]))
         kept = int(bad[0]) + 1 if bad.size else n
         self.write(log, first, records[:kept])
         log.scalars["step_ms"][first : first + kept] = step_ms
         self.plant.x[:] = states[kept] if kept < n else self.carry[self.layout.parts["x"].slice]
-        self.record_events(first, records[:kept], STATUS)
+        self.record_events(first, records[:kept], self._status)
         return kept
