@@ -73,9 +73,8 @@ def ocean_current(cfg: CurrentConfig) -> tuple[float, float, float] | None:
 
 def build_loop(cfg: RunConfig, reference: NDArray[np.float64]) -> tuple[Plant, Composed, Stepper]:
     """The plant at the initial state, the controller, and what advances them: the controller's
-    composition of a sample as native batches if ``cfg`` runs them, else sample by sample on numbers;
-    their solvers with memory of their own, fresh (app.sim.fresh)."""
-    with casadi_graphs(), run_memory():  # a Dask worker builds runs in threads
+    composition of a sample as native batches if ``cfg`` runs them, else sample by sample on numbers."""
+    with casadi_graphs():  # a Dask worker builds runs in threads
         model = VehicleModel(VEHICLES[cfg.vehicle.params])
         x0 = np.concatenate([cfg.initial.pose, cfg.initial.nu0])
         plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max, ocean_current(cfg.current))
@@ -142,7 +141,8 @@ def simulate(
         phase=np.full(steps, Phase.SEARCH, dtype=np.int8),  # each sample's as it runs (app.control.allocator)
         path_attitude=path_attitude(reference[:steps], cfg.T),
     )
-    plant, controller, stepper = build_loop(cfg, reference)
+    with run_memory():  # the run's own solvers: nothing a run before it left in them (app.sim.fresh)
+        plant, controller, stepper = build_loop(cfg, reference)
     build_time = time.perf_counter() - build_start
     live = LiveConfig(cfg, controller, log)
 

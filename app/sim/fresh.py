@@ -10,7 +10,7 @@ process's cache (app.sim.cache) keeps the solvers from run to run, so a run in a
 study's process or a test would start from whatever the runs before it left.
 
 So a function that holds solver memory is made :func:`renewable`, and within :func:`run_memory` (a
-run's setup: app.simulate.build_loop) a buffer of it evaluates the run's own instance, made once
+run's setup in app.simulate.simulate) a buffer of it evaluates the run's own instance, made once
 per run and shared by all the run's buffers of that function, as all a fresh process's buffers
 share the function itself: the sub-problems that share a solver share its memory as in a first
 run, and the instances end with the run. Graphs are still built and keyed on the cached function
