@@ -24,7 +24,9 @@ An instance is ``build()`` where given (the QP solvers: CasADi 3.8's qpOASES des
 function's serialization (ipopt's). daqp carries nothing between solves (each one zeroes its
 working set and sets up and frees its workspace), nor does ipopt (CasADi runs ``OptimizeTNLP``,
 which builds its algorithm anew): both are renewed all the same, and the native batches' generated
-code, whose static pools hold daqp's memories only, needs nothing.
+code, whose static pools hold daqp's memories only, needs nothing. Cost per run (2-core AMD EPYC,
+load average 5): 8-12 ms for a PMPC's three QP solver functions, 75 ms for ipopt's, 0.5 s for the
+``mpc`` baseline's NLP (docs/speed.md).
 """
 
 from __future__ import annotations
