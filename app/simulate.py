@@ -22,6 +22,7 @@ from app.messages import Event, RunStatus
 from app.sim.actuators import ACTUATIONS
 from app.sim.compiled import casadi_graphs
 from app.sim.disturbance import disturbance_series
+from app.sim.fresh import run_memory
 from app.sim.metrics import compute_metrics
 from app.sim.model import VehicleModel, current_effect_series, current_velocity
 from app.sim.params import VEHICLES
@@ -148,7 +149,8 @@ def simulate(
     )
     if (actuation := ACTUATIONS.get(cfg.vehicle.actuation)) is not None:
         log.actuators = actuation.names
-    plant, controller, stepper = build_loop(cfg, reference)
+    with run_memory():  # the run's own solvers: nothing a run before it left in them (app.sim.fresh)
+        plant, controller, stepper = build_loop(cfg, reference)
     build_time = time.perf_counter() - build_start
     live = LiveConfig(cfg, controller, log)
 
