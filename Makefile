@@ -47,8 +47,14 @@ lint: install-test
 run: install
 	$(BIN)/uuv serve $(SERVE_ARGS)
 
+# The suite, then its outcome tests (verdicts, settling, counts of events: marked `outcome`) again with
+# every run started PERTURB m off its pose (UUV_PERTURB, app/config/environment.py): a stand-in for
+# another CPU's rounding, so that an outcome decided by this machine's rounding fails here, not there.
+# Each pass prints its 20 slowest tests.
+PERTURB ?= 1e-9
 test: install-test system-test-deps lint
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q --durations=20
+	UUV_PERTURB=$(PERTURB) $(BIN)/pytest -q -m outcome --durations=20
 
 bench: install
 	$(BIN)/uuv bench

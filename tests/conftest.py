@@ -6,6 +6,9 @@ A test asks for ``database_url`` (a fresh, empty database of each kind in turn: 
 default SQLite file of the data dir); a module-scoped fixture asks for ``database`` and calls
 :func:`tests.support.new_database_url` itself. Only the modules that set ``ON_BOTH_DATABASES``
 run on PostgreSQL too.
+
+The marker ``outcome`` (pyproject.toml) marks a test asserting what a run came to: ``make test`` runs
+those again under ``UUV_PERTURB=1e-9`` (tests/support.py says what that asks of a test).
 """
 
 from __future__ import annotations

@@ -3,6 +3,19 @@
 Fixtures stay in the ``conftest.py`` files and build on this module; tests import from here (never
 from a ``conftest``), so any subset of the suite collects on its own. Servers in subprocesses start
 through :class:`tests.probe.ServiceProcess`, the one launcher.
+
+Outcomes and rounding. Some runs are chaotic (case2's frozen-J run, case2-ltv's docking at 16 s):
+what they come to is decided by the last bits of the rounding, so by the CPU. A test that asserts
+what a run came to (a verdict, a settling time, an error band, a count of events) is marked
+``@pytest.mark.outcome``; ``make test`` runs the marked tests a second time with ``UUV_PERTURB=1e-9``
+(app/config/environment.py: every run of that process starts 1e-9 m off its pose, and its record
+says so), so an outcome that holds only on this machine's rounding fails here. Such a test uses a
+run whose outcome holds with margin (check it with ``UUV_PERTURB=1e-12``, ``1e-9``, ``1e-7``: ``UUV_PERTURB=1e-9
+pytest -m outcome tests/sim/test_x.py``); where the point is a sensitive run, it asserts what holds on
+every path (the approach, not the lag; a band, not a value). Equalities between two evaluations of
+one config (fused and step by step, a rerun to the bit) hold under any perturbation and need no
+mark. A test comparing a run against a value stored outside the process must give
+``initial.perturbation`` itself.
 """
 
 from __future__ import annotations

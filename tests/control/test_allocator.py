@@ -45,6 +45,7 @@ def test_the_range_trigger_fires_once_inside_the_range_and_keeps_the_prescribed_
     assert allocate(501, k_T1_carried=301, position=far, trigger=1)[:3] == [1.0, 301.0, 2.0]
 
 
+@pytest.mark.outcome
 def test_range_set_to_the_distance_at_k_T1_fires_within_a_sample_of_it_on_case2():
     by_time = simulate(load_config("case2", {"duration": 15.0}))
     distance = float(by_time.log.scalars["station_distance"][1400])

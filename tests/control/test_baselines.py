@@ -44,6 +44,7 @@ def test_smc_drives_the_velocity_to_its_reference_without_disturbance():
     assert error < 1e-4, f"velocity error after 2 s: {error:.2e}"
 
 
+@pytest.mark.outcome
 def test_mpc_smc_tracks_case2_and_reports_no_disturbance_estimate():
     r = simulate(load_config("case2", {"duration": 2.0, "controller": "mpc-smc"}))
     assert r.status == "succeeded", r.reason
@@ -54,6 +55,7 @@ def test_mpc_smc_tracks_case2_and_reports_no_disturbance_estimate():
     assert r.metrics["observer_rms_error"] is None
 
 
+@pytest.mark.outcome
 def test_mpc_smc_converges_on_case1():
     """The whole spiral (it runs in about a second): from 2.83 m off to within 0.6 m after 4 s.
 
@@ -70,6 +72,7 @@ def test_mpc_smc_converges_on_case1():
     assert rms < 0.45, f"RMS error after 4 s: {rms:.3f} m"
 
 
+@pytest.mark.outcome
 def test_mpc_smc_switches_to_the_docking_bounds_at_k_T1():
     """Hard docking bounds from k_T1 on: the attitude stays within them up to the disturbance's push."""
     r = simulate(
@@ -82,6 +85,7 @@ def test_mpc_smc_switches_to_the_docking_bounds_at_k_T1():
     assert docking["max_pitch_excess_rad"] < 2e-3, docking
 
 
+@pytest.mark.outcome
 def test_nmpc_tracks_case1():
     r = simulate(load_config("case1", {"duration": 0.5, "controller": "mpc"}))
     assert r.status == "succeeded", r.reason
@@ -157,6 +161,7 @@ def test_nmpc_reuses_the_previous_plan_when_a_solve_fails():
     np.testing.assert_allclose(held, np.broadcast_to(held[0], held.shape), err_msg="forces past Nc are held")
 
 
+@pytest.mark.outcome
 def test_nmpc_transcriptions_agree_on_case2():
     """Collocation (Radau IIA) and multiple shooting solve the same problem: closed loops within a
     millimetre over the first 0.1 s of case2 (a gentle start, where both discretisations are accurate)."""

@@ -21,11 +21,13 @@ def estimation_errors():
     return out
 
 
+@pytest.mark.outcome
 def test_finite_time_observer_beats_asymptotic_on_every_axis(estimation_errors):
     ft, asym = estimation_errors["finite-time"], estimation_errors["asymptotic"]
     assert np.all(ft < asym), f"RMS error per axis, finite-time {np.round(ft, 2)} vs asymptotic {np.round(asym, 2)}"
 
 
+@pytest.mark.outcome
 def test_finite_time_observer_tracks_the_disturbance(estimation_errors):
     ft = estimation_errors["finite-time"]
     # amplitude 10 on every axis; heave carries the crabbing-induced coupling and converges last

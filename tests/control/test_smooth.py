@@ -29,6 +29,7 @@ def test_fused_step_equals_the_step_by_step_loop_with_the_smooth_options(anti_wi
     assert saturated, "the limit must bind for the anti-windup to act"
 
 
+@pytest.mark.outcome
 def test_case2_smooth_chatters_no_more_than_mpc_smc_and_tracks_as_case2():
     """The targets of case2-smooth (docs/smooth-control.md): chattering_N at most the MPC-SMC's on
     Case 2, RMS error after settling at most 1.2x Case 2's."""
@@ -62,6 +63,7 @@ def _worst_saturation(metrics: dict) -> float:
     return max(metrics["saturation_fraction"])
 
 
+@pytest.mark.outcome
 def test_remus_spiral_thrusters_tracks_from_rest_within_the_limits():
     """The target of docs/smooth-control.md section 6: REMUS-100 limits from Case 1's start at rest, no
     divergence, RMS error after 10 s at most 0.1 m, commands beyond a limit in at most a fifth of the
@@ -78,6 +80,7 @@ def test_remus_spiral_thrusters_tracks_from_rest_within_the_limits():
     )
 
 
+@pytest.mark.outcome
 def test_anti_windup_where_the_kinematic_loop_asks_more_than_the_thrusters_give():
     """remus-spiral-thrusters with the paper's increment bounds (0.8 m/s per sample in surge against the
     0.019 the thrusters give): the surface integrals wind up in the catch-up from rest; conditional

@@ -94,6 +94,7 @@ def test_the_heading_takes_degrees_and_a_zero_speed_is_no_current():
         load_config("case2", {"current.speed": -1})
 
 
+@pytest.mark.outcome
 def test_the_observer_absorbs_the_current_into_the_lumped_disturbance():
     """case2-smooth in a 0.2 m/s cross current, no other disturbance: the FTRBFDO (Eq. 32), which knows
     only the still-water model, estimates the current's effect (``M`` times the change of ``nu_dot`` it

@@ -13,7 +13,7 @@ from app.sim.metrics import position_error
 from app.sim.phases import Phase
 from app.simulate import simulate
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.outcome]
 
 
 @pytest.fixture(scope="module")

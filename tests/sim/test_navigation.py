@@ -100,6 +100,7 @@ def test_a_seeded_run_repeats_to_the_bit_and_another_seed_differs():
     assert not np.array_equal(first.log.eta_hat, other.log.eta_hat), "seed 1 navigated as seed 0"
 
 
+@pytest.mark.outcome
 def test_the_controller_sees_the_estimate_and_the_metrics_judge_the_truth():
     """case2 with acoustic fixes from the end of its docking line: the estimate stays within a few cm
     (one fix at 20 m is 0.27 m, 1 sigma), the controller acts on it, and the position error of the

@@ -29,6 +29,7 @@ def test_rk4_substeps_converge_with_fourth_order():
     assert d4 / d8 > 8, f"difference ratio {d4 / d8:.1f} on halving the step, expected about 16 (4th order)"
 
 
+@pytest.mark.outcome
 def test_halving_the_substep_changes_a_closed_loop_run_within_tolerance():
     cfg = load_config("case2", {"duration": 2.0})
     default = simulate(cfg)

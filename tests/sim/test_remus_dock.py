@@ -18,6 +18,7 @@ def run(i: int, **extra: object) -> RunResult:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("i", SEEDS)
+@pytest.mark.outcome
 def test_remus_dock_docks_within_the_thrusters_by_a_clear_margin(i):
     result = run(i)
     cfg, m = result.config, result.metrics
@@ -33,6 +34,7 @@ def test_remus_dock_docks_within_the_thrusters_by_a_clear_margin(i):
 
 
 @pytest.mark.slow
+@pytest.mark.outcome
 def test_held_on_the_path_tangent_the_fins_cannot_hold_the_line():
     """pmpc.heading_reference = path: the nose on the docking line's axis, the cross current's 0.2 m/s of
     sway through the water asks 66 N of the fins' 45 N for most of the docking line."""
