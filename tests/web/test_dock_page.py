@@ -7,13 +7,17 @@ import pytest
 
 from tests.support import assert_not_blank
 
-pytestmark = pytest.mark.timeout(240)
+pytestmark = [pytest.mark.timeout(240), pytest.mark.outcome]
 
 
+# Runs whose verdicts hold with margin on any rounding (started 0 to 1e-6 m apart, AMD EPYC): remus-dock
+# crosses with its heading 0.133 rad off the axis (its crab into the current; max_heading_error 0.175)
+# and 1.3 mm off it on every path (tests/sim/test_remus_dock.py; 200 of 200 in docs/docking-study.md);
+# case2 at 16 s arrives 0.41 to 2.9 rad off. Not case2-ltv at 16 s: 0.12 to 0.31 rad, a draw of the rounding.
 @pytest.mark.parametrize(
     "preset, overrides, docked",
     [
-        ("case2-ltv", {"duration": 16.0}, True),  # crosses the entry plane along the axis
+        ("remus-dock", {}, True),  # crosses the entry plane crabbing into the current, within the tolerances
         ("case2", {"duration": 16.0}, False),  # frozen-J: crabs into the plane, the nose far off the axis
     ],
     ids=["docked", "not-docked"],
