@@ -9,33 +9,13 @@ from app.control import pmpc as pmpc_module
 from app.control.fused import FusedStep
 from app.control.mpc import KinematicMPC
 from app.control.registry import build_controller
+from app.sim.cache import CACHE
 from app.sim.model import VehicleModel
 from app.sim.params import VEHICLES
 from app.sim.plant import Plant
 from app.sim.trajectory import run_reference
-from app.simulate import RunResult, simulate
-
-OFF, ON = {"solver.fused": "off"}, {"solver.fused": "on"}
-
-
-def assert_same_run(a: RunResult, b: RunResult) -> None:
-    assert a.status == b.status == "succeeded", (a.reason, b.reason)
-    assert a.log.n == b.log.n
-    for name in ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r", "eta_hat"):
-        diff = np.abs(getattr(a.log, name) - getattr(b.log, name)).max()
-        assert diff <= 1e-9, f"{name} differs by {diff:.2e}"
-    assert [(e.k, e.kind) for e in a.events] == [(e.k, e.kind) for e in b.events]
-
-
-def assert_timed_alike(step_by_step: RunResult, fused: RunResult) -> None:
-    """Each solve timed in the native batch where the loop timed it, and nowhere else."""
-    n = fused.log.n
-    for name in ("solve_ms_S", "solve_ms_H"):
-        loop, batch = step_by_step.log.scalars[name][:n], fused.log.scalars[name][:n]
-        assert np.array_equal(np.isnan(loop), np.isnan(batch)), f"{name} is timed on other samples"
-        timed = batch[~np.isnan(batch)]
-        assert ((timed > 0) & (timed < 1e3)).all(), f"{name}: {timed.min()}..{timed.max()} ms"
-    assert not np.isnan(fused.log.scalars["solve_ms_S"][:n]).all(), "SMPC runs from the first sample"
+from app.simulate import simulate
+from tests.control.evaluations import OFF, ON, assert_same_run, assert_timed_alike
 
 
 @pytest.mark.parametrize(
@@ -124,7 +104,12 @@ def test_the_batch_is_native_and_a_sample_needing_the_backup_solver_is_rerun_exa
     """From k_T1 on, HMPC and its daqp fallback are infeasible by construction, so every such sample
     needs the backup solver (qpOASES), which the native batch does not have: the batch holding k_T1
     is run again in the virtual machine with the whole chain, and the run equals the loop (the native
-    batch alone would hold the velocity there and record ``fallback_failed``)."""
+    batch alone would hold the velocity there and record ``fallback_failed``).
+
+    qpOASES hot starts from the last problem its memory saw, and each evaluation keeps its own (the
+    step-by-step backup's, the virtual machine batch's) in the process's cache from run to run: after
+    other runs the two parted by 4e-8 to 5e-8 in tau (tests/control run in order, AMD EPYC), from the
+    same memory they agree to the bit. So each run starts from solvers built afresh, as in a new process."""
     configure = pmpc_module.configure_hard
 
     def configure_failing(hmpc, fallbacks, *args):
@@ -134,8 +119,10 @@ def test_the_batch_is_native_and_a_sample_needing_the_backup_solver_is_rerun_exa
 
     monkeypatch.setattr(pmpc_module, "configure_hard", configure_failing)
     overrides = {"duration": 2.0, "allocator.k_T1": 110, "allocator.k_T2": 160}  # k_T1 inside a batch
+    CACHE.clear()
     step_by_step = simulate(load_config("case2", {**overrides, **OFF}))
     cfg = load_config("case2", {**overrides, **ON})
+    CACHE.clear()
     fused = simulate(cfg)
     assert_same_run(step_by_step, fused)
     retried = [e.k for e in fused.events if e.kind == "fallback_retried"]

@@ -10,7 +10,7 @@ from app.control.pmpc import input_bounds
 from app.sim.model import VehicleModel
 from app.sim.params import VEHICLES
 from app.simulate import simulate
-from tests.control.test_fused import OFF, ON, assert_same_run, assert_timed_alike
+from tests.control.evaluations import OFF, ON, assert_same_run, assert_timed_alike
 
 
 @pytest.mark.parametrize("anti_windup", ["conditional", "back-calculation"])
