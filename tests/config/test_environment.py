@@ -22,7 +22,9 @@ def test_the_variable_reads_as_metres_and_unset_is_none(monkeypatch, text, value
 @pytest.mark.parametrize("text", ["abc", "1e-9m", "-1e-9", "0.002", "nan", "inf"])
 def test_a_value_it_cannot_take_is_an_error_naming_it(monkeypatch, text):
     monkeypatch.setenv(PERTURB, text)
-    with pytest.raises(EnvironmentValueError, match=rf"^UUV_PERTURB='{text}': must be a number of metres from 0 to 0.001"):
+    with pytest.raises(
+        EnvironmentValueError, match=rf"^UUV_PERTURB='{text}': must be a number of metres from 0 to 0.001"
+    ):
         perturbation()
 
 
@@ -49,7 +51,9 @@ print("OUT " + json.dumps({
 
 def _process(value: str) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, PERTURB: value}
-    return subprocess.run([sys.executable, "-c", PROCESS], env=env, capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-c", PROCESS], check=False, env=env, capture_output=True, text=True, timeout=300
+    )
 
 
 def test_a_process_under_uuv_perturb_starts_every_run_off_by_it_and_its_record_says_so():

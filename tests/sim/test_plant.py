@@ -1,6 +1,7 @@
 """The plant integrator converges, open loop and closed loop."""
 
 import numpy as np
+import pytest
 
 from app.config.loader import load_config
 from app.sim.model import VehicleModel
