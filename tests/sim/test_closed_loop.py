@@ -35,9 +35,12 @@ def test_case1_closes_the_gap_to_the_spiral():
 
 
 def test_case2_settles_and_keeps_the_docking_bounds(case2):
+    """Settling is bimodal under the rounding: the error grazes its 5 cm band near 7.9 s (0.041 to
+    0.055 m after 5.5 s), so runs started 0 to 1e-6 m apart settle at 5.2-5.4 s or, in 3 of 14, at
+    7.88-7.97 s (AMD EPYC, initial.perturbation); the bound of 8 s held by 0.03 s there, 9 s holds both."""
     m = case2.metrics
     assert case2.status == "succeeded", case2.reason
-    assert m["settling_time_s"] is not None and m["settling_time_s"] < 8.0, m["settling_time_s"]
+    assert m["settling_time_s"] is not None and m["settling_time_s"] < 9.0, m["settling_time_s"]
     assert m["rms_error_after_settling_m"] < 0.03, m["rms_error_after_settling_m"]
     docking = m["phases"]["docking"]
     assert docking["samples"] == 500
