@@ -6,7 +6,6 @@ moved 1e-9 m, and is off, and recorded so, with ``--no-robustness``."""
 from __future__ import annotations
 
 import csv
-import hashlib
 import json
 import os
 import re
@@ -19,7 +18,7 @@ import pytest
 
 from app.cli import build_parser, recorded_study, study_of
 from app.command import uuv_command
-from app.config.loader import apply_overrides, config_digest
+from app.config.loader import apply_overrides, config_digest, load_file
 from app.config.points import field_kinds
 from app.config.presets import PRESETS
 from app.workflows.rerun import rerun_row
@@ -80,10 +79,8 @@ def test_uuv_rerun_prints_identical_and_its_digest_is_the_config_json_one(tiny, 
     assert done.returncode == 0, done.stderr[-2000:]
     assert "config: identical" in done.stdout and "outcome: identical" in done.stdout, done.stdout
     assert row["dock_heading_error_rad"] in done.stdout
-    stored = json.loads((tmp_path / "run" / "config.json").read_text())["config"]
-    canonical = json.dumps(stored, sort_keys=True, separators=(",", ":"))
-    assert hashlib.sha256(canonical.encode()).hexdigest() == row["config_digest"], (
-        "anyone can check it from config.json"
+    assert config_digest(load_file(tmp_path / "run" / "config.json")) == row["config_digest"], (
+        "the run's config.json holds the config the digest names"
     )
 
 
