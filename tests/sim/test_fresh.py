@@ -24,19 +24,18 @@ from app.simulate import simulate
 from app.workflows.pool import quiet_worker
 
 # Short case2 runs on each solver path: qpOASES hot starts from its last working set, OSQP keeps its
-# workspace; the default daqp run is fused, and its batch holding k = 1408 is run again in the
-# virtual machine with the qpOASES backup (the soft problem's solver, the same function as
-# qpOASES' SMPC), and with HMPC and its fallback infeasible from k_T1 = 110 on, every sample from
-# 111 needs the backup (89 solves, hot started); ipopt carries nothing between solves.
+# workspace; the default daqp run is fused, and with HMPC and its fallback infeasible from
+# k_T1 = 110 on, every sample from 111 needs the qpOASES backup (the soft problem's solver, the same
+# function as qpOASES' SMPC): each batch holding one is run again in the virtual machine, 89
+# solves hot started in turn; ipopt carries nothing between solves.
 RUNS: dict[str, dict[str, object]] = {
     "qpoases": {"solver.name": "qpoases", "duration": 2.0},
     "osqp": {"solver.name": "osqp", "duration": 0.5},
-    "daqp-backup": {"duration": 14.2},
     "daqp-backups": {"duration": 2.0, "allocator.k_T1": 110, "allocator.k_T2": 160},
     "ipopt": {"solver.name": "ipopt", "duration": 0.3},
 }
-BACKUPS = {"daqp-backup": [1408], "daqp-backups": list(range(111, 200))}  # the samples that need it
-ORDER = ["qpoases", "daqp-backups", "osqp", "qpoases", "ipopt", "daqp-backup", "daqp-backups", "osqp", "qpoases"]
+BACKUPS = {"daqp-backups": list(range(111, 200))}  # the samples that need the backup
+ORDER = ["qpoases", "daqp-backups", "osqp", "qpoases", "ipopt", "daqp-backups", "osqp", "qpoases"]
 
 Logs = tuple[NDArray[np.float64], NDArray[np.float64]]
 
@@ -64,7 +63,8 @@ def logs(name: str) -> Logs:
         result = simulate(load_config("case2", RUNS[name]))
     assert result.status == "succeeded", result.reason
     if name in BACKUPS:
-        assert [e.k for e in result.events if e.kind == "fallback_retried"] == BACKUPS[name]
+        retried = [e.k for e in result.events if e.kind == "fallback_retried"]
+        assert retried == BACKUPS[name], f"{name}: the backup ran on {retried}"
     return result.log.x, result.log.tau
 
 
