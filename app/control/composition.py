@@ -22,7 +22,7 @@ from app.control.mpc import KinematicMPC
 from app.control.subproblems import Chain
 from app.messages import Event
 from app.sim.compiled import can_compile
-from app.sim.navigation import Navigation
+from app.sim.navigation import REPLY_LOST, Navigation
 from app.sim.plant import Plant
 from app.sim.runner import RunLog
 
@@ -173,8 +173,16 @@ class Loop:
 
     def record_events(self, first: int, records: NDArray[np.float64], status: Mapping[str, str]) -> None:
         """The events of samples ``first ..`` from their ``records`` (:attr:`record`'s columns): where the range
-        trigger fired, and where a sub-problem ran and failed (with its solver's ``status``)."""
+        trigger fired, where a USBL fix was rejected or its reply lost, and where a sub-problem ran and
+        failed (with its solver's ``status``)."""
         ctrl, column = self.controller, self.column
+        for j in np.flatnonzero(records[:, column["usbl_fix"]] < 0):  # NaN (perfect navigation) compares false
+            k, d2 = first + int(j), records[j, column["usbl_d2"]]
+            if records[j, column["usbl_fix"]] == REPLY_LOST:
+                ctrl.events.append(Event(k, k * ctrl.T, "usbl_reply_lost", "USBL ping's reply lost (dropout)"))
+            else:
+                detail = f"USBL fix rejected: squared Mahalanobis distance {d2:.1f} beyond the gate"
+                ctrl.events.append(Event(k, k * ctrl.T, "usbl_fix_rejected", detail))
         for j in np.flatnonzero(records[:, column["triggered"]]):
             k, distance = first + int(j), records[j, column["station_distance"]]
             detail = f"entered the signal range {distance:.3f} m from the docking station; transition starts"

@@ -27,6 +27,7 @@ from app.sim.runner import RunLog
 from app.simulate import RunResult
 
 PHASE_NAMES = tuple(phase.name.lower() for phase in Phase)  # the phase column's labels, by code
+RENAMED = {f"nu_r_{i}": f"nu_cmd_{i}" for i in range(1, 7)}  # columns of runs written before, by their names now
 
 
 def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
@@ -40,7 +41,7 @@ def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
         ("tau_cmd", log.tau_cmd),
         ("tau_d", log.tau_d),
         ("tau_d_hat", log.tau_d_hat),
-        ("nu_r", log.nu_r),
+        ("nu_cmd", log.nu_cmd),
     ):
         cols.update({f"{prefix}_{i + 1}": arr[:n, i] for i in range(6)})
     cols["theta_path"], cols["psi_path"] = log.path_attitude[:n, 0], log.path_attitude[:n, 1]
@@ -52,6 +53,8 @@ def timeseries_columns(log: RunLog) -> dict[str, NDArray[Any]]:
     cols.update({f"eta_hat_{i + 1}": log.eta_hat[:n, i] for i in range(6)})  # the pose the controller saw
     cols.update({f"tau_c_{i + 1}": log.tau_c[:n, i] for i in range(6)})  # the current's effect (NaN: still water)
     cols["usbl_fix_t"] = latest_fix_times(log.t[:n], log.scalars["usbl_fix"][:n])  # the latest USBL fix (s)
+    cols.update({f"v_c_hat_{i + 1}": log.v_c_hat[:n, i] for i in range(3)})  # the current the controller saw
+    cols.update({f"nav_sigma_{i + 1}": log.nav_sigma[:n, i] for i in range(3)})  # the position estimate's 1-sigma
     for i, name in enumerate(log.actuators):  # vehicle.actuation's: command and state (rev/s, rad, N)
         cols[f"act_cmd_{name}"], cols[f"act_{name}"] = log.act_cmd[:n, i], log.act[:n, i]
     return cols
@@ -99,8 +102,10 @@ def labelled(table: pa.Table) -> pa.Table:
 
 def read_timeseries(source: Path | BinaryIO) -> pa.Table:
     """A ``timeseries.parquet`` (a file, or its bytes as served) with ``phase`` as integer codes
-    (stored as a dictionary column of names, or as the codes themselves by runs written before)."""
+    (stored as a dictionary column of names, or as the codes themselves by runs written before) and
+    the commanded velocity as ``nu_cmd_*`` (``nu_r_*`` in runs written before)."""
     table = pq.read_table(source)
+    table = table.rename_columns([RENAMED.get(name, name) for name in table.column_names])
     if "phase" not in table.column_names or not pa.types.is_dictionary(table.schema.field("phase").type):
         return table
     phase = table.column("phase").combine_chunks()
