@@ -127,10 +127,10 @@ def test_the_batch_is_native_and_a_sample_needing_the_backup_solver_is_rerun_exa
     batch alone would hold the velocity there and record ``fallback_failed``)."""
     configure = pmpc_module.configure_hard
 
-    def configure_failing(hmpc, fallbacks, *args):
-        configure(hmpc, fallbacks, *args)
-        for mpc in (hmpc, fallbacks[0]):  # the backup keeps the true problem
-            infeasible(mpc)
+    def configure_failing(mpcs, *args):
+        configure(mpcs, *args)
+        for name in ("hmpc", "rescue"):  # the backup keeps the true problem
+            infeasible(mpcs[name])
 
     monkeypatch.setattr(pmpc_module, "configure_hard", configure_failing)
     overrides = {"duration": 2.0, "allocator.k_T1": 110, "allocator.k_T2": 160}  # k_T1 inside a batch
