@@ -5,7 +5,15 @@ from dataclasses import replace
 
 import pytest
 
-from app.config.loader import ConfigError, apply_overrides, config_digest, config_to_dict, load_config, parse_value
+from app.config.loader import (
+    ConfigError,
+    apply_overrides,
+    config_digest,
+    config_to_dict,
+    flatten,
+    load_config,
+    parse_value,
+)
 from app.config.presets import PRESETS
 from app.config.schema import RunConfig
 
@@ -53,12 +61,17 @@ def test_an_indexed_override_sets_one_entry_of_a_vector():
     assert later.disturbance.phases == (0.1, 0.1, 0.2, 0.1, 0.1, 0.1), "overrides apply in order"
 
 
-def test_config_digest_is_the_sha256_of_the_canonical_config():
-    """Anyone can check a digest from a run's config.json: sorted keys, no spaces."""
+def test_config_digest_names_what_a_config_sets_apart_from_the_defaults():
+    """The sha256 of the sorted dotted fields that differ from the schema's defaults: any change of a
+    field changes it, and a field at its default (one added later, say) is not part of it."""
     cfg = PRESETS["case2"]
-    canonical = json.dumps(config_to_dict(cfg), sort_keys=True, separators=(",", ":"))
+    defaults = flatten(config_to_dict(RunConfig()))
+    changed = {k: v for k, v in flatten(config_to_dict(cfg)).items() if defaults[k] != v}
+    assert "initial.perturbation" not in changed and "trajectory.kind" in changed
+    canonical = json.dumps(changed, sort_keys=True, separators=(",", ":"))
     assert config_digest(cfg) == hashlib.sha256(canonical.encode()).hexdigest()
     assert config_digest(apply_overrides(cfg, {"initial.perturbation": 1e-9})) != config_digest(cfg)
+    assert config_digest(apply_overrides(cfg, {"pmpc.Np": cfg.pmpc.Np + 1})) != config_digest(cfg)
 
 
 @pytest.mark.parametrize(
