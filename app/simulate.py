@@ -15,6 +15,7 @@ from app.config.live import classify_changes
 from app.config.loader import ConfigError, apply_overrides
 from app.config.schema import CurrentConfig, Edit, RunConfig
 from app.control.composition import Composed
+from app.control.debug import Debug
 from app.control.fused import FusedStep
 from app.control.registry import build_controller, controller_events
 from app.control.staged import Staged
@@ -57,6 +58,12 @@ class RunResult:
     version: str
 
 
+STEP_BY_STEP: dict[str, Callable[[Composed, Plant], Stepper]] = {
+    "compiled": Staged,
+    "debug": Debug,
+}  # solver.evaluation: how a run step by step evaluates a sample
+
+
 def event_meanings() -> dict[str, str]:
     """What each event of a run means, in words, by kind (``GET /api/health`` serves them to the job page)."""
     return {**controller_events(), **EDIT_EVENTS}
@@ -72,13 +79,16 @@ def ocean_current(cfg: CurrentConfig) -> tuple[float, float, float] | None:
 
 def build_loop(cfg: RunConfig, reference: NDArray[np.float64]) -> tuple[Plant, Composed, Stepper]:
     """The plant at the initial state, the controller, and what advances them: the controller's
-    composition of a sample as native batches if ``cfg`` runs them, else sample by sample on numbers."""
+    composition of a sample as native batches if ``cfg`` runs them, else sample by sample (compiled
+    stages, or the composition itself on numbers: ``solver.evaluation``)."""
     with casadi_graphs():  # a Dask worker builds runs in threads
         model = VehicleModel(VEHICLES[cfg.vehicle.params])
         x0 = np.concatenate([cfg.initial.pose, cfg.initial.nu0])
         plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max, ocean_current(cfg.current))
         controller = build_controller(cfg, model, reference)
-        stepper: Stepper = FusedStep(controller, plant) if cfg.fused else Staged(controller, plant)
+        stepper: Stepper = (
+            FusedStep(controller, plant) if cfg.fused else STEP_BY_STEP[cfg.solver.evaluation](controller, plant)
+        )
     return plant, controller, stepper
 
 

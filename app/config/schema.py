@@ -361,6 +361,7 @@ class ObserverConfig:
 
 Prediction = Literal["frozen-J", "ltv"]  # the paper's kinematic prediction, or the LTV one (SPEC 3b)
 Fused = Literal["auto", "on", "off"]  # whether pmpc-fttsmc with daqp runs as native batches (app.control.fused)
+Evaluation = Literal["compiled", "debug"]  # how a run step by step evaluates a sample (app.control.staged, .debug)
 SolverName = Literal["daqp", "qpoases", "osqp", "ipopt"]
 
 
@@ -377,6 +378,13 @@ class SolverConfig:
         "Run the closed loop of pmpc-fttsmc with daqp as native batches of up to 25 samples: equal to the "
         "bit, about twice as fast, every solve still timed. auto: wherever that applies; on: required; off: "
         "step by step",
+    )
+    evaluation: Evaluation = param(
+        "compiled",
+        "-",
+        "How a sample is evaluated step by step. compiled: as a few native functions; debug: Algorithm 1 "
+        "evaluated on numbers (CasADi DM), one component and one solver call at a time, so a breakpoint in "
+        "app/control/algorithm1.py stops in it (slow; the same numbers as compiled; never as native batches)",
     )
 
 
@@ -483,15 +491,18 @@ class RunConfig:
     @property
     def fused(self) -> bool:
         """Whether the closed loop runs as native batches (``solver.fused``; app.control.fused)."""
-        applies = self.controller == "pmpc-fttsmc" and self.solver.name == "daqp"
+        applies = (
+            self.controller == "pmpc-fttsmc" and self.solver.name == "daqp" and self.solver.evaluation == "compiled"
+        )
         return applies and self.solver.fused != "off"  # "on" where it does not apply is refused below
 
     @model_validator(mode="after")
     def _consistent(self) -> RunConfig:
         if self.solver.fused == "on" and not self.fused:
             raise ValueError(
-                "solver.fused = on needs controller pmpc-fttsmc and solver daqp "
-                f"(got {self.controller}, {self.solver.name}; auto runs the others step by step)"
+                "solver.fused = on needs controller pmpc-fttsmc, solver daqp and solver.evaluation compiled "
+                f"(got {self.controller}, {self.solver.name}, {self.solver.evaluation}; auto runs the others step "
+                "by step)"
             )
         if self.navigation.kind == "acoustic" and self.controller == "mpc":
             raise ValueError(

@@ -24,7 +24,7 @@ from app.messages import Event
 from app.sim.compiled import can_compile
 from app.sim.navigation import Navigation
 from app.sim.plant import Plant
-from app.sim.runner import RunLog
+from app.sim.runner import RunLog, diverged
 
 Sample = Callable[[Any, Shapes, Mapping[str, Value], Inputs], tuple[dict[str, Value], dict[str, Value]]]
 
@@ -144,7 +144,46 @@ class Loop:
         :attr:`layout`): ``(carried vector next, record)``, each as one vector (CasADi), the state
         the sample leaves alone carried as it was."""
         nxt, record = self.controller.sample(ev, self.shapes, state, inputs)
-        return self.layout.join({**state, **nxt}), self.record.join({name: ca.MX(v) for name, v in record.items()})
+        return self.layout.join({**state, **nxt}), self.record.join(record)
+
+    def step_by_step(
+        self,
+        start: int,
+        stop: int,
+        log: RunLog,
+        inputs: Mapping[str, NDArray[np.float64]],
+        sample: Callable[[], tuple[NDArray[np.float64], NDArray[np.float64], Mapping[str, str] | None]],
+    ) -> None:
+        """Samples ``start .. stop - 1`` into ``log`` and the objects' state, one at a time: the arrays
+        ``inputs`` (:attr:`inputs`' parts) filled with each sample's, ``sample()`` evaluates it from
+        :attr:`carry` and returns ``(carry_next, record, status)``, the solvers' words where a
+        sub-problem failed (None where none did). Stops after a sample whose successor state
+        diverged (left in the plant)."""
+        ctrl = self.controller
+        self.load()
+        reference, Np = ctrl.reference.ravel(), ctrl.Np  # p_d(k+1 .. k+Np) is reference[3 (k+1) : 3 (k+1+Np)]
+        noise = self.navigation_noise(slice(0, log.t.size))
+        records = np.empty((stop - start, self.record.size))
+        x = self.carry[self.layout.parts["x"].slice]
+        done = start
+        try:
+            for k in range(start, stop):
+                ctrl.before(k)
+                inputs["p_ref"][:] = reference[3 * k + 3 : 3 * (k + 1 + Np)]
+                inputs["tau_d"][:] = log.tau_d[k]
+                inputs["k"][0] = k
+                inputs["nav"][:] = noise[k]
+                carry_next, record, status = sample()
+                records[k - start] = record
+                self.carry[:] = carry_next
+                done = k + 1
+                if status is not None or record[self.column["triggered"]]:
+                    self.record_events(k, record[None, :], status or {})
+                if diverged(x):
+                    return
+        finally:
+            self.write(log, start, records[: done - start])
+            self.store()
 
     def load(self) -> None:
         """The carried vector from the components' arrays."""

@@ -38,7 +38,7 @@ from app.sim.buffered import BufferedFunction
 from app.sim.cache import CACHE
 from app.sim.compiled import compiled
 from app.sim.plant import Plant
-from app.sim.runner import RunLog, diverged
+from app.sim.runner import RunLog
 
 _SOLVE_SCALARS = ("ok", "solve_ms", "iterations")  # a solve's outcome beside its point and multipliers
 
@@ -248,36 +248,16 @@ class Staged(Loop):
         self.last = _bound(traced.last, arrays)
 
     def advance(self, start: int, stop: int, log: RunLog) -> None:
-        """Samples ``start .. stop - 1`` into ``log`` and the objects' state; stops after a sample
-        whose successor state diverged (left in the plant)."""
-        ctrl, base, parts = self.controller, self.base, self.layout.parts
-        self.load()
-        reference, Np = ctrl.reference.ravel(), ctrl.Np  # p_d(k+1 .. k+Np) is reference[3 (k+1) : 3 (k+1+Np)]
-        noise = self.navigation_noise(slice(0, log.t.size))
-        records = np.empty((stop - start, self.record.size))
-        carry_next, record = self.last.outputs["carry_next"], self.last.outputs["record"]
-        x = self.carry[parts["x"].slice]
-        done = start
-        try:
-            for k in range(start, stop):
-                ctrl.before(k)
-                base["p_ref"][:] = reference[3 * k + 3 : 3 * (k + 1 + Np)]
-                base["tau_d"][:] = log.tau_d[k]
-                base["k"][0] = k
-                base["nav"][:] = noise[k]
-                failed = False
-                for call, runs in self.stages:
-                    call()
-                    for run in runs:
-                        failed = run() or failed
-                self.last()
-                records[k - start] = record
-                self.carry[:] = carry_next
-                done = k + 1
-                if failed or record[self.column["triggered"]]:
-                    self.record_events(k, record[None, :], {name: solve.status for name, solve in self.solves.items()})
-                if diverged(x):
-                    return
-        finally:
-            self.write(log, start, records[: done - start])
-            self.store()
+        """Samples ``start .. stop - 1`` into ``log`` and the objects' state (:meth:`Loop.step_by_step`)."""
+        self.step_by_step(start, stop, log, self.base, self._sample)
+
+    def _sample(self) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, str] | None]:
+        """The sample of the inputs in :attr:`base`: its stages and requests in turn."""
+        failed = False
+        for call, runs in self.stages:
+            call()
+            for run in runs:
+                failed = run() or failed
+        self.last()
+        status = {name: solve.status for name, solve in self.solves.items()} if failed else None
+        return self.last.outputs["carry_next"], self.last.outputs["record"], status

@@ -101,9 +101,9 @@ def test_a_live_edit_applies_from_the_next_sample_in_both_loops():
 
 def test_fused_applies_where_it_can_and_on_requires_it():
     assert load_config("case2").fused, "auto, the default, runs pmpc-fttsmc with daqp as native batches"
-    for other in ({"solver.name": "ipopt"}, {"controller": "mpc-smc"}):
+    for other in ({"solver.name": "ipopt"}, {"controller": "mpc-smc"}, {"solver.evaluation": "debug"}):
         assert not load_config("case2", other).fused, f"auto runs {other} step by step"
-        with pytest.raises(ConfigError, match="solver.fused = on needs controller pmpc-fttsmc and solver daqp"):
+        with pytest.raises(ConfigError, match="solver.fused = on needs controller pmpc-fttsmc, solver daqp and"):
             load_config("case2", {**other, **ON})
     assert not load_config("case2", OFF).fused
     with pytest.raises(ConfigError, match="solver.fused"):
@@ -127,10 +127,11 @@ def test_the_batch_is_native_and_a_sample_needing_the_backup_solver_is_rerun_exa
     batch alone would hold the velocity there and record ``fallback_failed``)."""
     configure = pmpc_module.configure_hard
 
-    def configure_failing(hmpc, fallbacks, *args):
-        configure(hmpc, fallbacks, *args)
-        for mpc in (hmpc, fallbacks[0]):  # the backup keeps the true problem
-            infeasible(mpc)
+    def configure_failing(mpcs, chain, *args):
+        configure(mpcs, chain, *args)
+        for row in chain.hard:
+            if row.role != "backup":  # the backup keeps the true problem
+                infeasible(mpcs[row.name])
 
     monkeypatch.setattr(pmpc_module, "configure_hard", configure_failing)
     overrides = {"duration": 2.0, "allocator.k_T1": 110, "allocator.k_T2": 160}  # k_T1 inside a batch
