@@ -117,27 +117,26 @@ def _warm_started(
 
 
 class Kinematics(NamedTuple):
-    """A kinematics loop's outcome: the increment ``O`` (6,) and the record of its solves (SMPC's,
-    then HMPC's with its fallbacks)."""
+    """A kinematics loop's outcome: the increment ``O`` (6,), the record of its solves (SMPC's, then
+    HMPC's with its fallbacks) and their warm starts carried on (Remark 6)."""
 
     O: Value
     solve_ms: tuple[Value, Value]
     iterations: tuple[Value, Value]
     flags: dict[str, Value]
+    carried: dict[str, Value]
 
 
-def hard_chain(
-    ev: Evaluation, shapes: Shapes, ran: Value, state: State, carried: dict[str, Value], p_ref: Value, eta: Value
-) -> Kinematics:
+def hard_chain(ev: Evaluation, shapes: Shapes, ran: Value, state: State, p_ref: Value, eta: Value) -> Kinematics:
     """HMPC (Eq. 27) where ``ran``; if it fails, the exact-penalty fallback (the soft form with the
     same bounds), then the same problem with the second solver (SPEC section 3); when every one
     fails, the increment is zero: the velocity is held. Under LTV the fallbacks linearise where
-    HMPC did. Their solve times and iterations add up; their warm starts go into ``carried``. ``eta``
-    is the pose the controller sees (:func:`navigated`)."""
+    HMPC did. Their solve times and iterations add up. ``eta`` is the pose the controller sees
+    (:func:`navigated`)."""
     link_ran = ran
     nu_prev = state["nu_prev"]
     nominal = state["hmpc_x0"][: shapes.n_u["hmpc"]]
-    O, solve_ms, iterations, flags = ev.zeros(6), 0.0, 0.0, {}
+    O, solve_ms, iterations, flags, carried = ev.zeros(6), 0.0, 0.0, {}, {}
     solves = []
     for row in shapes.chain.hard:
         sol = ev.solve(row.name, link_ran, eta, nu_prev, p_ref, nominal)
@@ -148,52 +147,45 @@ def hard_chain(
         link_ran = link_ran * (1 - sol.ok)  # the next link runs where this one ran and failed
     for sol in reversed(solves):  # the first that succeeded
         O = ev.select(sol.ok, sol.u0, O)
-    return Kinematics(O, (0.0, solve_ms), (0.0, iterations), flags)
+    return Kinematics(O, (0.0, solve_ms), (0.0, iterations), flags, carried)
 
 
-def allocate(ev: Evaluation, state: State, carried: dict[str, Value], k: Value, position: Value) -> dict[str, Value]:
+def allocate(ev: Evaluation, state: State, k: Value, position: Value) -> tuple[dict[str, Value], dict[str, Value]]:
     """The weight allocator at sample ``k`` (Eqs. 29-31, app.control.allocator) for the ``position`` the
     controller sees (3,): ``w_H``, the phase, the distance to the station and whether the range trigger
-    fired; its trigger carried on."""
+    fired; and its trigger carried on."""
     out = {
         name: value[0] for name, value in ev.call("allocator", k=k, k_T1=state["k_T1"], position=position).items()
     }  # scalars, (1,) on numbers
-    carried["k_T1"] = out["k_T1_next"]
-    return {
-        "w_H": out["w_H"],
-        "phase": out["phase"],
-        "station_distance": out["distance"],
-        "triggered": out["triggered"],
-    }
+    phase = {"w_H": out["w_H"], "phase": out["phase"], "station_distance": out["distance"]}
+    return {**phase, "triggered": out["triggered"]}, {"k_T1": out["k_T1_next"]}
 
 
-def pmpc(
-    ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs, eta: Value, w_H: Value
-) -> Kinematics:
+def pmpc(ev: Evaluation, shapes: Shapes, state: State, inputs: Inputs, eta: Value, w_H: Value) -> Kinematics:
     """The PMPC (Eqs. 23-31) from the pose ``eta`` the controller sees: SMPC where ``w_H < 1``, HMPC
     and its fallbacks where ``w_H > 0`` (Algorithm 1), blended ``O_p = w_S O_S + w_H O_H`` (Eq. 23;
     a failed SMPC holds its share)."""
     s_ran, row = w_H < 1, shapes.chain.by_name["smpc"]
     nu_prev = state["nu_prev"]
     smpc = ev.solve(row.name, s_ran, eta, nu_prev, inputs.p_ref, state["smpc_x0"][: shapes.n_u[row.name]])
-    carried.update(_warm_started(ev, row, shapes, s_ran, smpc, state))
-    hard = hard_chain(ev, shapes, w_H > 0, state, carried, inputs.p_ref, eta)
+    carried = _warm_started(ev, row, shapes, s_ran, smpc, state)
+    hard = hard_chain(ev, shapes, w_H > 0, state, inputs.p_ref, eta)
     O_S = ev.select(smpc.ok, smpc.u0, ev.zeros(6))
     O_p = (1 - w_H) * O_S + w_H * hard.O
     flags = {row.ran: s_ran, row.ok: smpc.ok, **hard.flags}
     solve_ms, iterations = (smpc.solve_ms, hard.solve_ms[1]), (smpc.iterations, hard.iterations[1])
-    return Kinematics(O_p, solve_ms, iterations, flags)
+    return Kinematics(O_p, solve_ms, iterations, flags, {**carried, **hard.carried})
 
 
 def pmpc_fttsmc_sample(
     ev: Evaluation, shapes: Shapes, state: State, inputs: Inputs
 ) -> tuple[dict[str, Value], dict[str, Value]]:
     """One sample of the PMPC-FTTSMC and the plant: ``(carried state, record)``."""
-    carried: dict[str, Value] = {}
-    eta_hat, fix = navigated(ev, shapes, state, carried, inputs)
-    phase = {**allocate(ev, state, carried, inputs.k, eta_hat[:3]), "usbl_fix": fix}
+    eta_hat, fix, carried = navigated(ev, shapes, state, inputs)
+    phase, trigger = allocate(ev, state, inputs.k, eta_hat[:3])
     w_H = phase["w_H"]
-    kin = pmpc(ev, shapes, state, carried, inputs, eta_hat, w_H)
+    kin = pmpc(ev, shapes, state, inputs, eta_hat, w_H)
+    carried.update({**trigger, **kin.carried})
     nu, nu_prev = state["x"][6:], state["nu_prev"]
     nu_r, nu_r_dot = _reference(shapes, state, kin.O)
     if shapes.observer:
@@ -210,9 +202,9 @@ def pmpc_fttsmc_sample(
         int_e=state["int_e"], int_sig=state["int_sig"], tau_max=inputs.tau_max,
     )  # fmt: skip
     carried.update({"int_e": out["int_e_next"], "int_sig": out["int_sig_next"]})
-    record = _actuated(ev, state, carried, inputs, out["tau"], tau_d_hat, nu_r, eta_hat)
-    carried.update({"nu_prev": nu, "tau_prev": record["tau"]})  # the observer's input: the force applied
-    return carried, _record(ev, {**record, **phase}, kin, w_H < 1, w_H > 0, w_H)
+    vectors, x_next = _actuated(ev, state, inputs, out["tau"], tau_d_hat, nu_r, eta_hat)
+    carried.update({"x": x_next, "nu_prev": nu, "tau_prev": vectors["tau"]})  # the observer's: the force applied
+    return carried, _record(ev, {**vectors, **phase, "usbl_fix": fix}, kin, w_H < 1, w_H > 0, w_H)
 
 
 def mpc_smc_sample(
@@ -221,18 +213,16 @@ def mpc_smc_sample(
     """One sample of the MPC-SMC baseline (SPEC section 5) and the plant: HMPC and its fallbacks on
     every sample, ``nu_r = nu(k-1) + O_H`` (Eq. 37), the SMC, no observer (``tau_d_hat`` NaN); the hard
     bounds those of the phase (app.control.phase_bounds)."""
-    carried: dict[str, Value] = {}
-    eta_hat, fix = navigated(ev, shapes, state, carried, inputs)
-    phase = {**allocate(ev, state, carried, inputs.k, eta_hat[:3]), "usbl_fix": fix}
+    eta_hat, fix, carried = navigated(ev, shapes, state, inputs)
+    phase, trigger = allocate(ev, state, inputs.k, eta_hat[:3])
     ev.call("bounds", docking=phase["phase"] > 0)
-    hard = hard_chain(ev, shapes, 1, state, carried, inputs.p_ref, eta_hat)
-    kin = hard
+    kin = hard_chain(ev, shapes, 1, state, inputs.p_ref, eta_hat)
     nu_r, nu_r_dot = _reference(shapes, state, kin.O)
     out = ev.call("smc", nu=state["x"][6:], nu_r=nu_r, nu_r_dot=nu_r_dot, int_e=state["int_e"])
-    carried.update({"int_e": out["int_e_next"], "nu_prev": state["x"][6:]})
     no_estimate = ev.zeros(6) + math.nan
-    vectors = _actuated(ev, state, carried, inputs, out["tau"], no_estimate, nu_r, eta_hat)
-    return carried, _record(ev, {**vectors, **phase}, kin, 0, 1, 1.0)
+    vectors, x_next = _actuated(ev, state, inputs, out["tau"], no_estimate, nu_r, eta_hat)
+    carried.update({**trigger, **kin.carried, "int_e": out["int_e_next"], "nu_prev": state["x"][6:], "x": x_next})
+    return carried, _record(ev, {**vectors, **phase, "usbl_fix": fix}, kin, 0, 1, 1.0)
 
 
 def nmpc_sample(
@@ -241,28 +231,24 @@ def nmpc_sample(
     """One sample of the traditional MPC baseline (SPEC section 5) and the plant: the forces of one
     NLP over the vehicle model (app.control.nmpc; numbers only), no observer, no weight (the allocator
     only says the phase, whose hard bounds the NLP holds); it sees the true pose."""
-    carried: dict[str, Value] = {}
-    phase = {**allocate(ev, state, carried, inputs.k, state["x"][:3]), "usbl_fix": math.nan}
+    phase, trigger = allocate(ev, state, inputs.k, state["x"][:3])
     ev.call("bounds", docking=phase["phase"] > 0)
     out = ev.call("nmpc", x=state["x"], p_ref=inputs.p_ref)
     nan = math.nan
     no_estimate = ev.zeros(6) + nan
-    kin = Kinematics(ev.zeros(6), (nan, out["solve_ms"]), (nan, out["iterations"]), {})
-    vectors = _actuated(ev, state, carried, inputs, out["tau"], no_estimate, out["nu_r"], state["x"][:6])
-    return carried, _record(ev, {**vectors, **phase}, kin, 0, 1, nan)
+    kin = Kinematics(ev.zeros(6), (nan, out["solve_ms"]), (nan, out["iterations"]), {}, {})
+    vectors, x_next = _actuated(ev, state, inputs, out["tau"], no_estimate, out["nu_r"], state["x"][:6])
+    return {**trigger, "x": x_next}, _record(ev, {**vectors, **phase, "usbl_fix": nan}, kin, 0, 1, nan)
 
 
-def navigated(
-    ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs
-) -> tuple[Value, Value]:
+def navigated(ev: Evaluation, shapes: Shapes, state: State, inputs: Inputs) -> tuple[Value, Value, dict[str, Value]]:
     """The pose the controller sees at this sample (6,): the true one, or the acoustic navigation's
-    estimate (app.sim.navigation), whose state goes into ``carried``; and whether a USBL fix was
-    applied at this sample (1/0; NaN under perfect navigation)."""
+    estimate (app.sim.navigation); whether a USBL fix was applied at this sample (1/0; NaN under
+    perfect navigation); and the navigation's state carried on."""
     if not shapes.navigation:
-        return state["x"][:6], math.nan
+        return state["x"][:6], math.nan, {}
     out = ev.call("navigation", x=state["x"], noise=inputs.nav, nav=state["nav"])
-    carried["nav"] = out["nav_next"]
-    return out["eta_hat"], out["fix"][0]
+    return out["eta_hat"], out["fix"][0], {"nav": out["nav_next"]}
 
 
 def _reference(shapes: Shapes, state: State, O: Value) -> tuple[Value, Value]:
@@ -271,22 +257,14 @@ def _reference(shapes: Shapes, state: State, O: Value) -> tuple[Value, Value]:
 
 
 def _actuated(
-    ev: Evaluation,
-    state: State,
-    carried: dict[str, Value],
-    inputs: Inputs,
-    tau_cmd: Value,
-    tau_d_hat: Value,
-    nu_r: Value,
-    eta_hat: Value,
-) -> dict[str, Value]:
-    """The actuators (``vehicle.tau_max``) and the plant over the sample (Eqs. 1-2): the state carried
-    on; the record's vectors (``eta_hat`` the pose the controller saw)."""
+    ev: Evaluation, state: State, inputs: Inputs, tau_cmd: Value, tau_d_hat: Value, nu_r: Value, eta_hat: Value
+) -> tuple[dict[str, Value], Value]:
+    """The actuators (``vehicle.tau_max``) and the plant over the sample (Eqs. 1-2): the record's
+    vectors (``eta_hat`` the pose the controller saw) and the plant's next state."""
     x = state["x"]
     tau = ev.clip(tau_cmd, inputs.tau_max)
     x_next = ev.call("plant", x=x, tau=tau, tau_d=inputs.tau_d)["x_next"]
-    carried["x"] = x_next
-    return {"x": x, "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_r": nu_r, "eta_hat": eta_hat}
+    return {"x": x, "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_r": nu_r, "eta_hat": eta_hat}, x_next
 
 
 def _record(

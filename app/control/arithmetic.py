@@ -1,14 +1,13 @@
 """The few operations a composition (app.control.algorithm1) needs beyond ``+ - * /`` and slicing,
-on numbers (numpy) and on symbols (CasADi MX): the same expression evaluated both ways."""
+on symbols (CasADi MX) and on numbers (CasADi DM): the same expression evaluated both ways."""
 
 from __future__ import annotations
 
 from typing import Any, Protocol
 
 import casadi as ca
-import numpy as np
 
-Value = Any  # an ndarray, float or bool numerically; a casadi.MX symbolically
+Value = Any  # a casadi.DM, ndarray or float numerically; a casadi.MX symbolically
 
 
 class Arithmetic(Protocol):
@@ -25,29 +24,6 @@ class Arithmetic(Protocol):
     def zeros(self, n: int) -> Value: ...
 
 
-class Numbers:
-    """:class:`Arithmetic` on numpy arrays and floats."""
-
-    def __init__(self) -> None:
-        self._zeros: dict[int, np.ndarray] = {}
-
-    def select(self, condition: Value, then: Value, otherwise: Value) -> Value:
-        return then if condition else otherwise
-
-    def clip(self, value: Value, bound: Value) -> Value:
-        return np.fmin(np.fmax(value, -bound), bound)
-
-    def concat(self, *parts: Value) -> Value:
-        return np.concatenate(parts)
-
-    def zeros(self, n: int) -> Value:
-        """Zeros (n,), shared: never write into them."""
-        if (zeros := self._zeros.get(n)) is None:
-            zeros = self._zeros[n] = np.zeros(n)
-            zeros.flags.writeable = False
-        return zeros
-
-
 class Symbols:
     """:class:`Arithmetic` on CasADi MX expressions."""
 
@@ -62,6 +38,14 @@ class Symbols:
 
     def zeros(self, n: int) -> Value:
         return ca.MX.zeros(n)
+
+
+class Numbers(Symbols):
+    """:class:`Arithmetic` on numbers: CasADi's operations of :class:`Symbols` on DM values, evaluated
+    at once (app.control.debug; the warm start of a single solve, app.control.mpc)."""
+
+    def zeros(self, n: int) -> Value:
+        return ca.DM.zeros(n)
 
 
 NUMBERS = Numbers()

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.control.algorithm1 import Inputs, Solve
-from app.control.arithmetic import Symbols
+from app.control.arithmetic import Numbers
 from app.control.composition import Composed, Loop, OnNumbers, block_parameters
 from app.sim.plant import Plant
 from app.sim.runner import RunLog
@@ -30,7 +30,7 @@ def _numbers(value: Any) -> NDArray[np.float64]:
     return np.asarray(value, dtype=float).ravel()
 
 
-class NumberEvaluation(Symbols):
+class NumberEvaluation(Numbers):
     """:class:`~app.control.algorithm1.Evaluation` on CasADi DM: the operations of the symbolic one
     (``if_else``, ``fmin``, ``fmax``), each block's function and each solver called on numbers; the
     carried state ``state``, the parameters read in place from the components' arrays."""
@@ -40,9 +40,6 @@ class NumberEvaluation(Symbols):
         self.blocks = {**controller.blocks, "plant": plant}
         self.status: dict[str, str] = {}  # each sub-problem's solver's word at this sample, where it ran
         self.failed = False  # whether a sub-problem ran and failed
-
-    def zeros(self, n: int) -> ca.DM:
-        return ca.DM.zeros(n)
 
     def solve(self, name: str, ran: ca.DM, eta: ca.DM, nu_prev: ca.DM, p_ref: ca.DM, nominal: ca.DM) -> Solve:
         mpc = self.mpcs[name]

@@ -500,11 +500,10 @@ class KinematicMPC:
         p_ref: NDArray[np.float64],
         nominal: NDArray[np.float64] | None = None,
     ) -> MPCSolution:
-        """Solve for the pose ``eta`` (6,), previous velocity ``nu_prev`` (6,) and ``p_ref`` (Np, 3),
-        and warm start the next solve (Remark 6).
-
-        LTV only: ``nominal`` (6 Nc,) replaces this problem's own warm start as the increments
-        the prediction is linearised around (the fallback linearises where HMPC did)."""
+        """One solve outside a run (the benchmarks, the tests: a run's composition warm starts from
+        its carried state) for the pose ``eta`` (6,), previous velocity ``nu_prev`` (6,) and ``p_ref``
+        (Np, 3), warm starting the next as a run does (Remark 6). LTV only: ``nominal`` (6 Nc,), the
+        increments the prediction is linearised around (default: this problem's shifted warm start)."""
         success, status, iterations, solve_ms = self.evaluate(
             eta, nu_prev, p_ref.ravel(), self.nominal if nominal is None else nominal
         )
@@ -512,7 +511,7 @@ class KinematicMPC:
         warm = self.warm_start
         x, lam_x, lam_g = self.solution
         for name, value in zip(warm, next_warm_start(NUMBERS, success, x, lam_x, lam_g, warm, 6 * self.Nc)):
-            warm[name][:] = value
+            warm[name][:] = np.asarray(value).ravel()
         return MPCSolution(u0=u0, success=success, status=status, iterations=iterations, solve_ms=solve_ms)
 
 

@@ -50,9 +50,9 @@ def test_a_breakpoint_in_algorithm1_stops_in_every_sample_on_numbers(monkeypatch
     seen = []
     hard_chain = algorithm1.hard_chain
 
-    def spy(ev, shapes, ran, state, carried, p_ref, eta):
+    def spy(ev, shapes, ran, state, p_ref, eta):
         seen.append(eta)
-        return hard_chain(ev, shapes, ran, state, carried, p_ref, eta)
+        return hard_chain(ev, shapes, ran, state, p_ref, eta)
 
     monkeypatch.setattr(algorithm1, "hard_chain", spy)
     run = simulate(load_config("case2", {**DEBUG, "duration": 0.05}))

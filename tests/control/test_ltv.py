@@ -195,7 +195,7 @@ def _hard_chain(success: dict[str, bool]) -> tuple[algorithm1.Kinematics, _Scrip
     for row in PMPC_CHAIN.hard:
         state.update(row.carried({"x0": np.full(6 * Nc, 0.5), "lam_x0": np.zeros(6 * Nc), "lam_g0": np.zeros(1)}))
     shapes = algorithm1.Shapes(PMPC_CHAIN, n_u=dict.fromkeys(PMPC_CHAIN.by_name, 6 * Nc), T=T, observer=False)
-    return algorithm1.hard_chain(ev, shapes, True, state, {}, np.zeros(3 * Np), state["x"][:6]), ev
+    return algorithm1.hard_chain(ev, shapes, True, state, np.zeros(3 * Np), state["x"][:6]), ev
 
 
 def _events(out: algorithm1.Kinematics) -> list[str]:
@@ -207,13 +207,15 @@ def _events(out: algorithm1.Kinematics) -> list[str]:
 def test_a_failed_fallback_is_retried_with_the_second_solver_and_recorded():
     out, ev = _hard_chain({"hmpc": False, "rescue": False, "backup": True})
     assert out.flags["b_ok"] and out.iterations[1] == 9.0, out
-    assert np.array_equal(out.O, np.full(6, 0.1)), "the backup's plan"
+    assert np.array_equal(np.asarray(out.O).ravel(), np.full(6, 0.1)), "the backup's plan"
     assert _events(out) == ["hmpc_infeasible", "fallback_retried"]
     assert all(np.array_equal(ev.nominals[name], np.full(6 * Nc, 0.5)) for name in ("hmpc", "rescue", "backup")), (
         "both fallbacks linearise where HMPC did"
     )
     out, _ = _hard_chain({"hmpc": False, "rescue": False, "backup": False})
-    assert not out.flags["b_ok"] and np.array_equal(out.O, np.zeros(6)), "every link failed: the velocity is held"
+    assert not out.flags["b_ok"] and np.array_equal(np.asarray(out.O).ravel(), np.zeros(6)), (
+        "every link failed: the velocity is held"
+    )
     assert _events(out) == ["hmpc_infeasible", "fallback_retried", "fallback_failed"]
 
 
