@@ -100,14 +100,14 @@ def _worker_main(conn: Connection, cancel_seq: Any, edits: Connection, watched_s
         outcome = run_and_write(
             spec,
             conn.send,
-            partial(_names, cancel_seq, seq),
+            partial(_raised_for, cancel_seq, seq),
             partial(_pending_updates, edits, seq),
-            partial(_names, watched_seq, seq),
+            partial(_raised_for, watched_seq, seq),
         )
         conn.send(Finished(kind="finished", job=spec.job_id, outcome=outcome))
 
 
-def _names(flag: Any, seq: int) -> bool:
+def _raised_for(flag: Any, seq: int) -> bool:
     """Whether the shared ``flag`` (the seq of the job it is raised for) is raised for job ``seq``."""
     return bool(flag.value == seq)
 

@@ -1,8 +1,9 @@
-"""What a composed controller is to the evaluations of its sample (app.control.staged on numbers,
-app.control.fused as native batches): its components (kinematic MPCs, blocks with buffers, blocks
-that run on numbers only), the state they carry as their own arrays (so the objects always hold
-the loop's state between runs of samples, and a live edit of their parameter arrays applies from
-the next sample), and the events both evaluations record alike.
+"""What a composed controller is to the evaluations of its sample (app.control.staged and
+app.control.debug on numbers, app.control.fused as native batches): its components (kinematic
+MPCs, blocks with buffers, blocks that run on numbers only), the state they carry as their own
+arrays (so the objects hold the loop's state between runs of samples, and a live edit of their
+parameter arrays applies from the next sample), the one trace of a sample every evaluation calls
+(:meth:`Loop.trace_sample`), and the events they all record alike.
 """
 
 from __future__ import annotations
@@ -82,7 +83,8 @@ class Composed(Protocol):
         ...
 
     def before(self, k: int) -> None:
-        """What changes at sample ``k`` outside the composition (a baseline's phase bounds)."""
+        """What changes at sample ``k`` outside the composition (the ``mpc`` baseline's sample number,
+        for its events; the phase bounds switch inside it)."""
         ...
 
 
@@ -92,6 +94,7 @@ def blocks(controller: Composed) -> dict[str, Block]:
 
 
 def shapes(controller: Composed) -> Shapes:
+    """What shapes ``controller``'s composition (its graphs are built for these)."""
     return Shapes(
         chain=controller.chain,
         n_u={name: 6 * mpc.Nc for name, mpc in controller.mpcs.items()},

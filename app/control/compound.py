@@ -28,6 +28,9 @@ from app.sim.params import VEHICLES
 
 
 class PMPCFTTSMC:
+    """The paper's controller: the PMPC's sub-problems (:data:`PMPC_CHAIN`), the FTTSMC (Eq. 41) and
+    the RBF observer (Eqs. 32-34) or none, composed by app.control.algorithm1.pmpc_fttsmc_sample."""
+
     name = "pmpc-fttsmc"
     chain = PMPC_CHAIN
 

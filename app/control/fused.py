@@ -1,29 +1,21 @@
 """The closed loop of a composed controller as one native call per batch of samples (``solver.fused``,
 daqp only).
 
-The sample is Algorithm 1 as composed once (app.control.algorithm1) and evaluated here on symbols:
-the weight allocator's choice of sub-problems, SMPC and HMPC with the exact-penalty fallback chain
-(SPEC section 3), the observer (Eq. 32-34), the FTTSMC (Eq. 41), the actuator limits and the plant
-(Eqs. 1-2), around the same compiled pieces and QP solvers as the step-by-step evaluation
-(app.control.staged). Sub-problems that do not run are skipped (``Function.conditional``). Warm
-starts (Remark 6) and every other state travel in one carried vector, loaded from the components'
-arrays and stored back into them; gains, weights and bounds are read in place from the
-components' own arrays, so a live edit applies from the next batch, which starts right after the
-callback that brought it (the runner ends a batch at every callback sample).
+The sample is Algorithm 1 (app.control.algorithm1) traced on symbols (``Loop.trace_sample``) around
+the same compiled pieces and QP solvers as the step-by-step evaluation (app.control.staged);
+sub-problems that do not run are skipped (``Function.conditional``). Warm starts (Remark 6) and
+every other state travel in one carried vector; gains, weights and bounds are read in place from
+the components' arrays, so a live edit applies from the next batch (the runner ends a batch at
+every callback sample).
 
 :data:`BATCH` samples are chained in one function, generated as C with daqp and linked against the
-pieces' libraries (app.sim.compiled). The last link of the fallback chain, the second QP solver
-(qpOASES), cannot be generated: the native batch reports a sample that needs it, and the batch
-is run again sample by sample in CasADi's virtual machine with the whole chain, which is also the
-path without a C compiler and the one that locates a sample whose evaluation raised.
-
-Each solve is timed inside the graph (app.sim.clock: the solver's own call, without the Python
-around it that the step-by-step evaluation times as well; NaN where nothing can be compiled), and
-``step_ms`` is the batch's wall time per sample; daqp reports no iterations on either path. The
-success of a solve is daqp's bound test (app.control.mpc.feasible) on every solver here; step by
-step, qpOASES' own status decides instead, so the two could part on a sample where they disagree
-(none in the tests). tests/control/test_fused.py holds the two evaluations to 1e-9 (they agree to
-the bit), live edits included.
+pieces' libraries (app.sim.compiled). The backup sub-problem's solver (qpOASES) cannot be
+generated: the native batch reports a sample that needs it, and the batch is run again sample by
+sample in CasADi's virtual machine with the whole chain (also the path without a C compiler).
+Each solve is timed inside the graph (app.sim.clock; NaN where nothing can be compiled); its
+success is daqp's bound test on every solver here (app.control.subproblems.success_rule), so a
+backup solve could part from the step-by-step one where qpOASES' own status disagrees (none in
+the tests). tests/control/test_fused.py holds the two evaluations to the bit, live edits included.
 """
 
 from __future__ import annotations

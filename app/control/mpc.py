@@ -198,20 +198,12 @@ def condensed_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP[ca.SX
 
 
 def ltv_qp(*, soft: bool, T: float, Np: int, Nc: int) -> CondensedQP[ca.MX]:
-    """The LTV reading (SPEC section 3b) of Eq. 27 (``soft=False``) or the soft form, in MX.
-
-    Cost: ``sum_i ||eta(k+i|k) - target_i||^2_W`` over the linearised poses (app.control.ltv) with
-    ``W = diag(Q, roll_weight, heading_weight, heading_weight)`` and the targets of
-    :func:`~app.control.ltv.pose_targets`, plus the input cost of Eq. 27; the soft form scales
-    them by ``P1``, ``P2`` as in Eq. 28. Roll, pitch and depth are bounded at the checkpoints of
-    the frozen form: past ``Nc`` the angular velocity is held, so the attitude moves by
-    ``T J2 omega`` per sample with ``J2`` varying only with the attitude itself, and a bound kept at
-    both ends is kept in between to well within solver tolerance (tests/control/test_ltv.py
-    measures it on visited states). ``x = [vec(U); state slacks (soft form); speed slacks]``; the speed slacks
-    ``s_v, s_w`` (Nc each) soften ``|v_i|, |w_i| <= max`` over the control horizon, where the
-    velocity ``nu_i = nu_prev + sum_{l <= i} u_l`` is exact. Parameters: those of
-    :func:`condensed_qp`, then ``Ubar`` (6 Nc), ``roll_weight``, ``heading_weight``,
-    ``velocity_penalty`` and ``water`` (3,: the current the heading target allows for).
+    """The LTV reading (SPEC section 3b) of Eq. 27 (``soft=False``) or the soft form, in MX: the cost
+    ``sum_i ||eta(k+i|k) - target_i||^2_W`` over the linearised poses (app.control.ltv; ``W = diag(Q,
+    roll_weight, heading_weight, heading_weight)``) plus Eq. 27's input cost, scaled by ``P1``, ``P2``
+    in the soft form (Eq. 28); roll, pitch and depth bounded at the frozen form's checkpoints (nearly
+    exact here, see the module's note), sway and heave softly bounded over the control horizon.
+    ``x = [vec(U); state slacks (soft form); speed slacks s_v, s_w]``, ``p`` as :func:`qp_parameters`.
     """
     eta, nu_prev = ca.MX.sym("eta", 6), ca.MX.sym("nu_prev", 6)
     p_ref = ca.MX.sym("p_ref", 3, Np)
@@ -422,6 +414,7 @@ class KinematicMPC:
             self.parameters.set(self._p, water=current)
 
     def set_weights(self, w: Weights) -> None:
+        """The cost weights of Eq. 27 (and Eq. 28's priorities in the soft form; LTV's levers)."""
         self.parameters.set(self._p, Q=w.Q, R=w.R)
         if self.soft:
             self.parameters.set(self._p, P=[w.P1, w.P2, w.P3, w.P4, w.Pz])

@@ -83,6 +83,9 @@ class SMC(BufferedBlock):
 
 
 class MPCSMC:
+    """The MPC-SMC baseline: HMPC and its fallbacks (:data:`MPC_SMC_CHAIN`) and the :class:`SMC`,
+    composed by app.control.algorithm1.mpc_smc_sample."""
+
     name = "mpc-smc"
     chain = MPC_SMC_CHAIN
 

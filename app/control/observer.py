@@ -93,10 +93,8 @@ def observer_step(params: VehicleParams, T: float, neurons: int, substeps: int) 
 
 
 class RBFObserver(BufferedBlock):
-    """Estimates the lumped disturbance ``tau_d_hat`` (6,) from the measured velocities and controls.
-
-    ``finite_time=False`` gives the asymptotic observer of Fig. 20 (``a = b = 0``).
-    """
+    """Estimates the lumped disturbance ``tau_d_hat`` (6,) from the measured velocities and controls
+    (Eqs. 32-34); ``observer.kind`` is the finite-time observer or the asymptotic one of Fig. 20."""
 
     PARAMETERS = PARAMETERS  # centres, widths and gains, edited in place by set_gains
     STATE = ("z", "W", "tau_d_hat_prev")  # nu(k-1) and tau(k-1) are the loop's

@@ -17,9 +17,8 @@ from app.config.schema import AttitudeBounds, ConstraintsConfig
 class PhaseBounds:
     """Hands ``impose`` the bounds of each sample's phase when they change."""
 
-    returns: ClassVar[Mapping[str, int]] = MappingProxyType(
-        {}
-    )  # nothing: on numbers only (app.control.composition.OnNumbers)
+    # What it returns: nothing (it runs on numbers only, app.control.composition.OnNumbers)
+    returns: ClassVar[Mapping[str, int]] = MappingProxyType({})
 
     def __init__(self, constraints: ConstraintsConfig, impose: Callable[[AttitudeBounds], None]) -> None:
         self.constraints, self.impose = constraints, impose

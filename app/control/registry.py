@@ -46,6 +46,8 @@ def controller_events() -> dict[str, str]:
 
 
 def build_controller(cfg: RunConfig, model: VehicleModel, reference: NDArray[np.float64]) -> Composed:
+    """``cfg.controller`` built for ``model`` and ``reference``, seeing the acoustic navigation's pose
+    where ``navigation.kind`` says so."""
     try:
         factory = CONTROLLERS[cfg.controller]
     except KeyError:

@@ -1,19 +1,16 @@
 """A composition of Algorithm 1 (app.control.algorithm1) evaluated on numbers, sample after sample,
 in a few native calls per sample.
 
-The composition is traced once on symbols (the graph of the native batch, app.control.fused) with
-its solves cut out: each solve, and each block that runs on numbers only (a baseline's phase bounds,
-the ``mpc`` baseline's NLP: app.control.composition.OnNumbers), becomes a :class:`Request`. What the
-sample computes between two cuts is one CasADi function, a *stage* (compiled: app.sim.compiled),
-called through buffers bound to the arrays it reads; the requests run between the stages on
-numbers, so each solve reads its solver's own statistics (qpOASES', osqp's and ipopt's status and
-iterations; daqp's bound test, app.control.mpc.feasible) and is timed around the solver's call. A
-stage ends where a request needs what one before it returned (a fallback runs only where its
-predecessor failed); the last stage is the rest of the sample: warm starts (Remark 6), Eq. 23,
-Eq. 37, the observer, the FTTSMC or SMC, the actuator limits and the plant. The carried state
-travels in one vector (app.control.composition.Loop) between runs of samples (a run ends at every
-callback, where live edits apply); gains, weights and bounds are read in place. Being the native
-batch's graph, cut, it logs the same numbers to the bit (tests/control/test_fused.py).
+The composition is traced once on symbols (``Loop.trace_sample``, as the native batch of
+app.control.fused) with its solves cut out: each solve, and each block that runs on numbers only
+(a baseline's phase bounds, the ``mpc`` baseline's NLP: app.control.composition.OnNumbers),
+becomes a :class:`Request`. What the sample computes between two cuts is one compiled CasADi
+function, a *stage* (app.sim.compiled), called through buffers bound to the arrays it reads; the
+requests run between the stages on numbers, so each solve reads its solver's own statistics
+(app.control.subproblems.success_rule) and is timed around the solver's call. A stage ends where
+a request needs what one before it returned (a fallback runs only where its predecessor failed);
+the last stage is the rest of the sample. Being the native batch's graph, cut, it logs the same
+numbers to the bit (tests/control/test_fused.py).
 """
 
 from __future__ import annotations

@@ -28,9 +28,8 @@ from app.sim.compiled import compiled, shape_key
 from app.sim.model import J1
 
 SOUND_SPEED = 1500.0  # m/s, the USBL's two-way travel
-NOISE = (
-    10  # a sample's noise row: ping (0/1), range (std normal), azimuth, elevation (rad), DVL (3, m/s), AHRS (3, rad)
-)
+# A sample's noise row: ping (0/1), range (std normal), azimuth, elevation (rad), DVL (3, m/s), AHRS (3, rad)
+NOISE = 10
 STATE = 20  # the estimator's carried state: p_hat (3), P (9), pending, countdown, z (3), p_hat at the ping (3)
 P0 = 1e-4  # m^2, the initial position variance per axis (the launch position is known)
 

@@ -1,10 +1,11 @@
 """The simulated vehicle: Eqs. 1-2 integrated over one control sample.
 
-``tau`` and ``tau_d`` are held constant over the sample (zero-order hold). Beyond the paper, whose
-model is fully actuated and unlimited, ``vehicle.tau_max`` saturates the commanded force per axis. The sway damping
-``Y_v|v|`` makes the plant stiff at the sway speeds the frozen-J MPC produces (SPEC section 1), so
-each sample is split into ``substeps`` classical RK4 steps; tests/sim/test_plant.py shows that
-halving the sub-step changes a closed-loop run by less than its stated tolerance.
+``tau`` and ``tau_d`` are held constant over the sample (zero-order hold). The plant applies the
+force it is given: beyond the paper, whose model is fully actuated and unlimited, the composition
+limits the commanded force per axis to ``vehicle.tau_max`` before it (app.control.algorithm1). The
+sway damping ``Y_v|v|`` makes the plant stiff at the sway speeds the frozen-J MPC produces (SPEC
+section 1), so each sample is split into ``substeps`` classical RK4 steps; tests/sim/test_plant.py
+shows that halving the sub-step changes a closed-loop run by less than its stated tolerance.
 """
 
 from __future__ import annotations
