@@ -135,7 +135,8 @@ def hard_chain(ev: Evaluation, shapes: Shapes, ran: Value, state: State, p_ref: 
     (:func:`navigated`)."""
     link_ran = ran
     nu_prev = state["nu_prev"]
-    nominal = state["hmpc_x0"][: shapes.n_u["hmpc"]]
+    hmpc = shapes.chain.role("hard")
+    nominal = state[hmpc.warm[0]][: shapes.n_u[hmpc.name]]  # its shifted previous increments
     O, solve_ms, iterations, flags, carried = ev.zeros(6), 0.0, 0.0, {}, {}
     solves = []
     for row in shapes.chain.hard:
@@ -164,9 +165,9 @@ def pmpc(ev: Evaluation, shapes: Shapes, state: State, inputs: Inputs, eta: Valu
     """The PMPC (Eqs. 23-31) from the pose ``eta`` the controller sees: SMPC where ``w_H < 1``, HMPC
     and its fallbacks where ``w_H > 0`` (Algorithm 1), blended ``O_p = w_S O_S + w_H O_H`` (Eq. 23;
     a failed SMPC holds its share)."""
-    s_ran, row = w_H < 1, shapes.chain.by_name["smpc"]
+    s_ran, row = w_H < 1, shapes.chain.role("soft")
     nu_prev = state["nu_prev"]
-    smpc = ev.solve(row.name, s_ran, eta, nu_prev, inputs.p_ref, state["smpc_x0"][: shapes.n_u[row.name]])
+    smpc = ev.solve(row.name, s_ran, eta, nu_prev, inputs.p_ref, state[row.warm[0]][: shapes.n_u[row.name]])
     carried = _warm_started(ev, row, shapes, s_ran, smpc, state)
     hard = hard_chain(ev, shapes, w_H > 0, state, inputs.p_ref, eta)
     O_S = ev.select(smpc.ok, smpc.u0, ev.zeros(6))

@@ -36,7 +36,7 @@ class PMPC:
     def configure(self, cfg: RunConfig) -> None:
         """Weights and bounds from ``cfg``; they may change between samples (the horizons and the
         solver may not: they shape the problems)."""
-        p, smpc = cfg.pmpc, self.mpcs["smpc"]
+        p, smpc = cfg.pmpc, self.mpcs[PMPC_CHAIN.role("soft").name]
         configure_hard(self.mpcs, PMPC_CHAIN, cfg, cfg.constraints.docking)
         configure_common(smpc, cfg)
         smpc.set_state_bounds(cfg.constraints.search, cfg.constraints.z_max)

@@ -75,6 +75,11 @@ class Chain(Sequence[SubProblem]):
     def __iter__(self) -> Iterator[SubProblem]:
         return iter(self.rows)
 
+    def role(self, role: Role) -> SubProblem:
+        """Its sub-problem of ``role`` (one of each: SMPC, HMPC)."""
+        (row,) = (row for row in self.rows if row.role == role)
+        return row
+
     @property
     def hard(self) -> tuple[SubProblem, ...]:
         """HMPC and its fallbacks, in the order tried."""

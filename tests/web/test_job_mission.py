@@ -1,7 +1,7 @@
 """The job page shows the mission's measures (Debian's chromium): the smoothness table as the metrics
 give it, the force against vehicle.tau_max with the saturated samples shaded, truth against the
-acoustic navigation's estimate with the USBL fixes marked, and the observer against the lumped
-disturbance of a current; a run on perfect navigation without limits shows none of the extras."""
+acoustic navigation's estimate with the USBL fixes marked, the observer against the lumped
+disturbance of a current, and the events in the server's words; a run on perfect navigation without limits shows none of the extras."""
 
 from __future__ import annotations
 
@@ -86,6 +86,9 @@ def test_a_mission_run_shows_smoothness_saturation_navigation_and_the_lumped_dis
     truth = {t["name"]: t["y"] for t in traces(page, "plot-disturbance")}
     drawn = truth["lumped truth τ_d + current's effect"][k]
     assert drawn == pytest.approx(lumped) and abs(columns["tau_c_2"][k]) > 1.0, (drawn, lumped)
+    page.locator("#events tbody").wait_for()
+    words = app.get("/api/health")["events"]["signal_range_entered"]
+    assert words in page.inner_text("#events"), "the event in the server's words (the page keeps none)"
     page.screenshot(path=shots / "job-mission.png", full_page=True)
     assert_not_blank(shots / "job-mission.png")
     assert page.errors == [], page.errors
