@@ -20,8 +20,10 @@ from app.control.fused import FusedStep
 from app.control.registry import build_controller, controller_events
 from app.control.staged import Staged
 from app.messages import Event, RunStatus
+from app.sim.actuators import ACTUATIONS
 from app.sim.compiled import casadi_graphs
 from app.sim.disturbance import disturbance_series
+from app.sim.fresh import run_memory
 from app.sim.metrics import compute_metrics
 from app.sim.model import VehicleModel, current_effect_series, current_velocity
 from app.sim.params import VEHICLES
@@ -84,7 +86,12 @@ def build_loop(cfg: RunConfig, reference: NDArray[np.float64]) -> tuple[Plant, C
     with casadi_graphs():  # a Dask worker builds runs in threads
         model = VehicleModel(VEHICLES[cfg.vehicle.params])
         x0 = np.concatenate([cfg.initial.pose, cfg.initial.nu0])
-        plant = Plant(model, cfg.T, cfg.vehicle.substeps, x0, cfg.vehicle.tau_max, ocean_current(cfg.current))
+        vehicle = cfg.vehicle
+        actuation = ACTUATIONS.get(vehicle.actuation)  # none: generalized forces
+        current = ocean_current(cfg.current)
+        plant = Plant(
+            model, cfg.T, vehicle.substeps, x0, vehicle.tau_max, current, actuation, vehicle.allocation_weights
+        )
         controller = build_controller(cfg, model, reference)
         stepper: Stepper = (
             FusedStep(controller, plant) if cfg.fused else STEP_BY_STEP[cfg.solver.evaluation](controller, plant)
@@ -150,7 +157,10 @@ def simulate(
         phase=np.full(steps, Phase.SEARCH, dtype=np.int8),  # each sample's as it runs (app.control.allocator)
         path_attitude=path_attitude(reference[:steps], cfg.T),
     )
-    plant, controller, stepper = build_loop(cfg, reference)
+    if (actuation := ACTUATIONS.get(cfg.vehicle.actuation)) is not None:
+        log.actuators = actuation.names
+    with run_memory():  # the run's own solvers: nothing a run before it left in them (app.sim.fresh)
+        plant, controller, stepper = build_loop(cfg, reference)
     build_time = time.perf_counter() - build_start
     live = LiveConfig(cfg, controller, log)
 
@@ -176,6 +186,8 @@ def simulate(
     log = outcome.log if outcome.log.n == steps else outcome.log.truncated()
     if (v_c := ocean_current(cfg.current)) is not None:  # the current's share of the lumped disturbance
         log.tau_c[: log.n] = current_effect_series(VEHICLES[cfg.vehicle.params], log.x[: log.n], np.asarray(v_c))
+    if cfg.navigation.kind == "perfect":  # the controller knew the current: its estimate is the truth
+        log.v_c_hat[: log.n] = current_velocity(cfg.current.speed, cfg.current.heading)
     cfg = live.cfg
     events = sorted(outcome.events + live.events, key=lambda e: e.k)
     metrics = compute_metrics(log, cfg, events)

@@ -8,12 +8,13 @@ from app.report.figures import FIGURES
 
 COLUMNS = (
     "t,x,y,z,phi,theta,psi,u,v,w,p,q,r,x_d,y_d,z_d,"
-    + ",".join(f"{prefix}_{i}" for prefix in ("tau", "tau_cmd", "tau_d", "tau_d_hat", "nu_r") for i in range(1, 7))
+    + ",".join(f"{prefix}_{i}" for prefix in ("tau", "tau_cmd", "tau_d", "tau_d_hat", "nu_cmd") for i in range(1, 7))
     + ",theta_path,psi_path,w_H,station_distance,phase,iter_H,iter_S,solve_ms_H,solve_ms_S,step_ms,"
     + ",".join(f"eta_hat_{i}" for i in range(1, 7))
     + ","
     + ",".join(f"tau_c_{i}" for i in range(1, 7))
-    + ",usbl_fix_t"
+    + ",usbl_fix_t,"
+    + ",".join(f"{prefix}_{i}" for prefix in ("v_c_hat", "nav_sigma") for i in range(1, 4))
 ).split(",")
 
 
@@ -61,6 +62,12 @@ def test_bad_input_is_a_clear_error_and_nonzero_exit(tmp_path, capsys):
     assert "neither a preset" in capsys.readouterr().err
     assert main(["run", "case2", "--set", "Np", "--out", str(tmp_path)]) == 2
     assert "expected KEY=VALUE" in capsys.readouterr().err
+    assert main(["run", "case2", "--set", "disturbance.phases[6]=0.3", "--out", str(tmp_path)]) == 2
+    assert (
+        "disturbance.phases[6]: index 6 is out of range: 'disturbance.phases' has 6 entries" in capsys.readouterr().err
+    )
+    assert main(["run", "case2", "--set", "pmpc.Np[0]=3", "--out", str(tmp_path)]) == 2
+    assert "pmpc.Np[0]: 'pmpc.Np' is not a vector" in capsys.readouterr().err
     assert not any(tmp_path.iterdir()), "a refused run writes nothing"
 
 

@@ -191,7 +191,8 @@ REMUS_DOCK = replace(
         "up to 0.5 m/s (the crab's), heave below 0.1 m/s, increments within the actuators' authority, SMPC "
         "weights P1 = P2 = 1, the implicit FTTSMC and conditional anti-windup. Docked in 200 of 200 runs of a "
         "study over navigation seeds, disturbance phases and current headings, at most 15 mm off the axis "
-        "(docs/docking-study.md)."
+        "(docs/docking-study.md, made before the navigation of docs/navigation.md: the current known, "
+        "white sensor noise)."
     ),
     duration=70.0,
     initial=InitialConfig(eta0=(0.0, 0.0, 0.0, 0.0, 0.0, math.atan2(1.5, 8.0 * 0.1))),  # along the path at t = 0
@@ -211,6 +212,22 @@ REMUS_DOCK = replace(
     pmpc=replace(REMUS_SPIRAL_THRUSTERS.pmpc, sway_max=0.5, heading_reference="water"),
     allocator=AllocatorConfig(k_T1=4900, k_T2=5200, trigger="range", signal_range=30.0),
     fttsmc=REMUS_SPIRAL_THRUSTERS.fttsmc,
+)
+
+REMUS_DOCK_FINS = replace(
+    REMUS_DOCK,
+    name="remus-dock-fins",
+    description=(
+        "Beyond the paper: remus-dock on a REMUS 100's own actuators (vehicle.actuation = remus-fins, "
+        "docs/actuators.md): a propeller and four fins with Prestero's lift, angle limit and a servo rate, the "
+        "controller's force allocated to them, the plant given what they give. The controller, made for the "
+        "paper's fully actuated vehicle, does not dock: at 1.5 m/s the fins give 5 N of sway and 3.3 N m of yaw "
+        "against the 45 N and 30 N m it was tuned for; its yaw command flips between +-53 N m, the heading swings "
+        "away from the path (1.7 rad off its tangent at the median sample), the kinematic loop backs the vehicle "
+        "up (surge between -1.7 and 2.0 m/s) and it ends 100 m from the path, never reaching the entry plane. The "
+        "propeller's command is at its limit in 99.7 % of the samples, the fins' in 54-60 %."
+    ),
+    vehicle=replace(REMUS_DOCK.vehicle, actuation="remus-fins"),
 )
 
 CASE2_SMOOTH = replace(
@@ -240,5 +257,6 @@ PRESETS: dict[str, RunConfig] = {
         CASE2_SMOOTH,
         REMUS_SPIRAL_THRUSTERS,
         REMUS_DOCK,
+        REMUS_DOCK_FINS,
     )
 }

@@ -2,14 +2,14 @@
 
 A sample is composed of its components' sample functions: the weight allocator's choice of
 sub-problems, the kinematic MPCs with their warm starts (Remark 6) and the fallback chain of SPEC
-section 3 (app.control.subproblems), the observer (Eqs. 32-34), the velocity controller (FTTSMC,
-Eq. 41, or the baseline's SMC), the actuator limits and the plant (Eqs. 1-2); the ``mpc``
-baseline's NLP takes the place of both loops. An :class:`Evaluation` decides what the operations
-are: CasADi symbols traced into the native batch (app.control.fused) or into compiled stages cut
-at the solves (app.control.staged), or numbers, one call at a time (app.control.debug: where a
-breakpoint here stops). What differs per sample (a sub-problem skipped, a fallback whose
-predecessor succeeded) is a flag of the composition (``select`` for a choice, products with 0/1
-flags for the chain); the evaluation decides how to skip.
+section 3, the observer (Eqs. 32-34), the velocity controller (FTTSMC, Eq. 41, or the baseline's
+SMC), the actuator limits and the plant (Eqs. 1-2); the ``mpc`` baseline's NLP takes the place of
+both loops. The composition never evaluates anything itself: an :class:`Evaluation` traces it on
+CasADi symbols, whole into the native batch (app.control.fused: daqp, generated as C), or cut at
+its solves into a few compiled stages evaluated on numbers sample by sample, the solves between
+them reading the solvers' own statistics (app.control.staged). What differs per sample (a
+sub-problem skipped, a fallback whose predecessor succeeded) is a flag of the composition
+(``select`` for a choice, products with 0/1 flags for the chain); the evaluation decides how to skip.
 """
 
 from __future__ import annotations
@@ -22,13 +22,17 @@ from typing import NamedTuple, Protocol
 from app.control.arithmetic import Arithmetic, Value
 from app.control.layout import Layout
 from app.control.subproblems import WARM_START, Chain, SubProblem
+from app.sim.actuators import MAX_ACTUATORS
 from app.sim.navigation import NOISE
 
 State = Mapping[str, Value]  # what a sample carries to the next, by name (app.control.composition.carried)
 
-VECTORS = {"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_r": 6, "eta_hat": 6}  # a sample's record: its vectors,
-# its scalars (the allocator's among them) and its sub-problems' flags (app.control.subproblems.Chain.flags)
-SCALARS = ("w_H", "solve_ms_S", "solve_ms_H", "iter_S", "iter_H", "phase", "station_distance", "triggered", "usbl_fix")
+VECTORS = {"x": 12, "tau_cmd": 6, "tau": 6, "tau_d_hat": 6, "nu_cmd": 6, "eta_hat": 6, "v_c_hat": 3, "nav_sigma": 3}
+VECTORS.update(dict.fromkeys(("act_cmd", "act"), MAX_ACTUATORS))  # (the actuators', NaN under generalized forces)
+SCALARS = (  # a sample's record: its vectors, its scalars (the allocator's among them) and its sub-problems'
+    "w_H", "solve_ms_S", "solve_ms_H", "iter_S", "iter_H", "phase", "station_distance", "triggered", "usbl_fix",
+    "usbl_d2",
+)  # fmt: skip  # flags (app.control.subproblems.Chain.flags)
 
 
 class Solve(NamedTuple):
@@ -64,9 +68,12 @@ def inputs_layout(Np: int, navigation: bool) -> Layout:
 class Evaluation(Arithmetic, Protocol):
     """How a composition is evaluated (on CasADi symbols: app.control.fused, app.control.staged)."""
 
-    def solve(self, name: str, ran: Value, eta: Value, nu_prev: Value, p_ref: Value, nominal: Value) -> Solve:
+    def solve(
+        self, name: str, ran: Value, eta: Value, nu_prev: Value, p_ref: Value, nominal: Value, water: Value | None
+    ) -> Solve:
         """Kinematic MPC ``name`` where ``ran`` (skipped otherwise: a zero :class:`Solve`), warm started
-        from the state (Remark 6), its LTV prediction linearised around ``nominal``."""
+        from the state (Remark 6), its LTV prediction linearised around ``nominal``, its heading target
+        allowing for the current ``water`` (3,; None: as configured)."""
         ...
 
     def call(self, name: str, **inputs: Value) -> dict[str, Value]:
@@ -117,30 +124,30 @@ def _warm_started(
 
 
 class Kinematics(NamedTuple):
-    """A kinematics loop's outcome: the increment ``O`` (6,), the record of its solves (SMPC's, then
-    HMPC's with its fallbacks) and their warm starts carried on (Remark 6)."""
+    """A kinematics loop's outcome: the increment ``O`` (6,) and the record of its solves (SMPC's,
+    then HMPC's with its fallbacks)."""
 
     O: Value
     solve_ms: tuple[Value, Value]
     iterations: tuple[Value, Value]
     flags: dict[str, Value]
-    carried: dict[str, Value]
 
 
-def hard_chain(ev: Evaluation, shapes: Shapes, ran: Value, state: State, p_ref: Value, eta: Value) -> Kinematics:
+def hard_chain(
+    ev: Evaluation, shapes: Shapes, ran: Value, state: State, carried: dict[str, Value], p_ref: Value, seen: Seen
+) -> Kinematics:
     """HMPC (Eq. 27) where ``ran``; if it fails, the exact-penalty fallback (the soft form with the
     same bounds), then the same problem with the second solver (SPEC section 3); when every one
     fails, the increment is zero: the velocity is held. Under LTV the fallbacks linearise where
-    HMPC did. Their solve times and iterations add up. ``eta`` is the pose the controller sees
-    (:func:`navigated`)."""
+    HMPC did. Their solve times and iterations add up; their warm starts go into ``carried``. ``seen``
+    is what the controller sees (:func:`navigated`)."""
     link_ran = ran
     nu_prev = state["nu_prev"]
-    hmpc = shapes.chain.role("hard")
-    nominal = state[hmpc.warm[0]][: shapes.n_u[hmpc.name]]  # its shifted previous increments
-    O, solve_ms, iterations, flags, carried = ev.zeros(6), 0.0, 0.0, {}, {}
+    nominal = state["hmpc_x0"][: shapes.n_u["hmpc"]]
+    O, solve_ms, iterations, flags = ev.zeros(6), 0.0, 0.0, {}
     solves = []
     for row in shapes.chain.hard:
-        sol = ev.solve(row.name, link_ran, eta, nu_prev, p_ref, nominal)
+        sol = ev.solve(row.name, link_ran, seen.eta, nu_prev, p_ref, nominal, seen.water)
         carried.update(_warm_started(ev, row, shapes, link_ran, sol, state))
         flags[row.ran], flags[row.ok] = link_ran, sol.ok
         solve_ms, iterations = solve_ms + sol.solve_ms, iterations + sol.iterations
@@ -148,45 +155,54 @@ def hard_chain(ev: Evaluation, shapes: Shapes, ran: Value, state: State, p_ref: 
         link_ran = link_ran * (1 - sol.ok)  # the next link runs where this one ran and failed
     for sol in reversed(solves):  # the first that succeeded
         O = ev.select(sol.ok, sol.u0, O)
-    return Kinematics(O, (0.0, solve_ms), (0.0, iterations), flags, carried)
+    return Kinematics(O, (0.0, solve_ms), (0.0, iterations), flags)
 
 
-def allocate(ev: Evaluation, state: State, k: Value, position: Value) -> tuple[dict[str, Value], dict[str, Value]]:
+def allocate(ev: Evaluation, state: State, carried: dict[str, Value], k: Value, position: Value) -> dict[str, Value]:
     """The weight allocator at sample ``k`` (Eqs. 29-31, app.control.allocator) for the ``position`` the
     controller sees (3,): ``w_H``, the phase, the distance to the station and whether the range trigger
-    fired; and its trigger carried on."""
-    called = ev.call("allocator", k=k, k_T1=state["k_T1"], position=position)
-    out = {name: value[0] for name, value in called.items()}  # its outputs are scalars, of shape (1,) on numbers
-    phase = {"w_H": out["w_H"], "phase": out["phase"], "station_distance": out["distance"]}
-    return {**phase, "triggered": out["triggered"]}, {"k_T1": out["k_T1_next"]}
+    fired; its trigger carried on."""
+    out = {
+        name: value[0] for name, value in ev.call("allocator", k=k, k_T1=state["k_T1"], position=position).items()
+    }  # scalars, (1,) on numbers
+    carried["k_T1"] = out["k_T1_next"]
+    return {
+        "w_H": out["w_H"],
+        "phase": out["phase"],
+        "station_distance": out["distance"],
+        "triggered": out["triggered"],
+    }
 
 
-def pmpc(ev: Evaluation, shapes: Shapes, state: State, inputs: Inputs, eta: Value, w_H: Value) -> Kinematics:
-    """The PMPC (Eqs. 23-31) from the pose ``eta`` the controller sees: SMPC where ``w_H < 1``, HMPC
+def pmpc(
+    ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs, seen: Seen, w_H: Value
+) -> Kinematics:
+    """The PMPC (Eqs. 23-31) from what the controller sees (``seen``): SMPC where ``w_H < 1``, HMPC
     and its fallbacks where ``w_H > 0`` (Algorithm 1), blended ``O_p = w_S O_S + w_H O_H`` (Eq. 23;
     a failed SMPC holds its share)."""
-    s_ran, row = w_H < 1, shapes.chain.role("soft")
+    s_ran, row = w_H < 1, shapes.chain.by_name["smpc"]
     nu_prev = state["nu_prev"]
-    smpc = ev.solve(row.name, s_ran, eta, nu_prev, inputs.p_ref, state[row.warm[0]][: shapes.n_u[row.name]])
-    carried = _warm_started(ev, row, shapes, s_ran, smpc, state)
-    hard = hard_chain(ev, shapes, w_H > 0, state, inputs.p_ref, eta)
+    nominal = state["smpc_x0"][: shapes.n_u[row.name]]
+    smpc = ev.solve(row.name, s_ran, seen.eta, nu_prev, inputs.p_ref, nominal, seen.water)
+    carried.update(_warm_started(ev, row, shapes, s_ran, smpc, state))
+    hard = hard_chain(ev, shapes, w_H > 0, state, carried, inputs.p_ref, seen)
     O_S = ev.select(smpc.ok, smpc.u0, ev.zeros(6))
     O_p = (1 - w_H) * O_S + w_H * hard.O
     flags = {row.ran: s_ran, row.ok: smpc.ok, **hard.flags}
     solve_ms, iterations = (smpc.solve_ms, hard.solve_ms[1]), (smpc.iterations, hard.iterations[1])
-    return Kinematics(O_p, solve_ms, iterations, flags, {**carried, **hard.carried})
+    return Kinematics(O_p, solve_ms, iterations, flags)
 
 
 def pmpc_fttsmc_sample(
     ev: Evaluation, shapes: Shapes, state: State, inputs: Inputs
 ) -> tuple[dict[str, Value], dict[str, Value]]:
     """One sample of the PMPC-FTTSMC and the plant: ``(carried state, record)``."""
-    eta_hat, fix, carried = navigated(ev, shapes, state, inputs)
-    phase, trigger = allocate(ev, state, inputs.k, eta_hat[:3])
+    carried: dict[str, Value] = {}
+    seen = navigated(ev, shapes, state, carried, inputs)
+    phase = {**allocate(ev, state, carried, inputs.k, seen.eta[:3]), **seen.scalars}
     w_H = phase["w_H"]
-    kin = pmpc(ev, shapes, state, inputs, eta_hat, w_H)
-    carried.update({**trigger, **kin.carried})
-    nu, nu_prev = state["x"][6:], state["nu_prev"]
+    kin = pmpc(ev, shapes, state, carried, inputs, seen, w_H)
+    nu, nu_prev = seen.nu, state["nu_prev"]
     nu_r, nu_r_dot = _reference(shapes, state, kin.O)
     if shapes.observer:
         out = ev.call(
@@ -202,9 +218,9 @@ def pmpc_fttsmc_sample(
         int_e=state["int_e"], int_sig=state["int_sig"], tau_max=inputs.tau_max,
     )  # fmt: skip
     carried.update({"int_e": out["int_e_next"], "int_sig": out["int_sig_next"]})
-    vectors, x_next = _actuated(ev, state, inputs, out["tau"], tau_d_hat, nu_r, eta_hat)
-    carried.update({"x": x_next, "nu_prev": nu, "tau_prev": vectors["tau"]})  # the observer's: the force applied
-    return carried, _record(ev, {**vectors, **phase, "usbl_fix": fix}, kin, w_H < 1, w_H > 0, w_H)
+    record = _actuated(ev, state, carried, inputs, out["tau"], tau_d_hat, nu_r, seen)
+    carried.update({"nu_prev": nu, "tau_prev": record["tau"]})  # the observer's input: the force applied
+    return carried, _record(ev, {**record, **phase}, kin, w_H < 1, w_H > 0, w_H)
 
 
 def mpc_smc_sample(
@@ -213,16 +229,18 @@ def mpc_smc_sample(
     """One sample of the MPC-SMC baseline (SPEC section 5) and the plant: HMPC and its fallbacks on
     every sample, ``nu_r = nu(k-1) + O_H`` (Eq. 37), the SMC, no observer (``tau_d_hat`` NaN); the hard
     bounds those of the phase (app.control.phase_bounds)."""
-    eta_hat, fix, carried = navigated(ev, shapes, state, inputs)
-    phase, trigger = allocate(ev, state, inputs.k, eta_hat[:3])
+    carried: dict[str, Value] = {}
+    seen = navigated(ev, shapes, state, carried, inputs)
+    phase = {**allocate(ev, state, carried, inputs.k, seen.eta[:3]), **seen.scalars}
     ev.call("bounds", docking=phase["phase"] > 0)
-    kin = hard_chain(ev, shapes, 1, state, inputs.p_ref, eta_hat)
+    hard = hard_chain(ev, shapes, 1, state, carried, inputs.p_ref, seen)
+    kin = hard
     nu_r, nu_r_dot = _reference(shapes, state, kin.O)
-    out = ev.call("smc", nu=state["x"][6:], nu_r=nu_r, nu_r_dot=nu_r_dot, int_e=state["int_e"])
+    out = ev.call("smc", nu=seen.nu, nu_r=nu_r, nu_r_dot=nu_r_dot, int_e=state["int_e"])
+    carried.update({"int_e": out["int_e_next"], "nu_prev": seen.nu})
     no_estimate = ev.zeros(6) + math.nan
-    vectors, x_next = _actuated(ev, state, inputs, out["tau"], no_estimate, nu_r, eta_hat)
-    carried.update({**trigger, **kin.carried, "int_e": out["int_e_next"], "nu_prev": state["x"][6:], "x": x_next})
-    return carried, _record(ev, {**vectors, **phase, "usbl_fix": fix}, kin, 0, 1, 1.0)
+    vectors = _actuated(ev, state, carried, inputs, out["tau"], no_estimate, nu_r, seen)
+    return carried, _record(ev, {**vectors, **phase}, kin, 0, 1, 1.0)
 
 
 def nmpc_sample(
@@ -231,24 +249,44 @@ def nmpc_sample(
     """One sample of the traditional MPC baseline (SPEC section 5) and the plant: the forces of one
     NLP over the vehicle model (app.control.nmpc; numbers only), no observer, no weight (the allocator
     only says the phase, whose hard bounds the NLP holds); it sees the true pose."""
-    phase, trigger = allocate(ev, state, inputs.k, state["x"][:3])
+    carried: dict[str, Value] = {}
+    truth = _truth(ev, state)
+    phase = {**allocate(ev, state, carried, inputs.k, state["x"][:3]), **truth.scalars}
     ev.call("bounds", docking=phase["phase"] > 0)
     out = ev.call("nmpc", x=state["x"], p_ref=inputs.p_ref)
     nan = math.nan
     no_estimate = ev.zeros(6) + nan
-    kin = Kinematics(ev.zeros(6), (nan, out["solve_ms"]), (nan, out["iterations"]), {}, {})
-    vectors, x_next = _actuated(ev, state, inputs, out["tau"], no_estimate, out["nu_r"], state["x"][:6])
-    return {**trigger, "x": x_next}, _record(ev, {**vectors, **phase, "usbl_fix": nan}, kin, 0, 1, nan)
+    kin = Kinematics(ev.zeros(6), (nan, out["solve_ms"]), (nan, out["iterations"]), {})
+    vectors = _actuated(ev, state, carried, inputs, out["tau"], no_estimate, out["nu_r"], truth)
+    return carried, _record(ev, {**vectors, **phase}, kin, 0, 1, nan)
 
 
-def navigated(ev: Evaluation, shapes: Shapes, state: State, inputs: Inputs) -> tuple[Value, Value, dict[str, Value]]:
-    """The pose the controller sees at this sample (6,): the true one, or the acoustic navigation's
-    estimate (app.sim.navigation); whether a USBL fix was applied at this sample (1/0; NaN under
-    perfect navigation); and the navigation's state carried on."""
+class Seen(NamedTuple):
+    """What the controller sees at a sample (:func:`navigated`)."""
+
+    eta: Value  # the pose (6,)
+    nu: Value  # the body velocity (6,)
+    water: Value | None  # the current its heading target allows for (3,; None: the configured one)
+    v_c_hat: Value  # the current's estimate (3,; NaN under perfect navigation: the record is filled with the truth)
+    sigma: Value  # the position estimate's 1-sigma per axis (3,; zero under perfect navigation)
+    scalars: dict[str, Value]  # usbl_fix (app.sim.navigation's codes; NaN: perfect) and usbl_d2 (NaN: no fix)
+
+
+def _truth(ev: Evaluation, state: State) -> Seen:
+    """Perfect navigation: the true pose and velocity, the configured current."""
+    nan = math.nan
+    return Seen(state["x"][:6], state["x"][6:], None, ev.zeros(3) + nan, ev.zeros(3), {"usbl_fix": nan, "usbl_d2": nan})
+
+
+def navigated(ev: Evaluation, shapes: Shapes, state: State, carried: dict[str, Value], inputs: Inputs) -> Seen:
+    """What the controller sees at this sample: the truth, or the acoustic navigation's estimates
+    (app.sim.navigation), whose state goes into ``carried``."""
     if not shapes.navigation:
-        return state["x"][:6], math.nan, {}
+        return _truth(ev, state)
     out = ev.call("navigation", x=state["x"], noise=inputs.nav, nav=state["nav"])
-    return out["eta_hat"], out["fix"][0], {"nav": out["nav_next"]}
+    carried["nav"] = out["nav_next"]
+    scalars = {"usbl_fix": out["fix"][0], "usbl_d2": out["d2"][0]}
+    return Seen(out["eta_hat"], out["nu_hat"], out["water"], out["v_c_hat"], out["sigma"], scalars)
 
 
 def _reference(shapes: Shapes, state: State, O: Value) -> tuple[Value, Value]:
@@ -257,14 +295,32 @@ def _reference(shapes: Shapes, state: State, O: Value) -> tuple[Value, Value]:
 
 
 def _actuated(
-    ev: Evaluation, state: State, inputs: Inputs, tau_cmd: Value, tau_d_hat: Value, nu_r: Value, eta_hat: Value
-) -> tuple[dict[str, Value], Value]:
-    """The actuators (``vehicle.tau_max``) and the plant over the sample (Eqs. 1-2): the record's
-    vectors (``eta_hat`` the pose the controller saw) and the plant's next state."""
+    ev: Evaluation,
+    state: State,
+    carried: dict[str, Value],
+    inputs: Inputs,
+    tau_cmd: Value,
+    tau_d_hat: Value,
+    nu_cmd: Value,
+    seen: Seen,
+) -> dict[str, Value]:
+    """The actuators and the plant over the sample (Eqs. 1-2): the state carried on; the record's
+    vectors (``nu_cmd`` the velocity commanded, ``seen`` what the controller saw). The actuators are
+    the command clipped per axis at ``vehicle.tau_max``, or, where their state is carried
+    (``vehicle.actuation``), the propeller, fins and thrusters the command is allocated to
+    (app.sim.actuators): the plant gets what they give."""
     x = state["x"]
-    tau = ev.clip(tau_cmd, inputs.tau_max)
+    if "act" in state:
+        out = ev.call("actuators", act=state["act"], tau_cmd=tau_cmd, x=x)
+        tau, act_cmd, act = out["tau"], out["act_cmd"], out["act_record"]
+        carried["act"] = out["act_next"]
+    else:
+        tau = ev.clip(tau_cmd, inputs.tau_max)
+        act_cmd = act = ev.zeros(MAX_ACTUATORS) + math.nan
     x_next = ev.call("plant", x=x, tau=tau, tau_d=inputs.tau_d)["x_next"]
-    return {"x": x, "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_r": nu_r, "eta_hat": eta_hat}, x_next
+    carried["x"] = x_next
+    vectors = {"x": x, "tau_cmd": tau_cmd, "tau": tau, "tau_d_hat": tau_d_hat, "nu_cmd": nu_cmd, "eta_hat": seen.eta}
+    return {**vectors, "v_c_hat": seen.v_c_hat, "nav_sigma": seen.sigma, "act_cmd": act_cmd, "act": act}
 
 
 def _record(

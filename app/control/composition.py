@@ -23,7 +23,7 @@ from app.control.mpc import KinematicMPC
 from app.control.subproblems import Chain
 from app.messages import Event
 from app.sim.compiled import can_compile
-from app.sim.navigation import Navigation
+from app.sim.navigation import REPLY_LOST, Navigation
 from app.sim.plant import Plant
 from app.sim.runner import RunLog, diverged
 
@@ -107,7 +107,8 @@ def shapes(controller: Composed) -> Shapes:
 def carried(controller: Composed, plant: Plant) -> dict[str, NDArray[np.float64]]:
     """The loop's carried state: the plant's, the controller's and its navigation's arrays, by name."""
     navigation = controller.blocks.get("navigation")
-    return {"x": plant.x, **controller.carried(), **(navigation.state if isinstance(navigation, Navigation) else {})}
+    nav = navigation.state if isinstance(navigation, Navigation) else {}
+    return {"x": plant.x, **controller.carried(), **nav, **(plant.actuators.state if plant.actuators else {})}
 
 
 # The events a loop records beside its sub-problems' (app.control.subproblems), kind: meaning
@@ -180,7 +181,7 @@ class Loop:
                 records[k - start] = record
                 self.carry[:] = carry_next
                 done = k + 1
-                if status is not None or record[self.column["triggered"]]:
+                if status is not None or record[self.column["triggered"]] or record[self.column["usbl_fix"]] < 0:
                     self.record_events(k, record[None, :], status or {})
                 if diverged(x):
                     return
@@ -214,8 +215,16 @@ class Loop:
 
     def record_events(self, first: int, records: NDArray[np.float64], status: Mapping[str, str]) -> None:
         """The events of samples ``first ..`` from their ``records`` (:attr:`record`'s columns): where the range
-        trigger fired, and where a sub-problem ran and failed (with its solver's ``status``)."""
+        trigger fired, where a USBL fix was rejected or its reply lost, and where a sub-problem ran and
+        failed (with its solver's ``status``)."""
         ctrl, column = self.controller, self.column
+        for j in np.flatnonzero(records[:, column["usbl_fix"]] < 0):  # NaN (perfect navigation) compares false
+            k, d2 = first + int(j), records[j, column["usbl_d2"]]
+            if records[j, column["usbl_fix"]] == REPLY_LOST:
+                ctrl.events.append(Event(k, k * ctrl.T, "usbl_reply_lost", "USBL ping's reply lost (dropout)"))
+            else:
+                detail = f"USBL fix rejected: squared Mahalanobis distance {d2:.1f} beyond the gate"
+                ctrl.events.append(Event(k, k * ctrl.T, "usbl_fix_rejected", detail))
         for j in np.flatnonzero(records[:, column["triggered"]]):
             k, distance = first + int(j), records[j, column["station_distance"]]
             detail = f"entered the signal range {distance:.3f} m from the docking station; transition starts"
@@ -235,6 +244,7 @@ class Loop:
         ctrl = self.controller
         pieces = [mpc.solver.fn for mpc in ctrl.mpcs.values()] + [self.plant.buffer.fn]
         pieces += [block.buffer.fn for block in blocks(ctrl).values()]
+        pieces += [self.plant.actuators.buffer.fn] if self.plant.actuators else []
         return (
             kind,
             ctrl.name,
@@ -249,8 +259,14 @@ class Loop:
         )
 
 
+def plant_blocks(plant: Plant) -> dict[str, Block]:
+    """The vehicle's blocks besides its dynamics a composition calls: its actuators, if modelled."""
+    return {"actuators": plant.actuators} if plant.actuators else {}
+
+
 def block_parameters(controller: Composed, plant: Plant) -> dict[str, NDArray[np.float64]]:
-    """The parameter arrays of the controller's blocks with buffers and of the plant (its current), by
+    """The parameter arrays of the controller's blocks with buffers and of the plant (its current; its
+    actuators' read the same array), by
     ``<block>_<input>``."""
-    named: dict[str, Block] = {**blocks(controller), "plant": plant}
+    named: dict[str, Block] = {**blocks(controller), "plant": plant, **plant_blocks(plant)}
     return {f"{name}_{key}": a for name, block in named.items() for key, a in block.parameters.items()}

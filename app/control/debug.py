@@ -41,7 +41,9 @@ class NumberEvaluation(Numbers):
         self.status: dict[str, str] = {}  # each sub-problem's solver's word at this sample, where it ran
         self.failed = False  # whether a sub-problem ran and failed
 
-    def solve(self, name: str, ran: ca.DM, eta: ca.DM, nu_prev: ca.DM, p_ref: ca.DM, nominal: ca.DM) -> Solve:
+    def solve(
+        self, name: str, ran: ca.DM, eta: ca.DM, nu_prev: ca.DM, p_ref: ca.DM, nominal: ca.DM, water: ca.DM | None
+    ) -> Solve:
         mpc = self.mpcs[name]
         if not float(ran):
             zero = ca.DM(0)
@@ -49,8 +51,9 @@ class NumberEvaluation(Numbers):
         carried = self.chain.by_name[name].carried(mpc.warm_start)
         for key, buffer in carried.items():
             buffer[:] = _numbers(self.state[key])
+        estimated = None if water is None else _numbers(water)  # the navigation's current (None: as configured)
         ok, self.status[name], iterations, solve_ms = mpc.evaluate(
-            _numbers(eta), _numbers(nu_prev), _numbers(p_ref), _numbers(nominal)
+            _numbers(eta), _numbers(nu_prev), _numbers(p_ref), _numbers(nominal), estimated
         )
         self.failed = self.failed or not ok
         x, lam_x, lam_g = (ca.DM(a) for a in mpc.solution)  # copies: the solver reuses its buffers

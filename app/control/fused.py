@@ -1,21 +1,31 @@
 """The closed loop of a composed controller as one native call per batch of samples (``solver.fused``,
 daqp only).
 
-The sample is Algorithm 1 (app.control.algorithm1) traced on symbols (``Loop.trace_sample``) around
-the same compiled pieces and QP solvers as the step-by-step evaluation (app.control.staged);
-sub-problems that do not run are skipped (``Function.conditional``). Warm starts (Remark 6) and
-every other state travel in one carried vector; gains, weights and bounds are read in place from
-the components' arrays, so a live edit applies from the next batch (the runner ends a batch at
-every callback sample).
+The sample is Algorithm 1 as composed once (app.control.algorithm1) and evaluated here on symbols:
+the weight allocator's choice of sub-problems, SMPC and HMPC with the exact-penalty fallback chain
+(SPEC section 3), the observer (Eq. 32-34), the FTTSMC (Eq. 41), the actuator limits and the plant
+(Eqs. 1-2), around the same compiled pieces and QP solvers as the step-by-step evaluation
+(app.control.staged). Sub-problems that do not run are skipped (``Function.conditional``). Warm
+starts (Remark 6) and every other state travel in one carried vector, loaded from the components'
+arrays and stored back into them; gains, weights and bounds are read in place from the
+components' own arrays, so a live edit applies from the next batch, which starts right after the
+callback that brought it (the runner ends a batch at every callback sample).
 
 :data:`BATCH` samples are chained in one function, generated as C with daqp and linked against the
-pieces' libraries (app.sim.compiled). The backup sub-problem's solver (qpOASES) cannot be
-generated: the native batch reports a sample that needs it, and the batch is run again sample by
-sample in CasADi's virtual machine with the whole chain (also the path without a C compiler).
-Each solve is timed inside the graph (app.sim.clock; NaN where nothing can be compiled); its
-success is daqp's bound test on every solver here (app.control.subproblems.success_rule), so a
-backup solve could part from the step-by-step one where qpOASES' own status disagrees (none in
-the tests). tests/control/test_fused.py holds the two evaluations to the bit, live edits included.
+pieces' libraries (app.sim.compiled). The last link of the fallback chain, the second QP solver
+(qpOASES), cannot be generated: the native batch reports a sample that needs it, and the batch
+is run again sample by sample in CasADi's virtual machine with the whole chain, which is also the
+path without a C compiler and the one that locates a sample whose evaluation raised. That sample
+function is the run's own, built on its own solvers when the run first needs it (app.sim.fresh);
+the native batch's daqp keeps nothing between calls.
+
+Each solve is timed inside the graph (app.sim.clock: the solver's own call, without the Python
+around it that the step-by-step evaluation times as well; NaN where nothing can be compiled), and
+``step_ms`` is the batch's wall time per sample; daqp reports no iterations on either path. The
+success of a solve is daqp's bound test (app.control.mpc.feasible) on every solver here; step by
+step, qpOASES' own status decides instead, so the two could part on a sample where they disagree
+(none in the tests). tests/control/test_fused.py holds the two evaluations to 1e-9 (they agree to
+the bit), live edits included.
 """
 
 from __future__ import annotations
@@ -36,12 +46,13 @@ from app.control.composition import (
     Loop,
     OnNumbers,
     block_parameters,
+    plant_blocks,
 )
 from app.control.mpc import KinematicMPC, feasible
 from app.sim.buffered import BufferedFunction
 from app.sim.cache import CACHE
 from app.sim.clock import native_clock
-from app.sim.compiled import compiled
+from app.sim.compiled import casadi_graphs, compiled
 from app.sim.plant import Plant
 from app.sim.runner import RunLog, diverged
 
@@ -70,18 +81,24 @@ class SymbolicEvaluation(Symbols):
         with_backup: bool,
     ) -> None:
         self.mpcs, self.chain = controller.mpcs, controller.chain
-        self.blocks = {**controller.blocks, "plant": plant}
+        self.blocks = {**controller.blocks, "plant": plant, **plant_blocks(plant)}
         self.symbols, self.state, self.clock, self.with_backup = symbols, state, clock, with_backup
 
-    def solve(self, name: str, ran: ca.MX, eta: ca.MX, nu_prev: ca.MX, p_ref: ca.MX, nominal: ca.MX) -> Solve:
+    def solve(
+        self, name: str, ran: ca.MX, eta: ca.MX, nu_prev: ca.MX, p_ref: ca.MX, nominal: ca.MX, water: ca.MX | None
+    ) -> Solve:
         mpc, row = self.mpcs[name], self.chain.by_name[name]
         if row.role == "backup" and not self.with_backup:
             zero = ca.MX(0)
             return Solve(self.zeros(mpc.n_x), self.zeros(mpc.n_x), self.zeros(mpc.n_g), zero, zero, zero, self.zeros(6))
-        block = ca.Function.conditional(f"{name}_if", _solve_block(mpc, f"{name}_block", self.clock))
+        solver = mpc.solver.evaluates if self.with_backup else mpc.solver.fn  # the VM's: the run's own
+        block = ca.Function.conditional(
+            f"{name}_if", _solve_block(mpc, solver, f"{name}_block", self.clock, water is not None)
+        )
         warm = [self.state[key] for key in row.warm]
         arrays = [self.symbols[f"{name}_{key}"] for key in MPC_ARRAYS]
-        x, lam_x, lam_g, ok, solve_ms, iterations = block(ran, eta, nu_prev, p_ref, nominal, *arrays, *warm)
+        estimated = [] if water is None else [water]  # the navigation's current (navigation only)
+        x, lam_x, lam_g, ok, solve_ms, iterations = block(ran, eta, nu_prev, p_ref, nominal, *estimated, *arrays, *warm)
         return Solve(x, lam_x, lam_g, ok, solve_ms, iterations, x[:6])
 
     def where(self, condition: ca.MX, changes: Callable[[], dict[str, ca.MX]]) -> dict[str, ca.MX]:
@@ -97,19 +114,21 @@ class SymbolicEvaluation(Symbols):
         return {key: ca.vec(value) for key, value in out.items()}
 
 
-def _solve_block(mpc: KinematicMPC, label: str, clock: ca.Function | None) -> ca.Function:
-    """``(eta, nu_prev, p_ref, nominal, p, lbx, ubx, lbg, ubg, x0, lam_x0, lam_g0) -> (x, lam_x, lam_g,
-    ok, solve_ms, iterations)``: one sub-problem's solve, its success daqp's bound test
-    (app.control.mpc.feasible), its wall time read by ``clock`` (NaN without one); daqp reports no
-    iterations."""
-    fn = mpc.solver.fn
+def _solve_block(
+    mpc: KinematicMPC, fn: ca.Function, label: str, clock: ca.Function | None, estimated: bool
+) -> ca.Function:
+    """``(eta, nu_prev, p_ref, nominal, [water,] p, lbx, ubx, lbg, ubg, x0, lam_x0, lam_g0) -> (x, lam_x,
+    lam_g, ok, solve_ms, iterations)``: one sub-problem's solve by its solver function ``fn``, its success
+    daqp's bound test (app.control.mpc.feasible), its wall time read by ``clock`` (NaN without one); daqp
+    reports no iterations. ``estimated``: the heading target's current is an input (the navigation's estimate)."""
     eta, nu_prev, nominal = ca.MX.sym("eta", 6), ca.MX.sym("nu_prev", 6), ca.MX.sym("nominal", 6 * mpc.Nc)
     p_ref = ca.MX.sym("p_ref", 3 * mpc.Np)
     p_buf = ca.MX.sym("p", mpc.n_p)
     lbx, ubx = ca.MX.sym("lbx", mpc.n_x), ca.MX.sym("ubx", mpc.n_x)
     lbg, ubg = ca.MX.sym("lbg", mpc.n_g), ca.MX.sym("ubg", mpc.n_g)
     x0, lam_x0, lam_g0 = ca.MX.sym("x0", mpc.n_x), ca.MX.sym("lam_x0", mpc.n_x), ca.MX.sym("lam_g0", mpc.n_g)
-    p = mpc.fill_parameters(ca.MX(p_buf), eta, nu_prev, p_ref, nominal)
+    water = [ca.MX.sym("water", 3)] if estimated else []
+    p = mpc.fill_parameters(ca.MX(p_buf), eta, nu_prev, p_ref, nominal, *water)
     if clock is not None:  # read before the solve (it takes the passed-through p[0]) and after (x[0])
         started, p_first = clock(p[0])
         p = ca.vertcat(p_first, p[1:])
@@ -120,7 +139,7 @@ def _solve_block(mpc: KinematicMPC, label: str, clock: ca.Function | None) -> ca
         x, solve_ms = ca.vertcat(x_first, x[1:]), 1e3 * (ended - started)
     else:
         solve_ms = ca.MX(math.nan)
-    inputs = [eta, nu_prev, p_ref, nominal, p_buf, lbx, ubx, lbg, ubg, x0, lam_x0, lam_g0]
+    inputs = [eta, nu_prev, p_ref, nominal, *water, p_buf, lbx, ubx, lbg, ubg, x0, lam_x0, lam_g0]
     outputs = [x, sol["lam_x"], sol["lam_g"], feasible(sol["violation"]), solve_ms, ca.MX(math.nan)]
     return ca.Function(label, inputs, outputs)
 
@@ -142,33 +161,39 @@ class FusedStep(Loop):
         self._backups = [self.column[row.ran] for row in chain if row.role == "backup"]  # run in the VM (_run)
         # what the batch knows of a failed solve: that it failed the bound test (app.control.mpc.feasible)
         self._status = {row.name: f"infeasible ({controller.mpcs[row.name].solver_name})" for row in chain}
-        exact_fn, fast_fn = self._functions()
-        self._exact = BufferedFunction(exact_fn)
-        self._fast = BufferedFunction(fast_fn) if fast_fn.class_name() == "External" else None
-        for call in (self._exact, self._fast):
-            if call is None:
-                continue
-            for name, array in self.parameters.items():
-                call.bind_input(name, array)
-            call.inputs["tau_max"][:] = self.tau_max
+        fast_fn = CACHE.get_or_build(self.graph_key("fused", self.clock is not None), self._native_function)
+        self._fast = self._bound(fast_fn) if fast_fn.class_name() == "External" else None
+        self._exact: BufferedFunction | None = None  # the sample in the virtual machine, once needed (_in_vm)
+
+    def _bound(self, fn: ca.Function) -> BufferedFunction:
+        """A batch function with buffers, its parameters read in place."""
+        call = BufferedFunction(fn)
+        for name, array in self.parameters.items():
+            call.bind_input(name, array)
+        call.inputs["tau_max"][:] = self.tau_max
+        return call
 
     @property
     def native(self) -> bool:
         """Whether batches run as generated C (otherwise in CasADi's virtual machine)."""
         return self._fast is not None
 
-    def _functions(self) -> tuple[ca.Function, ca.Function]:
-        """The batch with the whole fallback chain (virtual machine) and the native batch without its
-        last link; kept in the process's cache (app.sim.cache) for each graph (Loop.graph_key)."""
-        key = self.graph_key("fused", self.clock is not None)
+    def _native_function(self) -> ca.Function:
+        """The native batch without the fallback chain's last link (the graph where nothing can be
+        compiled); kept in the process's cache (app.sim.cache) for each graph (Loop.graph_key)."""
+        symbols = {name: ca.MX.sym(name, a.size) for name, a in self.parameters.items()}
+        return compiled(self._batch_function(self._sample_function(symbols, with_backup=False), symbols))
 
-        def build() -> tuple[ca.Function, ca.Function]:
-            symbols = {name: ca.MX.sym(name, a.size) for name, a in self.parameters.items()}
-            exact = self._batch_function(self._sample_function(symbols, with_backup=True), symbols)
-            fast = compiled(self._batch_function(self._sample_function(symbols, with_backup=False), symbols))
-            return exact, fast
-
-        return CACHE.get_or_build(key, build)
+    def _in_vm(self) -> BufferedFunction:
+        """One sample with the whole fallback chain in CasADi's virtual machine, on this run's own
+        solvers (their buffers' ``evaluates``, app.sim.fresh: the qpOASES backup hot starts from this
+        run's solves only); built when the run first needs it (about 30 ms)."""
+        if self._exact is None:
+            with casadi_graphs():
+                symbols = {name: ca.MX.sym(name, a.size) for name, a in self.parameters.items()}
+                sample = self._sample_function(symbols, with_backup=True)
+                self._exact = self._bound(self._batch_function(sample, symbols, size=1))
+        return self._exact
 
     def _sample_function(self, symbols: dict[str, ca.MX], with_backup: bool) -> ca.Function:
         """``(carry, p_ref, tau_d, k, tau_max, nav, *parameters) -> (carry', record)``: the controller's
@@ -179,21 +204,21 @@ class FusedStep(Loop):
         finals = self.trace_sample(ev, state, Inputs(**inputs))
         return ca.Function("fused_sample", [carry_in, *inputs.values(), *symbols.values()], list(finals))
 
-    def _batch_function(self, sample: ca.Function, symbols: dict[str, ca.MX]) -> ca.Function:
-        """``BATCH`` samples chained: ``(carry, reference, tau_d, k, n, tau_max, nav, *parameters) ->
+    def _batch_function(self, sample: ca.Function, symbols: dict[str, ca.MX], size: int = BATCH) -> ca.Function:
+        """``size`` samples chained: ``(carry, reference, tau_d, k, n, tau_max, nav, *parameters) ->
         (carry after n samples, records)``; sample ``j`` (number ``k + j``) runs if ``j < n``, on the
-        reference rows ``j + 1 .. j + Np`` of the window (``(BATCH + Np, 3)`` row-major)."""
+        reference rows ``j + 1 .. j + Np`` of the window (``(size + Np, 3)`` row-major)."""
         Np = self.controller.Np
         carry_in = ca.MX.sym("carry", self.layout.size)
-        window, tau_d = ca.MX.sym("reference", 3, BATCH + Np), ca.MX.sym("tau_d", 6, BATCH)
-        nav = ca.MX.sym("nav", self.inputs.parts["nav"].size, BATCH)
+        window, tau_d = ca.MX.sym("reference", 3, size + Np), ca.MX.sym("tau_d", 6, size)
+        nav = ca.MX.sym("nav", self.inputs.parts["nav"].size, size)
         k, n, tau_max = ca.MX.sym("k"), ca.MX.sym("n"), ca.MX.sym("tau_max", 6)
         parameters = list(symbols.values())
         passed = sample.mx_in()
         skip = ca.Function("skip_sample", passed, [passed[0], ca.MX.zeros(self.record.size)])
         maybe = ca.Function.conditional("maybe_sample", [skip], sample)  # 0: skip; otherwise the sample
         carry, records = carry_in, []
-        for j in range(BATCH):
+        for j in range(size):
             p_ref = ca.vec(window[:, j + 1 : j + 1 + Np])
             carry, record = maybe(j < n, carry, p_ref, tau_d[:, j], k + j, tau_max, nav[:, j], *parameters)
             records.append(record)
@@ -232,12 +257,12 @@ class FusedStep(Loop):
         rows = []
         for k in range(first, first + n):
             try:
-                rows.append(self._call(self._exact, k, 1, log).copy())  # the buffer is reused
+                rows.append(self._call(self._in_vm(), k, 1, log).copy())  # the buffer is reused
             except RuntimeError:
                 if rows:
                     self._store(first, np.vstack(rows), log, math.nan)
                 raise
-            self.carry[:] = self._exact.outputs["carry_next"]
+            self.carry[:] = self._in_vm().outputs["carry_next"]
         return np.vstack(rows)
 
     def _call(self, call: BufferedFunction, first: int, n: int, log: RunLog) -> NDArray[np.float64]:
@@ -252,7 +277,7 @@ class FusedStep(Loop):
         inputs["k"][0] = first
         inputs["n"][0] = n
         call()
-        return call.outputs["records"].reshape(BATCH, self.record.size)[:n]
+        return call.outputs["records"].reshape(-1, self.record.size)[:n]
 
     def _store(self, first: int, records: NDArray[np.float64], log: RunLog, step_ms: float) -> int:
         """Rows ``first ..`` of ``log`` and the plant's state from ``records``, up to and including

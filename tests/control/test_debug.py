@@ -36,7 +36,7 @@ def test_the_debug_evaluation_logs_the_compiled_numbers_to_the_bit(preset, overr
     debug = simulate(load_config(preset, {**overrides, **DEBUG}))
     assert compiled.status == debug.status == "succeeded", (compiled.reason, debug.reason)
     assert compiled.log.n == debug.log.n
-    for name in ("x", "tau", "tau_cmd", "tau_d_hat", "nu_r", "eta_hat"):
+    for name in ("x", "tau", "tau_cmd", "tau_d_hat", "nu_cmd", "eta_hat", "v_c_hat", "nav_sigma"):
         a, b = getattr(compiled.log, name), getattr(debug.log, name)
         assert np.array_equal(a, b, equal_nan=True), f"{name} differs by {np.nanmax(np.abs(a - b)):.2e}"
     assert np.array_equal(compiled.log.phase, debug.log.phase)
@@ -50,9 +50,9 @@ def test_a_breakpoint_in_algorithm1_stops_in_every_sample_on_numbers(monkeypatch
     seen = []
     hard_chain = algorithm1.hard_chain
 
-    def spy(ev, shapes, ran, state, p_ref, eta):
-        seen.append(eta)
-        return hard_chain(ev, shapes, ran, state, p_ref, eta)
+    def spy(ev, shapes, ran, state, carried, p_ref, sees):
+        seen.append(sees.eta)
+        return hard_chain(ev, shapes, ran, state, carried, p_ref, sees)
 
     monkeypatch.setattr(algorithm1, "hard_chain", spy)
     run = simulate(load_config("case2", {**DEBUG, "duration": 0.05}))

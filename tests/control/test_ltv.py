@@ -174,7 +174,7 @@ class _ScriptedSolves(Numbers):
         self.success = success
         self.nominals: dict[str, object] = {}
 
-    def solve(self, name, ran, eta, nu_prev, p_ref, nominal):
+    def solve(self, name, ran, eta, nu_prev, p_ref, nominal, water):
         if not ran:
             return Solve(self.zeros(6 * Nc), self.zeros(6 * Nc), self.zeros(1), False, 0.0, 0.0, self.zeros(6))
         self.nominals[name] = nominal
@@ -195,7 +195,8 @@ def _hard_chain(success: dict[str, bool]) -> tuple[algorithm1.Kinematics, _Scrip
     for row in PMPC_CHAIN.hard:
         state.update(row.carried({"x0": np.full(6 * Nc, 0.5), "lam_x0": np.zeros(6 * Nc), "lam_g0": np.zeros(1)}))
     shapes = algorithm1.Shapes(PMPC_CHAIN, n_u=dict.fromkeys(PMPC_CHAIN.by_name, 6 * Nc), T=T, observer=False)
-    return algorithm1.hard_chain(ev, shapes, True, state, np.zeros(3 * Np), state["x"][:6]), ev
+    seen = algorithm1.Seen(state["x"][:6], state["x"][6:], None, np.zeros(3), np.zeros(3), {})  # perfect navigation
+    return algorithm1.hard_chain(ev, shapes, True, state, {}, np.zeros(3 * Np), seen), ev
 
 
 def _events(out: algorithm1.Kinematics) -> list[str]:
