@@ -81,9 +81,9 @@ def test_a_live_edit_applies_from_the_next_sample_in_both_loops():
 
 def test_fused_applies_where_it_can_and_on_requires_it():
     assert load_config("case2").fused, "auto, the default, runs pmpc-fttsmc with daqp as native batches"
-    for other in ({"solver.name": "ipopt"}, {"controller": "mpc-smc"}):
+    for other in ({"solver.name": "ipopt"}, {"controller": "mpc-smc"}, {"solver.evaluation": "debug"}):
         assert not load_config("case2", other).fused, f"auto runs {other} step by step"
-        with pytest.raises(ConfigError, match="solver.fused = on needs controller pmpc-fttsmc and solver daqp"):
+        with pytest.raises(ConfigError, match="solver.fused = on needs controller pmpc-fttsmc, solver daqp and"):
             load_config("case2", {**other, **ON})
     assert not load_config("case2", OFF).fused
     with pytest.raises(ConfigError, match="solver.fused"):
