@@ -2,14 +2,14 @@
 
 A sample is composed of its components' sample functions: the weight allocator's choice of
 sub-problems, the kinematic MPCs with their warm starts (Remark 6) and the fallback chain of SPEC
-section 3, the observer (Eqs. 32-34), the velocity controller (FTTSMC, Eq. 41, or the baseline's
-SMC), the actuator limits and the plant (Eqs. 1-2); the ``mpc`` baseline's NLP takes the place of
-both loops. The composition never evaluates anything itself: an :class:`Evaluation` traces it on
-CasADi symbols, whole into the native batch (app.control.fused: daqp, generated as C), or cut at
-its solves into a few compiled stages evaluated on numbers sample by sample, the solves between
-them reading the solvers' own statistics (app.control.staged). What differs per sample (a
-sub-problem skipped, a fallback whose predecessor succeeded) is a flag of the composition
-(``select`` for a choice, products with 0/1 flags for the chain); the evaluation decides how to skip.
+section 3 (app.control.subproblems), the observer (Eqs. 32-34), the velocity controller (FTTSMC,
+Eq. 41, or the baseline's SMC), the actuators and the plant (Eqs. 1-2); the ``mpc`` baseline's NLP
+takes the place of both loops. An :class:`Evaluation` decides what the operations are: CasADi
+symbols traced into the native batch (app.control.fused) or into compiled stages cut at the solves
+(app.control.staged), or numbers, one call at a time (app.control.debug: where a breakpoint here
+stops). What differs per sample (a sub-problem skipped, a fallback whose predecessor succeeded) is
+a flag of the composition (``select`` for a choice, products with 0/1 flags for the chain); the
+evaluation decides how to skip.
 """
 
 from __future__ import annotations
@@ -162,9 +162,8 @@ def allocate(ev: Evaluation, state: State, carried: dict[str, Value], k: Value, 
     """The weight allocator at sample ``k`` (Eqs. 29-31, app.control.allocator) for the ``position`` the
     controller sees (3,): ``w_H``, the phase, the distance to the station and whether the range trigger
     fired; its trigger carried on."""
-    out = {
-        name: value[0] for name, value in ev.call("allocator", k=k, k_T1=state["k_T1"], position=position).items()
-    }  # scalars, (1,) on numbers
+    called = ev.call("allocator", k=k, k_T1=state["k_T1"], position=position)
+    out = {name: value[0] for name, value in called.items()}  # its outputs are scalars, of shape (1,) on numbers
     carried["k_T1"] = out["k_T1_next"]
     return {
         "w_H": out["w_H"],
