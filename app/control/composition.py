@@ -1,8 +1,9 @@
-"""What a composed controller is to the evaluations of its sample (app.control.staged on numbers,
-app.control.fused as native batches): its components (kinematic MPCs, blocks with buffers, blocks
-that run on numbers only), the state they carry as their own arrays (so the objects always hold
-the loop's state between runs of samples, and a live edit of their parameter arrays applies from
-the next sample), and the events both evaluations record alike.
+"""What a composed controller is to the evaluations of its sample (app.control.staged and
+app.control.debug on numbers, app.control.fused as native batches): its components (kinematic
+MPCs, blocks with buffers, blocks that run on numbers only), the state they carry as their own
+arrays (so the objects hold the loop's state between runs of samples, and a live edit of their
+parameter arrays applies from the next sample), the one trace of a sample every evaluation calls
+(:meth:`Loop.trace_sample`), and the events they all record alike.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from app.messages import Event
 from app.sim.compiled import can_compile
 from app.sim.navigation import REPLY_LOST, Navigation
 from app.sim.plant import Plant
-from app.sim.runner import RunLog
+from app.sim.runner import RunLog, diverged
 
 Sample = Callable[[Any, Shapes, Mapping[str, Value], Inputs], tuple[dict[str, Value], dict[str, Value]]]
 
@@ -82,7 +83,8 @@ class Composed(Protocol):
         ...
 
     def before(self, k: int) -> None:
-        """What changes at sample ``k`` outside the composition (a baseline's phase bounds)."""
+        """What changes at sample ``k`` outside the composition (the ``mpc`` baseline's sample number,
+        for its events; the phase bounds switch inside it)."""
         ...
 
 
@@ -92,6 +94,7 @@ def blocks(controller: Composed) -> dict[str, Block]:
 
 
 def shapes(controller: Composed) -> Shapes:
+    """What shapes ``controller``'s composition (its graphs are built for these)."""
     return Shapes(
         chain=controller.chain,
         n_u={name: 6 * mpc.Nc for name, mpc in controller.mpcs.items()},
@@ -145,7 +148,46 @@ class Loop:
         :attr:`layout`): ``(carried vector next, record)``, each as one vector (CasADi), the state
         the sample leaves alone carried as it was."""
         nxt, record = self.controller.sample(ev, self.shapes, state, inputs)
-        return self.layout.join({**state, **nxt}), self.record.join({name: ca.MX(v) for name, v in record.items()})
+        return self.layout.join({**state, **nxt}), self.record.join(record)
+
+    def step_by_step(
+        self,
+        start: int,
+        stop: int,
+        log: RunLog,
+        inputs: Mapping[str, NDArray[np.float64]],
+        sample: Callable[[], tuple[NDArray[np.float64], NDArray[np.float64], Mapping[str, str] | None]],
+    ) -> None:
+        """Samples ``start .. stop - 1`` into ``log`` and the objects' state, one at a time: the arrays
+        ``inputs`` (:attr:`inputs`' parts) filled with each sample's, ``sample()`` evaluates it from
+        :attr:`carry` and returns ``(carry_next, record, status)``, the solvers' words where a
+        sub-problem failed (None where none did). Stops after a sample whose successor state
+        diverged (left in the plant)."""
+        ctrl = self.controller
+        self.load()
+        reference, Np = ctrl.reference.ravel(), ctrl.Np  # p_d(k+1 .. k+Np) is reference[3 (k+1) : 3 (k+1+Np)]
+        noise = self.navigation_noise(slice(0, log.t.size))
+        records = np.empty((stop - start, self.record.size))
+        x = self.carry[self.layout.parts["x"].slice]
+        done = start
+        try:
+            for k in range(start, stop):
+                ctrl.before(k)
+                inputs["p_ref"][:] = reference[3 * k + 3 : 3 * (k + 1 + Np)]
+                inputs["tau_d"][:] = log.tau_d[k]
+                inputs["k"][0] = k
+                inputs["nav"][:] = noise[k]
+                carry_next, record, status = sample()
+                records[k - start] = record
+                self.carry[:] = carry_next
+                done = k + 1
+                if status is not None or record[self.column["triggered"]] or record[self.column["usbl_fix"]] < 0:
+                    self.record_events(k, record[None, :], status or {})
+                if diverged(x):
+                    return
+        finally:
+            self.write(log, start, records[: done - start])
+            self.store()
 
     def load(self) -> None:
         """The carried vector from the components' arrays."""
