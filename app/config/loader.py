@@ -42,7 +42,7 @@ def config_digest(cfg: RunConfig) -> str:
     """The sha256 (hex) of the canonical JSON (dotted keys sorted, no spaces) of the fields where ``cfg``
     differs from the schema's defaults: two runs with the same digest ran the same config, and a field
     added later with a default that keeps today's behaviour leaves every published digest as it was."""
-    defaults = flatten(config_to_dict(RunConfig()))
+    defaults = {**flatten(config_to_dict(RunConfig())), "initial.perturbation": 0.0}  # the schema's, not UUV_PERTURB's
     changed = {key: value for key, value in flatten(config_to_dict(cfg)).items() if defaults.get(key, key) != value}
     canonical = json.dumps(changed, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(canonical.encode()).hexdigest()

@@ -65,12 +65,13 @@ def test_config_digest_names_what_a_config_sets_apart_from_the_defaults():
     """The sha256 of the sorted dotted fields that differ from the schema's defaults: any change of a
     field changes it, and a field at its default (one added later, say) is not part of it."""
     cfg = PRESETS["case2"]
-    defaults = flatten(config_to_dict(RunConfig()))
+    defaults = {**flatten(config_to_dict(RunConfig())), "initial.perturbation": 0.0}  # whatever UUV_PERTURB says
     changed = {k: v for k, v in flatten(config_to_dict(cfg)).items() if defaults[k] != v}
-    assert "initial.perturbation" not in changed and "trajectory.kind" in changed
+    assert "trajectory.kind" in changed
     canonical = json.dumps(changed, sort_keys=True, separators=(",", ":"))
     assert config_digest(cfg) == hashlib.sha256(canonical.encode()).hexdigest()
-    assert config_digest(apply_overrides(cfg, {"initial.perturbation": 1e-9})) != config_digest(cfg)
+    moved = cfg.initial.perturbation + 1e-9
+    assert config_digest(apply_overrides(cfg, {"initial.perturbation": moved})) != config_digest(cfg)
     assert config_digest(apply_overrides(cfg, {"pmpc.Np": cfg.pmpc.Np + 1})) != config_digest(cfg)
 
 
