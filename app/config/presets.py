@@ -214,20 +214,48 @@ REMUS_DOCK = replace(
     fttsmc=REMUS_SPIRAL_THRUSTERS.fttsmc,
 )
 
+# What the fins give at remus-dock's 1.5 m/s (docs/actuators.md): a pair at 13.6 deg, 5.1 N of sway or heave
+# and 3.3 N m of pitch or yaw; differentially, about 1.5 N m of roll; the propeller's full thrust, 41 N.
+REMUS100_FINS_AT_1_5_MPS = (41.0, 5.0, 5.0, 1.0, 3.3, 3.3)
+
 REMUS_DOCK_FINS = replace(
     REMUS_DOCK,
     name="remus-dock-fins",
     description=(
         "Beyond the paper: remus-dock on a REMUS 100's own actuators (vehicle.actuation = remus-fins, "
         "docs/actuators.md): a propeller and four fins with Prestero's lift, angle limit and a servo rate, the "
-        "controller's force allocated to them, the plant given what they give. The controller, made for the "
-        "paper's fully actuated vehicle, does not dock: at 1.5 m/s the fins give 5 N of sway and 3.3 N m of yaw "
-        "against the 45 N and 30 N m it was tuned for; its yaw command flips between +-53 N m, the heading swings "
-        "away from the path (1.7 rad off its tangent at the median sample), the kinematic loop backs the vehicle "
-        "up (surge between -1.7 and 2.0 m/s) and it ends 100 m from the path, never reaching the entry plane. The "
-        "propeller's command is at its limit in 99.7 % of the samples, the fins' in 54-60 %."
+        "controller's force allocated to them, the plant given what they give. Steered as a torpedo is, through "
+        "its heading and pitch, with existing options only: the kinematic loop sees 10 s ahead (T = 0.1 s, "
+        "Np = 100) so that it turns before it moves instead of stopping; sway and heave held below 0.05 m/s (L1 "
+        "price 100 s/m); pitch- and yaw-rate increments of 0.01 rad/s a sample (0.1 rad/s^2, a sixth of what the "
+        "fins give at 1.5 m/s); vehicle.tau_max what the fins give at 1.5 m/s (anti-windup, increments); roll "
+        "weighted in the prediction (roll_weight = 100) and in the allocation, roll, pitch and yaw over sway and "
+        "heave (1000, 100, 100 against 0.001); the 3 s transition kept (k_T2 - k_T1 = 30 samples). It runs "
+        "forward (surge 0 to 2.2 m/s), the fins within their limits, and ends within metres of the path where "
+        "the paper's controller on the same fins ends 100 m off; but it does not dock reliably: 0 of 10 in a "
+        "study over navigation seeds and current headings, and this very run docks or not by the rounding "
+        "(1e-12 m off its start it misses by 2.3 m). The propeller's torque rolls it half a turn while the "
+        "fins have no authority at launch (the paper's model has no righting moment), and on the docking line "
+        "the hard roll bound (3 deg) leaves the HMPC infeasible. Measured step by step: docs/actuators.md."
     ),
-    vehicle=replace(REMUS_DOCK.vehicle, actuation="remus-fins"),
+    T=0.1,
+    vehicle=replace(
+        REMUS_DOCK.vehicle,
+        actuation="remus-fins",
+        tau_max=REMUS100_FINS_AT_1_5_MPS,
+        allocation_weights=(1.0, 1e-3, 1e-3, 1000.0, 100.0, 100.0),
+    ),
+    pmpc=replace(
+        REMUS_DOCK.pmpc,
+        Np=100,
+        roll_weight=100.0,
+        sway_max=0.05,
+        heave_max=0.05,
+        velocity_bound_penalty=100.0,
+        u_max=(0.8, 0.2, 0.2, 0.2, 0.01, 0.01),
+        u_min=(-0.8, -0.2, -0.2, -0.2, -0.01, -0.01),
+    ),
+    allocator=replace(REMUS_DOCK.allocator, k_T1=490, k_T2=520),  # remus-dock's 3 s transition at T = 0.1 s
 )
 
 CASE2_SMOOTH = replace(
