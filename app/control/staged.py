@@ -1,19 +1,16 @@
 """A composition of Algorithm 1 (app.control.algorithm1) evaluated on numbers, sample after sample,
 in a few native calls per sample.
 
-The composition is traced once on symbols (the graph of the native batch, app.control.fused) with
-its solves cut out: each solve, and each block that runs on numbers only (a baseline's phase bounds,
-the ``mpc`` baseline's NLP: app.control.composition.OnNumbers), becomes a :class:`Request`. What the
-sample computes between two cuts is one CasADi function, a *stage* (compiled: app.sim.compiled),
-called through buffers bound to the arrays it reads; the requests run between the stages on
-numbers, so each solve reads its solver's own statistics (qpOASES', osqp's and ipopt's status and
-iterations; daqp's bound test, app.control.mpc.feasible) and is timed around the solver's call. A
-stage ends where a request needs what one before it returned (a fallback runs only where its
-predecessor failed); the last stage is the rest of the sample: warm starts (Remark 6), Eq. 23,
-Eq. 37, the observer, the FTTSMC or SMC, the actuator limits and the plant. The carried state
-travels in one vector (app.control.composition.Loop) between runs of samples (a run ends at every
-callback, where live edits apply); gains, weights and bounds are read in place. Being the native
-batch's graph, cut, it logs the same numbers to the bit (tests/control/test_fused.py).
+The composition is traced once on symbols (``Loop.trace_sample``, as the native batch of
+app.control.fused) with its solves cut out: each solve, and each block that runs on numbers only
+(a baseline's phase bounds, the ``mpc`` baseline's NLP: app.control.composition.OnNumbers),
+becomes a :class:`Request`. What the sample computes between two cuts is one compiled CasADi
+function, a *stage* (app.sim.compiled), called through buffers bound to the arrays it reads; the
+requests run between the stages on numbers, so each solve reads its solver's own statistics
+(app.control.subproblems.success_rule) and is timed around the solver's call. A stage ends where
+a request needs what one before it returned (a fallback runs only where its predecessor failed);
+the last stage is the rest of the sample. Being the native batch's graph, cut, it logs the same
+numbers to the bit (tests/control/test_fused.py).
 """
 
 from __future__ import annotations
@@ -38,7 +35,7 @@ from app.sim.buffered import BufferedFunction
 from app.sim.cache import CACHE
 from app.sim.compiled import compiled
 from app.sim.plant import Plant
-from app.sim.runner import RunLog, diverged
+from app.sim.runner import RunLog
 
 _SOLVE_SCALARS = ("ok", "solve_ms", "iterations")  # a solve's outcome beside its point and multipliers
 
@@ -254,36 +251,16 @@ class Staged(Loop):
         self.last = _bound(traced.last, arrays)
 
     def advance(self, start: int, stop: int, log: RunLog) -> None:
-        """Samples ``start .. stop - 1`` into ``log`` and the objects' state; stops after a sample
-        whose successor state diverged (left in the plant)."""
-        ctrl, base, parts = self.controller, self.base, self.layout.parts
-        self.load()
-        reference, Np = ctrl.reference.ravel(), ctrl.Np  # p_d(k+1 .. k+Np) is reference[3 (k+1) : 3 (k+1+Np)]
-        noise = self.navigation_noise(slice(0, log.t.size))
-        records = np.empty((stop - start, self.record.size))
-        carry_next, record = self.last.outputs["carry_next"], self.last.outputs["record"]
-        x = self.carry[parts["x"].slice]
-        done = start
-        try:
-            for k in range(start, stop):
-                ctrl.before(k)
-                base["p_ref"][:] = reference[3 * k + 3 : 3 * (k + 1 + Np)]
-                base["tau_d"][:] = log.tau_d[k]
-                base["k"][0] = k
-                base["nav"][:] = noise[k]
-                failed = False
-                for call, runs in self.stages:
-                    call()
-                    for run in runs:
-                        failed = run() or failed
-                self.last()
-                records[k - start] = record
-                self.carry[:] = carry_next
-                done = k + 1
-                if failed or record[self.column["triggered"]] or record[self.column["usbl_fix"]] < 0:
-                    self.record_events(k, record[None, :], {name: solve.status for name, solve in self.solves.items()})
-                if diverged(x):
-                    return
-        finally:
-            self.write(log, start, records[: done - start])
-            self.store()
+        """Samples ``start .. stop - 1`` into ``log`` and the objects' state (:meth:`Loop.step_by_step`)."""
+        self.step_by_step(start, stop, log, self.base, self._sample)
+
+    def _sample(self) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, str] | None]:
+        """The sample of the inputs in :attr:`base`: its stages and requests in turn."""
+        failed = False
+        for call, runs in self.stages:
+            call()
+            for run in runs:
+                failed = run() or failed
+        self.last()
+        status = {name: solve.status for name, solve in self.solves.items()} if failed else None
+        return self.last.outputs["carry_next"], self.last.outputs["record"], status

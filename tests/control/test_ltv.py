@@ -208,13 +208,15 @@ def _events(out: algorithm1.Kinematics) -> list[str]:
 def test_a_failed_fallback_is_retried_with_the_second_solver_and_recorded():
     out, ev = _hard_chain({"hmpc": False, "rescue": False, "backup": True})
     assert out.flags["b_ok"] and out.iterations[1] == 9.0, out
-    assert np.array_equal(out.O, np.full(6, 0.1)), "the backup's plan"
+    assert np.array_equal(np.asarray(out.O).ravel(), np.full(6, 0.1)), "the backup's plan"
     assert _events(out) == ["hmpc_infeasible", "fallback_retried"]
     assert all(np.array_equal(ev.nominals[name], np.full(6 * Nc, 0.5)) for name in ("hmpc", "rescue", "backup")), (
         "both fallbacks linearise where HMPC did"
     )
     out, _ = _hard_chain({"hmpc": False, "rescue": False, "backup": False})
-    assert not out.flags["b_ok"] and np.array_equal(out.O, np.zeros(6)), "every link failed: the velocity is held"
+    assert not out.flags["b_ok"] and np.array_equal(np.asarray(out.O).ravel(), np.zeros(6)), (
+        "every link failed: the velocity is held"
+    )
     assert _events(out) == ["hmpc_infeasible", "fallback_retried", "fallback_failed"]
 
 
