@@ -9,7 +9,6 @@ from app.control import pmpc as pmpc_module
 from app.control.fused import FusedStep
 from app.control.mpc import KinematicMPC
 from app.control.registry import build_controller
-from app.sim.cache import CACHE
 from app.sim.model import VehicleModel
 from app.sim.params import VEHICLES
 from app.sim.plant import Plant
@@ -104,12 +103,9 @@ def test_the_batch_is_native_and_a_sample_needing_the_backup_solver_is_rerun_exa
     """From k_T1 on, HMPC and its daqp fallback are infeasible by construction, so every such sample
     needs the backup solver (qpOASES), which the native batch does not have: the batch holding k_T1
     is run again in the virtual machine with the whole chain, and the run equals the loop (the native
-    batch alone would hold the velocity there and record ``fallback_failed``).
-
-    qpOASES hot starts from the last problem its memory saw, and each evaluation keeps its own (the
-    step-by-step backup's, the virtual machine batch's) in the process's cache from run to run: after
-    other runs the two parted by 4e-8 to 5e-8 in tau (tests/control run in order, AMD EPYC), from the
-    same memory they agree to the bit. So each run starts from solvers built afresh, as in a new process."""
+    batch alone would hold the velocity there and record ``fallback_failed``). Each run has its own
+    solver memory (app.sim.fresh): before it, qpOASES hot started from the runs before it in the
+    process and the two evaluations parted by 4e-8 to 5e-8 in tau after other tests had run."""
     configure = pmpc_module.configure_hard
 
     def configure_failing(mpcs, *args):
@@ -119,10 +115,8 @@ def test_the_batch_is_native_and_a_sample_needing_the_backup_solver_is_rerun_exa
 
     monkeypatch.setattr(pmpc_module, "configure_hard", configure_failing)
     overrides = {"duration": 2.0, "allocator.k_T1": 110, "allocator.k_T2": 160}  # k_T1 inside a batch
-    CACHE.clear()
     step_by_step = simulate(load_config("case2", {**overrides, **OFF}))
     cfg = load_config("case2", {**overrides, **ON})
-    CACHE.clear()
     fused = simulate(cfg)
     assert_same_run(step_by_step, fused)
     retried = [e.k for e in fused.events if e.kind == "fallback_retried"]
