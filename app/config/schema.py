@@ -180,6 +180,14 @@ class NavigationConfig:
     usbl_gate: float = param(
         16.27, "-", "Gate on a fix's squared Mahalanobis distance (16.27: chi-square, 3 dof, 99.9 %)", gt=0.0, le=1e6
     )
+    usbl_reset_after: int = param(
+        3,
+        "-",
+        "Fixes rejected by the gate in a row after which the filter takes the next as its position (a reset: "
+        "an estimate gone wrong, e.g. on an outlier taken at launch, would otherwise reject every true fix after it)",
+        ge=1,
+        le=1000,
+    )
     dvl_bias: float = param(
         0.001, "m/s", "DVL velocity bias per axis, drawn per run (1 sigma; RDI Workhorse: 0.1 cm/s)", ge=0.0, le=1.0
     )

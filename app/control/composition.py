@@ -23,7 +23,7 @@ from app.control.mpc import KinematicMPC
 from app.control.subproblems import Chain
 from app.messages import Event
 from app.sim.compiled import can_compile
-from app.sim.navigation import REPLY_LOST, Navigation
+from app.sim.navigation import FIX_RESET, REPLY_LOST, Navigation
 from app.sim.plant import Plant
 from app.sim.runner import RunLog, diverged
 
@@ -114,7 +114,12 @@ def carried(controller: Composed, plant: Plant) -> dict[str, NDArray[np.float64]
 # The events a loop records beside its sub-problems' (app.control.subproblems), kind: meaning
 EVENTS = {
     "signal_range_entered": "the vehicle entered the docking station's signal range: the transition to HMPC "
-    "started (allocator.trigger = range)"
+    "started (allocator.trigger = range)",
+    "usbl_fix_rejected": "a USBL fix lay beyond the navigation filter's gate (navigation.usbl_gate): multipath, "
+    "or an estimate gone wrong; the filter dead reckons on",
+    "usbl_reply_lost": "a USBL ping's reply was lost (navigation.usbl_dropout_rate): no fix this time",
+    "usbl_filter_reset": "after navigation.usbl_reset_after fixes rejected in a row, the navigation filter took the "
+    "next fix as its position (its estimate had gone wrong)",
 }
 
 
@@ -215,7 +220,7 @@ class Loop:
 
     def record_events(self, first: int, records: NDArray[np.float64], status: Mapping[str, str]) -> None:
         """The events of samples ``first ..`` from their ``records`` (:attr:`record`'s columns): where the range
-        trigger fired, where a USBL fix was rejected or its reply lost, and where a sub-problem ran and
+        trigger fired, where a USBL fix was rejected or its reply lost or the navigation reset to one, and where a sub-problem ran and
         failed (with its solver's ``status``)."""
         ctrl, column = self.controller, self.column
         for j in np.flatnonzero(records[:, column["usbl_fix"]] < 0):  # NaN (perfect navigation) compares false
@@ -225,6 +230,12 @@ class Loop:
             else:
                 detail = f"USBL fix rejected: squared Mahalanobis distance {d2:.1f} beyond the gate"
                 ctrl.events.append(Event(k, k * ctrl.T, "usbl_fix_rejected", detail))
+        for j in np.flatnonzero(records[:, column["usbl_fix"]] == FIX_RESET):
+            k, d2 = first + int(j), records[j, column["usbl_d2"]]
+            detail = (
+                f"navigation reset to a USBL fix (squared Mahalanobis distance {d2:.1f}) after fixes rejected in a row"
+            )
+            ctrl.events.append(Event(k, k * ctrl.T, "usbl_filter_reset", detail))
         for j in np.flatnonzero(records[:, column["triggered"]]):
             k, distance = first + int(j), records[j, column["station_distance"]]
             detail = f"entered the signal range {distance:.3f} m from the docking station; transition starts"

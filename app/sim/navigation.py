@@ -16,7 +16,10 @@ bottom-track velocity less the bias, turned by the attitude less the heading bia
 measured each sample as the difference of the bottom- and water-track velocities turned to NED
 (the bias cancels); each USBL fix gated by its squared Mahalanobis distance (``usbl_gate``) and
 applied as an innovation against the estimate held at the ping (the displacement dead reckoned
-since being common to both; the covariance is the present one, a slight over-estimate).
+since being common to both; the covariance is the present one, a slight over-estimate). A filter
+whose estimate has gone wrong (an outlier taken at launch, while the position was still uncertain
+enough to pass it) would reject every true fix after it: after ``usbl_reset_after`` fixes rejected
+in a row it takes the next one as its position, with the fix's covariance (a reset, an event).
 
 What the controller feeds on. The filter's corrections (a fix's jump, the biases' and the current's
 updates) are passed on to the controller through a first-order low-pass at ``correction_bandwidth``
@@ -66,12 +69,13 @@ LAUNCH = slice(23, 26)  # per run: the launch position's error (m)
 NOISE = 26
 FILTER = 9  # the EKF's states: position (3), DVL bias (3), current (north, east), heading bias
 ERRORS = 6  # the low-passed sensor noise: attitude (3), velocity (3)
-# filter, P, pending, countdown, z (3), position at the ping (3), errors, the corrections not yet passed on (FILTER)
-STATE = FILTER + FILTER**2 + 2 + 6 + ERRORS + FILTER
+# filter, P, pending, countdown, z (3), position at the ping (3), errors, the corrections not yet passed on (FILTER),
+# the fixes rejected in a row
+STATE = FILTER + FILTER**2 + 2 + 6 + ERRORS + FILTER + 1
 BIAS_WALK = 1e-5  # m/s per sqrt(s): the DVL bias's random walk in the filter's model
 CURRENT_WALK = 1e-3  # m/s per sqrt(s): the current's random walk in the filter's model
 HEADING_WALK = 1e-5  # rad per sqrt(s): the heading bias's
-FIX_APPLIED, FIX_REJECTED, REPLY_LOST = 1.0, -1.0, -2.0  # usbl_fix at a sample (0: none)
+FIX_APPLIED, FIX_RESET, FIX_REJECTED, REPLY_LOST = 1.0, 2.0, -1.0, -2.0  # usbl_fix at a sample (0: none)
 
 
 def ping_interval(cfg: NavigationConfig, T: float) -> int:
@@ -159,6 +163,15 @@ def _update(s: ca.SX, P: ca.SX, H: ca.SX, innovation: ca.SX, R: ca.SX) -> tuple[
     return s + ca.mtimes(K, innovation), 0.5 * (P_next + P_next.T), d2
 
 
+def _position_reset(P: ca.SX, R: ca.SX) -> ca.SX:
+    """``P`` with the position's block the fix's covariance ``R`` (3, 3) and its correlations with the
+    other states dropped: the filter starts its position again from a fix."""
+    n = P.shape[0]
+    keep = ca.diag(ca.vertcat(ca.DM.zeros(3), ca.DM.ones(n - 3)))
+    placed = ca.vertcat(ca.horzcat(R, ca.SX.zeros(3, n - 3)), ca.SX.zeros(n - 3, n))
+    return ca.mtimes([keep, P, keep]) + placed
+
+
 def _corrected(attitude: ca.SX, heading_bias: ca.SX) -> ca.SX:
     """The pose's attitude part with the heading less the estimated bias (6,: the position left zero)."""
     return ca.vertcat(0, 0, 0, attitude[0], attitude[1], attitude[2] - heading_bias)
@@ -182,17 +195,23 @@ def navigation_step_function(
     s, P = nav[:n], ca.reshape(nav[n : n + n * n], n, n)
     rest = nav[n + n * n :]
     pending, countdown, z, p_ping = rest[0], rest[1], rest[2:5], rest[5:8]
-    errors, held = rest[8 : 8 + ERRORS], rest[8 + ERRORS :]
+    errors, held, streak = rest[8 : 8 + ERRORS], rest[8 + ERRORS : 8 + ERRORS + n], rest[8 + ERRORS + n]
     prior = s
     st = ca.DM(station)
     # the reply of an earlier ping arrives: the fix gated, then applied against the estimate at the ping
     H_fix = ca.horzcat(ca.SX.eye(3), ca.SX.zeros(3, n - 3))
-    s_fix, P_fix, d2 = _update(s, P, H_fix, z - p_ping, _fix_covariance(cfg, st, z))
+    R_fix = _fix_covariance(cfg, st, z)
+    s_fix, P_fix, d2 = _update(s, P, H_fix, z - p_ping, R_fix)
     arrives = ca.logic_and(pending > 0.5, countdown <= 0)
     accepted = ca.logic_and(arrives, d2 <= cfg.usbl_gate)
-    s, P = ca.if_else(accepted, s_fix, s), ca.if_else(accepted, P_fix, P)
+    reset = ca.logic_and(ca.logic_and(arrives, ca.logic_not(accepted)), streak + 1 >= cfg.usbl_reset_after)
+    s_reset, P_reset = ca.vertcat(s[:3] + z - p_ping, s[3:]), _position_reset(P, R_fix)
+    s = ca.if_else(accepted, s_fix, ca.if_else(reset, s_reset, s))
+    P = ca.if_else(accepted, P_fix, ca.if_else(reset, P_reset, P))
+    streak = ca.if_else(ca.logic_and(arrives, ca.logic_not(ca.logic_or(accepted, reset))), streak + 1, streak)
+    streak = ca.if_else(ca.logic_or(accepted, reset), 0, streak)
     pending = ca.if_else(arrives, 0, pending)
-    fix = ca.if_else(accepted, FIX_APPLIED, ca.if_else(arrives, FIX_REJECTED, 0))
+    fix = ca.if_else(accepted, FIX_APPLIED, ca.if_else(reset, FIX_RESET, ca.if_else(arrives, FIX_REJECTED, 0)))
     fix = ca.if_else(noise[PING] < -0.5, REPLY_LOST, fix)
     d2 = ca.if_else(arrives, d2, math.nan)
     # a ping: the fix of the true position, applied when the reply arrives (two-way travel)
@@ -236,7 +255,7 @@ def navigation_step_function(
     a = lowpass_gain(cfg, T)
     errors_next = errors + a * (ca.vertcat(noise[AHRS], noise[DVL]) - errors)
     held_next = math.exp(-2.0 * math.pi * cfg.correction_bandwidth * T) * held
-    nav_next = ca.vertcat(s_next, ca.vec(P_next), pending, countdown - 1, z, p_ping, errors_next, held_next)
+    nav_next = ca.vertcat(s_next, ca.vec(P_next), pending, countdown - 1, z, p_ping, errors_next, held_next, streak)
     water = v_c_hat if heading_water else ca.SX.zeros(3)
     return ca.Function(
         "navigation_step",
@@ -306,9 +325,10 @@ class Navigation(BufferedBlock):
 
 def latest_fix_times(t: NDArray[np.float64], fix: NDArray[np.float64]) -> NDArray[np.float64]:
     """At each sample of times ``t`` (N,), the time of the latest USBL fix the estimate took (``fix``
-    1 at those samples), NaN before the first: a column whose every N-th row still tells each fix."""
+    :data:`FIX_APPLIED` or :data:`FIX_RESET` at those samples), NaN before the first: a column whose
+    every N-th row still tells each fix."""
     k = np.arange(len(t))
-    latest = np.maximum.accumulate(np.where(fix == 1, k, -1)) if len(t) else k
+    latest = np.maximum.accumulate(np.where(fix >= FIX_APPLIED, k, -1)) if len(t) else k
     return np.where(latest >= 0, t[np.maximum(latest, 0)], np.nan)
 
 

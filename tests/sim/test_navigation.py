@@ -14,8 +14,12 @@ from app.sim.model import current_velocity
 from app.sim.navigation import (
     DVL_BIAS,
     DVL_SCALE,
+    FIX_APPLIED,
+    FIX_REJECTED,
+    FIX_RESET,
     HEADING_BIAS,
     LAUNCH,
+    OUTLIER,
     SOUND_SPEED,
     expected_fix_error,
     initial_state,
@@ -31,11 +35,12 @@ STATION = np.zeros(3)
 START, VELOCITY = np.array([-30.0, 10.0, -5.0]), np.array([1.0, 0.0, 0.0])  # a straight pass by the station
 
 
-def _track(cfg: NavigationConfig, steps: int, fixes: list[int] | None = None):
-    """The true positions, the estimates and the filter's variances along the straight pass; the
-    samples at which the estimator says it applied a fix are appended to ``fixes``."""
+def _track(cfg: NavigationConfig, steps: int, fixes: list[int] | None = None, noise=None, codes=None):
+    """The true positions, the estimates and the filter's variances along the straight pass (its
+    ``noise`` drawn from ``cfg`` unless given); the samples at which the estimator says it applied a
+    fix are appended to ``fixes``, what became of each fix that arrived (app.sim.navigation's codes) to ``codes``."""
     f = navigation_step_function(cfg, STATION, T)
-    noise = navigation_noise(cfg, steps, T)
+    noise = navigation_noise(cfg, steps, T) if noise is None else noise
     nav = initial_state(cfg, np.r_[START, 0, 0, 0], noise[0, LAUNCH])
     truth, estimate, variance = np.zeros((steps, 3)), np.zeros((steps, 3)), np.zeros(steps)
     for k in range(steps):
@@ -46,6 +51,8 @@ def _track(cfg: NavigationConfig, steps: int, fixes: list[int] | None = None):
         estimate[k], variance[k] = out[8], np.mean(sigma**2)  # the filter's own position
         if fixes is not None and fix[0] == 1:
             fixes.append(k)
+        if codes is not None and fix[0] != 0:
+            codes.append(int(fix[0]))
     return truth, estimate, variance
 
 
@@ -182,10 +189,28 @@ def test_the_per_run_errors_are_drawn_from_the_seed_and_repeat():
         assert np.std(draws[:, columns]) == pytest.approx(sigma, rel=0.15)
 
 
+def test_a_filter_that_took_an_outlier_at_launch_resets_to_the_fixes_after_it():
+    """The first fix off by 7 m passes the gate of a launch known to 3 m and pulls the estimate off;
+    the true fixes after it are rejected, and the filter locks out unless it resets: after
+    ``usbl_reset_after`` of them in a row it takes the next as its position, and tracks again."""
+    quiet = {"usbl_dropout_rate": 0.0, "usbl_outlier_rate": 0.0, "initial_error": 3.0, "seed": 2}
+    errors, codes = {}, {}
+    for reset_after in (3, 1000):
+        cfg = NavigationConfig(kind="acoustic", usbl_reset_after=reset_after, **quiet)
+        noise = navigation_noise(cfg, 1000, T)
+        noise[0, OUTLIER] = (5.0, -5.0, 0.0)  # the first ping's fix: multipath
+        codes[reset_after] = []
+        truth, estimate, _ = _track(cfg, 1000, noise=noise, codes=codes[reset_after])
+        errors[reset_after] = np.linalg.norm(estimate - truth, axis=1)
+    assert codes[3][:5] == [FIX_APPLIED, FIX_REJECTED, FIX_REJECTED, FIX_RESET, FIX_APPLIED], codes[3]
+    assert codes[1000][:5] == [FIX_APPLIED] + [FIX_REJECTED] * 4, "without a reset it locks out"
+    assert errors[1000][-1] > 3.0 and errors[3][-1] < 0.2, (errors[1000][-1], errors[3][-1])
+
+
 def test_outliers_and_dropouts_are_rejected_fix_events():
     """Every fix off by metres is rejected by the gate and every lost reply said, each as an event
     (usbl_fix -1 and -2 in the record); none is applied."""
-    base = {**SHORT, "navigation.initial_error": 0.0}
+    base = {**SHORT, "navigation.initial_error": 0.0, "navigation.usbl_reset_after": 1000}  # no reset to an outlier
     outliers = simulate(load_config("case2", {**base, "navigation.usbl_outlier_rate": 1.0}))
     lost = simulate(load_config("case2", {**base, "navigation.usbl_dropout_rate": 1.0}))
     for run in (outliers, lost):
