@@ -9,6 +9,7 @@ import httpx
 import pytest
 
 from tests.support import assert_not_blank
+from tests.web.jobs import opened
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -16,13 +17,7 @@ FINS = ("rudder_upper", "rudder_lower", "stern_port", "stern_starboard")
 
 
 def test_the_fins_move_against_their_limits(app, page, shots):
-    body = {"preset": "case2", "overrides": {"duration": 3.0, "vehicle.actuation": "remus-fins"}, "figures": False}
-    job = httpx.post(app.base + "/api/jobs", json=body, timeout=10).json()
-    page.goto(app.base + f"/#/jobs/{job['id']}")
-    page.locator("#smoothness").wait_for(timeout=240_000)
-    page.wait_for_timeout(1500)  # the charts redraw on the next animation frames
-    metrics = app.get(f"/api/jobs/{job['id']}")["metrics"]
-    columns = app.get(f"/api/jobs/{job['id']}/timeseries?format=json")["data"]
+    metrics, columns = opened(app, page, {"duration": 3.0, "vehicle.actuation": "remus-fins"})
     drawn = page.evaluate("() => document.getElementById('plot-fins').data.map((d) => ({ name: d.name, y: d.y }))")
     by_name = {d["name"]: d["y"] for d in drawn}
     for fin in FINS:

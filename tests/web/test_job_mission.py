@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import math
 
-import httpx
 import pytest
 
 from tests.support import assert_not_blank
+from tests.web.jobs import opened
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -36,18 +36,6 @@ def shaded(page, plot: str, color: str) -> int:
     return page.evaluate(
         f"() => (document.getElementById('{plot}').layout.shapes || []).filter((s) => s.fillcolor === '{color}').length"
     )
-
-
-def opened(app, page, overrides: dict) -> tuple[dict, dict]:
-    """A finished job of case2 with ``overrides`` on its page: (its metrics, its stored columns)."""
-    body = {"preset": "case2", "overrides": overrides, "figures": False}
-    job = httpx.post(app.base + "/api/jobs", json=body, timeout=10).json()
-    page.goto(app.base + f"/#/jobs/{job['id']}")
-    page.locator("#smoothness").wait_for(timeout=240_000)
-    page.wait_for_timeout(1500)  # the charts redraw on the next animation frames
-    metrics = app.get(f"/api/jobs/{job['id']}")["metrics"]
-    columns = app.get(f"/api/jobs/{job['id']}/timeseries?format=json")["data"]
-    return metrics, columns
 
 
 SHOWN = 5e-3  # the page shows three significant digits
