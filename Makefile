@@ -60,6 +60,6 @@ bench: install
 	$(BIN)/uuv bench
 
 # The committed docking studies (docs/docking-study/*/), made again with the commands their study.md
-# records (about 20 minutes on 2 cores: 3 studies of 200 runs, each run twice for the robustness check).
+# records (about 6 minutes on 2 cores: 3 studies of 200 runs, each run twice for the robustness check).
 studies: install
 	$(BIN)/python -m scripts.regenerate_studies

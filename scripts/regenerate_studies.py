@@ -6,8 +6,9 @@ it), and a study that fails leaves every folder as it was.
 
     .venv/bin/python -m scripts.regenerate_studies [--only case2] [--workers 2]   (from the repository root)
 
-Prints each study's wall time and its verdicts' robustness line. On a 2-core machine about 20
-minutes for the three 200-run studies with their robustness check (each run made twice).
+Prints each study's wall time and its verdicts' robustness line. On a 2-core machine about 6
+minutes for the three 200-run studies with their robustness check (each run made twice): 350 s at
+604cb3e, under load.
 """
 
 from __future__ import annotations
