@@ -104,6 +104,16 @@ class Actuation:
         return 1 + len(self.fins) + len(self.thrusters)
 
     @property
+    def fin_states(self) -> range:
+        """Where the fins stand in the state, the efforts and the commands (the propeller is first)."""
+        return range(1, 1 + len(self.fins))
+
+    @property
+    def thruster_states(self) -> range:
+        """Where the tunnel thrusters stand in the state, the efforts and the commands (after the fins)."""
+        return range(1 + len(self.fins), self.n)
+
+    @property
     def limits(self) -> NDArray[np.float64]:
         """Each actuator's state limit (rev/s, rad, N) (n,)."""
         fins = [self.delta_max] * len(self.fins)
@@ -147,12 +157,12 @@ def reachable(act: Actuation, state: ca.SX, T: float) -> tuple[ca.SX, ca.SX]:
     a = _lag(T, p.T_n)
     n_lo, n_hi = n + a * (-p.n_max - n), n + a * (p.n_max - n)
     lower, upper = [p.k_thrust * n_lo * ca.fabs(n_lo)], [p.k_thrust * n_hi * ca.fabs(n_hi)]
-    for i in range(len(act.fins)):
-        delta = state[1 + i]
+    for j in act.fin_states:
+        delta = state[j]
         lower.append(ca.fmax(-act.delta_max, delta - act.fin_rate * T))
         upper.append(ca.fmin(act.delta_max, delta + act.fin_rate * T))
-    for i, thruster in enumerate(act.thrusters):
-        f, a_f = state[1 + len(act.fins) + i], _lag(T, thruster.T_f)
+    for j, thruster in zip(act.thruster_states, act.thrusters, strict=True):
+        f, a_f = state[j], _lag(T, thruster.T_f)
         lower.append(f + a_f * (-thruster.f_max - f))
         upper.append(f + a_f * (thruster.f_max - f))
     return ca.vertcat(*lower), ca.vertcat(*upper)
@@ -164,9 +174,8 @@ def commands(act: Actuation, state: ca.SX, effort: ca.SX, T: float) -> ca.SX:
     p, n = act.propeller, state[0]
     n_target = ca.sign(effort[0]) * ca.sqrt(ca.fabs(effort[0]) / p.k_thrust)
     out = [ca.fmin(ca.fmax(n + (n_target - n) / _lag(T, p.T_n), -p.n_max), p.n_max)]
-    out += [effort[1 + i] for i in range(len(act.fins))]
-    for i, thruster in enumerate(act.thrusters):
-        j = 1 + len(act.fins) + i
+    out += [effort[j] for j in act.fin_states]
+    for j, thruster in zip(act.thruster_states, act.thrusters, strict=True):
         f_cmd = state[j] + (effort[j] - state[j]) / _lag(T, thruster.T_f)
         out.append(ca.fmin(ca.fmax(f_cmd, -thruster.f_max), thruster.f_max))
     return ca.vertcat(*out)
@@ -178,11 +187,10 @@ def advance(act: Actuation, state: ca.SX, command: ca.SX, T: float) -> ca.SX:
     n = state[0]
     out = [n + _lag(T, p.T_n) * (ca.fmin(ca.fmax(command[0], -p.n_max), p.n_max) - n)]
     step = act.fin_rate * T
-    for i in range(len(act.fins)):
-        delta, target = state[1 + i], ca.fmin(ca.fmax(command[1 + i], -act.delta_max), act.delta_max)
+    for j in act.fin_states:
+        delta, target = state[j], ca.fmin(ca.fmax(command[j], -act.delta_max), act.delta_max)
         out.append(delta + ca.fmin(ca.fmax(target - delta, -step), step))
-    for i, thruster in enumerate(act.thrusters):
-        j = 1 + len(act.fins) + i
+    for j, thruster in zip(act.thruster_states, act.thrusters, strict=True):
         target = ca.fmin(ca.fmax(command[j], -thruster.f_max), thruster.f_max)
         out.append(state[j] + _lag(T, thruster.T_f) * (target - state[j]))
     return ca.vertcat(*out)

@@ -131,8 +131,7 @@ def actuator_measures(log: RunLog, cfg: RunConfig) -> dict[str, Any]:
         return {"actuator_at_limit": None, "fin_at_rate_limit": None, "actuator_peak": None, "actuator_limits": None}
     names, k = actuation.names, actuation.n
     at_limit = np.abs(log.act_cmd[:n, :k]) >= actuation.limits * (1 - 1e-9)
-    fins = slice(1, 1 + len(actuation.fins))
-    moved = np.abs(np.diff(log.act[:n, fins], axis=0, prepend=0.0))  # the state starts at rest
+    moved = np.abs(np.diff(log.act[:n, list(actuation.fin_states)], axis=0, prepend=0.0))  # from rest
     rate_limited = moved >= actuation.fin_rate * cfg.T * (1 - 1e-9)
     return {
         "actuator_at_limit": {name: float(v) for name, v in zip(names, at_limit.mean(axis=0), strict=True)},
