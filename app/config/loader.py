@@ -10,6 +10,7 @@ import json
 import re
 from collections.abc import Mapping
 from dataclasses import asdict, replace
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -42,10 +43,21 @@ def config_digest(cfg: RunConfig) -> str:
     """The sha256 (hex) of the canonical JSON (dotted keys sorted, no spaces) of the fields where ``cfg``
     differs from the schema's defaults: two runs with the same digest ran the same config, and a field
     added later with a default that keeps today's behaviour leaves every published digest as it was."""
-    defaults = {**flatten(config_to_dict(RunConfig())), "initial.perturbation": 0.0}  # the schema's, not UUV_PERTURB's
-    changed = {key: value for key, value in flatten(config_to_dict(cfg)).items() if defaults.get(key, key) != value}
+    defaults = _schema_defaults()
+    changed = {
+        key: value
+        for key, value in flatten(config_to_dict(cfg)).items()
+        if key not in defaults or defaults[key] != value
+    }
     canonical = json.dumps(changed, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(canonical.encode()).hexdigest()
+
+
+@cache
+def _schema_defaults() -> dict[str, Any]:
+    """Every field's default by dotted name, as the schema gives it (``initial.perturbation`` 0, not
+    ``UUV_PERTURB``'s): what :func:`config_digest` leaves out."""
+    return {**flatten(config_to_dict(RunConfig())), "initial.perturbation": 0.0}
 
 
 def validate(data: Mapping[str, Any]) -> RunConfig:
