@@ -143,7 +143,8 @@ def hard_chain(
     is what the controller sees (:func:`navigated`)."""
     link_ran = ran
     nu_prev = state["nu_prev"]
-    nominal = state["hmpc_x0"][: shapes.n_u["hmpc"]]
+    hmpc = shapes.chain.role("hard")
+    nominal = state[hmpc.warm[0]][: shapes.n_u[hmpc.name]]  # its shifted previous increments (LTV)
     O, solve_ms, iterations, flags = ev.zeros(6), 0.0, 0.0, {}
     solves = []
     for row in shapes.chain.hard:
@@ -179,9 +180,9 @@ def pmpc(
     """The PMPC (Eqs. 23-31) from what the controller sees (``seen``): SMPC where ``w_H < 1``, HMPC
     and its fallbacks where ``w_H > 0`` (Algorithm 1), blended ``O_p = w_S O_S + w_H O_H`` (Eq. 23;
     a failed SMPC holds its share)."""
-    s_ran, row = w_H < 1, shapes.chain.by_name["smpc"]
+    s_ran, row = w_H < 1, shapes.chain.role("soft")
     nu_prev = state["nu_prev"]
-    nominal = state["smpc_x0"][: shapes.n_u[row.name]]
+    nominal = state[row.warm[0]][: shapes.n_u[row.name]]
     smpc = ev.solve(row.name, s_ran, seen.eta, nu_prev, inputs.p_ref, nominal, seen.water)
     carried.update(_warm_started(ev, row, shapes, s_ran, smpc, state))
     hard = hard_chain(ev, shapes, w_H > 0, state, carried, inputs.p_ref, seen)
